@@ -1,0 +1,159 @@
+"""Reproduction-error metrics: pure functions on arrays, used by experiments, rewards and benchmarks.
+
+This module is the single home of the swept error area (SEA): environments build their rewards from
+:func:`segment_areas`, so an episode's summed area reward equals :func:`swept_error_area` of its path.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+Resample = Literal["path", "time"] | None
+
+
+def _path(name: str, x: np.ndarray, min_len: int = 1) -> np.ndarray:
+    x = np.asarray(getattr(x, "pos", x), dtype=float)
+    if x.ndim != 2:
+        raise ValueError(f"{name} must be a (T, d) array of positions, got shape {x.shape}")
+    if x.shape[0] < min_len:
+        raise ValueError(f"{name} needs at least {min_len} samples, got {x.shape[0]}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return x
+
+
+def _triangle_areas(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    # Gram determinant: valid in any dimension, not only 2-D.
+    u, v = q - p, r - p
+    uu = np.einsum("...i,...i->...", u, u)
+    vv = np.einsum("...i,...i->...", v, v)
+    uv = np.einsum("...i,...i->...", u, v)
+    return 0.5 * np.sqrt(np.maximum(uu * vv - uv * uv, 0.0))
+
+
+def segment_areas(reproduction: np.ndarray, demonstration: np.ndarray) -> np.ndarray:
+    """Areas of the tetragons ``(x_e^t, x_e^{t+1}, x_d^{t+1}, x_d^t)`` for ``t = 1..T-1``.
+
+    Each tetragon is split along its diagonal ``x_e^t -- x_d^{t+1}`` into two triangles, which
+    gives the polygon area for convex tetragons and works in any dimension. Inputs are ``(T, d)``
+    arrays of the same shape (already aligned); the result has shape ``(T-1,)``.
+    """
+    xe = _path("reproduction", reproduction, 2)
+    xd = _path("demonstration", demonstration, 2)
+    if xe.shape != xd.shape:
+        raise ValueError(f"aligned paths must have equal shapes, got {xe.shape} and {xd.shape}")
+    a, b, c, d = xe[:-1], xe[1:], xd[1:], xd[:-1]
+    return _triangle_areas(a, b, c) + _triangle_areas(a, c, d)
+
+
+def resample_path(x: np.ndarray, n_points: int) -> np.ndarray:
+    """Re-sample a path to ``n_points`` points equidistant along its arc length."""
+    x = _path("path", x)
+    if n_points < 1:
+        raise ValueError(f"n_points must be >= 1, got {n_points}")
+    seg = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0.0:
+        return np.repeat(x[:1], n_points, axis=0)
+    keep = np.concatenate([[True], seg > 0])  # interp needs increasing abscissae
+    s, x = s[keep], x[keep]
+    target = np.linspace(0.0, s[-1], n_points)
+    return np.stack([np.interp(target, s, x[:, i]) for i in range(x.shape[1])], axis=1)
+
+
+def resample_time(x: np.ndarray, n_points: int) -> np.ndarray:
+    """Re-sample a path to ``n_points`` points equidistant in time (sample index)."""
+    x = _path("path", x)
+    if n_points < 1:
+        raise ValueError(f"n_points must be >= 1, got {n_points}")
+    src = np.linspace(0.0, 1.0, x.shape[0])
+    target = np.linspace(0.0, 1.0, n_points)
+    return np.stack([np.interp(target, src, x[:, i]) for i in range(x.shape[1])], axis=1)
+
+
+def swept_error_area(
+    reproduction: np.ndarray, demonstration: np.ndarray, resample: Resample = "path"
+) -> float:
+    """Swept error area (SEA) between a reproduced and a demonstrated path (paper Sec. V-A).
+
+    ``SEA = sum_t A(x_e^t, x_e^{t+1}, x_d^t, x_d^{t+1})`` after the reproduction is re-sampled to
+    the demonstration's ``T_d`` points. ``resample="path"`` (default) re-samples equidistantly along
+    the reproduction's arc length, as the paper states, and gives numbers close to the paper's;
+    ``"time"`` re-samples uniformly in time; ``None`` takes the two paths as already aligned.
+
+    Either argument may be an array ``(T, d)`` or an object with a ``pos`` attribute. Units are
+    those of the positions squared (mm² for LASA).
+    """
+    xd = _path("demonstration", demonstration, 2)
+    xe = _path("reproduction", reproduction, 1)
+    if xe.shape[1] != xd.shape[1]:
+        raise ValueError(f"dimension mismatch: reproduction d={xe.shape[1]}, demonstration d={xd.shape[1]}")
+    if resample == "path":
+        xe = resample_path(xe, xd.shape[0])
+    elif resample == "time":
+        xe = resample_time(xe, xd.shape[0])
+    elif resample is not None:
+        raise ValueError(f"resample must be 'path', 'time' or None, got {resample!r}")
+    return float(np.sum(segment_areas(xe, xd)))
+
+
+def velocity_rmse(predicted_vel: np.ndarray, demonstrated_vel: np.ndarray) -> float:
+    """``V_rmse = sqrt(mean_t |xdot_d^t - f(x_d^t)|^2)`` on the training positions (paper Sec. V-A)."""
+    p = _path("predicted_vel", predicted_vel)
+    d = _path("demonstrated_vel", demonstrated_vel)
+    if p.shape != d.shape:
+        raise ValueError(f"velocity shapes differ: {p.shape} and {d.shape}")
+    return float(np.sqrt(np.mean(np.sum((d - p) ** 2, axis=1))))
+
+
+def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Dynamic-time-warping distance (sum of Euclidean costs along the optimal warping path)."""
+    a = _path("a", a)
+    b = _path("b", b)
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"dimension mismatch: {a.shape[1]} and {b.shape[1]}")
+    n, m = len(a), len(b)
+    cost = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    acc = np.full((n + 1, m + 1), np.inf)
+    acc[0, 0] = 0.0
+    # Sweep anti-diagonals: every cell on one depends only on the two before it.
+    for k in range(2, n + m + 1):
+        i = np.arange(max(1, k - m), min(n, k - 1) + 1)
+        j = k - i
+        best = np.minimum(np.minimum(acc[i - 1, j], acc[i, j - 1]), acc[i - 1, j - 1])
+        acc[i, j] = cost[i - 1, j - 1] + best
+    return float(acc[n, m])
+
+
+def distance_to_goal(x: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Euclidean distance of each row of ``x`` (``(..., d)``) to ``goal`` (``(d,)``)."""
+    x = np.asarray(x, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    if x.shape[-1] != goal.shape[-1]:
+        raise ValueError(f"dimension mismatch: x has d={x.shape[-1]}, goal has d={goal.shape[-1]}")
+    return np.linalg.norm(x - goal, axis=-1)
+
+
+def convergence_time(t: np.ndarray, path: np.ndarray, goal: np.ndarray, tol: float) -> float:
+    """First time after which the path stays within ``tol`` of ``goal``; ``inf`` if it never does."""
+    if not tol > 0:
+        raise ValueError(f"tol must be positive, got {tol}")
+    dist = distance_to_goal(_path("path", path), goal)
+    t = np.asarray(t, dtype=float)
+    if t.shape != dist.shape:
+        raise ValueError(f"t has shape {t.shape}, path has {dist.shape[0]} samples")
+    outside = np.nonzero(dist > tol)[0]
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else float("inf")
+
+
+def summary(values: np.ndarray) -> tuple[float, float, float]:
+    """Median, 10 % and 90 % quantiles: the paper's ``M_e / Q10 / Q90`` of a list of errors."""
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size == 0:
+        raise ValueError("summary of an empty list")
+    return float(np.median(v)), float(np.quantile(v, 0.1)), float(np.quantile(v, 0.9))
