@@ -25,12 +25,15 @@ def _path(name: str, x: np.ndarray, min_len: int = 1) -> np.ndarray:
 
 
 def _triangle_areas(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    # Gram determinant: valid in any dimension, not only 2-D.
+    # |u ∧ v|² as a sum of squared 2x2 minors: valid in any dimension and free of the cancellation
+    # that |u|²|v|² - (u·v)² suffers for nearly collinear edges.
     u, v = q - p, r - p
-    uu = np.einsum("...i,...i->...", u, u)
-    vv = np.einsum("...i,...i->...", v, v)
-    uv = np.einsum("...i,...i->...", u, v)
-    return 0.5 * np.sqrt(np.maximum(uu * vv - uv * uv, 0.0))
+    d = u.shape[-1]
+    if d == 1:
+        return np.zeros(u.shape[:-1])
+    i, j = np.triu_indices(d, k=1)
+    minors = u[..., i] * v[..., j] - u[..., j] * v[..., i]
+    return 0.5 * np.sqrt(np.einsum("...k,...k->...", minors, minors))
 
 
 def segment_areas(reproduction: np.ndarray, demonstration: np.ndarray) -> np.ndarray:
@@ -157,3 +160,34 @@ def summary(values: np.ndarray) -> tuple[float, float, float]:
     if v.size == 0:
         raise ValueError("summary of an empty list")
     return float(np.median(v)), float(np.quantile(v, 0.1)), float(np.quantile(v, 0.9))
+
+
+def stall_intervals(
+    t: np.ndarray,
+    path: np.ndarray,
+    vel: np.ndarray,
+    goal: np.ndarray,
+    speed_tol: float,
+    distance_tol: float,
+    min_duration: float = 0.1,
+) -> list[tuple[float, float, np.ndarray]]:
+    """Intervals where the motion is at rest away from the goal: a spurious attractor (paper Sec. V-D).
+
+    Returns ``(t_start, t_end, mean position)`` for every run of samples with ``|xdot| < speed_tol``
+    and distance to the goal ``> distance_tol`` lasting at least ``min_duration`` seconds.
+    """
+    if not (speed_tol > 0 and distance_tol > 0):
+        raise ValueError("speed_tol and distance_tol must be positive")
+    x = _path("path", path)
+    v = _path("vel", vel)
+    t = np.asarray(t, dtype=float)
+    if not (len(t) == len(x) == len(v)):
+        raise ValueError(f"t, path and vel lengths differ: {len(t)}, {len(x)}, {len(v)}")
+    still = (np.linalg.norm(v, axis=1) < speed_tol) & (distance_to_goal(x, goal) > distance_tol)
+    edges = np.diff(np.concatenate([[0], still.astype(int), [0]]))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+    return [
+        (float(t[a]), float(t[b]), x[a : b + 1].mean(axis=0))
+        for a, b in zip(starts, ends, strict=True)
+        if t[b] - t[a] >= min_duration
+    ]

@@ -1,0 +1,64 @@
+"""Command line: ``rds-gym reproduce {accuracy,highdim,spurious,sparsity,all}``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity")
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from rds_gym.experiments import accuracy, highdim, sparsity, spurious
+
+    out = Path(args.out)
+    names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    figures = not args.no_figures
+    for name in names:
+        if name == "accuracy":
+            shapes = tuple(args.shapes) if args.shapes else accuracy.lasa.SINGLE_NAMES
+            accuracy.run(out, shapes=shapes, figures=figures)
+        elif name == "highdim":
+            highdim.run(out, figures=figures)
+        elif name == "spurious":
+            spurious.run(out, figures=figures)
+        elif name == "sparsity":
+            shapes = tuple(args.shapes) if args.shapes else sparsity.lasa.SINGLE_NAMES
+            sparsity.run(out, shapes=shapes, figures=figures)
+        md = out / f"{name}.md"
+        if md.exists():
+            print(md.read_text())
+        print(f"[{name}] written to {out}/", flush=True)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rds-gym", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    rep = sub.add_parser("reproduce", help="reproduce an experiment of the paper into results/paper/")
+    rep.add_argument("experiment", choices=(*EXPERIMENTS, "all"))
+    rep.add_argument("--out", default="results/paper", help="output directory (default: results/paper)")
+    rep.add_argument(
+        "--shapes", nargs="+", metavar="SHAPE", help="LASA shapes (default: the 26 single shapes)"
+    )
+    rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rep.set_defaults(func=_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "shapes", None):
+        from rds_gym.data import lasa
+
+        unknown = [s for s in args.shapes if s not in lasa.NAMES]
+        if unknown:
+            parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(lasa.SINGLE_NAMES)}")
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

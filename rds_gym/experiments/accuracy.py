@@ -1,0 +1,123 @@
+"""Paper Table I / Fig. 3a: accuracy of RDS on the 26 LASA shapes (protocol of Sec. V-A).
+
+First 3 demonstrations of each shape, sub-sampled to 100 samples, last 10 removed, all 90 points
+used (no sparsity), GP hyper-parameters by maximum marginal likelihood, one reproduction from each
+demonstration's start. SEA is taken against the 90-sample training demonstration, with the
+reproduction re-sampled equidistantly along its path; V_rmse on the training points.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rds_gym import metrics
+from rds_gym.data import lasa
+from rds_gym.data.demonstration import Demonstration
+from rds_gym.ds import LinearDS
+from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
+from rds_gym.rds import RDS
+
+COMMAND = "rds-gym reproduce accuracy"
+
+# Paper Table I (M_e / Q10 / Q90): SEA in mm², V_rmse in mm/s.
+PAPER_TABLE_I = {
+    "Linear+RDS": ((124, 25, 604), (5.2, 3.4, 9.0)),
+    "Linear+LMDS": ((233, 44, 842), (6.6, 3.2, 32.4)),
+    "SEDS": ((366, 73, 584), (11.5, 8.2, 30.9)),
+    "SEDS+RDS": ((81, 27, 251), (2.0, 1.0, 3.2)),
+    "SEDS+LMDS": ((195, 66, 437), (6.2, 2.4, 13.3)),
+}
+
+N_DEMOS = 3
+N_SAMPLES = 100
+N_DROP = 10
+LINEAR_GAIN = 3.0
+
+
+@dataclass
+class ShapeResult:
+    shape: str
+    demos: list[Demonstration]
+    model: RDS
+    paths: list[np.ndarray]
+    rows: list[dict]
+
+
+def training_demos(shape: str) -> list[Demonstration]:
+    """The paper's training set of one shape: 3 demonstrations, 100 samples, last 10 removed."""
+    motion = lasa.load(shape)
+    return [d.subsample(N_SAMPLES).drop_last(N_DROP) for d in motion.demos[:N_DEMOS]]
+
+
+def reproduce_shape(
+    shape: str, method: str = "Linear+RDS", t_f: float = 10.0, dt: float = 0.01
+) -> ShapeResult:
+    """Fit one shape and reproduce each training demonstration from its start."""
+    demos = training_demos(shape)
+    if method != "Linear+RDS":
+        raise ValueError(f"unknown method {method!r}; this experiment runs: Linear+RDS")
+    model = RDS(LinearDS(LINEAR_GAIN, dim=2), optimize_hyperparameters=True, t_f=t_f, random_state=0)
+    model.fit(demos)
+    starts = np.stack([d.pos[0] for d in demos])
+    roll = model.rollout(starts, dt=dt, duration=t_f + 10.0, tol=0.1)
+    rows, paths = [], []
+    for i, demo in enumerate(demos):
+        path = roll.x[i]
+        paths.append(path)
+        rows.append(
+            {
+                "method": method,
+                "shape": shape,
+                "demo": i,
+                "sea_mm2": metrics.swept_error_area(path, demo.pos, resample="path"),
+                "sea_time_mm2": metrics.swept_error_area(path, demo.pos, resample="time"),
+                "vrmse_mm_s": metrics.velocity_rmse(model.velocity(demo.pos, 1.0), demo.vel),
+                "final_error_mm": float(np.linalg.norm(path[-1] - model.goal)),
+                "n_train": model.n_train,
+            }
+        )
+    return ShapeResult(shape, demos, model, paths, rows)
+
+
+def run(out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, figures: bool = True) -> list[dict]:
+    """Run the accuracy test on ``shapes``; write ``accuracy.csv``, ``accuracy.md`` and figures to ``out``."""
+    t0 = time.perf_counter()
+    results = [reproduce_shape(s) for s in shapes]
+    rows = [r for res in results for r in res.rows]
+    elapsed = time.perf_counter() - t0
+    write_csv(rows, out / "accuracy.csv")
+    write_markdown(summary_markdown(rows, elapsed), out / "accuracy.md", COMMAND)
+    if figures:
+        from rds_gym.experiments import plots
+
+        plots.reproductions_grid(results, out / "accuracy_linear_rds.png", "Linear DS + RDS (paper Fig. 3a)")
+        plots.streamlines(
+            results[[r.shape for r in results].index("GShape")] if "GShape" in shapes else results[0],
+            out / "streamlines.png",
+        )
+    return rows
+
+
+def summary_markdown(rows: list[dict], elapsed: float) -> str:
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    table = []
+    for m in methods:
+        sea = [r["sea_mm2"] for r in rows if r["method"] == m]
+        vr = [r["vrmse_mm_s"] for r in rows if r["method"] == m]
+        table.append([f"{m} (rds-gym)", triple(sea, 0), triple(vr, 1), len(sea)])
+        if m in PAPER_TABLE_I:
+            (s, v) = PAPER_TABLE_I[m]
+            table.append([f"{m} (paper)", " / ".join(map(str, s)), " / ".join(map(str, v)), 78])
+    text = "# Accuracy on the LASA dataset (paper Table I)\n\n"
+    text += markdown_table(
+        ["Method", "SEA [mm²] (Me / Q10 / Q90)", "V_rmse [mm/s] (Me / Q10 / Q90)", "reproductions"], table
+    )
+    text += (
+        f"\n26 shapes × first 3 demonstrations, 100 samples, last 10 removed; SEA with the reproduction "
+        f"re-sampled equidistantly along its path. Wall time: {elapsed:.1f} s.\n"
+    )
+    return text

@@ -1,0 +1,94 @@
+"""The incremental claim (paper Sec. III-C): points kept and SEA as functions of the threshold c̄.
+
+For each LASA shape, hyper-parameters are first found by maximum marginal likelihood on the
+Table I training set, then kept fixed while the 3 demonstrations are offered one after another to
+``partial_fit`` with the sparsity rule of Eq. (cost).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rds_gym import metrics
+from rds_gym.data import lasa
+from rds_gym.ds import LinearDS
+from rds_gym.experiments.accuracy import LINEAR_GAIN, training_demos
+from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
+from rds_gym.rds import RDS
+
+COMMAND = "rds-gym reproduce sparsity"
+C_BARS = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0)  # mm/s
+
+
+def run(
+    out: Path,
+    shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
+    c_bars: tuple[float, ...] = C_BARS,
+    t_f: float = 10.0,
+    figures: bool = True,
+) -> list[dict]:
+    rows = []
+    for shape in shapes:
+        demos = training_demos(shape)
+        base = LinearDS(LINEAR_GAIN, dim=2)
+        hp = RDS(base, optimize_hyperparameters=True, random_state=0).fit(demos).gp_.get_params()
+        hp.pop("jitter", None)
+        starts = np.stack([d.pos[0] for d in demos])
+        for c_bar in c_bars:
+            model = RDS(base, c_bar=c_bar, t_f=t_f, **hp)
+            kept = 0
+            for demo in demos:  # one demonstration at a time: incremental learning
+                kept += model.partial_fit(demo).n_kept_
+            roll = model.rollout(starts, dt=0.01, duration=t_f + 10.0, tol=0.1)
+            sea = [metrics.swept_error_area(roll.x[i], d.pos) for i, d in enumerate(demos)]
+            rows.append(
+                {
+                    "shape": shape,
+                    "c_bar_mm_s": c_bar,
+                    "points_kept": kept,
+                    "points_offered": sum(d.n_samples for d in demos),
+                    "sea_mm2_mean": float(np.mean(sea)),
+                }
+            )
+    write_csv(rows, out / "sparsity.csv")
+    table = []
+    for c in c_bars:
+        sel = [r for r in rows if r["c_bar_mm_s"] == c]
+        frac = [r["points_kept"] / r["points_offered"] for r in sel]
+        sea = [r["sea_mm2_mean"] for r in sel]
+        table.append(
+            [
+                f"{c:g}",
+                f"{100 * np.median(frac):.0f} %",
+                f"{np.median(sea):.0f}",
+                f"{np.quantile(sea, 0.9):.0f}",
+            ]
+        )
+    text = "# Sparsity threshold c̄ vs points kept and SEA (Linear DS + RDS, LASA)\n\n" + markdown_table(
+        ["c̄ [mm/s]", "points kept (median over shapes)", "SEA median [mm²]", "SEA Q90 [mm²]"], table
+    )
+    write_markdown(text, out / "sparsity.md", COMMAND)
+    if figures:
+        _figure(out / "sparsity.png", rows, c_bars)
+    return rows
+
+
+def _figure(path: Path, rows: list[dict], c_bars) -> None:
+    from rds_gym.experiments.plots import _save, plt
+
+    frac = [
+        np.median([r["points_kept"] / r["points_offered"] for r in rows if r["c_bar_mm_s"] == c])
+        for c in c_bars
+    ]
+    sea = [np.median([r["sea_mm2_mean"] for r in rows if r["c_bar_mm_s"] == c]) for c in c_bars]
+    fig, ax1 = plt.subplots(figsize=(6.5, 3.8))
+    ax1.plot(c_bars, 100 * np.asarray(frac), "o-", color="tab:blue")
+    ax1.set_xlabel("c̄ [mm/s]")
+    ax1.set_ylabel("points kept [%]", color="tab:blue")
+    ax2 = ax1.twinx()
+    ax2.plot(c_bars, sea, "s--", color="tab:red")
+    ax2.set_ylabel("median SEA [mm²]", color="tab:red")
+    ax1.set_title("Incremental learning: sparsity vs accuracy (26 LASA shapes)")
+    _save(fig, path)
