@@ -158,6 +158,7 @@ class _ArmEnv(gym.Env):
         self.render_mode = render_mode
         self._render_size = (width, height)
         self._dim = dim
+        self._act_shape = (dim,)
         model = arm_model(robot)
         if self.control_dt != CONTROL_DT:
             self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_dt}
@@ -188,14 +189,15 @@ class _ArmEnv(gym.Env):
 
     # -- helpers shared by the two tasks -----------------------------------------------------------
     def _check_action(self, action: Any) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self._dim,):
+        """The action as float64, clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
+        a = np.array(action, dtype=np.float64)
+        if a.shape != self._act_shape:
             if a.size != self._dim:
                 raise ValueError(f"action must have shape ({self._dim},), got {a.shape}")
             a = a.reshape(self._dim)
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {action!r}")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)
 
     def _command_velocity(self, a: np.ndarray, t: float) -> np.ndarray:
         v = a * self.max_speed
@@ -389,15 +391,16 @@ class LasaDrawEnv(_ArmEnv):
         )
         self._obs_low = self.observation_space.low.astype(np.float64)
         self._obs_high = self.observation_space.high.astype(np.float64)
-        self._lo, self._hi = ws[:, 0].copy(), ws[:, 1].copy()
-        self._axes = np.array([self.frame.x_axis, self.frame.y_axis])
-        self._origin = np.asarray(self.frame.origin)
+        self._lo, self._hi = tuple(ws[:, 0].tolist()), tuple(ws[:, 1].tolist())
+        self._lead = tuple(np.broadcast_to(self._lead, (2,)).tolist())
+        self._axes_rows = (tuple(map(float, self.frame.x_axis)), tuple(map(float, self.frame.y_axis)))
+        self._origin_xyz = tuple(map(float, self.frame.origin))
         self._inv_scale = 1.0 / self.frame.scale
         self.demo_index = self.task.train_indices[0] if self._demo is None else self._demo
         self._reference = self.task.all_demos[self.demo_index]
         self._ref_duration = self._reference.duration
         self._p = np.zeros(2)
-        self._v = np.zeros(2)
+        self._v = (0.0, 0.0)
         self._camera: rendering.Camera | None = None
         if render_mode is not None:
             half = 0.5 * (ws[:, 1] - ws[:, 0]) * self.frame.scale
@@ -408,17 +411,25 @@ class LasaDrawEnv(_ArmEnv):
 
     # -- task-frame conversion of the arm's state --------------------------------------------------
     def _read_state(self) -> None:
-        pos, vel = self.robot.ee_state()
-        self._p = (self._axes @ (np.asarray(pos) - self._origin)) * self._inv_scale
-        self._v = (self._axes @ np.asarray(vel)) * self._inv_scale
+        # Plain float arithmetic: for 3-vectors it is several times cheaper than numpy calls.
+        (pos, vel), k = self.robot.ee_state(), self._inv_scale
+        (x0, x1, x2), (y0, y1, y2) = self._axes_rows
+        dx, dy, dz = pos[0] - self._origin_xyz[0], pos[1] - self._origin_xyz[1], pos[2] - self._origin_xyz[2]
+        self._p = np.array(((x0 * dx + x1 * dy + x2 * dz) * k, (y0 * dx + y1 * dy + y2 * dz) * k))
+        vx, vy, vz = vel
+        self._v = ((x0 * vx + x1 * vy + x2 * vz) * k, (y0 * vx + y1 * vy + y2 * vz) * k)
 
     def _obs(self) -> np.ndarray:
-        o = np.empty(5)
-        o[0:2] = self._p
-        o[2:4] = self._v
-        o[4] = self._phase()
-        np.clip(o, self._obs_low, self._obs_high, out=o)
+        p, v = self._p, self._v
+        o = np.array((p[0], p[1], v[0], v[1], self._k * self.control_dt / self._ref_duration))
+        np.minimum(np.maximum(o, self._obs_low, out=o), self._obs_high, out=o)
         return o.astype(np.float32)
+
+    def _world(self, x: float, y: float) -> tuple[float, float, float]:
+        """World point (m) of the task point ``(x, y)``."""
+        (x0, x1, x2), (y0, y1, y2) = self._axes_rows
+        o, s = self._origin_xyz, self.frame.scale
+        return (o[0] + s * (x * x0 + y * y0), o[1] + s * (x * x1 + y * y1), o[2] + s * (x * x2 + y * y2))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -433,7 +444,7 @@ class LasaDrawEnv(_ArmEnv):
         q = self.robot.solve_ik(self.frame.to_world(start))
         self.robot.reset(q)
         self._read_state()
-        self._setpoint = self._p.copy()
+        self._setpoint = tuple(self._p.tolist())
         self._k = 0
         self._holding = False
         self._score.begin(self._p, self._reference, self.control_dt, self.max_steps)
@@ -448,7 +459,7 @@ class LasaDrawEnv(_ArmEnv):
         }
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = self._check_action(action)
+        a0, a1 = self._check_action(action).tolist()
         t = self._k * self.control_dt
         if self._hold_active(t):
             if not self._holding:
@@ -456,14 +467,21 @@ class LasaDrawEnv(_ArmEnv):
                 self._hold_q = self.robot.joint_state()[0]
                 self.robot.command(self._hold_q)
         else:
+            p0, p1 = self._p.tolist()
             if self._holding:
                 self._holding = False
-                self._setpoint = self._p.copy()
-            sp = self._setpoint + self._command_velocity(a, t) * self.control_dt
-            np.clip(sp, self._lo, self._hi, out=sp)
-            np.clip(sp, self._p - self._lead, self._p + self._lead, out=sp)
-            self._setpoint = sp
-            self.robot.command(self.robot.ik(self._origin + (self.frame.scale * sp) @ self._axes))
+                self._setpoint = (p0, p1)
+            ms, dt = self.max_speed, self.control_dt
+            v0, v1 = a0 * ms, a1 * ms
+            pert = self.perturbation
+            if pert is not None and pert.velocity is not None and pert.active(t):
+                v0, v1 = v0 + pert.velocity[0], v1 + pert.velocity[1]
+            (lo0, lo1), (hi0, hi1), (l0, l1) = self._lo, self._hi, self._lead
+            # Integrate, clamp to the workspace box, then keep within the anti-windup lead of the arm.
+            s0 = min(max(min(max(self._setpoint[0] + v0 * dt, lo0), hi0), p0 - l0), p0 + l0)
+            s1 = min(max(min(max(self._setpoint[1] + v1 * dt, lo1), hi1), p1 - l1), p1 + l1)
+            self._setpoint = (s0, s1)
+            self.robot.command(self.robot.ik(self._world(s0, s1)))
         self.sim.step()
         self._read_state()
         reward, terminated, truncated, info = self._finish_step(self._p)
@@ -674,8 +692,9 @@ class JointReshapeEnv(_ArmEnv):
                 self._holding = False
                 self._setpoint = self._q.copy()
             sp = self._setpoint + self._command_velocity(a, t) * self.control_dt
-            np.clip(sp, self.robot.lower, self.robot.upper, out=sp)
-            np.clip(sp, self._q - self._lead, self._q + self._lead, out=sp)
+            # Clamp into the joint limits, then within the anti-windup lead of the arm.
+            np.minimum(np.maximum(sp, self.robot.lower, out=sp), self.robot.upper, out=sp)
+            np.minimum(np.maximum(sp, self._q - self._lead, out=sp), self._q + self._lead, out=sp)
             self._setpoint = sp
             self.robot.command(sp)
         self.sim.step()
@@ -699,7 +718,7 @@ class JointReshapeEnv(_ArmEnv):
             return None
         if self._camera is None:
             w, h = self._render_size
-            self._camera = rendering.Camera.orbit((0.25, 0.0, 0.45), 1.7, 60.0, -25.0, w, h)
+            self._camera = rendering.Camera.orbit((0.35, 0.0, 0.3), 1.9, 120.0, -35.0, w, h)
         cam = self._camera
         img = self.sim.camera_image(cam.width, cam.height, cam.view, cam.projection)
         if "reference" not in self._fk_cache:
