@@ -75,6 +75,10 @@ class RDS:
     optimize_hyperparameters : if true, :meth:`fit` first maximises the GP's log marginal likelihood
         on the training data (paper Sec. V-A); ``partial_fit`` always keeps them fixed.
     n_restarts, random_state : for that optimisation.
+    relative_length_bounds : ``(low, high)`` bounds of the optimised length ``sqrt(l)`` as fractions
+        of the diagonal of the training inputs' bounding box. Bounding it keeps the GP local, as
+        the method needs (``u -> 0`` away from the demonstrations, paper Sec. III-B): unbounded,
+        the likelihood sometimes prefers a length far larger than the data, a near-global ``u``.
 
     Attributes
     ----------
@@ -96,6 +100,7 @@ class RDS:
         optimize_hyperparameters: bool = False,
         n_restarts: int = 3,
         random_state: int | None = 0,
+        relative_length_bounds: tuple[float, float] = (0.1, 0.3),
     ):
         for attr in ("goal", "dim"):
             if not hasattr(base_ds, attr):
@@ -111,6 +116,12 @@ class RDS:
         self.optimize_hyperparameters = bool(optimize_hyperparameters)
         self.n_restarts = int(n_restarts)
         self.random_state = random_state
+        lo, hi = map(float, relative_length_bounds)
+        if not (np.isfinite(hi) and 0 < lo < hi):
+            raise ValueError(
+                f"relative_length_bounds must satisfy 0 < low < high, got {relative_length_bounds}"
+            )
+        self.relative_length_bounds = (lo, hi)
         # Validates the hyper-parameters now, not at the first fit.
         self._gp_template = GaussianProcess(
             signal_variance=signal_variance, length_scale=length_scale, noise_variance=noise_variance
@@ -180,7 +191,14 @@ class RDS:
         X, Y = self.training_data(demos)
         gp = self._new_gp()
         if self.optimize_hyperparameters:
-            gp.optimize_hyperparameters(X, Y, n_restarts=self.n_restarts, random_state=self.random_state)
+            extent = float(np.linalg.norm(np.ptp(X, axis=0)))
+            if extent == 0.0:
+                raise ValueError("cannot optimise the length scale: all demonstration points coincide")
+            lo, hi = self.relative_length_bounds
+            bounds = ((1e-4, 1e8), ((lo * extent) ** 2, (hi * extent) ** 2), (1e-6, 1e6))
+            gp.optimize_hyperparameters(
+                X, Y, n_restarts=self.n_restarts, bounds=bounds, random_state=self.random_state
+            )
         else:
             gp.fit(X, Y)
         self.gp_ = gp
@@ -293,10 +311,10 @@ class RDS:
         path = Path(path)
         cfg = self._config()
         if self.gp_ is not None:
-            X, Y = np.asarray(self.gp_.X_train_, float), np.asarray(self.gp_.Y_train_, float)
+            X = np.asarray(self.gp_.X_train_, float)
+            Y = np.asarray(self.gp_.Y_train_, float).reshape(X.shape[0], -1)
         else:
             X, Y = np.zeros((0, self.dim)), np.zeros((0, self.dim))
-        Y = Y.reshape(X.shape[0], -1)
         cfg["sha256"] = _digest(X, Y)
         header = np.frombuffer(json.dumps(cfg, sort_keys=True).encode(), dtype=np.uint8)
         fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")

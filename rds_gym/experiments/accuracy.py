@@ -2,8 +2,10 @@
 
 First 3 demonstrations of each shape, sub-sampled to 100 samples, last 10 removed, all 90 points
 used (no sparsity), GP hyper-parameters by maximum marginal likelihood, one reproduction from each
-demonstration's start. SEA is taken against the 90-sample training demonstration, with the
-reproduction re-sampled equidistantly along its path; V_rmse on the training points.
+demonstration's start. SEA is taken against the 100-sample demonstration (which, like the
+reproduction, ends at the goal), with the reproduction re-sampled equidistantly along its path;
+the CSV also holds SEA against the 90-sample training demonstration and with time re-sampling.
+V_rmse is evaluated on the training points.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ N_DEMOS = 3
 N_SAMPLES = 100
 N_DROP = 10
 LINEAR_GAIN = 3.0
+T_F_FRACTION = 0.9
 
 
 @dataclass
@@ -53,19 +56,29 @@ def training_demos(shape: str) -> list[Demonstration]:
     return [d.subsample(N_SAMPLES).drop_last(N_DROP) for d in motion.demos[:N_DEMOS]]
 
 
-def reproduce_shape(
-    shape: str, method: str = "Linear+RDS", t_f: float = 10.0, dt: float = 0.01
-) -> ShapeResult:
-    """Fit one shape and reproduce each training demonstration from its start."""
-    demos = training_demos(shape)
+def reference_demos(shape: str) -> list[Demonstration]:
+    """The demonstrations scored against: 100 samples, ending at the goal like the reproductions."""
+    return [d.subsample(N_SAMPLES) for d in lasa.load(shape).demos[:N_DEMOS]]
+
+
+def reproduce_shape(shape: str, method: str = "Linear+RDS", dt: float = 0.01) -> ShapeResult:
+    """Fit one shape and reproduce each training demonstration from its start.
+
+    ``t_f`` is ``T_F_FRACTION`` of the longest demonstration's duration: long enough for the
+    reshaped motion to cover the demonstrated path, short enough that ``u`` does not keep the
+    motion circling near the data-free goal region (paper Sec. V-D discusses both failure modes).
+    """
     if method != "Linear+RDS":
         raise ValueError(f"unknown method {method!r}; this experiment runs: Linear+RDS")
+    refs = reference_demos(shape)
+    demos = [d.drop_last(N_DROP) for d in refs]
+    t_f = T_F_FRACTION * max(d.duration for d in refs)
     model = RDS(LinearDS(LINEAR_GAIN, dim=2), optimize_hyperparameters=True, t_f=t_f, random_state=0)
     model.fit(demos)
     starts = np.stack([d.pos[0] for d in demos])
     roll = model.rollout(starts, dt=dt, duration=t_f + 10.0, tol=0.1)
     rows, paths = [], []
-    for i, demo in enumerate(demos):
+    for i, (demo, ref) in enumerate(zip(demos, refs, strict=True)):
         path = roll.x[i]
         paths.append(path)
         rows.append(
@@ -73,11 +86,15 @@ def reproduce_shape(
                 "method": method,
                 "shape": shape,
                 "demo": i,
-                "sea_mm2": metrics.swept_error_area(path, demo.pos, resample="path"),
-                "sea_time_mm2": metrics.swept_error_area(path, demo.pos, resample="time"),
+                "sea_mm2": metrics.swept_error_area(path, ref.pos, resample="path"),
+                "sea_time_mm2": metrics.swept_error_area(path, ref.pos, resample="time"),
+                "sea_trimmed_mm2": metrics.swept_error_area(path, demo.pos, resample="path"),
                 "vrmse_mm_s": metrics.velocity_rmse(model.velocity(demo.pos, 1.0), demo.vel),
                 "final_error_mm": float(np.linalg.norm(path[-1] - model.goal)),
                 "n_train": model.n_train,
+                "t_f_s": t_f,
+                "length_mm": float(np.sqrt(model.gp_.length_scale)),
+                "noise_variance": float(model.gp_.noise_variance),
             }
         )
     return ShapeResult(shape, demos, model, paths, rows)

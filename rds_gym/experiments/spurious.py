@@ -20,7 +20,7 @@ from rds_gym.rds import RDS
 COMMAND = "rds-gym reproduce spurious"
 START = np.array([2.0, 2.0])
 T_F = 2.0
-GP_PARAMS = {"signal_variance": 1.0, "length_scale": 0.05, "noise_variance": 0.01}
+GP_PARAMS = {"signal_variance": 1.0, "length_scale": 0.01, "noise_variance": 0.01}
 
 
 def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:
@@ -48,7 +48,7 @@ def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:
     text = "# Spurious attractor (paper Sec. V-D, Fig. 6)\n\n" + markdown_table(
         ["quantity", "rds-gym", "paper"],
         [
-            ["stall detected (|xdot| < 0.01 m/s, > 0.05 m from goal)", result["stall_detected"], "yes"],
+            ["stall detected (‖xdot‖ < 0.01 m/s, > 0.05 m from goal)", result["stall_detected"], "yes"],
             [
                 "stall position [m]",
                 f"[{result['stall_x']:.3f}, {result['stall_y']:.3f}]",
