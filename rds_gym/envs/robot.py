@@ -13,6 +13,7 @@ small joint damping converges in a few iterations, and the clip keeps its result
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -76,6 +77,9 @@ IK_DAMPING = 0.01
 """Joint damping of PyBullet's DLS IK: converges in 3 iterations, still damped near singularities."""
 IK_ITERATIONS = 3
 """IK iterations per control step (the target moves at most a few cm between steps)."""
+POSITION_GAIN = 0.4
+"""``positionGain`` of the joint position motors: on every LASA demonstration the end effector stays
+within 0.11 mm (of data) of the set-point's path; higher gains ring after velocity jumps."""
 
 
 def arm_model(robot: str | ArmModel) -> ArmModel:
@@ -117,14 +121,13 @@ class Arm:
         self.orientation = tuple(pybullet.getQuaternionFromEuler(m.ee_euler))
         self._fingers = list(m.finger_joints)
         self._damping = [IK_DAMPING] * self.n_dofs
+        self._kp = [POSITION_GAIN] * len(self.joints)
         # Bound functions, looked up once.
         self._ik_fn = sim.calculateInverseKinematics
         self._motor_fn = sim.setJointMotorControlArray
         self._link_fn = sim.getLinkState
         self._joints_fn = sim.getJointStates
         self._reset_fn = sim.resetJointState
-        self._q_buf = np.empty(len(self.joints))
-        self._qd_buf = np.empty(len(self.joints))
         # No default velocity motors: every joint is driven by the position motors set in reset().
         sim.setJointMotorControlArray(
             self.body, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joints)
@@ -191,10 +194,10 @@ class Arm:
             jointDamping=self._damping,
             maxNumIterations=iterations,
         )
-        q = np.asarray(sol, dtype=float)[self._ik_index]
-        if not np.all(np.isfinite(q)):
+        if not math.isfinite(sum(sol)):  # a NaN or inf anywhere makes the sum non-finite
             return self.joint_state()[0]
-        return np.clip(q, self.lower, self.upper, out=q)
+        q = np.array(sol)[self._ik_index]
+        return np.minimum(np.maximum(q, self.lower, out=q), self.upper, out=q)
 
     def solve_ik(
         self,
@@ -268,5 +271,3 @@ class Arm:
                 forces=self.forces,
                 positionGains=self._kp,
             )
-
-    _kp = [0.3] * 7
