@@ -1,4 +1,4 @@
-"""Command line: ``rds-gym reproduce {accuracy,highdim,spurious,sparsity,all}``."""
+"""Command line: ``rds-gym reproduce {accuracy,highdim,spurious,sparsity,tf-sweep,all}``."""
 
 from __future__ import annotations
 
@@ -7,27 +7,39 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity")
+EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity", "tf-sweep")
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from rds_gym.experiments import accuracy, highdim, sparsity, spurious
+    from threadpoolctl import threadpool_limits
+
+    # GP matrices here are small (a few hundred points): BLAS threads only add contention.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_experiments(args)
+
+
+def _run_experiments(args: argparse.Namespace) -> int:
+    from rds_gym.experiments import accuracy, highdim, sparsity, spurious, tf_sweep
 
     out = Path(args.out)
+
+    def shapes_or(default: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple(args.shapes) if args.shapes else default
+
     names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     figures = not args.no_figures
     for name in names:
         if name == "accuracy":
-            shapes = tuple(args.shapes) if args.shapes else accuracy.lasa.SINGLE_NAMES
-            accuracy.run(out, shapes=shapes, figures=figures)
+            accuracy.run(out, shapes=shapes_or(accuracy.lasa.SINGLE_NAMES), figures=figures)
         elif name == "highdim":
             highdim.run(out, figures=figures)
         elif name == "spurious":
             spurious.run(out, figures=figures)
         elif name == "sparsity":
-            shapes = tuple(args.shapes) if args.shapes else sparsity.lasa.SINGLE_NAMES
-            sparsity.run(out, shapes=shapes, figures=figures)
-        md = out / f"{name}.md"
+            sparsity.run(out, shapes=shapes_or(sparsity.lasa.SINGLE_NAMES), figures=figures)
+        elif name == "tf-sweep":
+            tf_sweep.run(out, shapes=shapes_or(tf_sweep.lasa.SINGLE_NAMES), figures=figures)
+        md = out / f"{name.replace('-', '_')}.md"
         if md.exists():
             print(md.read_text())
         print(f"[{name}] written to {out}/", flush=True)

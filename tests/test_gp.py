@@ -12,20 +12,11 @@ from hypothesis import strategies as st
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
-from threadpoolctl import threadpool_limits
 
 import rds_gym.gp as gp_module
 from rds_gym.gp import GaussianProcess, NotFittedError, squared_exponential
 
 JITTER = 1e-10
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded_blas():
-    # Small problems gain nothing from BLAS threads, and oversubscribed OpenBLAS threads
-    # (other jobs on the same cores) can slow them down by orders of magnitude.
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
 
 
 def make_data(n: int, d: int, m: int, seed: int = 0, noise: float = 0.05):

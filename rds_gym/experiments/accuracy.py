@@ -38,7 +38,7 @@ N_DEMOS = 3
 N_SAMPLES = 100
 N_DROP = 10
 LINEAR_GAIN = 3.0
-T_F_FRACTION = 0.9
+T_F_FRACTION = 0.92  # chosen from `rds-gym reproduce tf-sweep` (results/paper/tf_sweep.md)
 
 
 @dataclass
@@ -61,7 +61,9 @@ def reference_demos(shape: str) -> list[Demonstration]:
     return [d.subsample(N_SAMPLES) for d in lasa.load(shape).demos[:N_DEMOS]]
 
 
-def reproduce_shape(shape: str, method: str = "Linear+RDS", dt: float = 0.01) -> ShapeResult:
+def reproduce_shape(
+    shape: str, method: str = "Linear+RDS", dt: float = 0.01, t_f_fraction: float | None = None
+) -> ShapeResult:
     """Fit one shape and reproduce each training demonstration from its start.
 
     ``t_f`` is ``T_F_FRACTION`` of the longest demonstration's duration: long enough for the
@@ -72,7 +74,8 @@ def reproduce_shape(shape: str, method: str = "Linear+RDS", dt: float = 0.01) ->
         raise ValueError(f"unknown method {method!r}; this experiment runs: Linear+RDS")
     refs = reference_demos(shape)
     demos = [d.drop_last(N_DROP) for d in refs]
-    t_f = T_F_FRACTION * max(d.duration for d in refs)
+    frac = T_F_FRACTION if t_f_fraction is None else float(t_f_fraction)
+    t_f = frac * max(d.duration for d in refs)
     model = RDS(LinearDS(LINEAR_GAIN, dim=2), optimize_hyperparameters=True, t_f=t_f, random_state=0)
     model.fit(demos)
     starts = np.stack([d.pos[0] for d in demos])
