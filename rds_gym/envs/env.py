@@ -282,7 +282,7 @@ class LasaDrawEnv(_ArmEnv):
     |-------|-------------|------|--------|
     | 0, 1 | end-effector position in the task frame | mm | [-60, 60] (the workspace box) |
     | 2, 3 | end-effector velocity in the task frame | mm/s | ±3 max_speed |
-    | 4 | phase: elapsed time / reference duration | - | [0, max_steps·dt / shortest demo] |
+    | 4 | phase: elapsed time / reference duration | - | [0, max_steps·dt / shortest of the 7 demos] |
 
     Values are clipped to the bounds (``info`` and the recorded path are not).
 
@@ -383,7 +383,7 @@ class LasaDrawEnv(_ArmEnv):
         self.demonstrations: list[Demonstration] = self.task.demonstrations
         ws = self.workspace
         vb = VELOCITY_BOUND * self.max_speed
-        phase_max = self.max_steps * self.control_dt / self.task.min_duration
+        phase_max = self.max_steps * self.control_dt / min(d.duration for d in self.task.all_demos)
         self.observation_space = spaces.Box(
             low=np.array([ws[0, 0], ws[1, 0], -vb, -vb, 0.0], dtype=np.float32),
             high=np.array([ws[0, 1], ws[1, 1], vb, vb, phase_max], dtype=np.float32),
@@ -448,7 +448,7 @@ class LasaDrawEnv(_ArmEnv):
         self._k = 0
         self._holding = False
         self._score.begin(self._p, self._reference, self.control_dt, self.max_steps)
-        if self.render_mode == "human":
+        if self.sim.gui:
             self._draw_reference_gui()
             self._last_wall = time.perf_counter()
         d = self._p - self.goal
@@ -485,7 +485,7 @@ class LasaDrawEnv(_ArmEnv):
         self.sim.step()
         self._read_state()
         reward, terminated, truncated, info = self._finish_step(self._p)
-        if self.render_mode == "human":
+        if self.sim.gui:
             self._draw_step_gui()
             self._sleep_to_real_time()
         return self._obs(), reward, terminated, truncated, info
@@ -674,7 +674,7 @@ class JointReshapeEnv(_ArmEnv):
         self._holding = False
         self._score.begin(self._q, self._reference, self.control_dt, self.max_steps)
         self._fk_cache = {}
-        if self.render_mode == "human":
+        if self.sim.gui:
             self._last_wall = time.perf_counter()
         d = self._q - self.goal
         return self._obs(), {"distance_to_goal": float(np.sqrt(d @ d)), "is_success": False}
@@ -700,7 +700,7 @@ class JointReshapeEnv(_ArmEnv):
         self.sim.step()
         self._q, self._qd = self.robot.joint_state()
         reward, terminated, truncated, info = self._finish_step(self._q)
-        if self.render_mode == "human":
+        if self.sim.gui:
             self._sleep_to_real_time()
         return self._obs(), reward, terminated, truncated, info
 
