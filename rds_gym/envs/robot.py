@@ -6,9 +6,11 @@ default) and the KUKA LBR iiwa (``kuka_iiwa/model.urdf``). The arm is driven by 
 PyBullet's damped-least-squares IK per control step with the end-effector orientation held fixed.
 
 Joint limits are respected by clipping every joint target into ``[lower, upper]``. PyBullet's IK takes
-limits only in its null-space mode, which pulls the solution towards rest poses, leaves a steady error
-of about 2 mm and, with fixed rest poses, loses most of the Panda's workspace; the plain solver with a
-small joint damping converges in a few iterations, and the clip keeps its result admissible.
+limits only in its null-space mode, which ignores the joint damping and converges slowly (3 iterations
+close about 40 % of a 1 cm step, so the arm would lag by about one step), and with fixed rest poses
+keeps a 2 mm bias and loses most of the Panda's workspace with the gripper down. The plain solver with
+a small joint damping converges in 3 iterations (0.04 mm left of a 1 cm step) and the clip keeps its
+result admissible.
 """
 
 from __future__ import annotations
@@ -102,7 +104,9 @@ class Arm:
     base_position : world position of the base.
     """
 
-    def __init__(self, sim: Sim, robot: str | ArmModel = "panda", base_position: Sequence[float] = (0, 0, 0)):
+    def __init__(
+        self, sim: Sim, robot: str | ArmModel = "panda", base_position: Sequence[float] = (0, 0, 0)
+    ) -> None:
         self.sim = sim
         self.model = arm_model(robot)
         m = self.model

@@ -94,7 +94,7 @@ class LasaDrawTask:
         default keeps all 1000.
     """
 
-    def __init__(self, shape: str, demos: Sequence[int] | None = None, n_points: int | None = None):
+    def __init__(self, shape: str, demos: Sequence[int] | None = None, n_points: int | None = None) -> None:
         motion = lasa.load(shape)  # raises ValueError naming the valid shapes
         self.shape = shape
         all_demos = list(motion.demos)
