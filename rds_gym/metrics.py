@@ -6,6 +6,7 @@ This module is the single home of the swept error area (SEA): environments build
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -24,6 +25,12 @@ def _path(name: str, x: np.ndarray, min_len: int = 1) -> np.ndarray:
     return x
 
 
+@lru_cache(maxsize=16)
+def _pairs(d: int) -> tuple[np.ndarray, np.ndarray]:
+    # Cached: segment_areas runs in every env.step.
+    return np.triu_indices(d, k=1)
+
+
 def _triangle_areas(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     # |u ∧ v|² as a sum of squared 2x2 minors: valid in any dimension and free of the cancellation
     # that |u|²|v|² - (u·v)² suffers for nearly collinear edges.
@@ -31,7 +38,7 @@ def _triangle_areas(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     d = u.shape[-1]
     if d == 1:
         return np.zeros(u.shape[:-1])
-    i, j = np.triu_indices(d, k=1)
+    i, j = _pairs(d)
     minors = u[..., i] * v[..., j] - u[..., j] * v[..., i]
     return 0.5 * np.sqrt(np.einsum("...k,...k->...", minors, minors))
 

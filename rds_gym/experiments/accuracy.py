@@ -52,8 +52,7 @@ class ShapeResult:
 
 def training_demos(shape: str) -> list[Demonstration]:
     """The paper's training set of one shape: 3 demonstrations, 100 samples, last 10 removed."""
-    motion = lasa.load(shape)
-    return [d.subsample(N_SAMPLES).drop_last(N_DROP) for d in motion.demos[:N_DEMOS]]
+    return [d.drop_last(N_DROP) for d in reference_demos(shape)]
 
 
 def reference_demos(shape: str) -> list[Demonstration]:
@@ -61,28 +60,38 @@ def reference_demos(shape: str) -> list[Demonstration]:
     return [d.subsample(N_SAMPLES) for d in lasa.load(shape).demos[:N_DEMOS]]
 
 
+def clock_time(shape: str, t_f_fraction: float | None = None) -> float:
+    """``t_f`` for a shape: ``T_F_FRACTION`` of its longest (100-sample) demonstration's duration.
+
+    Long enough for the reshaped motion to cover the demonstrated path, short enough that ``u``
+    does not keep the motion circling in the data-free region near the goal (paper Sec. V-D
+    discusses both failure modes; ``rds-gym reproduce tf-sweep`` shows the trade-off).
+    """
+    frac = T_F_FRACTION if t_f_fraction is None else float(t_f_fraction)
+    return frac * max(d.duration for d in reference_demos(shape))
+
+
+def reproduce_from_starts(model: RDS, demos: list[Demonstration], dt: float = 0.01) -> np.ndarray:
+    """Roll the model out from each demonstration's start until it converges: ``(N, T, d)``."""
+    starts = np.stack([d.pos[0] for d in demos])
+    return model.rollout(starts, dt=dt, duration=model.t_f + 10.0, tol=0.1).x
+
+
 def reproduce_shape(
     shape: str, method: str = "Linear+RDS", dt: float = 0.01, t_f_fraction: float | None = None
 ) -> ShapeResult:
-    """Fit one shape and reproduce each training demonstration from its start.
-
-    ``t_f`` is ``T_F_FRACTION`` of the longest demonstration's duration: long enough for the
-    reshaped motion to cover the demonstrated path, short enough that ``u`` does not keep the
-    motion circling near the data-free goal region (paper Sec. V-D discusses both failure modes).
-    """
+    """Fit one shape (Table I protocol) and reproduce each training demonstration from its start."""
     if method != "Linear+RDS":
         raise ValueError(f"unknown method {method!r}; this experiment runs: Linear+RDS")
     refs = reference_demos(shape)
-    demos = [d.drop_last(N_DROP) for d in refs]
-    frac = T_F_FRACTION if t_f_fraction is None else float(t_f_fraction)
-    t_f = frac * max(d.duration for d in refs)
+    demos = training_demos(shape)
+    t_f = clock_time(shape, t_f_fraction)
     model = RDS(LinearDS(LINEAR_GAIN, dim=2), optimize_hyperparameters=True, t_f=t_f, random_state=0)
     model.fit(demos)
-    starts = np.stack([d.pos[0] for d in demos])
-    roll = model.rollout(starts, dt=dt, duration=t_f + 10.0, tol=0.1)
+    xs = reproduce_from_starts(model, demos, dt)
     rows, paths = [], []
     for i, (demo, ref) in enumerate(zip(demos, refs, strict=True)):
-        path = roll.x[i]
+        path = xs[i]
         paths.append(path)
         rows.append(
             {

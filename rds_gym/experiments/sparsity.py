@@ -1,8 +1,9 @@
 """The incremental claim (paper Sec. III-C): points kept and SEA as functions of the threshold c̄.
 
-For each LASA shape, hyper-parameters are first found by maximum marginal likelihood on the
-Table I training set, then kept fixed while the 3 demonstrations are offered one after another to
-``partial_fit`` with the sparsity rule of Eq. (cost).
+For each LASA shape (Table I protocol, same ``t_f`` and scoring as the accuracy test), the
+hyper-parameters are first found by maximum marginal likelihood on the training set, then kept
+fixed while the 3 demonstrations are offered one after another to ``partial_fit`` with the
+sparsity rule of Eq. (cost).
 """
 
 from __future__ import annotations
@@ -14,7 +15,13 @@ import numpy as np
 from rds_gym import metrics
 from rds_gym.data import lasa
 from rds_gym.ds import LinearDS
-from rds_gym.experiments.accuracy import LINEAR_GAIN, training_demos
+from rds_gym.experiments.accuracy import (
+    LINEAR_GAIN,
+    clock_time,
+    reference_demos,
+    reproduce_from_starts,
+    training_demos,
+)
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.rds import RDS
 
@@ -26,23 +33,21 @@ def run(
     out: Path,
     shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
     c_bars: tuple[float, ...] = C_BARS,
-    t_f: float = 10.0,
     figures: bool = True,
 ) -> list[dict]:
     rows = []
     for shape in shapes:
-        demos = training_demos(shape)
+        demos, refs, t_f = training_demos(shape), reference_demos(shape), clock_time(shape)
         base = LinearDS(LINEAR_GAIN, dim=2)
         hp = RDS(base, optimize_hyperparameters=True, random_state=0).fit(demos).gp_.get_params()
         hp.pop("jitter", None)
-        starts = np.stack([d.pos[0] for d in demos])
         for c_bar in c_bars:
             model = RDS(base, c_bar=c_bar, t_f=t_f, **hp)
             kept = 0
             for demo in demos:  # one demonstration at a time: incremental learning
                 kept += model.partial_fit(demo).n_kept_
-            roll = model.rollout(starts, dt=0.01, duration=t_f + 10.0, tol=0.1)
-            sea = [metrics.swept_error_area(roll.x[i], d.pos) for i, d in enumerate(demos)]
+            xs = reproduce_from_starts(model, demos)
+            sea = [metrics.swept_error_area(x, r.pos) for x, r in zip(xs, refs, strict=True)]
             rows.append(
                 {
                     "shape": shape,
