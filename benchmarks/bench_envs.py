@@ -3,16 +3,15 @@
 Two budgets, per environment id:
 
 1. ``env.step`` (through ``gymnasium.make``'s wrappers) costs at most 1.5x the bare physics it runs:
-   ``n_substeps`` (6) calls of ``pybullet.stepSimulation`` on the environment's own client, right after
-   a reset (same scene, same solver settings);
+   the ``n_substeps`` (6) ``pybullet.stepSimulation`` calls on the environment's own client, timed
+   inside that same ``env.step`` (same scene, same state of motion, same solver settings);
 2. the environment runs at least 2x the steps per second of panda-gym's ``PandaReach-v3``.
 
 The measurements are interleaved in rounds (bare physics, each environment, PandaReach), so that a
 machine whose load changes affects all of them alike; the verdict uses the median over the rounds.
-An extra, informational row divides ``env.step`` by the physics sub-steps timed inside that same
-``env.step``: Bullet's constraint solver stops iterating early when nothing moves, so the bare steps
-after a reset (arm at rest) are cheaper than the same 6 steps with the arm following a path; the
-difference between the two rows is that, not the environment's own work.
+An extra, informational row divides ``env.step`` by 6 bare steps right after a reset, with the arm at
+rest: Bullet's constraint solver stops iterating early when nothing moves, so those are cheaper than
+the same 6 steps with the arm following a path, and that ratio overstates the environment's overhead.
 
 Only ``step`` calls are timed (resets are not). Our environments are driven by :class:`FollowPolicy`
 (reference velocity plus noise), PandaReach by random actions. Prints a table and exits with status 1
@@ -197,15 +196,14 @@ def measure(rounds: int, steps: int) -> tuple[list[Row], list[str]]:
     rows: list[Row] = []
     for env_id, env in envs.items():
         n = env.unwrapped.sim.n_substeps
-        ratio = median_ratio(f"{env_id} step", f"{env_id} bare")
-        step_us, bare_us = us(f"{env_id} step"), us(f"{env_id} bare")
-        what = f"env.step / {n} bare stepSimulation after reset ({step_us:.0f} / {bare_us:.0f} us)"
-        rows.append((env_id, what, ratio, f"<= {STEP_BUDGET}", "PASS" if ratio <= STEP_BUDGET else "FAIL"))
         inner = median_ratio(f"{env_id} step", f"{env_id} physics")
-        what = (
-            f"env.step / the physics it ran ({us(env_id + ' step'):.0f} / {us(env_id + ' physics'):.0f} us)"
-        )
-        rows.append((env_id, what, inner, "info", "-"))
+        step_us, phys_us = us(f"{env_id} step"), us(f"{env_id} physics")
+        what = f"env.step / the {n} stepSimulation calls it ran ({step_us:.0f} / {phys_us:.0f} us)"
+        rows.append((env_id, what, inner, f"<= {STEP_BUDGET}", "PASS" if inner <= STEP_BUDGET else "FAIL"))
+        ratio = median_ratio(f"{env_id} step", f"{env_id} bare")
+        bare_us = us(env_id + " bare")
+        what = f"env.step / {n} stepSimulation at rest after reset ({step_us:.0f} / {bare_us:.0f} us)"
+        rows.append((env_id, what, ratio, "info", "-"))
         if panda is None:
             rows.append((env_id, "steps/s vs PandaReach-v3 (not available)", float("nan"), "", "SKIP"))
             continue
