@@ -66,3 +66,12 @@ def test_cli_runs_spurious(tmp_path, capsys):
     assert cli.main(["reproduce", "spurious", "--out", str(tmp_path), "--no-figures"]) == 0
     assert "Spurious attractor" in capsys.readouterr().out
     assert (tmp_path / "spurious.csv").exists()
+
+
+def test_sparsity_threshold_trades_points_for_accuracy(tmp_path):
+    from rds_gym.experiments import sparsity
+
+    rows = sparsity.run(tmp_path, shapes=("Worm",), c_bars=(0.0, 5.0, 40.0), figures=False)
+    kept = {r["c_bar_mm_s"]: r["points_kept"] for r in rows}
+    assert kept[0.0] == 270 and kept[0.0] > kept[5.0] > kept[40.0] > 0
+    assert (tmp_path / "sparsity.md").exists()

@@ -48,21 +48,24 @@ def run(
                 kept += model.partial_fit(demo).n_kept_
             xs = reproduce_from_starts(model, demos)
             sea = [metrics.swept_error_area(x, r.pos) for x, r in zip(xs, refs, strict=True)]
-            rows.append(
-                {
-                    "shape": shape,
-                    "c_bar_mm_s": c_bar,
-                    "points_kept": kept,
-                    "points_offered": sum(d.n_samples for d in demos),
-                    "sea_mm2_mean": float(np.mean(sea)),
-                }
-            )
+            offered = sum(d.n_samples for d in demos)
+            for i, sea_i in enumerate(sea):
+                rows.append(
+                    {
+                        "shape": shape,
+                        "demo": i,
+                        "c_bar_mm_s": c_bar,
+                        "points_kept": kept,
+                        "points_offered": offered,
+                        "sea_mm2": sea_i,
+                    }
+                )
     write_csv(rows, out / "sparsity.csv")
     table = []
     for c in c_bars:
         sel = [r for r in rows if r["c_bar_mm_s"] == c]
-        frac = [r["points_kept"] / r["points_offered"] for r in sel]
-        sea = [r["sea_mm2_mean"] for r in sel]
+        frac = [r["points_kept"] / r["points_offered"] for r in sel if r["demo"] == 0]
+        sea = [r["sea_mm2"] for r in sel]
         table.append(
             [
                 f"{c:g}",
@@ -84,10 +87,12 @@ def _figure(path: Path, rows: list[dict], c_bars) -> None:
     from rds_gym.experiments.plots import _save, plt
 
     frac = [
-        np.median([r["points_kept"] / r["points_offered"] for r in rows if r["c_bar_mm_s"] == c])
+        np.median(
+            [r["points_kept"] / r["points_offered"] for r in rows if r["c_bar_mm_s"] == c and r["demo"] == 0]
+        )
         for c in c_bars
     ]
-    sea = [np.median([r["sea_mm2_mean"] for r in rows if r["c_bar_mm_s"] == c]) for c in c_bars]
+    sea = [np.median([r["sea_mm2"] for r in rows if r["c_bar_mm_s"] == c]) for c in c_bars]
     fig, ax1 = plt.subplots(figsize=(6.5, 3.8))
     ax1.plot(c_bars, 100 * np.asarray(frac), "o-", color="tab:blue")
     ax1.set_xlabel("c̄ [mm/s]")
