@@ -161,8 +161,17 @@ class RDS:
         return np.concatenate(xs), np.concatenate(ys)
 
     def reshaping_input(self, x: np.ndarray) -> np.ndarray:
-        """``u(x)``, the GP mean; zero before any demonstration was given."""
-        pts, single = check_points(x, self.dim)
+        """``u(x)``, the GP mean; zero before any demonstration was given.
+
+        ``x`` is ``(N, d)`` or a single ``(d,)`` point; the single point takes the GP's fast path
+        (this is the control-loop call).
+        """
+        arr = np.asarray(x, dtype=float)
+        if arr.shape == (self.dim,):
+            if not np.isfinite(arr).all():
+                raise ValueError("x contains NaN or inf")
+            return np.zeros(self.dim) if self.gp_ is None else self.gp_.predict(arr)
+        pts, single = check_points(arr, self.dim)
         if self.gp_ is None:
             u = np.zeros_like(pts)
         else:
