@@ -146,7 +146,11 @@ def summary_markdown(rows: list[dict], elapsed: float) -> str:
         ["Method", "SEA [mm²] (Me / Q10 / Q90)", "V_rmse [mm/s] (Me / Q10 / Q90)", "reproductions"], table
     )
     text += (
-        f"\n26 shapes × first 3 demonstrations, 100 samples, last 10 removed; SEA with the reproduction "
-        f"re-sampled equidistantly along its path. Wall time: {elapsed:.1f} s.\n"
+        "\nProtocol of the paper's Sec. V-A: 26 shapes × first 3 demonstrations, sub-sampled to 100 "
+        "samples, last 10 removed, all 90 used for training (no sparsity), GP hyper-parameters by "
+        "maximum marginal likelihood (length bounded to keep u local), original DS xdot = -3x, "
+        f"t_f = {T_F_FRACTION} × the longest demonstration (see tf_sweep.md). SEA against the "
+        "100-sample demonstration with the reproduction re-sampled equidistantly along its path; "
+        f"V_rmse on the training points. Wall time: {elapsed:.1f} s.\n"
     )
     return text
