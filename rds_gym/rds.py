@@ -312,7 +312,7 @@ class RDS:
         }
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to ``path`` (``.npz``: arrays plus a JSON header with a SHA-256 checksum).
+        """Write the model to ``path`` (``.npz``: arrays plus a JSON header, SHA-256 over both).
 
         No pickle is involved. The file is written to a temporary file and renamed, so an existing
         file at ``path`` is only replaced by a complete one.
@@ -324,7 +324,7 @@ class RDS:
             Y = np.asarray(self.gp_.Y_train_, float).reshape(X.shape[0], -1)
         else:
             X, Y = np.zeros((0, self.dim)), np.zeros((0, self.dim))
-        cfg["sha256"] = _digest(X, Y)
+        cfg["sha256"] = _digest(cfg, X, Y)
         header = np.frombuffer(json.dumps(cfg, sort_keys=True).encode(), dtype=np.uint8)
         fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
         try:
@@ -357,8 +357,8 @@ class RDS:
             raise ValueError(
                 f"{bad}: format version {cfg.get('version')}, this rds-gym reads {FORMAT_VERSION}"
             )
-        if cfg.get("sha256") != _digest(X, Y):
-            raise ValueError(f"{bad}: checksum mismatch, the training data were modified or corrupted")
+        if cfg.get("sha256") != _digest(cfg, X, Y):
+            raise ValueError(f"{bad}: checksum mismatch, the header or the training data were modified")
         try:
             base = ds_from_config(cfg["base_ds"])
             tmpl, clk = cfg["gp_template"], cfg["clock"]
@@ -385,8 +385,11 @@ class RDS:
         return f"RDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, {self.clock!r}, n_train={self.n_train})"
 
 
-def _digest(X: np.ndarray, Y: np.ndarray) -> str:
+def _digest(cfg: dict, X: np.ndarray, Y: np.ndarray) -> str:
+    """SHA-256 over the header (without its own checksum) and the arrays: detects any edit."""
     h = hashlib.sha256()
+    header = {k: v for k, v in cfg.items() if k != "sha256"}
+    h.update(json.dumps(header, sort_keys=True).encode())
     for a in (X, Y):
         a = np.ascontiguousarray(a, dtype="<f8")
         h.update(str(a.shape).encode())

@@ -200,6 +200,15 @@ def test_tampered_and_corrupted_files(tmp_path):
     np.savez(tmp_path / "tampered.npz", **arrays)
     with pytest.raises(ValueError, match="checksum"):
         RDS.load(tmp_path / "tampered.npz")
+    import json
+
+    header = json.loads(bytes(arrays["header"]).decode())
+    header["clock"]["t_f"] = 99.0
+    arrays["X"] = arrays["X"] - 1e-3
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "tampered_header.npz", **arrays)
+    with pytest.raises(ValueError, match="checksum"):
+        RDS.load(tmp_path / "tampered_header.npz")
     (tmp_path / "garbage.npz").write_bytes(b"\x00garbage")
     with pytest.raises(ValueError, match="not a valid rds-gym RDS model"):
         RDS.load(tmp_path / "garbage.npz")

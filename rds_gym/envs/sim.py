@@ -8,6 +8,7 @@ functions are cached so the per-step cost is one attribute lookup.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
 import os
@@ -157,13 +158,9 @@ class Sim:
             self.__dict__.pop(name, None)
         self._cache.clear()
         if client >= 0 and self._pid == os.getpid():
-            try:
+            with contextlib.suppress(pybullet.error):  # server already gone
                 pybullet.disconnect(physicsClientId=client)
-            except pybullet.error:  # server already gone
-                pass
 
     def __del__(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # interpreter shutdown: pybullet may be torn down
             self.close()
-        except Exception:  # interpreter shutdown: pybullet may already be torn down
-            pass
