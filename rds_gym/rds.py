@@ -193,7 +193,7 @@ class RDS:
 
     # -- learning -------------------------------------------------------------------------------
     def _new_gp(self) -> GaussianProcess:
-        return GaussianProcess(**{k: v for k, v in self._gp_template.get_params().items()})
+        return GaussianProcess(**self._gp_template.get_params())
 
     def fit(self, demos: Any) -> RDS:
         """Learn ``u`` from all points of ``demos`` (no sparsity), replacing any previous data."""
@@ -265,29 +265,26 @@ class RDS:
             raise ValueError(f"duration must be a positive finite number, got {duration}")
         n_steps = int(np.ceil(duration / dt))
         goal = self.goal
-        ts = [0.0]
-        xs = [pts.copy()]
-        x = pts.copy()
-        t = 0.0
         clk = self.clock
-        vel = self.velocity(x, float(clk.value(t)))
-        vs = [vel]
-        for _ in range(n_steps):
-            s0, s_mid, s1 = clk.value(np.array([t, t + 0.5 * dt, t + dt]))
+        x = pts.copy()
+        vel = self.velocity(x, float(clk.value(0.0)))
+        ts, xs, vs = [0.0], [x], [vel]
+        for k in range(n_steps):
+            t = k * dt  # not accumulated: no drift over long rollouts
+            s_mid, s1 = clk.value(np.array([t + 0.5 * dt, t + dt]))
             k1 = vel
             k2 = self.velocity(x + 0.5 * dt * k1, s_mid)
             k3 = self.velocity(x + 0.5 * dt * k2, s_mid)
             k4 = self.velocity(x + dt * k3, s1)
             x = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            t += dt
+            if not np.all(np.isfinite(x)):
+                raise FloatingPointError(f"rollout diverged at t={t + dt:.3f} s; reduce dt")
             vel = self.velocity(x, s1)
-            ts.append(t)
+            ts.append(t + dt)
             xs.append(x)
             vs.append(vel)
-            if not np.all(np.isfinite(x)):
-                raise FloatingPointError(f"rollout diverged at t={t:.3f} s; reduce dt")
             near = np.linalg.norm(x - goal, axis=1) < tol
-            if np.all(near) and (t > clk.t_f or np.all(np.linalg.norm(vel, axis=1) < tol)):
+            if np.all(near) and (t + dt > clk.t_f or np.all(np.linalg.norm(vel, axis=1) < tol)):
                 break
         t_arr = np.asarray(ts)
         x_arr = np.stack(xs, axis=1)
