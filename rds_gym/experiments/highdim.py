@@ -53,7 +53,7 @@ def run(out: Path, c_bars: tuple[float, ...] = (1.0, 0.5, 0.0), figures: bool = 
     for c in c_bars:
         model, row, t, x = reshape(c)
         rows.append(row)
-        curves.append((c, t, x))
+        curves.append((c, t, x, model))
     write_csv(rows, out / "highdim.csv")
     table = [
         [
@@ -93,14 +93,19 @@ def _figure(path: Path, curves) -> None:
     goal = np.deg2rad(synthetic.HIGHDIM_GOAL_DEG)
     demo = synthetic.highdim_demonstration()
     t_all = curves[0][1]
+    paper_model = curves[0][3]
+    kept = np.isin(demo.pos, np.asarray(paper_model.gp_.X_train_)).all(axis=1)
     orig = synthetic.linear_ds_trajectory(start, goal, 3.0, t_all)
     styles = ["tab:blue", "tab:orange", "tab:green", "tab:purple"]
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
     for j, ax in enumerate(axes.flat):
         ax.plot(t_all, np.rad2deg(orig[:, j]), "k-", lw=1.2, label="original DS")
         ax.plot(demo.t, np.rad2deg(demo.pos[:, j]), color="tab:brown", lw=3, label="demonstration")
-        for (c, t, x), color in zip(curves, styles, strict=False):
+        for (c, t, x, _), color in zip(curves, styles, strict=False):
             ax.plot(t, np.rad2deg(x[:, j]), color=color, lw=1.3, label=f"RDS, c̄ = {c:g} rad/s")
+        ax.plot(
+            demo.t[kept], np.rad2deg(demo.pos[kept, j]), "k.", ms=4, label=f"kept at c̄ = {curves[0][0]:g}"
+        )
         ax.set_title(f"θ{j + 1}")
         ax.set_ylabel("deg")
         ax.set_xlim(0, 3.5)
