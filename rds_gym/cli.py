@@ -1,4 +1,4 @@
-"""Command line: ``rds-gym reproduce {accuracy,highdim,spurious,sparsity,tf-sweep,all}``."""
+"""Command line: ``rds-gym reproduce EXPERIMENT`` (the paper) and ``rds-gym replay ENV``."""
 
 from __future__ import annotations
 
@@ -46,6 +46,32 @@ def _run_experiments(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+    from rds_gym.envs.replay import replay_reference
+
+    kwargs = {"shape": args.shape} if "LasaDraw" in args.env and args.shape else {}
+    env = gym.make(args.env, render_mode=args.render, **kwargs)
+    try:
+        res = replay_reference(env, seed=args.seed)
+    finally:
+        env.close()
+    print(
+        f"{args.env} {kwargs.get('shape', '')}: {res.steps} steps, return {res.episode_return:.2f}, "
+        f"success {res.is_success}, SEA {res.sea:.4g}, final distance {res.distance_to_goal:.3g}"
+    )
+    if res.frame is not None and args.out:
+        import matplotlib.pyplot as plt
+
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        plt.imsave(out, res.frame)
+        print(f"frame written to {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rds-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -57,6 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.set_defaults(func=_reproduce)
+    rp = sub.add_parser("replay", help="replay an environment's reference open loop (smoke test, picture)")
+    rp.add_argument("env", nargs="?", default="rds_gym/LasaDraw-v0", help="environment id")
+    rp.add_argument("--shape", help="LASA shape for LasaDraw (default GShape)")
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--render", choices=("rgb_array", "human"), default="rgb_array")
+    rp.add_argument("--out", help="PNG file for the last frame (rgb_array only)")
+    rp.set_defaults(func=_replay)
     return parser
 
 

@@ -75,3 +75,10 @@ def test_sparsity_threshold_trades_points_for_accuracy(tmp_path):
     kept = {r["c_bar_mm_s"]: r["points_kept"] for r in rows}
     assert kept[0.0] == 270 and kept[0.0] > kept[5.0] > kept[40.0] > 0
     assert (tmp_path / "sparsity.md").exists()
+
+
+def test_cli_replay_writes_a_frame(tmp_path, capsys):
+    out = tmp_path / "frame.png"
+    assert cli.main(["replay", "rds_gym/JointReshape-v0", "--out", str(out)]) == 0
+    assert "success True" in capsys.readouterr().out
+    assert out.stat().st_size > 5_000
