@@ -87,7 +87,7 @@ def run(out: Path, c_bars: tuple[float, ...] = (1.0, 0.5, 0.0), figures: bool = 
 
 
 def _figure(path: Path, curves) -> None:
-    from rds_gym.experiments.plots import _save, plt
+    from rds_gym.experiments.plots import plt, save
 
     start = np.deg2rad(synthetic.HIGHDIM_START_DEG)
     goal = np.deg2rad(synthetic.HIGHDIM_GOAL_DEG)
@@ -113,4 +113,4 @@ def _figure(path: Path, curves) -> None:
         ax.set_xlabel("t [s]")
     axes.flat[0].legend(fontsize=7)
     fig.suptitle("RDS reshaping a 6-D joint-space motion (paper Fig. 5)")
-    _save(fig, path)
+    save(fig, path)

@@ -48,8 +48,3 @@ def triple(values: Sequence[float], digits: int = 1) -> str:
 
     med, q10, q90 = summary(values)
     return f"{med:.{digits}f} / {q10:.{digits}f} / {q90:.{digits}f}"
-
-
-def figure_path(out: Path, name: str) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    return out / name

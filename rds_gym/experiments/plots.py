@@ -15,7 +15,7 @@ DEMO_STYLE = {"color": "0.55", "lw": 1.2, "ls": "--"}
 REPRO_STYLE = {"color": "tab:blue", "lw": 1.5}
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def save(fig: plt.Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -40,7 +40,7 @@ def reproductions_grid(results: Sequence, path: Path, title: str) -> Path:
         ax.set_title(res.shape, fontsize=8)
         ax.set_aspect("equal", adjustable="datalim")
     fig.suptitle(title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def streamlines(result, path: Path, n_grid: int = 60) -> Path:
@@ -70,29 +70,4 @@ def streamlines(result, path: Path, n_grid: int = 60) -> Path:
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_aspect("equal")
-    return _save(fig, path)
-
-
-def series(
-    path: Path,
-    t: np.ndarray,
-    curves: Sequence[tuple[np.ndarray, str, dict]],
-    xlabel: str,
-    ylabel: str,
-    title: str,
-    vlines: Sequence[tuple[float, str]] = (),
-) -> Path:
-    """Lines ``(y, label, style)`` over ``t`` with optional labelled vertical markers."""
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for y, label, style in curves:
-        ax.plot(t, y, label=label, **style)
-    for x, label in vlines:
-        ax.axvline(x, color="k", ls=":", lw=1)
-        ax.text(x, ax.get_ylim()[1], f" {label}", va="top", fontsize=8)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(dict(zip(labels, handles, strict=True)).values(), dict.fromkeys(labels).keys(), fontsize=8)
-    return _save(fig, path)
+    return save(fig, path)

@@ -84,7 +84,7 @@ def run(
 
 
 def _figure(path: Path, rows: list[dict], c_bars) -> None:
-    from rds_gym.experiments.plots import _save, plt
+    from rds_gym.experiments.plots import plt, save
 
     frac = [
         np.median(
@@ -101,4 +101,4 @@ def _figure(path: Path, rows: list[dict], c_bars) -> None:
     ax2.plot(c_bars, sea, "s--", color="tab:red")
     ax2.set_ylabel("median SEA [mm²]", color="tab:red")
     ax1.set_title("Incremental learning: sparsity vs accuracy (26 LASA shapes)")
-    _save(fig, path)
+    save(fig, path)

@@ -70,7 +70,7 @@ def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:
 
 
 def _figure(path: Path, model: RDS, demo, t, x, s) -> None:
-    from rds_gym.experiments.plots import _save, plt
+    from rds_gym.experiments.plots import plt, save
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
     g = np.linspace(-0.3, 2.3, 50)
@@ -94,4 +94,4 @@ def _figure(path: Path, model: RDS, demo, t, x, s) -> None:
     ax2.set_xlabel("t [s]")
     ax2.set_title("stalls at the spurious attractor until t_f")
     ax2.legend(fontsize=8)
-    _save(fig, path)
+    save(fig, path)

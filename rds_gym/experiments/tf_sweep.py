@@ -37,7 +37,7 @@ def run(out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, fractions=FRACTI
     )
     write_markdown(text, out / "tf_sweep.md", COMMAND)
     if figures:
-        from rds_gym.experiments.plots import _save, plt
+        from rds_gym.experiments.plots import plt, save
         from rds_gym.metrics import summary
 
         stats = [summary([r["sea_mm2"] for r in rows if r["t_f_fraction"] == f]) for f in fractions]
@@ -51,5 +51,5 @@ def run(out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, fractions=FRACTI
         ax.set_yscale("log")
         ax.legend(fontsize=8)
         ax.set_title("Linear DS + RDS on LASA: sensitivity to t_f")
-        _save(fig, out / "tf_sweep.png")
+        save(fig, out / "tf_sweep.png")
     return rows
