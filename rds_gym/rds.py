@@ -172,11 +172,12 @@ class RDS:
                 raise ValueError("x contains NaN or inf")
             return np.zeros(self.dim) if self.gp_ is None else self.gp_.predict(arr)
         pts, single = check_points(arr, self.dim)
-        if self.gp_ is None:
-            u = np.zeros_like(pts)
-        else:
-            u = self.gp_.predict(pts)
+        u = self._u(pts)
         return u[0] if single else u
+
+    def _u(self, pts: np.ndarray) -> np.ndarray:
+        # Unchecked (N, d) version for callers that validated already (velocity, rollout).
+        return np.zeros_like(pts) if self.gp_ is None else self.gp_.predict(pts)
 
     def velocity(self, x: np.ndarray, s: float | np.ndarray = 1.0) -> np.ndarray:
         """Eq. (resh_ds_2): ``f(x) + s u(x)``; ``s`` a scalar or one value per row of ``x``."""
@@ -184,7 +185,7 @@ class RDS:
         s = np.asarray(s, dtype=float)
         if s.ndim == 1:
             s = s[:, None]
-        v = self.base_ds(pts) + s * self.reshaping_input(pts)
+        v = self.base_ds(pts) + s * self._u(pts)
         return v[0] if single else v
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

@@ -124,10 +124,8 @@ def run(out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, figures: bool = 
         from rds_gym.experiments import plots
 
         plots.reproductions_grid(results, out / "accuracy_linear_rds.png", "Linear DS + RDS (paper Fig. 3a)")
-        plots.streamlines(
-            results[[r.shape for r in results].index("GShape")] if "GShape" in shapes else results[0],
-            out / "streamlines.png",
-        )
+        shown = next((r for r in results if r.shape == "GShape"), results[0])
+        plots.streamlines(shown, out / "streamlines.png")
     return rows
 
 
