@@ -9,12 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value}")
-    return value
+from rds_gym import validation
 
 
 class Clock:
@@ -28,12 +23,9 @@ class Clock:
     """
 
     def __init__(self, alpha: float = 10.0, t_f: float = 10.0, s0: float = 1.0):
-        self.alpha = _positive("alpha", alpha)
-        self.t_f = _positive("t_f", t_f)
-        s0 = float(s0)
-        if not (np.isfinite(s0) and 0.0 <= s0 <= 1.0):
-            raise ValueError(f"s0 must be in [0, 1], got {s0}")
-        self.s0 = s0
+        self.alpha = validation.positive("alpha", alpha)
+        self.t_f = validation.positive("t_f", t_f)
+        self.s0 = validation.in_range("s0", s0, 0.0, 1.0)
 
     def target(self, t: np.ndarray | float) -> np.ndarray:
         """``s_hat(t)``: 1 for ``t <= t_f``, 0 after."""

@@ -11,17 +11,17 @@ from typing import Literal
 
 import numpy as np
 
+from rds_gym import validation
+
 Resample = Literal["path", "time"] | None
 
 
 def _path(name: str, x: np.ndarray, min_len: int = 1) -> np.ndarray:
-    x = np.asarray(getattr(x, "pos", x), dtype=float)
+    x = validation.finite_array(name, getattr(x, "pos", x))
     if x.ndim != 2:
         raise ValueError(f"{name} must be a (T, d) array of positions, got shape {x.shape}")
     if x.shape[0] < min_len:
         raise ValueError(f"{name} needs at least {min_len} samples, got {x.shape[0]}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} contains NaN or inf")
     return x
 
 
@@ -58,11 +58,21 @@ def segment_areas(reproduction: np.ndarray, demonstration: np.ndarray) -> np.nda
     return _triangle_areas(a, b, c) + _triangle_areas(a, c, d)
 
 
+MAX_RESAMPLE_POINTS = 1_000_000
+"""Largest ``n_points`` the re-sampling functions accept (16 MB per 2-D path)."""
+
+
+def _n_points(n_points: int) -> int:
+    n = validation.positive_int("n_points", n_points)
+    if n > MAX_RESAMPLE_POINTS:
+        raise ValueError(f"n_points={n} is above the limit MAX_RESAMPLE_POINTS={MAX_RESAMPLE_POINTS}")
+    return n
+
+
 def resample_path(x: np.ndarray, n_points: int) -> np.ndarray:
     """Re-sample a path to ``n_points`` points equidistant along its arc length."""
     x = _path("path", x)
-    if n_points < 1:
-        raise ValueError(f"n_points must be >= 1, got {n_points}")
+    n_points = _n_points(n_points)
     seg = np.linalg.norm(np.diff(x, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     if s[-1] == 0.0:
@@ -76,8 +86,7 @@ def resample_path(x: np.ndarray, n_points: int) -> np.ndarray:
 def resample_time(x: np.ndarray, n_points: int) -> np.ndarray:
     """Re-sample a path to ``n_points`` points equidistant in time (sample index)."""
     x = _path("path", x)
-    if n_points < 1:
-        raise ValueError(f"n_points must be >= 1, got {n_points}")
+    n_points = _n_points(n_points)
     src = np.linspace(0.0, 1.0, x.shape[0])
     target = np.linspace(0.0, 1.0, n_points)
     return np.stack([np.interp(target, src, x[:, i]) for i in range(x.shape[1])], axis=1)
@@ -107,6 +116,22 @@ def swept_error_area(
     elif resample is not None:
         raise ValueError(f"resample must be 'path', 'time' or None, got {resample!r}")
     return float(np.sum(segment_areas(xe, xd)))
+
+
+def shape_error(reproduction: np.ndarray, demonstration: np.ndarray, n_points: int | None = None) -> float:
+    """A floor-free SEA: both paths re-sampled equidistantly along their arc length, then swept.
+
+    The paper's SEA re-samples only the reproduction, so a demonstration scored against its own
+    time-sampled copy is not 0 (median 31 mm² over LASA at 100 samples); this one is 0 for any
+    reproduction that traces the demonstrated path, however it is timed. ``n_points`` defaults to
+    the demonstration's sample count.
+    """
+    xd = _path("demonstration", demonstration, 2)
+    xe = _path("reproduction", reproduction, 1)
+    if xe.shape[1] != xd.shape[1]:
+        raise ValueError(f"dimension mismatch: reproduction d={xe.shape[1]}, demonstration d={xd.shape[1]}")
+    n = xd.shape[0] if n_points is None else _n_points(n_points)
+    return float(np.sum(segment_areas(resample_path(xe, n), resample_path(xd, n))))
 
 
 def velocity_rmse(predicted_vel: np.ndarray, demonstrated_vel: np.ndarray) -> float:

@@ -2,73 +2,67 @@
 
 ``u`` is a Gaussian process trained on ``(x_d, xdot_d - f(x_d))`` (Eq. train_ds), either in batch
 (:meth:`RDS.fit`) or incrementally with the sparsity rule of Eq. (cost) (:meth:`RDS.partial_fit`).
+An RDS is a :class:`~rds_gym.generators.MotionGenerator` (its state is the clock time of each
+instance), not a :class:`~rds_gym.ds.DynamicalSystem`: it is not autonomous.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rds_gym import persistence, validation
 from rds_gym.clock import Clock
-from rds_gym.ds import DynamicalSystem, ds_from_config
-from rds_gym.ds.base import check_points
+from rds_gym.generators import as_generator
 from rds_gym.gp import GaussianProcess
+from rds_gym.integrate import Rollout, rollout
 
-FORMAT = "rds-gym/RDS"
-FORMAT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Rollout:
-    """An integrated trajectory batch: ``t`` ``(T,)``, ``x``/``xdot`` ``(N, T, d)``, clock ``s`` ``(T,)``."""
-
-    t: np.ndarray
-    x: np.ndarray
-    xdot: np.ndarray
-    s: np.ndarray
-    converged: np.ndarray
-    """``(N,)`` whether each trajectory ended within ``tol`` of the goal."""
+__all__ = ["RDS", "Rollout", "as_demos", "demo_arrays"]
 
 
-def _as_demos(demos: Any) -> list:
+def as_demos(demos: Any) -> list:
+    """A list of demonstrations from one demonstration or an iterable of them (never empty)."""
     if hasattr(demos, "pos"):
         return [demos]
+    if demos is None or isinstance(demos, (str, bytes)):
+        raise TypeError(f"expected a Demonstration or a list of them, got {demos!r}")
     demos = list(demos)
     if not demos:
         raise ValueError("no demonstrations given")
     return demos
 
 
-def _demo_arrays(demo: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
+def demo_arrays(demo: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """A demonstration's ``(pos, vel)`` as validated ``(T, dim)`` arrays (``T >= 1``)."""
     if not (hasattr(demo, "pos") and hasattr(demo, "vel")):
         raise TypeError(f"a demonstration needs 'pos' and 'vel' arrays, got {type(demo).__name__}")
-    pos, _ = check_points(demo.pos, dim, "demonstration pos")
-    vel, _ = check_points(demo.vel, dim, "demonstration vel")
-    if pos.shape[0] == 0:
+    if np.size(demo.pos) == 0:
         raise ValueError("empty demonstration: pos has no samples")
+    pos, _ = validation.points(demo.pos, dim, "demonstration pos")
+    vel, _ = validation.points(demo.vel, dim, "demonstration vel")
     if pos.shape != vel.shape:
         raise ValueError(f"demonstration pos {pos.shape} and vel {vel.shape} differ in shape")
     return pos, vel
 
 
+@persistence.register("RDS")
 class RDS:
     """A reshaped DS ``xdot = f(x) + s u(x)``, ``sdot = alpha (s_hat - s)`` (paper Eqs. resh_ds_2, clock).
 
-    Globally asymptotically stable whenever ``base_ds`` is (Theorem 1): ``s`` decays to 0 after
-    ``t_f`` whatever ``u`` is, so every rollout ends on the base DS's goal.
+    Globally asymptotically stable whenever the base system is (Theorem 1): ``s`` decays to 0 after
+    ``t_f`` whatever ``u`` is, so every rollout ends on the base system's goal.
 
     Parameters
     ----------
-    base_ds : the original DS ``f`` (anything with ``__call__``, ``goal``, ``dim``).
-    signal_variance, length_scale, noise_variance : the GP hyper-parameters σ_k², l, σ_n² of
-        Eq. (se_rbf); ``l`` multiplies the squared distance (a squared length scale).
+    base_ds : the original system ``f``: a :class:`~rds_gym.ds.DynamicalSystem`, or a
+        :class:`~rds_gym.generators.MotionGenerator` (e.g. another RDS: reshaping it again; its
+        training targets are then taken with the base at its initial state, ``s = 1``).
+    signal_variance, squared_length_scale, noise_variance : the GP hyper-parameters σ_k², l, σ_n² of
+        Eq. (se_rbf); the paper's ``l`` multiplies the squared distance, so it is a *squared* length
+        (units of x²; scikit-learn's ``length_scale`` is ``sqrt(l)``).
     c_bar : sparsity threshold of Eq. (cost), in velocity units; ``partial_fit`` keeps a point only
         if the current prediction misses its target by more than ``c_bar``.
     alpha, t_f, s0 : the clock (see :class:`rds_gym.clock.Clock`).
@@ -88,10 +82,10 @@ class RDS:
 
     def __init__(
         self,
-        base_ds: DynamicalSystem,
+        base_ds: Any,
         *,
         signal_variance: float = 1.0,
-        length_scale: float = 1.0,
+        squared_length_scale: float = 1.0,
         noise_variance: float = 0.1,
         c_bar: float = 0.0,
         alpha: float = 10.0,
@@ -101,43 +95,69 @@ class RDS:
         n_restarts: int = 3,
         random_state: int | None = 0,
         relative_length_bounds: tuple[float, float] = (0.1, 0.3),
+        **unknown: Any,
     ):
-        for attr in ("goal", "dim"):
-            if not hasattr(base_ds, attr):
-                raise TypeError(f"base_ds must have a '{attr}' attribute (the DynamicalSystem protocol)")
-        if not callable(base_ds):
-            raise TypeError("base_ds must be callable: f(x) -> xdot")
-        c_bar = float(c_bar)
-        if not (np.isfinite(c_bar) and c_bar >= 0):
-            raise ValueError(f"c_bar must be a finite number >= 0, got {c_bar}")
-        self.base_ds = base_ds
-        self.c_bar = c_bar
-        self.clock = Clock(alpha=alpha, t_f=t_f, s0=s0)
-        self.optimize_hyperparameters = bool(optimize_hyperparameters)
-        self.n_restarts = int(n_restarts)
-        self.random_state = random_state
-        lo, hi = map(float, relative_length_bounds)
-        if not (np.isfinite(hi) and 0 < lo < hi):
-            raise ValueError(
-                f"relative_length_bounds must satisfy 0 < low < high, got {relative_length_bounds}"
+        if "length_scale" in unknown:
+            raise TypeError(
+                "RDS(length_scale=...) was renamed: pass squared_length_scale= (the paper's l, a squared "
+                "length; scikit-learn's length_scale is its square root)"
             )
+        if unknown:
+            raise TypeError(f"RDS got unexpected keyword arguments {sorted(unknown)}")
+        self.base = as_generator(base_ds)
+        self.base_ds = base_ds
+        self.c_bar = validation.non_negative("c_bar", c_bar)
+        self.clock = Clock(alpha=alpha, t_f=t_f, s0=s0)
+        if not isinstance(optimize_hyperparameters, (bool, np.bool_)):
+            raise TypeError(f"optimize_hyperparameters must be a bool, got {optimize_hyperparameters!r}")
+        self.optimize_hyperparameters = bool(optimize_hyperparameters)
+        self.n_restarts = validation.non_negative_int("n_restarts", n_restarts)
+        if random_state is not None:
+            random_state = validation.non_negative_int("random_state", random_state)
+        self.random_state = random_state
+        try:
+            lo_raw, hi_raw = relative_length_bounds
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"relative_length_bounds must be a (low, high) pair, got {relative_length_bounds!r}"
+            ) from None
+        lo = validation.positive("relative_length_bounds[0]", lo_raw)
+        hi = validation.positive("relative_length_bounds[1]", hi_raw)
+        if not lo < hi:
+            raise ValueError(f"relative_length_bounds must satisfy low < high, got {relative_length_bounds}")
         self.relative_length_bounds = (lo, hi)
-        # Validates the hyper-parameters now, not at the first fit.
-        self._gp_template = GaussianProcess(
-            signal_variance=signal_variance, length_scale=length_scale, noise_variance=noise_variance
-        )
+        self.hyperparameters = {
+            "signal_variance": validation.positive("signal_variance", signal_variance),
+            "squared_length_scale": validation.positive("squared_length_scale", squared_length_scale),
+            "noise_variance": validation.positive("noise_variance", noise_variance),
+        }
         self.gp_: GaussianProcess | None = None
         self.n_kept_ = 0
         self.n_offered_ = 0
 
+    def get_params(self) -> dict[str, Any]:
+        """Every constructor parameter (scikit-learn style)."""
+        return {
+            "base_ds": self.base_ds,
+            **self.hyperparameters,
+            "c_bar": self.c_bar,
+            "alpha": self.clock.alpha,
+            "t_f": self.clock.t_f,
+            "s0": self.clock.s0,
+            "optimize_hyperparameters": self.optimize_hyperparameters,
+            "n_restarts": self.n_restarts,
+            "random_state": self.random_state,
+            "relative_length_bounds": self.relative_length_bounds,
+        }
+
     # -- the paper's quantities ----------------------------------------------------------------
     @property
     def dim(self) -> int:
-        return int(self.base_ds.dim)
+        return int(self.base.dim)
 
     @property
     def goal(self) -> np.ndarray:
-        return np.asarray(self.base_ds.goal, dtype=float)
+        return np.asarray(self.base.goal, dtype=float)
 
     @property
     def alpha(self) -> float:
@@ -151,53 +171,91 @@ class RDS:
     def n_train(self) -> int:
         return 0 if self.gp_ is None else int(self.gp_.n_train_)
 
+    def base_velocity(self, x: np.ndarray) -> np.ndarray:
+        """``f(x)``: the base system's velocity (a generator base at its initial state)."""
+        pts, single = validation.points(x, self.dim)
+        v = self._f(pts)
+        return v[0] if single else v
+
+    def _f(self, pts: np.ndarray) -> np.ndarray:
+        return self.base.velocity(pts, self.base.initial_state(pts))
+
     def training_data(self, demos: Any) -> tuple[np.ndarray, np.ndarray]:
         """Eq. (train_ds): inputs ``x_d`` and targets ``xdot_d - f(x_d)`` of all given demonstrations."""
         xs, ys = [], []
-        for demo in _as_demos(demos):
-            pos, vel = _demo_arrays(demo, self.dim)
+        for demo in as_demos(demos):
+            pos, vel = demo_arrays(demo, self.dim)
             xs.append(pos)
-            ys.append(vel - self.base_ds(pos))
+            ys.append(vel - self._f(pos))
         return np.concatenate(xs), np.concatenate(ys)
 
     def reshaping_input(self, x: np.ndarray) -> np.ndarray:
         """``u(x)``, the GP mean; zero before any demonstration was given.
 
-        ``x`` is ``(N, d)`` or a single ``(d,)`` point; the single point takes the GP's fast path
-        (this is the control-loop call).
+        ``x`` is ``(N, d)`` or a single ``(d,)`` point; a single point (or ``(1, d)``) takes the GP's
+        fast path (this is the control-loop call).
         """
-        arr = np.asarray(x, dtype=float)
-        if arr.shape == (self.dim,):
-            if not np.isfinite(arr).all():
-                raise ValueError("x contains NaN or inf")
-            return np.zeros(self.dim) if self.gp_ is None else self.gp_.predict(arr)
-        pts, single = check_points(arr, self.dim)
+        pts, single = validation.points(x, self.dim)
         u = self._u(pts)
         return u[0] if single else u
 
     def _u(self, pts: np.ndarray) -> np.ndarray:
-        # Unchecked (N, d) version for callers that validated already (velocity, rollout).
+        # Unchecked (N, d) version for callers that validated already.
         return np.zeros_like(pts) if self.gp_ is None else self.gp_.predict(pts)
 
-    def velocity(self, x: np.ndarray, s: float | np.ndarray = 1.0) -> np.ndarray:
-        """Eq. (resh_ds_2): ``f(x) + s u(x)``; ``s`` a scalar or one value per row of ``x``."""
-        pts, single = check_points(x, self.dim)
-        s = np.asarray(s, dtype=float)
-        if s.ndim == 1:
-            s = s[:, None]
-        v = self.base_ds(pts) + s * self._u(pts)
+    def reshaped_velocity(self, x: np.ndarray, s: float | np.ndarray = 1.0) -> np.ndarray:
+        """Eq. (resh_ds_2): ``f(x) + s u(x)``; ``s`` in ``[0, 1]``, a scalar or one value per row of ``x``."""
+        pts, single = validation.points(x, self.dim)
+        s_arr = validation.finite_array("s", s)
+        if s_arr.ndim > 1 or (s_arr.ndim == 1 and s_arr.shape[0] != pts.shape[0]):
+            raise ValueError(
+                f"s must be a scalar or have one value per point ({pts.shape[0]}), got {s_arr.shape}"
+            )
+        if np.any((s_arr < 0) | (s_arr > 1)):
+            raise ValueError(f"the clock s must lie in [0, 1], got {s!r}")
+        s_col = s_arr[:, None] if s_arr.ndim == 1 else s_arr
+        v = self._f(pts) + s_col * self._u(pts)
         return v[0] if single else v
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """The reshaped field with the clock on (``s = 1``)."""
-        return self.velocity(x, 1.0)
+    # -- the motion-generator protocol: the state of an instance is [t, base state...] ---------
+    @property
+    def off_time(self) -> float:
+        return max(self.clock.t_f, float(self.base.off_time))
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        pts, _ = validation.points(x0, self.dim, "x0")
+        return np.hstack([np.zeros((pts.shape[0], 1)), self.base.initial_state(pts)])
+
+    def velocity(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """The reshaped velocity of each instance at its own clock time ``state[:, 0]``."""
+        pts, single = validation.points(x, self.dim)
+        st = np.atleast_2d(np.asarray(state, dtype=float))
+        if st.shape[0] != pts.shape[0] or st.shape[1] < 1:
+            raise ValueError(f"state must have one row per point ({pts.shape[0]}), got shape {st.shape}")
+        s = self.clock.value(st[:, 0])
+        v = self.base.velocity(pts, st[:, 1:]) + s[:, None] * self._u(pts)
+        return v[0] if single else v
+
+    def advance(self, state: np.ndarray, dt: float, x: np.ndarray | None = None) -> np.ndarray:
+        st = np.atleast_2d(np.asarray(state, dtype=float))
+        out = np.empty_like(st)
+        out[:, 0] = st[:, 0] + dt
+        out[:, 1:] = self.base.advance(st[:, 1:], dt, x)
+        return out
+
+    def phase(self, state: np.ndarray) -> np.ndarray:
+        """The clock ``s`` of each instance."""
+        return np.asarray(self.clock.value(np.atleast_2d(np.asarray(state, dtype=float))[:, 0]), dtype=float)
 
     # -- learning -------------------------------------------------------------------------------
     def _new_gp(self) -> GaussianProcess:
-        return GaussianProcess(**self._gp_template.get_params())
+        return GaussianProcess(**self.hyperparameters)
 
     def fit(self, demos: Any) -> RDS:
-        """Learn ``u`` from all points of ``demos`` (no sparsity), replacing any previous data."""
+        """Learn ``u`` from all points of ``demos`` (no sparsity), replacing any previous data.
+
+        Atomic: if anything fails, the model is left as it was.
+        """
         X, Y = self.training_data(demos)
         gp = self._new_gp()
         if self.optimize_hyperparameters:
@@ -221,17 +279,28 @@ class RDS:
         A point ``(x, y = xdot - f(x))`` enters the training set only if
         ``|y - u_hat(x)| > c_bar``, where ``u_hat`` is the prediction from the points already kept
         (the hyper-parameters stay fixed). ``n_kept_`` / ``n_offered_`` report the outcome.
+        Atomic: if adding some point fails, the points added by this call are removed again and
+        the counters are unchanged.
         """
         X, Y = self.training_data(demos)
-        gp = self.gp_ if self.gp_ is not None else self._new_gp()
-        fitted = self.gp_ is not None
+        old = self.gp_
+        n_before = 0 if old is None else old.n_train_
+        gp = old if old is not None else self._new_gp()
+        fitted = old is not None
         kept = 0
-        for x, y in zip(X, Y, strict=True):
-            u_hat = gp.predict(x) if fitted else np.zeros_like(y)
-            if np.linalg.norm(y - u_hat) > self.c_bar:
-                gp.add(x, y)
-                fitted = True
-                kept += 1
+        try:
+            for x, y in zip(X, Y, strict=True):
+                u_hat = gp.predict(x) if fitted else np.zeros_like(y)
+                if np.linalg.norm(y - u_hat) > self.c_bar:
+                    gp.add(x, y)
+                    fitted = True
+                    kept += 1
+        except BaseException:
+            if old is not None and old.n_train_ != n_before:
+                X0 = np.array(old.X_train_[:n_before])
+                Y0 = np.array(np.asarray(old.Y_train_)[:n_before])
+                old.fit(X0, Y0)
+            raise
         if fitted:
             self.gp_ = gp
         self.n_kept_, self.n_offered_ = kept, X.shape[0]
@@ -244,152 +313,54 @@ class RDS:
         dt: float = 0.01,
         duration: float | None = None,
         tol: float = 1e-3,
+        **kwargs: Any,
     ) -> Rollout:
-        """Integrate state and clock together from a batch of start points (RK4 for ``x``, exact ``s``).
+        """Integrate a batch of instances from ``x0``: :func:`rds_gym.integrate.rollout` on this model.
 
-        Parameters
-        ----------
-        x0 : ``(N, d)`` or ``(d,)`` start points.
-        dt : integration step (s).
-        duration : time limit (s); default ``t_f + 10 s``.
-        tol : stop as soon as every trajectory is within ``tol`` of the goal, with ``t > t_f`` or at
-            rest, so a trajectory passing near the goal while ``u`` is still on is not cut short.
+        ``duration`` defaults to ``t_f + 10 s``; see that function for ``tol`` and the other options.
         """
-        pts, _ = check_points(x0, self.dim, "x0")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive finite number, got {dt}")
-        if not (np.isfinite(tol) and tol > 0):
-            raise ValueError(f"tol must be a positive finite number, got {tol}")
-        if duration is None:
-            duration = self.t_f + 10.0
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be a positive finite number, got {duration}")
-        n_steps = int(np.ceil(duration / dt))
-        goal = self.goal
-        clk = self.clock
-        x = pts.copy()
-        vel = self.velocity(x, float(clk.value(0.0)))
-        ts, xs, vs = [0.0], [x], [vel]
-        for k in range(n_steps):
-            t = k * dt  # not accumulated: no drift over long rollouts
-            s_mid, s1 = clk.value(np.array([t + 0.5 * dt, t + dt]))
-            k1 = vel
-            k2 = self.velocity(x + 0.5 * dt * k1, s_mid)
-            k3 = self.velocity(x + 0.5 * dt * k2, s_mid)
-            k4 = self.velocity(x + dt * k3, s1)
-            x = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            if not np.all(np.isfinite(x)):
-                raise FloatingPointError(f"rollout diverged at t={t + dt:.3f} s; reduce dt")
-            vel = self.velocity(x, s1)
-            ts.append(t + dt)
-            xs.append(x)
-            vs.append(vel)
-            near = np.linalg.norm(x - goal, axis=1) < tol
-            if np.all(near) and (t + dt > clk.t_f or np.all(np.linalg.norm(vel, axis=1) < tol)):
-                break
-        t_arr = np.asarray(ts)
-        x_arr = np.stack(xs, axis=1)
-        converged = np.linalg.norm(x_arr[:, -1] - goal, axis=1) < tol
-        return Rollout(t=t_arr, x=x_arr, xdot=np.stack(vs, axis=1), s=clk.value(t_arr), converged=converged)
+        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)
 
     # -- persistence ----------------------------------------------------------------------------
-    def _config(self) -> dict:
-        base_cfg = getattr(self.base_ds, "to_config", None)
-        if base_cfg is None:
-            raise TypeError(f"cannot save: {type(self.base_ds).__name__} has no to_config()")
-        gp = self.gp_ if self.gp_ is not None else self._gp_template
-        return {
-            "format": FORMAT,
-            "version": FORMAT_VERSION,
-            "base_ds": base_cfg(),
-            "gp": gp.get_params(),
-            "gp_template": self._gp_template.get_params(),
-            "clock": self.clock.to_config(),
-            "c_bar": self.c_bar,
-            "fitted": self.gp_ is not None,
+    def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        base_cfg, arrays = persistence.pack(self.base_ds, "base")
+        params = {k: v for k, v in self.get_params().items() if k != "base_ds"}
+        params["relative_length_bounds"] = list(self.relative_length_bounds)
+        config: dict[str, Any] = {
+            "params": params,
+            "base": base_cfg,
+            "fitted_hyperparameters": None if self.gp_ is None else self.gp_.get_params(),
+            "n_kept": self.n_kept_,
+            "n_offered": self.n_offered_,
         }
-
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to ``path`` (``.npz``: arrays plus a JSON header, SHA-256 over both).
-
-        No pickle is involved. The file is written to a temporary file and renamed, so an existing
-        file at ``path`` is only replaced by a complete one.
-        """
-        path = Path(path)
-        cfg = self._config()
         if self.gp_ is not None:
-            X = np.asarray(self.gp_.X_train_, float)
-            Y = np.asarray(self.gp_.Y_train_, float).reshape(X.shape[0], -1)
-        else:
-            X, Y = np.zeros((0, self.dim)), np.zeros((0, self.dim))
-        cfg["sha256"] = _digest(cfg, X, Y)
-        header = np.frombuffer(json.dumps(cfg, sort_keys=True).encode(), dtype=np.uint8)
-        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, header=header, X=X, Y=Y)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+            arrays["X"] = np.asarray(self.gp_.X_train_, dtype=float)
+            arrays["Y"] = np.asarray(self.gp_.Y_train_, dtype=float).reshape(arrays["X"].shape[0], -1)
+        return config, arrays
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> RDS:
-        """Read a model written by :meth:`save`; a corrupted or tampered file raises ``ValueError``."""
-        path = Path(path)
-        bad = f"{path} is not a valid rds-gym RDS model file"
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                header = bytes(data["header"].astype(np.uint8)).decode()
-                X = np.array(data["X"], dtype=float)
-                Y = np.array(data["Y"], dtype=float)
-            cfg = json.loads(header)
-        except FileNotFoundError:
-            raise
-        except Exception as exc:
-            raise ValueError(f"{bad}: {exc}") from exc
-        if not isinstance(cfg, dict) or cfg.get("format") != FORMAT:
-            raise ValueError(f"{bad}: unknown format {cfg.get('format') if isinstance(cfg, dict) else cfg!r}")
-        if cfg.get("version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{bad}: format version {cfg.get('version')}, this rds-gym reads {FORMAT_VERSION}"
-            )
-        if cfg.get("sha256") != _digest(cfg, X, Y):
-            raise ValueError(f"{bad}: checksum mismatch, the header or the training data were modified")
-        try:
-            base = ds_from_config(cfg["base_ds"])
-            tmpl, clk = cfg["gp_template"], cfg["clock"]
-            model = cls(
-                base,
-                c_bar=cfg["c_bar"],
-                alpha=clk["alpha"],
-                t_f=clk["t_f"],
-                s0=clk["s0"],
-                signal_variance=tmpl["signal_variance"],
-                length_scale=tmpl["length_scale"],
-                noise_variance=tmpl["noise_variance"],
-            )
-            if cfg["fitted"]:
-                gp = GaussianProcess(**cfg["gp"])
-                gp.fit(X, Y)
-                model.gp_ = gp
-                model.n_kept_ = model.n_offered_ = X.shape[0]
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"{bad}: missing or malformed field {exc}") from exc
+    def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> RDS:
+        base = persistence.unpack(config["base"], arrays, "base")
+        params = dict(config["params"])
+        params["relative_length_bounds"] = tuple(params["relative_length_bounds"])
+        model = cls(base, **params)
+        fitted = config["fitted_hyperparameters"]
+        if fitted is not None:
+            gp = GaussianProcess(**fitted)
+            gp.fit(arrays["X"], arrays["Y"])
+            model.gp_ = gp
+        model.n_kept_ = validation.non_negative_int("n_kept", config["n_kept"])
+        model.n_offered_ = validation.non_negative_int("n_offered", config["n_offered"])
         return model
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
+        return persistence.save(self, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, **limits: int) -> RDS:
+        """Read a model written by :meth:`save`; a corrupted, tampered or oversized file raises ``ValueError``."""
+        return persistence.load(path, cls, **limits)
 
     def __repr__(self) -> str:
         return f"RDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, {self.clock!r}, n_train={self.n_train})"
-
-
-def _digest(cfg: dict, X: np.ndarray, Y: np.ndarray) -> str:
-    """SHA-256 over the header (without its own checksum) and the arrays: detects any edit."""
-    h = hashlib.sha256()
-    header = {k: v for k, v in cfg.items() if k != "sha256"}
-    h.update(json.dumps(header, sort_keys=True).encode())
-    for a in (X, Y):
-        a = np.ascontiguousarray(a, dtype="<f8")
-        h.update(str(a.shape).encode())
-        h.update(a.tobytes())
-    return h.hexdigest()

@@ -11,7 +11,7 @@ from rds_gym.data import Demonstration, synthetic
 from rds_gym.ds import LinearDS
 from rds_gym.rds import RDS
 
-GP = {"signal_variance": 1.0, "length_scale": 0.05, "noise_variance": 1e-3}
+GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}
 
 
 def arc_demo(n=60):
@@ -63,7 +63,7 @@ def test_unfitted_rds_is_the_original_ds():
     model = RDS(f)
     x = np.array([[1.0, 2.0], [-3.0, 0.5]])
     np.testing.assert_array_equal(model.reshaping_input(x), 0.0)
-    np.testing.assert_allclose(model.velocity(x), f(x))
+    np.testing.assert_allclose(model.reshaped_velocity(x), f(x))
     roll = model.rollout(x, dt=0.01, duration=2.0)
     # RK4 against the analytic solution goal + (x0 - goal) exp(-3 t)
     exact = x[:, None, :] * np.exp(-3 * roll.t)[None, :, None]
@@ -78,7 +78,7 @@ def test_fit_matches_sklearn_and_reproduces_demo_velocities():
     oracle = sk_oracle(X, Y, 1.0, 0.05, 1e-3)
     q = np.random.default_rng(0).normal(size=(25, 2))
     np.testing.assert_allclose(model.reshaping_input(q), oracle.predict(q), rtol=1e-7, atol=1e-9)
-    v = model.velocity(demo.pos, 1.0)
+    v = model.reshaped_velocity(demo.pos, 1.0)
     assert np.sqrt(np.mean(np.sum((v - demo.vel) ** 2, 1))) < 0.05 * np.abs(demo.vel).max()
     assert model.n_kept_ == model.n_offered_ == 60
 
@@ -112,7 +112,7 @@ def test_rollout_shapes_and_clock():
     assert roll.x.shape == (3, T, 2) and roll.xdot.shape == (3, T, 2) and roll.s.shape == (T,)
     assert roll.converged.all()
     np.testing.assert_allclose(roll.s, model.clock.value(roll.t))
-    np.testing.assert_allclose(roll.xdot[:, 5], model.velocity(roll.x[:, 5], roll.s[5]))
+    np.testing.assert_allclose(roll.xdot[:, 5], model.reshaped_velocity(roll.x[:, 5], roll.s[5]))
     single = model.rollout(np.array([-0.2, 0.0]), dt=0.01, duration=5.0)
     assert single.x.shape[0] == 1
 
@@ -131,7 +131,11 @@ def test_highdim_paper_setting_keeps_a_fraction():
     demo = synthetic.highdim_demonstration()
     goal = np.deg2rad(synthetic.HIGHDIM_GOAL_DEG)
     model = RDS(
-        LinearDS(3.0, goal=goal), signal_variance=0.1, length_scale=0.01, noise_variance=0.04, c_bar=1.0
+        LinearDS(3.0, goal=goal),
+        signal_variance=0.1,
+        squared_length_scale=0.01,
+        noise_variance=0.04,
+        c_bar=1.0,
     )
     model.partial_fit(demo)
     assert 10 <= model.n_kept_ <= 50  # paper: 26 of 100
@@ -139,7 +143,9 @@ def test_highdim_paper_setting_keeps_a_fraction():
 
 def test_spurious_attractor_then_convergence():
     demo = synthetic.spurious_demonstration()
-    model = RDS(LinearDS(3.0, dim=2), t_f=2.0, signal_variance=1.0, length_scale=0.01, noise_variance=0.01)
+    model = RDS(
+        LinearDS(3.0, dim=2), t_f=2.0, signal_variance=1.0, squared_length_scale=0.01, noise_variance=0.01
+    )
     model.fit(demo)
     roll = model.rollout(np.array([2.0, 2.0]), dt=0.005, duration=5.0)
     x, t = roll.x[0], roll.t
@@ -169,7 +175,9 @@ def stable_systems(draw):
 def test_theorem_1_every_rollout_reaches_the_goal(case):
     A, goal, X, V, t_f, x0 = case
     demo = Demonstration(pos=X, vel=V, t=np.arange(len(X), dtype=float))
-    model = RDS(LinearDS(A, goal=goal), signal_variance=4.0, length_scale=0.5, noise_variance=0.01, t_f=t_f)
+    model = RDS(
+        LinearDS(A, goal=goal), signal_variance=4.0, squared_length_scale=0.5, noise_variance=0.01, t_f=t_f
+    )
     model.fit(demo)
     lam_min = np.linalg.eigvalsh(0.5 * (A + A.T)).min()
     roll = model.rollout(x0, dt=0.01, duration=model.clock.off_time() + 25.0 / lam_min, tol=1e-3)
@@ -185,7 +193,9 @@ def test_save_load_roundtrip(tmp_path):
     path = model.save(tmp_path / "model.npz")
     back = RDS.load(path)
     q = np.random.default_rng(1).normal(size=(30, 2))
-    np.testing.assert_allclose(back.velocity(q, 0.7), model.velocity(q, 0.7), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        back.reshaped_velocity(q, 0.7), model.reshaped_velocity(q, 0.7), rtol=1e-12, atol=1e-12
+    )
     assert back.t_f == 4.0 and back.c_bar == 0.01 and back.n_train == model.n_train
     # an unfitted model round-trips too
     RDS.load(RDS(LinearDS(2.0, dim=3)).save(tmp_path / "empty.npz")).reshaping_input(np.zeros(3))
@@ -202,15 +212,15 @@ def test_tampered_and_corrupted_files(tmp_path):
         RDS.load(tmp_path / "tampered.npz")
     import json
 
-    header = json.loads(bytes(arrays["header"]).decode())
-    header["clock"]["t_f"] = 99.0
+    header = json.loads(bytes(arrays["__header__"]).decode())
+    header["model"]["config"]["params"]["t_f"] = 99.0
     arrays["X"] = arrays["X"] - 1e-3
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    arrays["__header__"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     np.savez(tmp_path / "tampered_header.npz", **arrays)
     with pytest.raises(ValueError, match="checksum"):
         RDS.load(tmp_path / "tampered_header.npz")
     (tmp_path / "garbage.npz").write_bytes(b"\x00garbage")
-    with pytest.raises(ValueError, match="not a valid rds-gym RDS model"):
+    with pytest.raises(ValueError, match="not a valid rds-gym model"):
         RDS.load(tmp_path / "garbage.npz")
     raw = path.read_bytes()
     (tmp_path / "truncated.npz").write_bytes(raw[: len(raw) // 2])
@@ -232,7 +242,7 @@ def test_failed_save_keeps_existing_file(tmp_path):
         def __call__(self, x):
             return -x
 
-    with pytest.raises(TypeError, match="to_config"):
+    with pytest.raises(TypeError, match="registered"):
         RDS(NoConfig()).save(path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
@@ -248,8 +258,10 @@ def test_validation_messages():
         RDS(f, t_f=-2)
     with pytest.raises(ValueError, match="noise_variance"):
         RDS(f, noise_variance=0.0)
-    with pytest.raises(ValueError, match="length_scale"):
-        RDS(f, length_scale=-1.0)
+    with pytest.raises(ValueError, match="squared_length_scale"):
+        RDS(f, squared_length_scale=-1.0)
+    with pytest.raises(TypeError, match="renamed"):
+        RDS(f, length_scale=1.0)
     with pytest.raises(TypeError, match="pos"):
         RDS(f).fit([object()])
     with pytest.raises(ValueError, match="no demonstrations"):

@@ -6,23 +6,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rds_gym import validation
+
 
 def _as_2d(name: str, a: np.ndarray) -> np.ndarray:
-    a = np.asarray(a, dtype=float)
+    """A validated, private, read-only ``(T, d)`` copy: later edits of the caller's array cannot reach it."""
+    a = np.array(validation.finite_array(name, a), dtype=float, copy=True)
     if a.ndim == 1:
         a = a[:, None]
     if a.ndim != 2:
         raise ValueError(f"{name} must be a (T, d) array, got shape {a.shape}")
     if a.shape[0] == 0:
         raise ValueError(f"{name} is empty: a demonstration needs at least one sample")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} contains NaN or inf")
+    a.setflags(write=False)
     return a
 
 
 @dataclass(frozen=True)
 class Demonstration:
     """One demonstrated trajectory ``{x_d^t, xdot_d^t}`` (paper Sec. III-A).
+
+    The arrays are validated copies and read-only (``pos[:] = ...`` raises): a demonstration cannot
+    change after it was checked, and one loaded from the LASA cache cannot alter later loads.
 
     Attributes
     ----------
@@ -40,13 +45,12 @@ class Demonstration:
         vel = _as_2d("vel", self.vel)
         if vel.shape != pos.shape:
             raise ValueError(f"vel shape {vel.shape} does not match pos shape {pos.shape}")
-        t = np.asarray(self.t, dtype=float).reshape(-1)
+        t = np.array(validation.finite_array("t", self.t), dtype=float, copy=True).reshape(-1)
         if t.shape[0] != pos.shape[0]:
             raise ValueError(f"t has {t.shape[0]} samples but pos has {pos.shape[0]}")
-        if not np.all(np.isfinite(t)):
-            raise ValueError("t contains NaN or inf")
         if t.shape[0] > 1 and np.any(np.diff(t) <= 0):
             raise ValueError("t must be strictly increasing")
+        t.setflags(write=False)
         object.__setattr__(self, "pos", pos)
         object.__setattr__(self, "vel", vel)
         object.__setattr__(self, "t", t)
@@ -54,8 +58,7 @@ class Demonstration:
     @classmethod
     def from_positions(cls, pos: np.ndarray, dt: float) -> Demonstration:
         """Build a demonstration from positions sampled every ``dt`` s (velocities by finite differences)."""
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive finite number, got {dt}")
+        dt = validation.positive("dt", dt)
         pos = _as_2d("pos", pos)
         vel = np.gradient(pos, dt, axis=0) if len(pos) > 1 else np.zeros_like(pos)
         return cls(pos=pos, vel=vel, t=np.arange(len(pos)) * dt)
@@ -84,20 +87,21 @@ class Demonstration:
 
         LASA's 1000 samples with ``n_points=100`` keep every ~10th sample (the paper's protocol).
         """
-        n_points = int(n_points)
-        if not 1 <= n_points <= self.n_samples:
+        n_points = validation.positive_int("n_points", n_points)
+        if not n_points <= self.n_samples:
             raise ValueError(f"n_points must be in [1, {self.n_samples}], got {n_points}")
         idx = np.round(np.linspace(0, self.n_samples - 1, n_points)).astype(int)
         return Demonstration(self.pos[idx], self.vel[idx], self.t[idx])
 
     def drop_last(self, k: int) -> Demonstration:
         """Remove the last ``k`` samples (the paper removes 10 to keep the goal region data-free)."""
-        k = int(k)
-        if not 0 <= k < self.n_samples:
+        k = validation.non_negative_int("k", k)
+        if not k < self.n_samples:
             raise ValueError(f"k must be in [0, {self.n_samples - 1}], got {k}")
         end = self.n_samples - k
         return Demonstration(self.pos[:end], self.vel[:end], self.t[:end])
 
     def scaled(self, factor: float) -> Demonstration:
         """Positions and velocities multiplied by ``factor`` (a change of units)."""
+        factor = validation.positive("factor", factor)
         return Demonstration(self.pos * factor, self.vel * factor, self.t)

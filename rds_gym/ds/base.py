@@ -1,4 +1,4 @@
-"""The dynamical-system protocol ``xdot = f(x)`` (paper Eq. ds_syst) and input checks shared by all DS."""
+"""The dynamical-system protocol ``xdot = f(x)`` (paper Eq. ds_syst)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,12 @@ import numpy as np
 
 @runtime_checkable
 class DynamicalSystem(Protocol):
-    """A first-order autonomous DS ``xdot = f(x)`` with a single goal (its equilibrium).
+    """A first-order autonomous DS ``xdot = f(x)``, globally asymptotically stable at ``goal``.
 
     ``__call__`` is vectorised: ``(N, d)`` positions give ``(N, d)`` velocities; a single ``(d,)``
-    position gives a ``(d,)`` velocity.
+    position gives a ``(d,)`` velocity. Systems may also offer ``jacobian(x)`` (``(d, d)`` or
+    ``(N, d, d)``). Only systems that really are autonomous implement this protocol: what carries an
+    internal state (RDS's clock, a DMP's phase) is a :class:`rds_gym.generators.MotionGenerator`.
     """
 
     @property
@@ -22,16 +24,3 @@ class DynamicalSystem(Protocol):
     def dim(self) -> int: ...
 
     def __call__(self, x: np.ndarray) -> np.ndarray: ...
-
-
-def check_points(x: np.ndarray, dim: int, name: str = "x") -> tuple[np.ndarray, bool]:
-    """Return ``x`` as a float ``(N, dim)`` array and whether the caller passed a single ``(dim,)`` point."""
-    arr = np.asarray(x, dtype=float)
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != dim:
-        raise ValueError(f"{name} must have shape (N, {dim}) or ({dim},), got {np.shape(x)}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or inf")
-    return arr, single
