@@ -359,7 +359,7 @@ class RDS:
 
     @classmethod
     def load(cls, path: str | os.PathLike, **limits: int) -> RDS:
-        """Read a model written by :meth:`save`; a corrupted, tampered or oversized file raises ``ValueError``."""
+        """Read a model written by :meth:`save`; a corrupted, tampered or oversized file: ``ValueError``."""
         return persistence.load(path, cls, **limits)
 
     def __repr__(self) -> str:
