@@ -1,7 +1,8 @@
-"""Tests of rds_gym.gp against scikit-learn's GaussianProcessRegressor as an oracle."""
+"""Tests of rds_gym.gp against scikit-learn's GaussianProcessRegressor (and its kernels) as an oracle."""
 
 from __future__ import annotations
 
+import logging
 import math
 import warnings
 
@@ -14,7 +15,18 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 
 import rds_gym.gp as gp_module
-from rds_gym.gp import GaussianProcess, NotFittedError, squared_exponential
+from rds_gym.gp import (
+    DEFAULT_BOUNDS,
+    GaussianProcess,
+    GrowingCholesky,
+    NotFittedError,
+    OptimizationProgress,
+    SlowOptimizationWarning,
+    SquaredExponential,
+    squared_exponential,
+)
+from rds_gym.gp.kernel import sq_dists
+from rds_gym.gp.likelihood import log_marginal_likelihood, log_marginal_likelihood_from_factor
 
 JITTER = 1e-10
 
@@ -51,7 +63,7 @@ def assert_documented_jitter(gp: GaussianProcess) -> None:
 
 def dense_cov(gp: GaussianProcess) -> np.ndarray:
     X = gp.X_train_
-    K = squared_exponential(X, X, gp.signal_variance, gp.length_scale)
+    K = squared_exponential(X, X, gp.signal_variance, gp.squared_length_scale)
     return K + (gp.noise_variance + gp.jitter_) * np.eye(len(X))
 
 
@@ -70,8 +82,10 @@ def test_squared_exponential_matches_sklearn_kernel():
 
 
 def test_squared_exponential_validation():
-    with pytest.raises(ValueError, match="length_scale"):
+    with pytest.raises(ValueError, match="squared_length_scale"):
         squared_exponential(np.zeros((2, 2)), np.zeros((2, 2)), 1.0, -1.0)
+    with pytest.raises(ValueError, match="A contains NaN"):
+        squared_exponential(np.full((2, 2), np.nan), np.zeros((2, 2)), 1.0, 1.0)
     with pytest.raises(ValueError, match="same number of features"):
         squared_exponential(np.zeros((2, 2)), np.zeros((2, 3)), 1.0, 1.0)
 
@@ -141,7 +155,7 @@ def test_batch_blocks_match_unblocked(monkeypatch):
     ours = GaussianProcess(1.0, 0.4, 0.05).fit(X, Y)
     Q = rng.uniform(-2, 2, (300, 2))
     mu, var = ours.predict(Q, return_var=True)
-    monkeypatch.setattr(gp_module, "_BLOCK_ENTRIES", 1)  # forces blocks of _MIN_BLOCK_ROWS
+    monkeypatch.setattr(gp_module.process, "_BLOCK_ENTRIES", 1)  # forces blocks of _MIN_BLOCK_ROWS
     mu_b, var_b = ours.predict(Q, return_var=True)
     np.testing.assert_allclose(mu_b, mu, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(var_b, var, rtol=1e-10, atol=1e-15)
@@ -311,7 +325,7 @@ def test_duplicate_with_normal_noise_add_equals_fit():
 
 def test_factorisation_failure_raises_and_add_leaves_model_unchanged(monkeypatch):
     x = np.array([[0.1, 0.2], [0.5, -0.3]])
-    monkeypatch.setattr(gp_module, "_JITTER_MAX_REL", 1e-30)  # forbid any escalation
+    monkeypatch.setattr(gp_module.cholesky, "JITTER_MAX_REL", 1e-30)  # forbid any escalation
     with pytest.raises(np.linalg.LinAlgError, match="jitter"):
         GaussianProcess(2.0, 1.0, noise_variance=1e-20, jitter=0.0).fit(np.vstack([x, x]), [1, 2, 3, 4])
     ours = GaussianProcess(2.0, 1.0, noise_variance=1e-20, jitter=0.0).fit(x, [1.0, 2.0])
@@ -341,7 +355,7 @@ def test_optimize_hyperparameters_matches_sklearn_optimum():
     assert ours_lml >= ref.log_marginal_likelihood_value_ - 1e-6 * abs(ours_lml) - 1e-6
     # The result is fitted and consistent with its own hyper-parameters.
     assert ours.n_train_ == 80
-    theta = np.log([ours.signal_variance, ours.length_scale, ours.noise_variance])
+    theta = np.log([ours.signal_variance, ours.squared_length_scale, ours.noise_variance])
     assert ours.log_marginal_likelihood(theta) == pytest.approx(ours_lml, rel=1e-12)
     # Deterministic given random_state.
     again = GaussianProcess(jitter=JITTER).optimize_hyperparameters(
@@ -359,27 +373,61 @@ def test_optimize_hyperparameters_respects_bounds_and_validates():
         ours.optimize_hyperparameters(X, Y, bounds=((1, 2), (1, 2)))
     with pytest.raises(ValueError, match="n_restarts"):
         ours.optimize_hyperparameters(X, Y, n_restarts=-1)
+    with pytest.raises(TypeError, match="n_restarts"):
+        ours.optimize_hyperparameters(X, Y, n_restarts=1.5)
+    with pytest.raises(TypeError, match="callback"):
+        ours.optimize_hyperparameters(X, Y, callback="print")
 
 
 # ------------------------------------------------------------------ validation
 @pytest.mark.parametrize(
-    ("kwargs", "name"),
+    ("kwargs", "error", "name"),
     [
-        ({"signal_variance": 0.0}, "signal_variance"),
-        ({"signal_variance": -1.0}, "signal_variance"),
-        ({"length_scale": float("nan")}, "length_scale"),
-        ({"length_scale": 0.0}, "length_scale"),
-        ({"noise_variance": float("inf")}, "noise_variance"),
-        ({"noise_variance": -1e-3}, "noise_variance"),
-        ({"jitter": -1e-12}, "jitter"),
-        ({"jitter": "a lot"}, "jitter"),
+        ({"signal_variance": 0.0}, ValueError, "signal_variance"),
+        ({"signal_variance": -1.0}, ValueError, "signal_variance"),
+        ({"signal_variance": "1.0"}, TypeError, "signal_variance"),
+        ({"squared_length_scale": float("nan")}, ValueError, "squared_length_scale"),
+        ({"squared_length_scale": 0.0}, ValueError, "squared_length_scale"),
+        ({"squared_length_scale": None}, TypeError, "squared_length_scale"),
+        ({"noise_variance": float("inf")}, ValueError, "noise_variance"),
+        ({"noise_variance": -1e-3}, ValueError, "noise_variance"),
+        ({"noise_variance": True}, TypeError, "noise_variance"),
+        ({"jitter": -1e-12}, ValueError, "jitter"),
+        ({"jitter": "a lot"}, TypeError, "jitter"),
     ],
 )
-def test_invalid_hyperparameters(kwargs, name):
-    with pytest.raises(ValueError, match=name):
-        GaussianProcess(**kwargs)
-    with pytest.raises(ValueError, match=name):
-        GaussianProcess().set_params(**kwargs)
+def test_invalid_hyperparameters_are_refused_at_fit(kwargs, error, name):
+    X, Y, _ = make_data(10, 2, 1)
+    gp = GaussianProcess(**kwargs)  # scikit-learn style: __init__ only stores
+    assert gp.get_params()[name] is kwargs[name]
+    with pytest.raises(error, match=name):
+        gp.fit(X, Y)
+    assert not hasattr(gp, "L_")
+    with pytest.raises(error, match=name):
+        GaussianProcess().set_params(**kwargs).fit(X, Y)
+    with pytest.raises(error, match=name):
+        GaussianProcess(**kwargs).add(X[0], Y[0])
+    with pytest.raises(error, match=name):
+        GaussianProcess(**kwargs).optimize_hyperparameters(X, Y, n_restarts=0)
+    if name != "jitter":
+        with pytest.raises(error, match=name):
+            SquaredExponential(**kwargs)
+
+
+def test_length_scale_was_renamed():
+    """The old keyword is refused loudly (it meant the paper's squared l, not scikit-learn's length)."""
+    for call in (
+        lambda: GaussianProcess(length_scale=0.5),
+        lambda: GaussianProcess().set_params(length_scale=0.5),
+        lambda: SquaredExponential(length_scale=0.5),
+    ):
+        with pytest.raises(TypeError, match="length_scale was renamed squared_length_scale") as info:
+            call()
+        assert "squared_length_scale=length**2" in str(info.value)
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        GaussianProcess(lengthscale=0.5)
+    with pytest.raises(ValueError, match="invalid parameter"):
+        GaussianProcess().set_params(alpha=1.0)
 
 
 def test_fit_input_validation():
@@ -439,12 +487,12 @@ def test_params_repr_and_readonly_attributes():
     gp = GaussianProcess(2.0, 3.0, 0.5, jitter=0.0)
     assert gp.get_params() == {
         "signal_variance": 2.0,
-        "length_scale": 3.0,
+        "squared_length_scale": 3.0,
         "noise_variance": 0.5,
         "jitter": 0.0,
     }
     assert repr(gp) == (
-        "GaussianProcess(signal_variance=2.0, length_scale=3.0, noise_variance=0.5, jitter=0.0)"
+        "GaussianProcess(signal_variance=2.0, squared_length_scale=3.0, noise_variance=0.5, jitter=0.0)"
     )
     X, Y, _ = make_data(8, 2, 1)
     gp.fit(X, Y)
@@ -452,10 +500,12 @@ def test_params_repr_and_readonly_attributes():
         gp.L_[0, 0] = 1.0  # read-only view into the live factor
     # Parameters changed after fit only take effect at the next fit.
     before = gp.predict(X)
-    gp.set_params(length_scale=10.0)
+    gp.set_params(squared_length_scale=10.0)
     np.testing.assert_array_equal(gp.predict(X), before)
-    with pytest.raises(ValueError, match="invalid parameter"):
-        gp.set_params(alpha=1.0)
+    # Clone round trip, scikit-learn style.
+    clone = GaussianProcess(**gp.get_params())
+    assert clone.get_params() == gp.get_params()
+    assert gp.kernel_ == SquaredExponential(2.0, 3.0, 0.5)  # hyper-parameters as fitted
 
 
 # -------------------------------------------------------------------- property
@@ -483,3 +533,318 @@ def test_variance_bounds_and_far_field_reversion(seed, n, d, log_sk2, log_ell, l
     mu_far, var_far = gp.predict(far, return_var=True)
     np.testing.assert_allclose(mu_far, 0.0, atol=1e-12 * (1 + np.abs(Y).max()))
     assert var_far == pytest.approx(sk2, rel=1e-12)
+
+
+# ------------------------------------------------------------------ kernel object
+def test_kernel_names_length_and_sklearn_equivalence():
+    kern = SquaredExponential(2.5, 4.0, 0.3)
+    assert kern.squared_length_scale == kern.l == 4.0
+    assert kern.length == 2.0  # sqrt(l): scikit-learn's RBF length_scale
+    assert kern.hyperparameters() == {
+        "signal_variance": 2.5,
+        "squared_length_scale": 4.0,
+        "noise_variance": 0.3,
+    }
+    assert kern.bounds == DEFAULT_BOUNDS
+    np.testing.assert_allclose(kern.theta, np.log([2.5, 4.0, 0.3]), rtol=1e-15)
+    assert SquaredExponential.from_theta(kern.theta) == kern
+    with pytest.raises(AttributeError):
+        kern.length = 3.0  # read-only
+    with pytest.raises(AttributeError):
+        kern.squared_length_scale = 3.0
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(9, 2))
+    ref = C(2.5) * RBF(kern.length) + WhiteKernel(0.3)
+    np.testing.assert_allclose(kern.covariance(X), ref(X), rtol=1e-12)
+    np.testing.assert_allclose(kern(X[:4], X[4:]), ref(X[:4], X[4:]), rtol=1e-12)  # no noise off the diagonal
+    with pytest.raises(ValueError, match="same number of features"):
+        kern(X, X[:, :1])
+
+
+def test_kernel_gradient_matches_finite_differences_and_sklearn():
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1.0, 1.0, (12, 3))
+    kern = SquaredExponential(1.7, 0.6, 0.05)
+    K, dK = kern.covariance_gradient(X)
+    assert dK.shape == (12, 12, 3)
+    np.testing.assert_allclose(K, kern.covariance(X), rtol=1e-15)
+    h = 1e-6
+    for j, e in enumerate(np.eye(3)):
+        fd = kern.with_theta(kern.theta + h * e).covariance(X) - kern.with_theta(
+            kern.theta - h * e
+        ).covariance(X)
+        np.testing.assert_allclose(dK[..., j], fd / (2 * h), rtol=1e-7, atol=1e-9)
+    # scikit-learn differentiates w.r.t. log(length) = log(l) / 2: its length entry is twice ours.
+    _, ref = (C(1.7) * RBF(kern.length) + WhiteKernel(0.05))(X, eval_gradient=True)
+    np.testing.assert_allclose(dK * np.array([1.0, 2.0, 1.0]), ref, rtol=1e-10, atol=1e-14)
+
+
+def test_kernel_with_theta_keeps_bounds_and_bounds_are_checked():
+    b = ((1.0, 2.0), (0.1, 0.2), (1e-3, 1e-2))
+    kern = SquaredExponential(1.5, 0.15, 5e-3, bounds=b)
+    assert kern.with_theta(np.zeros(3)).bounds == b
+    np.testing.assert_allclose(kern.log_bounds, np.log(b))
+    with pytest.raises(ValueError, match="theta must be 3 values"):
+        SquaredExponential.from_theta([0.0, 1.0])
+
+
+# ----------------------------------------------------------- growing Cholesky
+def test_growing_cholesky_append_equals_full_factorisation():
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1, 1, (40, 2))
+    kern = SquaredExponential(1.3, 0.4, 0.02)
+    jitter = 1e-10
+
+    def latent_gram(n):
+        return kern(X[:n])
+
+    chol = GrowingCholesky(kern.signal_variance, kern.noise_variance)
+    chol.factorize(latent_gram, 5, jitter)
+    for i in range(5, 40):
+        if chol.n == chol.capacity:
+            chol.reserve(2 * chol.capacity)
+        row, pivot = chol.append(kern(X[:i], X[i : i + 1])[:, 0], latent_gram)
+        assert pivot == chol.L[i, i] and row.shape == (i,)
+    assert chol.capacity >= 40 and chol.n == 40
+    full = np.linalg.cholesky(kern.covariance(X) + jitter * np.eye(40))
+    np.testing.assert_allclose(chol.L, full, rtol=0, atol=1e-12)
+    assert np.all(np.triu(chol.L, 1) == 0)
+    b = rng.normal(size=40)
+    np.testing.assert_allclose(chol.L @ chol.solve_lower(b), b, atol=1e-12)
+    np.testing.assert_allclose(chol.L.T @ chol.solve_upper(b), b, atol=1e-12)
+    B = rng.normal(size=(40, 3))
+    np.testing.assert_allclose(chol.L @ chol.solve_columns(B, lower=True), B, atol=1e-12)
+    assert chol.log_det() == pytest.approx(0.5 * np.linalg.slogdet(full @ full.T)[1], rel=1e-12)
+
+
+def test_growing_cholesky_duplicate_escalates_or_leaves_factor_unchanged(monkeypatch):
+    X = np.array([[0.1, 0.2], [0.5, -0.3], [0.1, 0.2]])
+    kern = SquaredExponential(2.0, 1.0, 1e-20)
+
+    def latent_gram(n):
+        return kern(X[:n])
+
+    chol = GrowingCholesky(2.0, 1e-20)
+    chol.factorize(latent_gram, 2, 0.0)
+    chol.reserve(3)
+    assert chol.jitter == 0.0
+    assert chol.append(kern(X[:2], X[2:])[:, 0], latent_gram) is None  # refactorised
+    assert chol.n == 3 and chol.jitter == pytest.approx(1e-12 * 2.0)
+    np.testing.assert_allclose(chol.L @ chol.L.T, kern(X) + chol.jitter * np.eye(3), atol=1e-14)
+    # With escalation forbidden, a failed append leaves the factor as it was.
+    chol = GrowingCholesky(2.0, 1e-20)
+    chol.factorize(latent_gram, 2, 0.0)
+    chol.reserve(3)
+    before = chol.L.copy()
+    monkeypatch.setattr(gp_module.cholesky, "JITTER_MAX_REL", 1e-30)
+    with pytest.raises(np.linalg.LinAlgError, match="jitter"):
+        chol.append(kern(X[:2], X[2:])[:, 0], latent_gram)
+    assert chol.n == 2
+    np.testing.assert_array_equal(chol.L, before)
+
+
+# --------------------------------------------------------- likelihood functions
+def test_likelihood_functions_match_sklearn():
+    X, Y, _ = make_data(50, 2, 3, seed=15, noise=0.1)
+    theta = np.log([0.9, 0.5, 0.04])
+    D = sq_dists(X, X)
+    lml, grad = log_marginal_likelihood(theta, D, Y, JITTER, eval_gradient=True)
+    ref = sk_white(*np.exp(theta), fixed=False).fit(X, Y)
+    ref_lml, ref_grad = ref.log_marginal_likelihood(ref.kernel_.theta, eval_gradient=True)
+    assert lml == pytest.approx(ref_lml, rel=1e-10)
+    np.testing.assert_allclose(grad * np.array([1.0, 2.0, 1.0]), ref_grad, rtol=1e-7)
+    lml0, grad0 = log_marginal_likelihood(theta, D, Y, JITTER)
+    assert lml0 == lml and not grad0.any()
+    K = SquaredExponential.from_theta(theta).covariance(X) + JITTER * np.eye(50)
+    L = np.linalg.cholesky(K)
+    assert log_marginal_likelihood_from_factor(L, Y, np.linalg.solve(K, Y)) == pytest.approx(
+        ref_lml, rel=1e-10
+    )
+    # A covariance that is not numerically positive definite gives -inf, not an exception.
+    Xd = np.vstack([X[:3], X[:3]])
+    bad, g = log_marginal_likelihood(np.log([1.0, 1.0, 1e-300]), sq_dists(Xd, Xd), Y[:6], 0.0, True)
+    assert bad == -np.inf and not g.any()
+
+
+# ------------------------------------------------------------- (1, d) fast path
+def test_row_query_takes_the_single_point_path(monkeypatch):
+    X, Y, rng = make_data(40, 3, 2, seed=16)
+    gp2 = GaussianProcess(1.1, 0.7, 0.02).fit(X, Y)
+    gp1 = GaussianProcess(1.1, 0.7, 0.02).fit(X, Y[:, 0])
+    Q = rng.uniform(-2, 2, (3, 3))
+    batch2, var2 = gp2.predict(Q, return_var=True)
+    batch1, var1 = gp1.predict(Q, return_var=True, include_noise=True)
+
+    def no_batch(*args, **kwargs):
+        raise AssertionError("a (1, d) query must not take the batch path")
+
+    monkeypatch.setattr(SquaredExponential, "query_rows", no_batch)
+    for i in range(3):
+        m, v = gp2.predict(Q[i : i + 1], return_var=True)
+        assert m.shape == (1, 2) and v.shape == (1,)  # shapes of a batch of one
+        np.testing.assert_allclose(m[0], batch2[i], rtol=1e-12, atol=1e-14)
+        assert v[0] == pytest.approx(var2[i], rel=1e-10, abs=1e-15)
+        assert gp2.predict(Q[i : i + 1]).shape == (1, 2)
+        m1, v1 = gp1.predict(Q[i : i + 1], return_var=True, include_noise=True)
+        assert m1.shape == (1,) and v1.shape == (1,)
+        assert m1[0] == pytest.approx(batch1[i], rel=1e-12, abs=1e-14)
+        assert v1[0] == pytest.approx(var1[i], rel=1e-10)
+    with pytest.raises(ValueError, match="fitted with d=3"):
+        gp2.predict(np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="X contains NaN"):
+        gp2.predict(np.array([[0.0, np.nan, 0.0]]))
+
+
+# ------------------------------------------------------- coordinates too large
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # |q|^2 of a 1e160 query
+def test_huge_coordinates_are_reported_as_too_large_not_as_duplicates():
+    X, Y, _ = make_data(20, 2, 2, seed=17)
+    huge = X * 1e160
+    for call in (
+        lambda: GaussianProcess().fit(huge, Y),
+        lambda: GaussianProcess().optimize_hyperparameters(huge, Y, n_restarts=0),
+    ):
+        with pytest.raises(ValueError, match="X coordinates are too large") as info:
+            call()
+        assert "scale the data" in str(info.value) and "duplicate" not in str(info.value)
+        assert f"reaches {np.abs(huge - huge.mean(axis=0)).max():.3g}" in str(info.value)
+    # RDS-style bounds derived from the data overflow too; the cause named is still the data scale.
+    with np.errstate(over="ignore"):
+        extent = float(np.linalg.norm(np.ptp(X * 1e155, axis=0)))  # inf, as in RDS.fit
+    derived = ((1e-4, 1e8), ((0.1 * extent) ** 2, (0.3 * extent) ** 2), (1e-6, 1e6))
+    with pytest.raises(ValueError, match="coordinates are too large"):
+        GaussianProcess().optimize_hyperparameters(X * 1e155, Y, n_restarts=0, bounds=derived)
+    # Moderate coordinates that overflow only through a tiny l name the length scale.
+    with pytest.raises(ValueError, match="squared_length_scale"):
+        GaussianProcess(squared_length_scale=1e-300).fit(X * 1e5, Y)
+    # Queries and added points far out in float range are refused the same way.
+    gp = GaussianProcess().fit(X, Y)
+    for q in (np.array([1e160, 0.0]), np.array([[1e160, 0.0]]), np.array([[1e160, 0.0], [0.0, 0.0]])):
+        with pytest.raises(ValueError, match="too large"):
+            gp.predict(q)
+    with pytest.raises(ValueError, match="too large"):
+        gp.add([0.0, 1e160], [0.0, 0.0])
+    assert gp.n_train_ == 20
+
+
+def test_large_but_representable_coordinates_are_scale_invariant():
+    """The GP on s X with l s^2 is the GP on X: at s = 1e100 nothing overflows."""
+    X, Y, rng = make_data(30, 2, 2, seed=18)
+    Q = rng.uniform(-2, 2, (5, 2))
+    s = 1e100
+    ref = GaussianProcess(1.2, 0.5, 0.01).fit(X, Y)
+    big = GaussianProcess(1.2, 0.5 * s**2, 0.01).fit(X * s, Y)
+    mu, var = big.predict(Q * s, return_var=True)
+    ref_mu, ref_var = ref.predict(Q, return_var=True)
+    np.testing.assert_allclose(mu, ref_mu, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(var, ref_var, rtol=1e-6, atol=1e-9)
+
+
+# ------------------------------------------------------------------ bounds
+def test_default_bounds_are_valid_on_varied_data():
+    rng = np.random.default_rng(19)
+    cases = [
+        (rng.uniform(-50, 50, (30, 2)), rng.normal(size=(30, 2)) * 20),  # mm and mm/s
+        (rng.uniform(0, 1, (20, 1)), rng.normal(size=20)),  # 1-D targets
+        (rng.uniform(0, 1, (20, 2)), np.zeros((20, 2))),  # constant targets
+        (rng.uniform(0, 1e6, (20, 2)), rng.normal(size=(20, 2)) * 1e6),
+        (np.zeros((1, 2)), np.ones((1, 2))),  # one point
+        (np.arange(20).reshape(10, 2), np.arange(10)),  # integers
+    ]
+    lo, hi = np.array(DEFAULT_BOUNDS).T
+    for X, Y in cases:
+        for bounds in (None, DEFAULT_BOUNDS, [list(b) for b in DEFAULT_BOUNDS], np.array(DEFAULT_BOUNDS)):
+            gp = GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=1, bounds=bounds, random_state=0)
+            p = np.array(
+                [gp.get_params()[k] for k in ("signal_variance", "squared_length_scale", "noise_variance")]
+            )
+            assert np.all(p >= lo * (1 - 1e-12)) and np.all(p <= hi * (1 + 1e-12))
+            assert gp.kernel_.bounds == DEFAULT_BOUNDS
+
+
+@pytest.mark.parametrize(
+    ("bounds", "error", "match"),
+    [
+        (((1, 2), (1, 2)), ValueError, "3 \\(low, high\\) pairs, one for each of signal_variance"),
+        (
+            ((1e-4, 1e8), (1e-4, math.inf), (1e-6, 1e6)),
+            ValueError,
+            r"bounds\[1\] \(for squared_length_scale\) must be finite.*scale the data",
+        ),
+        (((1e-4, 1e8), (0.0, 1.0), (1e-6, 1e6)), ValueError, r"bounds\[1\].*0 < low <= high.*underflows"),
+        (
+            ((1e-4, 1e8), (1e-4, 1e8), (2.0, 1.0)),
+            ValueError,
+            r"bounds\[2\] \(for noise_variance\).*0 < low <= high",
+        ),
+        (((1e-4, 1e8), None, (1e-6, 1e6)), ValueError, r"bounds\[1\].*must be a \(low, high\) pair"),
+        (((1e-4, 1e8), ("a", 1.0), (1e-6, 1e6)), TypeError, r"bounds\[1\] \(for squared_length_scale\) low"),
+        ("wide", TypeError, "bounds must be None or 3"),
+    ],
+)
+def test_bounds_errors_name_the_pair(bounds, error, match):
+    X, Y, _ = make_data(10, 2, 1)
+    with pytest.raises(error, match=match):
+        GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=0, bounds=bounds)
+
+
+def test_optimized_kernel_records_its_bounds():
+    X, Y, _ = make_data(30, 2, 1, seed=20)
+    b = ((0.1, 10.0), (0.05, 5.0), (1e-4, 1.0))
+    gp = GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=1, bounds=b, random_state=1)
+    assert gp.kernel_.bounds == b
+    assert gp.kernel_.hyperparameters() == {
+        k: gp.get_params()[k] for k in ("signal_variance", "squared_length_scale", "noise_variance")
+    }
+
+
+# ----------------------------------------------------- optimisation size limit
+def test_optimisation_refuses_more_points_than_the_limit():
+    X, Y, _ = make_data(2001, 2, 2, seed=21)  # default limit 2000: refused before any O(n^3) work
+    with pytest.raises(ValueError, match="exceeds max_optimize_points=2000") as info:
+        GaussianProcess().optimize_hyperparameters(X, Y)
+    msg = str(info.value)
+    assert "sub-sample" in msg and "X[::2]" in msg and "max_optimize_points=2001" in msg
+    X, Y, _ = make_data(60, 2, 2, seed=21)
+    with pytest.raises(ValueError, match="exceeds max_optimize_points=50"):
+        GaussianProcess().optimize_hyperparameters(X, Y, max_optimize_points=50)
+    GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=0, max_optimize_points=60)
+    with pytest.raises(ValueError, match="max_optimize_points"):
+        GaussianProcess().optimize_hyperparameters(X, Y, max_optimize_points=0)
+    with pytest.raises(TypeError, match="warn_optimize_points"):
+        GaussianProcess().optimize_hyperparameters(X, Y, warn_optimize_points="many")
+
+
+def test_optimisation_warns_logs_and_reports_progress_without_changing_the_result(caplog):
+    X, Y, _ = make_data(40, 2, 2, seed=22, noise=0.1)
+    bounds = ((1e-3, 1e3), (1e-3, 1e3), (1e-5, 1e1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # below the threshold: silent
+        quiet = GaussianProcess().optimize_hyperparameters(X, Y, 2, bounds, random_state=3)
+    seen: list[OptimizationProgress] = []
+    with (
+        pytest.warns(SlowOptimizationWarning, match="one likelihood evaluation took .* s") as record,
+        caplog.at_level(logging.INFO, logger="rds_gym.gp"),
+    ):
+        loud = GaussianProcess().optimize_hyperparameters(
+            X, Y, 2, bounds, random_state=3, warn_optimize_points=40, callback=seen.append
+        )
+    assert record[0].filename == __file__  # points at the caller
+    assert loud.get_params() == quiet.get_params()  # the timed first evaluation is reused, not redone
+    assert [r.getMessage().split(":")[0] for r in caplog.records] == [f"ML-II start {i}/3" for i in (1, 2, 3)]
+    assert seen and {p.start for p in seen} == {0, 1, 2} and all(p.n_starts == 3 for p in seen)
+    evals = [p.n_evaluations for p in seen]
+    assert evals == sorted(evals) and all(p.elapsed >= 0 for p in seen)
+    for p in seen:
+        assert p.best_log_marginal_likelihood >= p.log_marginal_likelihood
+    assert max(p.best_log_marginal_likelihood for p in seen) == pytest.approx(
+        loud.log_marginal_likelihood(), rel=1e-9
+    )
+    # Iterations restart from 1 at each start.
+    assert [p.iteration for p in seen if p.start == 1][0] == 1
+
+
+def test_optimisation_refuses_targets_whose_likelihood_overflows():
+    X, Y, _ = make_data(10, 2, 1)
+    with pytest.raises(ValueError, match="Y values are too large"):
+        GaussianProcess().optimize_hyperparameters(X, Y * 1e160, n_restarts=0)
