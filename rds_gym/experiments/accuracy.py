@@ -101,12 +101,12 @@ def reproduce_shape(
                 "sea_mm2": metrics.swept_error_area(path, ref.pos, resample="path"),
                 "sea_time_mm2": metrics.swept_error_area(path, ref.pos, resample="time"),
                 "sea_trimmed_mm2": metrics.swept_error_area(path, demo.pos, resample="path"),
-                "vrmse_mm_s": metrics.velocity_rmse(model.velocity(demo.pos, 1.0), demo.vel),
+                "vrmse_mm_s": metrics.velocity_rmse(model.reshaped_velocity(demo.pos, 1.0), demo.vel),
                 "final_error_mm": float(np.linalg.norm(path[-1] - model.goal)),
                 "n_train": model.n_train,
                 "t_f_s": t_f,
-                "length_mm": float(np.sqrt(model.gp_.length_scale)),
-                "noise_variance": float(model.gp_.noise_variance),
+                "length_mm": float(np.sqrt(model.gp_.get_params()["squared_length_scale"])),
+                "noise_variance": float(model.gp_.get_params()["noise_variance"]),
             }
         )
     return ShapeResult(shape, demos, model, paths, rows)

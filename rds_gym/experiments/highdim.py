@@ -19,7 +19,7 @@ from rds_gym.rds import RDS
 COMMAND = "rds-gym reproduce highdim"
 PAPER_POINTS_KEPT = 26
 PAPER_C_BAR = 1.0
-GP_PARAMS = {"signal_variance": 0.1, "length_scale": 0.01, "noise_variance": 0.04}
+GP_PARAMS = {"signal_variance": 0.1, "squared_length_scale": 0.01, "noise_variance": 0.04}
 
 
 def reshape(c_bar: float, t_f: float = 3.0, dt: float = 0.005) -> tuple[RDS, dict, np.ndarray, np.ndarray]:

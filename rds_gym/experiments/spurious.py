@@ -20,7 +20,7 @@ from rds_gym.rds import RDS
 COMMAND = "rds-gym reproduce spurious"
 START = np.array([2.0, 2.0])
 T_F = 2.0
-GP_PARAMS = {"signal_variance": 1.0, "length_scale": 0.01, "noise_variance": 0.01}
+GP_PARAMS = {"signal_variance": 1.0, "squared_length_scale": 0.01, "noise_variance": 0.01}
 
 
 def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:
@@ -75,7 +75,7 @@ def _figure(path: Path, model: RDS, demo, t, x, s) -> None:
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
     g = np.linspace(-0.3, 2.3, 50)
     gx, gy = np.meshgrid(g, g)
-    field = model.velocity(np.c_[gx.ravel(), gy.ravel()], 1.0)
+    field = model.reshaped_velocity(np.c_[gx.ravel(), gy.ravel()], 1.0)
     ax1.streamplot(gx, gy, field[:, 0].reshape(gx.shape), field[:, 1].reshape(gx.shape), color="0.6",
                    density=1.2, linewidth=0.7)  # fmt: skip
     ax1.plot(demo.pos[:, 0], demo.pos[:, 1], color="tab:brown", lw=3, label="demonstration")
