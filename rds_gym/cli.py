@@ -1,15 +1,47 @@
-"""Command line: ``rds-gym reproduce EXPERIMENT`` (the paper) and ``rds-gym replay ENV``."""
+"""Command line of rds-gym.
+
+- ``rds-gym bench [--quick]``: DS agents against PPO baselines → ``results/bench/`` (the product's main job);
+- ``rds-gym train ppo|bc-ppo|residual-ppo``: train one learned baseline;
+- ``rds-gym evaluate --agent NAME|PATH``: evaluate an agent with the bench's protocol;
+- ``rds-gym reproduce EXPERIMENT``: the paper's experiments → ``results/paper/``;
+- ``rds-gym replay [ENV]``: replay an environment's reference open loop (smoke test, picture).
+
+Errors in what a user passed (unknown names, bad values, unwritable paths, unreachable clusters) are
+printed as one line, ``rds-gym: error: ...``, with exit status 2 (set ``RDS_GYM_TRACEBACK=1`` for the
+traceback).
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
-EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity", "tf-sweep")
+EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity", "tf-sweep", "multimodel")
+FULL_RESULTS = Path("results/paper")
+PARTIAL_RESULTS = Path("results/partial")
 
 
+class UsageError(ValueError):
+    """A command-line argument that cannot be honoured."""
+
+
+def _writable_file(path: str) -> Path:
+    out = Path(path)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {out}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise UsageError(f"cannot write {out}: permission denied")
+    if out.exists() and not out.is_file():
+        raise UsageError(f"cannot write {out}: it is not a regular file")
+    return out
+
+
+# -- reproduce --------------------------------------------------------------------------------------
 def _reproduce(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
@@ -18,27 +50,30 @@ def _reproduce(args: argparse.Namespace) -> int:
         return _run_experiments(args)
 
 
+def _experiment_module(name: str):  # noqa: ANN202 - a module
+    import importlib
+
+    return importlib.import_module(f"rds_gym.experiments.{name.replace('-', '_')}")
+
+
 def _run_experiments(args: argparse.Namespace) -> int:
-    from rds_gym.experiments import accuracy, highdim, sparsity, spurious, tf_sweep
-
-    out = Path(args.out)
-
-    def shapes_or(default: tuple[str, ...]) -> tuple[str, ...]:
-        return tuple(args.shapes) if args.shapes else default
-
+    partial = bool(args.shapes)
+    if args.out is not None:
+        out = Path(args.out)
+    else:
+        # A run on some shapes must never overwrite the committed full results.
+        out = PARTIAL_RESULTS if partial else FULL_RESULTS
     names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     figures = not args.no_figures
+    out.mkdir(parents=True, exist_ok=True)
     for name in names:
-        if name == "accuracy":
-            accuracy.run(out, shapes=shapes_or(accuracy.lasa.SINGLE_NAMES), figures=figures)
-        elif name == "highdim":
-            highdim.run(out, figures=figures)
-        elif name == "spurious":
-            spurious.run(out, figures=figures)
-        elif name == "sparsity":
-            sparsity.run(out, shapes=shapes_or(sparsity.lasa.SINGLE_NAMES), figures=figures)
-        elif name == "tf-sweep":
-            tf_sweep.run(out, shapes=shapes_or(tf_sweep.lasa.SINGLE_NAMES), figures=figures)
+        module = _experiment_module(name)
+        kwargs = {"figures": figures}
+        if partial and "shapes" in module.run.__code__.co_varnames:
+            kwargs["shapes"] = tuple(args.shapes)
+        elif partial:
+            print(f"[{name}] takes no shapes; running it whole", file=sys.stderr)
+        module.run(out, **kwargs)
         md = out / f"{name.replace('-', '_')}.md"
         if md.exists():
             print(md.read_text())
@@ -46,43 +81,242 @@ def _run_experiments(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay(args: argparse.Namespace) -> int:
+# -- replay ------------------------------------------------------------------------------------------
+def _make_env(env_id: str, shape: str | None, **kwargs):  # noqa: ANN202 - a gymnasium.Env
     import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
+    from rds_gym.envs import ENV_IDS
+
+    if env_id not in ENV_IDS:
+        raise UsageError(f"unknown environment {env_id!r}; rds-gym provides {', '.join(ENV_IDS)}")
+    if shape is not None:
+        if "LasaDraw" not in env_id:
+            raise UsageError(f"{env_id} has no shapes; --shape is for rds_gym/LasaDraw-v0")
+        kwargs["shape"] = shape
+    return gym.make(env_id, **kwargs)
+
+
+def _replay(args: argparse.Namespace) -> int:
     from rds_gym.envs.replay import replay_reference
 
-    kwargs = {"shape": args.shape} if "LasaDraw" in args.env and args.shape else {}
-    env = gym.make(args.env, render_mode=args.render, **kwargs)
+    if args.out and args.render != "rgb_array":
+        raise UsageError("--out saves an rgb_array frame; it cannot be combined with --render human")
+    out = _writable_file(args.out) if args.out else None
+    env = _make_env(args.env, args.shape, render_mode=args.render)
     try:
         res = replay_reference(env, seed=args.seed)
     finally:
         env.close()
     print(
-        f"{args.env} {kwargs.get('shape', '')}: {res.steps} steps, return {res.episode_return:.2f}, "
+        f"{args.env} {args.shape or ''}: {res.steps} steps, return {res.episode_return:.2f}, "
         f"success {res.is_success}, SEA {res.sea:.4g}, final distance {res.distance_to_goal:.3g}"
     )
-    if res.frame is not None and args.out:
+    if out is not None and res.frame is not None:
         import matplotlib.pyplot as plt
 
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
         plt.imsave(out, res.frame)
         print(f"frame written to {out}")
     return 0
 
 
+# -- train / evaluate --------------------------------------------------------------------------------
+def _train(args: argparse.Namespace) -> int:
+    from rds_gym.agents import ppo
+
+    _make_env(args.env, args.shape).close()  # validates the env id and shape before a long run
+    res = ppo.train(
+        args.variant,
+        args.env,
+        args.shape,
+        args.timesteps,
+        args.seed,
+        Path(args.out),
+        progress_bar=not args.no_progress,
+        tensorboard=args.tensorboard,
+    )
+    print(f"{args.variant} trained for {res.env_steps} env steps in {res.wall_clock_s:.1f} s → {res.path}")
+    return 0
+
+
+def _load_agent(spec_or_path: str, env):  # noqa: ANN001, ANN202
+    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.envs import task_spec
+    from rds_gym.methods import method_names
+
+    spec = task_spec(env)
+    if spec_or_path in method_names():
+        demos = tuple(range(min(3, len(spec.demonstrations))))
+        return DSAgent.from_spec(spec, spec_or_path, demos=demos)
+    path = Path(spec_or_path)
+    if not path.exists():
+        raise UsageError(
+            f"--agent {spec_or_path!r} is neither a registered method ({', '.join(method_names())}) "
+            "nor an existing model file"
+        )
+    if path.suffix == ".npz":
+        return DSAgent.load(path, env=env)
+    from rds_gym.agents import ppo
+
+    agent = ppo.load(path)
+    agent.check_compatible(spec.env_id, spec.shape)
+    return agent
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
+    from rds_gym.bench.summary import agent_table
+    from rds_gym.envs import task_spec
+
+    conditions = tuple(c for c in CONDITIONS if c.name in args.conditions)
+    env = _make_env(args.env, args.shape)
+    try:
+        agent = _load_agent(args.agent, env)
+        n = len(task_spec(env).demonstrations)
+    finally:
+        env.close()
+    demos = tuple(i % n for i in range(args.episodes))
+    t0 = time.perf_counter()
+    episodes = evaluate_agent(agent, args.env, args.shape, conditions=conditions, demos=demos, seed=args.seed)
+    name = args.agent if not Path(args.agent).exists() else Path(args.agent).stem
+    rows = [
+        {**ep, "agent": name, "kind": "eval", "env_id": args.env, "shape": args.shape, "seed": args.seed,
+         "env_samples": 0, "train_seconds": 0.0}
+        for ep in episodes
+    ]  # fmt: skip
+    from rds_gym.bench.summary import COLUMNS, _md_table
+
+    lines = [
+        f"# {name} on {args.env} {args.shape or ''}"
+        f" ({len(episodes)} episodes, {time.perf_counter() - t0:.1f} s)"
+    ]
+    for cond in conditions:
+        lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, args.env, cond.name), COLUMNS[:10])]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.out:
+        import csv
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        fields = [k for k in rows[0] if k != "path"]
+        with open(out / "episodes.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+        (out / "summary.md").write_text(text)
+        print(f"written to {out}/")
+    return 0
+
+
+# -- bench -------------------------------------------------------------------------------------------
+def _bench(args: argparse.Namespace) -> int:
+    from rds_gym import bench
+    from rds_gym.bench.summary import write_summary
+
+    grid = bench.QUICK if args.quick else bench.FULL
+    jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
+    if args.agents:
+        jobs = [j for j in jobs if j.agent in args.agents]
+    if args.shapes:
+        jobs = [j for j in jobs if j.shape in args.shapes or j.shape is None]
+    out = Path(args.out) if args.out else Path("results/bench-quick" if args.quick else "results/bench")
+    command = "rds-gym bench" + (" --quick" if args.quick else "")
+    if args.backend == "ray" and args.address:
+        from rds_gym.bench.runner import check_ray_address
+
+        check_ray_address(args.address)
+    t0 = time.perf_counter()
+
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="bench", unit="run")
+
+    def progress(i: int, n: int, rec: dict) -> None:
+        if bar is not None:
+            if bar.total != n:
+                bar.reset(total=n)
+            bar.update(1)
+            bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
+
+    new = bench.run_jobs(
+        jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress
+    )
+    if bar is not None:
+        bar.close()
+    ids = {j.job_id for j in jobs}
+    records = [r for r in bench.load_records(out) if r.get("job_id") in ids]
+    md = write_summary(records, out, command, figures=not args.no_figures)
+    failed = [r for r in records if r.get("status") != "ok"]
+    print(md.read_text())
+    print(
+        f"{len(new)} runs now, {len(records) - len(new)} reused, {len(failed)} failed; "
+        f"{time.perf_counter() - t0:.0f} s; written to {out}/"
+    )
+    return 1 if failed else 0
+
+
+# -- parser ------------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rds-gym", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="rds-gym", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser("bench", help="DS agents against PPO baselines → results/bench/ (resumable)")
+    b.add_argument(
+        "--quick", action="store_true", help="a few shapes, short PPO (~4 min); → results/bench-quick/"
+    )
+    b.add_argument("--out", help="output directory (default results/bench, or results/bench-quick)")
+    b.add_argument("--backend", choices=("local", "ray"), default="local")
+    b.add_argument("--address", help="Ray cluster address host:port (backend ray; default: a local instance)")
+    b.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
+    b.add_argument(
+        "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
+    )
+    b.add_argument("--shapes", nargs="+", metavar="SHAPE", help="only these shapes")
+    b.add_argument("--timesteps", type=int, help="PPO budget per run (default: the grid's)")
+    b.add_argument("--no-figures", action="store_true")
+    b.add_argument("--no-progress", action="store_true")
+    b.set_defaults(func=_bench)
+
+    t = sub.add_parser("train", help="train a PPO baseline")
+    t.add_argument("variant", choices=("ppo", "bc-ppo", "residual-ppo"))
+    t.add_argument("--env", default="rds_gym/LasaDraw-v0")
+    t.add_argument("--shape", help="LASA shape (LasaDraw only)")
+    t.add_argument("--timesteps", type=int, default=200_000)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", required=True, help="directory for the model, VecNormalize statistics and curve")
+    t.add_argument("--tensorboard", action="store_true", help="also write tensorboard logs into --out")
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser(
+        "evaluate", help="evaluate an agent (registry name or saved model) with the bench protocol"
+    )
+    e.add_argument("--agent", required=True, help="a registered method (e.g. Linear+RDS) or a model path")
+    e.add_argument("--env", default="rds_gym/LasaDraw-v0")
+    e.add_argument("--shape", help="LASA shape (LasaDraw only)")
+    e.add_argument("--episodes", type=int, default=7, help="episodes per condition, cycling over the starts")
+    e.add_argument("--conditions", nargs="+", default=["clean"], choices=("clean", "noise", "push", "hold"))
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", help="directory for episodes.csv and summary.md")
+    e.set_defaults(func=_evaluate)
+
     rep = sub.add_parser("reproduce", help="reproduce an experiment of the paper into results/paper/")
     rep.add_argument("experiment", choices=(*EXPERIMENTS, "all"))
-    rep.add_argument("--out", default="results/paper", help="output directory (default: results/paper)")
+    rep.add_argument(
+        "--out",
+        help="output directory (default results/paper; with --shapes results/partial: never the full results)",
+    )
     rep.add_argument(
         "--shapes", nargs="+", metavar="SHAPE", help="LASA shapes (default: the 26 single shapes)"
     )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.set_defaults(func=_reproduce)
+
     rp = sub.add_parser("replay", help="replay an environment's reference open loop (smoke test, picture)")
     rp.add_argument("env", nargs="?", default="rds_gym/LasaDraw-v0", help="environment id")
     rp.add_argument("--shape", help="LASA shape for LasaDraw (default GShape)")
@@ -96,13 +330,36 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "shapes", None):
+    if getattr(args, "shapes", None) or getattr(args, "shape", None):
         from rds_gym.data import lasa
 
-        unknown = [s for s in args.shapes if s not in lasa.NAMES]
+        given = list(getattr(args, "shapes", None) or []) + (
+            [args.shape] if getattr(args, "shape", None) else []
+        )
+        unknown = [s for s in given if s not in lasa.NAMES]
         if unknown:
-            parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(lasa.SINGLE_NAMES)}")
-    return int(args.func(args))
+            parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(lasa.NAMES)}")
+    for name in ("timesteps", "episodes", "workers"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            parser.error(f"--{name} must be a positive integer, got {value}")
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("rds-gym: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, TypeError, OSError, ConnectionError, ImportError) as exc:
+        if os.environ.get("RDS_GYM_TRACEBACK"):
+            raise
+        print(f"rds-gym: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        import gymnasium
+
+        if isinstance(exc, gymnasium.error.Error):
+            print(f"rds-gym: error: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -43,8 +43,8 @@ __all__ = [
 ]
 
 T_F_FACTOR = 1.2
-"""RDS's ``t_f`` is this many times the longest training demonstration's duration: the paper uses
-values "larger than the demonstration time" (Sec. V-E) so that ``u`` is not cut off mid-motion."""
+"""RDS's ``t_f`` is this many times the training demonstrations' end time: the paper uses values
+"larger than the demonstration time" (Sec. V-E) so that ``u`` is not cut off mid-motion."""
 
 
 @dataclass(frozen=True)
@@ -62,11 +62,12 @@ class DataRule:
 
 
 def t_f_rule(factor: float = T_F_FACTOR) -> DataRule:
-    """``t_f = factor ×`` the longest demonstration's duration."""
+    """``t_f = factor ×`` the latest end time of the demonstrations (their time stamps count from the
+    start of the motion: for LASA that is each demonstration's duration)."""
     factor = validation.positive("factor", factor)
     return DataRule(
-        lambda demos: factor * max(float(d.duration) for d in demos),
-        f"{factor} x the longest demonstration's duration",
+        lambda demos: factor * max(float(d.t[-1]) for d in demos),
+        f"{factor} x the latest demonstration end time",
     )
 
 

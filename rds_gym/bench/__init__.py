@@ -1,0 +1,85 @@
+"""The comparison bench: agents × shapes × seeds → ``results/bench/``.
+
+``rds-gym bench`` runs the :data:`FULL` grid (resumable), ``rds-gym bench --quick`` the :data:`QUICK` one.
+See :mod:`rds_gym.bench.evaluate` for the evaluation protocol shared by every agent,
+:mod:`rds_gym.bench.runner` for jobs, the store and the backends, :mod:`rds_gym.bench.summary` for
+the tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
+
+__all__ = ["Grid", "QUICK", "FULL", "grid_jobs", "Job", "run_jobs", "load_records", "PPO_VARIANTS"]
+
+LASA = "rds_gym/LasaDraw-v0"
+JOINT = "rds_gym/JointReshape-v0"
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Which agents run where: DS agents (registry names) and PPO variants, with shapes and seeds."""
+
+    ds_agents: tuple[str, ...] | None
+    """Registry names; ``None`` = every registered method."""
+    ds_shapes: tuple[str, ...]
+    ppo_variants: tuple[str, ...]
+    ppo_shapes: tuple[str, ...]
+    ppo_seeds: tuple[int, ...]
+    ppo_timesteps: int
+    joint_ds_agents: tuple[str, ...] = ("Linear+RDS",)
+    joint_ppo_variants: tuple[str, ...] = ()
+    joint_ppo_timesteps: int = 0
+
+
+def _all_single() -> tuple[str, ...]:
+    from rds_gym.data import lasa
+
+    return tuple(lasa.SINGLE_NAMES)
+
+
+QUICK = Grid(
+    ds_agents=None,
+    ds_shapes=("Angle", "Sshape"),
+    ppo_variants=PPO_VARIANTS,
+    ppo_shapes=("Angle",),
+    ppo_seeds=(0,),
+    ppo_timesteps=20_000,
+)
+"""A few shapes, short PPO (20 k steps: wiring, not a result), both environments: ~4 minutes on 2 cores."""
+
+FULL = Grid(
+    ds_agents=None,
+    ds_shapes=("*",),
+    ppo_variants=PPO_VARIANTS,
+    ppo_shapes=("Angle", "Sshape", "GShape", "Snake"),
+    ppo_seeds=(0, 1),
+    ppo_timesteps=300_000,
+    joint_ppo_variants=("ppo",),
+    joint_ppo_timesteps=300_000,
+)
+"""Every DS agent on all 26 shapes; the three PPO variants on 4 shapes (easy to hard) × 2 seeds."""
+
+
+def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
+    """The jobs of ``grid`` (PPO first: they are the long ones); ``timesteps`` overrides PPO's budget."""
+    from rds_gym.methods import method_names
+
+    ds_agents = method_names() if grid.ds_agents is None else grid.ds_agents
+    shapes = _all_single() if grid.ds_shapes == ("*",) else grid.ds_shapes
+    steps = grid.ppo_timesteps if timesteps is None else timesteps
+    joint_steps = grid.joint_ppo_timesteps if timesteps is None else timesteps
+    jobs = [
+        Job(v, LASA, s, seed, steps)
+        for v in grid.ppo_variants
+        for s in grid.ppo_shapes
+        for seed in grid.ppo_seeds
+    ]
+    jobs += [
+        Job(v, JOINT, None, seed, joint_steps) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
+    ]
+    jobs += [Job(a, LASA, s) for s in shapes for a in ds_agents]
+    jobs += [Job(a, JOINT, None) for a in grid.joint_ds_agents if a in ds_agents]
+    return jobs
