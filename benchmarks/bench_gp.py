@@ -9,7 +9,8 @@ each target and exits with status 1 if a target is missed.
 Measured:
 
 1. single-point ``predict`` at n=270, d=2, m=2 vs ``GaussianProcessRegressor.predict``
-   on one point: (a) mean only, (b) mean and variance (``return_std=True``);
+   on one point: (a) mean only, (b) mean and variance (``return_std=True``); (c) a ``(1, d)``
+   query against a ``(d,)`` one (both must take the single-point fast path: ratio ~1);
 2. batch ``predict`` (mean and variance) of 10^4 points at n=1000, vs a Python loop
    over single-point predictions (shows that the batch path is vectorised);
 3. ``add`` of one point at n~1000 (1001..1000+20*repeats) vs (a) refitting our GP from
@@ -83,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
         threadpool_limits(limits=args.blas_threads, user_api="blas")
     print(f"BLAS threads: {args.blas_threads or 'library default'}; quick={args.quick}")
     rep = 3 if args.quick else 7
-    rows: list[tuple[str, str, float, float, str]] = []  # name, detail, value, target, kind
+    # name, detail, value, target, kind ("ratio": >= target, "max_ratio" and "seconds": <= target)
+    rows: list[tuple[str, str, float, float, str]] = []
 
     # (1) single-point predict, n=270, d=2, m=2
     X, Y = make_data(270, 2, 2, seed=0)
@@ -92,12 +94,14 @@ def main(argv: list[str] | None = None) -> int:
     q = np.array([0.3, -0.7])
     q2 = q[None, :]
     num = 300 if args.quick else 2000
-    t_ours, t_sk, t_ours_v, t_sk_v = paired_min(
+    t_ours, t_sk, t_ours_v, t_sk_v, t_row, t_row_v = paired_min(
         [
             (lambda: ours.predict(q), num),
             (lambda: sk.predict(q2), num // 10),
             (lambda: ours.predict(q, return_var=True), num),
             (lambda: sk.predict(q2, return_std=True), num // 10),
+            (lambda: ours.predict(q2), num),
+            (lambda: ours.predict(q2, return_var=True), num),
         ],
         rep,
     )
@@ -108,6 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(
         ("1b single predict mean+var", f"{t_ours_v * 1e6:.1f} us vs sklearn {t_sk_v * 1e6:.1f} us",
          t_sk_v / t_ours_v, 10.0, "ratio")
+    )  # fmt: skip
+    rows.append(
+        ("1c (1, d) / (d,) query, mean", f"{t_row * 1e6:.1f} us vs {t_ours * 1e6:.1f} us",
+         t_row / t_ours, 1.25, "max_ratio")
+    )  # fmt: skip
+    rows.append(
+        ("1d (1, d) / (d,) query, m+var", f"{t_row_v * 1e6:.1f} us vs {t_ours_v * 1e6:.1f} us",
+         t_row_v / t_ours_v, 1.25, "max_ratio")
     )  # fmt: skip
 
     # (2) batch predict of 10^4 points at n=1000
@@ -177,8 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, detail, value, target, kind in rows:
         ok = value >= target if kind == "ratio" else value <= target
         failed |= not ok
-        val = f"{value:8.1f}x" if kind == "ratio" else f"{value:8.3f}s"
-        tgt = f">={target:g}x" if kind == "ratio" else f"<={target:g}s"
+        val = f"{value:8.3f}s" if kind == "seconds" else f"{value:8.2f}x"
+        tgt = {"ratio": f">={target:g}x", "max_ratio": f"<={target:g}x", "seconds": f"<={target:g}s"}[kind]
         print(f"{name:32s} {detail:40s} {val:>9s} {tgt:>9s}  {'PASS' if ok else 'FAIL'}")
     return 1 if failed else 0
 

@@ -53,9 +53,10 @@ _log = logging.getLogger("rds_gym.gp")
 # blocks make the elementwise passes and the TRSM markedly faster.
 _BLOCK_ENTRIES = 1 << 18
 _MIN_BLOCK_ROWS = 64
-# ML-II costs O(n^3) time and ~4 n^2 doubles per likelihood evaluation (single-threaded BLAS on
-# 2 cores: ~0.03 s at n = 500, ~0.2 s at 1000, ~1.3 s at 2000, ~40 s at 7000; a few hundred
-# evaluations per optimisation). Above MAX it is refused, from WARN on it is announced.
+# ML-II costs O(n^3) time and ~4 n^2 doubles per likelihood evaluation, and an optimisation with
+# 4 starts takes ~80-120 evaluations (LASA data). Measured with single-threaded BLAS on the project's
+# 2-core machine: 0.016 s per evaluation at n = 500, 0.083 s at 1000, 0.50 s at 2000; n^3 gives ~20 s
+# at 7000 (the reported 17 min, 1.6 GB). Above MAX it is refused, from WARN on it is announced.
 MAX_OPTIMIZE_POINTS = 2000
 WARN_OPTIMIZE_POINTS = 1000
 _PARAM_NAMES = (*HYPERPARAMETER_NAMES, "jitter")
@@ -588,7 +589,7 @@ class GaussianProcess:
             Seeds ``numpy.random.default_rng`` for the restarts; deterministic for a fixed seed.
         max_optimize_points : int, default 2000 (:data:`MAX_OPTIMIZE_POINTS`)
             Refuse (``ValueError``) to optimise on more points: every likelihood evaluation costs
-            ``O(n^3)`` time and about ``4 n^2`` doubles (7000 points: ~40 s each, 1.6 GB, ~17 min in
+            ``O(n^3)`` time and about ``4 n^2`` doubles (7000 points: ~20 s each, 1.6 GB, ~17 min in
             all). Optimise on a sub-sample instead (e.g. ``X[::4], Y[::4]``), then
             :meth:`fit` on all points with the result; or raise the limit.
         warn_optimize_points : int, default 1000 (:data:`WARN_OPTIMIZE_POINTS`)
@@ -648,11 +649,13 @@ class GaussianProcess:
         slow = n >= warn_points
         if slow:
             objective(starts[0])  # remembered: L-BFGS-B's first evaluation is this one
+            t = objective.last_seconds
             warnings.warn(
                 f"optimize_hyperparameters on {n} points (warn_optimize_points={warn_points}): one "
-                f"likelihood evaluation took {objective.last_seconds:.2g} s and {n_restarts + 1} L-BFGS-B "
-                "starts typically need 20-60 evaluations each. Optimise on a sub-sample (e.g. every "
-                "2nd point) and fit() on all, or pass callback= to follow progress.",
+                f"likelihood evaluation took {t:.2g} s and each of the {n_restarts + 1} L-BFGS-B starts "
+                f"typically needs 10-40, so expect about {10 * t * (n_restarts + 1):.0f}-"
+                f"{40 * t * (n_restarts + 1):.0f} s. Optimise on a sub-sample (e.g. every 2nd point) "
+                "and fit() on all, or pass callback= to follow progress.",
                 SlowOptimizationWarning,
                 stacklevel=2,
             )
