@@ -309,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("experiment", choices=(*EXPERIMENTS, "all"))
     rep.add_argument(
         "--out",
-        help="output directory (default results/paper; with --shapes results/partial: never the full results)",
+        help="output directory (default results/paper; with --shapes results/partial, never the full one)",
     )
     rep.add_argument(
         "--shapes", nargs="+", metavar="SHAPE", help="LASA shapes (default: the 26 single shapes)"
