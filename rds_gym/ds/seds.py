@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize  # type: ignore[import-untyped]
 
 from rds_gym import persistence, validation
 from rds_gym.gp import NotFittedError
@@ -109,7 +109,7 @@ class _Layout:
         return r == c
 
     def lower(self, flat: np.ndarray, log_diag: bool) -> np.ndarray:
-        """``(K, n_tri)`` lower-triangle entries -> ``(K, d, d)`` matrices (diagonal exp'd if ``log_diag``)."""
+        """``(K, n_tri)`` lower-triangle entries -> ``(K, d, d)`` (diagonal exponentiated if ``log_diag``)."""
         r, c = self.tri()
         vals = flat.reshape(self.K, self.n_tri)
         if log_diag:
@@ -285,8 +285,7 @@ def _kmeans(X: np.ndarray, K: int, rng: np.random.Generator, n_iter: int = 30) -
 def _gaussian_log_density(X: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
     """``(N, K)`` log N(X_n | means_k, covs_k)."""
     C = np.linalg.cholesky(covs)
-    diff = X[:, None, :] - means[None]
-    sol = np.linalg.solve(C[None], diff[..., None])[..., 0]  # C^{-1} (x - mu)
+    sol = np.einsum("kij,nkj->nki", np.linalg.inv(C), X[:, None, :] - means[None])  # C^{-1} (x - mu)
     logdet = 2.0 * np.sum(np.log(np.diagonal(C, axis1=1, axis2=2)), axis=1)
     return -0.5 * (np.sum(sol * sol, axis=2) + logdet + X.shape[1] * _LOG_2PI)
 
@@ -385,8 +384,12 @@ class SEDS:
     max_iter : L-BFGS-B iterations per restart (default 1000).
     tol : L-BFGS-B's ``ftol`` and ``gtol`` (normalised units; default 1e-6).
     stability_margin : ``eps`` in ``A_k + A_k^T <= -2 eps I`` in normalised units, i.e.
-        ``-2 eps (s_v / s_x)`` in the user's units, ``s_x``/``s_v`` the data's position/velocity
-        scales (default 1e-3: strict negativity, no visible effect on the fit).
+        ``-2 eps (s_v / s_x) I`` in the user's units, ``s_x`` / ``s_v`` the RMS position (about the
+        goal) / velocity of the data. Then ``|x - x*|`` shrinks at least as ``exp(-eps (s_v / s_x) t)``
+        from anywhere: default 0.1, the slowest admissible contraction a tenth of the data's own
+        rate ``s_v / s_x``. A margin near 0 is allowed by the theory but lets components sit at
+        near-zero contraction, where reproductions crawl for minutes (on LASA with 1e-3 one
+        reproduction of CShape was still 12 mm from the goal after ten demonstration durations).
     random_state : seed (int) or ``None``; the fit is deterministic for an int.
 
     Attributes
@@ -413,7 +416,7 @@ class SEDS:
         n_restarts: int = 3,
         max_iter: int = 1000,
         tol: float = 1e-6,
-        stability_margin: float = 1e-3,
+        stability_margin: float = 0.1,
         random_state: int | None = 0,
     ) -> None:
         self.n_components = n_components
@@ -486,7 +489,8 @@ class SEDS:
         K = prm["n_components"]
         if N < 2 * K:
             raise ValueError(
-                f"n_components={K} needs at least {2 * K} samples (two per component), the demonstrations have {N}"
+                f"n_components={K} needs at least {2 * K} samples (two per component), "
+                f"the demonstrations have {N}"
             )
         goal = np.zeros(d) if prm["goal"] is None else prm["goal"]
         if goal.shape != (d,):
@@ -528,7 +532,7 @@ class SEDS:
         J, res, theta0, J0 = best
         if not res.success:
             warnings.warn(
-                f"SEDS: L-BFGS-B did not converge in any of {prm['n_restarts']} restart(s) "
+                f"SEDS: L-BFGS-B stopped before convergence on the best of {prm['n_restarts']} restart(s) "
                 f"(max_iter={prm['max_iter']}, tol={prm['tol']:g}): best objective {J:.4g} (from {J0:.4g}) "
                 f"after {res.nit} iterations, stopped with {res.message!r}. The model is globally stable "
                 "but may fit the demonstrations poorly; increase max_iter or n_restarts.",
@@ -840,7 +844,7 @@ class SEDS:
 
     @classmethod
     def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> SEDS:
-        """Rebuild a model written by :meth:`get_state`; inconsistent or unstable data raise ``ValueError``."""
+        """Rebuild a model written by :meth:`get_state`; inconsistent or unstable data: ``ValueError``."""
         if not isinstance(config, dict) or not isinstance(arrays, dict):
             raise ValueError("SEDS state must be a config dict and a dict of arrays")
         missing = [k for k in (*_PARAMS, "stability_checked") if k not in config]
