@@ -1,0 +1,46 @@
+# PPO warm-started by behaviour cloning on the first 3 demonstrations (see rds_gym.agents.ppo).
+# The bc section is ours (not rl-baselines3-zoo's). Provisional: being tuned.
+rds_gym/LasaDraw-v0:
+  n_envs: 4
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: true
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  ent_coef: 0.0
+  learning_rate: !!float 1e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  env_kwargs:
+    demos: [0, 1, 2]
+    start_noise: 0.0
+  bc:
+    rollouts_per_demo: 8
+    action_noise: 0.2
+    tracking_gain: 5.0
+    epochs: 200
+    batch_size: 256
+    learning_rate: !!float 1e-3
+    value_warmup_steps: 20000
+
+rds_gym/JointReshape-v0:
+  n_envs: 4
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: true
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 1e-4
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  bc:
+    rollouts_per_demo: 8
+    action_noise: 0.2
+    tracking_gain: 5.0
+    epochs: 200
+    value_warmup_steps: 20000

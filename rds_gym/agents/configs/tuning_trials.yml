@@ -1,0 +1,53 @@
+# Tuning trials of the PPO baselines, run by `python -m rds_gym.agents.tuning run` (in this order).
+# `config` overrides top-level keys of rds_gym/agents/configs/<variant>.yml (as it was when the trial ran:
+# the resolved hyper-parameters are also saved in runs/tuning/<name>/config.json).
+
+# --- round 1: Sshape, plain PPO from scratch -------------------------------------------------------
+- name: ppo-zoo-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 200000
+  note: "the issue author's zoo set-up (gamma 0.99, log_std 0, 64x64)"
+  config:
+    gamma: 0.99
+    policy_kwargs: "dict(log_std_init=0.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+- name: ppo-g995-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "gamma 0.995 (horizon 200 steps), log_std -1"
+  config:
+    gamma: 0.995
+
+- name: ppo-g995-pot1-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "+ potential shaping on the goal distance, 1 per 10 mm"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+- name: residual-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "residual on xdot = -3x, scale 0.5, gamma 0.995"
+
+- name: bc-sshape
+  variant: bc-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "BC (8 rollouts/demo, DART noise 0.2), frozen obs scaling, 20k value warm-up, lr 1e-4, log_std -2"
+
+- name: ppo-g999-pot1-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "gamma 0.999 (horizon 1000) + distance shaping"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 1.0, distance_scale: 10.0}

@@ -1,0 +1,262 @@
+"""PPO baselines: wiring (train -> save -> load -> predict -> evaluate on the plain env) and bad input.
+
+The short trainings prove the plumbing, not learning: a few thousand steps cannot teach PPO the task.
+What is checked against independent truth: the residual action is the linear DS's command plus the
+scaled correction (computed here from ``-3 x / max_speed``); the shaping term telescopes to
+``Phi(end) - Phi(start)`` at ``gamma = 1``; the BC teacher follows the base DS outside the
+demonstration; the behaviour-cloned policy, before any PPO step, reaches the goal from the three
+training starts; a saved-and-loaded agent scores exactly what the live one scored.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml  # type: ignore[import-untyped]
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import rds_gym  # noqa: F401
+from rds_gym.agents import ppo
+from rds_gym.agents.wrappers import PotentialShaping, ResidualDSAction, task_facts
+from rds_gym.data.demonstration import Demonstration
+
+LASA = "rds_gym/LasaDraw-v0"
+JOINT = "rds_gym/JointReshape-v0"
+FAST = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
+"""A small rollout so that a 1024-step training does 2 PPO updates."""
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResult]:
+    """One short training per variant on Sshape (shared by the wiring tests)."""
+    out = tmp_path_factory.mktemp("ppo")
+    cfg: dict[str, dict] = {
+        "ppo": FAST,
+        "residual-ppo": FAST,
+        "bc-ppo": {**FAST, "bc": {"rollouts_per_demo": 2, "epochs": 150, "value_warmup_steps": 512}},
+    }
+    return {
+        v: ppo.train(v, LASA, "Sshape", 2048, 0, out / v, config=cfg[v], eval_freq=10**6)
+        for v in ppo.VARIANTS
+    }
+
+
+@pytest.mark.parametrize("variant", ppo.VARIANTS)
+def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], variant: str) -> None:
+    result = trained[variant]
+    assert result.env_steps >= 2048
+    assert result.wall_clock_s > 0
+    for name in ("agent.json", "model.zip", "vecnormalize.pkl", "curve.csv", "config.json"):
+        assert (result.path / name).is_file(), name
+    assert result.curve[0]["ppo_steps"] == 0 and result.curve[-1]["env_steps"] == result.env_steps
+    agent = ppo.load(result.path)
+    assert (agent.env_id, agent.shape, agent.variant, agent.seed) == (LASA, "Sshape", variant, 0)
+    assert agent.obs_normalizer is not None
+    env = ppo.plain_env(LASA, "Sshape")
+    try:
+        # A reloaded agent scores exactly what the live one scored at the end of training.
+        outcomes = ppo.evaluate_starts(agent, env, ppo.evaluation_starts(LASA))
+        assert ppo.summarize(outcomes)["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-9)
+        obs, _ = env.reset(seed=0, options={"demo": 0})
+        single, _ = agent.predict(obs)
+        batch, _ = agent.predict(np.stack([obs, obs]))
+        assert single.shape == (2,) and batch.shape == (2, 2)
+        np.testing.assert_array_equal(batch[0], single)
+        assert np.all(np.abs(single) <= 1.0)
+        mean_return, _ = evaluate_policy(agent, env, n_eval_episodes=1, deterministic=True, warn=False)  # type: ignore[arg-type]
+        assert np.isfinite(mean_return)
+    finally:
+        env.close()
+
+
+def test_saved_agent_refuses_other_tasks(trained: dict[str, ppo.TrainResult]) -> None:
+    agent = ppo.load(trained["ppo"].path)
+    agent.check_compatible(LASA, "Sshape")
+    with pytest.raises(ValueError, match="trained on rds_gym/LasaDraw-v0 shape='Sshape'"):
+        agent.check_compatible(LASA, "GShape")
+    with pytest.raises(ValueError, match="cannot act in rds_gym/JointReshape-v0"):
+        agent.check_compatible(JOINT, None)
+    with pytest.raises(ValueError, match="observation must have shape"):
+        agent.predict(np.zeros(7))
+    with pytest.raises(ValueError, match="NaN"):
+        agent.predict(np.full(5, np.nan))
+
+
+def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, ppo.TrainResult]) -> None:
+    agent = ppo.load(trained["residual-ppo"].path)
+    rng = np.random.default_rng(1)
+    obs = np.concatenate(
+        [rng.uniform(-50, 50, (20, 2)), rng.uniform(-30, 30, (20, 2)), rng.uniform(0, 1, (20, 1))], 1
+    )
+    assert agent.obs_normalizer is not None
+    net_obs = np.asarray(agent.obs_normalizer.normalize_obs(obs), dtype=np.float32)
+    correction, _ = agent.model.predict(net_obs, deterministic=True)
+    expected = np.clip(-3.0 * obs[:, :2] / 100.0 + 0.5 * np.clip(correction, -1, 1), -1, 1)
+    actions, _ = agent.predict(obs)
+    np.testing.assert_allclose(actions, expected, atol=1e-6)
+
+
+def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, ppo.TrainResult]) -> None:
+    # Row 0 of the curve is the behaviour-cloned policy, evaluated before any PPO update. Measured at
+    # seed 0 with 2 rollouts per demonstration: SEA ~180-260 mm² (the teacher itself: ~95-155).
+    first = trained["bc-ppo"].curve[0]
+    assert first["ppo_steps"] == 0
+    assert first["train_success"] == 1.0
+    assert 80.0 < first["train_sea"] < 500.0
+    meta = json.loads((trained["bc-ppo"].path / "agent.json").read_text())
+    assert meta["bc"]["pairs"] == meta["bc"]["demo_steps"] > 0
+
+
+def test_residual_wrapper_with_zero_correction_is_the_linear_ds() -> None:
+    plain = gym.make(LASA, shape="Angle")
+    wrapped = ResidualDSAction(gym.make(LASA, shape="Angle"), gain=3.0, scale=0.5)
+    try:
+        obs_p, _ = plain.reset(seed=0, options={"demo": 1})
+        obs_w, _ = wrapped.reset(seed=0, options={"demo": 1})
+        for _ in range(40):
+            a = np.clip(-3.0 * obs_p[:2].astype(float) / 100.0, -1, 1)
+            obs_p, r_p, term_p, _, _ = plain.step(a)
+            obs_w, r_w, term_w, _, _ = wrapped.step(np.zeros(2))
+            np.testing.assert_allclose(obs_w, obs_p, atol=1e-5)
+            assert r_w == pytest.approx(r_p, abs=1e-6)
+            if term_p:
+                break
+    finally:
+        plain.close()
+        wrapped.close()
+
+
+def test_potential_shaping_telescopes_at_gamma_one() -> None:
+    env = PotentialShaping(gym.make(LASA, shape="Sshape", max_steps=60), gamma=1.0, weight=2.0)
+    try:
+        _, info = env.reset(seed=0, options={"demo": 0})
+        d0, shaping, plain, reward = info["distance_to_goal"], 0.0, 0.0, 0.0
+        rng = np.random.default_rng(0)
+        while True:
+            _, r, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
+            shaping, plain, reward = shaping + info["shaping"], plain + info["env_reward"], reward + r
+            if terminated or truncated:
+                break
+        assert not terminated
+        assert shaping == pytest.approx(2.0 * (d0 - info["distance_to_goal"]) / 10.0, rel=1e-9)
+        assert reward == pytest.approx(plain + shaping, rel=1e-9)
+    finally:
+        env.close()
+
+
+def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
+    t = np.linspace(0.0, 1.0, 101)
+    demo = Demonstration(
+        pos=np.stack([10 * (1 - t), np.zeros_like(t)], 1),
+        vel=np.stack([-10 * np.ones_like(t), 0 * t], 1),
+        t=t,
+    )
+    env = gym.make(LASA, shape="Sshape")
+    try:
+        facts = task_facts(env)
+        # inside: feed-forward -10 mm/s plus K = 5 times the gap to where the demo is one step later
+        x = np.array([10.0, 1.0])
+        a = ppo.teacher_action(demo, 0.0, x, facts, tracking_gain=5.0)
+        xd = np.array([10 * (1 - facts.control_dt), 0.0])
+        np.testing.assert_allclose(a, (np.array([-10.0, 0.0]) + 5.0 * (xd - x)) / 100.0)
+        # after the demonstration: xdot = -3 x, in action units
+        np.testing.assert_allclose(
+            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), facts, 5.0), [-0.12, 0.06]
+        )
+        np.testing.assert_allclose(
+            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), facts, 5.0), [-1.0, 0.0]
+        )
+    finally:
+        env.close()
+
+
+def test_joint_reshape_wiring(tmp_path: Path) -> None:
+    cfg = {"n_envs": 1, "n_steps": 256, "batch_size": 128, "n_epochs": 1}
+    result = ppo.train("residual-ppo", JOINT, None, 256, 3, tmp_path / "j", config=cfg)
+    agent = ppo.load(result.path)
+    assert (agent.env_id, agent.shape) == (JOINT, None)
+    assert len(result.curve) >= 2 and set(ppo.evaluation_starts(JOINT)) == {(None, "train")}
+    with pytest.raises(ValueError, match="cannot act"):
+        agent.check_compatible(LASA, "Sshape")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"variant": "sac"}, ValueError, "unknown variant 'sac'"),
+        ({"env_id": "CartPole-v1"}, ValueError, "unknown env_id"),
+        ({"timesteps": 0}, ValueError, "timesteps must be an integer >= 1"),
+        ({"timesteps": -5}, ValueError, "timesteps"),
+        ({"timesteps": "1000"}, TypeError, "timesteps must be an integer"),
+        ({"timesteps": 10.5}, TypeError, "timesteps"),
+        ({"seed": -1}, ValueError, "seed"),
+        ({"shape": "NoSuchShape"}, ValueError, "unknown shape"),
+        ({"shape": 3}, TypeError, "shape must be a string"),
+        ({"env_id": JOINT, "shape": "Sshape"}, ValueError, "shape is only for"),
+        ({"eval_freq": 0}, ValueError, "eval_freq"),
+        ({"config": {"n_stepz": 64}}, ValueError, r"unknown config keys \['n_stepz'\]"),
+        ({"config": {"n_steps": 0}}, ValueError, "n_steps"),
+        ({"config": {"learning_rate": -1e-3}}, ValueError, "learning_rate"),
+        ({"config": {"learning_rate": "3e-4"}}, TypeError, "learning_rate"),
+        ({"config": {"seed": 3}}, ValueError, "set by train"),
+        ({"config": {"policy_kwargs": "dict(net_arch=[64"}}, ValueError, "policy_kwargs"),
+        ({"config": {"bc": {}}}, ValueError, "only for bc-ppo"),
+        ({"config": {"env_wrapper": ["no.such.Wrapper"]}}, ValueError, "unknown env_wrapper"),
+        (
+            {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.PotentialShaping": {"gamma": 0.9}}]}},
+            ValueError,
+            "must equal PPO's gamma",
+        ),
+        (
+            {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.ResidualDSAction": {}}]}},
+            ValueError,
+            "must not use ResidualDSAction",
+        ),
+        ({"variant": "residual-ppo", "config": {"env_wrapper": None}}, ValueError, "needs exactly one"),
+        ({"variant": "bc-ppo", "config": {"bc": {"epoch": 3}}}, ValueError, r"unknown bc keys \['epoch'\]"),
+        ({"variant": "bc-ppo", "timesteps": 500}, ValueError, "leaves no PPO steps"),
+        ({"config": "gamma=0.9"}, TypeError, "config must be a dict"),
+        ({"progress_bar": "yes"}, TypeError, "progress_bar"),
+    ],
+)
+def test_bad_input_is_refused(tmp_path: Path, kwargs: dict, error: type, match: str) -> None:
+    args = {
+        "variant": "ppo",
+        "env_id": LASA,
+        "shape": "Sshape",
+        "timesteps": 1000,
+        "seed": 0,
+        "out": tmp_path,
+    }
+    with pytest.raises(error, match=match):
+        ppo.train(**{**args, **kwargs})
+
+
+def test_load_refuses_missing_or_foreign_directories(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no saved PPO agent"):
+        ppo.load(tmp_path)
+    (tmp_path / "agent.json").write_text(json.dumps({"format_version": 99}))
+    with pytest.raises(ValueError, match="format_version"):
+        ppo.load(tmp_path)
+
+
+# rl-baselines3-zoo's own keys (ExperimentManager._preprocess_hyperparams), besides PPO's arguments.
+ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs", "env_wrapper",
+            "frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs"}  # fmt: skip
+
+
+@pytest.mark.parametrize("variant", ppo.VARIANTS)
+def test_configs_resolve_and_plain_ppo_is_zoo_readable(variant: str) -> None:
+    for env_id in (LASA, JOINT):
+        cfg = ppo.load_config(variant, env_id)
+        ppo._resolve(variant, cfg)  # every entry must be valid for train()
+        assert cfg["policy"] == "MlpPolicy" and cfg["n_timesteps"] >= 200_000
+    if variant != "bc-ppo":  # bc-ppo's bc section is ours; the other two use zoo keys only
+        table = yaml.safe_load((ppo.CONFIG_DIR / ppo.CONFIG_FILES[variant]).read_text())
+        for entry in table.values():
+            assert set(entry) <= ZOO_KEYS | set(ppo._PPO_KEYS)
+            assert isinstance(entry["policy_kwargs"], str)  # zoo evaluates it as Python
