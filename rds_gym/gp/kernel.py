@@ -313,16 +313,21 @@ class SquaredExponential:
         K *= self._sk2
         return K
 
-    def gradient_from_sq_dists(self, D: FloatArray, K_se: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-        """Derivatives of ``K = K_SE + sigma_n^2 I`` w.r.t. :attr:`theta`, from ``D`` and ``K_SE``.
+    def gradient_from_sq_dists(
+        self, D: FloatArray, K_se: FloatArray
+    ) -> tuple[tuple[float, FloatArray | None], ...]:
+        """Derivatives of ``K = K_SE + sigma_n^2 I`` w.r.t. :attr:`theta`, as ``(scale, matrix)`` pairs.
 
-        Returns ``(dK/dlog sigma_k^2, dK/dlog l, c)`` where the first two are ``K_SE`` itself (not a
-        copy) and ``K_SE * D / (2 l)``, and ``dK/dlog sigma_n^2 = c I`` with ``c = sigma_n^2`` (kept
-        as a scalar: the identity need not be formed).
+        ``dK/dtheta_j = scale_j * matrix_j``, with
+
+        * ``dK/dlog sigma_k^2 = 1 * K_SE`` (the given ``K_SE`` itself, not a copy),
+        * ``dK/dlog l = (1 / (2 l)) * (K_SE * D)``,
+        * ``dK/dlog sigma_n^2 = sigma_n^2 * I`` (``matrix`` is ``None``: the identity is not formed).
+
+        Keeping the scale apart lets the likelihood apply it to scalar traces instead of ``n^2``
+        entries.
         """
-        dK_dlog_l = D * self._half_inv_l
-        dK_dlog_l *= K_se
-        return K_se, dK_dlog_l, self._sn2
+        return ((1.0, K_se), (self._half_inv_l, K_se * D), (self._sn2, None))
 
     def covariance_gradient(self, X: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Training covariance and its gradient w.r.t. :attr:`theta` (dense, for checks and plots).
@@ -338,12 +343,10 @@ class SquaredExponential:
         X2 = validation.finite_array("X", X, ndim=2)
         D = sq_dists(X2, X2)
         K_se = self.se_from_sq_dists(D)
-        g_sk2, g_l, c = self.gradient_from_sq_dists(D, K_se)
         n = X2.shape[0]
         dK = np.empty((n, n, 3))
-        dK[..., 0] = g_sk2
-        dK[..., 1] = g_l
-        dK[..., 2] = c * np.eye(n)
+        for j, (scale, M) in enumerate(self.gradient_from_sq_dists(D, K_se)):
+            dK[..., j] = scale * (np.eye(n) if M is None else M)
         K = K_se.copy()
         K.flat[:: n + 1] += self._sn2
         return K, dK

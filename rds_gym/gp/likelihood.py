@@ -103,17 +103,19 @@ def log_marginal_likelihood(
     U, info = _dpotri(c, lower=0, overwrite_c=1)
     if info != 0:
         return -np.inf, np.zeros(3)
-    dK_sk2, dK_l, c_sn2 = kernel.gradient_from_sq_dists(sq_dists, Kse)
 
     def tr_inv(S: FloatArray) -> float:
         # tr(K^{-1} S) for symmetric S from the upper triangle only (no symmetrising).
         return 2.0 * float(np.einsum("ij,ij->", U, S)) - float(np.diagonal(U) @ np.diagonal(S))
 
-    # alpha^T S alpha summed over outputs, i.e. tr(alpha alpha^T S); dK/dlog sigma_n^2 = c_sn2 I.
-    g_sk2 = 0.5 * (float(np.einsum("ij,ij->", alpha, dK_sk2 @ alpha)) - m * tr_inv(dK_sk2))
-    g_l = 0.5 * (float(np.einsum("ij,ij->", alpha, dK_l @ alpha)) - m * tr_inv(dK_l))
-    g_sn2 = 0.5 * c_sn2 * (float(np.einsum("ij,ij->", alpha, alpha)) - m * float(np.trace(U)))
-    return lml, np.array([g_sk2, g_l, g_sn2])
+    # dK/dtheta_j = s_j M_j: 0.5 s_j (tr(alpha alpha^T M_j) - m tr(K^{-1} M_j)), summed over outputs.
+    grad = np.empty(3)
+    for j, (s, M) in enumerate(kernel.gradient_from_sq_dists(sq_dists, Kse)):
+        if M is None:  # identity
+            grad[j] = 0.5 * s * (float(np.einsum("ij,ij->", alpha, alpha)) - m * float(np.trace(U)))
+        else:
+            grad[j] = 0.5 * s * (float(np.einsum("ij,ij->", alpha, M @ alpha)) - m * tr_inv(M))
+    return lml, grad
 
 
 class LikelihoodObjective:

@@ -15,7 +15,7 @@ import logging
 import math
 import warnings
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -423,7 +423,22 @@ class GaussianProcess:
         return self
 
     # ---------------------------------------------------------------- predict
-    def predict(self, X: ArrayLike, return_var: bool = False, include_noise: bool = False) -> Any:
+    @overload
+    def predict(
+        self, X: ArrayLike, return_var: Literal[False] = False, include_noise: bool = False
+    ) -> FloatArray: ...
+    @overload
+    def predict(
+        self, X: ArrayLike, return_var: Literal[True], include_noise: bool = False
+    ) -> tuple[FloatArray, FloatArray | float]: ...
+    @overload
+    def predict(
+        self, X: ArrayLike, return_var: bool, include_noise: bool = False
+    ) -> FloatArray | tuple[FloatArray, FloatArray | float]: ...
+
+    def predict(
+        self, X: ArrayLike, return_var: bool = False, include_noise: bool = False
+    ) -> FloatArray | tuple[FloatArray, FloatArray | float]:
         """Posterior mean (and variance) at query points.
 
         Parameters
@@ -515,7 +530,22 @@ class GaussianProcess:
         return mean, var
 
     # ---------------------------------------------------- marginal likelihood
-    def log_marginal_likelihood(self, theta: ArrayLike | None = None, eval_gradient: bool = False) -> Any:
+    @overload
+    def log_marginal_likelihood(
+        self, theta: ArrayLike | None = None, eval_gradient: Literal[False] = False
+    ) -> float: ...
+    @overload
+    def log_marginal_likelihood(
+        self, theta: ArrayLike | None, eval_gradient: Literal[True]
+    ) -> tuple[float, FloatArray]: ...
+    @overload
+    def log_marginal_likelihood(
+        self, theta: ArrayLike | None = None, *, eval_gradient: Literal[True]
+    ) -> tuple[float, FloatArray]: ...
+
+    def log_marginal_likelihood(
+        self, theta: ArrayLike | None = None, eval_gradient: bool = False
+    ) -> float | tuple[float, FloatArray]:
         """Log marginal likelihood of the training data, summed over outputs.
 
         Parameters
