@@ -52,11 +52,35 @@ def test_registration_keeps_import_light():
     code = (
         "import sys, gymnasium, rds_gym; "
         "assert 'pybullet' not in sys.modules, 'import rds_gym imported pybullet'; "
-        "spec = gymnasium.spec('rds_gym/LasaDraw-v0'); assert spec.max_episode_steps == 700; "
-        "assert gymnasium.spec('rds_gym/JointReshape-v0').max_episode_steps == 300"
+        "specs = [gymnasium.spec(i) for i in rds_gym.envs.ENV_IDS]; "
+        # no TimeLimit wrapper and no duplicated step limit: the environment owns its time limit
+        "assert all(s.max_episode_steps is None and s.kwargs == {} for s in specs), specs"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
     assert set(rds_gym.envs.ENV_IDS) == set(IDS)
+
+
+@pytest.mark.parametrize("env_id, limit", [(LASA, 700), (JOINT, 300)])
+def test_the_time_limit_has_one_source(env_id, limit):
+    env = make(env_id)
+    try:
+        assert env.unwrapped.max_steps == env.unwrapped.task.DEFAULT_MAX_STEPS == limit
+        assert env.unwrapped.task_spec.max_steps == limit
+    finally:
+        env.close()
+    # a longer limit than the default is honoured (no stray 700/300-step TimeLimit cuts it short)
+    longer = make(env_id, max_steps=limit + 7)
+    try:
+        _, rewards, infos, terminated, truncated = run(
+            longer, np.zeros((limit + 20, longer.action_space.shape[0]))
+        )
+    finally:
+        longer.close()
+    assert truncated and not terminated and len(rewards) == limit + 7
+    c = longer.unwrapped.reward_config
+    assert rewards[-1] == pytest.approx(
+        -infos[-1]["area"] / c.area_scale - c.distance_penalty * infos[-1]["distance_to_goal"]
+    )
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -181,7 +205,7 @@ def test_zero_actions_are_truncated_with_the_distance_penalty(env_id):
     finally:
         env.close()
     assert truncated and not terminated
-    assert len(rewards) == u.max_steps == env.spec.max_episode_steps
+    assert len(rewards) == u.max_steps == u.task.DEFAULT_MAX_STEPS
     end = infos[-1]
     assert not end["is_success"] and end["distance_to_goal"] > 10 * u.reward_config.goal_tolerance
     c = u.reward_config
@@ -238,55 +262,65 @@ def test_unknown_shape_raises_naming_the_valid_shapes():
     assert all(name in str(err.value) for name in lasa.SINGLE_NAMES)
 
 
+V, T = ValueError, TypeError
+PUSH = {"kind": "push", "start": 0.5, "duration": 0.2}
+
+
 @pytest.mark.parametrize(
-    "env_id, kwargs, match",
+    "env_id, kwargs, error, match",
     [
-        (LASA, {"max_speed": -1.0}, "max_speed"),
-        (LASA, {"max_speed": 0.0}, "max_speed"),
-        (LASA, {"max_speed": float("nan")}, "max_speed"),
-        (LASA, {"start_noise": -0.5}, "start_noise"),
-        (LASA, {"demo": 7}, "demo"),
-        (LASA, {"demos": [0, 0]}, "demos"),
-        (LASA, {"robot": "ur5"}, "panda"),
-        (LASA, {"n_substeps": 0}, "n_substeps"),
-        (LASA, {"goal_tolerance": 0.0}, "goal_tolerance"),
-        (LASA, {"render_mode": "ascii"}, "render_mode"),
-        (LASA, {"perturbation": {"kind": "shove", "start": 0.5, "duration": 0.2}}, "kind"),
-        (LASA, {"perturbation": {"kind": "hold", "start": -1.0, "duration": 0.2}}, "start"),
-        (LASA, {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.0}}, "duration"),
-        (LASA, {"perturbation": {"kind": "hold", "start": 0.5}}, "duration"),
-        (LASA, {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.2}}, "velocity"),
-        (
-            LASA,
-            {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.2, "velocity": (1.0, 2.0, 3.0)}},
-            "2",
-        ),
-        (
-            LASA,
-            {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.2, "velocity": (1.0, np.nan)}},
-            "finite",
-        ),
+        (LASA, {"max_speed": -1.0}, V, "max_speed"),
+        (LASA, {"max_speed": 0.0}, V, "max_speed"),
+        (LASA, {"max_speed": float("nan")}, V, "max_speed"),
+        (LASA, {"max_speed": "fast"}, T, "max_speed"),
+        (LASA, {"start_noise": -0.5}, V, "start_noise"),
+        (LASA, {"control_dt": "0.01"}, T, "control_dt"),
+        (LASA, {"demo": 7}, V, "demo"),
+        (LASA, {"demo": 1.5}, T, "demo"),
+        (LASA, {"demos": [0, 0]}, V, "demos"),
+        (LASA, {"demos": []}, V, "demos"),
+        (LASA, {"demos": 3}, T, "demos"),
+        (LASA, {"n_points": 1}, V, "n_points"),
+        (LASA, {"n_points": 1001}, V, "n_points"),
+        (LASA, {"robot": "ur5"}, V, "panda"),
+        (LASA, {"shape": 5}, V, "GShape"),
+        (LASA, {"n_substeps": 0}, V, "n_substeps"),
+        (LASA, {"max_steps": 2.5}, T, "max_steps"),
+        (LASA, {"goal_tolerance": 0.0}, V, "goal_tolerance"),
+        (LASA, {"area_scale": "big"}, T, "area_scale"),
+        (LASA, {"render_mode": "ascii"}, V, "render_mode"),
+        (LASA, {"render_size": 480}, T, "render_size"),
+        (LASA, {"perturbation": {"kind": "shove", "start": 0.5, "duration": 0.2}}, V, "kind"),
+        (LASA, {"perturbation": {"kind": "hold", "start": -1.0, "duration": 0.2}}, V, "start"),
+        (LASA, {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.0}}, V, "duration"),
+        (LASA, {"perturbation": {"kind": "hold", "start": 0.5}}, V, "duration"),
+        (LASA, {"perturbation": {"kind": "hold", "start": "soon", "duration": 0.2}}, T, "start"),
+        (LASA, {"perturbation": PUSH}, V, "velocity"),
+        (LASA, {"perturbation": {**PUSH, "velocity": (1.0, 2.0, 3.0)}}, V, "2"),
+        (LASA, {"perturbation": {**PUSH, "velocity": (1.0, np.nan)}}, V, "NaN"),
         (
             LASA,
             {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.2, "velocity": (1, 1)}},
+            V,
             "unknown",
         ),
-        (LASA, {"perturbation": [("kind", "hold")]}, "dict"),
-        (JOINT, {"max_speed": -2.0}, "max_speed"),
-        (JOINT, {"start_noise": -0.1}, "start_noise"),
-        (JOINT, {"goal": [0.0] * 6}, "goal"),
-        (JOINT, {"offset": 3.0}, "limits"),
-        (
-            JOINT,
-            {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.2, "velocity": (1.0, 2.0)}},
-            "7",
-        ),
+        (LASA, {"perturbation": [("kind", "hold")]}, T, "dict"),
+        (JOINT, {"max_speed": -2.0}, V, "max_speed"),
+        (JOINT, {"start_noise": -0.1}, V, "start_noise"),
+        (JOINT, {"goal": [0.0] * 6}, V, "goal"),
+        (JOINT, {"start": [0.0] * 6, "goal": [0.0] * 6}, V, "7 joint angles"),
+        (JOINT, {"offset": 3.0}, V, "limits"),
+        (JOINT, {"offset": [0.1, 0.2]}, V, "offset"),
+        (JOINT, {"gain": 0.0}, V, "gain"),
+        (JOINT, {"t_window": (1.0, 0.5)}, V, "t_window"),
+        (JOINT, {"robot": "ur5"}, V, "kuka_iiwa"),
+        (JOINT, {"perturbation": {**PUSH, "velocity": (1.0, 2.0)}}, V, "7"),
     ],
 )
-def test_bad_arguments_raise(env_id, kwargs, match):
+def test_bad_arguments_raise(env_id, kwargs, error, match):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gymnasium.make warns about an unknown render_mode first
-        with pytest.raises(ValueError, match=match):
+        with pytest.raises(error, match=match):
             make(env_id, **kwargs)
 
 
@@ -319,14 +353,14 @@ def test_hold_keeps_the_arm_still_and_it_recovers():
     hold = {"kind": "hold", "start": 0.5, "duration": 0.5}
     env = make(LASA, shape="GShape", demo=0, perturbation=hold)
     u = env.unwrapped
-    env.reset(seed=0)
+    obs, _ = env.reset(seed=0)
     ref = aligned_reference(u.reference, u.control_dt, u.max_steps)
     try:
         for k in range(u.max_steps):
-            p = u._score.path[k]
+            p = obs[:2].astype(float)
             # a tracking controller: the reference velocity plus feedback on the position error
             a = ((ref[k + 1] - ref[k]) / u.control_dt + 4.0 * (ref[k] - p)) / u.max_speed
-            _, _, terminated, truncated, info = env.step(a)
+            obs, _, terminated, truncated, info = env.step(a)
             if terminated or truncated:
                 break
     finally:

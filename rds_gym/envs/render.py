@@ -1,16 +1,19 @@
 """Headless images: TinyRenderer camera matrices, and paths drawn onto the image in numpy.
 
 PyBullet's TinyRenderer (the renderer of ``DIRECT`` mode) does not draw debug lines, so paths are
-projected with the same view and projection matrices and painted onto the returned image.
+projected with the same view and projection matrices and painted onto the returned image
+(:class:`PathView`, which also draws them as debug lines in the GUI).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import pybullet
+import numpy.typing as npt
+import pybullet  # type: ignore[import-not-found]
 
 REFERENCE_RGB = (0, 170, 255)
 """Colour of the reference path (light blue)."""
@@ -32,16 +35,16 @@ class Camera:
     @classmethod
     def look_at(
         cls,
-        eye: Sequence[float],
-        target: Sequence[float],
-        up: Sequence[float],
+        eye: npt.ArrayLike,
+        target: npt.ArrayLike,
+        up: npt.ArrayLike,
         width: int = 480,
         height: int = 480,
         fov: float = 40.0,
         near: float = 0.05,
         far: float = 5.0,
     ) -> Camera:
-        view = pybullet.computeViewMatrix(list(eye), list(target), list(up))
+        view = pybullet.computeViewMatrix(*(np.asarray(v, dtype=float).tolist() for v in (eye, target, up)))
         proj = pybullet.computeProjectionMatrixFOV(fov, width / height, near, far)
         return cls(tuple(view), tuple(proj), int(width), int(height))
 
@@ -116,3 +119,82 @@ def draw_marker(image: np.ndarray, pixel: np.ndarray, color: Sequence[int], radi
         max(r - radius, 0) : max(min(r + radius + 1, h), 0),
         max(c - radius, 0) : max(min(c + radius + 1, w), 0),
     ] = color
+
+
+class PathView:
+    """Pictures of an episode: the reference (light blue) and the executed path (red), and the goal.
+
+    Task-space points reach the world through ``to_world`` (the controller's: the task frame, or forward
+    kinematics for joint configurations); their world positions are kept, per episode, so each point is
+    mapped once.
+
+    Parameters
+    ----------
+    sim : the simulation to draw and take images in.
+    to_world : task points ``(N, d)`` to world points ``(N, 3)``.
+    camera : builds the camera of :meth:`image` (called once, at the first image).
+    goal : task-space goal to mark in green, or ``None``.
+    max_reference_points : map about this many reference points (a stride), or all with ``None``.
+    """
+
+    def __init__(
+        self,
+        sim: Any,
+        to_world: Callable[[np.ndarray], np.ndarray],
+        camera: Callable[[], Camera],
+        goal: np.ndarray | None = None,
+        max_reference_points: int | None = None,
+    ) -> None:
+        self.sim, self.to_world, self._make_camera = sim, to_world, camera
+        self.goal, self.max_reference_points = goal, max_reference_points
+        self._camera: Camera | None = None
+        self._gui_items: list[int] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous episode's points."""
+        self._reference: np.ndarray | None = None
+        self._path = np.zeros((0, 3))
+
+    def _reference_world(self, reference: np.ndarray) -> np.ndarray:
+        if self._reference is None:
+            n = self.max_reference_points
+            self._reference = self.to_world(
+                reference if n is None else reference[:: max(1, len(reference) // n)]
+            )
+        return self._reference
+
+    def _path_world(self, path: np.ndarray) -> np.ndarray:
+        if len(self._path) < len(path):
+            self._path = np.concatenate([self._path, self.to_world(path[len(self._path) :])])
+        return self._path[: len(path)]
+
+    def image(self, reference: np.ndarray, path: np.ndarray) -> np.ndarray:
+        """An ``(H, W, 3)`` uint8 TinyRenderer image with ``reference`` and ``path`` (task points) drawn."""
+        if self._camera is None:
+            self._camera = self._make_camera()
+        cam = self._camera
+        img = self.sim.camera_image(cam.width, cam.height, cam.view, cam.projection)
+        ref_px, ref_ok = cam.project(self._reference_world(reference))
+        draw_polyline(img, ref_px, REFERENCE_RGB, 3, ref_ok)
+        path_px, path_ok = cam.project(self._path_world(path))
+        draw_polyline(img, path_px, PATH_RGB, 2, path_ok)
+        if self.goal is not None:
+            goal_px, _ = cam.project(self.to_world(self.goal))
+            draw_marker(img, goal_px[0], GOAL_RGB, 4)
+        return img
+
+    def gui_reference(self, reference: np.ndarray) -> None:
+        """GUI: replace the drawn reference by ``reference`` (about 100 debug lines)."""
+        for item in self._gui_items:
+            self.sim.removeUserDebugItem(item)
+        pts = self.to_world(reference[:: max(1, len(reference) // 100)])
+        colour = np.array(REFERENCE_RGB) / 255
+        self._gui_items = [
+            self.sim.addUserDebugLine(a, b, colour, 2) for a, b in zip(pts[:-1], pts[1:], strict=True)
+        ]
+
+    def gui_step(self, a: np.ndarray, b: np.ndarray) -> None:
+        """GUI: draw the executed segment from task point ``a`` to ``b``."""
+        wa, wb = self.to_world(np.stack([a, b]))
+        self._gui_items.append(self.sim.addUserDebugLine(wa, wb, np.array(PATH_RGB) / 255, 3))

@@ -1,9 +1,13 @@
 """A 7-DoF arm in a :class:`~rds_gym.envs.sim.Sim`: loading, inverse kinematics, joint limits, state.
 
-Two arms from ``pybullet_data`` are known (:data:`ARMS`): the Franka Panda (``franka_panda/panda.urdf``,
-default) and the KUKA LBR iiwa (``kuka_iiwa/model.urdf``). The arm is driven by joint position control
-(``POSITION_CONTROL`` motors with the URDF's effort limits); Cartesian targets go through one call of
-PyBullet's damped-least-squares IK per control step with the end-effector orientation held fixed.
+Two arms from ``pybullet_data`` are known (:data:`ROBOTS`): the Franka Panda (``franka_panda/panda.urdf``,
+default) and the KUKA LBR iiwa (``kuka_iiwa/model.urdf``). Adding an arm is one :class:`ArmModel` entry
+in :data:`ROBOTS`: everything the environments need to know about an arm, including where it stands
+for the drawing task and its default joint-reshaping start and goal, is in that entry.
+
+The arm is driven by joint position control (``POSITION_CONTROL`` motors with the URDF's effort
+limits); Cartesian targets go through one call of PyBullet's damped-least-squares IK per control step
+with the end-effector orientation held fixed.
 
 Joint limits are respected by clipping every joint target into ``[lower, upper]``. PyBullet's IK takes
 limits only in its null-space mode, which ignores the joint damping and converges slowly (3 iterations
@@ -20,8 +24,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
+import numpy.typing as npt
+import pybullet  # type: ignore[import-not-found]
 
+from rds_gym import validation
 from rds_gym.envs.sim import Sim
 
 
@@ -31,13 +37,17 @@ class ArmModel:
 
     Attributes
     ----------
-    name : key in :data:`ARMS`.
+    name : key in :data:`ROBOTS`.
     urdf : path relative to ``pybullet_data``.
     ee_link : link index of the end-effector frame used for IK and state.
     arm_joints : indices of the 7 arm joints.
     rest : a comfortable configuration (rad) that IK starts from at reset.
     ee_euler : fixed end-effector orientation (roll, pitch, yaw) in the world frame; both defaults point
         the tool straight down (-z).
+    drawing_base : world position (m) of the base in LasaDraw, where the arm reaches the whole task frame.
+    joint_start_deg, joint_goal_deg : default start and goal (deg) of JointReshape: well inside the
+        joint limits, the reference (with its +20 deg line) included, at most 35 deg apart per joint
+        (so the reference's peak speed, 3/s x 35 deg = 1.83 rad/s, is below the joint speed limits).
     finger_joints, finger_position, finger_force : gripper joints held at a fixed opening (Panda).
     """
 
@@ -47,6 +57,9 @@ class ArmModel:
     arm_joints: tuple[int, ...]
     rest: tuple[float, ...]
     ee_euler: tuple[float, float, float]
+    drawing_base: tuple[float, float, float]
+    joint_start_deg: tuple[float, ...]
+    joint_goal_deg: tuple[float, ...]
     finger_joints: tuple[int, ...] = ()
     finger_position: float = 0.0
     finger_force: float = 20.0
@@ -59,6 +72,9 @@ PANDA = ArmModel(
     arm_joints=(0, 1, 2, 3, 4, 5, 6),
     rest=(0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79),
     ee_euler=(np.pi, 0.0, 0.0),
+    drawing_base=(0.0, 0.0, 0.0),
+    joint_start_deg=(20.0, 10.0, 10.0, -110.0, -10.0, 110.0, 30.0),
+    joint_goal_deg=(-15.0, 35.0, -20.0, -80.0, 20.0, 130.0, 60.0),
     finger_joints=(9, 10),
     finger_position=0.02,
 )
@@ -70,10 +86,16 @@ KUKA_IIWA = ArmModel(
     arm_joints=(0, 1, 2, 3, 4, 5, 6),
     rest=(0.0, 0.6, 0.0, -1.6, 0.0, 0.95, 0.0),
     ee_euler=(0.0, np.pi, 0.0),
+    # The flange has no tool: a 0.35 m pedestal, 5 cm forward, lets it reach every LASA demonstration.
+    drawing_base=(0.05, 0.0, 0.35),
+    joint_start_deg=(20.0, 40.0, 10.0, -70.0, -10.0, 50.0, 30.0),
+    joint_goal_deg=(-15.0, 65.0, -20.0, -40.0, 20.0, 70.0, 60.0),
 )
 
-ARMS: dict[str, ArmModel] = {m.name: m for m in (PANDA, KUKA_IIWA)}
-"""Known arms by name: ``"panda"`` and ``"kuka_iiwa"``."""
+ROBOTS: dict[str, ArmModel] = {m.name: m for m in (PANDA, KUKA_IIWA)}
+"""Known arms by name (``"panda"``, ``"kuka_iiwa"``): the one place to add an arm."""
+ARMS = ROBOTS
+"""Former name of :data:`ROBOTS`."""
 
 IK_DAMPING = 0.01
 """Joint damping of PyBullet's DLS IK: converges in 3 iterations, still damped near singularities."""
@@ -85,13 +107,10 @@ within 0.11 mm (of data) of the set-point's path; higher gains ring after veloci
 
 
 def arm_model(robot: str | ArmModel) -> ArmModel:
-    """Look an arm up by name; unknown names raise ``ValueError`` listing the known ones."""
+    """Look an arm up by name in :data:`ROBOTS`; unknown names raise ``ValueError`` listing the known ones."""
     if isinstance(robot, ArmModel):
         return robot
-    try:
-        return ARMS[robot]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown robot {robot!r}; valid robots are: {', '.join(ARMS)}") from None
+    return ROBOTS[validation.choice("robot", robot, tuple(ROBOTS))]
 
 
 class Arm:
@@ -100,8 +119,11 @@ class Arm:
     Parameters
     ----------
     sim : the simulation to load the arm into.
-    robot : an :class:`ArmModel` or its name in :data:`ARMS`.
+    robot : an :class:`ArmModel` or its name in :data:`ROBOTS`.
     base_position : world position of the base.
+
+    Every PyBullet call goes through ``sim`` (whose bound functions are cached there): once the
+    simulation is closed, the arm raises instead of reaching a later client that got the same id.
     """
 
     def __init__(
@@ -126,12 +148,6 @@ class Arm:
         self._fingers = list(m.finger_joints)
         self._damping = [IK_DAMPING] * self.n_dofs
         self._kp = [POSITION_GAIN] * len(self.joints)
-        # Bound functions, looked up once.
-        self._ik_fn = sim.calculateInverseKinematics
-        self._motor_fn = sim.setJointMotorControlArray
-        self._link_fn = sim.getLinkState
-        self._joints_fn = sim.getJointStates
-        self._reset_fn = sim.resetJointState
         # No default velocity motors: every joint is driven by the position motors set in reset().
         sim.setJointMotorControlArray(
             self.body, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joints)
@@ -152,9 +168,9 @@ class Arm:
         """
         q = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
         for j, v in zip(self.joints, q, strict=True):
-            self._reset_fn(self.body, j, float(v), 0.0)
+            self.sim.resetJointState(self.body, j, float(v), 0.0)
         for j in self._fingers:
-            self._reset_fn(self.body, j, self.model.finger_position, 0.0)
+            self.sim.resetJointState(self.body, j, self.model.finger_position, 0.0)
         if self._fingers:
             self.sim.setJointMotorControlArray(
                 self.body,
@@ -167,30 +183,32 @@ class Arm:
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions (rad) and velocities (rad/s), fresh arrays."""
-        states = self._joints_fn(self.body, self.joints)
+        states = self.sim.getJointStates(self.body, self.joints)
         q = np.fromiter((s[0] for s in states), dtype=float, count=len(states))
         qd = np.fromiter((s[1] for s in states), dtype=float, count=len(states))
         return q, qd
 
     def ee_state(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """World position (m) and linear velocity (m/s) of the end-effector frame."""
-        s = self._link_fn(self.body, self.model.ee_link, computeLinkVelocity=1, computeForwardKinematics=1)
+        s = self.sim.getLinkState(
+            self.body, self.model.ee_link, computeLinkVelocity=1, computeForwardKinematics=1
+        )
         return s[4], s[6]
 
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World position (m) and orientation quaternion (x, y, z, w) of the end-effector frame."""
-        s = self._link_fn(self.body, self.model.ee_link, computeForwardKinematics=1)
+        s = self.sim.getLinkState(self.body, self.model.ee_link, computeForwardKinematics=1)
         return np.array(s[4]), np.array(s[5])
 
     # -- kinematics --------------------------------------------------------------------------------
-    def ik(self, position: Sequence[float], iterations: int = IK_ITERATIONS) -> np.ndarray:
+    def ik(self, position: npt.ArrayLike, iterations: int = IK_ITERATIONS) -> np.ndarray:
         """Joint targets that put the end effector at ``position`` (world, m) with the fixed orientation.
 
         One IK call, started from the arm's current configuration; the result is clipped into the joint
         limits. A target out of reach gives the configuration that comes closest; if the solver returns
         anything non-finite the current configuration is returned.
         """
-        sol = self._ik_fn(
+        sol = self.sim.calculateInverseKinematics(
             self.body,
             self.model.ee_link,
             position,
@@ -205,7 +223,7 @@ class Arm:
 
     def solve_ik(
         self,
-        position: Sequence[float],
+        position: npt.ArrayLike,
         start: np.ndarray | None = None,
         max_rounds: int = 100,
         tol: float = 1e-7,
@@ -246,18 +264,18 @@ class Arm:
             self._set_positions(qi)
             out[i] = self.ee_pose()[0]
         for j, v, w in zip(self.joints, q0, qd0, strict=True):
-            self._reset_fn(self.body, j, float(v), float(w))
+            self.sim.resetJointState(self.body, j, float(v), float(w))
         return out
 
     def _set_positions(self, q: np.ndarray) -> None:
         for j, v in zip(self.joints, q, strict=True):
-            self._reset_fn(self.body, j, float(v), 0.0)
+            self.sim.resetJointState(self.body, j, float(v), 0.0)
 
     # -- control -----------------------------------------------------------------------------------
-    def command(self, q_target: np.ndarray, qd_target: np.ndarray | None = None) -> None:
+    def command(self, q_target: npt.ArrayLike, qd_target: npt.ArrayLike | None = None) -> None:
         """Joint position targets (clipped to the limits by the caller) and optional velocity feed-forward."""
         if qd_target is None:
-            self._motor_fn(
+            self.sim.setJointMotorControlArray(
                 self.body,
                 self.joints,
                 pybullet.POSITION_CONTROL,
@@ -266,7 +284,7 @@ class Arm:
                 positionGains=self._kp,
             )
         else:
-            self._motor_fn(
+            self.sim.setJointMotorControlArray(
                 self.body,
                 self.joints,
                 pybullet.POSITION_CONTROL,

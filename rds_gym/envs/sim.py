@@ -17,8 +17,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import pybullet
-import pybullet_data
+import pybullet  # type: ignore[import-not-found]
+import pybullet_data  # type: ignore[import-untyped]
 
 _log = logging.getLogger(__name__)
 
@@ -84,6 +84,7 @@ class Sim:
 
     @property
     def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
         return self._client < 0
 
     @property
@@ -105,7 +106,9 @@ class Sim:
         return attr
 
     def step(self) -> None:
-        """Advance the physics by :attr:`n_substeps` periods."""
+        """Advance the physics by :attr:`n_substeps` periods; a closed simulation raises ``RuntimeError``."""
+        if self._client < 0:  # the id may belong to a newer client by now
+            raise RuntimeError("Sim is closed: cannot step")
         step = self._step_fn
         for _ in range(self.n_substeps):
             step()
@@ -154,6 +157,7 @@ class Sim:
     def close(self) -> None:
         """Disconnect; calling it again is a no-op."""
         client, self._client = self._client, -1
+        # Drop every function bound to the id: PyBullet hands the same id to the next client it starts.
         for name in self._cache:
             self.__dict__.pop(name, None)
         self._cache.clear()

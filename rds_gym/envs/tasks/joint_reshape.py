@@ -12,29 +12,26 @@ motion built from these pieces:
 
 After ``tail`` (2.5 s) the DS is within ``exp(-gain * tail)`` (5.5e-4 at gain 3) of its remaining distance
 to the goal, i.e. within about 1e-3 rad of ``q_goal``; the reference then stays at its last point.
-Angles are radians everywhere.
-
-The default start and goal differ by at most 35 deg per joint, so the DS's peak joint speed,
-``gain * 35 deg`` = 1.83 rad/s, is below the Panda's smallest velocity limit (2.175 rad/s).
+Angles are radians everywhere. The default start and goal of each arm are in its
+:class:`~rds_gym.envs.robot.ArmModel` (``joint_start_deg``, ``joint_goal_deg``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from rds_gym import validation
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.data.synthetic import TWENTY_DEG, linear_ds_trajectory, offset_line_demonstration
-
-DEFAULT_START_GOAL_DEG: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    "panda": ((20.0, 10.0, 10.0, -110.0, -10.0, 110.0, 30.0), (-15.0, 35.0, -20.0, -80.0, 20.0, 130.0, 60.0)),
-    "kuka_iiwa": (
-        (20.0, 40.0, 10.0, -70.0, -10.0, 50.0, 30.0),
-        (-15.0, 65.0, -20.0, -40.0, 20.0, 70.0, 60.0),
-    ),
-}
-"""Per arm: start and goal configurations (deg) well inside the joint limits, lines included."""
+from rds_gym.envs import render
+from rds_gym.envs.controllers import JointVelocityController
+from rds_gym.envs.robot import Arm, ArmModel, arm_model
+from rds_gym.envs.tasks.base import ReferenceTask
+from rds_gym.envs.tasks.scoring import RewardConfig
 
 DEFAULT_MAX_SPEED = 2.0
 """Default action scale (rad/s per joint): above the reference's peak speed (1.83 rad/s), below the
@@ -44,82 +41,108 @@ LIMIT_MARGIN = np.deg2rad(2.0)
 """How far (rad) every reference point must stay inside the joint limits."""
 
 
-class JointReshapeTask:
+def default_start_goal(robot: str | ArmModel) -> tuple[np.ndarray, np.ndarray]:
+    """The default start and goal (rad) of an arm (its ``joint_start_deg`` and ``joint_goal_deg``)."""
+    model = arm_model(robot)
+    return np.deg2rad(model.joint_start_deg), np.deg2rad(model.joint_goal_deg)
+
+
+class JointReshapeTask(ReferenceTask):
     """Start, goal, demonstration and reference of one joint-space reshaping problem.
 
     Parameters
     ----------
-    start, goal : configurations (rad), shape ``(n,)``.
-    lower, upper : joint limits (rad); every reference point must be :data:`LIMIT_MARGIN` inside.
+    start, goal : configurations (rad), shape ``(n,)``; :meth:`attach` checks ``n`` against the arm.
     gain : DS gain of ``qdot = gain (goal - q)``.
     t_window : time interval of the demonstrated line (s).
     offset : added to every joint along the line (rad; scalar or ``(n,)``).
     tail : duration (s) of the final DS segment of the reference.
     n_points : samples of the demonstration.
     reference_dt : sampling period (s) of the DS parts of the reference.
+    reward : reward weights; default :attr:`DEFAULT_REWARD`.
     """
+
+    name = "joint_reshape"
+    units = "rad"
+    DEFAULT_MAX_STEPS = 300
+    """7.5 s: twice the 3.75 s reference."""
+    DEFAULT_MAX_SPEED = DEFAULT_MAX_SPEED
+    DEFAULT_REWARD = RewardConfig(
+        area_scale=0.01, success_bonus=10.0, distance_penalty=10.0, goal_tolerance=0.01
+    )
 
     def __init__(
         self,
-        start: Sequence[float],
-        goal: Sequence[float],
-        lower: np.ndarray,
-        upper: np.ndarray,
+        start: npt.ArrayLike,
+        goal: npt.ArrayLike,
         gain: float = 3.0,
         t_window: tuple[float, float] = (0.25, 1.25),
         offset: float | Sequence[float] = TWENTY_DEG,
         tail: float = 2.5,
         n_points: int = 100,
         reference_dt: float = 0.0025,
+        reward: RewardConfig = DEFAULT_REWARD,
     ) -> None:
-        self.start = np.asarray(start, dtype=float)
-        self.goal = np.asarray(goal, dtype=float)
-        lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        n = lower.size
-        for name, q in (("start", self.start), ("goal", self.goal)):
-            if q.shape != (n,) or not np.all(np.isfinite(q)):
-                raise ValueError(f"{name} must be {n} finite joint angles (rad), got {q!r}")
-        if not (np.isfinite(gain) and gain > 0):
-            raise ValueError(f"gain must be positive, got {gain}")
-        if not (np.isfinite(tail) and tail > 0):
-            raise ValueError(f"tail must be positive, got {tail}")
-        self.gain = float(gain)
-        line = offset_line_demonstration(self.start, self.goal, self.gain, t_window, offset, n_points)
-        self.demonstrations: list[Demonstration] = [line]
+        self.start = validation.finite_array("start", start, ndim=1)
+        n = self.start.size
+        goal_q = validation.vector("goal", goal, n)
+        self.gain = self.ds_gain = validation.positive("gain", gain)
+        tail = validation.positive("tail", tail)
+        reference_dt = validation.positive("reference_dt", reference_dt)
+        if not (isinstance(t_window, Sequence) and len(t_window) == 2):
+            raise TypeError(f"t_window must be (t0, t1) in seconds, got {t_window!r}")
+        t_window = (
+            validation.non_negative("t_window[0]", t_window[0]),
+            validation.real("t_window[1]", t_window[1]),
+        )
+        offset_arr = validation.finite_array("offset", offset)
+        if offset_arr.shape not in ((), (n,)):
+            raise ValueError(f"offset must be a number or {n} numbers (rad), got shape {offset_arr.shape}")
+        n_points = validation.positive_int("n_points", n_points, minimum=2)
+        line = offset_line_demonstration(self.start, goal_q, self.gain, t_window, offset_arr, n_points)
         t0, t1 = float(line.t[0]), float(line.t[-1])
-        if not (np.isfinite(reference_dt) and reference_dt > 0):
-            raise ValueError(f"reference_dt must be positive, got {reference_dt}")
         t_head = np.linspace(0.0, t0, int(round(t0 / reference_dt)), endpoint=False)
         t_tail = np.linspace(0.0, tail, max(1, int(round(tail / reference_dt))) + 1)[1:]
-        head = linear_ds_trajectory(self.start, self.goal, self.gain, t_head)
-        rest = linear_ds_trajectory(line.pos[-1], self.goal, self.gain, t_tail)
+        head = linear_ds_trajectory(self.start, goal_q, self.gain, t_head)
+        rest = linear_ds_trajectory(line.pos[-1], goal_q, self.gain, t_tail)
         pos = np.concatenate([head, line.pos, rest])
-        vel = np.concatenate([self.gain * (self.goal - head), line.vel, self.gain * (self.goal - rest)])
-        self.reference = Demonstration(pos=pos, vel=vel, t=np.concatenate([t_head, line.t, t1 + t_tail]))
-        """The whole point-to-point reference (DS, line, DS) as a demonstration."""
-        lo, hi = lower + LIMIT_MARGIN, upper - LIMIT_MARGIN
+        vel = np.concatenate([self.gain * (goal_q - head), line.vel, self.gain * (goal_q - rest)])
+        reference = Demonstration(pos=pos, vel=vel, t=np.concatenate([t_head, line.t, t1 + t_tail]))
+        super().__init__(
+            goal=goal_q,
+            demonstrations=[line],
+            references=[reference],
+            starts=self.start[None],
+            train_indices=(0,),
+            default_index=0,
+            reward=reward,
+        )
+
+    @property
+    def duration(self) -> float:
+        """Length of the reference (s)."""
+        return self.references[0].duration
+
+    def attach(self, arm: Arm) -> None:
+        """Take the arm's joint limits as bounds; the reference must stay :data:`LIMIT_MARGIN` inside."""
+        if self.dim != arm.dof:
+            raise ValueError(f"start and goal must have {arm.dof} joint angles (rad), got {self.dim}")
+        pos = self.references[0].pos
+        lo, hi = arm.lower + LIMIT_MARGIN, arm.upper - LIMIT_MARGIN
         bad = np.nonzero(np.any((pos < lo) | (pos > hi), axis=0))[0]
         if bad.size:
             raise ValueError(
                 f"the reference leaves the joint limits (with {np.rad2deg(LIMIT_MARGIN):.0f} deg margin) "
                 f"on joints {bad.tolist()}: choose another start, goal or offset"
             )
-        self.lower, self.upper = lower, upper
+        self.bounds = np.stack([arm.lower, arm.upper], axis=1)
 
-    @property
-    def duration(self) -> float:
-        """Length of the reference (s)."""
-        return self.reference.duration
+    def make_controller(
+        self, arm: Arm, max_speed: float, control_dt: float, perturbation: Any
+    ) -> JointVelocityController:
+        assert self.bounds is not None, "attach() sets the bounds"
+        return JointVelocityController(arm, self.bounds, max_speed, control_dt, perturbation)
 
-    def start_state(self, noise: float, rng: np.random.Generator) -> np.ndarray:
-        """``start`` plus uniform noise in ``[-noise, noise]`` rad per joint, clipped into the limits."""
-        q = self.start.copy()
-        if noise > 0:
-            q += rng.uniform(-noise, noise, size=q.size)
-        return np.clip(q, self.lower, self.upper)
-
-
-def default_start_goal(robot: str) -> tuple[np.ndarray, np.ndarray]:
-    """The default start and goal (rad) for an arm name in :data:`DEFAULT_START_GOAL_DEG`."""
-    s, g = DEFAULT_START_GOAL_DEG[robot]
-    return np.deg2rad(s), np.deg2rad(g)
+    def camera(self, width: int, height: int) -> render.Camera:
+        """The arm seen from the front left, a little from above."""
+        return render.Camera.orbit((0.35, 0.0, 0.3), 1.9, 120.0, -35.0, width, height)

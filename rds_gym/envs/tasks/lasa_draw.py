@@ -1,31 +1,29 @@
 """Drawing a LASA shape with the end effector in a horizontal plane in front of the arm.
 
-The task frame is where dataset units meet metres, and the only place where they do
-(:data:`METRES_PER_UNIT`): a dataset point ``(x, y)`` (mm) is the world point
-``origin + METRES_PER_UNIT * (x * x_axis + y * y_axis)``. With the defaults the shape lies in the
-plane ``z = 0.25 m``, its goal (the dataset origin) 0.46 m in front of the base, dataset ``+y`` pointing
-away from the robot (world ``+x``) and dataset ``+x`` to the robot's right (world ``-y``): seen from
-above with the robot at the bottom, the drawing looks like the dataset's plot.
-
-The scale, 1 mm of data = 5 mm of drawing, makes the largest LASA shape (about 51 mm across) 0.26 m
-wide, and the union of all 26 shapes (about 100 mm x 95 mm) 0.5 m x 0.47 m. Larger scales leave
-parts of some shapes outside what the Panda reaches with its gripper pointing straight down
-(0.006 already does, for NShape near the base and RShape far from it); at this scale every
-demonstration of every shape is reachable with a margin of 5 mm of data in all directions.
+The shape lives in a :class:`~rds_gym.envs.frame.TaskFrame` (dataset millimetres; 1 mm of data is
+:data:`~rds_gym.envs.frame.METRES_PER_UNIT` = 5 mm in the world). An episode starts at the first point
+of one of the shape's 7 demonstrations and is scored against that demonstration; the goal is the
+dataset origin, where every LASA demonstration ends.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from rds_gym import validation
 from rds_gym.data import lasa
-from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import render
+from rds_gym.envs.controllers import CartesianVelocityController
+from rds_gym.envs.frame import METRES_PER_UNIT, TaskFrame
+from rds_gym.envs.robot import Arm, ArmModel
+from rds_gym.envs.sim import Sim
+from rds_gym.envs.tasks.base import ReferenceTask
+from rds_gym.envs.tasks.scoring import RewardConfig
 
-METRES_PER_UNIT = 0.005
-"""World metres per dataset unit (LASA millimetre): the one scale between data and simulation."""
+__all__ = ["DEFAULT_MAX_SPEED", "MAX_DEMO_SPEED", "METRES_PER_UNIT", "WORKSPACE", "LasaDrawTask", "TaskFrame"]
 
 WORKSPACE = np.array([[-60.0, 60.0], [-60.0, 60.0]])
 """Task-frame box (dataset units, rows x and y) that position set-points are clamped to.
@@ -41,97 +39,94 @@ DEFAULT_MAX_SPEED = 100.0
 """Default action scale (mm/s per axis): 1.4 x :data:`MAX_DEMO_SPEED`, enough for every demonstration."""
 
 
-@dataclass(frozen=True)
-class TaskFrame:
-    """A plane in the world with 2-D coordinates in dataset units.
-
-    Attributes
-    ----------
-    origin : world point (m) of the dataset origin (the goal of every LASA shape).
-    x_axis, y_axis : orthonormal world directions of dataset ``+x`` and ``+y``.
-    scale : metres per dataset unit.
-    """
-
-    origin: tuple[float, float, float] = (0.46, 0.0, 0.25)
-    x_axis: tuple[float, float, float] = (0.0, -1.0, 0.0)
-    y_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    scale: float = METRES_PER_UNIT
-    _axes: np.ndarray = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        axes = np.array([self.x_axis, self.y_axis], dtype=float)
-        if not np.allclose(axes @ axes.T, np.eye(2)):
-            raise ValueError("x_axis and y_axis must be orthonormal")
-        if not self.scale > 0:
-            raise ValueError(f"scale must be positive, got {self.scale}")
-        object.__setattr__(self, "_axes", axes)
-
-    @property
-    def normal(self) -> np.ndarray:
-        return np.cross(self._axes[0], self._axes[1])
-
-    def to_world(self, p: np.ndarray) -> np.ndarray:
-        """Task points ``(..., 2)`` (dataset units) to world points ``(..., 3)`` (m) in the plane."""
-        return np.asarray(self.origin) + self.scale * (np.asarray(p, dtype=float) @ self._axes)
-
-    def to_task(self, w: Sequence[float]) -> np.ndarray:
-        """World points ``(..., 3)`` to task coordinates ``(..., 2)``; the out-of-plane part is dropped."""
-        return (self._axes @ (np.asarray(w, dtype=float) - self.origin).T).T / self.scale
-
-    def vel_to_task(self, v: Sequence[float]) -> np.ndarray:
-        """World velocities (m/s) to task velocities (dataset units/s)."""
-        return (self._axes @ np.asarray(v, dtype=float).T).T / self.scale
-
-
-class LasaDrawTask:
-    """One LASA shape: its training demonstrations, the goal, the start states.
+class LasaDrawTask(ReferenceTask):
+    """One LASA shape: its 7 demonstrations (each a reference and a start), the goal, the workspace.
 
     Parameters
     ----------
     shape : one of :data:`rds_gym.data.lasa.NAMES`.
-    demos : indices (0..6) of the training demonstrations; default all 7.
-    n_points : sub-sample each demonstration to this many points (``Demonstration.subsample``);
+    demo : index (0..6) every episode uses unless ``reset(options={"demo": i})`` says otherwise;
+        ``None`` draws one from ``demos`` at each reset (seeded).
+    demos : indices (0..6) of the training demonstrations a reset draws from; default all 7.
+    n_points : sub-sample each demonstration to this many points (>= 2, ``Demonstration.subsample``);
         default keeps all 1000.
+    reward : reward weights; default :attr:`DEFAULT_REWARD`.
+    frame : where the plane is in the world; default :class:`TaskFrame`'s.
     """
 
-    def __init__(self, shape: str, demos: Sequence[int] | None = None, n_points: int | None = None) -> None:
-        motion = lasa.load(shape)  # raises ValueError naming the valid shapes
-        self.shape = shape
-        all_demos = list(motion.demos)
+    name = "lasa_draw"
+    units = "mm"
+    DEFAULT_MAX_STEPS = 700
+    """17.5 s: twice the longest LASA demonstration (8.72 s, Snake)."""
+    DEFAULT_MAX_SPEED = DEFAULT_MAX_SPEED
+    DEFAULT_REWARD = RewardConfig(
+        area_scale=100.0, success_bonus=10.0, distance_penalty=0.1, goal_tolerance=1.0
+    )
+    render_goal = True
+    shape: str
+    frame: TaskFrame
+
+    def __init__(
+        self,
+        shape: str = "GShape",
+        demo: int | None = None,
+        demos: Sequence[int] | None = None,
+        n_points: int | None = None,
+        reward: RewardConfig = DEFAULT_REWARD,
+        frame: TaskFrame | None = None,
+    ) -> None:
+        self.shape = validation.choice("shape", shape, lasa.NAMES)
+        all_demos = list(lasa.load(shape).demos)
         if n_points is not None:
-            all_demos = [d.subsample(int(n_points)) for d in all_demos]
-        self.all_demos: list[Demonstration] = all_demos
-        idx = list(range(len(all_demos))) if demos is None else [int(i) for i in demos]
-        if not idx or any(not 0 <= i < len(all_demos) for i in idx) or len(set(idx)) != len(idx):
-            raise ValueError(f"demos must be distinct indices in [0, {len(all_demos) - 1}], got {demos!r}")
-        self.train_indices = tuple(idx)
-        self.demonstrations: list[Demonstration] = [all_demos[i] for i in idx]
-        self.goal = np.zeros(2)
+            n = validation.positive_int("n_points", n_points, minimum=2)  # one point has no duration
+            if n > all_demos[0].n_samples:
+                raise ValueError(f"n_points must be <= {all_demos[0].n_samples}, got {n_points!r}")
+            all_demos = [d.subsample(n) for d in all_demos]
+        self.frame = TaskFrame() if frame is None else frame
         self.workspace = WORKSPACE.copy()
+        super().__init__(
+            goal=np.zeros(2),
+            demonstrations=all_demos,
+            references=all_demos,
+            starts=np.array([d.pos[0] for d in all_demos]),
+            train_indices=self._train_indices(demos, len(all_demos)),
+            default_index=demo,
+            reward=reward,
+            bounds=self.workspace,
+        )
 
-    @property
-    def max_duration(self) -> float:
-        return max(d.duration for d in self.demonstrations)
+    @staticmethod
+    def _train_indices(demos: Sequence[int] | None, n: int) -> tuple[int, ...]:
+        if demos is None:
+            return tuple(range(n))
+        if isinstance(demos, (str, bytes)) or not isinstance(demos, Sequence):
+            raise TypeError(f"demos must be a sequence of indices or None, got {demos!r}")
+        idx = tuple(validation.non_negative_int("demos", i) for i in demos)
+        if not idx or any(i >= n for i in idx) or len(set(idx)) != len(idx):
+            raise ValueError(f"demos must be distinct indices in [0, {n - 1}], got {demos!r}")
+        return idx
 
-    @property
-    def min_duration(self) -> float:
-        return min(d.duration for d in self.demonstrations)
+    def base_position(self, model: ArmModel) -> tuple[float, float, float]:
+        return model.drawing_base
 
-    def choose(self, demo: int | None, rng: np.random.Generator) -> int:
-        """Index (0..6) of the episode's demonstration: ``demo``, or drawn from the training set if None."""
-        if demo is None:
-            return self.train_indices[int(rng.integers(len(self.train_indices)))]
-        demo = int(demo)
-        if not 0 <= demo < len(self.all_demos):
-            raise ValueError(f"demo must be in [0, {len(self.all_demos) - 1}], got {demo}")
-        return demo
+    def make_controller(
+        self, arm: Arm, max_speed: float, control_dt: float, perturbation: Any
+    ) -> CartesianVelocityController:
+        return CartesianVelocityController(
+            arm, self.frame, self.workspace, max_speed, control_dt, perturbation
+        )
 
-    def start(self, demo: Demonstration, noise: float, rng: np.random.Generator) -> np.ndarray:
-        """The demonstration's first point plus uniform noise in ``[-noise, noise]`` per axis, in the box."""
-        p = demo.pos[0].copy()
-        if noise > 0:
-            p += rng.uniform(-noise, noise, size=2)
-        return self.clamp(p)
+    def camera(self, width: int, height: int) -> render.Camera:
+        """A top view of the workspace, dataset ``+y`` up in the picture."""
+        target = self.frame.to_world(self.workspace.mean(axis=1))
+        up = np.asarray(self.frame.y_axis)
+        return render.Camera.look_at(target + 1.25 * self.frame.normal, target, up, width, height, fov=30)
 
-    def clamp(self, p: np.ndarray) -> np.ndarray:
-        return np.clip(p, self.workspace[:, 0], self.workspace[:, 1])
+    def build_scene(self, sim: Sim) -> None:
+        """A pale board under the workspace (drawn only: no collision shape, no mass)."""
+        ws = self.workspace
+        half = 0.5 * (ws[:, 1] - ws[:, 0]) * self.frame.scale
+        centre = self.frame.to_world(ws.mean(axis=1))
+        sim.add_visual_box(
+            (half[1], half[0], 0.001), centre - np.array([0, 0, 0.004]), (0.96, 0.96, 0.93, 1.0)
+        )

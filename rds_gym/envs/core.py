@@ -1,0 +1,278 @@
+"""The environment core: a simulated arm doing a task, one control step at a time.
+
+:class:`ArmTaskEnv` composes a :class:`~rds_gym.envs.sim.Sim` (one PyBullet client), an
+:class:`~rds_gym.envs.robot.Arm`, a :class:`~rds_gym.envs.controllers.VelocityController` (actions to
+set-points, perturbations) and a :class:`~rds_gym.envs.tasks.base.ReferenceTask` (start, reference,
+observation, reward, termination). Its :meth:`~ArmTaskEnv.step` is the same for every task and arm: the
+controller acts, the simulation steps, the controller reads the arm, the task scores.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+
+from rds_gym import validation
+from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import registered_id
+from rds_gym.envs.controllers import parse_perturbation
+from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.render import PathView
+from rds_gym.envs.robot import Arm, ArmModel, arm_model
+from rds_gym.envs.sim import Sim
+from rds_gym.envs.spec import TaskSpec, read_only, read_only_demonstration
+from rds_gym.envs.tasks.base import ReferenceTask
+from rds_gym.envs.tasks.scoring import RewardConfig
+
+CONTROL_DT = 0.025
+"""Default control period (s): the LASA sampling period (~2.5 ms) times 10."""
+N_SUBSTEPS = 6
+"""Default physics steps per control step: 0.025 s at PyBullet's 240 Hz."""
+
+
+class ArmTaskEnv(gym.Env):
+    """A Gymnasium environment: ``task`` performed by the arm ``robot`` under velocity control.
+
+    Parameters
+    ----------
+    task : what to do (its data, reward and the space it is commanded in).
+    robot : an :class:`~rds_gym.envs.robot.ArmModel` or its name in :data:`~rds_gym.envs.robot.ROBOTS`.
+    max_speed : task units/s per action unit; ``None``: the task's default.
+    start_noise : half-width of the uniform start noise per axis (task units).
+    perturbation : ``None`` or a push / hold dictionary
+        (:func:`~rds_gym.envs.controllers.parse_perturbation`).
+    control_dt, n_substeps : seconds per step, physics steps per step.
+    max_steps : time limit in steps (the environment truncates itself); ``None``: the task's default.
+    render_mode : ``None``, ``"rgb_array"`` or ``"human"``; ``render_size``: ``(width, height)`` of images.
+
+    The episode protocol is enforced: :meth:`step` before the first :meth:`reset`, or after a step that
+    returned ``terminated`` or ``truncated``, raises ``gymnasium.error.ResetNeeded``; after :meth:`close`,
+    :meth:`step`, :meth:`reset` and :meth:`render` raise ``RuntimeError``.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / CONTROL_DT)}
+
+    def __init__(
+        self,
+        task: ReferenceTask,
+        robot: str | ArmModel = "panda",
+        max_speed: float | None = None,
+        start_noise: float = 0.0,
+        perturbation: Mapping[str, Any] | None = None,
+        control_dt: float = CONTROL_DT,
+        n_substeps: int = N_SUBSTEPS,
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 480),
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.task = task
+        model = arm_model(robot)
+        self.max_speed = validation.positive(
+            "max_speed", task.DEFAULT_MAX_SPEED if max_speed is None else max_speed
+        )
+        self.start_noise = validation.non_negative("start_noise", start_noise)
+        self.control_dt = validation.positive("control_dt", control_dt)
+        n_substeps = validation.positive_int("n_substeps", n_substeps)
+        self.max_steps = validation.positive_int(
+            "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps
+        )
+        self.perturbation = parse_perturbation(perturbation, task.dim)
+        if isinstance(render_size, (str, bytes)) or not (
+            isinstance(render_size, Sequence) and len(render_size) == 2
+        ):
+            raise TypeError(f"render_size must be (width, height), got {render_size!r}")
+        self._render_size = (
+            validation.positive_int("render_size", render_size[0]),
+            validation.positive_int("render_size", render_size[1]),
+        )
+        self.render_mode = render_mode
+        if self.control_dt != CONTROL_DT:
+            self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_dt}
+        self.sim = Sim(
+            gui=render_mode == "human", timestep=self.control_dt / n_substeps, n_substeps=n_substeps
+        )
+        try:
+            self.robot = Arm(self.sim, model, base_position=task.base_position(model))
+            task.attach(self.robot)
+            self.controller = task.make_controller(
+                self.robot, self.max_speed, self.control_dt, self.perturbation
+            )
+        except BaseException:
+            self.sim.close()
+            raise
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(task.dim,), dtype=np.float32)
+        self.observation_space = task.observation_space(self.max_speed, self.max_steps * self.control_dt)
+        self._view = PathView(
+            self.sim,
+            self.controller.to_world,
+            lambda: task.camera(*self._render_size),
+            task.goal if task.render_goal else None,
+            self.controller.max_render_points,
+        )
+        if render_mode is not None:
+            task.build_scene(self.sim)
+        self._k = self._episodes = 0
+        self._needs_reset = True  # before the first reset, after an episode's end, once closed
+        self._closed = False
+        self._last_wall = 0.0
+        self._task_spec: TaskSpec | None = None
+
+    # -- the Gymnasium API -------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; ``options={"demo": i}`` picks the reference index ``i`` (see TaskSpec)."""
+        self._check_open()
+        self._needs_reset = True  # until this reset has succeeded: a failed one leaves no episode
+        opts = validation.options_mapping("options", options, self.task.reset_options)
+        super().reset(seed=seed)
+        task = self.task
+        index = task.choose(opts, self.np_random)
+        x, xdot = self.controller.reset(task.start_state(index, self.start_noise, self.np_random))
+        task.begin(index, x, self.control_dt, self.max_steps)
+        self._k = 0
+        self._episodes += 1
+        self._needs_reset = False
+        self._view.reset()
+        if self.sim.gui:
+            self._view.gui_reference(task.reference.pos)
+            self._last_wall = time.perf_counter()
+        info = {"distance_to_goal": task.distance_to_goal(x), "demo": index, "is_success": False}
+        return task.observe(x, xdot, 0.0), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One control step (see the environment's docstring for spaces, reward and episode end)."""
+        if self._needs_reset:
+            self._refuse("step")
+        self.controller.act(self._clip(action), self._k * self.control_dt)
+        self.sim.step()
+        x, xdot = self.controller.state()
+        self._k += 1
+        reward, terminated, truncated, info = self.task.step(x, self._k >= self.max_steps)
+        self._needs_reset = terminated or truncated
+        if self.sim.gui:
+            self._show_step()
+        return self.task.observe(x, xdot, self._k * self.control_dt), reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: an ``(H, W, 3)`` uint8 image with the reference and executed paths drawn on."""
+        self._check_open()
+        if self.render_mode != "rgb_array":
+            return None
+        return self._view.image(self.task.reference.pos, self.task.score.path[: self._k + 1])
+
+    def close(self) -> None:
+        """Release the physics server(s); safe to call more than once."""
+        self._closed = self._needs_reset = True
+        for part in (getattr(self, "controller", None), getattr(self, "sim", None)):
+            if part is not None:
+                part.close()
+
+    # -- what agents read --------------------------------------------------------------------------
+    @property
+    def task_spec(self) -> TaskSpec:
+        """The task, for agents: goal, demonstrations, timing, scales, observation layout (TaskSpec)."""
+        if self._task_spec is None:
+            t, d = self.task, self.task.dim
+            assert t.bounds is not None
+            self._task_spec = TaskSpec(
+                env_id=self.spec.id if self.spec is not None else registered_id(type(self)),
+                task=t.name,
+                robot=self.robot.model.name,
+                shape=t.shape,
+                dim=d,
+                units=t.units,
+                goal=read_only(t.goal.copy()),
+                demonstrations=tuple(map(read_only_demonstration, t.demonstrations)),
+                train_indices=t.train_indices,
+                references=tuple(map(read_only_demonstration, t.references)),
+                starts=read_only(t.starts.copy()),
+                start_noise=self.start_noise,
+                position_bounds=read_only(t.bounds.copy()),
+                control_dt=self.control_dt,
+                max_speed=self.max_speed,
+                max_steps=self.max_steps,
+                reward=t.reward,
+                position_slice=slice(0, d),
+                velocity_slice=slice(d, 2 * d),
+                phase_index=-1,
+                frame=t.frame,
+                ds_gain=t.ds_gain,
+            )
+        return self._task_spec
+
+    @property
+    def demonstrations(self) -> list[Demonstration]:
+        """Shortcut: ``task_spec.train_demonstrations`` (task units)."""
+        return list(self.task_spec.train_demonstrations)
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Shortcut: ``task_spec.goal`` (read-only)."""
+        return self.task_spec.goal
+
+    @property
+    def frame(self) -> TaskFrame | None:
+        """Shortcut: ``task_spec.frame`` (LasaDraw's task plane; ``None`` in joint space)."""
+        return self.task.frame
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        """Shortcut: ``task_spec.reward``."""
+        return self.task.reward
+
+    @property
+    def reference(self) -> Demonstration:
+        """The reference the current episode is scored against (``task_spec.references[demo_index]``)."""
+        return self.task.reference
+
+    @property
+    def demo_index(self) -> int:
+        """The current episode's reference index (``info["demo"]`` of the last reset)."""
+        return self.task.index
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Control steps since the last reset."""
+        return self._k
+
+    # -- helpers -----------------------------------------------------------------------------------
+    def _clip(self, action: Any) -> np.ndarray:
+        """The action as float64, clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
+        a = np.array(action, dtype=np.float64)
+        d = self.task.dim
+        if a.shape != (d,):
+            if a.size != d:
+                raise ValueError(f"action must have shape ({d},), got {a.shape}")
+            a = a.reshape(d)
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {action!r}")
+        return np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("environment is closed: make a new one")
+
+    def _refuse(self, call: str) -> None:
+        self._check_open()
+        if self._episodes == 0:
+            raise ResetNeeded(f"cannot call {call}() before reset()")
+        raise ResetNeeded(f"the episode has ended (terminated or truncated): call reset() before {call}()")
+
+    def _show_step(self) -> None:
+        path = self.task.score.path
+        self._view.gui_step(path[self._k - 1], path[self._k])
+        wait = self.control_dt - (time.perf_counter() - self._last_wall)
+        if wait > 0:
+            time.sleep(wait)
+        self._last_wall = time.perf_counter()

@@ -1,0 +1,132 @@
+"""What an agent needs to know about an environment, in one typed, read-only object.
+
+``env.unwrapped.task_spec`` (or :func:`rds_gym.envs.task_spec`, which accepts a wrapped environment)
+returns a :class:`TaskSpec`. Everything in it is in the task's units (LasaDraw: dataset millimetres,
+JointReshape: radians) and never changes during the environment's life; arrays are read-only.
+
+Episodes and demonstrations. An episode uses one *reference index* ``i``: it starts at rest at
+``starts[i]`` plus uniform noise in ``[-start_noise, start_noise]`` per axis (clipped into
+``position_bounds``) and is scored against ``references[i]``. ``reset(options={"demo": i})`` picks
+``i`` for that episode; without it a reset uses the environment's ``demo`` argument (LasaDraw) or, if
+that is ``None``, draws ``i`` from ``train_indices`` with the reset's seed (JointReshape always uses 0).
+``reset``'s ``info["demo"]`` says which ``i`` was used. In LasaDraw the references are the
+demonstrations (``references[i] is demonstrations[i]``, ``starts[i] == demonstrations[i].pos[0]``); in
+JointReshape the one reference is the whole motion (DS, demonstrated line, DS) and the one
+demonstration is the line the original motion ``xdot = ds_gain (goal - x)`` is to be reshaped by.
+
+Observations and actions. ``obs[position_slice]`` is the position, ``obs[velocity_slice]`` the
+velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the reference's duration
+(all clipped to the observation space). An action ``a`` in ``[-1, 1]^dim`` commands the velocity
+``a * max_speed``; :meth:`TaskSpec.action` converts a velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.tasks.scoring import RewardConfig
+
+
+def read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (the original stays writable for its owner)."""
+    v = np.asarray(a).view()
+    v.flags.writeable = False
+    return v
+
+
+def read_only_demonstration(d: Demonstration) -> Demonstration:
+    """The same demonstration over read-only views of its arrays."""
+    return Demonstration(pos=read_only(d.pos), vel=read_only(d.vel), t=read_only(d.t))
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no single truth value; compare fields
+class TaskSpec:
+    """The task an environment poses, for agents: goal, demonstrations, timing, scales, layout.
+
+    Attributes
+    ----------
+    env_id : registered id, e.g. ``"rds_gym/LasaDraw-v0"``.
+    task : ``"lasa_draw"`` or ``"joint_reshape"``.
+    robot : arm name in :data:`rds_gym.envs.robot.ROBOTS` (``"panda"``, ``"kuka_iiwa"``).
+    shape : LASA shape name; ``None`` for joint reshaping.
+    dim : task-space dimension (2 for LASA, 7 joints for JointReshape).
+    units : position unit, ``"mm"`` or ``"rad"``; velocities are ``units``/s.
+    goal : ``(dim,)`` goal position.
+    demonstrations : every demonstration the environment has (LasaDraw: all 7 of the shape, after
+        ``n_points`` sub-sampling; JointReshape: the demonstrated line).
+    train_indices : indices a reset draws the reference from (LasaDraw: its ``demos`` argument);
+        :attr:`train_demonstrations` are the ones an agent that respects held-out data learns from.
+    references : what an episode with reference index ``i`` is scored against.
+    starts : ``(len(references), dim)``: where such an episode starts, before the start noise.
+    start_noise : half-width of the uniform start noise per axis.
+    position_bounds : ``(dim, 2)`` box the position set-point is clamped to (LasaDraw: the workspace,
+        JointReshape: the joint limits); the observed position is clipped to it too.
+    control_dt : seconds per environment step.
+    max_speed : task units/s that action 1.0 means (actions are clipped to ``[-1, 1]``).
+    max_steps : the time limit in steps; the environment truncates itself there (its one source).
+    reward : weights of the reward: ``-area / area_scale`` per step, ``+success_bonus`` on reaching
+        ``goal_tolerance``, ``-distance_penalty * distance`` on truncation.
+    position_slice, velocity_slice : where the position and velocity sit in the observation.
+    phase_index : where the phase sits (the last entry, ``-1``).
+    frame : LasaDraw's task plane in the world (dataset units to metres); ``None`` in joint space.
+    ds_gain : the gain of the original motion ``xdot = ds_gain (goal - x)`` a task prescribes
+        (JointReshape: 3, paper Sec. V-C); ``None`` if it prescribes none (LasaDraw).
+    """
+
+    env_id: str
+    task: str
+    robot: str
+    shape: str | None
+    dim: int
+    units: str
+    goal: np.ndarray
+    demonstrations: tuple[Demonstration, ...]
+    train_indices: tuple[int, ...]
+    references: tuple[Demonstration, ...]
+    starts: np.ndarray
+    start_noise: float
+    position_bounds: np.ndarray
+    control_dt: float
+    max_speed: float
+    max_steps: int
+    reward: RewardConfig
+    position_slice: slice
+    velocity_slice: slice
+    phase_index: int
+    frame: TaskFrame | None
+    ds_gain: float | None
+
+    @property
+    def goal_tolerance(self) -> float:
+        """The success radius around the goal (task units): reaching it terminates the episode."""
+        return self.reward.goal_tolerance
+
+    @property
+    def train_demonstrations(self) -> tuple[Demonstration, ...]:
+        """``demonstrations[i]`` for ``i`` in :attr:`train_indices` (JointReshape: its one line)."""
+        return tuple(self.demonstrations[i] for i in self.train_indices)
+
+    @property
+    def horizon(self) -> float:
+        """The time limit in seconds: ``max_steps * control_dt``."""
+        return self.max_steps * self.control_dt
+
+    def position(self, obs: np.ndarray) -> np.ndarray:
+        """The position part of an observation (float64 copy)."""
+        return np.array(obs[..., self.position_slice], dtype=float)
+
+    def velocity(self, obs: np.ndarray) -> np.ndarray:
+        """The velocity part of an observation (float64 copy)."""
+        return np.array(obs[..., self.velocity_slice], dtype=float)
+
+    def phase(self, obs: np.ndarray) -> np.ndarray | float:
+        """The phase of an observation: elapsed time over the reference's duration."""
+        return obs[..., self.phase_index].astype(float)
+
+    def action(self, velocity: np.ndarray) -> np.ndarray:
+        """The action commanding ``velocity`` (task units/s): ``velocity / max_speed`` clipped, float32."""
+        return np.clip(np.asarray(velocity, dtype=float) / self.max_speed, -1.0, 1.0).astype(np.float32)

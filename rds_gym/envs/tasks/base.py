@@ -1,0 +1,177 @@
+"""What a task is: a point-to-point motion scored against a reference, in the task's own units.
+
+:class:`ReferenceTask` holds the data an episode needs and does the per-episode bookkeeping every task
+shares (choosing the reference, the start state, the observation ``[x, xdot, phase]``, the reward through
+:class:`~rds_gym.envs.tasks.scoring.ReferenceScore`, termination at the goal). A concrete task only
+builds its data (goal, demonstrations, references, starts, bounds) and says how it is commanded
+(:meth:`~ReferenceTask.make_controller`) and seen (:meth:`~ReferenceTask.camera`). It knows nothing
+about PyBullet beyond those two hooks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+
+from rds_gym import validation
+from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.tasks.scoring import ReferenceScore, RewardConfig
+
+VELOCITY_BOUND = 3.0
+"""Observed velocities are clipped to ``VELOCITY_BOUND * max_speed`` per axis."""
+
+
+class ReferenceTask:
+    """Goal, demonstrations and references of one task, and the bookkeeping of its episodes.
+
+    Parameters
+    ----------
+    goal : ``(d,)`` goal (task units).
+    demonstrations : what an agent learns from (task units).
+    references : what an episode is scored against; the reset option ``{"demo": i}`` picks ``i``.
+    starts : ``(len(references), d)``: where an episode with reference ``i`` starts (before noise).
+    train_indices : the indices a reset draws from (seeded) when no index is fixed.
+    default_index : index every episode uses unless a reset option says otherwise; ``None`` draws one.
+    reward : the reward weights and the goal tolerance.
+    bounds : ``(d, 2)`` box of positions (set-point clamp, observation bounds, start clip); may be
+        set later, by :meth:`attach`, for a task whose box is the arm's joint limits.
+    """
+
+    name: ClassVar[str]
+    """Task name in :class:`~rds_gym.envs.spec.TaskSpec` (``"lasa_draw"``, ``"joint_reshape"``)."""
+    units: ClassVar[str]
+    """Unit of positions (``"mm"``, ``"rad"``); velocities are this per second."""
+    DEFAULT_MAX_STEPS: ClassVar[int]
+    """The environment's default time limit (control steps): its one source."""
+    DEFAULT_MAX_SPEED: ClassVar[float]
+    """Default task units/s that action 1.0 means."""
+    reset_options: ClassVar[tuple[str, ...]] = ("demo",)
+    """Keys ``reset(options=...)`` accepts."""
+    render_goal: ClassVar[bool] = False
+    """Whether pictures mark the goal."""
+    shape: str | None = None
+    frame: TaskFrame | None = None
+    ds_gain: float | None = None
+
+    def __init__(
+        self,
+        goal: np.ndarray,
+        demonstrations: Sequence[Demonstration],
+        references: Sequence[Demonstration],
+        starts: np.ndarray,
+        train_indices: Sequence[int],
+        default_index: int | None,
+        reward: RewardConfig,
+        bounds: np.ndarray | None = None,
+    ) -> None:
+        self.goal = np.asarray(goal, dtype=float)
+        self.dim = self.goal.size
+        self.demonstrations = tuple(demonstrations)
+        self.references = tuple(references)
+        self.starts = np.asarray(starts, dtype=float)
+        self.train_indices = tuple(train_indices)
+        self.reward = reward
+        self.bounds = None if bounds is None else np.asarray(bounds, dtype=float)
+        self.default_index = None if default_index is None else self.check_index(default_index, "demo")
+        self.index = self.train_indices[0] if self.default_index is None else self.default_index
+        self.reference = self.references[self.index]
+        """The reference of the current episode (before the first reset: of the default index)."""
+        self._duration = self.reference.duration
+        self.score = ReferenceScore(self.goal, reward)
+        self._low = self._high = np.zeros(2 * self.dim + 1)
+
+    # -- hooks for a concrete task -----------------------------------------------------------------
+    def base_position(self, model: Any) -> tuple[float, float, float]:
+        """World position of the arm's base for this task (``model``: the arm's ArmModel)."""
+        return (0.0, 0.0, 0.0)
+
+    def attach(self, arm: Any) -> None:
+        """Called once the arm is loaded: a task whose bounds are the arm's joint limits takes them here."""
+
+    def make_controller(self, arm: Any, max_speed: float, control_dt: float, perturbation: Any) -> Any:
+        """The :class:`~rds_gym.envs.controllers.VelocityController` driving ``arm`` in this task's space."""
+        raise NotImplementedError
+
+    def camera(self, width: int, height: int) -> Any:
+        """The :class:`~rds_gym.envs.render.Camera` of ``rgb_array`` pictures."""
+        raise NotImplementedError
+
+    def build_scene(self, sim: Any) -> None:
+        """Add purely visual bodies to a rendered scene (no effect on the physics)."""
+
+    # -- episodes ----------------------------------------------------------------------------------
+    def check_index(self, index: Any, name: str) -> int:
+        """``index`` as a valid reference index; ``TypeError`` / ``ValueError`` naming ``name`` otherwise."""
+        i = validation.non_negative_int(name, index)
+        if i >= len(self.references):
+            raise ValueError(f"{name} must be in [0, {len(self.references) - 1}], got {index!r}")
+        return i
+
+    def choose(self, options: Mapping[str, Any], rng: np.random.Generator) -> int:
+        """The episode's reference index: ``options["demo"]``, else the fixed default, else drawn."""
+        index = options.get("demo", self.default_index)
+        if index is None:
+            return self.train_indices[int(rng.integers(len(self.train_indices)))]
+        return self.check_index(index, "options['demo']")
+
+    def start_state(self, index: int, noise: float, rng: np.random.Generator) -> np.ndarray:
+        """``starts[index]`` plus uniform noise in ``[-noise, noise]`` per axis, clipped into the bounds."""
+        assert self.bounds is not None, "attach() sets the bounds"
+        p = self.starts[index].copy()
+        if noise > 0:
+            p += rng.uniform(-noise, noise, size=p.size)
+        return np.clip(p, self.bounds[:, 0], self.bounds[:, 1])
+
+    def begin(self, index: int, x: np.ndarray, control_dt: float, max_steps: int) -> None:
+        """Start scoring an episode against ``references[index]`` from the reached position ``x``."""
+        self.index = index
+        self.reference = self.references[index]
+        self._duration = self.reference.duration
+        self.score.begin(x, self.reference, control_dt, max_steps)
+
+    def step(self, x: np.ndarray, at_limit: bool) -> tuple[float, bool, bool, dict[str, Any]]:
+        """Score the position ``x`` reached by one more step: reward, terminated, truncated, info."""
+        area, dist, reached = self.score.record(x)
+        truncated = (not reached) and at_limit
+        info: dict[str, Any] = {"area": area, "distance_to_goal": dist, "is_success": reached}
+        if reached or truncated:
+            info["sea"] = self.score.sea()
+            info["path"] = self.score.executed_path()
+            info["reference"] = self.score.aligned()
+        return self.score.step_reward(area, dist, reached, truncated), reached, truncated, info
+
+    def distance_to_goal(self, x: np.ndarray) -> float:
+        d = x - self.goal
+        return float(np.sqrt(d @ d))
+
+    # -- observations ------------------------------------------------------------------------------
+    def observation_space(self, max_speed: float, horizon: float) -> spaces.Box:
+        """``[x, xdot, phase]``: positions in the bounds, velocities within ``VELOCITY_BOUND * max_speed``,
+        phase (elapsed time / reference duration) up to ``horizon`` over the shortest reference.
+
+        Called once by the environment; :meth:`observe` clips to these bounds.
+        """
+        assert self.bounds is not None, "attach() sets the bounds"
+        d, vb = self.dim, VELOCITY_BOUND * max_speed
+        phase_max = horizon / min(r.duration for r in self.references)
+        space = spaces.Box(
+            low=np.concatenate([self.bounds[:, 0], np.full(d, -vb), [0.0]]).astype(np.float32),
+            high=np.concatenate([self.bounds[:, 1], np.full(d, vb), [phase_max]]).astype(np.float32),
+            dtype=np.float32,
+        )
+        self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
+        return space
+
+    def observe(self, x: np.ndarray, xdot: Sequence[float], t: float) -> np.ndarray:
+        """The observation at episode time ``t`` (s), clipped to the observation space, float32."""
+        d = self.dim
+        o = np.empty(2 * d + 1)
+        o[:d] = x
+        o[d : 2 * d] = xdot
+        o[-1] = t / self._duration
+        np.minimum(np.maximum(o, self._low, out=o), self._high, out=o)
+        return o.astype(np.float32)

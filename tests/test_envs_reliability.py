@@ -1,0 +1,184 @@
+"""The environments' protocol and failure modes: closed environments, episode ends, options, bad ids."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+
+import rds_gym
+from rds_gym.data import lasa
+from rds_gym.envs.replay import replay_reference
+
+LASA = "rds_gym/LasaDraw-v0"
+JOINT = "rds_gym/JointReshape-v0"
+IDS = (LASA, JOINT)
+
+
+def rollout(env: gym.Env, actions: np.ndarray, seed: int = 0) -> np.ndarray:
+    obs = [env.reset(seed=seed)[0]]
+    for a in actions:
+        obs.append(env.step(a)[0])
+    return np.array(obs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_closed_environment_raises_and_leaves_a_live_one_alone(env_id):
+    actions = np.random.default_rng(1).uniform(-1, 1, (30, 7 if env_id == JOINT else 2)).astype(np.float32)
+    clean = gym.make(env_id, start_noise=0.01)
+    try:
+        expected = rollout(clean, actions)
+    finally:
+        clean.close()
+    a = gym.make(env_id, start_noise=0.01, render_mode="rgb_array")
+    a.reset(seed=0)
+    old_id = a.unwrapped.sim.client_id
+    a.close()
+    b = gym.make(env_id, start_noise=0.01)
+    try:
+        # the situation of the bug: PyBullet gives the new client the closed one's id
+        assert b.unwrapped.sim.client_id == old_id
+        obs = [b.reset(seed=0)[0]]
+        for act in actions:
+            for call in (lambda act=act: a.step(act), lambda: a.reset(seed=3), a.render):
+                with pytest.raises(RuntimeError, match="closed"):
+                    call()
+            # the closed env's parts refuse too, instead of driving the new client
+            with pytest.raises(RuntimeError, match="closed"):
+                a.unwrapped.robot.command(np.zeros(7))
+            with pytest.raises(RuntimeError, match="closed"):
+                a.unwrapped.sim.step()
+            obs.append(b.step(act)[0])
+    finally:
+        b.close()
+    np.testing.assert_array_equal(np.array(obs), expected)  # B is exactly what it would be alone
+    a.close()  # closing twice is fine
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_step_after_the_end_raises_until_reset(env_id):
+    env = gym.make(env_id, max_steps=5)
+    u = env.unwrapped
+    try:
+        with pytest.raises(ResetNeeded):
+            u.step(np.zeros(u.action_space.shape))  # unwrapped: before the first reset
+        env.reset(seed=0)
+        for _ in range(5):
+            *_, truncated, _ = env.step(np.zeros(u.action_space.shape))
+        assert truncated
+        for target in (env, u):
+            with pytest.raises(ResetNeeded, match="call reset"):
+                target.step(np.zeros(u.action_space.shape))
+        assert u.elapsed_steps == 5  # nothing happened
+        env.reset(seed=0)
+        *_, info = env.step(np.zeros(u.action_space.shape))
+        assert u.elapsed_steps == 1 and "sea" not in info
+    finally:
+        env.close()
+
+
+def test_step_after_termination_raises():
+    env = gym.make(LASA, shape="Line", demo=0, goal_tolerance=200.0)  # reached at once
+    try:
+        env.reset(seed=0)
+        _, reward, terminated, _, _ = env.step(np.zeros(2))
+        assert terminated and reward > 9.0
+        with pytest.raises(ResetNeeded):
+            env.step(np.zeros(2))  # the bonus is not paid again
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize(
+    "options, error, match",
+    [
+        ([("demo", 0)], TypeError, "options must be a dict"),
+        ("demo", TypeError, "options must be a dict"),
+        ({"demos": 0}, ValueError, "unknown options"),
+        ({"seed": 0}, ValueError, "unknown options"),
+        ({"demo": "1"}, TypeError, "demo"),
+        ({"demo": 1.5}, TypeError, "demo"),
+        ({"demo": 7}, ValueError, "demo"),
+        ({"demo": -1}, ValueError, "demo"),
+    ],
+)
+def test_bad_reset_options_raise_the_same_in_both(env_id, options, error, match):
+    env = gym.make(env_id)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(error, match=match):
+            env.reset(seed=0, options=options)
+        with pytest.raises(ResetNeeded):  # a failed reset leaves no half-started episode
+            env.unwrapped.step(np.zeros(env.action_space.shape))
+    finally:
+        env.close()
+
+
+def test_good_reset_options():
+    joint = gym.make(JOINT)
+    try:
+        assert np.array_equal(joint.reset(seed=4, options={"demo": 0})[0], joint.reset(seed=4)[0])
+        assert joint.reset(seed=0, options={})[1]["demo"] == 0
+        with pytest.raises(ValueError, match=r"\[0, 0\]"):
+            joint.reset(options={"demo": 1})
+    finally:
+        joint.close()
+    env = gym.make(LASA, shape="Angle", demo=2)
+    try:
+        assert env.reset(seed=0)[1]["demo"] == 2
+        assert env.reset(seed=0, options={"demo": np.int64(5)})[1]["demo"] == 5
+        assert {env.reset(seed=s, options={"demo": None})[1]["demo"] for s in range(40)} == set(range(7))
+    finally:
+        env.close()
+
+
+def test_two_point_demonstrations_work():
+    env = gym.make(LASA, shape="Sine", n_points=2, demo=0)
+    u = env.unwrapped
+    try:
+        obs, _ = env.reset(seed=0)
+        assert u.reference.n_samples == 2 and np.isfinite(obs).all()
+        for _ in range(3):
+            obs, reward, *_ = env.step(np.ones(2))
+        assert np.isfinite(obs).all() and np.isfinite(reward)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "rds_gym/LasaDraw-v1", "LasaDraw-v0", 3])
+def test_make_and_replay_refuse_foreign_ids(env_id):
+    for call in (rds_gym.envs.make, replay_reference):
+        with pytest.raises(ValueError, match="rds_gym/JointReshape-v0") as err:
+            call(env_id)
+        assert LASA in str(err.value)
+
+
+def test_replay_refuses_a_foreign_environment_and_bad_arguments():
+    cartpole = gym.make("CartPole-v1")
+    try:
+        with pytest.raises(ValueError, match="rds_gym/LasaDraw-v0"):
+            replay_reference(cartpole)
+    finally:
+        cartpole.close()
+    with pytest.raises(ValueError) as err:
+        replay_reference(LASA, shape="Circle")
+    assert all(name in str(err.value) for name in lasa.NAMES)
+    with pytest.raises(ValueError, match="kuka_iiwa"):
+        replay_reference(JOINT, robot="ur5")
+    with pytest.raises(TypeError, match="shape"):
+        replay_reference(JOINT, shape="Sshape")  # JointReshape has no shape
+    env = gym.make(LASA)
+    try:
+        with pytest.raises(TypeError, match="id"):
+            replay_reference(env, shape="Sshape")
+    finally:
+        env.close()
+
+
+def test_replay_of_sshape_succeeds_with_the_known_sea():
+    res = replay_reference(LASA, shape="Sshape", render_mode="rgb_array", render_size=(64, 48))
+    assert res.is_success and res.steps < 700
+    assert res.sea == pytest.approx(102.0, abs=1.0)  # mm², what `rds-gym replay --shape Sshape` reports
+    assert res.frame is not None and res.frame.shape == (48, 64, 3)
