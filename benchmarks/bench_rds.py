@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         gp = model.gp_
         X, Y = np.asarray(gp.X_train_), np.asarray(gp.Y_train_)
         kernel = ConstantKernel(gp.signal_variance, "fixed") * RBF(
-            np.sqrt(gp.length_scale), "fixed"
+            np.sqrt(gp.squared_length_scale), "fixed"
         ) + WhiteKernel(gp.noise_variance, "fixed")
         sk = GaussianProcessRegressor(kernel, optimizer=None).fit(X, Y)
         x = X[17] + 0.3

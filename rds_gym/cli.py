@@ -172,7 +172,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     env = _make_env(args.env, args.shape)
     try:
         agent = _load_agent(args.agent, env)
-        n = len(task_spec(env).demonstrations)
+        n = len(task_spec(env).references)
     finally:
         env.close()
     demos = tuple(i % n for i in range(args.episodes))

@@ -79,10 +79,14 @@ class DSAgent:
         cls,
         env: Any,
         method: str = "Linear+RDS",
-        demos: tuple[int, ...] = TRAIN_DEMOS,
+        demos: tuple[int, ...] | None = None,
         **overrides: Any,
     ) -> DSAgent:
-        """Fit ``method`` (a registry name) on the env's demonstrations ``demos`` (Table I preprocessing)."""
+        """Fit ``method`` (a registry name) on the env's demonstrations ``demos`` (Table I preprocessing).
+
+        ``demos`` defaults to :data:`TRAIN_DEMOS` (those the env has: JointReshape has one).
+        ``overrides`` are settings of the method (e.g. ``c_bar=5.0``).
+        """
         from rds_gym.envs import task_spec
 
         spec = task_spec(env)
@@ -90,9 +94,12 @@ class DSAgent:
 
     @classmethod
     def from_spec(
-        cls, spec: Any, method: str = "Linear+RDS", demos: tuple[int, ...] = TRAIN_DEMOS, **overrides: Any
+        cls, spec: Any, method: str = "Linear+RDS", demos: tuple[int, ...] | None = None, **overrides: Any
     ) -> DSAgent:
+        """As :meth:`from_env`, from the env's :class:`~rds_gym.envs.spec.TaskSpec`."""
         get_method(method)
+        if demos is None:
+            demos = TRAIN_DEMOS[: len(spec.demonstrations)]
         train = training_demonstrations(spec, tuple(demos))
         t0 = time.perf_counter()
         learner = make_learner(method, spec.dim, spec.goal, demos=train, **overrides)

@@ -8,9 +8,10 @@ wrapper), with deterministic actions.
 
 Per episode: success at the env's goal tolerance and at :data:`LOOSE_TOLERANCE_FACTOR` × that
 tolerance, final distance, time to goal, the paper's SEA of the executed path against that start's
-demonstration sub-sampled to 100 points (Table I's reference; path re-sampling), its floor (the SEA
-a perfect tracing of the demonstration scores: the 1000-sample demonstration against its 100-sample
-version), and the floor-free :func:`rds_gym.metrics.shape_error`.
+reference (the env's ``references[i]``: LASA, the demonstration; JointReshape, the whole motion)
+sub-sampled to 100 points (Table I's protocol; path re-sampling), its floor (the SEA a perfect
+tracing scores: the full reference against its 100-sample version), and the floor-free
+:func:`rds_gym.metrics.shape_error`.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def run_episode(env: Any, agent: Any, demo: int, seed: int) -> dict[str, Any]:
         if terminated or truncated:
             break
     path = np.asarray(info["path"], dtype=float)
-    reference = spec.demonstrations[demo]
+    reference = spec.references[demo]
     ref100 = reference.subsample(min(N_REFERENCE, reference.n_samples))
     loose = LOOSE_TOLERANCE_FACTOR * spec.goal_tolerance
     d = np.asarray(dists)
@@ -129,7 +130,7 @@ def evaluate_agent(
             kwargs["shape"] = shape
         env = gym.make(env_id, **kwargs)
         try:
-            n = len(task_spec(env).demonstrations)
+            n = len(task_spec(env).references)
             for i, demo in enumerate(range(n) if demos is None else demos):
                 rec = run_episode(env, agent, demo, seed + 1000 * i)
                 rec.update(condition=cond.name, split="seen" if demo in seen else "held-out")
