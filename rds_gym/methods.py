@@ -27,6 +27,7 @@ import numpy as np
 
 from rds_gym import validation
 from rds_gym.ds import LinearDS
+from rds_gym.ds.seds import SEDS
 from rds_gym.generators import MotionGenerator, as_generator
 from rds_gym.rds import RDS, as_demos
 
@@ -153,24 +154,65 @@ def _linear_rds(dim: int, goal: np.ndarray, gain: float, **rds: Any) -> RDS:
     return RDS(LinearDS(gain, goal=goal), **rds)
 
 
+def _seds(dim: int, goal: np.ndarray, **params: Any) -> SEDS:
+    return SEDS(goal=goal, **params)
+
+
+def _seds_rds(dim: int, goal: np.ndarray, seds: Mapping[str, Any], **rds: Any) -> RDS:
+    return RDS(SEDS(goal=goal, **dict(seds)), fit_base=True, **rds)
+
+
+SEDS_DEFAULTS: dict[str, Any] = {
+    "n_components": 6,
+    "objective": "mse",
+    "n_restarts": 3,
+    "max_iter": 1000,
+    "tol": 1e-6,
+    "stability_margin": 0.1,
+    "random_state": 0,
+}
+"""SEDS's settings (see :class:`rds_gym.ds.seds.SEDS` for why)."""
+
+RDS_DEFAULTS: dict[str, Any] = {
+    "optimize_hyperparameters": True,
+    "relative_length_bounds": (0.1, 0.3),
+    "n_restarts": 3,
+    "random_state": 0,
+    "signal_variance": 1.0,
+    "squared_length_scale": 1.0,
+    "noise_variance": 0.1,
+    "c_bar": 0.0,
+    "alpha": 10.0,
+    "t_f": t_f_rule(),
+}
+"""RDS's settings on every base: maximum-likelihood GP hyper-parameters with the length bounded to
+0.1-0.3 × the data's extent (locality), every point used by ``fit`` (``c_bar`` applies to
+``partial_fit``), the paper's ``alpha = 10``, ``t_f`` from :func:`t_f_rule`."""
+
+
 register_method(
     Method(
         name="Linear+RDS",
         summary="the linear DS xdot = -gain (x - goal) reshaped by RDS (paper Sec. V-A)",
         build=_linear_rds,
-        defaults={
-            "gain": 3.0,
-            "optimize_hyperparameters": True,
-            "relative_length_bounds": (0.1, 0.3),
-            "n_restarts": 3,
-            "random_state": 0,
-            "signal_variance": 1.0,
-            "squared_length_scale": 1.0,
-            "noise_variance": 0.1,
-            "c_bar": 0.0,
-            "alpha": 10.0,
-            "t_f": t_f_rule(),
-        },
+        defaults={"gain": 3.0, **RDS_DEFAULTS},
+        incremental=True,
+    )
+)
+register_method(
+    Method(
+        name="SEDS",
+        summary="SEDS (Khansari-Zadeh & Billard 2011): a stable GMM dynamical system",
+        build=_seds,
+        defaults=SEDS_DEFAULTS,
+    )
+)
+register_method(
+    Method(
+        name="SEDS+RDS",
+        summary="SEDS fitted on the demonstrations, then reshaped by RDS (paper Sec. V-A)",
+        build=_seds_rds,
+        defaults={"seds": SEDS_DEFAULTS, **RDS_DEFAULTS},
         incremental=True,
     )
 )

@@ -8,6 +8,7 @@ instance), not a :class:`~rds_gym.ds.DynamicalSystem`: it is not autonomous.
 
 from __future__ import annotations
 
+import copy
 import os
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,10 @@ class RDS:
         of the diagonal of the training inputs' bounding box. Bounding it keeps the GP local, as
         the method needs (``u -> 0`` away from the demonstrations, paper Sec. III-B): unbounded,
         the likelihood sometimes prefers a length far larger than the data, a near-global ``u``.
+    fit_base : if true, ``base_ds`` is a learner (e.g. an unfitted :class:`~rds_gym.ds.seds.SEDS`)
+        that :meth:`fit` first fits on the same demonstrations (a copy; the object passed in is
+        left unfitted), then RDS reshapes it: "SEDS + RDS" as one learner. ``partial_fit`` never
+        refits the base.
 
     Attributes
     ----------
@@ -95,6 +100,7 @@ class RDS:
         n_restarts: int = 3,
         random_state: int | None = 0,
         relative_length_bounds: tuple[float, float] = (0.1, 0.3),
+        fit_base: bool = False,
         **unknown: Any,
     ):
         if "length_scale" in unknown:
@@ -104,8 +110,12 @@ class RDS:
             )
         if unknown:
             raise TypeError(f"RDS got unexpected keyword arguments {sorted(unknown)}")
-        self.base = as_generator(base_ds)
+        if not isinstance(fit_base, (bool, np.bool_)):
+            raise TypeError(f"fit_base must be a bool, got {fit_base!r}")
+        self.fit_base = bool(fit_base)
         self.base_ds = base_ds
+        # With fit_base the base is a learner fitted by fit(): it is no generator before that.
+        self._base = None if self.fit_base else as_generator(base_ds)
         self.c_bar = validation.non_negative("c_bar", c_bar)
         self.clock = Clock(alpha=alpha, t_f=t_f, s0=s0)
         if not isinstance(optimize_hyperparameters, (bool, np.bool_)):
@@ -148,7 +158,15 @@ class RDS:
             "n_restarts": self.n_restarts,
             "random_state": self.random_state,
             "relative_length_bounds": self.relative_length_bounds,
+            "fit_base": self.fit_base,
         }
+
+    @property
+    def base(self) -> Any:
+        """The base system as a motion generator."""
+        if self._base is None:
+            raise ValueError("this RDS fits its base system in fit() (fit_base=True): call fit first")
+        return self._base
 
     # -- the paper's quantities ----------------------------------------------------------------
     @property
@@ -256,6 +274,19 @@ class RDS:
 
         Atomic: if anything fails, the model is left as it was.
         """
+        old = self.base_ds, self._base
+        if self.fit_base:
+            fitted = copy.deepcopy(self.base_ds).fit(as_demos(demos))
+            self.base_ds, self._base = fitted, as_generator(fitted)
+        try:
+            self._fit_u(demos)
+        except BaseException:
+            if self.fit_base:
+                self.base_ds, self._base = old
+            raise
+        return self
+
+    def _fit_u(self, demos: Any) -> None:
         X, Y = self.training_data(demos)
         gp = self._new_gp()
         if self.optimize_hyperparameters:
@@ -271,7 +302,6 @@ class RDS:
             gp.fit(X, Y)
         self.gp_ = gp
         self.n_kept_ = self.n_offered_ = X.shape[0]
-        return self
 
     def partial_fit(self, demos: Any) -> RDS:
         """Add demonstration points one by one with the sparsity rule of Eq. (cost).
@@ -280,8 +310,12 @@ class RDS:
         ``|y - u_hat(x)| > c_bar``, where ``u_hat`` is the prediction from the points already kept
         (the hyper-parameters stay fixed). ``n_kept_`` / ``n_offered_`` report the outcome.
         Atomic: if adding some point fails, the points added by this call are removed again and
-        the counters are unchanged.
+        the counters are unchanged. With ``fit_base`` and an unfitted base, the first call fits the
+        base on its demonstrations first (later calls never refit it).
         """
+        if self._base is None:
+            fitted = copy.deepcopy(self.base_ds).fit(as_demos(demos))
+            self.base_ds, self._base = fitted, as_generator(fitted)
         X, Y = self.training_data(demos)
         old = self.gp_
         n_before = 0 if old is None else old.n_train_
@@ -344,6 +378,8 @@ class RDS:
         params = dict(config["params"])
         params["relative_length_bounds"] = tuple(params["relative_length_bounds"])
         model = cls(base, **params)
+        if model.fit_base and config["fitted_hyperparameters"] is not None:
+            model._base = as_generator(base)  # saved after fit: the base is the fitted one
         fitted = config["fitted_hyperparameters"]
         if fitted is not None:
             gp = GaussianProcess(**fitted)
