@@ -210,7 +210,7 @@ def test_jacobian_is_the_derivative_of_the_field(lasa_fits):
 
 # Measured with the defaults (mean SEA of the 3 reproductions from the training starts [mm^2], V_rmse on
 # the 270 training points [mm/s]); the band allows for BLAS/platform differences in the optimiser's path.
-MEASURED = {"Sshape": (906.0, 12.0), "GShape": (1031.0, 5.7), "Angle": (354.0, 11.3)}
+MEASURED = {"Sshape": (779.0, 12.1), "GShape": (936.0, 5.8), "Angle": (358.0, 11.4)}
 
 
 @pytest.mark.parametrize("shape", LASA_SHAPES)

@@ -382,7 +382,9 @@ class SEDS:
         LASA demonstration ends there). The demonstrations are not required to reach it.
     n_restarts : independent initialisations (EM seeds), the best final objective is kept (default 3).
     max_iter : L-BFGS-B iterations per restart (default 1000).
-    tol : L-BFGS-B's ``ftol`` and ``gtol`` (normalised units; default 1e-6).
+    tol : L-BFGS-B's ``ftol`` and ``gtol`` in normalised units (default 1e-5). The normalised MSE of
+        the zero field is ``d / 2``, so 1e-5 asks for a per-iteration gain below ~1e-5 of the
+        data's velocity variance before stopping, far below what changes a reproduction.
     stability_margin : ``eps`` in ``A_k + A_k^T <= -2 eps I`` in normalised units, i.e.
         ``-2 eps (s_v / s_x) I`` in the user's units, ``s_x`` / ``s_v`` the RMS position (about the
         goal) / velocity of the data. Then ``|x - x*|`` shrinks at least as ``exp(-eps (s_v / s_x) t)``
@@ -415,7 +417,7 @@ class SEDS:
         goal: np.ndarray | None = None,
         n_restarts: int = 3,
         max_iter: int = 1000,
-        tol: float = 1e-6,
+        tol: float = 1e-5,
         stability_margin: float = 0.1,
         random_state: int | None = 0,
     ) -> None:
