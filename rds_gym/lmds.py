@@ -1,0 +1,648 @@
+"""Locally Modulated Dynamical Systems (Kronander, Khansari-Zadeh & Billard, RAS 2015), the paper's
+comparison method (Sec. IV, Table I).
+
+A base system ``f`` is *modulated*: ``xdot = M(x) f(x)`` with ``M(x) = (1 + kappa(x)) R(theta(x))``,
+a rotation ``R`` times a positive speed scaling. The rotation and the scaling are Gaussian processes
+on the demonstrations, trained on what each demonstrated point asks for:
+
+* ``theta_d``: the rotation taking ``f(x_d)`` into the direction of ``xdot_d`` -- in 2-D the signed
+  angle (one number), in 3-D the axis-angle vector ``theta * axis`` (three numbers);
+* ``kappa_d = |xdot_d| / |f(x_d)| - 1``: the speed ratio.
+
+Local regression makes both GP means vanish away from the data, so ``M -> I`` there and the
+modulated system is its base system. ``M`` is never singular (a rotation times a positive scalar),
+so the modulation adds no equilibrium where ``f(x) != 0``; but LMDS is only *locally* stable: the
+goal stays asymptotically stable if no data (no modulation) lies near it -- which is why the paper's
+accuracy protocol drops the last 10 points of each demonstration -- and nothing forbids a modulated
+trajectory from circling far from the goal. There is no global guarantee like RDS's clock.
+
+Choices the LMDS paper leaves open (documented where they act):
+
+* the speed GP regresses ``kappa' = ln(1 + kappa) = ln(|xdot_d| / |f(x_d)|)``, and ``1 + kappa(x) =
+  exp(kappa'(x))``: positive by construction (``M`` keeps full rank, the LMDS paper's ``kappa > -1``)
+  and ``-> 1`` where the GP mean vanishes. The ratio is clipped into ``speed_ratio_bounds`` (default
+  ``[0.01, 100]``, i.e. ``|kappa'| <= 4.6``, the order of the angle targets ``|theta| <= pi``): a
+  demonstration starting at rest asks for a ratio of ~0 there, an unbounded logarithm would let
+  such points dominate the regression;
+* points where ``|f(x_d)|`` vanishes (relative to the demonstration's speeds) define no rotation or
+  ratio and are skipped (``n_skipped_``);
+* in 2-D the angles are unwrapped along each demonstration (a path whose required rotation crosses
+  +-pi would otherwise have neighbouring targets ``pi - e`` and ``-pi + e``, which the GP averages to
+  a zero rotation), and each demonstration is moved by a multiple of 2 pi onto the branch of the data
+  before it (the first onto the branch whose median lies in [-pi, pi]); in 3-D the rotation vector is
+  taken with ``|theta| <= pi`` (no unwrapping);
+* one GP for the rotation (1 or 3 outputs) and one for the speed, each with its own hyper-parameters
+  (ML-II as in :meth:`rds_gym.rds.RDS.fit`, length bounded relative to the data's extent);
+* incremental learning (:meth:`LMDS.partial_fit`) keeps a point if the modulated velocity misses
+  the demonstrated one by more than ``c_bar``, the LMDS paper's error-driven rule.
+
+Defined in 2-D and 3-D only: in ``n > 3`` dimensions a rotation needs ``n (n - 1) / 2`` parameters
+with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test uses RDS alone).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rds_gym import persistence, validation
+from rds_gym.generators import as_generator
+from rds_gym.gp import GaussianProcess
+from rds_gym.integrate import Rollout, rollout
+from rds_gym.rds import as_demos, demo_arrays
+
+__all__ = [
+    "LMDS",
+    "METHODS",
+    "SUPPORTED_DIMS",
+    "rotation_targets",
+    "rotate",
+    "rotation_matrices",
+]
+
+SUPPORTED_DIMS = (2, 3)
+"""LMDS is defined where a rotation has a simple parametrisation: an angle (2-D), an axis-angle (3-D)."""
+
+_SKIP_RTOL = 1e-9  # |f(x_d)| below this fraction of the demonstration's speeds: no direction to rotate
+
+
+def _check_dim(dim: int) -> int:
+    if dim not in SUPPORTED_DIMS:
+        raise ValueError(
+            f"LMDS is defined in 2-D (a rotation angle) and 3-D (an axis-angle) only, got dim={dim}: in "
+            f"n > 3 dimensions a rotation needs n(n-1)/2 parameters and has no unique parametrisation "
+            "(paper Sec. V-C); use RDS there"
+        )
+    return dim
+
+
+def rotation_targets(f: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The rotation taking direction ``f`` to direction ``v``, row by row.
+
+    2-D: ``(N, 1)`` signed angles in ``(-pi, pi]``; 3-D: ``(N, 3)`` rotation vectors
+    ``theta * axis`` with ``theta`` in ``[0, pi]`` and ``axis = f x v / |f x v|`` (for antiparallel
+    ``f``, ``v`` any axis perpendicular to ``f``). A zero ``v`` gives the zero rotation.
+    """
+    f = np.atleast_2d(np.asarray(f, dtype=float))
+    v = np.atleast_2d(np.asarray(v, dtype=float))
+    d = _check_dim(f.shape[1])
+    dot = np.einsum("ij,ij->i", f, v)
+    if d == 2:
+        cross = f[:, 0] * v[:, 1] - f[:, 1] * v[:, 0]
+        return np.arctan2(cross, dot)[:, None]
+    c = np.cross(f, v)
+    s = np.linalg.norm(c, axis=1)
+    theta = np.arctan2(s, dot)
+    out = np.zeros_like(f)
+    scale = np.linalg.norm(f, axis=1) * np.linalg.norm(v, axis=1)
+    regular = s > 1e-12 * scale
+    out[regular] = c[regular] * (theta[regular] / s[regular])[:, None]
+    anti = ~regular & (dot < 0)
+    if np.any(anti):
+        # theta = pi about any axis perpendicular to f: the coordinate axis least aligned with f.
+        fa = f[anti]
+        e = np.eye(3)[np.argmin(np.abs(fa), axis=1)]
+        axis = np.cross(fa, e)
+        out[anti] = np.pi * axis / np.linalg.norm(axis, axis=1, keepdims=True)
+    return out
+
+
+def _sinc(x: np.ndarray) -> np.ndarray:
+    return np.sinc(x / np.pi)  # sin(x) / x, smooth at 0
+
+
+def rotate(r: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Apply the rotations ``r`` (2-D: ``(N, 1)`` angles; 3-D: ``(N, 3)`` rotation vectors) to ``v``.
+
+    3-D by Rodrigues' formula written without dividing by ``|r|``:
+    ``R v = v cos t + (r x v) sin(t)/t + r (r.v) (1 - cos t)/t^2``, ``t = |r|``.
+    """
+    d = v.shape[1]
+    if d == 2:
+        c, s = np.cos(r[:, 0]), np.sin(r[:, 0])
+        return np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]], axis=1)
+    t = np.linalg.norm(r, axis=1)
+    half = 0.5 * _sinc(0.5 * t) ** 2  # (1 - cos t) / t^2
+    rv = np.einsum("ij,ij->i", r, v)
+    return np.cos(t)[:, None] * v + _sinc(t)[:, None] * np.cross(r, v) + (half * rv)[:, None] * r
+
+
+def rotation_matrices(r: np.ndarray, dim: int) -> np.ndarray:
+    """``(N, dim, dim)`` rotation matrices of the rotations ``r`` (see :func:`rotate`)."""
+    r = np.atleast_2d(np.asarray(r, dtype=float))
+    n = r.shape[0]
+    cols = [rotate(r, np.broadcast_to(e, (n, dim)).copy()) for e in np.eye(dim)]
+    return np.stack(cols, axis=2)
+
+
+def _unwrap_demo(theta: np.ndarray, X: np.ndarray, X_ref: np.ndarray | None, theta_ref: np.ndarray | None):
+    """2-D angles of one demonstration: unwrapped along it, then on the branch of the reference data."""
+    th = np.unwrap(theta[:, 0])
+    if X_ref is None or theta_ref is None or X_ref.shape[0] == 0:
+        k = np.round(np.median(th) / (2 * np.pi))
+    else:
+        d2 = np.sum((X[:, None, :] - X_ref[None, :, :]) ** 2, axis=2)
+        nearest = theta_ref[np.argmin(d2, axis=1), 0]
+        k = np.round(np.median(th - nearest) / (2 * np.pi))
+    return (th - 2 * np.pi * k)[:, None]
+
+
+@persistence.register("LMDS")
+class LMDS:
+    """A locally modulated DS ``xdot = exp(kappa'(x)) R(theta(x)) f(x)`` (see the module docs).
+
+    A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.MotionGenerator`:
+    the state of an instance is its base's state (``k = 0`` for a DS base), passed through.
+
+    Parameters
+    ----------
+    base_ds : the system ``f``: a :class:`~rds_gym.ds.DynamicalSystem` or a motion generator (its
+        training targets are then taken with the base at its initial state), of dimension 2 or 3.
+        With ``fit_base=True`` an unfitted learner (e.g. :class:`rds_gym.ds.seds.SEDS`).
+    signal_variance, squared_length_scale, noise_variance : GP hyper-parameters (the paper's Eq.
+        se_rbf; ``squared_length_scale`` is a squared length), the start of the optimisation if
+        ``optimize_hyperparameters``, else used as they are; the same for both GPs.
+    c_bar : :meth:`partial_fit`'s threshold (velocity units) on ``|xdot_d - M(x_d) f(x_d)|``.
+    speed_ratio_bounds : ``(low, high)`` clip of the target ratio ``|xdot_d| / |f(x_d)|``
+        (``0 < low < 1 < high``).
+    optimize_hyperparameters : ML-II on the training data in :meth:`fit` (each GP on its own targets).
+    n_restarts, random_state : for that optimisation.
+    relative_length_bounds : bounds of the optimised length ``sqrt(l)`` as fractions of the diagonal
+        of the training inputs' bounding box (as :class:`rds_gym.rds.RDS`): keeps the GPs local.
+    fit_base : :meth:`fit` first fits ``base_ds`` on the same demonstrations (SEDS+LMDS);
+        :meth:`partial_fit` fits it only if it is not fitted yet.
+
+    Attributes
+    ----------
+    rotation_gp_, speed_gp_ : the fitted GPs (``None`` before any data).
+    n_kept_, n_offered_, n_skipped_ : points kept / offered / skipped (``|f(x_d)| ~ 0``) by the last
+        ``fit`` or ``partial_fit``.
+    """
+
+    def __init__(
+        self,
+        base_ds: Any,
+        *,
+        signal_variance: float = 1.0,
+        squared_length_scale: float = 1.0,
+        noise_variance: float = 0.1,
+        c_bar: float = 0.0,
+        speed_ratio_bounds: tuple[float, float] = (0.01, 100.0),
+        optimize_hyperparameters: bool = True,
+        n_restarts: int = 3,
+        random_state: int | None = 0,
+        relative_length_bounds: tuple[float, float] = (0.1, 0.3),
+        fit_base: bool = False,
+        **unknown: Any,
+    ):
+        if "length_scale" in unknown:
+            raise TypeError("LMDS takes squared_length_scale= (the paper's l, a squared length)")
+        if unknown:
+            raise TypeError(f"LMDS got unexpected keyword arguments {sorted(unknown)}")
+        for name, flag in (("optimize_hyperparameters", optimize_hyperparameters), ("fit_base", fit_base)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {flag!r}")
+        self.fit_base = bool(fit_base)
+        self.base_ds = base_ds
+        if self.fit_base:
+            if not callable(getattr(base_ds, "fit", None)):
+                raise TypeError(
+                    f"fit_base=True needs a learner with fit(demos), got {type(base_ds).__name__}"
+                )
+            self.base: Any = None
+        else:
+            self.base = as_generator(base_ds)
+            _check_dim(int(self.base.dim))
+        self.c_bar = validation.non_negative("c_bar", c_bar)
+        self.speed_ratio_bounds = self._pair(
+            "speed_ratio_bounds", speed_ratio_bounds, lambda lo, hi: lo < 1.0 < hi, "low < 1 < high"
+        )
+        self.optimize_hyperparameters = bool(optimize_hyperparameters)
+        self.n_restarts = validation.non_negative_int("n_restarts", n_restarts)
+        if random_state is not None:
+            random_state = validation.non_negative_int("random_state", random_state)
+        self.random_state = random_state
+        self.relative_length_bounds = self._pair(
+            "relative_length_bounds", relative_length_bounds, lambda lo, hi: lo < hi, "low < high"
+        )
+        self.hyperparameters = {
+            "signal_variance": validation.positive("signal_variance", signal_variance),
+            "squared_length_scale": validation.positive("squared_length_scale", squared_length_scale),
+            "noise_variance": validation.positive("noise_variance", noise_variance),
+        }
+        self.rotation_gp_: GaussianProcess | None = None
+        self.speed_gp_: GaussianProcess | None = None
+        self.n_kept_ = 0
+        self.n_offered_ = 0
+        self.n_skipped_ = 0
+
+    @staticmethod
+    def _pair(name: str, value: Any, ok: Any, rule: str) -> tuple[float, float]:
+        try:
+            lo_raw, hi_raw = value
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be a (low, high) pair, got {value!r}") from None
+        lo = validation.positive(f"{name}[0]", lo_raw)
+        hi = validation.positive(f"{name}[1]", hi_raw)
+        if not ok(lo, hi):
+            raise ValueError(f"{name} must satisfy {rule}, got {value!r}")
+        return (lo, hi)
+
+    def get_params(self) -> dict[str, Any]:
+        """Every constructor parameter (scikit-learn style)."""
+        return {
+            "base_ds": self.base_ds,
+            **self.hyperparameters,
+            "c_bar": self.c_bar,
+            "speed_ratio_bounds": self.speed_ratio_bounds,
+            "optimize_hyperparameters": self.optimize_hyperparameters,
+            "n_restarts": self.n_restarts,
+            "random_state": self.random_state,
+            "relative_length_bounds": self.relative_length_bounds,
+            "fit_base": self.fit_base,
+        }
+
+    # -- the base system ----------------------------------------------------------------------
+    def _base(self) -> Any:
+        if self.base is None:
+            raise ValueError("this LMDS learns its base system: call fit(demos) first")
+        return self.base
+
+    @property
+    def dim(self) -> int:
+        return int(self._base().dim)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return np.asarray(self._base().goal, dtype=float)
+
+    @property
+    def n_train(self) -> int:
+        return 0 if self.rotation_gp_ is None else int(self.rotation_gp_.n_train_)
+
+    def _f(self, pts: np.ndarray) -> np.ndarray:
+        base = self._base()
+        return np.asarray(base.velocity(pts, base.initial_state(pts)), dtype=float)
+
+    def base_velocity(self, x: np.ndarray) -> np.ndarray:
+        """``f(x)``: the base system's velocity (a generator base at its initial state)."""
+        pts, single = validation.points(x, self.dim)
+        v = self._f(pts)
+        return v[0] if single else v
+
+    # -- the modulation -----------------------------------------------------------------------
+    def _rotation(self, pts: np.ndarray) -> np.ndarray:
+        m = 1 if self.dim == 2 else 3
+        if self.rotation_gp_ is None:
+            return np.zeros((pts.shape[0], m))
+        return np.asarray(self.rotation_gp_.predict(pts), dtype=float).reshape(pts.shape[0], m)
+
+    def _log_speed(self, pts: np.ndarray) -> np.ndarray:
+        if self.speed_gp_ is None:
+            return np.zeros(pts.shape[0])
+        return np.asarray(self.speed_gp_.predict(pts), dtype=float).reshape(pts.shape[0])
+
+    def rotation(self, x: np.ndarray) -> np.ndarray:
+        """``theta(x)``, the rotation GP's mean: ``(N, 1)`` angles (2-D) or ``(N, 3)`` rotation vectors."""
+        pts, single = validation.points(x, self.dim)
+        r = self._rotation(pts)
+        return r[0] if single else r
+
+    def speed_scaling(self, x: np.ndarray) -> np.ndarray:
+        """``1 + kappa(x) = exp(kappa'(x))``, positive, ``1`` away from the data: ``(N,)``."""
+        pts, single = validation.points(x, self.dim)
+        s = np.exp(self._log_speed(pts))
+        return s[0] if single else s
+
+    def modulation(self, x: np.ndarray) -> np.ndarray:
+        """``M(x) = (1 + kappa(x)) R(theta(x))``: ``(N, d, d)``, or ``(d, d)`` for one point."""
+        pts, single = validation.points(x, self.dim)
+        M = np.exp(self._log_speed(pts))[:, None, None] * rotation_matrices(self._rotation(pts), self.dim)
+        return M[0] if single else M
+
+    def _modulate(self, pts: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.exp(self._log_speed(pts))[:, None] * rotate(self._rotation(pts), v)
+
+    def modulated_velocity(self, x: np.ndarray) -> np.ndarray:
+        """The LMDS field ``M(x) f(x)`` with the base at its initial state."""
+        pts, single = validation.points(x, self.dim)
+        v = self._modulate(pts, self._f(pts))
+        return v[0] if single else v
+
+    # -- the motion-generator protocol: the state is the base's ---------------------------------
+    @property
+    def off_time(self) -> float:
+        return float(self._base().off_time)
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        pts, _ = validation.points(x0, self.dim, "x0")
+        return np.asarray(self._base().initial_state(pts), dtype=float)
+
+    def velocity(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """``M(x)`` times the base's velocity of each instance in its own state."""
+        pts, single = validation.points(x, self.dim)
+        st = np.asarray(state, dtype=float).reshape(pts.shape[0], -1)
+        v = self._modulate(pts, np.asarray(self._base().velocity(pts, st), dtype=float))
+        return v[0] if single else v
+
+    def advance(self, state: np.ndarray, dt: float, x: np.ndarray | None = None) -> np.ndarray:
+        return np.asarray(self._base().advance(state, dt, x), dtype=float)
+
+    def phase(self, state: np.ndarray) -> np.ndarray:
+        """The base's phase (``1`` for a DS base)."""
+        return np.asarray(self._base().phase(state), dtype=float)
+
+    # -- learning -------------------------------------------------------------------------------
+    def _demo_targets(
+        self, demo: Any, X_ref: np.ndarray | None, R_ref: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """One demonstration's usable points: ``X``, ``xdot``, ``f(X)``, rotation and log-speed
+        targets, and how many points were skipped (``|f(x_d)| ~ 0``)."""
+        pos, vel = demo_arrays(demo, self.dim)
+        fx = self._f(pos)
+        nf = np.linalg.norm(fx, axis=1)
+        nv = np.linalg.norm(vel, axis=1)
+        scale = max(float(nf.max()), float(nv.max()))
+        keep = nf > _SKIP_RTOL * scale
+        pos, vel, fx, nf, nv = pos[keep], vel[keep], fx[keep], nf[keep], nv[keep]
+        rot = rotation_targets(fx, vel)
+        if self.dim == 2 and pos.shape[0] > 0:
+            rot = _unwrap_demo(rot, pos, X_ref, R_ref)
+        lo, hi = self.speed_ratio_bounds
+        log_speed = np.log(np.clip(nv / np.where(nf > 0, nf, 1.0), lo, hi))
+        return pos, vel, fx, rot, log_speed, int(np.count_nonzero(~keep))
+
+    def training_data(self, demos: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs ``x_d``, rotation targets ``(n, 1 | 3)`` and log-speed targets ``(n,)`` of ``demos``
+        (skipped points left out, 2-D angles unwrapped and on a common branch)."""
+        X, R, S, _ = self._training_data(demos)
+        return X, R, S
+
+    def _training_data(self, demos: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        xs: list[np.ndarray] = []
+        rs: list[np.ndarray] = []
+        ss: list[np.ndarray] = []
+        skipped = 0
+        for demo in as_demos(demos):
+            X_ref = np.concatenate(xs) if xs else None
+            R_ref = np.concatenate(rs) if rs else None
+            pos, _, _, rot, log_speed, n_skip = self._demo_targets(demo, X_ref, R_ref)
+            xs.append(pos)
+            rs.append(rot)
+            ss.append(log_speed)
+            skipped += n_skip
+        return np.concatenate(xs), np.concatenate(rs), np.concatenate(ss), skipped
+
+    def _check_demo_dims(self, demo_list: list) -> None:
+        for demo in demo_list:
+            pos = getattr(demo, "pos", None)
+            shape: tuple[int, ...] = () if pos is None else np.shape(pos)
+            if len(shape) != 2:
+                raise TypeError(f"a demonstration needs a (T, d) 'pos' array, got {type(demo).__name__}")
+            _check_dim(int(shape[1]))
+
+    def _new_gp(self) -> GaussianProcess:
+        return GaussianProcess(**self.hyperparameters)
+
+    def _fit_gp(self, X: np.ndarray, Y: np.ndarray, max_signal_variance: float) -> GaussianProcess:
+        gp = self._new_gp()
+        if self.optimize_hyperparameters:
+            extent = float(np.linalg.norm(np.ptp(X, axis=0)))
+            if extent == 0.0:
+                raise ValueError("cannot optimise the length scale: all demonstration points coincide")
+            lo, hi = self.relative_length_bounds
+            bounds = ((1e-4, max_signal_variance), ((lo * extent) ** 2, (hi * extent) ** 2), (1e-6, 1e6))
+            gp.optimize_hyperparameters(
+                X, Y, n_restarts=self.n_restarts, bounds=bounds, random_state=self.random_state
+            )
+        else:
+            gp.fit(X, Y)
+        return gp
+
+    def fit(self, demos: Any) -> LMDS:
+        """Learn ``theta`` and ``kappa'`` from every usable point of ``demos`` (no sparsity), replacing
+        any previous data; with ``fit_base`` the base system is fitted on ``demos`` first.
+
+        Atomic: if anything fails, the model is left as it was.
+        """
+        demo_list = as_demos(demos)
+        self._check_demo_dims(demo_list)
+        old_base = self.base
+        if self.fit_base:
+            self.base_ds.fit(demo_list)
+            self.base = as_generator(self.base_ds)
+        try:
+            X, R, S, skipped = self._training_data(demo_list)
+            if X.shape[0] == 0:
+                raise ValueError("no usable training point: the base velocity f(x_d) vanishes at every point")
+            rot_gp = self._fit_gp(X, R, np.pi**2)
+            speed_gp = self._fit_gp(
+                X,
+                S[:, None],
+                float(np.log(max(self.speed_ratio_bounds[1], 1 / self.speed_ratio_bounds[0])) ** 2),
+            )
+        except BaseException:
+            self.base = old_base
+            raise
+        self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
+        self.n_kept_, self.n_offered_ = X.shape[0], X.shape[0] + skipped
+        self.n_skipped_ = skipped
+        return self
+
+    def partial_fit(self, demos: Any) -> LMDS:
+        """Add demonstration points one by one, keeping a point only if the current modulated
+        velocity misses it: ``|xdot_d - M(x_d) f(x_d)| > c_bar`` (hyper-parameters stay fixed).
+
+        Atomic: if adding a point fails, the points added by this call are removed again. A learner
+        with ``fit_base`` whose base is not fitted yet fits it on this call's demonstrations first;
+        afterwards the base is never refitted (only the modulation learns incrementally).
+        """
+        demo_list = as_demos(demos)
+        self._check_demo_dims(demo_list)
+        if self.base is None:
+            # fit_base and not fitted yet: the base learns from this call's demonstrations, once.
+            self.base_ds.fit(demo_list)
+            self.base = as_generator(self.base_ds)
+        old = (self.rotation_gp_, self.speed_gp_)
+        n_before = self.n_train
+        rot_gp = old[0] if old[0] is not None else self._new_gp()
+        speed_gp = old[1] if old[1] is not None else self._new_gp()
+        fitted = old[0] is not None
+        kept = offered = skipped = 0
+        try:
+            for demo in demo_list:
+                X_ref = np.asarray(rot_gp.X_train_) if fitted else None
+                R_ref = np.asarray(rot_gp.Y_train_).reshape(n_before + kept, -1) if fitted else None
+                pos, vel, fx, rot, log_speed, n_skip = self._demo_targets(demo, X_ref, R_ref)
+                skipped += n_skip
+                offered += pos.shape[0] + n_skip
+                for x, v, f, r, s in zip(pos, vel, fx, rot, log_speed, strict=True):
+                    if fitted:
+                        r_hat = np.asarray(rot_gp.predict(x[None, :]), dtype=float).reshape(1, -1)
+                        s_hat = float(np.asarray(speed_gp.predict(x[None, :])).reshape(-1)[0])
+                        v_hat = np.exp(s_hat) * rotate(r_hat, f[None, :])[0]
+                    else:
+                        v_hat = f
+                    if np.linalg.norm(v - v_hat) > self.c_bar:
+                        rot_gp.add(x, r)
+                        speed_gp.add(x, np.array([s]))
+                        fitted = True
+                        kept += 1
+        except BaseException:
+            for gp in old:
+                if gp is not None and gp.n_train_ != n_before:
+                    X0 = np.array(gp.X_train_[:n_before])
+                    Y0 = np.array(np.asarray(gp.Y_train_)[:n_before])
+                    gp.fit(X0, Y0)
+            raise
+        if fitted:
+            self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
+        self.n_kept_, self.n_offered_, self.n_skipped_ = kept, offered, skipped
+        return self
+
+    # -- simulation -----------------------------------------------------------------------------
+    def rollout(
+        self,
+        x0: np.ndarray,
+        dt: float = 0.01,
+        duration: float | None = None,
+        tol: float = 1e-3,
+        **kwargs: Any,
+    ) -> Rollout:
+        """Integrate a batch of instances from ``x0`` (:func:`rds_gym.integrate.rollout`)."""
+        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)
+
+    # -- persistence ----------------------------------------------------------------------------
+    def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        base_cfg, arrays = persistence.pack(self.base_ds, "base")
+        params = {k: v for k, v in self.get_params().items() if k != "base_ds"}
+        params["relative_length_bounds"] = list(self.relative_length_bounds)
+        params["speed_ratio_bounds"] = list(self.speed_ratio_bounds)
+        fitted = self.rotation_gp_ is not None and self.speed_gp_ is not None
+        config: dict[str, Any] = {
+            "params": params,
+            "base": base_cfg,
+            "base_fitted": self.base is not None,
+            "rotation_hyperparameters": self.rotation_gp_.get_params() if fitted else None,  # type: ignore[union-attr]
+            "speed_hyperparameters": self.speed_gp_.get_params() if fitted else None,  # type: ignore[union-attr]
+            "n_kept": self.n_kept_,
+            "n_offered": self.n_offered_,
+            "n_skipped": self.n_skipped_,
+        }
+        if fitted:
+            assert self.rotation_gp_ is not None and self.speed_gp_ is not None
+            X = np.asarray(self.rotation_gp_.X_train_, dtype=float)
+            arrays["X"] = X
+            arrays["rotation_targets"] = np.asarray(self.rotation_gp_.Y_train_, dtype=float).reshape(
+                X.shape[0], -1
+            )
+            arrays["log_speed_targets"] = np.asarray(self.speed_gp_.Y_train_, dtype=float).reshape(
+                X.shape[0], 1
+            )
+        return config, arrays
+
+    @classmethod
+    def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> LMDS:
+        base = persistence.unpack(config["base"], arrays, "base")
+        params = dict(config["params"])
+        params["relative_length_bounds"] = tuple(params["relative_length_bounds"])
+        params["speed_ratio_bounds"] = tuple(params["speed_ratio_bounds"])
+        model = cls(base, **params)
+        if model.fit_base and config["base_fitted"]:
+            model.base = as_generator(base)
+            _check_dim(int(model.base.dim))
+        if config["rotation_hyperparameters"] is not None:
+            X = arrays["X"]
+            model.rotation_gp_ = GaussianProcess(**config["rotation_hyperparameters"]).fit(
+                X, arrays["rotation_targets"]
+            )
+            model.speed_gp_ = GaussianProcess(**config["speed_hyperparameters"]).fit(
+                X, arrays["log_speed_targets"]
+            )
+        model.n_kept_ = validation.non_negative_int("n_kept", config["n_kept"])
+        model.n_offered_ = validation.non_negative_int("n_offered", config["n_offered"])
+        model.n_skipped_ = validation.non_negative_int("n_skipped", config["n_skipped"])
+        return model
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
+        return persistence.save(self, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, **limits: int) -> LMDS:
+        """Read a model written by :meth:`save`; a corrupted or tampered file raises ``ValueError``."""
+        return persistence.load(path, cls, **limits)
+
+    def __repr__(self) -> str:
+        return f"LMDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, n_train={self.n_train})"
+
+
+# -- the method registry's entries (registered by rds_gym.methods) ----------------------------------
+def _linear_lmds(dim: int, goal: np.ndarray, gain: float, **lmds: Any) -> LMDS:
+    from rds_gym.ds import LinearDS
+
+    _check_dim(dim)
+    return LMDS(LinearDS(gain, goal=goal), **lmds)
+
+
+def _seds_lmds(
+    dim: int,
+    goal: np.ndarray,
+    n_components: int,
+    seds_objective: str,
+    seds_n_restarts: int,
+    **lmds: Any,
+) -> LMDS:
+    from rds_gym.ds.seds import SEDS
+
+    _check_dim(dim)
+    seds = SEDS(
+        n_components=n_components,
+        objective=seds_objective,
+        goal=goal,
+        n_restarts=seds_n_restarts,
+        random_state=lmds.get("random_state", 0),
+    )
+    return LMDS(seds, fit_base=True, **lmds)
+
+
+def _lmds_defaults() -> dict[str, Any]:
+    return {
+        "optimize_hyperparameters": True,
+        "relative_length_bounds": (0.1, 0.3),
+        "n_restarts": 3,
+        "random_state": 0,
+        "signal_variance": 1.0,
+        "squared_length_scale": 1.0,
+        "noise_variance": 0.1,
+        "c_bar": 0.0,
+        "speed_ratio_bounds": (0.01, 100.0),
+    }
+
+
+def _methods() -> tuple[Any, ...]:
+    from rds_gym.methods import Method
+
+    return (
+        Method(
+            name="Linear+LMDS",
+            summary="the linear DS xdot = -gain (x - goal) locally modulated by LMDS (paper Table I)",
+            build=_linear_lmds,
+            defaults={"gain": 3.0, **_lmds_defaults()},
+            incremental=True,
+        ),
+        Method(
+            name="SEDS+LMDS",
+            summary="a SEDS fitted on the demonstrations, then locally modulated by LMDS (paper Table I)",
+            build=_seds_lmds,
+            defaults={"n_components": 6, "seds_objective": "mse", "seds_n_restarts": 3, **_lmds_defaults()},
+            incremental=True,
+        ),
+    )
+
+
+METHODS = _methods()
+"""The registry entries ``Linear+LMDS`` and ``SEDS+LMDS`` (``rds_gym.methods`` registers them)."""
