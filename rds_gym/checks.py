@@ -20,7 +20,7 @@ from rds_gym.integrate import rollout
 __all__ = ["check_dynamical_system", "check_motion_generator", "check_learner"]
 
 
-def _raises(fn: Any, exc: type | tuple[type, ...], what: str) -> None:
+def _raises(fn: Any, exc: type[BaseException] | tuple[type[BaseException], ...], what: str) -> None:
     try:
         fn()
     except exc:

@@ -19,6 +19,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity", "tf-sweep", "multimodel")
 FULL_RESULTS = Path("results/paper")
@@ -68,7 +69,7 @@ def _run_experiments(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for name in names:
         module = _experiment_module(name)
-        kwargs = {"figures": figures}
+        kwargs: dict[str, Any] = {"figures": figures}
         if partial and "shapes" in module.run.__code__.co_varnames:
             kwargs["shapes"] = tuple(args.shapes)
         elif partial:

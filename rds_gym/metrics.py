@@ -7,7 +7,7 @@ This module is the single home of the swept error area (SEA): environments build
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -92,9 +92,7 @@ def resample_time(x: np.ndarray, n_points: int) -> np.ndarray:
     return np.stack([np.interp(target, src, x[:, i]) for i in range(x.shape[1])], axis=1)
 
 
-def swept_error_area(
-    reproduction: np.ndarray, demonstration: np.ndarray, resample: Resample = "path"
-) -> float:
+def swept_error_area(reproduction: Any, demonstration: Any, resample: Resample = "path") -> float:
     """Swept error area (SEA) between a reproduced and a demonstrated path (paper Sec. V-A).
 
     ``SEA = sum_t A(x_e^t, x_e^{t+1}, x_d^t, x_d^{t+1})`` after the reproduction is re-sampled to
@@ -118,7 +116,7 @@ def swept_error_area(
     return float(np.sum(segment_areas(xe, xd)))
 
 
-def shape_error(reproduction: np.ndarray, demonstration: np.ndarray, n_points: int | None = None) -> float:
+def shape_error(reproduction: Any, demonstration: Any, n_points: int | None = None) -> float:
     """A floor-free SEA: both paths re-sampled equidistantly along their arc length, then swept.
 
     The paper's SEA re-samples only the reproduction, so a demonstration scored against its own
@@ -186,7 +184,7 @@ def convergence_time(t: np.ndarray, path: np.ndarray, goal: np.ndarray, tol: flo
     return float(t[last + 1]) if last + 1 < len(t) else float("inf")
 
 
-def summary(values: np.ndarray) -> tuple[float, float, float]:
+def summary(values: Any) -> tuple[float, float, float]:
     """Median, 10 % and 90 % quantiles: the paper's ``M_e / Q10 / Q90`` of a list of errors."""
     v = np.asarray(values, dtype=float).reshape(-1)
     if v.size == 0:

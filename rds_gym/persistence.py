@@ -205,7 +205,8 @@ def save(obj: Any, path: str | os.PathLike, metadata: dict | None = None) -> Pat
     header["sha256"] = _digest(header, arrays)
     buf = io.BytesIO()
     blob = np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)
-    np.savez(buf, **{_HEADER: blob}, **arrays)
+    members: dict[str, Any] = {_HEADER: blob, **arrays}
+    np.savez(buf, **members)
     return atomic_write_bytes(path, buf.getvalue())
 
 

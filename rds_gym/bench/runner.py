@@ -93,7 +93,8 @@ def _execute(job: Job, out: Path) -> dict[str, Any]:
     from rds_gym.bench.evaluate import evaluate_agent
     from rds_gym.envs import task_spec
 
-    kwargs = {} if job.shape is None else {"shape": job.shape}
+    kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
+    agent: Any
     if job.kind == "ds":
         from rds_gym.agents.ds_agent import DSAgent
 

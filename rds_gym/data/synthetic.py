@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from rds_gym.data.demonstration import Demonstration
@@ -60,7 +62,7 @@ def highdim_demonstration(n_points: int = 100) -> Demonstration:
 
 
 def spurious_demonstration(
-    end: np.ndarray = (0.6, 0.6), duration: float = 1.0, n_points: int = 100
+    end: Sequence[float] | np.ndarray = (0.6, 0.6), duration: float = 1.0, n_points: int = 100
 ) -> Demonstration:
     """Paper Sec. V-D: a straight line from the goal ``[0, 0]`` out to ``end``, pushing away from the goal."""
     end = np.asarray(end, dtype=float)
