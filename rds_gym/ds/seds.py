@@ -372,10 +372,11 @@ class SEDS:
 
     Parameters
     ----------
-    n_components : number ``K`` of Gaussian components (default 6). LASA shapes have up to about
-        three bends, each bend needs a few linear regions, and the SEDS toolbox's own demos use 5-6
-        components on such 2-D handwriting motions; more components follow sharper turns but the
-        quadratic-Lyapunov constraint, not ``K``, limits the accuracy on most shapes.
+    n_components : number ``K`` of Gaussian components (default 6). A LASA shape has up to about
+        three bends, each needing a few linear regions, and the SEDS toolbox's demos use 5-6
+        components for such 2-D motions. Beyond that the quadratic-Lyapunov constraint, not ``K``,
+        limits the fit: on the 26 LASA shapes (Table I protocol) the median training V_rmse was
+        8.8 / 7.4 / 7.4 mm/s for K = 4 / 6 / 8, the SEA no better with more components.
     objective : ``"mse"`` (default, the toolbox's default: typically the more accurate velocities) or
         ``"likelihood"`` (see the module docs).
     goal : the equilibrium ``x*``; default the origin (SEDS works in the target's frame, and every
@@ -383,15 +384,17 @@ class SEDS:
     n_restarts : independent initialisations (EM seeds), the best final objective is kept (default 3).
     max_iter : L-BFGS-B iterations per restart (default 1000).
     tol : L-BFGS-B's ``ftol`` and ``gtol`` in normalised units (default 1e-5). The normalised MSE of
-        the zero field is ``d / 2``, so 1e-5 asks for a per-iteration gain below ~1e-5 of the
-        data's velocity variance before stopping, far below what changes a reproduction.
+        the zero field is ``d / 2``: the optimiser stops once an iteration gains less than ~1e-5 of
+        the data's velocity variance. (Which local optimum is reached, and so one shape's SEA, can
+        move by 10-20 % with this or any other setting; the 26-shape statistics hardly do.)
     stability_margin : ``eps`` in ``A_k + A_k^T <= -2 eps I`` in normalised units, i.e.
         ``-2 eps (s_v / s_x) I`` in the user's units, ``s_x`` / ``s_v`` the RMS position (about the
         goal) / velocity of the data. Then ``|x - x*|`` shrinks at least as ``exp(-eps (s_v / s_x) t)``
         from anywhere: default 0.1, the slowest admissible contraction a tenth of the data's own
-        rate ``s_v / s_x``. A margin near 0 is allowed by the theory but lets components sit at
-        near-zero contraction, where reproductions crawl for minutes (on LASA with 1e-3 one
-        reproduction of CShape was still 12 mm from the goal after ten demonstration durations).
+        rate ``s_v / s_x``. A margin near 0 is allowed by the theory, but the optimiser pushes
+        components onto the constraint, where they then barely contract: with 1e-3, LASA
+        reproductions (Table I protocol) were, depending on the local optimum reached, still
+        0.3-12 mm from the goal after ten demonstration durations.
     random_state : seed (int) or ``None``; the fit is deterministic for an int.
 
     Attributes
