@@ -216,3 +216,16 @@ register_method(
         incremental=True,
     )
 )
+
+
+def _register_builtin() -> None:
+    # Imported here: those modules build their Method entries from this (already defined) module.
+    from rds_gym import dmp, lmds
+
+    for method in (*lmds.METHODS, *dmp.METHODS):
+        register_method(method)
+
+
+_register_builtin()
+_ORDER = ("Linear+RDS", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP")
+_METHODS = {**{n: _METHODS[n] for n in _ORDER if n in _METHODS}, **_METHODS}  # Table I's row order
