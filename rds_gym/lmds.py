@@ -32,7 +32,11 @@ Choices the LMDS paper leaves open (documented where they act):
   before it (the first onto the branch whose median lies in [-pi, pi]); in 3-D the rotation vector is
   taken with ``|theta| <= pi`` (no unwrapping);
 * one GP for the rotation (1 or 3 outputs) and one for the speed, each with its own hyper-parameters
-  (ML-II as in :meth:`rds_gym.rds.RDS.fit`, length bounded relative to the data's extent);
+  (ML-II as in :meth:`rds_gym.rds.RDS.fit`, length bounded relative to the data's extent); the
+  signal variance is bounded too, by the range the targets can meaningfully take: ``pi^2`` for the
+  rotation (a prior standard deviation of half a turn) and ``ln(max ratio)^2`` for the log speed.
+  Unbounded, on LASA's CShape the likelihood picks ``sigma_k = 33 rad`` at the shortest allowed
+  length and the mean rotation reaches 120 rad between the demonstrations (a chaotic field);
 * incremental learning (:meth:`LMDS.partial_fit`) keeps a point if the modulated velocity misses
   the demonstrated one by more than ``c_bar``, the LMDS paper's error-driven rule.
 

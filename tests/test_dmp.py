@@ -233,3 +233,21 @@ def test_bad_input():
         dmp.advance(st, -0.1)
     with pytest.raises(TypeError, match="dt"):
         dmp.advance(st, "0.01")
+
+
+@pytest.mark.slow
+def test_table_i_protocol_band():
+    """The accuracy protocol on the 26 LASA shapes; bands around our measured numbers (SEA
+    114 / 59 / 243 mm², time-indexed V_rmse 6.1 / 3.4 / 11.3 mm/s)."""
+    method = METHODS[0]
+    sea, vr = [], []
+    for shape in lasa.SINGLE_NAMES:
+        refs, demos = lasa_protocol(shape)
+        dmp = method.build(2, np.zeros(2), **method.params()).fit(demos)
+        starts = np.stack([d.pos[0] for d in demos])
+        roll = rollout(dmp, starts, dt=0.01, duration=1.2 * max(d.duration for d in refs) + 10.0, tol=0.1)
+        assert roll.converged.all()
+        sea += [metrics.swept_error_area(roll.x[i], refs[i].pos) for i in range(3)]
+        vr += [time_indexed_velocity_rmse(dmp, d) for d in demos]
+    np.testing.assert_allclose(metrics.summary(sea), (114, 59, 243), rtol=0.15)
+    np.testing.assert_allclose(metrics.summary(vr), (6.1, 3.4, 11.3), rtol=0.15)

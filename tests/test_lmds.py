@@ -300,7 +300,7 @@ def test_save_load_round_trip(tmp_path):
         persistence.load(path, RDS)
 
 
-def test_seds_lmds_fits_its_base_first():
+def test_seds_lmds_fits_its_base_first(tmp_path):
     _, demos = lasa_protocol("Angle")
     method = METHODS[1]
     assert method.name == "SEDS+LMDS"
@@ -311,6 +311,14 @@ def test_seds_lmds_fits_its_base_first():
     np.testing.assert_allclose(learner.base_velocity(demos[0].pos), learner.base_ds(demos[0].pos))
     roll = rollout(learner, np.stack([d.pos[0] for d in demos]), dt=0.01, duration=15.0, tol=0.1)
     assert roll.converged.all()
+    back = LMDS.load(learner.save(tmp_path / "seds_lmds.npz"))
+    assert back.fit_base and type(back.base_ds).__name__ == "SEDS"
+    np.testing.assert_allclose(
+        back.velocity(demos[0].pos, back.initial_state(demos[0].pos)),
+        learner.modulated_velocity(demos[0].pos),
+        rtol=1e-9,
+        atol=1e-9,
+    )
     inc = method.build(2, np.zeros(2), **method.params(n_components=2, seds_n_restarts=1, c_bar=5.0))
     inc.partial_fit(demos[0])  # fits the base on the first demonstration, then modulates
     assert inc.base is not None and 0 < inc.n_kept_ < inc.n_offered_
@@ -353,3 +361,20 @@ def test_bad_input():
     for kwargs, exc, match in bad_kwargs:
         with pytest.raises(exc, match=match):
             LMDS(f, **kwargs)
+
+
+@pytest.mark.slow
+def test_table_i_linear_lmds_band():
+    """Paper Table I protocol on the 26 LASA shapes; bands around our measured numbers (SEA
+    116 / 46 / 334 mm², V_rmse 3.0 / 1.8 / 5.8 mm/s; the paper's row: 233 / 44 / 842, 6.6 / 3.2 / 32.4)."""
+    method = METHODS[0]
+    sea, vr = [], []
+    for shape in lasa.SINGLE_NAMES:
+        refs, demos = lasa_protocol(shape)
+        model = method.build(2, np.zeros(2), **method.params()).fit(demos)
+        starts = np.stack([d.pos[0] for d in demos])
+        roll = rollout(model, starts, dt=0.01, duration=1.2 * max(d.duration for d in refs) + 10.0, tol=0.1)
+        sea += [metrics.swept_error_area(roll.x[i], refs[i].pos) for i in range(3)]
+        vr += [metrics.velocity_rmse(model.modulated_velocity(d.pos), d.vel) for d in demos]
+    np.testing.assert_allclose(metrics.summary(sea), (116, 46, 334), rtol=0.15)
+    np.testing.assert_allclose(metrics.summary(vr), (3.0, 1.8, 5.8), rtol=0.15)
