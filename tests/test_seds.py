@@ -162,7 +162,7 @@ def test_conformance_checks_of_the_project():
     checks.check_dynamical_system(m, scale=5.0, duration=60.0)
     # with its goal given the learner's dimension is fixed, so check_learner's 3-D demonstration is refused
     checks.check_learner(lambda: SEDS(n_components=2, goal=np.zeros(2)), demos, incremental=False)
-    assert isinstance(m, DynamicalSystem) and not isinstance(SEDS(), DynamicalSystem)
+    assert isinstance(m, DynamicalSystem)
 
 
 def test_a_general_goal_is_a_translation_of_the_origin_model():

@@ -484,9 +484,11 @@ class SEDS:
         """Learn the DS from one demonstration or a list of them (each with ``pos``, ``vel`` ``(T, d)``).
 
         Runs ``n_restarts`` times: EM over ``[x; xdot]`` (seeded from ``random_state``), projection
-        onto the stability constraints, L-BFGS-B on the objective; keeps the best. Warns with
-        :class:`SEDSConvergenceWarning` if no restart met ``tol`` within ``max_iter`` iterations
-        (the model is still globally stable, but may fit the data less well than it could).
+        onto the stability constraints, L-BFGS-B on the objective; keeps the restart with the lowest
+        objective. Warns with :class:`SEDSConvergenceWarning` if that restart stopped before meeting
+        ``tol`` (``max_iter`` reached, or the line search failed): the model is still globally stable,
+        but may fit the data less well than it could. Raises ``RuntimeError`` if every restart
+        ended with a non-finite objective.
         """
         prm = self._checked_params()
         X, V = _demo_arrays(demonstrations)
@@ -544,9 +546,9 @@ class SEDS:
                 SEDSConvergenceWarning,
                 stacklevel=2,
             )
-        self._set_from_theta(res.x, lay, eps, goal, s_x, s_v, z, v, prm["objective"])
+        self._set_from_theta(res.x, lay, eps, goal, s_x, s_v, z, v)
         self.initial_model_ = SEDS(**self.get_params())
-        self.initial_model_._set_from_theta(theta0, lay, eps, goal, s_x, s_v, z, v, prm["objective"])
+        self.initial_model_._set_from_theta(theta0, lay, eps, goal, s_x, s_v, z, v)
         self.initial_model_.initial_model_ = None
         self.objective_value_ = J
         self.initial_objective_value_ = float(J0)
@@ -564,7 +566,6 @@ class SEDS:
         s_v: float,
         z: np.ndarray,
         v: np.ndarray,
-        objective: str,
     ) -> None:
         """Store the model of normalised parameters ``theta`` in the user's units."""
         p = _unpack(theta, lay, eps)
