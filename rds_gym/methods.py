@@ -19,6 +19,7 @@ on the training demonstrations when :func:`fit_method` runs.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -163,15 +164,9 @@ def _seds_rds(dim: int, goal: np.ndarray, seds: Mapping[str, Any], **rds: Any) -
 
 
 SEDS_DEFAULTS: dict[str, Any] = {
-    "n_components": 6,
-    "objective": "mse",
-    "n_restarts": 3,
-    "max_iter": 1000,
-    "tol": 1e-6,
-    "stability_margin": 0.1,
-    "random_state": 0,
+    k: v.default for k, v in inspect.signature(SEDS.__init__).parameters.items() if k not in ("self", "goal")
 }
-"""SEDS's settings (see :class:`rds_gym.ds.seds.SEDS` for why)."""
+"""SEDS's own defaults (see :class:`rds_gym.ds.seds.SEDS` for why)."""
 
 RDS_DEFAULTS: dict[str, Any] = {
     "optimize_hyperparameters": True,
