@@ -130,7 +130,7 @@ class VelocityController:
         self._x = np.zeros(self.dim)
         self._holding = False
 
-    # -- what a subclass defines -------------------------------------------------------------------
+    # -- what a subclass defines (state() keeps the position it read in self._x) -------------------
     def _place(self, start: np.ndarray) -> None:
         """Put the arm exactly, at rest, at the task position ``start``."""
         raise NotImplementedError
@@ -139,8 +139,8 @@ class VelocityController:
         """Command the arm towards the task-space set-point."""
         raise NotImplementedError
 
-    def _read(self) -> tuple[np.ndarray, Velocity]:
-        """The arm's position (array) and velocity in task units."""
+    def state(self) -> tuple[np.ndarray, Velocity]:
+        """Read the arm: position ``(d,)`` array and velocity (task units, task units/s)."""
         raise NotImplementedError
 
     def to_world(self, points: np.ndarray) -> np.ndarray:
@@ -156,8 +156,8 @@ class VelocityController:
         self._setpoint = x.tolist()
         return x, xdot
 
-    def act(self, action: np.ndarray, t: float) -> None:
-        """Command one control step: ``action`` (clipped to ``[-1, 1]``) at episode time ``t`` (s)."""
+    def act(self, action: Sequence[float], t: float) -> None:
+        """Command one control step: ``action`` (floats in ``[-1, 1]``) at episode time ``t`` (s)."""
         p = self.perturbation
         if p is not None and p.kind == "hold" and p.active(t):
             if not self._holding:  # freeze the joints where they are, once
@@ -169,7 +169,7 @@ class VelocityController:
             self._holding = False
             self._setpoint = x
         ms, dt = self.max_speed, self.control_dt
-        v = [a * ms for a in action.tolist()]
+        v = [a * ms for a in action]
         if p is not None and p.velocity is not None and p.active(t):
             v = [vi + pi for vi, pi in zip(v, p.velocity.tolist(), strict=True)]
         # Integrate, clamp into the bounds, then keep within the anti-windup lead of the arm.
@@ -180,11 +180,6 @@ class VelocityController:
             )
         ]
         self._send(self._setpoint)
-
-    def state(self) -> tuple[np.ndarray, Velocity]:
-        """Read the arm: position ``(d,)`` array and velocity (task units, task units/s)."""
-        self._x, xdot = self._read()
-        return self._x, xdot
 
     def close(self) -> None:
         """Release what the controller holds beyond the arm (nothing here)."""
@@ -207,8 +202,9 @@ class CartesianVelocityController(VelocityController):
     def _send(self, setpoint: list[float]) -> None:
         self.arm.command(self.arm.ik(self.frame.point_to_world(*setpoint)))
 
-    def _read(self) -> tuple[np.ndarray, Velocity]:
-        return self.frame.state_to_task(*self.arm.ee_state())
+    def state(self) -> tuple[np.ndarray, Velocity]:
+        self._x, v = self.frame.state_to_task(*self.arm.ee_state())
+        return self._x, v
 
     def to_world(self, points: np.ndarray) -> np.ndarray:
         return self.frame.to_world(points)
@@ -230,8 +226,9 @@ class JointVelocityController(VelocityController):
     def _send(self, setpoint: list[float]) -> None:
         self.arm.command(setpoint)
 
-    def _read(self) -> tuple[np.ndarray, Velocity]:
-        return self.arm.joint_state()
+    def state(self) -> tuple[np.ndarray, Velocity]:
+        self._x, qd = self.arm.joint_state()
+        return self._x, qd
 
     def to_world(self, points: np.ndarray) -> np.ndarray:
         """End-effector positions of configurations, from a kinematics-only client (scene untouched)."""

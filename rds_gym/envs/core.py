@@ -9,6 +9,7 @@ controller acts, the simulation steps, the controller reads the arm, the task sc
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -247,17 +248,18 @@ class ArmTaskEnv(gym.Env):
         return self._k
 
     # -- helpers -----------------------------------------------------------------------------------
-    def _clip(self, action: Any) -> np.ndarray:
-        """The action as float64, clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
+    def _clip(self, action: Any) -> list[float]:
+        """The action as floats clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
         a = np.array(action, dtype=np.float64)
         d = self.task.dim
         if a.shape != (d,):
             if a.size != d:
                 raise ValueError(f"action must have shape ({d},), got {a.shape}")
             a = a.reshape(d)
-        if not np.isfinite(a).all():
+        values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
+        if not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
-        return np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)
+        return [min(max(v, -1.0), 1.0) for v in values]
 
     def _check_open(self) -> None:
         if self._closed:

@@ -67,46 +67,39 @@ class TaskFrame:
         """World unit normal ``x_axis × y_axis`` of the plane (up, with the defaults)."""
         return np.cross(self.x_axis, self.y_axis)
 
-    # -- the conversions, component by component (floats or arrays) -------------------------------
-    def _point_to_world(self, x: Any, y: Any) -> tuple[Any, Any, Any]:
+    # -- the conversions, component by component: floats (one point) or arrays alike --------------
+    def point_to_world(self, x: Any, y: Any) -> tuple[Any, Any, Any]:
+        """World coordinates (m) of the task point ``(x, y)`` (dataset units)."""
         (x0, x1, x2), (y0, y1, y2) = self._rows
         (o0, o1, o2), s = self.origin, self.scale
         return o0 + s * (x * x0 + y * y0), o1 + s * (x * x1 + y * y1), o2 + s * (x * x2 + y * y2)
 
-    def _vector_to_task(self, wx: Any, wy: Any, wz: Any) -> tuple[Any, Any]:
+    def vector_to_task(self, wx: Any, wy: Any, wz: Any) -> tuple[Any, Any]:
+        """Task components (dataset units) of a world vector (m); the out-of-plane part is dropped."""
         (x0, x1, x2), (y0, y1, y2), k = *self._rows, self._inv_scale
         return (x0 * wx + x1 * wy + x2 * wz) * k, (y0 * wx + y1 * wy + y2 * wz) * k
 
-    def _point_to_task(self, wx: Any, wy: Any, wz: Any) -> tuple[Any, Any]:
+    def point_to_task(self, wx: Any, wy: Any, wz: Any) -> tuple[Any, Any]:
+        """Task coordinates of a world point (m): its offset from the origin, in the plane."""
         o0, o1, o2 = self.origin
-        return self._vector_to_task(wx - o0, wy - o1, wz - o2)
-
-    # -- one point, plain floats: the per-step path ------------------------------------------------
-    def point_to_world(self, x: float, y: float) -> Vec3:
-        """World point (m) of the task point ``(x, y)`` (dataset units)."""
-        return self._point_to_world(x, y)
+        return self.vector_to_task(wx - o0, wy - o1, wz - o2)
 
     def state_to_task(self, position: Sequence[float], velocity: Sequence[float]) -> tuple[np.ndarray, Vec2]:
-        """A world position (m) and velocity (m/s) as a task position ``(2,)`` array and velocity pair.
-
-        The out-of-plane parts are dropped.
-        """
-        px, py = self._point_to_task(*position)
-        vx, vy = self._vector_to_task(*velocity)
-        return np.array((px, py)), (vx, vy)
+        """A world position (m) and velocity (m/s) as a task position ``(2,)`` array and velocity pair."""
+        return np.array(self.point_to_task(*position)), self.vector_to_task(*velocity)
 
     # -- arrays of points --------------------------------------------------------------------------
     def to_world(self, p: Any) -> np.ndarray:
         """Task points ``(..., 2)`` (dataset units) to world points ``(..., 3)`` (m) in the plane."""
         p = np.asarray(p, dtype=float)
-        return np.stack(np.broadcast_arrays(*self._point_to_world(p[..., 0], p[..., 1])), axis=-1)
+        return np.stack(np.broadcast_arrays(*self.point_to_world(p[..., 0], p[..., 1])), axis=-1)
 
     def to_task(self, w: Any) -> np.ndarray:
         """World points ``(..., 3)`` to task coordinates ``(..., 2)``; the out-of-plane part is dropped."""
         w = np.asarray(w, dtype=float)
-        return np.stack(self._point_to_task(w[..., 0], w[..., 1], w[..., 2]), axis=-1)
+        return np.stack(self.point_to_task(w[..., 0], w[..., 1], w[..., 2]), axis=-1)
 
     def vel_to_task(self, v: Any) -> np.ndarray:
         """World velocities ``(..., 3)`` (m/s) to task velocities ``(..., 2)`` (dataset units/s)."""
         v = np.asarray(v, dtype=float)
-        return np.stack(self._vector_to_task(v[..., 0], v[..., 1], v[..., 2]), axis=-1)
+        return np.stack(self.vector_to_task(v[..., 0], v[..., 1], v[..., 2]), axis=-1)
