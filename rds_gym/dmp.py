@@ -50,7 +50,7 @@ from rds_gym import persistence, validation
 from rds_gym.integrate import Rollout, rollout
 from rds_gym.rds import as_demos, demo_arrays
 
-__all__ = ["DMP", "METHODS", "basis_centers_widths", "time_indexed_velocity_rmse"]
+__all__ = ["DMP", "basis_centers_widths", "time_indexed_velocity_rmse"]
 
 
 def basis_centers_widths(n_weights: int, alpha_z: float, overlap: float) -> tuple[np.ndarray, np.ndarray]:
@@ -77,12 +77,21 @@ class DMP:
 
     Parameters
     ----------
-    n_weights_per_dim : number of basis functions of the forcing term per dimension (>= 2).
+    n_weights_per_dim : number of basis functions of the forcing term per dimension (>= 2). The
+        default 10 (movement_primitives' too) was chosen on held-out LASA demonstrations (shapes' 4th
+        to 7th, reproduced from their own starts by a DMP fitted on the first three): median SEA
+        194 / 204 / 208 / 217 mm² for 10 / 20 / 30 / 50 weights.
     alpha_y, beta_y : spring-damper gains (``alpha_y = 4 beta_y`` is critically damped).
     goal : ``(d,)`` attractor; default the mean of the training demonstrations' last positions.
     final_phase : ``z(tau)`` in ``(0, 1)``; sets ``alpha_z = -ln(final_phase)``.
     overlap : value in ``(0, 1)`` of a basis function at its neighbour's centre.
-    regularization : ridge coefficient ``>= 0`` of the weight regression (0: least squares).
+    regularization : ridge coefficient ``>= 0`` of the weight regression (0: least squares). The
+        design ``z psi_i / sum psi`` is dimensionless, so this is too. Unregularised, many weights
+        make the last ones large and alternating (they act where ``z ~ final_phase``), and after
+        ``tau``, where only the last basis function is active, ``f = z w_last`` no longer cancels:
+        40 weights on one full LASA Sshape demonstration stray 59 mm from the goal after ``tau``
+        (10 weights: 2 mm). On the accuracy protocol the held-out SEA is flat in ``n`` for
+        ``regularization <= 1e-4`` and worse at ``1e-2``, so the default is 0.
     feedback_gain : ``>= 0`` gain (1/s) of the tracking term in :meth:`velocity` (see module docs).
     max_substep : longest internal RK4 step (s) of :meth:`advance`; default a tenth of the shorter
         of the basis spacing ``tau / (n - 1)`` and the spring's time constant ``2 tau / alpha_y``.
@@ -390,5 +399,17 @@ def _methods() -> tuple[Any, ...]:
     )
 
 
-METHODS = _methods()
-"""The registry entry ``DMP`` (``rds_gym.methods`` registers it)."""
+METHODS: tuple[Any, ...]
+"""The registry entries (DMP); ``rds_gym.methods`` registers them."""
+
+
+def __getattr__(name: str) -> Any:
+    # METHODS is built on first access (PEP 562): rds_gym.methods imports this module to register
+    # the entries, so building them at import time would be a circular import.
+    if name == "METHODS":
+        methods = globals().get("_METHODS_CACHE")
+        if methods is None:
+            methods = _methods()
+            methods = globals().setdefault("_METHODS_CACHE", methods)
+        return methods
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

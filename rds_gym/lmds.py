@@ -46,6 +46,7 @@ with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test 
 
 from __future__ import annotations
 
+import copy
 import os
 from pathlib import Path
 from typing import Any
@@ -60,7 +61,6 @@ from rds_gym.rds import as_demos, demo_arrays
 
 __all__ = [
     "LMDS",
-    "METHODS",
     "SUPPORTED_DIMS",
     "rotation_targets",
     "rotate",
@@ -176,8 +176,9 @@ class LMDS:
     n_restarts, random_state : for that optimisation.
     relative_length_bounds : bounds of the optimised length ``sqrt(l)`` as fractions of the diagonal
         of the training inputs' bounding box (as :class:`rds_gym.rds.RDS`): keeps the GPs local.
-    fit_base : :meth:`fit` first fits ``base_ds`` on the same demonstrations (SEDS+LMDS);
-        :meth:`partial_fit` fits it only if it is not fitted yet.
+    fit_base : :meth:`fit` first fits (a copy of) ``base_ds`` on the same demonstrations
+        (SEDS+LMDS; ``base_ds`` is then the fitted copy); :meth:`partial_fit` fits it only if it
+        is not fitted yet.
 
     Attributes
     ----------
@@ -434,10 +435,11 @@ class LMDS:
         """
         demo_list = as_demos(demos)
         self._check_demo_dims(demo_list)
-        old_base = self.base
+        old_base = self.base_ds, self.base
         if self.fit_base:
-            self.base_ds.fit(demo_list)
-            self.base = as_generator(self.base_ds)
+            # On a copy: a failed fit leaves the learner (and the caller's base object) as they were.
+            fitted_base = copy.deepcopy(self.base_ds).fit(demo_list)
+            self.base_ds, self.base = fitted_base, as_generator(fitted_base)
         try:
             X, R, S, skipped = self._training_data(demo_list)
             if X.shape[0] == 0:
@@ -449,7 +451,7 @@ class LMDS:
                 float(np.log(max(self.speed_ratio_bounds[1], 1 / self.speed_ratio_bounds[0])) ** 2),
             )
         except BaseException:
-            self.base = old_base
+            self.base_ds, self.base = old_base
             raise
         self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
         self.n_kept_, self.n_offered_ = X.shape[0], X.shape[0] + skipped
@@ -468,8 +470,8 @@ class LMDS:
         self._check_demo_dims(demo_list)
         if self.base is None:
             # fit_base and not fitted yet: the base learns from this call's demonstrations, once.
-            self.base_ds.fit(demo_list)
-            self.base = as_generator(self.base_ds)
+            fitted_base = copy.deepcopy(self.base_ds).fit(demo_list)
+            self.base_ds, self.base = fitted_base, as_generator(fitted_base)
         old = (self.rotation_gp_, self.speed_gp_)
         n_before = self.n_train
         rot_gp = old[0] if old[0] is not None else self._new_gp()
@@ -648,5 +650,17 @@ def _methods() -> tuple[Any, ...]:
     )
 
 
-METHODS = _methods()
-"""The registry entries ``Linear+LMDS`` and ``SEDS+LMDS`` (``rds_gym.methods`` registers them)."""
+METHODS: tuple[Any, ...]
+"""The registry entries (Linear+LMDS and SEDS+LMDS); ``rds_gym.methods`` registers them."""
+
+
+def __getattr__(name: str) -> Any:
+    # METHODS is built on first access (PEP 562): rds_gym.methods imports this module to register
+    # the entries, so building them at import time would be a circular import.
+    if name == "METHODS":
+        methods = globals().get("_METHODS_CACHE")
+        if methods is None:
+            methods = _methods()
+            methods = globals().setdefault("_METHODS_CACHE", methods)
+        return methods
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

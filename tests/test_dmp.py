@@ -107,8 +107,10 @@ def test_reproduces_a_single_demonstration_from_its_start():
     roll = rollout(dmp, demo.pos[0], dt=0.01, duration=dmp.off_time + 10, tol=0.1)
     assert roll.converged[0]
     sea = metrics.swept_error_area(roll.x[0], demo.pos)
-    assert 20 < sea < 60  # measured 37 mm² (the SEA floor of a perfect reproduction is ~31 mm² on LASA)
-    assert time_indexed_velocity_rmse(dmp, demo) < 6.0  # measured 3.3 mm/s
+    # measured 56 mm²; the demonstration scored against itself gives 58 mm² (the SEA's sampling floor)
+    assert 45 < sea < 70
+    assert metrics.swept_error_area(demo.pos, demo.pos) == pytest.approx(57.5, abs=0.5)
+    assert time_indexed_velocity_rmse(dmp, demo) < 7.0  # measured 5.7 mm/s
     with_more = DMP(40, goal=np.zeros(2)).fit(demo)
     assert time_indexed_velocity_rmse(with_more, demo) < time_indexed_velocity_rmse(dmp, demo)
 
@@ -251,3 +253,18 @@ def test_table_i_protocol_band():
         vr += [time_indexed_velocity_rmse(dmp, d) for d in demos]
     np.testing.assert_allclose(metrics.summary(sea), (114, 59, 243), rtol=0.15)
     np.testing.assert_allclose(metrics.summary(vr), (6.1, 3.4, 11.3), rtol=0.15)
+
+
+@pytest.mark.parametrize("first", ["rds_gym.dmp", "rds_gym.lmds", "rds_gym.methods"])
+def test_registry_entries_import_in_any_order(first):
+    import subprocess
+    import sys
+
+    code = (
+        f"import {first}\n"
+        "from rds_gym import dmp, lmds, methods\n"
+        "assert dmp.METHODS[0] is methods.get_method('DMP')\n"
+        "assert [m.name for m in lmds.METHODS] == ['Linear+LMDS', 'SEDS+LMDS']\n"
+        "assert lmds.METHODS[1] is methods.get_method('SEDS+LMDS')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -307,8 +307,14 @@ def test_seds_lmds_fits_its_base_first(tmp_path):
     learner = method.build(2, np.zeros(2), **method.params(n_components=2, seds_n_restarts=1, n_restarts=1))
     with pytest.raises(ValueError, match="fit"):
         learner.modulated_velocity(np.zeros(2))
+    seds = learner.base_ds
     learner.fit(demos)
+    assert learner.base_ds is not seds and not seds._fitted  # the caller's object is not touched
     np.testing.assert_allclose(learner.base_velocity(demos[0].pos), learner.base_ds(demos[0].pos))
+    before = learner.modulated_velocity(demos[0].pos)
+    with pytest.raises(ValueError):  # a demonstration at the goal: refused, and nothing changes
+        learner.fit(Demonstration(np.zeros((5, 2)), np.ones((5, 2)), np.arange(5.0)))
+    np.testing.assert_array_equal(learner.modulated_velocity(demos[0].pos), before)
     roll = rollout(learner, np.stack([d.pos[0] for d in demos]), dt=0.01, duration=15.0, tol=0.1)
     assert roll.converged.all()
     back = LMDS.load(learner.save(tmp_path / "seds_lmds.npz"))
