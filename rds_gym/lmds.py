@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -594,25 +595,11 @@ def _linear_lmds(dim: int, goal: np.ndarray, gain: float, **lmds: Any) -> LMDS:
     return LMDS(LinearDS(gain, goal=goal), **lmds)
 
 
-def _seds_lmds(
-    dim: int,
-    goal: np.ndarray,
-    n_components: int,
-    seds_objective: str,
-    seds_n_restarts: int,
-    **lmds: Any,
-) -> LMDS:
+def _seds_lmds(dim: int, goal: np.ndarray, seds: Mapping[str, Any], **lmds: Any) -> LMDS:
     from rds_gym.ds.seds import SEDS
 
     _check_dim(dim)
-    seds = SEDS(
-        n_components=n_components,
-        objective=seds_objective,
-        goal=goal,
-        n_restarts=seds_n_restarts,
-        random_state=lmds.get("random_state", 0),
-    )
-    return LMDS(seds, fit_base=True, **lmds)
+    return LMDS(SEDS(goal=goal, **dict(seds)), fit_base=True, **lmds)
 
 
 def _lmds_defaults() -> dict[str, Any]:
@@ -630,7 +617,7 @@ def _lmds_defaults() -> dict[str, Any]:
 
 
 def _methods() -> tuple[Any, ...]:
-    from rds_gym.methods import Method
+    from rds_gym.methods import SEDS_DEFAULTS, Method
 
     return (
         Method(
@@ -644,7 +631,7 @@ def _methods() -> tuple[Any, ...]:
             name="SEDS+LMDS",
             summary="a SEDS fitted on the demonstrations, then locally modulated by LMDS (paper Table I)",
             build=_seds_lmds,
-            defaults={"n_components": 6, "seds_objective": "mse", "seds_n_restarts": 3, **_lmds_defaults()},
+            defaults={"seds": SEDS_DEFAULTS, **_lmds_defaults()},
             incremental=True,
         ),
     )

@@ -304,7 +304,9 @@ def test_seds_lmds_fits_its_base_first(tmp_path):
     _, demos = lasa_protocol("Angle")
     method = METHODS[1]
     assert method.name == "SEDS+LMDS"
-    learner = method.build(2, np.zeros(2), **method.params(n_components=2, seds_n_restarts=1, n_restarts=1))
+    learner = method.build(
+        2, np.zeros(2), **method.params(seds={"n_components": 2, "n_restarts": 1}, n_restarts=1)
+    )
     with pytest.raises(ValueError, match="fit"):
         learner.modulated_velocity(np.zeros(2))
     seds = learner.base_ds
@@ -325,7 +327,7 @@ def test_seds_lmds_fits_its_base_first(tmp_path):
         rtol=1e-9,
         atol=1e-9,
     )
-    inc = method.build(2, np.zeros(2), **method.params(n_components=2, seds_n_restarts=1, c_bar=5.0))
+    inc = method.build(2, np.zeros(2), **method.params(seds={"n_components": 2, "n_restarts": 1}, c_bar=5.0))
     inc.partial_fit(demos[0])  # fits the base on the first demonstration, then modulates
     assert inc.base is not None and 0 < inc.n_kept_ < inc.n_offered_
 
