@@ -1050,6 +1050,19 @@ class CLFDMRDS:
         RDS(_Placeholder(), **self.rds_params)
         self.rds_: RDS | None = None
 
+    @classmethod
+    def on_base(cls, base: CLFDM, rds_params: dict | None = None) -> CLFDMRDS:
+        """A fitted model on an already fitted ``base`` (used as is, not copied), RDS without data."""
+        if not isinstance(base, CLFDM):
+            raise TypeError(f"base must be a CLFDM, got {type(base).__name__}")
+        base._fitted()
+        params = base.get_params()
+        if params["goal"] is None:
+            params.pop("goal")
+        model = cls(params, rds_params)
+        model.rds_ = RDS(base, **model.rds_params)
+        return model
+
     def _fitted(self) -> RDS:
         if self.rds_ is None:
             raise NotFittedError("CLFDMRDS is not fitted yet; call fit(demonstrations) first")
