@@ -1,0 +1,185 @@
+"""The TaskSpec: complete, consistent with what the environment does, read-only, enough for an agent."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from rds_gym.data import lasa
+from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import TaskSpec, task_spec
+from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.tasks import aligned_reference
+
+LASA = "rds_gym/LasaDraw-v0"
+JOINT = "rds_gym/JointReshape-v0"
+
+
+@pytest.fixture(scope="module")
+def angle():
+    env = gym.make(LASA, shape="Angle", demos=[0, 2, 4], n_points=100, start_noise=0.5)
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def joint():
+    env = gym.make(JOINT)
+    yield env
+    env.close()
+
+
+def test_lasa_spec_describes_the_environment(angle):
+    spec = task_spec(angle)
+    assert spec is angle.unwrapped.task_spec and isinstance(spec, TaskSpec)
+    assert (spec.env_id, spec.task, spec.robot, spec.shape) == (LASA, "lasa_draw", "panda", "Angle")
+    assert (spec.dim, spec.units, spec.phase_index) == (2, "mm", -1)
+    assert (spec.control_dt, spec.max_speed, spec.max_steps, spec.start_noise) == (0.025, 100.0, 700, 0.5)
+    assert spec.goal_tolerance == 1.0 and spec.horizon == pytest.approx(17.5)
+    np.testing.assert_array_equal(spec.goal, [0.0, 0.0])
+    data = lasa.load("Angle").demos
+    assert len(spec.demonstrations) == 7 and spec.train_indices == (0, 2, 4)
+    for d, ref, start, original in zip(spec.demonstrations, spec.references, spec.starts, data, strict=True):
+        np.testing.assert_array_equal(d.pos, original.subsample(100).pos)
+        np.testing.assert_array_equal(ref.pos, d.pos)
+        np.testing.assert_array_equal(start, d.pos[0])
+    assert [d.n_samples for d in spec.train_demonstrations] == [100] * 3
+    np.testing.assert_array_equal(spec.train_demonstrations[1].pos, spec.demonstrations[2].pos)
+    np.testing.assert_array_equal(spec.position_bounds, [[-60, 60], [-60, 60]])
+    assert isinstance(spec.frame, TaskFrame) and spec.ds_gain is None
+    # the low and high of the observation space are the bounds the spec gives
+    space = angle.observation_space
+    np.testing.assert_array_equal(space.low[spec.position_slice], spec.position_bounds[:, 0])
+    np.testing.assert_array_equal(space.high[spec.velocity_slice], [3 * spec.max_speed] * 2)
+
+
+def test_joint_spec_describes_the_environment(joint):
+    spec = task_spec(joint)
+    u = joint.unwrapped
+    assert (spec.env_id, spec.task, spec.shape, spec.frame, spec.units) == (
+        JOINT,
+        "joint_reshape",
+        None,
+        None,
+        "rad",
+    )
+    assert (spec.dim, spec.max_steps, spec.max_speed, spec.ds_gain) == (7, 300, 2.0, 3.0)
+    assert len(spec.demonstrations) == len(spec.references) == 1 and spec.train_indices == (0,)
+    line, ref = spec.demonstrations[0], spec.references[0]
+    np.testing.assert_allclose(line.pos[-1] - line.pos[0], np.deg2rad(20.0))
+    assert ref.duration == pytest.approx(3.75)
+    np.testing.assert_array_equal(spec.starts[0], u.start)
+    np.testing.assert_allclose(ref.pos[0], spec.starts[0], atol=1e-15)
+    np.testing.assert_array_equal(spec.position_bounds, np.stack([u.robot.lower, u.robot.upper], axis=1))
+    np.testing.assert_array_equal(spec.goal, np.deg2rad(u.robot.model.joint_goal_deg))
+    assert spec.goal_tolerance == 0.01
+    # the original motion the spec names (xdot = ds_gain (goal - x)) is the reference outside the line
+    head = ref.t < 0.25
+    np.testing.assert_allclose(ref.vel[head], spec.ds_gain * (spec.goal - ref.pos[head]), rtol=1e-12)
+
+
+def test_the_old_attributes_are_shortcuts_to_the_spec(angle, joint):
+    for env in (angle, joint):
+        u, spec = env.unwrapped, task_spec(env)
+        assert u.control_dt == spec.control_dt and u.max_speed == spec.max_speed
+        assert u.max_steps == spec.max_steps and u.frame is spec.frame
+        np.testing.assert_array_equal(u.goal, spec.goal)
+        assert [d.pos.tolist() for d in u.demonstrations] == [
+            d.pos.tolist() for d in spec.train_demonstrations
+        ]
+    assert joint.unwrapped.gain == task_spec(joint).ds_gain
+
+
+def test_the_spec_is_read_only(angle):
+    spec = task_spec(angle)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.max_speed = 1.0  # type: ignore[misc]
+    for arr in (
+        spec.goal,
+        spec.starts,
+        spec.position_bounds,
+        spec.demonstrations[0].pos,
+        spec.references[3].t,
+    ):
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 1.0
+    # the environment's own copies stay writable for it and equal to what the spec says
+    obs, info = angle.reset(seed=0, options={"demo": 3})
+    np.testing.assert_allclose(obs[:2], spec.starts[3], atol=0.5 + 0.05)
+
+
+@pytest.mark.parametrize("demo", [0, 3, 6])
+def test_reset_option_demo_starts_where_the_spec_says(angle, demo):
+    spec = task_spec(angle)
+    quiet = gym.make(LASA, shape="Angle", n_points=100)
+    try:
+        obs, info = quiet.reset(seed=1, options={"demo": demo})
+        assert info["demo"] == demo
+        np.testing.assert_allclose(spec.position(obs), spec.starts[demo], atol=0.05)  # mm
+        assert spec.phase(obs) == 0.0 and np.all(spec.velocity(obs) == 0.0)
+        np.testing.assert_array_equal(quiet.unwrapped.reference.pos, spec.references[demo].pos)
+    finally:
+        quiet.close()
+
+
+def test_task_spec_refuses_other_objects():
+    cartpole = gym.make("CartPole-v1")
+    try:
+        for thing in (cartpole, cartpole.unwrapped, 3, None):
+            with pytest.raises(ValueError, match="rds_gym/LasaDraw-v0"):
+                task_spec(thing)
+    finally:
+        cartpole.close()
+
+
+def test_spec_action_converts_velocities():
+    spec = task_spec_of(JOINT)
+    a = spec.action(np.array([1.0, -1.0, 5.0, -5.0, 0.0, 2.0, -2.0]))
+    assert a.dtype == np.float32
+    np.testing.assert_array_equal(a, [0.5, -0.5, 1.0, -1.0, 0.0, 1.0, -1.0])
+
+
+def task_spec_of(env_id: str, **kwargs) -> TaskSpec:
+    env = gym.make(env_id, **kwargs)
+    try:
+        return task_spec(env)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", [LASA, JOINT])
+@pytest.mark.parametrize("policy", ["linear_ds", "tracking"])
+def test_an_agent_that_reads_only_the_spec_succeeds(env_id, policy):
+    """Agents built from the spec alone reach the goal, and the environment reports the success.
+
+    ``linear_ds``: the globally stable ``xdot = -3 (x - goal)`` (it converges to the goal whatever the
+    start); ``tracking``: the episode's reference velocity fed forward plus ``-3 (x - r)`` feedback.
+    """
+    env = gym.make(env_id, start_noise=0.01, **({"shape": "WShape"} if env_id == LASA else {}))
+    try:
+        spec = task_spec(env)
+        obs, info = env.reset(seed=2)
+        ref = aligned_reference(spec.references[info["demo"]], spec.control_dt, spec.max_steps)
+        feed = np.diff(ref, axis=0) / spec.control_dt
+        for k in range(spec.max_steps):
+            x = spec.position(obs)
+            if policy == "linear_ds":
+                v = -3.0 * (x - spec.goal)
+            else:
+                v = feed[k] - 3.0 * (x - ref[k + 1])
+            obs, reward, terminated, truncated, info = env.step(spec.action(v))
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    assert terminated and info["is_success"] and info["distance_to_goal"] <= spec.goal_tolerance
+    assert np.linalg.norm(spec.position(obs) - spec.goal) <= spec.goal_tolerance + 1e-3
+
+
+def test_demonstrations_in_the_spec_are_demonstrations():
+    spec = task_spec_of(LASA, shape="Sine")
+    assert all(isinstance(d, Demonstration) and d.dim == spec.dim for d in spec.demonstrations)
+    assert all(np.linalg.norm(d.pos[-1] - spec.goal) < 1.0 for d in spec.demonstrations)  # LASA ends at 0
