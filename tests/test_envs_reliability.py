@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -182,3 +184,27 @@ def test_replay_of_sshape_succeeds_with_the_known_sea():
     assert res.is_success and res.steps < 700
     assert res.sea == pytest.approx(102.0, abs=1.0)  # mm², what `rds-gym replay --shape Sshape` reports
     assert res.frame is not None and res.frame.shape == (48, 64, 3)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gui_drawing_path_runs_in_real_time(env_id, monkeypatch):
+    """The human-mode code (debug lines of the reference and the path, real-time pacing), on a
+    headless client: PyBullet keeps debug items in DIRECT mode too."""
+    monkeypatch.delenv("DISPLAY", raising=False)  # no window: Sim falls back to DIRECT
+    env = gym.make(env_id, render_mode="human")
+    u = env.unwrapped
+    try:
+        assert not u.sim.gui
+        u.sim.gui = True  # take the GUI branches
+        env.reset(seed=0)
+        n_reference = len(u._view._gui_items)
+        assert 50 <= n_reference <= 200
+        t0 = time.perf_counter()
+        for _ in range(8):
+            env.step(np.zeros(env.action_space.shape))
+        assert time.perf_counter() - t0 >= 7 * u.control_dt  # paced to real time
+        assert len(u._view._gui_items) == n_reference + 8
+        env.reset(seed=1)
+        assert len(u._view._gui_items) == n_reference  # the old episode's lines are removed
+    finally:
+        env.close()

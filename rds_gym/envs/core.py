@@ -27,7 +27,7 @@ from rds_gym.envs.frame import TaskFrame
 from rds_gym.envs.render import PathView
 from rds_gym.envs.robot import Arm, ArmModel, arm_model
 from rds_gym.envs.sim import Sim
-from rds_gym.envs.spec import TaskSpec, read_only, read_only_demonstration
+from rds_gym.envs.spec import TaskSpec
 from rds_gym.envs.tasks.base import ReferenceTask
 from rds_gym.envs.tasks.scoring import RewardConfig
 
@@ -88,14 +88,7 @@ class ArmTaskEnv(gym.Env):
             "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps
         )
         self.perturbation = parse_perturbation(perturbation, task.dim)
-        if isinstance(render_size, (str, bytes)) or not (
-            isinstance(render_size, Sequence) and len(render_size) == 2
-        ):
-            raise TypeError(f"render_size must be (width, height), got {render_size!r}")
-        self._render_size = (
-            validation.positive_int("render_size", render_size[0]),
-            validation.positive_int("render_size", render_size[1]),
-        )
+        self._render_size = _image_size(render_size)
         self.render_mode = render_mode
         if self.control_dt != CONTROL_DT:
             self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_dt}
@@ -183,33 +176,12 @@ class ArmTaskEnv(gym.Env):
     @property
     def task_spec(self) -> TaskSpec:
         """The task, for agents: goal, demonstrations, timing, scales, observation layout (TaskSpec)."""
-        if self._task_spec is None:
-            t, d = self.task, self.task.dim
-            assert t.bounds is not None
-            self._task_spec = TaskSpec(
-                env_id=self.spec.id if self.spec is not None else registered_id(type(self)),
-                task=t.name,
-                robot=self.robot.model.name,
-                shape=t.shape,
-                dim=d,
-                units=t.units,
-                goal=read_only(t.goal.copy()),
-                demonstrations=tuple(map(read_only_demonstration, t.demonstrations)),
-                train_indices=t.train_indices,
-                references=tuple(map(read_only_demonstration, t.references)),
-                starts=read_only(t.starts.copy()),
-                start_noise=self.start_noise,
-                position_bounds=read_only(t.bounds.copy()),
-                control_dt=self.control_dt,
-                max_speed=self.max_speed,
-                max_steps=self.max_steps,
-                reward=t.reward,
-                position_slice=slice(0, d),
-                velocity_slice=slice(d, 2 * d),
-                phase_index=-1,
-                frame=t.frame,
-                ds_gain=t.ds_gain,
-            )
+        if self._task_spec is None:  # built once: nothing in it changes during the env's life
+            env_id = self.spec.id if self.spec is not None else registered_id(type(self))
+            self._task_spec = TaskSpec.of_task(
+                env_id, self.task, self.robot.model.name, self.control_dt, self.max_speed, self.max_steps,
+                self.start_noise,
+            )  # fmt: skip
         return self._task_spec
 
     @property
@@ -278,3 +250,10 @@ class ArmTaskEnv(gym.Env):
         if wait > 0:
             time.sleep(wait)
         self._last_wall = time.perf_counter()
+
+
+def _image_size(size: Any) -> tuple[int, int]:
+    """``(width, height)`` as positive integers."""
+    if isinstance(size, (str, bytes)) or not (isinstance(size, Sequence) and len(size) == 2):
+        raise TypeError(f"render_size must be (width, height), got {size!r}")
+    return validation.positive_int("render_size", size[0]), validation.positive_int("render_size", size[1])

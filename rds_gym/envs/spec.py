@@ -23,6 +23,7 @@ velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the r
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -126,6 +127,45 @@ class TaskSpec:
     def phase(self, obs: np.ndarray) -> np.ndarray | float:
         """The phase of an observation: elapsed time over the reference's duration."""
         return obs[..., self.phase_index].astype(float)
+
+    @classmethod
+    def of_task(
+        cls,
+        env_id: str,
+        task: Any,
+        robot: str,
+        control_dt: float,
+        max_speed: float,
+        max_steps: int,
+        start_noise: float,
+    ) -> TaskSpec:
+        """The spec of an environment doing ``task`` (a :class:`~rds_gym.envs.tasks.base.ReferenceTask`,
+        arm loaded) with these settings; arrays are read-only copies or views."""
+        d = task.dim
+        return cls(
+            env_id=env_id,
+            task=task.name,
+            robot=robot,
+            shape=task.shape,
+            dim=d,
+            units=task.units,
+            goal=read_only(task.goal.copy()),
+            demonstrations=tuple(map(read_only_demonstration, task.demonstrations)),
+            train_indices=tuple(task.train_indices),
+            references=tuple(map(read_only_demonstration, task.references)),
+            starts=read_only(task.starts.copy()),
+            start_noise=float(start_noise),
+            position_bounds=read_only(np.array(task.bounds, dtype=float)),
+            control_dt=float(control_dt),
+            max_speed=float(max_speed),
+            max_steps=int(max_steps),
+            reward=task.reward,
+            position_slice=slice(0, d),
+            velocity_slice=slice(d, 2 * d),
+            phase_index=-1,
+            frame=task.frame,
+            ds_gain=task.ds_gain,
+        )
 
     def action(self, velocity: np.ndarray) -> np.ndarray:
         """The action commanding ``velocity`` (task units/s): ``velocity / max_speed`` clipped, float32."""
