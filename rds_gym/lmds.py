@@ -40,6 +40,12 @@ Choices the LMDS paper leaves open (documented where they act):
 * incremental learning (:meth:`LMDS.partial_fit`) keeps a point if the modulated velocity misses
   the demonstrated one by more than ``c_bar``, the LMDS paper's error-driven rule.
 
+Local stability at the goal: there ``f = 0`` and ``xdot ~ M(goal) J(goal) (x - goal)``; for the linear
+base ``J = -k I`` the goal stays stable iff the rotation there is below 90 degrees. The GP means
+vanish only approximately at the goal (its length is up to 0.3 x the data's extent): on the 26 LASA
+shapes (paper protocol) ``|theta(goal)|`` is 7 degrees in the median and 48 at most, and every
+Linear+LMDS reproduction converges.
+
 Defined in 2-D and 3-D only: in ``n > 3`` dimensions a rotation needs ``n (n - 1) / 2`` parameters
 with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test uses RDS alone).
 """
@@ -350,7 +356,9 @@ class LMDS:
     def velocity(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
         """``M(x)`` times the base's velocity of each instance in its own state."""
         pts, single = validation.points(x, self.dim)
-        st = np.asarray(state, dtype=float).reshape(pts.shape[0], -1)
+        st = np.atleast_2d(np.asarray(state, dtype=float))
+        if st.ndim != 2 or st.shape[0] != pts.shape[0]:
+            raise ValueError(f"state must have one row per point ({pts.shape[0]}), got shape {st.shape}")
         v = self._modulate(pts, np.asarray(self._base().velocity(pts, st), dtype=float))
         return v[0] if single else v
 

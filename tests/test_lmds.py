@@ -351,6 +351,8 @@ def test_bad_input():
         model.modulated_velocity(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match=r"shape \(N, 2\)"):
         model.velocity(np.zeros((2, 3)), np.zeros((2, 0)))
+    with pytest.raises(ValueError, match="one row per point"):
+        model.velocity(np.zeros((3, 2)), np.zeros((2, 0)))
     with pytest.raises(TypeError):
         LMDS("not a ds")
     bad_kwargs = [
