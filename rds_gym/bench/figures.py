@@ -81,7 +81,8 @@ def learning_curves(records: list[dict[str, Any]], path: Path) -> Path | None:
     a1.set_ylabel("evaluation SEA [mm²]")
     a2.set_xlabel("environment steps")
     a2.set_ylabel("evaluation success rate")
-    a1.legend(fontsize=6, ncol=2)
+    if a1.get_legend_handles_labels()[0]:
+        a1.legend(fontsize=6, ncol=2)
     fig.suptitle("PPO learning curves (evaluation on the training starts)")
     return save(fig, path)
 

@@ -46,11 +46,14 @@ def _mean(values: list[Any]) -> float:
     return float(np.mean(np.asarray(values, dtype=float))) if values else float("nan")
 
 
-def agent_table(rows: list[dict[str, Any]], env_id: str, condition: str = "clean") -> list[dict[str, Any]]:
-    """Per agent on ``env_id`` under ``condition``: SEA (seen / held-out), success, samples, training time."""
+def agent_table(
+    rows: list[dict[str, Any]], env_id: str, condition: str = "clean", shapes: set | None = None
+) -> list[dict[str, Any]]:
+    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): SEA (seen / held-out),
+    success, samples, training time."""
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
-        if r["env_id"] == env_id and r["condition"] == condition:
+        if r["env_id"] == env_id and r["condition"] == condition and (shapes is None or r["shape"] in shapes):
             groups[r["agent"]].append(r)
     table = []
     for agent, rs in groups.items():
@@ -94,7 +97,7 @@ def _md_table(rows: list[dict[str, Any]], columns: list[tuple[str, str]]) -> str
 
 COLUMNS = [
     ("agent", "agent"), ("shapes", "shapes"), ("runs", "runs"),
-    ("sea_seen", "SEA seen [mm²]"), ("sea_held_out", "SEA held-out [mm²]"),
+    ("sea_seen", "SEA seen"), ("sea_held_out", "SEA held-out"),
     ("shape_error_seen", "shape err. seen"), ("shape_error_held_out", "shape err. held-out"),
     ("sea_floor", "SEA floor"), ("success", "success"), ("success_loose", "success (5× tol.)"),
     ("final_distance", "final dist."), ("env_samples", "env samples"), ("train_seconds", "train [s]"),
@@ -129,6 +132,61 @@ def ratio_table(
     return out
 
 
+ROBUSTNESS = [
+    ("agent", "agent"), ("condition", "condition"), ("episodes", "episodes"), ("success", "success"),
+    ("success_loose", "success (5× tol.)"), ("sea", "SEA (all starts)"), ("final_distance", "final dist."),
+]  # fmt: skip
+RATIOS = [
+    ("shape", "shape"), ("best_ppo", "best PPO"), ("ref_sea", "RDS SEA"), ("ppo_sea", "PPO SEA"),
+    ("sea_ratio", "SEA ratio RDS/PPO"), ("ref_success", "RDS success"), ("ppo_success", "PPO success"),
+    ("ppo_samples", "PPO env samples"),
+]  # fmt: skip
+
+
+def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None) -> list[dict[str, Any]]:
+    """Per agent and condition: success rates, median SEA and final distance over every start."""
+    out = []
+    for cond in sorted({r["condition"] for r in rows}, key=lambda c: (c != "clean", c)):
+        for t in agent_table(rows, env_id, cond, shapes):
+            rs = [
+                r for r in rows
+                if r["env_id"] == env_id and r["condition"] == cond and r["agent"] == t["agent"]
+                and (shapes is None or r["shape"] in shapes)
+            ]  # fmt: skip
+            out.append({**t, "condition": cond, "sea": _median([r["sea"] for r in rs])})
+    return sorted(
+        out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"] != "clean", t["condition"])
+    )
+
+
+def _env_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
+    units = "rad²" if "JointReshape" in env_id else "mm²"
+    env_rows = [r for r in rows if r["env_id"] == env_id]
+    by_agent: dict[str, set] = defaultdict(set)
+    for r in env_rows:
+        by_agent[r["agent"]].add(r["shape"])
+    common = set.intersection(*by_agent.values()) if by_agent else set()
+    shapes = sorted({r["shape"] for r in env_rows}, key=str)
+    lines: list[str] = []
+    if len(shapes) > len(common) and common:
+        names = ", ".join(sorted(map(str, common)))
+        lines += ["", f"## {env_id}: every agent on the shapes all of them ran ({names}), clean starts", ""]
+        lines += [f"SEA and shape error in {units}, medians over episodes.", ""]
+        lines += [_md_table(agent_table(rows, env_id, "clean", common), COLUMNS)]
+    title = f"{len(shapes)} shapes" if shapes != [None] else "its one reference"
+    lines += ["", f"## {env_id}: every agent on {title}, clean starts", ""]
+    lines += [f"SEA and shape error in {units}, medians over episodes.", ""]
+    lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
+    scope = common if common else None
+    lines += ["", f"## {env_id}: robustness (noisy starts, push, hold)", ""]
+    lines += [_md_table(robustness_table(rows, env_id, scope), ROBUSTNESS)]
+    ratios = ratio_table(rows, env_id)
+    if ratios:
+        lines += ["", f"## {env_id}: Linear+RDS against the best PPO variant per shape (clean starts)", ""]
+        lines += [_md_table(ratios, RATIOS)]
+    return lines
+
+
 def write_summary(records: list[dict[str, Any]], out: str | Path, command: str, figures: bool = True) -> Path:
     """Write ``episodes.csv``, ``summary.md`` (and figures) for the records; returns the Markdown path."""
     out = Path(out)
@@ -150,33 +208,8 @@ def write_summary(records: list[dict[str, Any]], out: str | Path, command: str, 
         "shape error: both paths re-sampled by arc length (0 for a perfect tracing). Success: within the",
         "env's goal tolerance (LASA 1 mm, joints 0.01 rad) / within 5× it.",
     ]
-    env_ids = sorted({r["env_id"] for r in rows})
-    conditions = sorted({r["condition"] for r in rows}, key=lambda c: (c != "clean", c))
-    for env_id in env_ids:
-        for cond in conditions:
-            table = agent_table(rows, env_id, cond)
-            if table:
-                lines += ["", f"## {env_id} — {cond}", "", _md_table(table, COLUMNS)]
-        ratios = ratio_table(rows, env_id)
-        if ratios:
-            lines += [
-                "",
-                f"### {env_id}: Linear+RDS against the best PPO variant per shape (clean starts)",
-                "",
-                _md_table(
-                    ratios,
-                    [
-                        ("shape", "shape"),
-                        ("best_ppo", "best PPO"),
-                        ("ref_sea", "RDS SEA"),
-                        ("ppo_sea", "PPO SEA"),
-                        ("sea_ratio", "SEA ratio RDS/PPO"),
-                        ("ref_success", "RDS success"),
-                        ("ppo_success", "PPO success"),
-                        ("ppo_samples", "PPO env samples"),
-                    ],
-                ),  # fmt: skip
-            ]
+    for env_id in sorted({r["env_id"] for r in rows}):
+        lines += _env_sections(rows, env_id)
     failed = [r for r in records if r.get("status") != "ok"]
     if failed:
         lines += ["", "## Failed runs", ""]
