@@ -392,7 +392,10 @@ def _methods() -> tuple[Any, ...]:
                 "final_phase": 0.01,
                 "overlap": 0.8,
                 "regularization": 0.0,
-                "feedback_gain": 0.0,
+                # A DMP is a reference generator; executed on a robot it is tracked, as its users do.
+                # 10/s: a perturbation decays with a 0.1 s time constant (4 control periods). In a
+                # rollout x follows y exactly, so the tracking term is 0 and Table I is unaffected.
+                "feedback_gain": 10.0,
             },
             incremental=False,
         ),
