@@ -35,6 +35,7 @@ import numpy as np
 import pybullet
 
 import rds_gym
+from rds_gym.envs import task_spec
 from rds_gym.envs.tasks import aligned_reference
 
 STEP_BUDGET = 1.5
@@ -46,8 +47,9 @@ PANDA_GYM_FACTOR = 2.0
 class FollowPolicy:
     """Actions a demonstration-driven agent sends: the reference velocity plus exploration noise.
 
-    Recomputed at every reset from ``env.unwrapped.reference``, so the arm stays on the task (a
-    workload that pins the arm at the edge of its reach, joint limits active, costs the physics more).
+    Recomputed at every reset from the episode's reference in the task spec, so the arm stays on the
+    task (a workload that pins the arm at the edge of its reach, joint limits active, costs the physics
+    more).
     """
 
     def __init__(self, env: gym.Env, noise: float = 0.1, seed: int = 0) -> None:
@@ -56,10 +58,10 @@ class FollowPolicy:
         self.actions = np.zeros((0, env.action_space.shape[0]), np.float32)
 
     def reset(self, seed: int | None = None) -> None:
-        self.env.reset(seed=seed)
-        u = self.env.unwrapped
-        ref = aligned_reference(u.reference, u.control_dt, u.max_steps)
-        a = np.diff(ref, axis=0) / u.control_dt / u.max_speed
+        _, info = self.env.reset(seed=seed)
+        spec = task_spec(self.env)
+        ref = aligned_reference(spec.references[info["demo"]], spec.control_dt, spec.max_steps)
+        a = np.diff(ref, axis=0) / spec.control_dt / spec.max_speed
         a += self.rng.normal(0.0, self.noise, a.shape)
         self.actions = np.clip(a, -1.0, 1.0).astype(np.float32)
 
