@@ -2,8 +2,8 @@
 
 The paper's Eq. (seds2_rds) is ``xdot = f_orig(x) + u_CLF(x) + s u_RDS(x)``:
 
-* ``f_orig`` -- :class:`GPDS`, a GP regressing ``xdot`` on ``x`` (possibly unstable), grown point by
-  point (:meth:`GPDS.partial_fit`, paper Sec. III-C);
+* ``f_orig`` -- :class:`GPDS`, a GP regressing ``xdot`` on ``x`` (possibly unstable; by default also
+  conditioned on ``f(goal) = 0``), grown point by point (:meth:`GPDS.partial_fit`, paper Sec. III-C);
 * ``u_CLF`` -- the stabilising input of a learned control Lyapunov function, a *weighted sum of
   asymmetric quadratic functions* (:class:`WSAQF`)::
 
@@ -14,8 +14,8 @@ The paper's Eq. (seds2_rds) is ``xdot = f_orig(x) + u_CLF(x) + s u_RDS(x)``:
   ``f_orig + u_CLF``, globally asymptotically stable at the goal;
 * ``s u_RDS`` -- :class:`rds_gym.rds.RDS` with a :class:`StabilizedDS` (or :class:`CLFDM`) as base.
 
-Learning the CLF (CLF-DM, their Eq. 19): with ``psi_n = grad V(x_n)^T xdot_n / (|grad V(x_n)| |xdot_n|)``
-the cosine between the gradient and the demonstrated velocity,
+Learning the CLF (CLF-DM's optimisation problem): with the cosine between the gradient and the
+demonstrated velocity ``psi_n = grad V(x_n)^T xdot_n / (|grad V(x_n)| |xdot_n|)``,
 
     min_theta  J = 1/N sum_n [ (1 + w)/2 sign(psi_n) psi_n^2 + (1 - w)/2 psi_n^2 ]   s.t. P^l > 0,
 
@@ -25,9 +25,12 @@ diagonal, so ``P^l > 0`` holds by construction and an unconstrained quasi-Newton
 analytic gradient (scipy's L-BFGS-B) solves the problem; ``L_0[0, 0] = 1`` is fixed because ``J`` is
 invariant to the scale of ``V`` (``P^0 -> c P^0``, ``P^l -> sqrt(c) P^l`` gives ``V -> c V``).
 Positions are normalised by the largest distance of the data from the goal (``scale``), which
-changes neither the ``psi_n`` nor the learned field, only the conditioning.
+changes neither the ``psi_n`` nor the learned field, only the conditioning; the parameters are kept
+in a box (:data:`LOG_DIAG_BOUND`, :data:`OFF_DIAG_BOUND`, :data:`CENTRE_BOUND`). Restarts from
+several initial guesses; one that reports no convergence is not used, and if none converges
+:class:`CLFConvergenceError` lists what each one did.
 
-The stabilising input (CLF-DM Eq. 21, online): with ``g = grad V(x)``,
+The stabilising input (CLF-DM, computed online): with ``g = grad V(x)``,
 
     u(x) = -(g^T f(x) + rho(x) |g|) g / |g|^2   if g^T f(x) + rho(x) |g| > 0,   else 0,
     rho(x) = rho0 (1 - exp(-kappa0 |x - goal|)),
