@@ -216,8 +216,9 @@ register_method(
 def _register_builtin() -> None:
     # Imported here: those modules build their Method entries from this (already defined) module.
     from rds_gym import dmp, lmds
+    from rds_gym.ds import clfdm
 
-    for method in (*lmds.METHODS, *dmp.METHODS):
+    for method in (*lmds.METHODS, *dmp.METHODS, *clfdm.METHODS):
         register_method(method)
 
 
