@@ -55,7 +55,10 @@ def streamlines(result, path: Path, n_grid: int = 60) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
     for ax, (field, name) in zip(
         axes,
-        [(model.base_ds(pts), "original DS f(x)"), (model.reshaped_velocity(pts, 1.0), "reshaped f(x) + u(x)")],
+        [
+            (model.base_ds(pts), "original DS f(x)"),
+            (model.reshaped_velocity(pts, 1.0), "reshaped f(x) + u(x)"),
+        ],
         strict=True,
     ):
         u, v = field[:, 0].reshape(gx.shape), field[:, 1].reshape(gx.shape)

@@ -8,6 +8,7 @@ off and it converges. The stall is detected as the paper proposes: velocity vani
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from rds_gym.rds import RDS
 COMMAND = "rds-gym reproduce spurious"
 START = np.array([2.0, 2.0])
 T_F = 2.0
-GP_PARAMS = {"signal_variance": 1.0, "squared_length_scale": 0.01, "noise_variance": 0.01}
+GP_PARAMS: dict[str, Any] = {"signal_variance": 1.0, "squared_length_scale": 0.01, "noise_variance": 0.01}
 
 
 def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:

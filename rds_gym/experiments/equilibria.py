@@ -1,0 +1,333 @@
+"""Near-goal spurious equilibria of RDS on LASA (a finding about the method; paper Sec. V-E).
+
+The paper's Sec. V-E: RDS has a spurious equilibrium wherever ``u(x) = -f(x)`` with ``s = 1``, which it
+calls "improbable in realistic cases". On LASA under the Table I protocol it is the rule: the
+demonstrations slow down as they reach the goal, so ``u ≈ -f`` at their last kept points, and the
+GP carries that into the data-free ball around the goal (``u(goal) != 0``). This experiment finds
+every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal, for each shape,
+by Newton-type root finding (``scipy.optimize.root``) from a grid of starts, classifies each by the
+eigenvalues of the field's Jacobian, and does the same for rds-gym's variant
+:class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its radius ``R``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import root
+
+from rds_gym import validation
+from rds_gym.data import lasa
+from rds_gym.experiments import accuracy
+from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
+from rds_gym.experiments.parallel import parallel_map
+
+COMMAND = "rds-gym reproduce equilibria"
+SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
+GRID = 13  # starts per axis over the search square
+GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
+METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A zero of the field: position, distance to the goal, Jacobian eigenvalues, stability."""
+
+    x: np.ndarray
+    distance: float
+    eigenvalues: np.ndarray
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.eigenvalues.real < 0))
+
+
+def numerical_jacobian(field: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float) -> np.ndarray:
+    """Central-difference Jacobian of ``field`` (``(d,) -> (d,)``) at ``x`` with step ``h``."""
+    cols = [(field(x + h * e) - field(x - h * e)) / (2 * h) for e in np.eye(x.size)]
+    return np.stack(cols, axis=1)
+
+
+def find_equilibria(
+    field: Callable[[np.ndarray], np.ndarray],
+    center: np.ndarray,
+    radius: float,
+    n_grid: int = GRID,
+    tol: float = 1e-6,
+    merge: float = 1e-4,
+) -> list[Equilibrium]:
+    """Every zero of ``field`` within ``radius`` of ``center`` that root finding from a grid reaches.
+
+    ``field`` maps a ``(d,)`` point to its ``(d,)`` velocity; the starts are an ``n_grid``-per-axis grid
+    over the square of half-width ``radius`` (2-D) or as many random points in the ball (other ``d``).
+    A zero is accepted when ``|field| < tol × max(1, field scale)``; zeros closer than ``merge ×
+    radius`` are one. Sorted by distance to ``center``.
+    """
+    center = validation.finite_array("center", center, ndim=1)
+    radius = validation.positive("radius", radius)
+    n_grid = validation.positive_int("n_grid", n_grid)
+    d = center.size
+    if d == 2:
+        g = np.linspace(-radius, radius, n_grid)
+        starts = center + np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    else:
+        rng = np.random.default_rng(0)
+        v = rng.normal(size=(n_grid**2, d))
+        starts = center + radius * v / np.linalg.norm(v, axis=1, keepdims=True) * rng.uniform(
+            0, 1, (len(v), 1)
+        )
+    scale = max(1.0, max(float(np.linalg.norm(field(s))) for s in starts[:: max(1, len(starts) // 9)]))
+    found: list[np.ndarray] = []
+    for s in starts:
+        sol = root(field, s, method="hybr", options={"xtol": 1e-12, "maxfev": 100 * (d + 1)})
+        x = np.asarray(sol.x, dtype=float)
+        if not np.all(np.isfinite(x)) or np.linalg.norm(x - center) > radius:
+            continue
+        if np.linalg.norm(field(x)) > tol * scale:
+            continue
+        if all(np.linalg.norm(x - y) > merge * radius for y in found):
+            found.append(x)
+    h = 1e-6 * radius
+    out = [
+        Equilibrium(x, float(np.linalg.norm(x - center)), np.linalg.eigvals(numerical_jacobian(field, x, h)))
+        for x in found
+    ]
+    return sorted(out, key=lambda e: e.distance)
+
+
+def clock_on_field(generator: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """``x -> f(x) + u(x)`` of a fitted RDS (its velocity in the initial state, ``s = 1``)."""
+    if hasattr(generator, "reshaped_velocity"):  # RDS's own call: no protocol checks per evaluation
+
+        def field(x: np.ndarray) -> np.ndarray:
+            return np.asarray(generator.reshaped_velocity(np.atleast_2d(x), 1.0)[0])
+
+        return field
+
+    def generic(x: np.ndarray) -> np.ndarray:
+        return accuracy.field_velocity(generator, np.atleast_2d(x))[0]
+
+    return generic
+
+
+FIGURE_GRID = 40
+
+
+def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GRID) -> np.ndarray:
+    """The clock-on field on an ``n × n`` grid over ``±radius``: ``(n, n, 2)`` (for the figures)."""
+    g = np.linspace(-radius, radius, n)
+    gx, gy = np.meshgrid(g, g)
+    return accuracy.field_velocity(generator, np.c_[gx.ravel(), gy.ravel()]).reshape(n, n, 2)
+
+
+def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:
+    """Fit ``method`` on one shape (Table I protocol) and find its equilibria near the goal."""
+    demos = accuracy.training_demos(shape)
+    model = accuracy.fit_learner(method, demos)
+    goal = np.zeros(2)
+    eqs = find_equilibria(clock_on_field(model), goal, SEARCH_RADIUS)
+    spurious = [e for e in eqs if e.distance > GOAL_TOL]
+    stable = [e for e in spurious if e.stable]
+    X = np.concatenate([d.pos for d in demos])
+    gp = getattr(model, "gp_", None)
+    length = float(np.sqrt(gp.get_params()["squared_length_scale"])) if gp is not None else float("nan")
+    u_goal = model.reshaping_input(goal) if hasattr(model, "reshaping_input") else np.full(2, np.nan)
+    gate = float(getattr(model, "gate_radius_", float("nan")))
+    row = {
+        "method": method,
+        "shape": shape,
+        "n_spurious": len(spurious),
+        "n_spurious_stable": len(stable),
+        "nearest_mm": spurious[0].distance if spurious else float("nan"),
+        "nearest_stable_mm": stable[0].distance if stable else float("nan"),
+        "nearest_stable_lengths": stable[0].distance / length if stable else float("nan"),
+        "goal_is_equilibrium": bool(any(e.distance <= GOAL_TOL for e in eqs)),
+        "u_goal_mm_s": float(np.linalg.norm(u_goal)),
+        "closest_training_mm": float(np.min(np.linalg.norm(X - goal, axis=1))),
+        "length_mm": length,
+        "gate_radius_mm": gate,
+        "n_spurious_in_gate": sum(e.distance < gate for e in spurious) if np.isfinite(gate) else -1,
+        "distances_mm": " ".join(f"{e.distance:.2f}{'s' if e.stable else 'u'}" for e in spurious),
+    }
+    return row, eqs, model
+
+
+def _job(args: tuple[str, str]) -> tuple[dict, list[Equilibrium], np.ndarray]:
+    shape, method = args
+    row, eqs, model = survey_shape(shape, method)
+    return row, eqs, field_grid(model)
+
+
+def run(
+    out: Path,
+    shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
+    figures: bool = True,
+    methods_: tuple[str, ...] = METHODS,
+    workers: int | None = None,
+) -> list[dict]:
+    """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
+    have, missing = accuracy.available_methods(methods_)
+    jobs = [(s, m) for m in have for s in shapes]
+    res = parallel_map(_job, jobs, workers=workers, label="equilibria")
+    rows = [r for r, _, _ in res]
+    write_csv(rows, out / "equilibria.csv")
+    write_markdown(_markdown(rows, have, missing), out / "equilibria.md", COMMAND)
+    if figures:
+        for m in have:
+            sel = [(j[0], row, eqs, grid) for j, (row, eqs, grid) in zip(jobs, res, strict=True) if j[1] == m]
+            fname = "equilibria_" + m.lower().replace("+", "_").replace("-", "_") + ".png"
+            _figure(out / fname, m, sel)
+        _distance_figure(out / "equilibria_distances.png", rows, have)
+    return rows
+
+
+def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...]) -> str:
+    text = "# Near-goal spurious equilibria of the reshaped field (clock on, s = 1)\n\n"
+    summary = []
+    for m in have:
+        sel = [r for r in rows if r["method"] == m]
+        with_stable = [r for r in sel if r["n_spurious_stable"] > 0]
+        near = [r["nearest_stable_mm"] for r in with_stable]
+        summary.append(
+            [
+                m,
+                f"{len(with_stable)} / {len(sel)}",
+                f"{min(near):.2f} – {max(near):.2f}" if near else "–",
+                f"{sum(r['goal_is_equilibrium'] for r in sel)} / {len(sel)}",
+                f"{sum(max(r['n_spurious_in_gate'], 0) for r in sel)}" if m.endswith("gated") else "–",
+            ]
+        )
+    text += markdown_table(
+        [
+            "method",
+            f"shapes with a stable spurious equilibrium within {SEARCH_RADIUS:g} mm",
+            "distance of the nearest one [mm] (min – max)",
+            "goal is an equilibrium (s = 1)",
+            "spurious equilibria inside the gate radius R",
+        ],
+        summary,
+    )
+    paper = [r for r in rows if r["method"] == "Linear+RDS"] or rows
+    closest = [r["closest_training_mm"] for r in paper]
+    lengths = [r["length_mm"] for r in paper]
+    text += (
+        f"\nRoot finding (scipy.optimize.root, hybr) from a {GRID}×{GRID} grid over the "
+        f"±{SEARCH_RADIUS:g} mm square around the goal, on the field f + u with the clock on, each "
+        "method fitted under the Table I protocol (accuracy.md); stable = every Jacobian eigenvalue "
+        "with negative real part; a zero within "
+        f"{GOAL_TOL:g} mm of the goal counts as the goal.\n\n"
+        "**Why they exist.** The LASA demonstrations slow down as they reach the goal, so u ≈ −f at "
+        f"their last kept points ({min(closest):.1f}–{max(closest):.1f} mm from the goal), and the GP, "
+        f"whose fitted length is {min(lengths):.1f}–{max(lengths):.1f} mm, carries u into the data-free "
+        "ball around the goal: u(goal) ≠ 0, so the goal itself is no equilibrium while the clock is on, "
+        "and f + u vanishes nearby. A reproduction that arrives before t_f passes the goal and is pulled "
+        "to such a point until the clock switches u off: the full-rollout SEA tail grows with t_f, "
+        "the SEA up to the first arrival does not (accuracy.md, sensitivity.md, tf_sweep.md). The "
+        "paper (Sec. V-E) calls u = −f away from the goal improbable in realistic cases; under its own "
+        "Table I protocol it is the rule.\n\n"
+        "**The gated variant** (rds_gym.rds_variants.GatedRDS, row Linear+RDS-gated) removes, within "
+        "R of the goal, the part of u that pushes outward against f, so that f + s u has an inward "
+        "radial component for every s: no equilibrium but the goal in the ball, which is forward "
+        "invariant, and Theorem 1 still holds (u stays bounded, the clock still switches it off). R is "
+        "two fitted lengths, shrunk per fit until the gate changes u at no training point (column "
+        "gate_radius_mm of equilibria.csv). The table above checks numerically that no spurious "
+        "equilibrium lies inside R; the ones it still has lie outside R.\n\n"
+    )
+    text += "Per shape (distances of every spurious equilibrium found, s = stable, u = unstable):\n\n"
+    table = [
+        [
+            r["shape"],
+            r["method"],
+            f"{r['nearest_stable_mm']:.2f}" if np.isfinite(r["nearest_stable_mm"]) else "–",
+            f"{r['u_goal_mm_s']:.1f}",
+            f"{r['closest_training_mm']:.1f}",
+            f"{r['length_mm']:.1f}",
+            r["distances_mm"] or "none",
+        ]
+        for r in sorted(rows, key=lambda r: (r["shape"], r["method"]))
+    ]
+    text += markdown_table(
+        [
+            "shape",
+            "method",
+            "nearest stable [mm]",
+            "|u(goal)| [mm/s]",
+            "closest training point [mm]",
+            "GP length [mm]",
+            "all spurious equilibria [mm]",
+        ],
+        table,
+    )
+    if missing:
+        text += f"\nNot registered when this ran: {', '.join(missing)}.\n"
+    return text
+
+
+def _figure(
+    path: Path, method: str, per_shape: list[tuple[str, dict, list[Equilibrium], np.ndarray]]
+) -> None:
+    from rds_gym.experiments.plots import plt, save
+
+    n = len(per_shape)
+    cols = min(7, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(2.3 * cols, 2.3 * rows), squeeze=False)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    r = SEARCH_RADIUS
+    g = np.linspace(-r, r, FIGURE_GRID)
+    gx, gy = np.meshgrid(g, g)
+    for ax, (shape, row, eqs, v) in zip(axes.flat, per_shape, strict=False):
+        ax.set_axis_on()
+        demos = accuracy.training_demos(shape)
+        ax.streamplot(gx, gy, v[..., 0], v[..., 1], density=0.8, color="0.65", linewidth=0.5, arrowsize=0.5)
+        for d in demos:
+            ax.plot(d.pos[:, 0], d.pos[:, 1], ".", color="tab:brown", ms=2)
+        for e in eqs:
+            if e.distance > GOAL_TOL:
+                style = (
+                    {"color": "tab:red", "ms": 6}
+                    if e.stable
+                    else {"mfc": "none", "color": "tab:red", "ms": 5}
+                )
+                ax.plot(*e.x, "o", **style)
+        gate = row["gate_radius_mm"]
+        if np.isfinite(gate):
+            ax.add_patch(plt.Circle((0, 0), gate, fill=False, ls="--", color="tab:green", lw=0.8))
+        ax.plot(0, 0, "k*", ms=7)
+        ax.set_xlim(-r, r)
+        ax.set_ylim(-r, r)
+        ax.set_aspect("equal")
+        ax.set_title(shape, fontsize=8)
+        ax.tick_params(labelsize=6)
+    fig.suptitle(
+        f"{method}: field f + u with the clock on, ±{r:g} mm around the goal; "
+        "● stable / ○ unstable spurious equilibrium, brown: training points"
+        + (", green: gate radius R" if method.endswith("gated") else "")
+    )
+    save(fig, path)
+
+
+def _distance_figure(path: Path, rows: list[dict], have: tuple[str, ...]) -> None:
+    from rds_gym.experiments.plots import plt, save
+
+    shapes = list(dict.fromkeys(r["shape"] for r in rows))
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    width = 0.8 / max(1, len(have))
+    for k, m in enumerate(have):
+        by = {r["shape"]: r for r in rows if r["method"] == m}
+        y = [by[s]["nearest_stable_mm"] if s in by else np.nan for s in shapes]
+        ax.bar(np.arange(len(shapes)) + k * width, np.nan_to_num(y, nan=0.0), width, label=m)
+        if m == "Linear+RDS":
+            ax.plot(np.arange(len(shapes)) + k * width, [by[s]["closest_training_mm"] for s in shapes],
+                    "k_", ms=9, label="closest training point")  # fmt: skip
+    ax.set_xticks(np.arange(len(shapes)) + 0.4 - width / 2)
+    ax.set_xticklabels(shapes, rotation=60, fontsize=7)
+    ax.set_ylabel("nearest stable spurious equilibrium [mm]\n(0: none within search radius)")
+    ax.set_title("Distance from the goal of the nearest stable equilibrium of f + u (clock on)")
+    ax.legend(fontsize=8)
+    save(fig, path)

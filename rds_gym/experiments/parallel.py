@@ -1,0 +1,66 @@
+"""Experiment jobs over shapes, in worker processes (one BLAS thread each), with a progress counter."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import TypeVar
+
+from rds_gym import validation
+
+__all__ = ["parallel_map", "default_workers"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def default_workers() -> int:
+    """Worker processes for experiment jobs: ``RDS_GYM_WORKERS`` if set, else ``min(2, cpu count)``."""
+    env = os.environ.get("RDS_GYM_WORKERS")
+    if env:
+        return validation.positive_int("RDS_GYM_WORKERS", int(env))
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _init_worker() -> None:
+    # GP matrices here hold a few hundred points: more than one BLAS thread per process only contends.
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
+
+
+def parallel_map(
+    fn: Callable[[T], R],
+    items: Sequence[T],
+    workers: int | None = None,
+    label: str = "jobs",
+    progress: bool = True,
+) -> list[R]:
+    """``[fn(item) for item in items]``, in ``workers`` processes (in order), with a counter on stderr.
+
+    ``fn`` must be a module-level function (it is pickled). ``workers=1`` runs in this process.
+    """
+    workers = default_workers() if workers is None else validation.positive_int("workers", workers)
+    n = len(items)
+    t0 = time.perf_counter()
+
+    def tick(done: int) -> None:
+        if progress:
+            end = "\n" if done == n else ""
+            sys.stderr.write(f"\r[{label}] {done}/{n} ({time.perf_counter() - t0:.0f} s){end}")
+            sys.stderr.flush()
+
+    out: list[R] = []
+    if workers == 1 or n <= 1:
+        for i, item in enumerate(items):
+            out.append(fn(item))
+            tick(i + 1)
+        return out
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        for i, res in enumerate(pool.map(fn, items)):
+            out.append(res)
+            tick(i + 1)
+    return out
