@@ -215,13 +215,13 @@ register_method(
 
 def _register_builtin() -> None:
     # Imported here: those modules build their Method entries from this (already defined) module.
-    from rds_gym import dmp, lmds
+    from rds_gym import dmp, lmds, rds_variants
     from rds_gym.ds import clfdm
 
-    for method in (*lmds.METHODS, *dmp.METHODS, *clfdm.METHODS):
+    for method in (*rds_variants.METHODS, *lmds.METHODS, *dmp.METHODS, *clfdm.METHODS):
         register_method(method)
 
 
 _register_builtin()
-_ORDER = ("Linear+RDS", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP")
+_ORDER = ("Linear+RDS", "Linear+RDS-gated", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP")
 _METHODS = {**{n: _METHODS[n] for n in _ORDER if n in _METHODS}, **_METHODS}  # Table I's row order
