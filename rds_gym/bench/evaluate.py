@@ -29,8 +29,8 @@ LOOSE_TOLERANCE_FACTOR = 5.0
 """The looser success radius, in multiples of the env's goal tolerance (LASA: 5 mm)."""
 
 N_REFERENCE = 100
-PATH_POINTS = 200
-"""Executed paths are stored at most this many points (for figures)."""
+PATH_POINTS = 120
+"""Executed paths of clean-start episodes are kept with at most this many points (for figures)."""
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ CONDITIONS: tuple[Condition, ...] = (
 
 def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
     idx = np.unique(np.linspace(0, len(path) - 1, min(n, len(path))).round().astype(int))
-    return np.asarray(path)[idx].round(4).tolist()
+    return np.asarray(path)[idx].round(3).tolist()
 
 
 def run_episode(env: Any, agent: Any, demo: int, seed: int) -> dict[str, Any]:
@@ -134,6 +134,8 @@ def evaluate_agent(
             for i, demo in enumerate(range(n) if demos is None else demos):
                 rec = run_episode(env, agent, demo, seed + 1000 * i)
                 rec.update(condition=cond.name, split="seen" if demo in seen else "held-out")
+                if cond.name != "clean":
+                    rec.pop("path")  # figures draw clean starts only; keeps the records small
                 rows.append(rec)
         finally:
             env.close()
