@@ -37,10 +37,11 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResu
     cfg: dict[str, dict] = {
         "ppo": FAST,
         "residual-ppo": FAST,
-        "bc-ppo": {**FAST, "bc": {"rollouts_per_demo": 2, "epochs": 150, "value_warmup_steps": 512}},
+        "bc-ppo": {**FAST, "bc": {"value_warmup_steps": 512}},  # BC itself as configured (~4200 steps)
     }
+    budget = {"ppo": 2048, "residual-ppo": 2048, "bc-ppo": 6000}
     return {
-        v: ppo.train(v, LASA, "Sshape", 2048, 0, out / v, config=cfg[v], eval_freq=10**6)
+        v: ppo.train(v, LASA, "Sshape", budget[v], 0, out / v, config=cfg[v], eval_freq=10**6)
         for v in ppo.VARIANTS
     }
 
@@ -48,7 +49,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResu
 @pytest.mark.parametrize("variant", ppo.VARIANTS)
 def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], variant: str) -> None:
     result = trained[variant]
-    assert result.env_steps >= 2048
+    assert result.env_steps >= (6000 if variant == "bc-ppo" else 2048)
     assert result.wall_clock_s > 0
     for name in ("agent.json", "model.zip", "vecnormalize.pkl", "curve.csv", "config.json"):
         assert (result.path / name).is_file(), name
@@ -65,7 +66,7 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
         single, _ = agent.predict(obs)
         batch, _ = agent.predict(np.stack([obs, obs]))
         assert single.shape == (2,) and batch.shape == (2, 2)
-        np.testing.assert_array_equal(batch[0], single)
+        np.testing.assert_allclose(batch[0], single, atol=1e-6)  # batched matmul rounds differently
         assert np.all(np.abs(single) <= 1.0)
         mean_return, _ = evaluate_policy(agent, env, n_eval_episodes=1, deterministic=True, warn=False)  # type: ignore[arg-type]
         assert np.isfinite(mean_return)
@@ -102,7 +103,7 @@ def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, ppo.Tra
 
 def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, ppo.TrainResult]) -> None:
     # Row 0 of the curve is the behaviour-cloned policy, evaluated before any PPO update. Measured at
-    # seed 0 with 2 rollouts per demonstration: SEA ~180-260 mm² (the teacher itself: ~95-155).
+    # seed 0 with the configured BC: SEA ~190 mm² from the training starts (the teacher: ~95-155).
     first = trained["bc-ppo"].curve[0]
     assert first["ppo_steps"] == 0
     assert first["train_success"] == 1.0
@@ -130,19 +131,30 @@ def test_residual_wrapper_with_zero_correction_is_the_linear_ds() -> None:
         wrapped.close()
 
 
-def test_potential_shaping_telescopes_at_gamma_one() -> None:
-    env = PotentialShaping(gym.make(LASA, shape="Sshape", max_steps=60), gamma=1.0, weight=2.0)
+@pytest.mark.parametrize("tracking_weight", [0.0, 2.0])
+def test_potential_shaping_telescopes_at_gamma_one(tracking_weight: float) -> None:
+    # At gamma = 1 the shaping terms of an episode sum to Phi(end) - Phi(start); the reference point
+    # is the env's own aligned reference (info["reference"] at the episode's end), not the wrapper's.
+    env = PotentialShaping(
+        gym.make(LASA, shape="Sshape", max_steps=60), gamma=1.0, weight=2.0, tracking_weight=tracking_weight
+    )
     try:
-        _, info = env.reset(seed=0, options={"demo": 0})
-        d0, shaping, plain, reward = info["distance_to_goal"], 0.0, 0.0, 0.0
+        obs, info = env.reset(seed=0, options={"demo": 2})
+        x0, d0, shaping, plain, reward = obs[:2].astype(float), info["distance_to_goal"], 0.0, 0.0, 0.0
         rng = np.random.default_rng(0)
         while True:
-            _, r, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
+            obs, r, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
             shaping, plain, reward = shaping + info["shaping"], plain + info["env_reward"], reward + r
             if terminated or truncated:
                 break
         assert not terminated
-        assert shaping == pytest.approx(2.0 * (d0 - info["distance_to_goal"]) / 10.0, rel=1e-9)
+        ref = info["reference"]
+
+        def phi(d: float, x: np.ndarray, r: np.ndarray) -> float:
+            return -(2.0 * d + tracking_weight * float(np.linalg.norm(x - r))) / 10.0
+
+        expected = phi(info["distance_to_goal"], obs[:2].astype(float), ref[-1]) - phi(d0, x0, ref[0])
+        assert shaping == pytest.approx(expected, rel=1e-6)
         assert reward == pytest.approx(plain + shaping, rel=1e-9)
     finally:
         env.close()

@@ -476,6 +476,7 @@ class StartsEvalCallback(EvalCallback):
         best_model_save_path: Path | None,
         steps_offset: int = 0,
         t0: float | None = None,
+        curve_path: Path | None = None,
         verbose: int = 0,
     ) -> None:
         super().__init__(
@@ -489,6 +490,7 @@ class StartsEvalCallback(EvalCallback):
         self.steps_offset = steps_offset
         self.t0 = time.perf_counter() if t0 is None else t0
         self.best_key: tuple[float, float] | None = None
+        self.curve_path = curve_path
 
     def _init_callback(self) -> None:
         if self.best_model_save_path is not None:
@@ -508,6 +510,8 @@ class StartsEvalCallback(EvalCallback):
         }
         row.update(summarize(evaluate_starts(agent, self.plain_env, self.starts)))
         self.curve.append(row)
+        if self.curve_path is not None:
+            _write_curve(self.curve_path, self.curve)  # as it grows: a long run can be watched
         if ppo_steps is None:
             for key, value in row.items():
                 self.logger.record(f"eval/{key}", value)
@@ -815,6 +819,7 @@ def train(
     per_env = max(1, (eval_freq or max(1, timesteps // 10)) // plan.n_envs)
     callback = StartsEvalCallback(
         eval_env, make_agent, evaluation_starts(env_id), per_env, out / "best", steps_offset=bc_steps, t0=t0,
+        curve_path=out / "curve.csv",
     )  # fmt: skip
     callbacks: list[BaseCallback] = [callback]
     try:

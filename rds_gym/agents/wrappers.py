@@ -9,7 +9,9 @@
   ``JointReshape-v0``), the same base system the RDS agent reshapes. With ``a_res = 0`` the wrapped
   environment *is* the base DS in closed loop, so training starts from a policy that already reaches
   the goal. ``scale`` bounds how far the correction can move the command (``scale = 1``: a full
-  ``max_speed`` per axis).
+  ``max_speed`` per axis). With ``clip_base=True`` the DS's command is clipped to ``[-1, 1]`` first
+  (what the environment would execute for the bare DS): far from the goal ``f(x) / max_speed`` is
+  up to 1.8 per axis, and unclipped it would swallow a correction of ``scale`` < 0.8 entirely.
 - :class:`PotentialShaping` (training only, never used to evaluate): adds the potential-based term
   ``F = gamma * Phi(s') - Phi(s)`` of Ng, Harada & Russell (ICML 1999) with ``Phi(s) = -weight *
   |x - goal| / distance_scale``, and ``Phi = 0`` at a terminal (goal-reached) state, so the optimal
@@ -46,6 +48,8 @@ class TaskFacts:
     position_slice, velocity_slice : where position and velocity sit in the observation.
     demonstrations : every demonstration of the task, by index (LasaDraw: all 7 of the shape, which
         ``reset(options={"demo": i})`` starts from and scores against; JointReshape: the one line).
+    references : what an episode with reference index ``i`` (``reset``'s ``info["demo"]``, 0 if
+        absent) is scored against (LasaDraw: the demonstrations; JointReshape: the whole motion).
     """
 
     dim: int
@@ -57,6 +61,7 @@ class TaskFacts:
     position_slice: slice
     velocity_slice: slice
     demonstrations: tuple[Any, ...]
+    references: tuple[Any, ...]
 
 
 def task_facts(env: gym.Env) -> TaskFacts:
@@ -76,6 +81,7 @@ def task_facts(env: gym.Env) -> TaskFacts:
             position_slice=spec.position_slice,
             velocity_slice=spec.velocity_slice,
             demonstrations=tuple(spec.demonstrations),
+            references=tuple(spec.references),
         )
     u: Any = env.unwrapped
     for name in ("goal", "max_speed", "control_dt", "demonstrations", "reward_config", "max_steps"):
@@ -95,6 +101,7 @@ def task_facts(env: gym.Env) -> TaskFacts:
         position_slice=slice(0, dim),
         velocity_slice=slice(dim, 2 * dim),
         demonstrations=tuple(demos),
+        references=tuple(demos) if task is not None and hasattr(task, "all_demos") else (u.reference,),
     )
 
 
@@ -106,8 +113,17 @@ class ResidualMap:
     """
 
     def __init__(
-        self, gain: float, scale: float, goal: np.ndarray, max_speed: float, position_slice: slice
+        self,
+        gain: float,
+        scale: float,
+        goal: np.ndarray,
+        max_speed: float,
+        position_slice: slice,
+        clip_base: bool = False,
     ) -> None:
+        if not isinstance(clip_base, bool):
+            raise TypeError(f"clip_base must be a bool, got {clip_base!r}")
+        self.clip_base = clip_base
         self.gain = validation.positive("gain", gain)
         self.scale = validation.positive("scale", scale)
         self.max_speed = validation.positive("max_speed", max_speed)
@@ -116,10 +132,11 @@ class ResidualMap:
         self.ds = LinearDS(self.gain, goal=self.goal)
 
     def base_action(self, obs: np.ndarray) -> np.ndarray:
-        """The base DS's velocity in action units, ``f(x) / max_speed`` (not clipped)."""
+        """The base DS's velocity in action units, ``f(x) / max_speed`` (clipped if ``clip_base``)."""
         obs = np.asarray(obs, dtype=float)
         x = obs[..., self.position_slice]
-        return -self.gain * (x - self.goal) / self.max_speed
+        base = -self.gain * (x - self.goal) / self.max_speed
+        return np.clip(base, -1.0, 1.0) if self.clip_base else base
 
     def __call__(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
         r = np.clip(np.asarray(residual, dtype=float), -1.0, 1.0)
@@ -132,12 +149,16 @@ class ResidualMap:
             "goal": self.goal.tolist(),
             "max_speed": self.max_speed,
             "position_slice": [self.position_slice.start, self.position_slice.stop],
+            "clip_base": self.clip_base,
         }
 
     @classmethod
     def from_config(cls, cfg: dict[str, Any]) -> ResidualMap:
         start, stop = cfg["position_slice"]
-        return cls(cfg["gain"], cfg["scale"], np.asarray(cfg["goal"]), cfg["max_speed"], slice(start, stop))
+        return cls(
+            cfg["gain"], cfg["scale"], np.asarray(cfg["goal"]), cfg["max_speed"], slice(start, stop),
+            bool(cfg.get("clip_base", False)),
+        )  # fmt: skip
 
 
 class ResidualDSAction(gym.Wrapper):
@@ -149,14 +170,15 @@ class ResidualDSAction(gym.Wrapper):
     gain : gain of the base DS ``f(x) = -gain (x - goal)`` (1/s; default 3, the paper's ``xdot = -3x``).
     scale : weight of the correction in action units (default 0.5: at most half of ``max_speed``
         per axis added to or taken from the DS's command).
+    clip_base : clip the DS's command to ``[-1, 1]`` before adding the correction (default False).
 
     The action space stays ``Box(-1, 1, (dim,))``; the observation is unchanged.
     """
 
-    def __init__(self, env: gym.Env, gain: float = 3.0, scale: float = 0.5) -> None:
+    def __init__(self, env: gym.Env, gain: float = 3.0, scale: float = 0.5, clip_base: bool = False) -> None:
         super().__init__(env)
         facts = task_facts(env)
-        self.residual = ResidualMap(gain, scale, facts.goal, facts.max_speed, facts.position_slice)
+        self.residual = ResidualMap(gain, scale, facts.goal, facts.max_speed, facts.position_slice, clip_base)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(facts.dim,), dtype=np.float32)
         self._last_obs: np.ndarray | None = None
 
@@ -174,44 +196,83 @@ class ResidualDSAction(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-class PotentialShaping(gym.Wrapper):
-    """Training-only potential-based shaping on the distance to the goal.
+def aligned_positions(reference: Any, control_dt: float, n_steps: int) -> np.ndarray:
+    """``reference`` at ``t[0] + k * control_dt``, ``k = 0..n_steps`` (linear interpolation, held at its end).
 
-    Adds ``F = gamma * Phi(s') - Phi(s)`` to each reward with ``Phi(s) = -weight * |x - goal| /
-    distance_scale`` (``x`` from the environment's exact position, ``info["distance_to_goal"]``) and
-    ``Phi(s') = 0`` when ``s'`` terminates the episode (goal reached). Potential-based terms leave
-    the optimal policy unchanged (Ng et al., 1999) as long as ``gamma`` is the learner's discount.
+    The environments score step ``k`` against this point (the reward's time-aligned reference).
+    """
+    t = reference.t[0] + np.arange(n_steps + 1) * control_dt
+    return np.stack(
+        [np.interp(t, reference.t, reference.pos[:, i]) for i in range(reference.pos.shape[1])], 1
+    )
+
+
+class PotentialShaping(gym.Wrapper):
+    """Training-only potential-based shaping: distance to the goal and to the time-aligned reference.
+
+    Adds ``F = gamma * Phi(s') - Phi(s)`` to each reward with
+
+    ``Phi(s) = -(weight * |x - goal| + tracking_weight * |x - r_k|) / distance_scale``
+
+    where ``r_k`` is the episode's reference at the step's time (the point the reward compares the
+    path with; the observation's phase tells the policy the time), and ``Phi(s') = 0`` when ``s'``
+    terminates the episode (goal reached). Potential-based terms leave the optimal policies
+    unchanged (Ng, Harada & Russell, ICML 1999) as long as ``gamma`` is the learner's discount; they
+    only move reward earlier, to the steps that approach the goal (or the reference).
     ``info["env_reward"]`` keeps the plain reward, ``info["shaping"]`` the added term.
 
     Parameters
     ----------
     env : an rds_gym environment (its step ``info`` carries ``distance_to_goal``).
     gamma : the learner's discount factor, in ``(0, 1]``.
-    weight : reward units per ``distance_scale`` of approach (default 1).
+    weight : reward units per ``distance_scale`` of approach to the goal (default 1).
     distance_scale : task units (default 10: 10 mm in LasaDraw).
+    tracking_weight : reward units per ``distance_scale`` of approach to the reference (default 0).
     """
 
-    def __init__(self, env: gym.Env, gamma: float, weight: float = 1.0, distance_scale: float = 10.0) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        gamma: float,
+        weight: float = 1.0,
+        distance_scale: float = 10.0,
+        tracking_weight: float = 0.0,
+    ) -> None:
         super().__init__(env)
         self.gamma = validation.in_range("gamma", gamma, 0.0, 1.0)
         if self.gamma == 0.0:
             raise ValueError("gamma must be in (0, 1], got 0")
         self.weight = validation.non_negative("weight", weight)
         self.distance_scale = validation.positive("distance_scale", distance_scale)
+        self.tracking_weight = validation.non_negative("tracking_weight", tracking_weight)
+        self._facts = task_facts(env)
         self._phi = 0.0
+        self._k = 0
+        self._aligned = np.zeros((1, self._facts.dim))
 
-    def potential(self, distance: float) -> float:
-        """``Phi = -weight * distance / distance_scale``."""
-        return -self.weight * float(distance) / self.distance_scale
+    def potential(self, distance: float, position: np.ndarray | None = None, k: int = 0) -> float:
+        """``Phi`` at goal distance ``distance``; with ``tracking_weight > 0`` also ``|position - r_k|``."""
+        phi = -self.weight * float(distance)
+        if self.tracking_weight > 0 and position is not None:
+            r = self._aligned[min(k, len(self._aligned) - 1)]
+            phi -= self.tracking_weight * float(np.linalg.norm(np.asarray(position, dtype=float) - r))
+        return phi / self.distance_scale
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        self._phi = self.potential(info["distance_to_goal"])
+        self._k = 0
+        if self.tracking_weight > 0:
+            f = self._facts
+            ref = f.references[int(info.get("demo", 0))]
+            self._aligned = aligned_positions(ref, f.control_dt, f.max_steps)
+        self._phi = self.potential(info["distance_to_goal"], np.asarray(obs)[self._facts.position_slice], 0)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        phi = 0.0 if terminated else self.potential(info["distance_to_goal"])
+        self._k += 1
+        x = np.asarray(obs)[self._facts.position_slice]
+        phi = 0.0 if terminated else self.potential(info["distance_to_goal"], x, self._k)
         shaping = self.gamma * phi - self._phi
         self._phi = phi
         info["env_reward"] = float(reward)

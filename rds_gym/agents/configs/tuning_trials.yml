@@ -51,3 +51,48 @@
     gamma: 0.999
     env_wrapper:
       - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 1.0, distance_scale: 10.0}
+
+# --- round 2: goal-distance shaping reaches the goal (straight line, SEA ~ the bare DS's); add a
+# potential on the distance to the time-aligned reference point to pull the path onto the shape
+- name: ppo-g995-pot1-track1-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "+ reference-tracking potential, 1 per 10 mm"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
+
+- name: ppo-g995-pot1-track3-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "+ reference-tracking potential, 3 per 10 mm"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 3.0}
+
+# --- round 2, residual: with scale 0.5 on the unclipped DS (up to 1.8 far from the goal) the
+# correction cannot turn the command around, and SEA stayed at the bare DS's; clip the DS first,
+# let the correction reach any action (scale 1 / 2) and add the tracking potential
+- name: residual-s1-clip-track1-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "residual scale 1, DS clipped first, + goal and tracking potentials (1 per 10 mm each)"
+  config:
+    env_wrapper:
+      - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
+
+- name: residual-s2-clip-track1-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "residual scale 2 (can reverse a saturated DS command), DS clipped first, + potentials"
+  config:
+    env_wrapper:
+      - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 2.0, clip_base: true}
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
