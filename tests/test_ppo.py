@@ -21,7 +21,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import rds_gym  # noqa: F401
 from rds_gym.agents import ppo
-from rds_gym.agents.wrappers import PotentialShaping, ResidualDSAction, task_facts
+from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction, task_facts
 from rds_gym.data.demonstration import Demonstration
 
 LASA = "rds_gym/LasaDraw-v0"
@@ -158,6 +158,35 @@ def test_potential_shaping_telescopes_at_gamma_one(tracking_weight: float) -> No
         assert reward == pytest.approx(plain + shaping, rel=1e-9)
     finally:
         env.close()
+
+
+def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -> None:
+    # Oracle: the same env without termination (goal tolerance 1e-9) stepped with the same actions,
+    # then held still (action 0) until the reference has ended: its area rewards after the step that
+    # reached the goal are what ReferenceCompletion charges at once (up to the arm's settling).
+    def ds_action(obs: np.ndarray) -> np.ndarray:
+        return np.clip(-3.0 * obs[:2].astype(float) / 100.0, -1, 1)
+
+    env = ReferenceCompletion(gym.make(LASA, shape="Sshape"))
+    oracle = gym.make(LASA, shape="Sshape", goal_tolerance=1e-9)
+    try:
+        obs, _ = env.reset(seed=0, options={"demo": 1})
+        obs_o, _ = oracle.reset(seed=0, options={"demo": 1})
+        k = 0
+        while True:
+            obs, _, terminated, _, info = env.step(ds_action(obs))
+            obs_o, _, _, _, _ = oracle.step(ds_action(obs_o))
+            k += 1
+            if terminated:
+                break
+            assert info["completion_charge"] == 0.0
+        n_ref = int(np.ceil(task_facts(env).references[1].duration / 0.025 - 1e-9))
+        later = sum(oracle.step(np.zeros(2))[1] for _ in range(n_ref - k))
+        assert k < n_ref and info["completion_charge"] < -1.0
+        assert info["completion_charge"] == pytest.approx(later, rel=1e-3)  # measured: 7e-5
+    finally:
+        env.close()
+        oracle.close()
 
 
 def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:

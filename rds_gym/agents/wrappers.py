@@ -16,6 +16,9 @@
   ``F = gamma * Phi(s') - Phi(s)`` of Ng, Harada & Russell (ICML 1999) with ``Phi(s) = -weight *
   |x - goal| / distance_scale``, and ``Phi = 0`` at a terminal (goal-reached) state, so the optimal
   policies of the shaped and the plain task coincide.
+- :class:`ReferenceCompletion` (training only): on reaching the goal, charges the area of the part
+  of the reference the episode ended before (the environment never scores it, which makes dashing
+  straight to the goal nearly as rewarding as tracking the shape; see the class).
 - :func:`task_facts`: what an agent needs to know about a task (goal, units, slices of the
   observation), read from ``rds_gym.envs.task_spec`` when that exists, else from the unwrapped env.
 """
@@ -29,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rds_gym import validation
+from rds_gym import metrics, validation
 from rds_gym.ds import LinearDS
 
 
@@ -62,6 +65,7 @@ class TaskFacts:
     velocity_slice: slice
     demonstrations: tuple[Any, ...]
     references: tuple[Any, ...]
+    area_scale: float = 1.0
 
 
 def task_facts(env: gym.Env) -> TaskFacts:
@@ -82,6 +86,7 @@ def task_facts(env: gym.Env) -> TaskFacts:
             velocity_slice=spec.velocity_slice,
             demonstrations=tuple(spec.demonstrations),
             references=tuple(spec.references),
+            area_scale=float(spec.reward.area_scale),
         )
     u: Any = env.unwrapped
     for name in ("goal", "max_speed", "control_dt", "demonstrations", "reward_config", "max_steps"):
@@ -102,6 +107,7 @@ def task_facts(env: gym.Env) -> TaskFacts:
         velocity_slice=slice(dim, 2 * dim),
         demonstrations=tuple(demos),
         references=tuple(demos) if task is not None and hasattr(task, "all_demos") else (u.reference,),
+        area_scale=float(u.reward_config.area_scale),
     )
 
 
@@ -280,8 +286,55 @@ class PotentialShaping(gym.Wrapper):
         return obs, float(reward) + shaping, terminated, truncated, info
 
 
+class ReferenceCompletion(gym.Wrapper):
+    """Training-only: on reaching the goal, charge the part of the reference the episode never scored.
+
+    The environment scores step ``k`` against the time-aligned reference point ``r_k`` and stops when
+    the goal tolerance is reached, so the rest of the reference is never compared with anything: an
+    agent that dashes straight to the goal in 17 steps (Sshape) collects a return of about +8.6, close
+    to the +9.6 of tracking the demonstration in 175 steps, and with any discount below about 0.999
+    dashing is the better policy, although its SEA is ten times larger. This wrapper adds, on the
+    terminating step ``k``, the reward the environment would still have given had the arm rested
+    where it reached the goal while the reference ran on::
+
+        -sum_{j >= k} A(x_k, x_k, r_{j+1}, r_j) / area_scale
+
+    (:func:`rds_gym.metrics.segment_areas` with a resting path), so the training return becomes the
+    swept area of the *whole* reference plus the bonus. This changes the task being optimised (it is
+    not potential-based, and meant not to be): it makes the reward agree with the evaluation's SEA.
+    ``info["completion_charge"]`` holds the added (negative) term.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._facts = task_facts(env)
+        self._aligned = np.zeros((1, self._facts.dim))
+        self._k = 0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        f = self._facts
+        ref = f.references[int(info.get("demo", 0))]
+        n = int(np.ceil((ref.t[-1] - ref.t[0]) / f.control_dt - 1e-9))
+        self._aligned = aligned_positions(ref, f.control_dt, max(n, 0))
+        self._k = 0
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._k += 1
+        charge = 0.0
+        if terminated and self._k < len(self._aligned) - 1:
+            rest = self._aligned[self._k :]
+            x = np.broadcast_to(np.asarray(obs, dtype=float)[self._facts.position_slice], rest.shape)
+            charge = -float(np.sum(metrics.segment_areas(x, rest))) / self._facts.area_scale
+        info["completion_charge"] = charge
+        return obs, float(reward) + charge, terminated, truncated, info
+
+
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "rds_gym.agents.wrappers.ResidualDSAction": ResidualDSAction,
     "rds_gym.agents.wrappers.PotentialShaping": PotentialShaping,
+    "rds_gym.agents.wrappers.ReferenceCompletion": ReferenceCompletion,
 }
 """The wrappers a config's ``env_wrapper`` may name (dotted paths, as rl-baselines3-zoo writes them)."""

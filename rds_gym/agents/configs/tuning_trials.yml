@@ -96,3 +96,49 @@
     env_wrapper:
       - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 2.0, clip_base: true}
       - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
+
+# --- round 3: the reward's loophole. Every goal-reaching PPO so far dashes straight to the goal in
+# ~17 steps: the env stops scoring at the goal, so the rest of the reference is never charged
+# (return +8.6 vs +9.6 for tracking; with gamma < ~0.999 dashing is optimal). ReferenceCompletion
+# (training only) charges the unscored rest of the reference on reaching the goal.
+- name: ppo-c-g995-pot1-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "+ ReferenceCompletion, goal potential"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+- name: bc-c-sshape
+  variant: bc-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "bc-ppo + ReferenceCompletion"
+  config:
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+
+- name: ppo-c-g995-pot1-track1-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "+ ReferenceCompletion, goal and tracking potentials"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
+
+- name: residual-c-s1-clip-track1-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "residual scale 1, DS clipped first, + ReferenceCompletion, goal and tracking potentials"
+  config:
+    env_wrapper:
+      - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
