@@ -71,11 +71,12 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     shapes = _all_single() if grid.ds_shapes == ("*",) else grid.ds_shapes
     steps = grid.ppo_timesteps if timesteps is None else timesteps
     joint_steps = grid.joint_ppo_timesteps if timesteps is None else timesteps
+    # Shape-major: an interrupted run leaves whole shapes (every variant and seed) done.
     jobs = [
         Job(v, LASA, s, seed, steps)
-        for v in grid.ppo_variants
         for s in grid.ppo_shapes
         for seed in grid.ppo_seeds
+        for v in grid.ppo_variants
     ]
     jobs += [
         Job(v, JOINT, None, seed, joint_steps) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
