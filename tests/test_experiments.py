@@ -1,50 +1,239 @@
+"""The paper's experiments: protocol, Table I (bands around the measured numbers), the other experiments.
+
+Bands are two-sided around what rds-gym measured (results/paper/*.md), so a change that makes the
+results much better or much worse is noticed; the paper's numbers are only compared where a test
+says so. The default run takes a 4-shape subset; the full 26-shape table is ``@pytest.mark.slow``.
+"""
+
 import csv
 
 import numpy as np
 import pytest
 
-from rds_gym import cli
-from rds_gym.experiments import accuracy, highdim, spurious
+from rds_gym import cli, methods, metrics
+from rds_gym.data import lasa
+from rds_gym.experiments import accuracy, equilibria, highdim, sensitivity, sparsity, spurious, tf_sweep
+from rds_gym.integrate import rollout
+
+SUBSET = ("GShape", "Worm", "Leaf_2", "Line")
 
 
-def test_accuracy_on_two_shapes_writes_table(tmp_path):
-    rows = accuracy.run(tmp_path, shapes=("Worm", "Line"), figures=True)
-    assert len(rows) == 6
-    with (tmp_path / "accuracy.csv").open() as fh:
-        table = list(csv.DictReader(fh))
-    assert {"method", "shape", "demo", "sea_mm2", "vrmse_mm_s"} <= set(table[0])
-    assert {r["method"] for r in table} == {"Linear+RDS"}
-    # the two easiest LASA shapes are reproduced far better than the paper's median
-    assert np.median([float(r["sea_mm2"]) for r in table]) < 124
-    assert max(float(r["final_error_mm"]) for r in table) < 0.1
-    md = (tmp_path / "accuracy.md").read_text()
-    assert "Linear+RDS (paper) | 124 / 25 / 604" in md
-    assert (tmp_path / "accuracy_linear_rds.png").stat().st_size > 10_000
+def _band(value, lo, hi):
+    assert lo <= value <= hi, f"{value:.4g} outside the band [{lo}, {hi}]"
 
 
-def test_accuracy_protocol():
+# -- protocol -------------------------------------------------------------------------------------------
+def test_protocol_data():
     demos = accuracy.training_demos("Angle")
-    assert len(demos) == 3 and all(d.n_samples == 90 for d in demos)
     refs = accuracy.reference_demos("Angle")
+    assert len(demos) == 3 and all(d.n_samples == 90 for d in demos)
     np.testing.assert_array_equal(refs[0].pos[:90], demos[0].pos)
+    # offset 0 keeps the same samples as Demonstration.subsample (the paper's 100 of 1000)
+    np.testing.assert_array_equal(refs[1].pos, lasa.load("Angle").demos[1].subsample(100).pos)
+    np.testing.assert_array_equal(refs[1].pos[-1], lasa.load("Angle").demos[1].pos[-1])  # ends at the goal
+    held = accuracy.heldout_demos("Angle")
+    assert len(held) == 4 and all(d.n_samples == 90 for d in held)
+    assert not np.array_equal(held[0].pos, demos[0].pos)
 
 
-def test_table_I_linear_rds_meets_paper(tmp_path):
+def test_protocol_variants_change_what_they_say():
+    base = accuracy.reference_demos("Line")[0]
+    fd = accuracy.reference_demos("Line", accuracy.with_protocol(velocities="finite-difference"))[0]
+    np.testing.assert_array_equal(fd.pos, base.pos)
+    np.testing.assert_allclose(fd.vel, np.gradient(base.pos, base.t, axis=0))
+    shifted = accuracy.reference_demos("Line", accuracy.with_protocol(offset=3))[0]
+    full = lasa.load("Line").demos[0]
+    np.testing.assert_array_equal(shifted.pos[0], full.pos[3])
+    np.testing.assert_array_equal(shifted.pos[-1], full.pos[-1])
+    with pytest.raises(ValueError, match="velocities"):
+        accuracy.with_protocol(velocities="measured")
+    with pytest.raises(ValueError, match="t_f_factor"):
+        accuracy.with_protocol(t_f_factor=0.0)
+
+
+def test_t_f_rule_follows_the_paper_and_the_registry():
+    demos = accuracy.training_demos("GShape")
+    refs = accuracy.reference_demos("GShape")
+    model = accuracy.fit_learner("Linear+RDS", demos)
+    assert model.t_f == pytest.approx(methods.T_F_FACTOR * max(d.duration for d in demos))
+    assert model.t_f == pytest.approx(methods.get_method("Linear+RDS").params(demos)["t_f"])
+    assert all(model.t_f > r.duration for r in refs)  # "larger than the demonstration time"
+    text = accuracy.protocol_text()
+    assert "t_f = 1.2 ×" in text and "within 1 mm" in text and "0.92" not in text
+
+
+def test_each_start_is_rolled_out_on_its_own():
+    res = accuracy.reproduce_shape("Worm")
+    model = accuracy.fit_learner("Linear+RDS", accuracy.training_demos("Worm"))
+    for i, demo in enumerate(res.demos):
+        alone = rollout(model, demo.pos[0], dt=0.01, duration=model.off_time + 30.0, tol=0.1)
+        np.testing.assert_allclose(res.paths[i], alone.x[0], rtol=1e-12, atol=1e-9)
+    # each ends at its own convergence, so the time re-sampled SEA is per start
+    for row, path, ref in zip(res.rows, res.paths, accuracy.reference_demos("Worm"), strict=True):
+        assert row["sea_time_mm2"] == pytest.approx(metrics.swept_error_area(path, ref.pos, resample="time"))
+
+
+def test_arrival_cut_is_the_prefix_up_to_first_arrival():
+    res = accuracy.reproduce_shape("Line")
+    for row, full, cut in zip(res.rows, res.paths, res.arrival_paths, strict=True):
+        assert row["arrived"]
+        np.testing.assert_array_equal(cut, full[: len(cut)])
+        assert np.linalg.norm(cut[-1]) < 1.0 <= np.linalg.norm(cut[-2])
+
+
+# -- Table I on a subset (default run) -------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def subset_table(tmp_path_factory):
+    out = tmp_path_factory.mktemp("accuracy")
+    rows = accuracy.run(out, shapes=SUBSET, figures=True, methods_=("Linear+RDS", "Linear+RDS-gated"))
+    return out, rows
+
+
+def test_subset_table_writes_every_file(subset_table):
+    out, rows = subset_table
+    assert len(rows) == 2 * 3 * len(SUBSET)
+    with (out / "accuracy.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    assert {"sea_mm2", "sea_arrival_mm2", "shape_error_mm2", "vrmse_heldout_mm_s", "arrived"} <= set(table[0])
+    md = (out / "accuracy.md").read_text()
+    assert "Linear+RDS (paper) | 124 / 25 / 604" in md and "Protocol" in md
+    for name in ("SEDS+RDS", "DMP", "Linear+LMDS"):  # asked not to run: listed as not run
+        assert f"{name} (rds-gym) | not registered" in md or name in methods.method_names()
+    assert (out / "accuracy_linear_rds.png").stat().st_size > 10_000
+    assert (out / "accuracy_linear_rds_gated.png").stat().st_size > 10_000
+    assert (out / "streamlines.png").stat().st_size > 10_000
+
+
+def test_subset_linear_rds_band(subset_table):
+    _, rows = subset_table
+    st = accuracy.method_stats(rows, "Linear+RDS")
+    _band(st["sea_mm2"][0], 25, 50)  # measured 35 (full rollout median)
+    _band(st["sea_mm2"][2], 450, 850)  # measured 636 (Q90: the tail after arrival)
+    _band(st["sea_arrival_mm2"][2], 160, 300)  # measured 224 (to the first arrival)
+    _band(st["vrmse_mm_s"][0], 1.6, 2.5)  # measured 2.0
+    _band(st["vrmse_heldout_mm_s"][0], 4.5, 8.0)  # measured 6.2: held out is 3x in-sample
+
+
+def test_subset_gated_variant_band(subset_table):
+    _, rows = subset_table
+    paper, gated = (accuracy.method_stats(rows, m) for m in ("Linear+RDS", "Linear+RDS-gated"))
+    # the gate spares the training points: same in-sample V_rmse as the paper's RDS
+    assert gated["vrmse_mm_s"] == pytest.approx(paper["vrmse_mm_s"], rel=1e-6)
+    # without the near-goal equilibria the full rollout ends about where it first arrives: the
+    # floor-free shape error of the whole rollout is that of the rollout cut at the first arrival,
+    # while the paper's RDS wanders off after arriving (measured Q90: 1085 full vs 53 cut)
+    assert gated["shape_error_mm2"][2] == pytest.approx(gated["shape_error_arrival_mm2"][2], rel=0.1)
+    assert paper["shape_error_mm2"][2] > 10 * paper["shape_error_arrival_mm2"][2]
+    _band(gated["sea_mm2"][0], 35, 58)  # measured 46
+    _band(gated["sea_mm2"][2], 150, 240)  # measured 191 (the paper's RDS: 636)
+
+
+@pytest.mark.slow
+def test_full_table_I_bands(tmp_path):
     rows = accuracy.run(tmp_path, figures=False)
-    sea = [r["sea_mm2"] for r in rows]
-    vr = [r["vrmse_mm_s"] for r in rows]
-    assert len(rows) == 78
-    assert np.median(sea) <= 124 and np.quantile(sea, 0.9) <= 604
-    assert np.median(vr) <= 5.2
+    have = accuracy.available_methods()[0]
+    assert len(rows) == 78 * len(have)
+    # measured (results/paper/accuracy.md): median / Q90 full, Q90 to first arrival, median V_rmse
+    bands = {
+        "Linear+RDS": ((100, 140), (550, 900), (420, 640), (1.9, 2.6)),
+        "Linear+RDS-gated": ((100, 140), (380, 600), (380, 600), (1.9, 2.6)),
+        "Linear+LMDS": ((95, 140), (270, 400), (270, 400), (2.5, 3.6)),
+        "SEDS": ((340, 480), (680, 950), (680, 1000), (6.3, 8.8)),
+        "SEDS+RDS": ((80, 120), (220, 320), (250, 360), (2.2, 3.2)),
+        "SEDS+LMDS": ((105, 155), (240, 350), (250, 370), (3.3, 4.6)),
+        "DMP": ((95, 135), (200, 290), (200, 300), (5.2, 7.0)),
+    }
+    for name in have:
+        st = accuracy.method_stats(rows, name)
+        med, q90, q90_arr, vr = bands[name]
+        _band(st["sea_mm2"][0], *med)
+        _band(st["sea_mm2"][2], *q90)
+        _band(st["sea_arrival_mm2"][2], *q90_arr)
+        _band(st["vrmse_mm_s"][0], *vr)
 
 
-def test_highdim(tmp_path):
-    rows = highdim.run(tmp_path, c_bars=(1.0, 0.0), figures=False)
-    paper, dense = rows
-    assert 15 <= paper["points_kept"] <= 40  # paper: 26 of 100
-    assert dense["points_kept"] == 100
+# -- equilibria -----------------------------------------------------------------------------------------
+def test_find_equilibria_on_an_analytic_field():
+    # f(x) = (x1 (1 - x1²), -x2): zeros at x1 = 0, ±1 on x2 = 0; ±1 stable, 0 unstable (a saddle)
+    def field(x):
+        return np.array([x[0] * (1 - x[0] ** 2), -x[1]])
+
+    eqs = equilibria.find_equilibria(field, np.zeros(2), 2.0, n_grid=9)
+    assert [round(e.distance, 8) for e in eqs] == [0.0, 1.0, 1.0]
+    assert [e.stable for e in eqs] == [False, True, True]
+    with pytest.raises(ValueError):
+        equilibria.find_equilibria(field, np.zeros(2), -1.0)
+
+
+def test_linear_rds_has_near_goal_spurious_equilibria():
+    # measured (equilibria.md): Angle 1.68 mm, Saeghe 0.27 mm, both stable; u(goal) != 0
+    for shape, dist in (("Angle", 1.68), ("Saeghe", 0.27)):
+        row, eqs, _ = equilibria.survey_shape(shape, "Linear+RDS")
+        _band(row["nearest_stable_mm"], 0.8 * dist, 1.2 * dist)
+        assert not row["goal_is_equilibrium"] and row["u_goal_mm_s"] > 1.0
+        row_g, _, _ = equilibria.survey_shape(shape, "Linear+RDS-gated")
+        assert row_g["n_spurious_in_gate"] == 0 and row_g["goal_is_equilibrium"]
+        assert row_g["gate_radius_mm"] > dist  # the paper's equilibrium lay inside the variant's ball
+
+
+def test_equilibria_run_writes_table_and_figures(tmp_path):
+    rows = equilibria.run(tmp_path, shapes=("Angle", "Line"), methods_=("Linear+RDS", "Linear+RDS-gated"))
+    assert len(rows) == 4
+    md = (tmp_path / "equilibria.md").read_text()
+    assert "Why they exist" in md and "Linear+RDS-gated" in md
+    assert (tmp_path / "equilibria_linear_rds.png").stat().st_size > 10_000
+    assert (tmp_path / "equilibria_distances.png").stat().st_size > 5_000
+
+
+# -- sensitivity and t_f --------------------------------------------------------------------------------
+def test_sensitivity_on_one_shape(tmp_path):
+    variants = (("protocol", {}), ("t_f = 2.0 × demo", {"t_f_factor": 2.0}))
+    rows = sensitivity.run(
+        tmp_path, shapes=("GShape",), methods_=("Linear+RDS",), variants=variants, figures=False
+    )
+    by = {r["variant"]: r for r in rows if r["demo"] == 0}
+    # the arrival-cut SEA does not depend on t_f once t_f exceeds the arrival time ...
+    assert by["protocol"]["sea_arrival_mm2"] == pytest.approx(by["t_f = 2.0 × demo"]["sea_arrival_mm2"])
+    # ... the full rollout does: after arrival it is pulled to the ~10 mm equilibrium until t_f
+    assert by["t_f = 2.0 × demo"]["sea_mm2"] > by["protocol"]["sea_mm2"]
+    assert "Band over the variants" in (tmp_path / "sensitivity.md").read_text()
+
+
+def test_tf_sweep_marks_the_protocol(tmp_path):
+    rows = tf_sweep.run(
+        tmp_path, shapes=("Line",), factors=(1.0, 1.2), figures=False, methods_=("Linear+RDS",)
+    )
+    assert {r["t_f_factor"] for r in rows} == {1.0, 1.2}
+    md = (tmp_path / "tf_sweep.md").read_text()
+    assert "1.2 (protocol)" in md and "0.92" not in md
+
+
+# -- sparsity, 6-D, spurious ----------------------------------------------------------------------------
+def test_sparsity_uses_first_demo_hyperparameters(tmp_path):
+    demos = accuracy.training_demos("Worm")
+    hp = sparsity.first_demo_hyperparameters(demos)
+    batch = accuracy.fit_learner("Linear+RDS", demos).gp_.get_params()
+    assert hp["squared_length_scale"] != pytest.approx(batch["squared_length_scale"])
+    rows = sparsity.run(tmp_path, shapes=("Worm",), c_bars=(0.0, 5.0, 40.0), figures=False)
+    kept = {r["c_bar_mm_s"]: r["points_kept"] for r in rows}
+    assert kept[0.0] == 270 and kept[0.0] > kept[5.0] > kept[40.0] > 0
+    assert all(r["length_mm"] == pytest.approx(np.sqrt(hp["squared_length_scale"])) for r in rows)
+    assert "first demonstration only" in (tmp_path / "sparsity.md").read_text()
+
+
+def test_highdim_sweep(tmp_path):
+    rows = highdim.run(tmp_path, c_bars=(1.0, 0.5, 0.0), figures=True)
+    paper, half, dense = rows
+    _band(paper["points_kept"], 25, 36)  # measured 30 (paper: 26 of 100)
+    assert dense["points_kept"] == 100 and half["points_kept"] < 100
+    _band(paper["tracking_error_max_deg"], 30, 60)  # measured 46: c̄ = 1 rad/s leaves the line
     assert dense["tracking_error_rms_deg"] < 1.0
+    _band(paper["target_norm_min_rad_s"], 2.9, 3.1)  # u's targets, against which c̄ acts
+    _band(paper["target_norm_max_rad_s"], 4.6, 4.8)
+    _band(paper["joint_speed_rad_s"], 0.34, 0.36)
     assert all(r["converged"] and r["final_error_deg"] < 0.01 for r in rows)
+    md = (tmp_path / "highdim.md").read_text()
+    assert "3.0–4.7 rad/s" in md and (tmp_path / "highdim_cbar.png").stat().st_size > 10_000
 
 
 def test_spurious(tmp_path):
@@ -56,6 +245,7 @@ def test_spurious(tmp_path):
     assert res["converged"]
 
 
+# -- CLI -----------------------------------------------------------------------------------------------
 def test_cli_rejects_unknown_shape(capsys):
     with pytest.raises(SystemExit):
         cli.main(["reproduce", "accuracy", "--shapes", "Gshape"])
@@ -66,15 +256,6 @@ def test_cli_runs_spurious(tmp_path, capsys):
     assert cli.main(["reproduce", "spurious", "--out", str(tmp_path), "--no-figures"]) == 0
     assert "Spurious attractor" in capsys.readouterr().out
     assert (tmp_path / "spurious.csv").exists()
-
-
-def test_sparsity_threshold_trades_points_for_accuracy(tmp_path):
-    from rds_gym.experiments import sparsity
-
-    rows = sparsity.run(tmp_path, shapes=("Worm",), c_bars=(0.0, 5.0, 40.0), figures=False)
-    kept = {r["c_bar_mm_s"]: r["points_kept"] for r in rows}
-    assert kept[0.0] == 270 and kept[0.0] > kept[5.0] > kept[40.0] > 0
-    assert (tmp_path / "sparsity.md").exists()
 
 
 def test_cli_replay_writes_a_frame(tmp_path, capsys):

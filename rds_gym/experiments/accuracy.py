@@ -53,6 +53,10 @@ TABLE_METHODS = ("Linear+RDS", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "
 """The rows of Table I, in order; the last is rds-gym's variant (:mod:`rds_gym.rds_variants`)."""
 
 N_HELDOUT = 4  # LASA has 7 demonstrations per shape; the paper trains on the first 3
+TIME_INDEXED = ("DMP",)
+"""Methods without a velocity field (their command depends on their own time, not only on ``x``):
+their ``V_rmse`` is taken along their own reproduction from the demonstration's start, at its time
+stamps (see :func:`trajectory_vrmse`)."""
 
 
 @dataclass(frozen=True)
@@ -186,11 +190,27 @@ def field_velocity(generator: Any, x: np.ndarray) -> np.ndarray:
     return np.asarray(gen.velocity(x, gen.initial_state(x)))
 
 
-def pooled_vrmse(generator: Any, demos: list[Demonstration]) -> float:
+def trajectory_velocities(generator: Any, demo: Demonstration, protocol: Protocol = PROTOCOL) -> np.ndarray:
+    """The generator's velocity along its reproduction from ``demo``'s start, at ``demo``'s time stamps."""
+    t = demo.t - demo.t[0]
+    roll = rollout(generator, demo.pos[0], dt=protocol.dt, duration=float(t[-1]) + protocol.dt, tol=1e-12)
+    return np.stack([np.interp(t, roll.t, roll.xdot[0, :, j]) for j in range(demo.dim)], axis=1)
+
+
+def demo_velocities(generator: Any, demo: Demonstration, time_indexed: bool, protocol: Protocol = PROTOCOL):
+    """What ``V_rmse`` compares with ``demo.vel``: the field at the demonstrated positions (clock on),
+    or, for a time-indexed method, its velocity along its own reproduction."""
+    if time_indexed:
+        return trajectory_velocities(generator, demo, protocol)
+    return field_velocity(generator, demo.pos)
+
+
+def pooled_vrmse(
+    generator: Any, demos: list[Demonstration], time_indexed: bool = False, protocol: Protocol = PROTOCOL
+) -> float:
     """``V_rmse`` over all points of ``demos`` pooled."""
-    pos = np.concatenate([d.pos for d in demos])
-    vel = np.concatenate([d.vel for d in demos])
-    return metrics.velocity_rmse(field_velocity(generator, pos), vel)
+    pred = np.concatenate([demo_velocities(generator, d, time_indexed, protocol) for d in demos])
+    return metrics.velocity_rmse(pred, np.concatenate([d.vel for d in demos]))
 
 
 # -- one shape ----------------------------------------------------------------------------------------
@@ -232,7 +252,8 @@ def reproduce_shape(
     gen = as_generator(learner)
     goal = np.asarray(gen.goal, dtype=float)
     duration = float(gen.off_time) + max(d.duration for d in refs) + 10.0
-    vr_held = pooled_vrmse(gen, heldout_demos(shape, protocol))
+    timed = method in TIME_INDEXED
+    vr_held = pooled_vrmse(gen, heldout_demos(shape, protocol), timed, protocol)
     gp = getattr(learner, "gp_", None)
     length = float(np.sqrt(gp.get_params()["squared_length_scale"])) if gp is not None else float("nan")
     rows, paths, arrival_paths = [], [], []
@@ -252,7 +273,7 @@ def reproduce_shape(
                 "shape_error_arrival_mm2": metrics.shape_error(to_arrival, ref.pos),
                 "sea_time_mm2": metrics.swept_error_area(path, ref.pos, resample="time"),
                 "sea_trimmed_mm2": metrics.swept_error_area(path, demo.pos, resample="path"),
-                "vrmse_mm_s": metrics.velocity_rmse(field_velocity(gen, demo.pos), demo.vel),
+                "vrmse_mm_s": metrics.velocity_rmse(demo_velocities(gen, demo, timed, protocol), demo.vel),
                 "vrmse_heldout_mm_s": vr_held,
                 "arrived": arrived,
                 "arrival_time_s": float(roll.t[roll.arrival_index[0]]) if arrived else float("nan"),
@@ -391,7 +412,11 @@ def summary_markdown(
         ],
         table,
     )
-    text += "\nEvery cell: median / Q10 / Q90 over the reproductions (V_rmse held-out: over the shapes).\n\n"
+    text += (
+        "\nEvery cell: median / Q10 / Q90 over the reproductions (V_rmse held-out: over the shapes). "
+        f"{', '.join(TIME_INDEXED)}: no velocity field, its V_rmse is along its own reproduction from "
+        "each demonstration's start, at the demonstration's time stamps.\n\n"
+    )
     text += protocol_text() + "\n\n"
     text += _targets(rows, have)
     if missing:

@@ -114,7 +114,10 @@ def _markdown(rows, have, missing, variants, elapsed) -> str:
         "1000 (about 10 apart), for the training data, the reference demonstration and the start. "
         "Everything else is the protocol of accuracy.md. The full rollout's tail moves with t_f "
         "because of the near-goal spurious equilibria (equilibria.md); the rollout stopped at the "
-        "first arrival does not see them.\n"
+        "first arrival sees them only where a motion is caught before it first comes within 1 mm of "
+        "the goal (it then arrives only after t_f). The velocity convention and the sub-sampling "
+        "offset move the tail as much as t_f does: a Q90 of a few reproductions near the goal is "
+        "worth no more than this band.\n"
     )
     if missing:
         text += f"\nNot registered when this ran: {', '.join(missing)}.\n"

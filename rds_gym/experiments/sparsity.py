@@ -40,6 +40,7 @@ def incremental_shape(args: tuple[str, tuple[float, ...]]) -> list[dict]:
     protocol = accuracy.PROTOCOL
     demos, refs = accuracy.training_demos(shape), accuracy.reference_demos(shape)
     hp = first_demo_hyperparameters(demos)
+    batch = accuracy.fit_learner(METHOD, demos).gp_.get_params()  # for comparison only
     method = accuracy.resolve_method(METHOD)
     assert method is not None
     t_f = methods.t_f_rule(protocol.t_f_factor)(demos)
@@ -66,6 +67,7 @@ def incremental_shape(args: tuple[str, tuple[float, ...]]) -> list[dict]:
                     "sea_arrival_mm2": metrics.swept_error_area(to_arrival, ref.pos),
                     "vrmse_mm_s": metrics.velocity_rmse(accuracy.field_velocity(model, demo.pos), demo.vel),
                     "length_mm": float(np.sqrt(hp["squared_length_scale"])),
+                    "batch_length_mm": float(np.sqrt(batch["squared_length_scale"])),
                     "noise_variance": hp["noise_variance"],
                 }
             )
@@ -107,13 +109,16 @@ def run(
         ],
         table,
     )
+    first = [r for r in rows if r["demo"] == 0 and r["c_bar_mm_s"] == c_bars[0]]
     text += (
         "\nHyper-parameters: ML-II on the first demonstration only (what an incremental learner has "
         "when it starts; batch hyper-parameters on all 270 points would let the points the rule "
         "rejects shape the model), then fixed; the 3 demonstrations are offered one after another to "
         "partial_fit with the sparsity rule of Eq. (cost). Data, t_f, reproductions and SEA as in "
         "accuracy.md (c̄ = 0 keeps every point: it differs from the Table I row only in the "
-        "hyper-parameters).\n"
+        "hyper-parameters). The fitted GP length, median over the shapes: "
+        f"{np.median([r['length_mm'] for r in first]):.1f} mm from the first demonstration, against "
+        f"{np.median([r['batch_length_mm'] for r in first]):.1f} mm from all three in batch.\n"
     )
     write_markdown(text, out / "sparsity.md", COMMAND)
     if figures:

@@ -65,7 +65,9 @@ def run(
         "Below about 1 × the demonstration, u is switched off before some reproductions have covered "
         "the path; above it, the full-rollout tail grows with t_f (motions that reached the goal are "
         "pulled to a near-goal spurious equilibrium until t_f), while the SEA up to the first "
-        "arrival barely moves.\n"
+        "arrival moves much less: only for the motions caught by such an equilibrium before they ever "
+        "come within 1 mm of the goal, which then arrive only after t_f. The gated variant has no "
+        "equilibrium near the goal: its tail does not grow with t_f.\n"
     )
     write_markdown(text, out / "tf_sweep.md", COMMAND)
     if figures:
