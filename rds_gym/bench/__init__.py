@@ -12,7 +12,17 @@ from dataclasses import dataclass
 
 from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
 
-__all__ = ["Grid", "QUICK", "FULL", "grid_jobs", "Job", "run_jobs", "load_records", "PPO_VARIANTS"]
+__all__ = [
+    "Grid",
+    "QUICK",
+    "FULL",
+    "TABLE_I_AGENTS",
+    "grid_jobs",
+    "Job",
+    "run_jobs",
+    "load_records",
+    "PPO_VARIANTS",
+]
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
@@ -40,15 +50,18 @@ def _all_single() -> tuple[str, ...]:
     return tuple(lasa.SINGLE_NAMES)
 
 
+TABLE_I_AGENTS = ("Linear+RDS", "Linear+RDS-gated", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP")
+
 QUICK = Grid(
-    ds_agents=None,
+    ds_agents=TABLE_I_AGENTS,
     ds_shapes=("Angle", "Sshape"),
     ppo_variants=PPO_VARIANTS,
     ppo_shapes=("Angle",),
     ppo_seeds=(0,),
-    ppo_timesteps=20_000,
+    ppo_timesteps=40_000,
 )
-"""A few shapes, short PPO (20 k steps: wiring, not a result), both environments: ~4 minutes on 2 cores."""
+"""Two shapes, the Table I agents, short PPO (40 k steps: the wiring, not a result; bc-ppo spends 20 k
+of them on its value warm-up), both environments: about 4 minutes on 2 idle cores."""
 
 FULL = Grid(
     ds_agents=None,
