@@ -142,3 +142,51 @@
       - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
       - rds_gym.agents.wrappers.ReferenceCompletion
       - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0, tracking_weight: 1.0}
+
+# --- round 4: the discount. Starting from BC, PPO *lowers* its own (charged) training return, from
+# +8.1 to -0.3 for the stochastic policy, shortening episodes from ~178 to ~120 steps. At the BC
+# policy, moving faster along the demonstrated curve brings the +10 bonus earlier (first order in the
+# time saved, ~(1 - gamma) * 10 per step) while the time-aligned area grows only to second order; so
+# the discounted optimum is faster than the demonstration. Move gamma towards 1.
+- name: bc-c-g999-sshape
+  variant: bc-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "bc-ppo + ReferenceCompletion, gamma 0.999"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+
+- name: bc-c-g1-sshape
+  variant: bc-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "bc-ppo + ReferenceCompletion, gamma 1 (episodes end within 700 steps; phase observed)"
+  config:
+    gamma: 1.0
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+
+- name: ppo-c-g999-track2-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "ppo + ReferenceCompletion, gamma 0.999, tracking potential only (2 per 10 mm)"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0}
+
+- name: residual-c-s1-clip-g999-track2-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "residual scale 1, DS clipped, + ReferenceCompletion, gamma 0.999, tracking potential only"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0}
