@@ -69,11 +69,13 @@ FULL = Grid(
     ppo_variants=PPO_VARIANTS,
     ppo_shapes=("Angle", "Sshape", "GShape", "Snake"),
     ppo_seeds=(0, 1),
-    ppo_timesteps=300_000,
+    ppo_timesteps=200_000,
     joint_ppo_variants=("ppo",),
-    joint_ppo_timesteps=300_000,
+    joint_ppo_timesteps=200_000,
 )
-"""Every DS agent on all 26 shapes; the three PPO variants on 4 shapes (easy to hard) × 2 seeds."""
+"""Every DS agent on all 26 shapes; the three PPO variants on 4 shapes (easy to hard) × 2 seeds, 200 k
+environment steps each (the tuning runs, at 300 k, had their best training-start checkpoint at or before
+60 k steps on Sshape, bc-ppo's right after behaviour cloning); PPO from scratch on JointReshape × 2 seeds."""
 
 
 def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:

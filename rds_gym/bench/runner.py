@@ -112,11 +112,19 @@ def _execute(job: Job, out: Path) -> dict[str, Any]:
         result = ppo.train(
             job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id
         )
-        agent = ppo.load(result.path)
+        # As rl-zoo users do: the checkpoint that did best on the *training* starts (EvalCallback's
+        # best model; held-out starts never select), else the final one.
+        best = Path(result.path) / "best"
+        agent = ppo.load(best if best.is_dir() else result.path)
         curve = result.curve
         if hasattr(curve, "to_dict"):
             curve = curve.to_dict("records")
-        train = {"train_seconds": result.wall_clock_s, "env_samples": int(result.env_steps), "curve": curve}
+        train = {
+            "train_seconds": result.wall_clock_s,
+            "env_samples": int(result.env_steps),
+            "curve": curve,
+            "checkpoint": "best" if best.is_dir() else "final",
+        }
     episodes = evaluate_agent(agent, job.env_id, job.shape, seed=job.seed)
     return {**train, "episodes": episodes}
 

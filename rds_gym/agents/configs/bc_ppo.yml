@@ -17,6 +17,9 @@ rds_gym/LasaDraw-v0:
   env_kwargs:
     demos: [0, 1, 2]
     start_noise: 0.0
+  # Training-only (evaluation uses the plain env): trial bc-c-sshape in results/bench/ppo_tuning.md.
+  env_wrapper:
+    - rds_gym.agents.wrappers.ReferenceCompletion
   bc:
     rollouts_per_demo: 8
     action_noise: 0.2

@@ -2,7 +2,7 @@
 # Train with rds_gym.agents.ppo.train("ppo", ...) or
 #   python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \
 #       --conf-file rds_gym/agents/configs/ppo.yml --env-kwargs shape:"'Sshape'" demos:"[0, 1, 2]"
-# (zoo's --env-kwargs replaces the env_kwargs below). Provisional: being tuned (results/bench/ppo_tuning.md).
+# (zoo's --env-kwargs replaces the env_kwargs below). Tuned as recorded in results/bench/ppo_tuning.md.
 rds_gym/LasaDraw-v0:
   n_envs: 4
   n_timesteps: !!float 3e5
@@ -20,6 +20,11 @@ rds_gym/LasaDraw-v0:
   env_kwargs:
     demos: [0, 1, 2]
     start_noise: 0.0
+  # Training-only wrappers (evaluation always uses the plain env), chosen in results/bench/ppo_tuning.md
+  # (trial ppo-c-g995-pot1-sshape): without them PPO from scratch never reached the goal.
+  env_wrapper:
+    - rds_gym.agents.wrappers.ReferenceCompletion
+    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
 
 rds_gym/JointReshape-v0:
   n_envs: 4
@@ -34,3 +39,7 @@ rds_gym/JointReshape-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  # The LASA choice carried over, its distance scale as 10 goal tolerances (10 x 0.01 rad); not tuned here.
+  env_wrapper:
+    - rds_gym.agents.wrappers.ReferenceCompletion
+    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 0.1}
