@@ -3,7 +3,8 @@
 1. Single-point ``RDS.reshaping_input(x)`` (input checks included) at n = 270 training points
    (a Table I model: 3 LASA demonstrations x 90 points) vs scikit-learn's
    ``GaussianProcessRegressor.predict`` on one point with the same kernel: target >= 10x.
-2. The whole ``rds-gym reproduce accuracy`` computation (26 shapes, no figures): target < 60 s.
+2. The whole ``rds-gym reproduce accuracy`` computation (26 shapes × 7 methods, SEDS training included,
+   no figures): target < 300 s (the issue's 5 minutes).
 
 Usage: ``python benchmarks/bench_rds.py [--quick]`` (``--quick`` times 3 shapes and scales up).
 """
@@ -35,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = []
     with threadpool_limits(limits=1, user_api="blas"):
-        res = accuracy.reproduce_shape("GShape")
+        res = accuracy.reproduce_shape("GShape", keep_model=True)
         model = res.model
         gp = model.gp_
         X, Y = np.asarray(gp.X_train_), np.asarray(gp.Y_train_)
@@ -58,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
             t = timeit.default_timer()
             accuracy.run(Path(tmp), shapes=shapes, figures=False)
             elapsed = (timeit.default_timer() - t) * len(lasa.SINGLE_NAMES) / len(shapes)
-        label = "reproduce accuracy (26 shapes)" + (" est. from 3" if args.quick else "")
-        rows.append((label, f"{elapsed:.1f} s", f"{elapsed:.1f}s", "<60s", elapsed < 60))
+        label = "reproduce accuracy (26 shapes, 7 methods)" + (" est. from 3" if args.quick else "")
+        rows.append((label, f"{elapsed:.1f} s", f"{elapsed:.1f}s", "<300s", elapsed < 300))
     print(f"{'benchmark':<38} {'detail':<34} {'value':>8} {'target':>7}  result")
     for name, detail, value, target, ok in rows:
         print(f"{name:<38} {detail:<34} {value:>8} {target:>7}  {'PASS' if ok else 'FAIL'}")

@@ -21,7 +21,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-EXPERIMENTS = ("accuracy", "highdim", "spurious", "sparsity", "tf-sweep", "multimodel")
+EXPERIMENTS = (
+    "accuracy",
+    "equilibria",
+    "sensitivity",
+    "tf-sweep",
+    "sparsity",
+    "highdim",
+    "spurious",
+    "multimodel",
+)
 FULL_RESULTS = Path("results/paper")
 PARTIAL_RESULTS = Path("results/partial")
 
