@@ -14,7 +14,7 @@ Trials are listed in a YAML file (default ``rds_gym/agents/configs/tuning_trials
 only when it has finished), evaluates the saved final and best models with
 :func:`rds_gym.agents.ppo.evaluate_starts` on the plain environment and appends one row per trial to
 ``--csv`` and one row per start to ``<csv stem>_starts.csv``; ``table`` rewrites the Markdown table
-from the CSV. Usage::
+from the CSV (with ``<csv stem>_notes.md``, if it exists, above the table). Usage::
 
     python -m rds_gym.agents.tuning run [--only NAME ...] [--trials FILE] [--csv FILE] [--runs DIR]
     python -m rds_gym.agents.tuning table [--csv FILE] [--md FILE]
@@ -157,9 +157,11 @@ the starts. Final distance in mm. *best*: the checkpoint with the best training-
 SEA) among the periodic evaluations (held-out starts never select). Per start: `S` success, `s` loose
 success only, `-` neither, then the SEA.
 """
-    lines = [
-        *header.splitlines(),
-        "",
+    notes = csv_path.with_name(csv_path.stem + "_notes.md")
+    lines = [*header.splitlines(), ""]
+    if notes.is_file():  # the findings, written by hand beside the CSV, go above the table
+        lines += [*notes.read_text().rstrip().splitlines(), ""]
+    lines += [
         "| trial | variant | shape | steps | wall [s] | train succ / loose | train SEA | train dist | "
         "held-out succ / loose | held-out SEA | held-out dist "
         "| best @ steps: train succ / SEA, held-out succ / SEA "

@@ -190,3 +190,20 @@
       - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
       - rds_gym.agents.wrappers.ReferenceCompletion
       - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0}
+
+# --- round 5: gamma 0.999 only delays the collapse (the stochastic training return of the final
+# policy: -16.8, BC's: +8.2, so PPO is worsening its own objective: an optimisation failure, not the
+# reward). Small, KL-limited steps on bigger rollouts.
+- name: bc-c-g999-kl-sshape
+  variant: bc-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "bc-ppo + ReferenceCompletion, gamma 0.999, lr 3e-5, n_steps 1024 (4096/update), clip 0.1, target_kl 0.01"
+  config:
+    gamma: 0.999
+    learning_rate: !!float 3e-5
+    n_steps: 1024
+    clip_range: 0.1
+    target_kl: 0.01
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
