@@ -221,10 +221,15 @@ class PotentialShaping(gym.Wrapper):
     ``Phi(s) = -(weight * |x - goal| + tracking_weight * |x - r_k|) / distance_scale``
 
     where ``r_k`` is the episode's reference at the step's time (the point the reward compares the
-    path with; the observation's phase tells the policy the time), and ``Phi(s') = 0`` when ``s'``
-    terminates the episode (goal reached). Potential-based terms leave the optimal policies
-    unchanged (Ng, Harada & Russell, ICML 1999) as long as ``gamma`` is the learner's discount; they
-    only move reward earlier, to the steps that approach the goal (or the reference).
+    path with; the observation's phase tells the policy the time). With ``terminal="zero"``,
+    ``Phi(s') = 0`` when ``s'`` terminates the episode (goal reached): then the terms leave the
+    optimal policies unchanged (Ng, Harada & Russell, ICML 1999) as long as ``gamma`` is the
+    learner's discount, and only move reward earlier. But that refunds, on the last step, all the
+    tracking potential lost on the way: an agent reaching the goal far ahead of the reference
+    point gets it back at once (about +10 for a dash to the Sshape goal at ``tracking_weight=2``).
+    ``terminal="state"`` keeps the terminal state's own potential, so reaching the goal ahead of
+    the reference costs ``tracking_weight * |x - r_k| / distance_scale`` (no longer invariant, on
+    purpose, like :class:`ReferenceCompletion`).
     ``info["env_reward"]`` keeps the plain reward, ``info["shaping"]`` the added term.
 
     Parameters
@@ -234,6 +239,7 @@ class PotentialShaping(gym.Wrapper):
     weight : reward units per ``distance_scale`` of approach to the goal (default 1).
     distance_scale : task units (default 10: 10 mm in LasaDraw).
     tracking_weight : reward units per ``distance_scale`` of approach to the reference (default 0).
+    terminal : ``"zero"`` (default) or ``"state"``: the potential of a terminal state (see above).
     """
 
     def __init__(
@@ -243,8 +249,10 @@ class PotentialShaping(gym.Wrapper):
         weight: float = 1.0,
         distance_scale: float = 10.0,
         tracking_weight: float = 0.0,
+        terminal: str = "zero",
     ) -> None:
         super().__init__(env)
+        self.terminal = validation.choice("terminal", terminal, ("zero", "state"))
         self.gamma = validation.in_range("gamma", gamma, 0.0, 1.0)
         if self.gamma == 0.0:
             raise ValueError("gamma must be in (0, 1], got 0")
@@ -278,7 +286,8 @@ class PotentialShaping(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._k += 1
         x = np.asarray(obs)[self._facts.position_slice]
-        phi = 0.0 if terminated else self.potential(info["distance_to_goal"], x, self._k)
+        zero = terminated and self.terminal == "zero"
+        phi = 0.0 if zero else self.potential(info["distance_to_goal"], x, self._k)
         shaping = self.gamma * phi - self._phi
         self._phi = phi
         info["env_reward"] = float(reward)

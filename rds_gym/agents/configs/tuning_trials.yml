@@ -207,3 +207,74 @@
     target_kl: 0.01
     env_wrapper:
       - rds_gym.agents.wrappers.ReferenceCompletion
+
+# --- other shapes, with the set-up that reaches the goal on Sshape (ppo-c-g995-pot1-sshape)
+- name: ppo-c-g995-pot1-angle
+  variant: ppo
+  shape: Angle
+  timesteps: 300000
+  note: "as ppo-c-g995-pot1-sshape"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+- name: ppo-c-g995-pot1-gshape
+  variant: ppo
+  shape: GShape
+  timesteps: 300000
+  note: "as ppo-c-g995-pot1-sshape"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+- name: ppo-c-g995-pot1-snake
+  variant: ppo
+  shape: Snake
+  timesteps: 300000
+  note: "as ppo-c-g995-pot1-sshape"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+# --- round 6: with Phi(terminal) = 0 the tracking potential refunds itself on the last step (+10 for
+# a dash at tracking weight 2), rewarding the dash it was meant to discourage; keep the terminal
+# state's own potential (PotentialShaping terminal: state)
+- name: ppo-c-g999-track2s-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "as ppo-c-g999-track2-sshape, terminal potential = the state's"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0, terminal: state}
+
+- name: residual-c-s1-clip-g999-track2s-sshape
+  variant: residual-ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "as residual-c-s1-clip-g999-track2-sshape, terminal potential = the state's"
+  config:
+    gamma: 0.999
+    env_wrapper:
+      - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.999, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0, terminal: state}
+
+- name: ppo-c-g995-track2s-sshape
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  note: "as ppo-c-g999-track2s-sshape at gamma 0.995"
+  config:
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0, terminal: state}
