@@ -160,6 +160,34 @@ def test_potential_shaping_telescopes_at_gamma_one(tracking_weight: float) -> No
         env.close()
 
 
+@pytest.mark.parametrize("terminal", ["zero", "state"])
+def test_potential_shaping_at_the_goal(terminal: str) -> None:
+    # The linear DS reaches the goal: the shaping sums to Phi(s_T) - Phi(s_0) at gamma = 1, with
+    # Phi(s_T) = 0 ("zero", Ng et al.'s absorbing state) or the terminal state's own ("state").
+    env = PotentialShaping(
+        gym.make(LASA, shape="Sshape"), gamma=1.0, weight=1.0, tracking_weight=2.0, terminal=terminal
+    )
+    try:
+        obs, info = env.reset(seed=0, options={"demo": 0})
+        x0, d0, shaping = obs[:2].astype(float), info["distance_to_goal"], 0.0
+        while True:
+            obs, _, terminated, truncated, info = env.step(np.clip(-3.0 * obs[:2].astype(float) / 100, -1, 1))
+            shaping += info["shaping"]
+            if terminated or truncated:
+                break
+        assert terminated
+        ref = info["reference"]
+
+        def phi(d: float, x: np.ndarray, r: np.ndarray) -> float:
+            return -(d + 2.0 * float(np.linalg.norm(x - r))) / 10.0
+
+        end = 0.0 if terminal == "zero" else phi(info["distance_to_goal"], obs[:2].astype(float), ref[-1])
+        assert shaping == pytest.approx(end - phi(d0, x0, ref[0]), rel=1e-6)
+        assert end == 0.0 or end < -1.0  # the DS arrives long before the reference does
+    finally:
+        env.close()
+
+
 def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -> None:
     # Oracle: the same env without termination (goal tolerance 1e-9) stepped with the same actions,
     # then held still (action 0) until the reference has ended: its area rewards after the step that
