@@ -696,6 +696,8 @@ def train(
     progress_bar: bool = False,
     tensorboard: bool = False,
     eval_freq: int | None = None,
+    *,
+    base_config: dict | None = None,
 ) -> TrainResult:
     """Train one baseline and save it (and its learning curve) in ``out``.
 
@@ -712,6 +714,8 @@ def train(
     progress_bar : show SB3's progress bar (needs ``tqdm`` and ``rich``).
     tensorboard : write tensorboard logs to ``out / "tb"`` (needs ``tensorboard``).
     eval_freq : evaluate every this many PPO env steps (default ``timesteps // 10``).
+    base_config : what ``config`` overrides instead of the variant's YAML entry (the tuning log uses
+        a frozen base, so that its trials stay reproducible when the recommended YAML changes).
     """
     validation.choice("variant", variant, VARIANTS)
     validation.choice("env_id", env_id, ENV_IDS)
@@ -722,8 +726,9 @@ def train(
     if not isinstance(out, (str, Path)):
         raise TypeError(f"out must be a path, got {out!r}")
     out = Path(out)
-    if config is not None and not isinstance(config, dict):
-        raise TypeError(f"config must be a dict or None, got {type(config).__name__}")
+    for name, value in (("config", config), ("base_config", base_config)):
+        if value is not None and not isinstance(value, dict):
+            raise TypeError(f"{name} must be a dict or None, got {type(value).__name__}")
     for name, flag in (("progress_bar", progress_bar), ("tensorboard", tensorboard)):
         if not isinstance(flag, bool):
             raise TypeError(f"{name} must be a bool, got {flag!r}")
@@ -734,7 +739,8 @@ def train(
             import tensorboard as _tb  # type: ignore[import-not-found]  # noqa: F401
         except ImportError:
             raise ValueError("tensorboard=True needs the tensorboard package installed") from None
-    merged = {**load_config(variant, env_id), **(config or {})}
+    base = load_config(variant, env_id) if base_config is None else copy.deepcopy(base_config)
+    merged = {**base, **(config or {})}
     plan = _resolve(variant, merged)
 
     torch.set_num_threads(1)  # one core per training process: the machine is shared

@@ -36,6 +36,8 @@ from rds_gym import validation
 from rds_gym.agents import ppo
 
 TRIALS_FILE = ppo.CONFIG_DIR / "tuning_trials.yml"
+BASE_FILE = ppo.CONFIG_DIR / "tuning_base.yml"
+"""The frozen per-variant base the trials' ``config`` overrides (not the live recommended YAML)."""
 DEFAULT_CSV = Path("results/bench/ppo_tuning.csv")
 DEFAULT_RUNS = Path("runs/tuning")
 COLUMNS = (
@@ -43,7 +45,7 @@ COLUMNS = (
     "train_success", "train_loose_success", "train_sea", "train_final_distance", "train_return",
     "heldout_success", "heldout_loose_success", "heldout_sea", "heldout_final_distance", "heldout_return",
     "best_env_steps", "best_train_success", "best_train_sea", "best_heldout_success", "best_heldout_sea",
-    "per_start", "config", "note",
+    "per_start", "config", "note", "resolved_config",
 )  # fmt: skip
 START_COLUMNS = (
     "name", "model", "demo", "split", "success", "loose_success", "sea", "final_distance", "episode_return",
@@ -99,9 +101,11 @@ def _per_start(outcomes: list[ppo.StartOutcome]) -> str:
 def run_trial(trial: dict[str, Any], runs: Path, env_id: str = ppo.LASA_ENV_ID) -> tuple[dict, list[dict]]:
     """Train one trial, evaluate its final and best models; returns the summary row and per-start rows."""
     out = runs / trial["name"]
+    with open(BASE_FILE) as fh:
+        base = yaml.safe_load(fh)[trial["variant"]]
     result = ppo.train(
         trial["variant"], env_id, trial.get("shape"), int(trial["timesteps"]), int(trial.get("seed", 0)), out,
-        config=trial.get("config"), eval_freq=trial.get("eval_freq"),
+        config=trial.get("config"), eval_freq=trial.get("eval_freq"), base_config=base,
     )  # fmt: skip
     starts = ppo.evaluation_starts(env_id)
     env = ppo.plain_env(env_id, trial.get("shape"))
@@ -125,6 +129,7 @@ def run_trial(trial: dict[str, Any], runs: Path, env_id: str = ppo.LASA_ENV_ID) 
         "best_train_sea": s_best.get("train_sea"), "best_heldout_success": s_best.get("heldout_success"),
         "best_heldout_sea": s_best.get("heldout_sea"), "per_start": _per_start(final),
         "config": json.dumps(trial.get("config") or {}, sort_keys=True), "note": trial.get("note", ""),
+        "resolved_config": (out / "config.json").read_text().replace("\n", " "),
     }  # fmt: skip
     start_rows = [
         {"name": trial["name"], "model": model, **{k: getattr(o, k) for k in START_COLUMNS[2:]}}
@@ -183,7 +188,12 @@ success only, `-` neither, then the SEA.
             f"| {pct(r['heldout_success'])} / {pct(r['heldout_loose_success'])} | {num(r['heldout_sea'])} "
             f"| {num(r['heldout_final_distance'], '.1f')} | {best} | {r['per_start']} | {r['note']} |"
         )
-    lines += ["", "Configs (overrides of `rds_gym/agents/configs/<variant>.yml`):", ""]
+    lines += [
+        "",
+        "Configs: overrides of the variant's base in `rds_gym/agents/configs/tuning_base.yml` (the CSV's",
+        "`resolved_config` column has each trial's complete configuration):",
+        "",
+    ]
     lines += [f"- `{r['name']}`: `{r['config']}`" for r in rows]
     md_path.write_text("\n".join(lines) + "\n")
 

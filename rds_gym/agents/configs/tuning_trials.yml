@@ -278,3 +278,53 @@
     env_wrapper:
       - rds_gym.agents.wrappers.ReferenceCompletion
       - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 0.0, distance_scale: 10.0, tracking_weight: 2.0, terminal: state}
+
+# --- round 7: the KL-limited bc-ppo (the only set-up that keeps BC's quality) on the other shapes;
+# seed and budget sensitivity of the goal-reaching ppo
+- name: bc-c-g999-kl-angle
+  variant: bc-ppo
+  shape: Angle
+  timesteps: 300000
+  note: "as bc-c-g999-kl-sshape"
+  config: &bckl
+    gamma: 0.999
+    learning_rate: !!float 3e-5
+    n_steps: 1024
+    clip_range: 0.1
+    target_kl: 0.01
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+
+- name: bc-c-g999-kl-gshape
+  variant: bc-ppo
+  shape: GShape
+  timesteps: 300000
+  note: "as bc-c-g999-kl-sshape"
+  config: *bckl
+
+- name: bc-c-g999-kl-snake
+  variant: bc-ppo
+  shape: Snake
+  timesteps: 300000
+  note: "as bc-c-g999-kl-sshape"
+  config: *bckl
+
+- name: ppo-c-g995-pot1-sshape-seed1
+  variant: ppo
+  shape: Sshape
+  timesteps: 300000
+  seed: 1
+  note: "as ppo-c-g995-pot1-sshape, seed 1"
+  config: &ppoc
+    gamma: 0.995
+    env_wrapper:
+      - rds_gym.agents.wrappers.ReferenceCompletion
+      - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+
+- name: ppo-c-g995-pot1-sshape-1m
+  variant: ppo
+  shape: Sshape
+  timesteps: 1000000
+  eval_freq: 100000
+  note: "as ppo-c-g995-pot1-sshape, 1M steps"
+  config: *ppoc
