@@ -40,8 +40,7 @@ Sec. IV); the time ``t`` of each instance is its phase's clock, ``off_time`` the
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+import functools
 from typing import Any
 
 import numpy as np
@@ -50,7 +49,7 @@ from rds_gym import persistence, validation
 from rds_gym.integrate import Rollout, rollout
 from rds_gym.rds import as_demos, demo_arrays
 
-__all__ = ["DMP", "basis_centers_widths", "time_indexed_velocity_rmse"]
+__all__ = ["DMP", "basis_centers_widths", "registry_entries", "time_indexed_velocity_rmse"]
 
 
 def basis_centers_widths(n_weights: int, alpha_z: float, overlap: float) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +71,7 @@ def _normalised_activations(z: np.ndarray, centers: np.ndarray, widths: np.ndarr
 
 
 @persistence.register("DMP")
-class DMP:
+class DMP(persistence.Saveable):
     """A discrete DMP per shape, fitted on demonstrations, run as a batch of instances.
 
     Parameters
@@ -337,15 +336,6 @@ class DMP:
         model.n_demos_ = validation.non_negative_int("n_demos", config["n_demos"])
         return model
 
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
-        return persistence.save(self, path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike, **limits: int) -> DMP:
-        """Read a model written by :meth:`save`; a corrupted or tampered file raises ``ValueError``."""
-        return persistence.load(path, cls, **limits)
-
     def __repr__(self) -> str:
         tau = "unfitted" if self.execution_time_ is None else f"tau={self.execution_time_:.3g}"
         return f"DMP(n_weights_per_dim={self.n_weights_per_dim}, {tau})"
@@ -376,7 +366,9 @@ def _build_dmp(dim: int, goal: np.ndarray, **params: Any) -> DMP:
     return DMP(goal=goal, **params)
 
 
-def _methods() -> tuple[Any, ...]:
+@functools.cache
+def registry_entries() -> tuple[Any, ...]:
+    """The method-registry entries of this module (DMP); rds_gym.methods registers them."""
     from rds_gym.methods import Method
 
     return (
@@ -400,19 +392,3 @@ def _methods() -> tuple[Any, ...]:
             incremental=False,
         ),
     )
-
-
-METHODS: tuple[Any, ...]
-"""The registry entries (DMP); ``rds_gym.methods`` registers them."""
-
-
-def __getattr__(name: str) -> Any:
-    # METHODS is built on first access (PEP 562): rds_gym.methods imports this module to register
-    # the entries, so building them at import time would be a circular import.
-    if name == "METHODS":
-        methods = globals().get("_METHODS_CACHE")
-        if methods is None:
-            methods = _methods()
-            methods = globals().setdefault("_METHODS_CACHE", methods)
-        return methods
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

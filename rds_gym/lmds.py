@@ -53,9 +53,8 @@ with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test 
 from __future__ import annotations
 
 import copy
-import os
+import functools
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -162,7 +161,7 @@ def _unwrap_demo(theta: np.ndarray, X: np.ndarray, X_ref: np.ndarray | None, the
 
 
 @persistence.register("LMDS")
-class LMDS:
+class LMDS(persistence.Saveable):
     """A locally modulated DS ``xdot = exp(kappa'(x)) R(theta(x)) f(x)`` (see the module docs).
 
     A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.MotionGenerator`:
@@ -582,15 +581,6 @@ class LMDS:
         model.n_skipped_ = validation.non_negative_int("n_skipped", config["n_skipped"])
         return model
 
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
-        return persistence.save(self, path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike, **limits: int) -> LMDS:
-        """Read a model written by :meth:`save`; a corrupted or tampered file raises ``ValueError``."""
-        return persistence.load(path, cls, **limits)
-
     def __repr__(self) -> str:
         return f"LMDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, n_train={self.n_train})"
 
@@ -624,7 +614,9 @@ def _lmds_defaults() -> dict[str, Any]:
     }
 
 
-def _methods() -> tuple[Any, ...]:
+@functools.cache
+def registry_entries() -> tuple[Any, ...]:
+    """This module's method-registry entries (Linear+LMDS, SEDS+LMDS), registered by rds_gym.methods."""
     from rds_gym.methods import SEDS_DEFAULTS, Method
 
     return (
@@ -643,19 +635,3 @@ def _methods() -> tuple[Any, ...]:
             incremental=True,
         ),
     )
-
-
-METHODS: tuple[Any, ...]
-"""The registry entries (Linear+LMDS and SEDS+LMDS); ``rds_gym.methods`` registers them."""
-
-
-def __getattr__(name: str) -> Any:
-    # METHODS is built on first access (PEP 562): rds_gym.methods imports this module to register
-    # the entries, so building them at import time would be a circular import.
-    if name == "METHODS":
-        methods = globals().get("_METHODS_CACHE")
-        if methods is None:
-            methods = _methods()
-            methods = globals().setdefault("_METHODS_CACHE", methods)
-        return methods
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

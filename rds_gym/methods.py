@@ -218,7 +218,12 @@ def _register_builtin() -> None:
     from rds_gym import dmp, lmds, rds_variants
     from rds_gym.ds import clfdm
 
-    for method in (*rds_variants.METHODS, *lmds.METHODS, *dmp.METHODS, *clfdm.METHODS):
+    for method in (
+        *rds_variants.METHODS,
+        *lmds.registry_entries(),
+        *dmp.registry_entries(),
+        *clfdm.registry_entries(),
+    ):
         register_method(method)
 
 

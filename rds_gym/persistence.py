@@ -53,6 +53,7 @@ __all__ = [
     "save",
     "load",
     "atomic_write_bytes",
+    "Saveable",
 ]
 
 FORMAT = "rds-gym/model"
@@ -208,6 +209,24 @@ def save(obj: Any, path: str | os.PathLike, metadata: dict | None = None) -> Pat
     members: dict[str, Any] = {_HEADER: blob, **arrays}
     np.savez(buf, **members)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+S = TypeVar("S", bound="Saveable")
+
+
+class Saveable:
+    """Mixin: ``obj.save(path)`` and ``Class.load(path, **limits)`` through :func:`save` / :func:`load`."""
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write this object to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
+        return save(self, path)
+
+    @classmethod
+    def load(cls: type[S], path: str | os.PathLike, **limits: int) -> S:
+        """Read an object of this class written by :meth:`save`; a corrupted, tampered or oversized
+        file raises ``ValueError``, one holding another type ``TypeError``."""
+        obj: S = load(path, cls, **limits)
+        return obj
 
 
 def read_header(path: str | os.PathLike) -> dict:

@@ -9,8 +9,6 @@ instance), not a :class:`~rds_gym.ds.DynamicalSystem`: it is not autonomous.
 from __future__ import annotations
 
 import copy
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,7 +48,7 @@ def demo_arrays(demo: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @persistence.register("RDS")
-class RDS:
+class RDS(persistence.Saveable):
     """A reshaped DS ``xdot = f(x) + s u(x)``, ``sdot = alpha (s_hat - s)`` (paper Eqs. resh_ds_2, clock).
 
     Globally asymptotically stable whenever the base system is (Theorem 1): ``s`` decays to 0 after
@@ -388,15 +386,6 @@ class RDS:
         model.n_kept_ = validation.non_negative_int("n_kept", config["n_kept"])
         model.n_offered_ = validation.non_negative_int("n_offered", config["n_offered"])
         return model
-
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to ``path`` in the one model format (see :mod:`rds_gym.persistence`)."""
-        return persistence.save(self, path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike, **limits: int) -> RDS:
-        """Read a model written by :meth:`save`; a corrupted, tampered or oversized file: ``ValueError``."""
-        return persistence.load(path, cls, **limits)
 
     def __repr__(self) -> str:
         return f"RDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, {self.clock!r}, n_train={self.n_train})"

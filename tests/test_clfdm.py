@@ -338,9 +338,9 @@ def test_learners_pass_the_conformance_checks():
 
 
 def test_method_entries():
-    names = [m.name for m in clfdm.METHODS]
+    names = [m.name for m in clfdm.registry_entries()]
     assert names == ["GP+CLFDM", "GP+CLFDM+RDS"]
-    for m in clfdm.METHODS:
+    for m in clfdm.registry_entries():
         learner = m.build(2, np.zeros(2), **m.params())
         assert hasattr(learner, "partial_fit") and m.incremental
 

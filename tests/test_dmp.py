@@ -4,7 +4,7 @@ from scipy.integrate import solve_ivp
 
 from rds_gym import checks, metrics
 from rds_gym.data import Demonstration, lasa
-from rds_gym.dmp import DMP, METHODS, time_indexed_velocity_rmse
+from rds_gym.dmp import DMP, registry_entries, time_indexed_velocity_rmse
 from rds_gym.integrate import rollout
 
 
@@ -157,7 +157,7 @@ def test_time_indexed_velocity_rmse_vanishes_on_the_dmps_own_motion():
 # -- conformance, persistence, bad input ------------------------------------------------------------
 def test_conformance_on_lasa_angle():
     _, demos = lasa_protocol("Angle")
-    method = METHODS[0]
+    method = registry_entries()[0]
     assert method.name == "DMP" and not method.incremental
     gen = checks.check_learner(lambda: method.build(2, np.zeros(2), **method.params()), demos)
     refs, _ = lasa_protocol("Angle")
@@ -241,7 +241,7 @@ def test_bad_input():
 def test_table_i_protocol_band():
     """The accuracy protocol on the 26 LASA shapes; bands around our measured numbers (SEA
     114 / 59 / 243 mm², time-indexed V_rmse 6.1 / 3.4 / 11.3 mm/s)."""
-    method = METHODS[0]
+    method = registry_entries()[0]
     sea, vr = [], []
     for shape in lasa.SINGLE_NAMES:
         refs, demos = lasa_protocol(shape)
@@ -263,8 +263,8 @@ def test_registry_entries_import_in_any_order(first):
     code = (
         f"import {first}\n"
         "from rds_gym import dmp, lmds, methods\n"
-        "assert dmp.METHODS[0] is methods.get_method('DMP')\n"
-        "assert [m.name for m in lmds.METHODS] == ['Linear+LMDS', 'SEDS+LMDS']\n"
-        "assert lmds.METHODS[1] is methods.get_method('SEDS+LMDS')\n"
+        "assert dmp.registry_entries()[0] is methods.get_method('DMP')\n"
+        "assert [m.name for m in lmds.registry_entries()] == ['Linear+LMDS', 'SEDS+LMDS']\n"
+        "assert lmds.registry_entries()[1] is methods.get_method('SEDS+LMDS')\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

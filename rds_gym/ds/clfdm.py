@@ -52,7 +52,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -75,7 +75,7 @@ __all__ = [
     "wsaqf_parameter_count",
     "wsaqf_from_parameters",
     "clf_training_data",
-    "METHODS",
+    "registry_entries",
 ]
 
 # The paper's Table II (multi-model experiment): original GP and RDS hyper-parameters, k = 3.
@@ -1168,7 +1168,9 @@ def _build_clfdm_rds(dim: int, goal: np.ndarray, base_params: dict, rds_params: 
     return CLFDMRDS({**base_params, "goal": goal}, rds_params)
 
 
-def _methods() -> tuple:
+@cache
+def registry_entries() -> tuple[Any, ...]:
+    """This module's method-registry entries (GP+CLFDM, GP+CLFDM+RDS), registered by rds_gym.methods."""
     from rds_gym.methods import Method  # late: methods imports the ds package
 
     base_defaults = {k: v for k, v in CLFDM().get_params().items() if k != "goal"}
@@ -1190,18 +1192,3 @@ def _methods() -> tuple:
             incremental=True,
         ),
     )
-
-
-METHODS: tuple[Any, ...]
-"""The registry entries "GP+CLFDM" and "GP+CLFDM+RDS" (for :mod:`rds_gym.methods`)."""
-
-
-def __getattr__(name: str) -> Any:
-    # METHODS is built on first access (PEP 562): rds_gym.methods imports the ds package, which may
-    # import this module before rds_gym.methods has defined Method.
-    if name == "METHODS":
-        methods = globals().get("_METHODS_CACHE")
-        if methods is None:
-            methods = globals().setdefault("_METHODS_CACHE", _methods())
-        return methods
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
