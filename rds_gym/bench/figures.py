@@ -88,8 +88,13 @@ def learning_curves(records: list[dict[str, Any]], path: Path) -> Path | None:
 
 
 def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
-    """Bars per agent: SEA (seen / held-out), success, environment samples, training time."""
-    table = agent_table(rows, env_id)
+    """Bars per agent on the shapes every agent ran: SEA (seen / held-out), success, samples, time."""
+    shapes_by_agent: dict[str, set] = defaultdict(set)
+    for r in rows:
+        if r["env_id"] == env_id:
+            shapes_by_agent[r["agent"]].add(r["shape"])
+    common = set.intersection(*shapes_by_agent.values()) if shapes_by_agent else set()
+    table = agent_table(rows, env_id, "clean", common or None)
     if not table:
         return None
     names = [t["agent"] for t in table]
@@ -114,7 +119,8 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     for ax in axes:
         ax.set_xticks(x)
         ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
-    fig.suptitle(f"{env_id}, clean starts")
+    names_ = ", ".join(sorted(map(str, common))) if common else "all shapes"
+    fig.suptitle(f"{env_id}, clean starts, on the shapes every agent ran ({names_})")
     fig.tight_layout()
     return save(fig, path)
 
