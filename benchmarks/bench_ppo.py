@@ -1,8 +1,9 @@
 """PPO's training throughput on ``rds_gym/LasaDraw-v0``, as a ratio to the bare vector environment.
 
 For each setting (``n_envs``, vector-env class, rollout length, batch size, epochs) the script builds
-the training vector env exactly as :func:`rds_gym.agents.ppo.train` does (``make_vec_env`` with
-``Monitor``, then ``VecNormalize``) and measures, in rounds, in this one process:
+the training vector env as :func:`rds_gym.agents.ppo.train` does for ``configs/ppo.yml`` (``make_vec_env``
+with ``Monitor`` and the config's training wrappers, then ``VecNormalize``) and measures, in rounds, in
+this one process:
 
 1. the vector env stepped with random actions (``action_space.sample()`` for every env), steps/s;
 2. ``PPO.learn`` on that same vector env (rollouts *and* gradient updates), env steps/s.
@@ -32,6 +33,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import rds_gym  # noqa: F401
+from rds_gym.agents import ppo
 from rds_gym.agents.ppo import load_config
 
 ENV_ID = "rds_gym/LasaDraw-v0"
@@ -61,15 +63,18 @@ def default_setting() -> Setting:
 
 
 def make_venv(setting: Setting, shape: str, seed: int) -> VecEnv:
+    """The training vector env of ``configs/ppo.yml`` (its env kwargs, wrappers and normalisation)."""
+    plan = ppo._resolve("ppo", load_config("ppo", ENV_ID))
     cls = SubprocVecEnv if setting.vec == "subproc" else DummyVecEnv
     venv = make_vec_env(
         ENV_ID,
         n_envs=setting.n_envs,
         seed=seed,
-        env_kwargs={"shape": shape, "demos": [0, 1, 2]},
+        env_kwargs={**plan.env_kwargs, "shape": shape},
+        wrapper_class=ppo._wrap(plan.wrappers),
         vec_env_cls=cls,
     )
-    return VecNormalize(venv, gamma=0.995)
+    return VecNormalize(venv, **(plan.normalize or {"norm_obs": False, "norm_reward": False}))
 
 
 def random_steps_per_s(venv: VecEnv, steps: int, rng: np.random.Generator) -> float:
@@ -100,7 +105,8 @@ def measure(setting: Setting, shape: str, steps: int, rounds: int) -> tuple[floa
     try:
         model = PPO(
             "MlpPolicy", venv, n_steps=setting.n_steps, batch_size=setting.batch_size,
-            n_epochs=setting.n_epochs, gamma=0.995, seed=0, device="cpu", verbose=0,
+            n_epochs=setting.n_epochs, gamma=float(load_config("ppo", ENV_ID)["gamma"]), seed=0, device="cpu",
+            verbose=0,
         )  # fmt: skip
         model.learn(setting.n_steps * setting.n_envs)  # warm-up: first forward passes, allocations
         rng = np.random.default_rng(0)

@@ -289,6 +289,8 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
         ({"variant": "bc-ppo", "config": {"bc": {"epoch": 3}}}, ValueError, r"unknown bc keys \['epoch'\]"),
         ({"variant": "bc-ppo", "timesteps": 500}, ValueError, "leaves no PPO steps"),
         ({"config": "gamma=0.9"}, TypeError, "config must be a dict"),
+        ({"base_config": [("gamma", 0.9)]}, TypeError, "base_config must be a dict"),
+        ({"base_config": {"policy": "MlpPolicy", "gamma": 1.5}}, ValueError, "gamma"),
         ({"progress_bar": "yes"}, TypeError, "progress_bar"),
     ],
 )

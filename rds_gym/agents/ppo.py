@@ -6,18 +6,23 @@ The three variants (:data:`VARIANTS`) share the environment, its reward and the 
 - ``"bc-ppo"``: the policy's mean is first fitted by behaviour cloning to the actions of a teacher that
   drives the environment along each *training* demonstration (the same demonstrations the DS agents
   learn from, see :func:`demonstration_pairs`), then PPO runs with the actor frozen for a few rollouts
-  so the value function catches up (``bc.value_warmup_steps``), then plain PPO.
+  so the value function catches up (``bc.value_warmup_steps``), then plain PPO. The observation
+  normalisation is fitted to the BC data and then frozen (:class:`FrozenRunningMeanStd`).
 - ``"residual-ppo"``: residual RL on the base DS ``xdot = -3 (x - goal)``: the policy outputs a
   correction added to ``f(x) / max_speed`` (:class:`rds_gym.agents.wrappers.ResidualDSAction`).
 
 Hyper-parameters come from rl-baselines3-zoo-style YAML files in ``rds_gym/agents/configs`` keyed by
 environment id (``ppo.yml``, ``bc_ppo.yml``, ``residual_ppo.yml``); the plain-PPO one is readable by
-``rl_zoo3.train --gym-packages rds_gym --conf-file rds_gym/agents/configs/ppo.yml``.
+``rl_zoo3.train --gym-packages rds_gym --conf-file rds_gym/agents/configs/ppo.yml``. Training-only
+wrappers (reward shaping, :mod:`rds_gym.agents.wrappers`) are named in the configs' ``env_wrapper``;
+why each is there is recorded in ``results/bench/ppo_tuning.md``.
 
 Evaluation (:func:`evaluate_starts`) is the same for every agent: the plain environment (no shaping,
 no noise), deterministic actions, one episode from the start of each demonstration; success is the
 environment's own (goal tolerance reached, the episode terminates) and a looser one, the episode
-ending within :data:`LOOSE_FACTOR` times the tolerance of the goal.
+ending within :data:`LOOSE_FACTOR` times the tolerance of the goal. :func:`train` evaluates so
+periodically (the learning curve) and keeps, besides the final agent, the best one on the training
+starts in ``out / "best"``.
 """
 
 from __future__ import annotations
