@@ -209,7 +209,7 @@ def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -
                 break
             assert info["completion_charge"] == 0.0
         n_ref = int(np.ceil(task_facts(env).references[1].duration / 0.025 - 1e-9))
-        later = sum(oracle.step(np.zeros(2))[1] for _ in range(n_ref - k))
+        later = sum(float(oracle.step(np.zeros(2))[1]) for _ in range(n_ref - k))
         assert k < n_ref and info["completion_charge"] < -1.0
         assert info["completion_charge"] == pytest.approx(later, rel=1e-3)  # measured: 7e-5
     finally:
