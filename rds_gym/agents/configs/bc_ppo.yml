@@ -1,27 +1,23 @@
 # PPO warm-started by behaviour cloning on the first 3 demonstrations (see rds_gym.agents.ppo).
-# The bc section is ours (not rl-baselines3-zoo's). Tuned as recorded in results/bench/ppo_tuning.md:
-# trial bc-c-g999-kl-sshape. With ordinary PPO steps (lr 1e-4, 1024-step rollouts, clip 0.2; trials
-# bc-sshape, bc-c-sshape, bc-c-g999-sshape) PPO took the cloned policy from SEA ~190 to ~1400 mm²;
-# small KL-limited steps on 4096-step rollouts keep it (SEA ~200), but improve nothing on it.
+# The bc section is ours (not rl-baselines3-zoo's). Provisional: being tuned.
 rds_gym/LasaDraw-v0:
   n_envs: 4
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
   normalize: true
-  n_steps: 1024
+  n_steps: 256
   batch_size: 256
   n_epochs: 5
-  gamma: 0.999
+  gamma: 0.995
   gae_lambda: 0.95
   ent_coef: 0.0
-  learning_rate: !!float 3e-5
-  clip_range: 0.1
-  target_kl: 0.01
+  learning_rate: !!float 1e-4
+  clip_range: 0.2
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   env_kwargs:
     demos: [0, 1, 2]
     start_noise: 0.0
-  # Training-only (evaluation uses the plain env): charges the reference left unscored at the goal.
+  # Training-only (evaluation uses the plain env): trial bc-c-sshape in results/bench/ppo_tuning.md.
   env_wrapper:
     - rds_gym.agents.wrappers.ReferenceCompletion
   bc:

@@ -1,8 +1,5 @@
 # Residual PPO on the base DS xdot = -3 (x - goal): a_env = clip(f(x)/max_speed + scale * a_res, -1, 1).
-# rl-baselines3-zoo format (env_wrapper with kwargs). As trial residual-sshape in
-# results/bench/ppo_tuning.md; nothing tried there (correction scale 1 or 2 on the clipped DS command,
-# ReferenceCompletion, goal / tracking potentials, gamma 0.999) moved the residual policy off the
-# base DS's straight path (SEA ~1100-1150 mm² on Sshape, the bare DS's ~1120), so the simplest stays.
+# rl-baselines3-zoo format (env_wrapper with kwargs). Provisional: being tuned.
 rds_gym/LasaDraw-v0:
   n_envs: 4
   n_timesteps: !!float 3e5
