@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.integrate import Rollout, rollout
+from rds_gym.integrate import RolloutMixin
 from rds_gym.rds import as_demos, demo_arrays
 
 __all__ = ["DMP", "basis_centers_widths", "registry_entries", "time_indexed_velocity_rmse"]
@@ -71,7 +71,7 @@ def _normalised_activations(z: np.ndarray, centers: np.ndarray, widths: np.ndarr
 
 
 @persistence.register("DMP")
-class DMP(persistence.Saveable):
+class DMP(persistence.Saveable, RolloutMixin):
     """A discrete DMP per shape, fitted on demonstrations, run as a batch of instances.
 
     Parameters
@@ -294,18 +294,6 @@ class DMP(persistence.Saveable):
         self.execution_time_ = float(np.mean(taus))
         self.n_demos_ = len(demo_list)
         return self
-
-    # -- simulation -----------------------------------------------------------------------------
-    def rollout(
-        self,
-        x0: np.ndarray,
-        dt: float = 0.01,
-        duration: float | None = None,
-        tol: float = 1e-3,
-        **kwargs: Any,
-    ) -> Rollout:
-        """Integrate a batch of instances from ``x0`` (:func:`rds_gym.integrate.rollout`)."""
-        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)
 
     # -- persistence ----------------------------------------------------------------------------
     def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:

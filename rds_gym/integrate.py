@@ -14,7 +14,7 @@ import numpy as np
 from rds_gym import validation
 from rds_gym.generators import as_generator
 
-__all__ = ["Rollout", "rollout", "DivergenceError", "MAX_STEPS", "DIVERGENCE_FACTOR"]
+__all__ = ["Rollout", "rollout", "RolloutMixin", "DivergenceError", "MAX_STEPS", "DIVERGENCE_FACTOR"]
 
 MAX_STEPS = 10_000_000
 """Default cap on ``duration / dt``: above it :func:`rollout` refuses (pass ``max_steps`` to lift it)."""
@@ -144,3 +144,19 @@ def rollout(
         converged=converged,
         arrival_index=arrival,
     )
+
+
+class RolloutMixin:
+    """Gives a motion generator ``self.rollout(x0, dt, duration, tol, **kw)``: :func:`rollout` on itself."""
+
+    def rollout(
+        self,
+        x0: np.ndarray,
+        dt: float = 0.01,
+        duration: float | None = None,
+        tol: float = 1e-3,
+        **kwargs: Any,
+    ) -> Rollout:
+        """Integrate a batch of instances from ``x0`` with :func:`rollout`; ``duration`` defaults to the
+        generator's ``off_time + 10 s``; see :func:`rollout` for ``tol`` and the other options."""
+        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)

@@ -62,7 +62,7 @@ import numpy as np
 from rds_gym import persistence, validation
 from rds_gym.generators import as_generator
 from rds_gym.gp import GaussianProcess
-from rds_gym.integrate import Rollout, rollout
+from rds_gym.integrate import RolloutMixin
 from rds_gym.rds import as_demos, demo_arrays
 
 __all__ = [
@@ -161,7 +161,7 @@ def _unwrap_demo(theta: np.ndarray, X: np.ndarray, X_ref: np.ndarray | None, the
 
 
 @persistence.register("LMDS")
-class LMDS(persistence.Saveable):
+class LMDS(persistence.Saveable, RolloutMixin):
     """A locally modulated DS ``xdot = exp(kappa'(x)) R(theta(x)) f(x)`` (see the module docs).
 
     A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.MotionGenerator`:
@@ -516,18 +516,6 @@ class LMDS(persistence.Saveable):
             self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
         self.n_kept_, self.n_offered_, self.n_skipped_ = kept, offered, skipped
         return self
-
-    # -- simulation -----------------------------------------------------------------------------
-    def rollout(
-        self,
-        x0: np.ndarray,
-        dt: float = 0.01,
-        duration: float | None = None,
-        tol: float = 1e-3,
-        **kwargs: Any,
-    ) -> Rollout:
-        """Integrate a batch of instances from ``x0`` (:func:`rds_gym.integrate.rollout`)."""
-        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)
 
     # -- persistence ----------------------------------------------------------------------------
     def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:

@@ -17,7 +17,7 @@ from rds_gym import persistence, validation
 from rds_gym.clock import Clock
 from rds_gym.generators import as_generator
 from rds_gym.gp import GaussianProcess
-from rds_gym.integrate import Rollout, rollout
+from rds_gym.integrate import Rollout, RolloutMixin
 
 __all__ = ["RDS", "Rollout", "as_demos", "demo_arrays"]
 
@@ -48,7 +48,7 @@ def demo_arrays(demo: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @persistence.register("RDS")
-class RDS(persistence.Saveable):
+class RDS(persistence.Saveable, RolloutMixin):
     """A reshaped DS ``xdot = f(x) + s u(x)``, ``sdot = alpha (s_hat - s)`` (paper Eqs. resh_ds_2, clock).
 
     Globally asymptotically stable whenever the base system is (Theorem 1): ``s`` decays to 0 after
@@ -337,21 +337,6 @@ class RDS(persistence.Saveable):
             self.gp_ = gp
         self.n_kept_, self.n_offered_ = kept, X.shape[0]
         return self
-
-    # -- simulation -----------------------------------------------------------------------------
-    def rollout(
-        self,
-        x0: np.ndarray,
-        dt: float = 0.01,
-        duration: float | None = None,
-        tol: float = 1e-3,
-        **kwargs: Any,
-    ) -> Rollout:
-        """Integrate a batch of instances from ``x0``: :func:`rds_gym.integrate.rollout` on this model.
-
-        ``duration`` defaults to ``t_f + 10 s``; see that function for ``tol`` and the other options.
-        """
-        return rollout(self, x0, dt=dt, duration=duration, tol=tol, **kwargs)
 
     # -- persistence ----------------------------------------------------------------------------
     def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
