@@ -35,6 +35,36 @@ def _starts(goal: np.ndarray, scale: float, n: int, seed: int) -> np.ndarray:
     return goal + rng.uniform(-scale, scale, size=(n, goal.size))
 
 
+RTOL = 1e-9
+"""Two computations of the same velocity (batched vs single, refit, reloaded) agree to this fraction
+of the data's velocity scale: they run the same arithmetic in another order (BLAS kernels sum a batched
+product in an order of their own), so they agree to rounding, not bit for bit."""
+
+TRAJECTORY_RTOL = 1e-6
+"""An instance integrated alone and inside a batch agrees to this fraction of the motion's scale: the
+rounding differences of :data:`RTOL` grow along a rollout of thousands of RK4 steps (measured: 4.5e-7 of
+a ~40 mm CLF-DM+RDS motion under OpenBLAS' Haswell kernels). A real dependence on other instances
+(mixed-up state rows) shows at the scale of the motion itself."""
+
+
+HORIZON = 120.0
+"""Seconds (after ``off_time``) within which a rollout must reach the goal. Global stability says only
+"eventually": the horizon bounds the check's run time, not the system's speed, so it is generous
+(30x a LASA motion's few seconds; a SEDS fit on LASA's Angle took 20-60 s to come within 0.5 mm under
+one BLAS kernel and under 20 s under another). Rollouts stop as soon as they arrive."""
+
+
+def _close(actual: Any, desired: Any, scale: float, what: str, rtol: float = RTOL) -> None:
+    """``actual`` equals ``desired`` to ``rtol ×`` ``scale`` (absolute) and ``rtol`` (relative)."""
+    np.testing.assert_allclose(
+        actual, desired, rtol=rtol, atol=rtol * max(float(scale), 1e-300), err_msg=what
+    )
+
+
+def _velocity_scale(V: np.ndarray) -> float:
+    return max(1.0, float(np.abs(V).max()))
+
+
 def _roundtrip(obj: Any) -> Any:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "model.npz"
@@ -43,7 +73,7 @@ def _roundtrip(obj: Any) -> Any:
 
 
 def check_dynamical_system(
-    ds: Any, scale: float = 1.0, dt: float = 0.01, duration: float = 20.0, tol: float | None = None
+    ds: Any, scale: float = 1.0, dt: float = 0.01, duration: float = HORIZON, tol: float | None = None
 ) -> None:
     """An autonomous, globally stable DS: shapes, batching, determinism, bad input, goal, convergence.
 
@@ -58,8 +88,9 @@ def check_dynamical_system(
     assert V.shape == (7, d), f"f((7, d)) has shape {V.shape}"
     v0 = np.asarray(ds(X[0]))
     assert v0.shape == (d,), f"f((d,)) has shape {v0.shape}"
-    np.testing.assert_allclose(V[0], v0, rtol=1e-10, atol=1e-10, err_msg="batched and single calls differ")
-    np.testing.assert_array_equal(ds(X), V, err_msg="f is not deterministic")
+    vscale = _velocity_scale(V)
+    _close(v0, V[0], vscale, "batched and single calls differ")
+    _close(ds(X), V, vscale, "f is not deterministic")
     assert np.linalg.norm(ds(goal)) <= 1e-8 * max(1.0, float(np.abs(V).max())), "f(goal) is not 0"
     _raises(lambda: ds(np.full(d, np.nan)), ValueError, "f(NaN)")
     _raises(lambda: ds(np.zeros(d + 1)), ValueError, "f(wrong dimension)")
@@ -79,7 +110,7 @@ def check_dynamical_system(
     assert roll.converged.all(), f"rollouts from {X[~roll.converged]} did not reach the goal in {duration} s"
     if isinstance(ds, persistence.Persistable):
         back = _roundtrip(ds)
-        np.testing.assert_array_equal(back(X), V, err_msg="save/load changed f")
+        _close(back(X), V, vscale, "save/load changed f")
 
 
 def check_motion_generator(
@@ -96,40 +127,36 @@ def check_motion_generator(
     assert st.ndim == 2 and st.shape[0] == n, f"initial_state((N, d)) has shape {st.shape}"
     V = gen.velocity(X, st)
     assert np.shape(V) == (n, d), f"velocity((N, d), state) has shape {np.shape(V)}"
+    vscale = _velocity_scale(V)
     single = gen.velocity(X[:1], gen.initial_state(X[:1]))
-    np.testing.assert_allclose(single[0], V[0], rtol=1e-10, atol=1e-10, err_msg="batched and single differ")
+    _close(single[0], V[0], vscale, "batched and single differ")
     before = st.copy()
     st2 = gen.advance(st, dt, X)
     np.testing.assert_array_equal(st, before, err_msg="advance mutated its input state")
     assert st2.shape == st.shape, f"advance changed the state shape {st.shape} -> {st2.shape}"
-    np.testing.assert_array_equal(gen.velocity(X, st), V, err_msg="velocity is not deterministic")
+    _close(gen.velocity(X, st), V, vscale, "velocity is not deterministic")
     assert np.shape(gen.phase(st)) == (n,), "phase(state) must give one value per instance"
     _raises(
         lambda: gen.velocity(np.full((1, d), np.nan), gen.initial_state(X[:1])), ValueError, "velocity(NaN)"
     )
     _raises(lambda: gen.initial_state(np.zeros((1, d + 1))), ValueError, "initial_state(wrong dimension)")
     tol = 1e-2 * max(scale, 1.0) if tol is None else tol
-    duration = float(gen.off_time) + 20.0
+    duration = float(gen.off_time) + HORIZON
     roll = rollout(gen, X, dt=dt, duration=duration, tol=tol)
     assert roll.converged.all(), f"rollouts from {X[~roll.converged]} did not reach the goal in {duration} s"
     alone = rollout(gen, X[-1:], dt=dt, duration=float(roll.t[-1]) + dt / 2, tol=tol)
     k = min(alone.x.shape[1], roll.x.shape[1])
-    np.testing.assert_allclose(
+    motion_scale = max(scale, float(np.abs(roll.x[-1] - goal).max()))
+    _close(
         alone.x[0, :k],
         roll.x[-1, :k],
-        rtol=1e-9,
-        atol=1e-9 * max(scale, 1.0),
-        err_msg="an instance's trajectory depends on the other instances",
+        motion_scale,
+        "an instance's trajectory depends on the other instances",
+        rtol=TRAJECTORY_RTOL,
     )
     if isinstance(gen, persistence.Persistable):
         back = _roundtrip(gen)
-        np.testing.assert_allclose(
-            back.velocity(X, back.initial_state(X)),
-            V,
-            rtol=1e-9,
-            atol=1e-9,
-            err_msg="save/load changed the velocities",
-        )
+        _close(back.velocity(X, back.initial_state(X)), V, vscale, "save/load changed the velocities")
 
 
 def check_learner(make: Any, demos: list[Demonstration], incremental: bool | None = None) -> Any:
@@ -149,13 +176,12 @@ def check_learner(make: Any, demos: list[Demonstration], incremental: bool | Non
     scale = float(np.abs(starts - gen.goal).max())
     check_motion_generator(gen, starts=starts, scale=scale, dt=0.01, tol=1e-2 * scale)
     again = as_generator(make().fit(demos))
-    st = gen.initial_state(starts)
-    np.testing.assert_allclose(
+    V = gen.velocity(starts, gen.initial_state(starts))
+    _close(
         again.velocity(starts, again.initial_state(starts)),
-        gen.velocity(starts, st),
-        rtol=1e-9,
-        atol=1e-9,
-        err_msg="two fits on the same data differ",
+        V,
+        _velocity_scale(V),
+        "two fits on the same data differ",
     )
     if incremental is None:
         incremental = hasattr(learner, "partial_fit")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import OptimizeResult
 
 from rds_gym import persistence
 from rds_gym.checks import check_dynamical_system, check_learner
@@ -177,6 +178,38 @@ def test_non_convergence_is_reported():
     with pytest.warns(RuntimeWarning, match="did not converge"):
         clf = learn_wsaqf(demos, 3, n_restarts=2, max_iter=1, strict=False)
     assert not clf.fit_report_.converged
+
+
+def _stopping_in_the_line_search(monkeypatch, at_start: bool) -> None:
+    """Make L-BFGS-B report a line-search stop ("ABNORMAL", status 2), as other BLAS kernels do: at the
+    optimum it really reached, or at the initial guess (where descent is plainly left)."""
+    real = clfdm.minimize
+
+    def stopped(fun, x0, **kw):
+        res = real(fun, x0, **kw)
+        x = np.array(x0, dtype=float) if at_start else res.x
+        return OptimizeResult(
+            x=x, fun=fun(x, *kw["args"])[0], success=False, status=2, nit=res.nit, message="ABNORMAL: "
+        )
+
+    monkeypatch.setattr(clfdm, "minimize", stopped)
+
+
+def test_a_line_search_stop_without_descent_left_is_a_converged_fit(monkeypatch):
+    demos = _mm()
+    reference = learn_wsaqf(demos, 3, n_restarts=1)
+    _stopping_in_the_line_search(monkeypatch, at_start=False)
+    clf = learn_wsaqf(demos, 3, n_restarts=1)
+    (run,) = clf.fit_report_.restarts
+    assert run["converged"] and "line search" in run["message"] and "a kink" in run["message"]
+    np.testing.assert_allclose(clf.P0, reference.P0, rtol=1e-12)
+
+
+def test_a_line_search_stop_with_descent_left_is_not(monkeypatch):
+    demos = _mm()
+    _stopping_in_the_line_search(monkeypatch, at_start=True)
+    with pytest.raises(CLFConvergenceError, match="line search; steepest descent gains .* not"):
+        learn_wsaqf(demos, 3, n_restarts=2)
 
 
 # ------------------------------------------------------------------------------------ stabilised DS

@@ -172,7 +172,10 @@ def test_partial_fit_is_atomic(monkeypatch):
         model.partial_fit(arc_demo(60, offset=0.3))
     monkeypatch.undo()
     np.testing.assert_array_equal(model.gp_.X_train_, before_X)
-    np.testing.assert_allclose(model.reshaping_input(q), before_u, rtol=1e-10, atol=1e-12)
+    # the rollback refits the kept points in one batch (another summation order than point by point)
+    np.testing.assert_allclose(
+        model.reshaping_input(q), before_u, rtol=1e-9, atol=1e-9 * np.abs(before_u).max()
+    )
     assert (model.n_kept_, model.n_offered_) == counters
 
 

@@ -122,7 +122,8 @@ def test_other_starts_converge_to_the_goal_and_instances_are_independent():
     roll = rollout(dmp, starts, dt=0.01, duration=dmp.off_time + 10, tol=0.05)
     assert roll.converged.all()
     alone = rollout(dmp, starts[1:2], dt=0.01, duration=roll.t[-1] + 0.005, tol=0.05)
-    np.testing.assert_allclose(alone.x[0], roll.x[1], rtol=0, atol=1e-12)
+    scale = np.abs(roll.x[1]).max()  # a batch and a single instance: equal up to rounding, not bit for bit
+    np.testing.assert_allclose(alone.x[0], roll.x[1], rtol=1e-9, atol=1e-9 * scale)
     # an instance started later is the same motion shifted in time
     st = dmp.initial_state(starts[:2])
     st[1] = dmp.advance(dmp.initial_state(starts[1:2]), 0.7)[0]

@@ -193,9 +193,8 @@ def test_save_load_roundtrip(tmp_path):
     path = model.save(tmp_path / "model.npz")
     back = RDS.load(path)
     q = np.random.default_rng(1).normal(size=(30, 2))
-    np.testing.assert_allclose(
-        back.reshaped_velocity(q, 0.7), model.reshaped_velocity(q, 0.7), rtol=1e-12, atol=1e-12
-    )
+    v = model.reshaped_velocity(q, 0.7)  # grown point by point; the loaded GP is fitted in one batch
+    np.testing.assert_allclose(back.reshaped_velocity(q, 0.7), v, rtol=1e-9, atol=1e-9 * np.abs(v).max())
     assert back.t_f == 4.0 and back.c_bar == 0.01 and back.n_train == model.n_train
     # an unfitted model round-trips too
     RDS.load(RDS(LinearDS(2.0, dim=3)).save(tmp_path / "empty.npz")).reshaping_input(np.zeros(3))

@@ -28,7 +28,9 @@ Positions are normalised by the largest distance of the data from the goal (``sc
 changes neither the ``psi_n`` nor the learned field, only the conditioning; the parameters are kept
 in a box (:data:`LOG_DIAG_BOUND`, :data:`OFF_DIAG_BOUND`, :data:`CENTRE_BOUND`). Restarts from
 several initial guesses; one that reports no convergence is not used, and if none converges
-:class:`CLFConvergenceError` lists what each one did.
+:class:`CLFConvergenceError` lists what each one did. ``J`` is only piecewise smooth (its gradient jumps
+where a point crosses a switching surface of ``beta^l``), so a line-search stop at which no
+steepest-descent step lowers ``J`` by more than :data:`LINE_SEARCH_ACCEPT` counts as converged.
 
 The stabilising input (CLF-DM, computed online): with ``g = grad V(x)``,
 
@@ -655,6 +657,41 @@ OFF_DIAG_BOUND = 50.0
 CENTRE_BOUND = 2.0  # centres mu^l within twice the data's largest distance from the goal
 
 
+LINE_SEARCH_STATUS = 2
+"""scipy's L-BFGS-B status for an abnormal stop ("ABNORMAL": the line search found no acceptable step)."""
+
+LINE_SEARCH_ACCEPT = 1e-3
+"""A line-search stop is a converged restart when no step along the projected steepest-descent direction
+lowers ``J`` by more than this fraction of ``|J|`` (see :func:`_steepest_descent_gain`)."""
+
+
+def _steepest_descent_gain(theta: np.ndarray, bounds: list[tuple[float, float]], args: tuple) -> float:
+    """The largest relative decrease of ``J`` along the projected steepest-descent direction at ``theta``.
+
+    ``J`` is continuous but only piecewise smooth in ``theta``: its gradient jumps wherever a
+    demonstrated point crosses a switching surface ``h^l = 0`` of an asymmetric term (``beta^l`` turns
+    on or off). L-BFGS-B's line search then stops "ABNORMAL" at such a kink although the gradient there
+    is a one-sided one of size ~1/N, not a sign of a bad fit (on LASA's Multi_Models_3, OpenBLAS'
+    Haswell kernels stop restart 0 so at J = 5.2e-4 where the best other restart reaches 1.2e-3). The
+    test for first-order optimality at a kink is whether any descent is left: ``J`` is evaluated at
+    steps ``t`` from 1e-12 to 1 (relative to the projected gradient, projected into the box) and the
+    best relative decrease ``(J - J(theta + t d)) / max(|J|, w)`` returned. Restarts are ranked by ``J``
+    and the restarts' values differ by tens of per cent, so a gain below :data:`LINE_SEARCH_ACCEPT`
+    (0.1 %) changes neither which restart is kept nor the learned field noticeably.
+    """
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    Z, V_dir, k, w = args
+    J, grad = wsaqf_objective(theta, Z, V_dir, k, w)
+    d = np.clip(theta - grad, lo, hi) - theta  # the projected gradient step
+    if not np.any(d):
+        return 0.0
+    best = J
+    for t in np.logspace(-12, 0, 25):
+        best = min(best, wsaqf_objective(np.clip(theta + t * d, lo, hi), Z, V_dir, k, w)[0])
+    return float(max(0.0, J - best) / max(abs(J), w, 1e-300))
+
+
 def learn_wsaqf(
     demos: Any,
     n_components: int = PAPER_N_COMPONENTS,
@@ -711,14 +748,20 @@ def learn_wsaqf(
             bounds=bounds,
             options={"maxiter": max_iter, "gtol": 1e-7, "ftol": 1e-12},
         )
-        ok = bool(res.success) and bool(np.all(np.isfinite(res.x))) and math.isfinite(res.fun)
+        finite = bool(np.all(np.isfinite(res.x))) and math.isfinite(res.fun)
+        ok = finite and bool(res.success)
+        message = str(res.message)
+        if finite and not res.success and res.status == LINE_SEARCH_STATUS:
+            gain = _steepest_descent_gain(res.x, bounds, (Z, V_dir, k, w))
+            ok = gain <= LINE_SEARCH_ACCEPT
+            message += f" (line search; steepest descent gains {gain:.2g} of J: {'a kink' if ok else 'not'})"
         runs.append(
             {
                 "restart": r,
                 "objective": float(res.fun),
                 "converged": ok,
                 "iterations": int(res.nit),
-                "message": str(res.message),
+                "message": message,
             }
         )
         if math.isfinite(res.fun) and (best_any is None or res.fun < best_any[0]):
