@@ -2,7 +2,12 @@
 
 ``collect()`` runs a fixed set of seeded episodes through the public API only (``gymnasium.make``,
 ``reset``, ``step``, ``render``, ``replay_reference``) and returns every number they produce.
-``tests/data/envs_golden.npz`` holds what the pre-refactor code (commit cc65638) returned;
+``tests/data/envs_golden.npz`` holds what the pre-refactor code (commit cc65638) returned, regenerated
+once on purpose when the reward changed (issue 12: episodes succeed only once the reference has
+ended, lingering after it costs per second, no truncation penalty). That regeneration left every
+observation, path, area and distance identical where both recordings have it (episodes that used to
+stop at the first touch of the goal now run on to the reference's end); the rewards from the step the
+reference ends, the flags, SEA and the replay results and frames changed.
 ``tests/test_envs_golden.py`` asserts the current code still returns the same numbers.
 
 Regenerate only on purpose (a deliberate change of the environments' numbers):

@@ -53,23 +53,25 @@ def test_registration_keeps_import_light():
         "import sys, gymnasium, rds_gym; "
         "assert 'pybullet' not in sys.modules, 'import rds_gym imported pybullet'; "
         "specs = [gymnasium.spec(i) for i in rds_gym.envs.ENV_IDS]; "
-        # no TimeLimit wrapper and no duplicated step limit: the environment owns its time limit
-        "assert all(s.max_episode_steps is None and s.kwargs == {} for s in specs), specs"
+        # the time limit is registered (truncation, gymnasium's TimeLimit) and no other argument is
+        "assert [s.max_episode_steps for s in specs] == [700, 300] and all(s.kwargs == {} for s in specs)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
     assert set(rds_gym.envs.ENV_IDS) == set(IDS)
 
 
 @pytest.mark.parametrize("env_id, limit", [(LASA, 700), (JOINT, 300)])
-def test_the_time_limit_has_one_source(env_id, limit):
+def test_the_time_limit_is_truncation_and_agrees_everywhere(env_id, limit):
     env = make(env_id)
     try:
-        assert env.unwrapped.max_steps == env.unwrapped.task.DEFAULT_MAX_STEPS == limit
-        assert env.unwrapped.task_spec.max_steps == limit
+        env.reset(seed=0)
+        u = env.unwrapped
+        assert u.max_steps == u.task.DEFAULT_MAX_STEPS == limit == gym.spec(env_id).max_episode_steps
+        assert u.task_spec.max_steps == limit == env.spec.max_episode_steps
     finally:
         env.close()
-    # a longer limit than the default is honoured (no stray 700/300-step TimeLimit cuts it short)
-    longer = make(env_id, max_steps=limit + 7)
+    # a longer limit, through rds_gym.envs.make, is honoured by the env and gymnasium's TimeLimit alike
+    longer = rds_gym.envs.make(env_id, max_steps=limit + 7)
     try:
         _, rewards, infos, terminated, truncated = run(
             longer, np.zeros((limit + 20, longer.action_space.shape[0]))
@@ -77,10 +79,20 @@ def test_the_time_limit_has_one_source(env_id, limit):
     finally:
         longer.close()
     assert truncated and not terminated and len(rewards) == limit + 7
+    assert "sea" in infos[-1] and "path" in infos[-1]  # the env's own end, not a wrapper's cut
     c = longer.unwrapped.reward_config
+    dt = longer.unwrapped.control_dt
+    # no one-off truncation penalty: the last step pays what every step after the reference pays
     assert rewards[-1] == pytest.approx(
-        -infos[-1]["area"] / c.area_scale - c.distance_penalty * infos[-1]["distance_to_goal"]
+        -infos[-1]["area"] / c.area_scale - c.distance_penalty * infos[-1]["distance_to_goal"] * dt
     )
+    # a shorter limit through gymnasium.make works (the environment truncates before the TimeLimit)
+    shorter = make(env_id, max_steps=20)
+    try:
+        _, rewards, infos, _, truncated = run(shorter, np.zeros((30, shorter.action_space.shape[0])))
+        assert truncated and len(rewards) == 20 and "path" in infos[-1]
+    finally:
+        shorter.close()
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -136,13 +148,17 @@ def test_summed_area_rewards_equal_minus_aligned_sea(env_id):
     sea_aligned = metrics.swept_error_area(end["path"], end["reference"], resample=None)
     scale = u.reward_config.area_scale
     assert -areas.sum() / scale == pytest.approx(-sea_aligned / scale, rel=1e-9)
-    # the rewards are exactly the area terms plus the one terminal term
-    terminal = (
-        u.reward_config.success_bonus
-        if terminated
-        else -u.reward_config.distance_penalty * end["distance_to_goal"]
+    # the rewards are exactly the area terms, the bonus on success and the cost of lingering after
+    # the reference has ended
+    c, n_ref = u.reward_config, u.task_spec.reference_steps(u.demo_index)
+    linger = sum(
+        c.distance_penalty * i["distance_to_goal"] * u.control_dt
+        for k, i in enumerate(infos, start=1)
+        if k >= n_ref and not i["is_success"] and i["distance_to_goal"] > c.goal_tolerance
     )
-    assert rewards.sum() == pytest.approx(-areas.sum() / scale + terminal, rel=1e-9, abs=1e-9)
+    bonus = c.success_bonus if terminated else 0.0
+    assert rewards.sum() == pytest.approx(-areas.sum() / scale + bonus - linger, rel=1e-9, abs=1e-9)
+    assert len(infos) >= n_ref  # nothing ends before the reference does, unless truncated
     assert len(end["path"]) == len(infos) + 1 == len(end["reference"])
     assert end["sea"] == pytest.approx(
         metrics.swept_error_area(end["path"], u.reference.pos, resample="path")
@@ -161,6 +177,7 @@ def test_following_the_demonstration_reaches_the_goal_with_small_error(shape):
     end = infos[-1]
     assert terminated and end["is_success"] and end["distance_to_goal"] <= 1.0
     assert rewards[-1] > 9.0  # the bonus
+    assert len(rewards) >= u.task_spec.reference_steps(3)  # success only once the reference has ended
     aligned = metrics.swept_error_area(end["path"], end["reference"], resample=None)
     assert aligned < 10.0  # mm², over a whole shape
     assert np.max(np.linalg.norm(end["path"] - end["reference"], axis=1)) < 0.5  # mm
@@ -195,7 +212,7 @@ def test_joint_reshape_following_the_reference_succeeds():
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_zero_actions_are_truncated_with_the_distance_penalty(env_id):
+def test_zero_actions_are_truncated_paying_for_the_time_away_from_the_goal(env_id):
     env = make(env_id)
     u = env.unwrapped
     try:
@@ -208,11 +225,14 @@ def test_zero_actions_are_truncated_with_the_distance_penalty(env_id):
     assert len(rewards) == u.max_steps == u.task.DEFAULT_MAX_STEPS
     end = infos[-1]
     assert not end["is_success"] and end["distance_to_goal"] > 10 * u.reward_config.goal_tolerance
-    c = u.reward_config
-    assert rewards[-1] == pytest.approx(
-        -end["area"] / c.area_scale - c.distance_penalty * end["distance_to_goal"]
+    c, n_ref = u.reward_config, u.task_spec.reference_steps(u.demo_index)
+    linger = c.distance_penalty * end["distance_to_goal"] * u.control_dt
+    assert rewards[-1] == pytest.approx(-end["area"] / c.area_scale - linger)
+    assert rewards[n_ref - 2] == pytest.approx(-infos[n_ref - 2]["area"] / c.area_scale)  # step n_ref - 1
+    assert rewards[n_ref - 1] == pytest.approx(
+        -infos[n_ref - 1]["area"] / c.area_scale
+        - c.distance_penalty * infos[n_ref - 1]["distance_to_goal"] * u.control_dt
     )
-    assert rewards[-2] == pytest.approx(-infos[-2]["area"] / c.area_scale)
     path = end["path"]
     assert np.max(np.linalg.norm(path - path[0], axis=1)) < 0.05  # the arm stayed where it started
 

@@ -1,6 +1,7 @@
 """The environments produce the numbers they produced before the env core was restructured.
 
-``tests/data/envs_golden.npz`` was written by :mod:`tests.envs_golden` on the pre-refactor code (seeded
+``tests/data/envs_golden.npz`` was written by :mod:`tests.envs_golden` on the pre-refactor code (and
+regenerated once for the issue-12 reward; see that module) (seeded
 random-action, follow, push, hold, zero-action and replay episodes of both environments, both arms, and
 rendered frames). Float64 results must agree to 1e-12, float32 observations to one unit in the last
 place, booleans, integers and images exactly. The recording comes from one PyBullet build (3.2.7,

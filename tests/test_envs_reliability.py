@@ -81,9 +81,13 @@ def test_step_after_the_end_raises_until_reset(env_id):
 
 
 def test_step_after_termination_raises():
-    env = gym.make(LASA, shape="Line", demo=0, goal_tolerance=200.0)  # reached at once
+    env = gym.make(LASA, shape="Line", demo=0, goal_tolerance=200.0)  # within it from the start
     try:
         env.reset(seed=0)
+        n_ref = env.unwrapped.task_spec.reference_steps(0)
+        for _ in range(n_ref - 1):  # success only once the reference has ended
+            _, reward, terminated, truncated, _ = env.step(np.zeros(2))
+            assert not (terminated or truncated) and reward < 0.1
         _, reward, terminated, _, _ = env.step(np.zeros(2))
         assert terminated and reward > 9.0
         with pytest.raises(ResetNeeded):
@@ -182,7 +186,8 @@ def test_replay_refuses_a_foreign_environment_and_bad_arguments():
 def test_replay_of_sshape_succeeds_with_the_known_sea():
     res = replay_reference(LASA, shape="Sshape", render_mode="rgb_array", render_size=(64, 48))
     assert res.is_success and res.steps < 700
-    assert res.sea == pytest.approx(102.0, abs=1.0)  # mm², what `rds-gym replay --shape Sshape` reports
+    # mm², what `rds-gym replay --shape Sshape` reports (102 before episodes ran to the reference's end)
+    assert res.sea == pytest.approx(93.8, abs=1.0)
     assert res.frame is not None and res.frame.shape == (48, 64, 3)
 
 

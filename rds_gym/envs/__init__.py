@@ -5,11 +5,15 @@
   reshaping on 7 joints (300 steps, 7.5 s).
 
 Registration uses string entry points, so importing this package (and ``rds_gym``) does not import
-PyBullet; ``gymnasium.make`` does, when it builds the first environment. The environments own their
-time limit (the argument ``max_steps``, default from the task: ``LasaDrawTask.DEFAULT_MAX_STEPS``,
-``JointReshapeTask.DEFAULT_MAX_STEPS``) and truncate themselves, paying the distance penalty; they are
-registered without a ``TimeLimit`` wrapper. Change the limit with ``gym.make(id, max_steps=N)``, not
-``max_episode_steps`` (that would add a wrapper cutting episodes without the penalty).
+PyBullet; ``gymnasium.make`` does, when it builds the first environment. Registration is one loop over
+:data:`ENV_IDS` (a new task adds one line to its table). The time limit is truncation: each id is
+registered with ``max_episode_steps`` = its task's default (``LasaDrawTask.DEFAULT_MAX_STEPS`` = 700,
+``JointReshapeTask.DEFAULT_MAX_STEPS`` = 300), and the environment truncates itself at its argument
+``max_steps`` (same default), reporting the episode's end in ``info``. Change the limit with
+``rds_gym.envs.make(id, max_steps=N)``, which sets both (or ``gymnasium.make(id, max_steps=N,
+max_episode_steps=N)``). ``gymnasium.make(id, max_steps=N)`` alone works for ``N`` below the default
+(the environment truncates first); above it, gymnasium's ``TimeLimit`` would cut the episode at the
+default without the end-of-episode ``info``.
 
 Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`). :func:`make`
 is ``gymnasium.make`` with a clear ``ValueError`` for an id that is not one of :data:`ENV_IDS`.
@@ -25,32 +29,38 @@ from gymnasium.envs.registration import register, registry
 from rds_gym import validation
 from rds_gym.envs.spec import TaskSpec
 
-_ENVS: tuple[tuple[str, str], ...] = (
-    ("rds_gym/LasaDraw-v0", "rds_gym.envs.env:LasaDrawEnv"),
-    ("rds_gym/JointReshape-v0", "rds_gym.envs.env:JointReshapeEnv"),
-)
+_ENTRY_POINTS: dict[str, tuple[str, int]] = {
+    "rds_gym/LasaDraw-v0": ("rds_gym.envs.env:LasaDrawEnv", 700),  # LasaDrawTask.DEFAULT_MAX_STEPS
+    "rds_gym/JointReshape-v0": ("rds_gym.envs.env:JointReshapeEnv", 300),  # JointReshapeTask's
+}
+"""Per id: the entry point and the default time limit (``spec.max_episode_steps``, the task's
+``DEFAULT_MAX_STEPS``; a test checks they agree). A new task is one line here."""
 
-ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _ in _ENVS)
+ENV_IDS: tuple[str, ...] = tuple(_ENTRY_POINTS)
 """The registered ids."""
 
-for _env_id, _entry_point in _ENVS:
+for _env_id in ENV_IDS:
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry_point)
+        _entry_point, _limit = _ENTRY_POINTS[_env_id]
+        register(id=_env_id, entry_point=_entry_point, max_episode_steps=_limit)
 
 
 def registered_id(cls: type) -> str:
     """The id an environment class is registered under (its class name if it is not registered)."""
     entry = f"{cls.__module__}:{cls.__qualname__}"
-    return next((env_id for env_id, ep in _ENVS if ep == entry), cls.__qualname__)
+    return next((env_id for env_id, (ep, _) in _ENTRY_POINTS.items() if ep == entry), cls.__qualname__)
 
 
 def make(env_id: str, **kwargs: Any) -> gymnasium.Env:
     """``gymnasium.make(env_id, **kwargs)`` for one of :data:`ENV_IDS`.
 
+    ``max_steps=N`` sets the environment's time limit and gymnasium's ``max_episode_steps`` alike.
     An unknown or foreign id raises ``ValueError`` naming the valid ones; bad arguments raise the
     environment's own ``ValueError`` / ``TypeError`` (unknown shape or robot, bad numbers, ...).
     """
     validation.choice("environment id", env_id, ENV_IDS)
+    if "max_steps" in kwargs and "max_episode_steps" not in kwargs:
+        kwargs["max_episode_steps"] = validation.positive_int("max_steps", kwargs["max_steps"])
     return gymnasium.make(env_id, **kwargs)
 
 

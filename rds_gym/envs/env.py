@@ -3,7 +3,8 @@
 ``rds_gym/LasaDraw-v0`` (:class:`LasaDrawEnv`) draws a LASA shape with the end effector;
 ``rds_gym/JointReshape-v0`` (:class:`JointReshapeEnv`) moves the 7 joints along the paper's
 joint-space reference. Both reward the negative area swept between the executed and the reference
-path, step by step, plus a goal bonus or a distance penalty.
+path, step by step, over the whole reference (an episode succeeds only once the reference has ended),
+plus a goal bonus on success and, after the reference has ended, a cost per second away from the goal.
 """
 
 from __future__ import annotations
@@ -57,14 +58,22 @@ class LasaDrawEnv(ArmTaskEnv):
 
     ## Rewards
     With ``p_k`` the end-effector position after step ``k`` and ``r_k`` the reference demonstration
-    at time ``k·dt`` (linear interpolation; its last point once it has ended), each step gives
+    at time ``k·dt`` (linear interpolation; its last point once it has ended, at step
+    ``K = ceil(duration / dt)``), step ``k`` (from ``p_k-1`` to ``p_k``) gives
 
-    ``-A(p_k, p_k+1, r_k+1, r_k) / area_scale``  (``area_scale`` = 100 mm² by default)
+    ``-A(p_k-1, p_k, r_k, r_k-1) / area_scale``  (``area_scale`` = 100 mm² by default)
+    ``+ success_bonus``  on the successful step (10, see *Episode End*)
+    ``- distance_penalty · |p_k - goal| · dt``  if ``k >= K`` and ``|p_k - goal| > goal_tolerance``
 
-    where ``A`` is the tetragon area of :func:`rds_gym.metrics.segment_areas`, so an episode's area
-    terms sum to ``-swept_error_area(path, aligned_reference, resample=None) / area_scale``. Reaching
-    the goal tolerance adds ``success_bonus`` (10); being truncated subtracts
-    ``distance_penalty * distance_to_goal`` (0.1 per mm). ``info["area"]`` is the step's area (mm²).
+    where ``A`` is the tetragon area of :func:`rds_gym.metrics.segment_areas` and
+    ``distance_penalty`` = 0.1 per mm and second. The area terms of an episode sum to
+    ``-swept_error_area(path, aligned_reference, resample=None) / area_scale``, and since an episode
+    cannot end successfully before ``K`` the aligned reference always holds the *whole* demonstration:
+    a motion that reaches the goal early waits there and pays, step by step, for the part of the
+    reference it skipped (a straight dash to the goal scores below tracing the demonstration). The
+    last term charges lingering away from the goal after the reference has ended, per second, the
+    same at every step: there is no one-off truncation penalty, so bootstrapping the value through a
+    truncation is consistent. ``info["area"]`` is the step's area (mm²).
 
     ## Starting State
     The end effector at the first point of a demonstration plus uniform noise in
@@ -76,17 +85,21 @@ class LasaDrawEnv(ArmTaskEnv):
     ``TypeError``.
 
     ## Episode End
-    - Termination: the end effector is within ``goal_tolerance`` (1 mm) of the goal;
-      ``info["is_success"]`` is then ``True``.
+    - Termination (success): the first step ``k >= K`` (the reference has ended) at which the end
+      effector is within ``goal_tolerance`` (1 mm) of the goal; ``info["is_success"]`` is then
+      ``True`` (on every other step ``False``). Passing through the goal earlier does not end the
+      episode: success means being at the goal when the demonstration is, or as soon after as possible.
     - Truncation: after ``max_steps`` control steps (default 700 = 17.5 s, twice the longest
-      demonstration). The environment truncates itself (it is registered without a ``TimeLimit``);
-      change the limit with ``max_steps``.
+      demonstration) without success. The time limit is ``spec.max_episode_steps`` of the
+      registration and the environment's own ``max_steps`` alike; change it with
+      ``rds_gym.envs.make(id, max_steps=N)`` (see :mod:`rds_gym.envs`). If the reference is longer
+      than ``max_steps`` every episode is truncated.
 
     At the end ``info`` also holds ``sea`` (the paper's SEA of the whole path against the reference
     demonstration, path re-sampling, mm²), ``path`` (the executed positions ``(k+1, 2)``) and
     ``reference`` (the aligned reference ``r_0..r_k``). Every step's ``info`` has ``is_success``,
     ``distance_to_goal`` (mm) and ``area``. Once an episode has ended, ``step`` raises
-    ``gymnasium.error.ResetNeeded`` until ``reset`` (so the terminal bonus or penalty is paid once);
+    ``gymnasium.error.ResetNeeded`` until ``reset`` (so the bonus is paid once);
     after ``close``, ``step``, ``reset`` and ``render`` raise ``RuntimeError``.
 
     ## Arguments
@@ -173,10 +186,11 @@ class JointReshapeEnv(ArmTaskEnv):
     Values are clipped to the bounds.
 
     ## Rewards
-    As in :class:`LasaDrawEnv`, in joint space: ``-A(q_k, q_k+1, r_k+1, r_k) / area_scale`` per step
-    (the 7-D tetragon area of :func:`rds_gym.metrics.segment_areas`; ``area_scale`` = 0.01 rad²),
-    ``+success_bonus`` (10) on reaching the goal, ``-distance_penalty * |q - q_goal|`` (10 per rad) on
-    truncation.
+    As in :class:`LasaDrawEnv`, in joint space, with ``K = 150`` (the 3.75 s reference):
+    ``-A(q_k-1, q_k, r_k, r_k-1) / area_scale`` per step (the 7-D tetragon area of
+    :func:`rds_gym.metrics.segment_areas`; ``area_scale`` = 0.01 rad²), ``+success_bonus`` (10) on the
+    successful step, and ``-distance_penalty · |q_k - q_goal| · dt`` (10 per rad and second) on every
+    step ``k >= K`` that ends outside the goal tolerance. No one-off truncation penalty.
 
     ## Starting State
     ``start`` plus uniform noise in ``[-start_noise, start_noise]`` rad per joint, at rest, set exactly.
@@ -184,9 +198,10 @@ class JointReshapeEnv(ArmTaskEnv):
     :class:`LasaDrawEnv`, unknown keys or other values raise).
 
     ## Episode End
-    - Termination: ``|q - q_goal| <= goal_tolerance`` (0.01 rad, Euclidean over the 7 joints).
-    - Truncation: after ``max_steps`` (default 300 = 7.5 s, twice the reference); the environment
-      truncates itself (no ``TimeLimit`` wrapper).
+    - Termination (success): the first step ``k >= K`` (the reference has ended) with
+      ``|q - q_goal| <= goal_tolerance`` (0.01 rad, Euclidean over the 7 joints).
+    - Truncation: after ``max_steps`` (default 300 = 7.5 s, twice the reference) without success;
+      ``spec.max_episode_steps`` is the same limit (as in :class:`LasaDrawEnv`).
 
     ``info`` as in :class:`LasaDrawEnv`; ``sea`` is against the whole reference (rad²). Stepping after
     the end raises ``gymnasium.error.ResetNeeded``; a closed environment raises ``RuntimeError``.

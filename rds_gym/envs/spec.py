@@ -29,7 +29,7 @@ import numpy as np
 
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs.frame import TaskFrame
-from rds_gym.envs.tasks.scoring import RewardConfig
+from rds_gym.envs.tasks.scoring import RewardConfig, reference_steps
 
 
 def read_only(a: np.ndarray) -> np.ndarray:
@@ -68,9 +68,12 @@ class TaskSpec:
         JointReshape: the joint limits); the observed position is clipped to it too.
     control_dt : seconds per environment step.
     max_speed : task units/s that action 1.0 means (actions are clipped to ``[-1, 1]``).
-    max_steps : the time limit in steps; the environment truncates itself there (its one source).
-    reward : weights of the reward: ``-area / area_scale`` per step, ``+success_bonus`` on reaching
-        ``goal_tolerance``, ``-distance_penalty * distance`` on truncation.
+    max_steps : the time limit in steps (truncation): the environment truncates itself there; it is
+        also the registered ``spec.max_episode_steps`` unless changed.
+    reward : weights of the reward: ``-area / area_scale`` per step, ``+success_bonus`` on success
+        (the first step at or after the end of the reference within ``goal_tolerance``; it
+        terminates), ``-distance_penalty * distance * control_dt`` per step after the reference has
+        ended and outside the tolerance (see :meth:`reference_steps`).
     position_slice, velocity_slice : where the position and velocity sit in the observation.
     phase_index : where the phase sits (the last entry, ``-1``).
     frame : LasaDraw's task plane in the world (dataset units to metres); ``None`` in joint space.
@@ -103,13 +106,19 @@ class TaskSpec:
 
     @property
     def goal_tolerance(self) -> float:
-        """The success radius around the goal (task units): reaching it terminates the episode."""
+        """The success radius around the goal (task units): within it once the reference has ended, the
+        episode terminates with success."""
         return self.reward.goal_tolerance
 
     @property
     def train_demonstrations(self) -> tuple[Demonstration, ...]:
         """``demonstrations[i]`` for ``i`` in :attr:`train_indices` (JointReshape: its one line)."""
         return tuple(self.demonstrations[i] for i in self.train_indices)
+
+    def reference_steps(self, index: int) -> int:
+        """Control steps until ``references[index]`` has ended (``ceil(duration / control_dt)``):
+        an episode scored against it can succeed (terminate) from that step on."""
+        return reference_steps(self.references[index], self.control_dt)
 
     @property
     def horizon(self) -> float:

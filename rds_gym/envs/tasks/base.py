@@ -2,10 +2,10 @@
 
 :class:`ReferenceTask` holds the data an episode needs and does the per-episode bookkeeping every task
 shares (choosing the reference, the start state, the observation ``[x, xdot, phase]``, the reward through
-:class:`~rds_gym.envs.tasks.scoring.ReferenceScore`, termination at the goal). A concrete task only
-builds its data (goal, demonstrations, references, starts, bounds) and says how it is commanded
-(:meth:`~ReferenceTask.make_controller`) and seen (:meth:`~ReferenceTask.camera`). It knows nothing
-about PyBullet beyond those two hooks.
+:class:`~rds_gym.envs.tasks.scoring.ReferenceScore`, termination at the goal once the reference has
+ended). A concrete task only builds its data (goal, demonstrations, references, starts, bounds) and
+says how it is commanded (:meth:`~ReferenceTask.make_controller`) and seen
+(:meth:`~ReferenceTask.camera`). It knows nothing about PyBullet beyond those two hooks.
 """
 
 from __future__ import annotations
@@ -134,15 +134,21 @@ class ReferenceTask:
         self.score.begin(x, self.reference, control_dt, max_steps)
 
     def step(self, x: np.ndarray, at_limit: bool) -> tuple[float, bool, bool, dict[str, Any]]:
-        """Score the position ``x`` reached by one more step: reward, terminated, truncated, info."""
-        area, dist, reached = self.score.record(x)
-        truncated = (not reached) and at_limit
-        info: dict[str, Any] = {"area": area, "distance_to_goal": dist, "is_success": reached}
-        if reached or truncated:
-            info["sea"] = self.score.sea()
-            info["path"] = self.score.executed_path()
-            info["reference"] = self.score.aligned()
-        return self.score.step_reward(area, dist, reached, truncated), reached, truncated, info
+        """Score the position ``x`` reached by one more step: reward, terminated, truncated, info.
+
+        Terminated (success) once the reference has ended and ``x`` is within the goal tolerance;
+        truncated at the time limit otherwise.
+        """
+        score = self.score
+        area, dist, within = score.record(x)
+        success = within and score.k >= score.n_reference_steps
+        truncated = (not success) and at_limit
+        info: dict[str, Any] = {"area": area, "distance_to_goal": dist, "is_success": success}
+        if success or truncated:
+            info["sea"] = score.sea()
+            info["path"] = score.executed_path()
+            info["reference"] = score.aligned()
+        return score.step_reward(area, dist, success), success, truncated, info
 
     def distance_to_goal(self, x: np.ndarray) -> float:
         d = x - self.goal

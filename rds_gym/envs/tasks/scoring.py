@@ -1,13 +1,21 @@
 """Scoring against a reference, shared by every task: the executed path versus the reference in time.
 
 The executed path is compared, step by step, with a reference re-sampled in time at the control
-period, using :func:`rds_gym.metrics.segment_areas` (the code base's one swept-error-area
-implementation), so an episode's summed area reward is exactly
+period (after its end: its last point), using :func:`rds_gym.metrics.segment_areas` (the code base's
+one swept-error-area implementation), so an episode's summed area reward is exactly
 ``-swept_error_area(path, aligned_reference, resample=None) / area_scale``.
+
+An episode can only succeed once the reference has ended (:attr:`ReferenceScore.n_reference_steps`),
+so the aligned reference an episode is scored against always contains the *whole* reference: a motion
+that reaches the goal early waits there and pays, step by step, for the part of the reference it
+skipped. After the reference has ended, a step that ends outside the goal tolerance costs
+``distance_penalty * distance_to_goal * control_dt`` (a rate, so the reward is the same function of
+the state at every step and bootstrapping through a truncation is consistent).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +35,14 @@ def aligned_reference(demo: Demonstration, control_dt: float, n_steps: int) -> n
     return np.stack([np.interp(t, demo.t, demo.pos[:, i]) for i in range(demo.dim)], axis=1)
 
 
+def reference_steps(demo: Demonstration, control_dt: float) -> int:
+    """Control steps until ``demo`` has ended: the smallest ``k`` with ``k * control_dt >= duration``.
+
+    (1 ns of slack, so a duration that is a whole number of steps is that number.)
+    """
+    return max(0, math.ceil((float(demo.t[-1]) - float(demo.t[0])) / control_dt - 1e-9))
+
+
 @dataclass(frozen=True)
 class RewardConfig:
     """Weights of the reward (see the environments' *Rewards* sections).
@@ -34,8 +50,11 @@ class RewardConfig:
     Attributes
     ----------
     area_scale : the per-step area is divided by this (units², > 0).
-    success_bonus : added on the step that reaches the goal tolerance (>= 0).
-    distance_penalty : on truncation, ``distance_penalty * distance_to_goal`` is subtracted (>= 0).
+    success_bonus : added on the successful (terminating) step (>= 0): the first step, at or after the
+        end of the reference, that ends within ``goal_tolerance`` of the goal.
+    distance_penalty : per task unit of distance to the goal and per second (>= 0): after the reference
+        has ended, every step ending outside the tolerance subtracts
+        ``distance_penalty * distance_to_goal * control_dt``.
     goal_tolerance : success radius around the goal (task units, > 0).
     """
 
@@ -67,6 +86,9 @@ class ReferenceScore:
         self.path = np.zeros((1, self.goal.size))
         self.demo_pos = np.zeros((2, self.goal.size))
         self.k = 0
+        self.control_dt = 1.0
+        self.n_reference_steps = 0
+        """Steps until the reference has ended: the first ``k`` with ``k * control_dt >= duration``."""
 
     def begin(self, start: np.ndarray, reference: Demonstration, control_dt: float, max_steps: int) -> None:
         """Start an episode at ``start``; ``reference`` is what the path is compared with."""
@@ -75,12 +97,14 @@ class ReferenceScore:
         self.path = np.empty_like(self.reference)
         self.path[0] = start
         self.k = 0
+        self.control_dt = control_dt
+        self.n_reference_steps = reference_steps(reference, control_dt)
 
     def record(self, position: np.ndarray) -> tuple[float, float, bool]:
-        """Append the position reached by one more step: ``(area, distance_to_goal, reached)``.
+        """Append the position reached by one more step: ``(area, distance_to_goal, within)``.
 
         ``area`` is the tetragon area between the step's segment ``[p_k, p_k+1]`` and the reference
-        segment ``[r_k, r_k+1]``.
+        segment ``[r_k, r_k+1]``; ``within``: the position is within the goal tolerance.
         """
         k = self.k + 1
         if k >= len(self.path):
@@ -92,14 +116,20 @@ class ReferenceScore:
         dist = float(np.sqrt(np.dot(d, d)))
         return area, dist, dist <= self.config.goal_tolerance
 
-    def step_reward(self, area: float, dist: float, success: bool, truncated: bool) -> float:
-        """``-area / area_scale + success_bonus [success] - distance_penalty * dist [truncated]``."""
+    @property
+    def reference_ended(self) -> bool:
+        """Whether the reference has ended by the current step (``k >= n_reference_steps``)."""
+        return self.k >= self.n_reference_steps
+
+    def step_reward(self, area: float, dist: float, success: bool) -> float:
+        """``-area / area_scale + success_bonus [success]
+        - distance_penalty * dist * control_dt [reference ended, not within the tolerance]``."""
         c = self.config
         r = -area / c.area_scale
         if success:
             r += c.success_bonus
-        elif truncated:
-            r -= c.distance_penalty * dist
+        elif self.k >= self.n_reference_steps and dist > c.goal_tolerance:
+            r -= c.distance_penalty * dist * self.control_dt
         return r
 
     def executed_path(self) -> np.ndarray:
