@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -36,7 +37,7 @@ def test_lasa_spec_describes_the_environment(angle):
     spec = task_spec(angle)
     assert spec is angle.unwrapped.task_spec and isinstance(spec, TaskSpec)
     assert (spec.env_id, spec.task, spec.robot, spec.shape) == (LASA, "lasa_draw", "panda", "Angle")
-    assert (spec.dim, spec.units, spec.phase_index) == (2, "mm", -1)
+    assert (spec.dim, spec.units, spec.phase_index) == (2, "mm", 4)
     assert (spec.control_dt, spec.max_speed, spec.max_steps, spec.start_noise) == (0.025, 100.0, 700, 0.5)
     assert spec.goal_tolerance == 1.0 and spec.horizon == pytest.approx(17.5)
     np.testing.assert_array_equal(spec.goal, [0.0, 0.0])
@@ -183,3 +184,46 @@ def test_demonstrations_in_the_spec_are_demonstrations():
     spec = task_spec_of(LASA, shape="Sine")
     assert all(isinstance(d, Demonstration) and d.dim == spec.dim for d in spec.demonstrations)
     assert all(np.linalg.norm(d.pos[-1] - spec.goal) < 1.0 for d in spec.demonstrations)  # LASA ends at 0
+
+
+@pytest.mark.parametrize("env_id", ["rds_gym/LasaDraw-v0", "rds_gym/JointReshape-v0"])
+def test_reference_offsets_add_the_aligned_reference_ahead_relative_to_the_position(env_id):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    offsets = (0, 5, 10, 20)
+    env = gym.make(env_id, reference_offsets=offsets)
+    plain = gym.make(env_id)
+    try:
+        spec = task_spec(env)
+        d = spec.dim
+        assert env.observation_space.shape == (2 * d + 1 + len(offsets) * d,)
+        assert spec.reference_offsets == offsets and spec.phase_index == 2 * d
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped)
+            sb3_check_env(env)
+        obs, info = env.reset(seed=1)
+        obs_plain, _ = plain.reset(seed=1)
+        np.testing.assert_array_equal(obs[: 2 * d + 1], obs_plain)  # the plain observation comes first
+        ref = aligned_reference(spec.references[info["demo"]], spec.control_dt, spec.max_steps + 20)
+        rng = np.random.default_rng(0)
+        for k in range(1, 40):
+            a = rng.uniform(-1, 1, d).astype(np.float32)
+            obs, *_ = env.step(a)
+            obs_plain, *_ = plain.step(a)
+            np.testing.assert_array_equal(obs[: 2 * d + 1], obs_plain)
+            x = spec.position(obs)
+            expected = np.stack([ref[k + o] for o in offsets]) - x
+            np.testing.assert_allclose(spec.reference_points(obs), expected, atol=1e-4)
+    finally:
+        env.close()
+        plain.close()
+
+
+@pytest.mark.parametrize(
+    "offsets, error", [((1, 1), ValueError), ((-1,), ValueError), ((2000,), ValueError), ("5", TypeError)]
+)
+def test_bad_reference_offsets_raise(offsets, error):
+    with pytest.raises(error, match="reference_offsets"):
+        gym.make("rds_gym/LasaDraw-v0", reference_offsets=offsets)

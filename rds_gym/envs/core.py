@@ -51,6 +51,8 @@ class ArmTaskEnv(gym.Env):
     control_dt, n_substeps : seconds per step, physics steps per step.
     max_steps : time limit in steps (the environment truncates itself); ``None``: the task's default.
     render_mode : ``None``, ``"rgb_array"`` or ``"human"``; ``render_size``: ``(width, height)`` of images.
+    reference_offsets : ``None`` (default) or step offsets ``(o_1, ..)``: append the aligned reference
+        at steps ``k + o_i``, relative to the position, to the observation (for learned agents).
 
     The episode protocol is enforced: :meth:`step` before the first :meth:`reset`, or after a step that
     returned ``terminated`` or ``truncated``, raises ``gymnasium.error.ResetNeeded``; after :meth:`close`,
@@ -71,6 +73,7 @@ class ArmTaskEnv(gym.Env):
         max_steps: int | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -88,6 +91,7 @@ class ArmTaskEnv(gym.Env):
             "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps
         )
         self.perturbation = parse_perturbation(perturbation, task.dim)
+        task.set_reference_offsets(reference_offsets)
         self._render_size = _image_size(render_size)
         self.render_mode = render_mode
         if self.control_dt != CONTROL_DT:
@@ -142,7 +146,7 @@ class ArmTaskEnv(gym.Env):
             self._view.gui_reference(task.reference.pos)
             self._last_wall = time.perf_counter()
         info = {"distance_to_goal": task.distance_to_goal(x), "demo": index, "is_success": False}
-        return task.observe(x, xdot, 0.0), info
+        return task.observe(x, xdot, 0.0, 0), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control step (see the environment's docstring for spaces, reward and episode end)."""
@@ -156,7 +160,8 @@ class ArmTaskEnv(gym.Env):
         self._needs_reset = terminated or truncated
         if self.sim.gui:
             self._show_step()
-        return self.task.observe(x, xdot, self._k * self.control_dt), reward, terminated, truncated, info
+        obs = self.task.observe(x, xdot, self._k * self.control_dt, self._k)
+        return obs, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: an ``(H, W, 3)`` uint8 image with the reference and executed paths drawn on."""

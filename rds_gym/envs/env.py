@@ -54,6 +54,11 @@ class LasaDrawEnv(ArmTaskEnv):
     | 2, 3 | end-effector velocity in the task frame | mm/s | ±3 max_speed |
     | 4 | phase: elapsed time / reference duration | - | [0, max_steps·dt / shortest of the 7 demos] |
 
+    With ``reference_offsets=(o_1, .., o_n)`` (for learned agents: what DS agents are given), ``2n``
+    more entries follow: ``r_{k+o_i} - p_k`` for each offset, the time-aligned reference ``o_i`` steps
+    ahead (held at its last point after its end) relative to the position, in mm, bounds ±120 (the
+    workspace's width). E.g. ``(0, 5, 10, 20)``: now and 0.125 / 0.25 / 0.5 s ahead.
+
     Values are clipped to the bounds (``info`` and the recorded path are not).
 
     ## Rewards
@@ -117,6 +122,8 @@ class LasaDrawEnv(ArmTaskEnv):
     - ``robot``: a name in :data:`rds_gym.envs.robot.ROBOTS`, ``"panda"`` (default) or ``"kuka_iiwa"``.
     - ``control_dt`` (0.025 s), ``n_substeps`` (6 physics steps per control step).
     - ``max_steps``, ``area_scale``, ``success_bonus``, ``distance_penalty``, ``goal_tolerance``: above.
+    - ``reference_offsets``: ``None`` (default) or distinct step offsets in ``[0, 1000]`` of the
+      reference points added to the observation (above).
     - ``render_mode``: ``None``, ``"rgb_array"`` (headless TinyRenderer image with the reference in
       light blue, the executed path in red, the goal in green) or ``"human"`` (PyBullet GUI, real time;
       without a display it logs a warning and runs headless). ``render_size``: ``(width, height)``.
@@ -149,12 +156,13 @@ class LasaDrawEnv(ArmTaskEnv):
         goal_tolerance: float = _LASA.goal_tolerance,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         reward = RewardConfig(area_scale, success_bonus, distance_penalty, goal_tolerance)
         task = LasaDrawTask(shape, demo=demo, demos=demos, n_points=n_points, reward=reward)
         super().__init__(
             task, robot, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size,
+            render_mode, render_size, reference_offsets,
         )  # fmt: skip
         self.shape: str = task.shape
         self.workspace: np.ndarray = task.workspace.copy()
@@ -182,8 +190,9 @@ class JointReshapeEnv(ArmTaskEnv):
 
     ## Observation Space
     ``Box((15,), float32)``: joint positions (rad, bounds: the joint limits), joint velocities (rad/s,
-    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.75 s]``.
-    Values are clipped to the bounds.
+    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.75 s]``;
+    with ``reference_offsets`` (as in :class:`LasaDrawEnv`) 7 more entries per offset, ``r_{k+o} - q_k``
+    (rad, bounds ± the joint range). Values are clipped to the bounds.
 
     ## Rewards
     As in :class:`LasaDrawEnv`, in joint space, with ``K = 150`` (the 3.75 s reference):
@@ -212,7 +221,8 @@ class JointReshapeEnv(ArmTaskEnv):
     ``gain`` (3), ``offset`` (rad, 20 deg), ``t_window`` ((0.25, 1.25) s), ``tail`` (2.5 s),
     ``start_noise`` (rad), ``max_speed`` (rad/s), ``perturbation`` (as in :class:`LasaDrawEnv`, push
     velocity in rad/s per joint), ``control_dt``, ``n_substeps``, ``max_steps``, ``area_scale``,
-    ``success_bonus``, ``distance_penalty``, ``goal_tolerance``, ``render_mode`` (``"rgb_array"``: the
+    ``success_bonus``, ``distance_penalty``, ``goal_tolerance``, ``reference_offsets`` (above),
+    ``render_mode`` (``"rgb_array"``: the
     arm with the end-effector paths of the reference and of the executed motion), ``render_size``.
 
     ## For agents
@@ -243,6 +253,7 @@ class JointReshapeEnv(ArmTaskEnv):
         goal_tolerance: float = _JOINT.goal_tolerance,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         model = arm_model(robot)
         default_start, default_goal = default_start_goal(model)
@@ -253,7 +264,7 @@ class JointReshapeEnv(ArmTaskEnv):
         )  # fmt: skip
         super().__init__(
             task, model, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size,
+            render_mode, render_size, reference_offsets,
         )  # fmt: skip
         self.gain: float = task.gain
         """The original motion's gain (``task_spec.ds_gain``)."""

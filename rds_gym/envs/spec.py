@@ -15,9 +15,10 @@ JointReshape the one reference is the whole motion (DS, demonstrated line, DS) a
 demonstration is the line the original motion ``xdot = ds_gain (goal - x)`` is to be reshaped by.
 
 Observations and actions. ``obs[position_slice]`` is the position, ``obs[velocity_slice]`` the
-velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the reference's duration
-(all clipped to the observation space). An action ``a`` in ``[-1, 1]^dim`` commands the velocity
-``a * max_speed``; :meth:`TaskSpec.action` converts a velocity.
+velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the reference's duration,
+and, with the env's ``reference_offsets``, ``obs[reference_slice]`` the reference points ahead,
+relative to the position (all clipped to the observation space). An action ``a`` in ``[-1, 1]^dim``
+commands the velocity ``a * max_speed``; :meth:`TaskSpec.action` converts a velocity.
 """
 
 from __future__ import annotations
@@ -75,7 +76,9 @@ class TaskSpec:
         terminates), ``-distance_penalty * distance * control_dt`` per step after the reference has
         ended and outside the tolerance (see :meth:`reference_steps`).
     position_slice, velocity_slice : where the position and velocity sit in the observation.
-    phase_index : where the phase sits (the last entry, ``-1``).
+    phase_index : where the phase sits (``2 * dim``, after the velocity).
+    reference_offsets : look-ahead steps of the reference points in the observation (the env's
+        ``reference_offsets``; empty by default); :attr:`reference_slice` is where they sit.
     frame : LasaDraw's task plane in the world (dataset units to metres); ``None`` in joint space.
     ds_gain : the gain of the original motion ``xdot = ds_gain (goal - x)`` a task prescribes
         (JointReshape: 3, paper Sec. V-C); ``None`` if it prescribes none (LasaDraw).
@@ -103,6 +106,19 @@ class TaskSpec:
     phase_index: int
     frame: TaskFrame | None
     ds_gain: float | None
+    reference_offsets: tuple[int, ...] = ()
+
+    @property
+    def reference_slice(self) -> slice:
+        """Where ``r_{k+o} - x`` for every offset ``o`` sits (``len(reference_offsets) * dim`` entries,
+        offset-major); an empty slice without reference offsets."""
+        start = 2 * self.dim + 1
+        return slice(start, start + len(self.reference_offsets) * self.dim)
+
+    def reference_points(self, obs: np.ndarray) -> np.ndarray:
+        """The observed reference points relative to the position, ``(..., len(reference_offsets), dim)``."""
+        r = np.array(obs[..., self.reference_slice], dtype=float)
+        return r.reshape(*r.shape[:-1], len(self.reference_offsets), self.dim)
 
     @property
     def goal_tolerance(self) -> float:
@@ -171,9 +187,10 @@ class TaskSpec:
             reward=task.reward,
             position_slice=slice(0, d),
             velocity_slice=slice(d, 2 * d),
-            phase_index=-1,
+            phase_index=2 * d,
             frame=task.frame,
             ds_gain=task.ds_gain,
+            reference_offsets=tuple(task.reference_offsets),
         )
 
     def action(self, velocity: np.ndarray) -> np.ndarray:

@@ -19,10 +19,13 @@ from gymnasium import spaces
 from rds_gym import validation
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs.frame import TaskFrame
-from rds_gym.envs.tasks.scoring import ReferenceScore, RewardConfig
+from rds_gym.envs.tasks.scoring import ReferenceScore, RewardConfig, aligned_reference
 
 VELOCITY_BOUND = 3.0
 """Observed velocities are clipped to ``VELOCITY_BOUND * max_speed`` per axis."""
+
+MAX_REFERENCE_OFFSET = 1000
+"""Largest look-ahead (steps) of a reference point in the observation."""
 
 
 class ReferenceTask:
@@ -83,6 +86,10 @@ class ReferenceTask:
         self._duration = self.reference.duration
         self.score = ReferenceScore(self.goal, reward)
         self._low = self._high = np.zeros(2 * self.dim + 1)
+        self.reference_offsets: tuple[int, ...] = ()
+        self._ahead = np.zeros((1, self.dim))
+        """Look-ahead offsets (steps) of the reference points added to the observation (see
+        :meth:`observe_reference`); empty: the plain ``[x, xdot, phase]`` observation."""
 
     # -- hooks for a concrete task -----------------------------------------------------------------
     def base_position(self, model: Any) -> tuple[float, float, float]:
@@ -132,6 +139,10 @@ class ReferenceTask:
         self.reference = self.references[index]
         self._duration = self.reference.duration
         self.score.begin(x, self.reference, control_dt, max_steps)
+        if self.reference_offsets:  # the reference as far as the observation looks ahead
+            self._ahead = aligned_reference(
+                self.reference, control_dt, max_steps + max(self.reference_offsets)
+            )
 
     def step(self, x: np.ndarray, at_limit: bool) -> tuple[float, bool, bool, dict[str, Any]]:
         """Score the position ``x`` reached by one more step: reward, terminated, truncated, info.
@@ -155,29 +166,57 @@ class ReferenceTask:
         return float(np.sqrt(d @ d))
 
     # -- observations ------------------------------------------------------------------------------
+    def set_reference_offsets(self, offsets: Sequence[int] | None) -> None:
+        """Add the aligned reference at steps ``k + o`` (``o`` in ``offsets``), relative to the position,
+        to every observation; ``None`` or empty: none. Offsets are distinct integers in
+        ``[0, MAX_REFERENCE_OFFSET]``; call before :meth:`observation_space`."""
+        if offsets is None:
+            self.reference_offsets = ()
+            return
+        if isinstance(offsets, (str, bytes)) or not isinstance(offsets, Sequence):
+            raise TypeError(f"reference_offsets must be a sequence of step offsets or None, got {offsets!r}")
+        offs = tuple(validation.non_negative_int("reference_offsets", o) for o in offsets)
+        if len(set(offs)) != len(offs) or any(o > MAX_REFERENCE_OFFSET for o in offs):
+            raise ValueError(
+                f"reference_offsets must be distinct steps in [0, {MAX_REFERENCE_OFFSET}], got {offsets!r}"
+            )
+        self.reference_offsets = offs
+
     def observation_space(self, max_speed: float, horizon: float) -> spaces.Box:
-        """``[x, xdot, phase]``: positions in the bounds, velocities within ``VELOCITY_BOUND * max_speed``,
-        phase (elapsed time / reference duration) up to ``horizon`` over the shortest reference.
+        """``[x, xdot, phase]`` (+ the reference points of :attr:`reference_offsets`): positions in the
+        bounds, velocities within ``VELOCITY_BOUND * max_speed``, phase (elapsed time / reference
+        duration) up to ``horizon`` over the shortest reference, reference points relative to the
+        position within the bounds' width per axis.
 
         Called once by the environment; :meth:`observe` clips to these bounds.
         """
         assert self.bounds is not None, "attach() sets the bounds"
-        d, vb = self.dim, VELOCITY_BOUND * max_speed
+        d, vb, n = self.dim, VELOCITY_BOUND * max_speed, len(self.reference_offsets)
         phase_max = horizon / min(r.duration for r in self.references)
+        width = np.tile(self.bounds[:, 1] - self.bounds[:, 0], n)
         space = spaces.Box(
-            low=np.concatenate([self.bounds[:, 0], np.full(d, -vb), [0.0]]).astype(np.float32),
-            high=np.concatenate([self.bounds[:, 1], np.full(d, vb), [phase_max]]).astype(np.float32),
+            low=np.concatenate([self.bounds[:, 0], np.full(d, -vb), [0.0], -width]).astype(np.float32),
+            high=np.concatenate([self.bounds[:, 1], np.full(d, vb), [phase_max], width]).astype(np.float32),
             dtype=np.float32,
         )
         self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
         return space
 
-    def observe(self, x: np.ndarray, xdot: Sequence[float], t: float) -> np.ndarray:
-        """The observation at episode time ``t`` (s), clipped to the observation space, float32."""
+    def observe(self, x: np.ndarray, xdot: Sequence[float], t: float, k: int = 0) -> np.ndarray:
+        """The observation at step ``k``, episode time ``t`` (s), clipped to the observation space, float32.
+
+        With :attr:`reference_offsets`, entries ``2d + 1 + i*d .. 2d + 1 + (i+1)*d`` hold
+        ``r_{k + offsets[i]} - x``: the aligned reference (held at its last point after its end).
+        """
         d = self.dim
-        o = np.empty(2 * d + 1)
+        o = np.empty(self._low.size)
         o[:d] = x
         o[d : 2 * d] = xdot
-        o[-1] = t / self._duration
+        o[2 * d] = t / self._duration
+        if self.reference_offsets:
+            ref, last = self._ahead, len(self._ahead) - 1
+            for i, off in enumerate(self.reference_offsets):
+                j = 2 * d + 1 + i * d
+                o[j : j + d] = ref[min(k + off, last)] - x
         np.minimum(np.maximum(o, self._low, out=o), self._high, out=o)
         return o.astype(np.float32)
