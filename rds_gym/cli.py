@@ -108,11 +108,11 @@ def _make_env(env_id: str, shape: str | None, **kwargs):  # noqa: ANN202 - a gym
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from rds_gym.envs.replay import replay_reference
+    from rds_gym.envs.replay import check_frame_path, replay_reference, save_frame
 
     if args.out and args.render != "rgb_array":
         raise UsageError("--out saves an rgb_array frame; it cannot be combined with --render human")
-    out = _writable_file(args.out) if args.out else None
+    out = check_frame_path(_writable_file(args.out)) if args.out else None
     env = _make_env(args.env, args.shape, render_mode=args.render)
     try:
         res = replay_reference(env, seed=args.seed)
@@ -123,10 +123,7 @@ def _replay(args: argparse.Namespace) -> int:
         f"success {res.is_success}, SEA {res.sea:.4g}, final distance {res.distance_to_goal:.3g}"
     )
     if out is not None and res.frame is not None:
-        import matplotlib.pyplot as plt
-
-        plt.imsave(out, res.frame)
-        print(f"frame written to {out}")
+        print(f"frame written to {save_frame(out, res.frame)}")
     return 0
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -147,17 +149,54 @@ def test_perturbation_boundaries():
 
 def test_every_registered_robot_is_complete_and_loads():
     from rds_gym.envs.sim import Sim
+    from rds_gym.envs.tasks.joint_reshape import JointReshapeTask
+    from rds_gym.envs.tasks.lasa_draw import LasaDrawTask
 
     assert set(robot.ROBOTS) == {"panda", "kuka_iiwa"} and robot.ARMS is robot.ROBOTS
     for name, model in robot.ROBOTS.items():
         assert model.name == name and len(model.arm_joints) == 7
-        assert len(model.joint_start_deg) == len(model.joint_goal_deg) == 7 and len(model.drawing_base) == 3
+        # what the tasks need of every arm is in the tasks, not in the ArmModel
+        start_deg, goal_deg = JointReshapeTask.START_GOAL_DEG[name]
+        assert len(start_deg) == len(goal_deg) == 7 and len(LasaDrawTask.BASE_POSITIONS[name]) == 3
         sim = Sim()
         try:
             arm = robot.Arm(sim, model)
-            start = np.deg2rad(model.joint_start_deg)
+            start = np.deg2rad(start_deg)
             assert np.all((arm.lower < start) & (start < arm.upper))
         finally:
             sim.close()
     with pytest.raises(ValueError, match="panda"):
         robot.arm_model("ur5")
+
+
+def test_a_new_arm_without_task_data_gets_a_clear_error():
+    from rds_gym.envs.tasks.joint_reshape import default_start_goal
+    from rds_gym.envs.tasks.lasa_draw import LasaDrawTask
+
+    new_arm = dataclasses.replace(robot.PANDA, name="panda_copy")
+    with pytest.raises(ValueError, match="START_GOAL_DEG"):
+        default_start_goal(new_arm)
+    with pytest.raises(ValueError, match="BASE_POSITIONS"):
+        LasaDrawTask("Sshape").base_position(new_arm)
+
+
+def test_every_task_declares_its_perturbation_scales():
+    import gymnasium as gym
+
+    from rds_gym.envs import ENV_IDS, perturbations
+
+    for env_id in ENV_IDS:
+        table = perturbations(env_id)
+        assert set(table) == {"noise", "push", "hold"}
+        table["noise"]["start_noise"] = -1.0  # a copy: the task's table is untouched
+        assert perturbations(env_id)["noise"]["start_noise"] > 0
+        env = gym.make(env_id)
+        dim = env.action_space.shape[0]
+        env.close()
+        push = perturbations(env_id)["push"]["perturbation"]["velocity"]
+        assert len(push) == dim
+    # the scales follow the task's units: millimetres for drawing, radians for the joints
+    assert perturbations("rds_gym/LasaDraw-v0")["noise"]["start_noise"] == 3.0
+    assert perturbations("rds_gym/JointReshape-v0")["noise"]["start_noise"] == 0.05
+    with pytest.raises(ValueError, match="LasaDraw"):
+        perturbations("CartPole-v1")

@@ -213,3 +213,46 @@ def test_gui_drawing_path_runs_in_real_time(env_id, monkeypatch):
         assert len(u._view._gui_items) == n_reference  # the old episode's lines are removed
     finally:
         env.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"n_substeps": 10**9}, "n_substeps must be an integer in \\[1, 1000\\]"),
+        ({"max_steps": 10**12}, "max_steps"),
+    ],
+)
+def test_huge_step_counts_are_refused_at_once(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(LASA, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["frame.txt", "frame", "frame.npz"])
+def test_saving_a_frame_with_an_unsupported_suffix_names_the_supported_ones(tmp_path, name):
+    from rds_gym.envs.replay import save_frame
+
+    with pytest.raises(ValueError, match=r"\.png, \.jpg"):
+        save_frame(tmp_path / name, np.zeros((4, 4, 3), np.uint8))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_saving_a_frame_is_atomic_and_readable(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from rds_gym.envs.replay import save_frame
+
+    out = tmp_path / "f.png"
+    out.write_bytes(b"old")
+    img = np.zeros((6, 5, 3), np.uint8)
+    img[2, 3] = (255, 0, 0)
+    save_frame(out, img)
+    back = (plt.imread(out)[..., :3] * 255).round().astype(np.uint8)
+    np.testing.assert_array_equal(back, img)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]  # no temporary file left
+
+
+def test_cli_replay_to_a_txt_file_is_a_usage_error(tmp_path, capsys):
+    from rds_gym.cli import main
+
+    assert main(["replay", "--out", str(tmp_path / "frame.txt")]) == 2
+    assert ".png" in capsys.readouterr().err

@@ -14,6 +14,7 @@ from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs import TaskSpec, task_spec
 from rds_gym.envs.frame import TaskFrame
 from rds_gym.envs.tasks import aligned_reference
+from rds_gym.envs.tasks.joint_reshape import JointReshapeTask
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
@@ -75,7 +76,9 @@ def test_joint_spec_describes_the_environment(joint):
     np.testing.assert_array_equal(spec.starts[0], u.start)
     np.testing.assert_allclose(ref.pos[0], spec.starts[0], atol=1e-15)
     np.testing.assert_array_equal(spec.position_bounds, np.stack([u.robot.lower, u.robot.upper], axis=1))
-    np.testing.assert_array_equal(spec.goal, np.deg2rad(u.robot.model.joint_goal_deg))
+    np.testing.assert_array_equal(
+        spec.goal, np.deg2rad(JointReshapeTask.START_GOAL_DEG[u.robot.model.name][1])
+    )
     assert spec.goal_tolerance == 0.01
     # the original motion the spec names (xdot = ds_gain (goal - x)) is the reference outside the line
     head = ref.t < 0.25

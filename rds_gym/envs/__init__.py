@@ -15,7 +15,8 @@ max_episode_steps=N)``). ``gymnasium.make(id, max_steps=N)`` alone works for ``N
 (the environment truncates first); above it, gymnasium's ``TimeLimit`` would cut the episode at the
 default without the end-of-episode ``info``.
 
-Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`). :func:`make`
+Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`); evaluations
+take each task's perturbation scales from :func:`perturbations`. :func:`make`
 is ``gymnasium.make`` with a clear ``ValueError`` for an id that is not one of :data:`ENV_IDS`.
 """
 
@@ -64,6 +65,26 @@ def make(env_id: str, **kwargs: Any) -> gymnasium.Env:
     return gymnasium.make(env_id, **kwargs)
 
 
+def perturbations(env_id: str) -> dict[str, dict[str, Any]]:
+    """The evaluation perturbations the task of ``env_id`` declares, in its units: ``gymnasium.make``
+    keyword arguments per condition name (``"noise"``, ``"push"``, ``"hold"``), fresh copies.
+
+    Read from the task class (``TASK.PERTURBATIONS`` of the registered environment class), so a new
+    task states its own scales; an unknown id raises ``ValueError``, a task that declares none
+    ``TypeError``. Imports the environment module (and PyBullet), builds no environment.
+    """
+    import copy
+
+    from gymnasium.envs.registration import load_env_creator
+
+    validation.choice("environment id", env_id, ENV_IDS)
+    cls = load_env_creator(_ENTRY_POINTS[env_id][0])
+    table = getattr(getattr(cls, "TASK", None), "PERTURBATIONS", None)
+    if table is None:
+        raise TypeError(f"the task of {env_id} declares no PERTURBATIONS")
+    return {name: copy.deepcopy(dict(kwargs)) for name, kwargs in table.items()}
+
+
 def task_spec(env: Any) -> TaskSpec:
     """The :class:`~rds_gym.envs.spec.TaskSpec` of an rds_gym environment, wrapped or not.
 
@@ -75,4 +96,4 @@ def task_spec(env: Any) -> TaskSpec:
     return spec
 
 
-__all__ = ["ENV_IDS", "TaskSpec", "make", "registered_id", "task_spec"]
+__all__ = ["ENV_IDS", "TaskSpec", "make", "perturbations", "registered_id", "task_spec"]

@@ -35,6 +35,10 @@ CONTROL_DT = 0.025
 """Default control period (s): the LASA sampling period (~2.5 ms) times 10."""
 N_SUBSTEPS = 6
 """Default physics steps per control step: 0.025 s at PyBullet's 240 Hz."""
+MAX_SUBSTEPS = 1000
+"""Largest ``n_substeps``: a control step of 1000 physics steps already takes about a second."""
+MAX_EPISODE_STEPS = 1_000_000
+"""Largest ``max_steps``: the episode's reference and path arrays are allocated at reset."""
 
 
 class ArmTaskEnv(gym.Env):
@@ -60,6 +64,8 @@ class ArmTaskEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / CONTROL_DT)}
+    TASK: type[ReferenceTask]
+    """The task class a registered environment performs (read by :func:`rds_gym.envs.perturbations`)."""
 
     def __init__(
         self,
@@ -86,9 +92,9 @@ class ArmTaskEnv(gym.Env):
         )
         self.start_noise = validation.non_negative("start_noise", start_noise)
         self.control_dt = validation.positive("control_dt", control_dt)
-        n_substeps = validation.positive_int("n_substeps", n_substeps)
-        self.max_steps = validation.positive_int(
-            "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps
+        n_substeps = _bounded_int("n_substeps", n_substeps, MAX_SUBSTEPS)
+        self.max_steps = _bounded_int(
+            "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps, MAX_EPISODE_STEPS
         )
         self.perturbation = parse_perturbation(perturbation, task.dim)
         task.set_reference_offsets(reference_offsets)
@@ -255,6 +261,14 @@ class ArmTaskEnv(gym.Env):
         if wait > 0:
             time.sleep(wait)
         self._last_wall = time.perf_counter()
+
+
+def _bounded_int(name: str, value: Any, maximum: int) -> int:
+    """A positive integer at most ``maximum``; ``ValueError`` naming ``name`` and the bound otherwise."""
+    v = validation.positive_int(name, value)
+    if v > maximum:
+        raise ValueError(f"{name} must be an integer in [1, {maximum}], got {value!r}")
+    return v
 
 
 def _image_size(size: Any) -> tuple[int, int]:

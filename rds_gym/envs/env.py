@@ -137,6 +137,9 @@ class LasaDrawEnv(ArmTaskEnv):
     in mm/s acts with ``v / max_speed``.
     """
 
+    TASK = LasaDrawTask
+    """The task class (its defaults, perturbation scales)."""
+
     def __init__(
         self,
         shape: str = "GShape",
@@ -217,7 +220,7 @@ class JointReshapeEnv(ArmTaskEnv):
 
     ## Arguments
     ``robot`` (a name in :data:`rds_gym.envs.robot.ROBOTS`: ``"panda"`` or ``"kuka_iiwa"``),
-    ``start`` / ``goal`` (rad; default per arm, its ``ArmModel.joint_start_deg`` / ``joint_goal_deg``),
+    ``start`` / ``goal`` (rad; default per arm, ``JointReshapeTask.START_GOAL_DEG``),
     ``gain`` (3), ``offset`` (rad, 20 deg), ``t_window`` ((0.25, 1.25) s), ``tail`` (2.5 s),
     ``start_noise`` (rad), ``max_speed`` (rad/s), ``perturbation`` (as in :class:`LasaDrawEnv`, push
     velocity in rad/s per joint), ``control_dt``, ``n_substeps``, ``max_steps``, ``area_scale``,
@@ -231,6 +234,9 @@ class JointReshapeEnv(ArmTaskEnv):
     ``max_speed``, the observation layout. ``demonstrations``, ``goal``, ``control_dt``, ``max_speed``,
     ``reference``, ``gain`` and ``start`` are shortcuts.
     """
+
+    TASK = JointReshapeTask
+    """The task class (its defaults, perturbation scales)."""
 
     def __init__(
         self,

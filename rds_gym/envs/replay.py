@@ -6,7 +6,11 @@ divided by ``max_speed`` (so they are clipped only where the reference is faster
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -14,6 +18,45 @@ import numpy as np
 
 from rds_gym.envs import ENV_IDS, make, task_spec
 from rds_gym.envs.tasks import aligned_reference
+
+FRAME_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+"""File suffixes :func:`save_frame` writes (lower or upper case)."""
+
+
+def check_frame_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a :class:`~pathlib.Path` if its suffix is one of :data:`FRAME_SUFFIXES`, else
+    ``ValueError`` listing them."""
+    out = Path(path)
+    if out.suffix.lower() not in FRAME_SUFFIXES:
+        raise ValueError(
+            f"cannot save a frame as {str(out)!r}: unsupported suffix {out.suffix or '(none)'!r}; "
+            f"use one of {', '.join(FRAME_SUFFIXES)}"
+        )
+    return out
+
+
+def save_frame(path: str | os.PathLike[str], frame: np.ndarray) -> Path:
+    """Write an ``(H, W, 3)`` uint8 image to ``path`` atomically (a temporary file in the same directory,
+    then a rename: an existing file is replaced whole or not at all). The suffix picks the format
+    (:func:`check_frame_path`)."""
+    import matplotlib.pyplot as plt
+
+    out = check_frame_path(path)
+    img = np.asarray(frame)
+    if img.ndim != 3 or img.shape[2] not in (3, 4) or img.dtype != np.uint8:
+        raise ValueError(f"frame must be an (H, W, 3) uint8 image, got {img.dtype} {img.shape}")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix, dir=out.parent or Path("."))
+    try:
+        with os.fdopen(fd, "wb") as f:
+            plt.imsave(f, img, format=out.suffix.lower().lstrip(".").replace("jpg", "jpeg"))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return out
 
 
 @dataclass(frozen=True)

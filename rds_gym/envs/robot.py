@@ -2,8 +2,9 @@
 
 Two arms from ``pybullet_data`` are known (:data:`ROBOTS`): the Franka Panda (``franka_panda/panda.urdf``,
 default) and the KUKA LBR iiwa (``kuka_iiwa/model.urdf``). Adding an arm is one :class:`ArmModel` entry
-in :data:`ROBOTS`: everything the environments need to know about an arm, including where it stands
-for the drawing task and its default joint-reshaping start and goal, is in that entry.
+in :data:`ROBOTS`: everything the environments need to know about the arm itself. What a task needs
+of an arm (where it stands for drawing, its default joint-reshaping start and goal) is the task's:
+``LasaDrawTask.BASE_POSITIONS``, ``JointReshapeTask.START_GOAL_DEG``.
 
 The arm is driven by joint position control (``POSITION_CONTROL`` motors with the URDF's effort
 limits); Cartesian targets go through one call of PyBullet's damped-least-squares IK per control step
@@ -44,10 +45,6 @@ class ArmModel:
     rest : a comfortable configuration (rad) that IK starts from at reset.
     ee_euler : fixed end-effector orientation (roll, pitch, yaw) in the world frame; both defaults point
         the tool straight down (-z).
-    drawing_base : world position (m) of the base in LasaDraw, where the arm reaches the whole task frame.
-    joint_start_deg, joint_goal_deg : default start and goal (deg) of JointReshape: well inside the
-        joint limits, the reference (with its +20 deg line) included, at most 35 deg apart per joint
-        (so the reference's peak speed, 3/s x 35 deg = 1.83 rad/s, is below the joint speed limits).
     finger_joints, finger_position, finger_force : gripper joints held at a fixed opening (Panda).
     """
 
@@ -57,9 +54,6 @@ class ArmModel:
     arm_joints: tuple[int, ...]
     rest: tuple[float, ...]
     ee_euler: tuple[float, float, float]
-    drawing_base: tuple[float, float, float]
-    joint_start_deg: tuple[float, ...]
-    joint_goal_deg: tuple[float, ...]
     finger_joints: tuple[int, ...] = ()
     finger_position: float = 0.0
     finger_force: float = 20.0
@@ -72,9 +66,6 @@ PANDA = ArmModel(
     arm_joints=(0, 1, 2, 3, 4, 5, 6),
     rest=(0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79),
     ee_euler=(np.pi, 0.0, 0.0),
-    drawing_base=(0.0, 0.0, 0.0),
-    joint_start_deg=(20.0, 10.0, 10.0, -110.0, -10.0, 110.0, 30.0),
-    joint_goal_deg=(-15.0, 35.0, -20.0, -80.0, 20.0, 130.0, 60.0),
     finger_joints=(9, 10),
     finger_position=0.02,
 )
@@ -86,10 +77,6 @@ KUKA_IIWA = ArmModel(
     arm_joints=(0, 1, 2, 3, 4, 5, 6),
     rest=(0.0, 0.6, 0.0, -1.6, 0.0, 0.95, 0.0),
     ee_euler=(0.0, np.pi, 0.0),
-    # The flange has no tool: a 0.35 m pedestal, 5 cm forward, lets it reach every LASA demonstration.
-    drawing_base=(0.05, 0.0, 0.35),
-    joint_start_deg=(20.0, 40.0, 10.0, -70.0, -10.0, 50.0, 30.0),
-    joint_goal_deg=(-15.0, 65.0, -20.0, -40.0, 20.0, 70.0, 60.0),
 )
 
 ROBOTS: dict[str, ArmModel] = {m.name: m for m in (PANDA, KUKA_IIWA)}

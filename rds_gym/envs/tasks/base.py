@@ -56,6 +56,9 @@ class ReferenceTask:
     """Keys ``reset(options=...)`` accepts."""
     render_goal: ClassVar[bool] = False
     """Whether pictures mark the goal."""
+    PERTURBATIONS: ClassVar[Mapping[str, Mapping[str, Any]]]
+    """The task's evaluation perturbations, in its units: ``gymnasium.make`` keyword arguments per
+    condition name (``"noise"``, ``"push"``, ``"hold"``); every task declares its own scales."""
     shape: str | None = None
     frame: TaskFrame | None = None
     ds_gain: float | None = None

@@ -12,14 +12,14 @@ motion built from these pieces:
 
 After ``tail`` (2.5 s) the DS is within ``exp(-gain * tail)`` (5.5e-4 at gain 3) of its remaining distance
 to the goal, i.e. within about 1e-3 rad of ``q_goal``; the reference then stays at its last point.
-Angles are radians everywhere. The default start and goal of each arm are in its
-:class:`~rds_gym.envs.robot.ArmModel` (``joint_start_deg``, ``joint_goal_deg``).
+Angles are radians everywhere. The default start and goal of each arm are in :data:`START_GOAL_DEG`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -41,10 +41,34 @@ LIMIT_MARGIN = np.deg2rad(2.0)
 """How far (rad) every reference point must stay inside the joint limits."""
 
 
+START_GOAL_DEG: Mapping[str, tuple[tuple[float, ...], tuple[float, ...]]] = MappingProxyType(
+    {
+        "panda": (
+            (20.0, 10.0, 10.0, -110.0, -10.0, 110.0, 30.0),
+            (-15.0, 35.0, -20.0, -80.0, 20.0, 130.0, 60.0),
+        ),
+        "kuka_iiwa": (
+            (20.0, 40.0, 10.0, -70.0, -10.0, 50.0, 30.0),
+            (-15.0, 65.0, -20.0, -40.0, 20.0, 70.0, 60.0),
+        ),
+    }
+)
+"""Default start and goal (deg) per arm name: well inside the joint limits, the reference (with its
++20 deg line) included, at most 35 deg apart per joint (so the reference's peak speed, 3/s x 35 deg =
+1.83 rad/s, is below the joint speed limits)."""
+
+
 def default_start_goal(robot: str | ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """The default start and goal (rad) of an arm (its ``joint_start_deg`` and ``joint_goal_deg``)."""
+    """The default start and goal (rad) of an arm (:data:`START_GOAL_DEG`); an arm without an entry
+    raises ``ValueError`` (pass ``start`` and ``goal``, or add it)."""
     model = arm_model(robot)
-    return np.deg2rad(model.joint_start_deg), np.deg2rad(model.joint_goal_deg)
+    if model.name not in START_GOAL_DEG:
+        raise ValueError(
+            f"JointReshapeTask has no default start and goal for robot {model.name!r}: pass start= and "
+            f"goal= (rad) or add it to START_GOAL_DEG (known: {', '.join(START_GOAL_DEG)})"
+        )
+    start, goal = START_GOAL_DEG[model.name]
+    return np.deg2rad(start), np.deg2rad(goal)
 
 
 class JointReshapeTask(ReferenceTask):
@@ -70,6 +94,16 @@ class JointReshapeTask(ReferenceTask):
     DEFAULT_REWARD = RewardConfig(
         area_scale=0.01, success_bonus=10.0, distance_penalty=10.0, goal_tolerance=0.01
     )
+    START_GOAL_DEG = START_GOAL_DEG
+    PERTURBATIONS: ClassVar[Mapping[str, Mapping[str, Any]]] = MappingProxyType(
+        {
+            "noise": {"start_noise": 0.05},
+            "push": {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.3, "velocity": (0.8,) * 7}},
+            "hold": {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.5}},
+        }
+    )
+    """Evaluation perturbations in rad: 0.05 rad uniform start noise per joint, a 0.3 s push of
+    0.8 rad/s per joint at 0.5 s, the arm held for 0.5 s from 0.5 s."""
 
     def __init__(
         self,

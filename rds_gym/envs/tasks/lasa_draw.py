@@ -8,8 +8,9 @@ dataset origin, where every LASA demonstration ends.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -63,6 +64,25 @@ class LasaDrawTask(ReferenceTask):
         area_scale=100.0, success_bonus=10.0, distance_penalty=0.1, goal_tolerance=1.0
     )
     render_goal = True
+    BASE_POSITIONS: ClassVar[Mapping[str, tuple[float, float, float]]] = MappingProxyType(
+        {
+            "panda": (0.0, 0.0, 0.0),
+            # The flange has no tool: a 0.35 m pedestal, 5 cm forward, lets it reach every LASA demo.
+            "kuka_iiwa": (0.05, 0.0, 0.35),
+        }
+    )
+    """World position (m) of each arm's base, where it reaches the whole task frame (by arm name)."""
+    PERTURBATIONS: ClassVar[Mapping[str, Mapping[str, Any]]] = MappingProxyType(
+        {
+            "noise": {"start_noise": 3.0},
+            "push": {
+                "perturbation": {"kind": "push", "start": 1.0, "duration": 0.5, "velocity": (40.0, -40.0)}
+            },
+            "hold": {"perturbation": {"kind": "hold", "start": 1.0, "duration": 1.0}},
+        }
+    )
+    """Evaluation perturbations in mm: 3 mm uniform start noise per axis, a 0.5 s push of 40 mm/s per
+    axis at 1 s, the arm held for 1 s from 1 s."""
     shape: str
     frame: TaskFrame
 
@@ -107,7 +127,13 @@ class LasaDrawTask(ReferenceTask):
         return idx
 
     def base_position(self, model: ArmModel) -> tuple[float, float, float]:
-        return model.drawing_base
+        """The arm's base in :attr:`BASE_POSITIONS`; an arm without an entry raises ``ValueError``."""
+        if model.name not in self.BASE_POSITIONS:
+            raise ValueError(
+                f"LasaDrawTask has no base position for robot {model.name!r}: add it to "
+                f"LasaDrawTask.BASE_POSITIONS (known: {', '.join(self.BASE_POSITIONS)})"
+            )
+        return self.BASE_POSITIONS[model.name]
 
     def make_controller(
         self, arm: Arm, max_speed: float, control_dt: float, perturbation: Any
