@@ -2,18 +2,50 @@
 
 Each raises ``ValueError`` (or ``TypeError`` for a wrong kind of object) with a message that names
 the offending argument and what was expected, so a user never sees a raw numpy or float() error.
+
+The project's named error types live here too, so that every layer can raise and catch them without
+importing upward. Each subclasses ``ValueError`` (the command line reports it in one line, exit 2):
+
+* :class:`ResourceLimitError` -- an input asks for more than a documented limit allows (array rows or
+  bytes in a file, integration steps, GP training points to factorise); the message names the limit's
+  parameter and how to raise it.
+* :class:`FileFormatError` -- a file is corrupted, tampered with, truncated, of another kind or version.
+* :class:`NotRegularFileError` -- a path to read or to replace is a FIFO, a device, a socket or a
+  directory (also an ``OSError``). Reading such a path could block forever or never end, so the
+  checks below refuse it *before* anything reads from it.
+* :class:`EnvironmentVariableError` -- an ``RDS_GYM_*`` environment variable holds an unusable value.
+
+Files: :func:`check_regular_file` (a path to read), :func:`check_replaceable` (a path to write over),
+:func:`open_regular_file` (open for reading without ever blocking on a FIFO, with an optional size
+limit), :func:`read_regular_file` and :func:`read_json_file` (bounded reads). Environment:
+:func:`env_int`.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
+import os
+import stat
 from collections.abc import Mapping
-from typing import Any
+from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 
 __all__ = [
+    "ResourceLimitError",
+    "FileFormatError",
+    "NotRegularFileError",
+    "EnvironmentVariableError",
+    "check_regular_file",
+    "check_replaceable",
+    "open_regular_file",
+    "read_regular_file",
+    "read_json_file",
+    "MAX_JSON_BYTES",
+    "env_int",
     "real",
     "positive",
     "non_negative",
@@ -26,6 +58,39 @@ __all__ = [
     "options_mapping",
     "choice",
 ]
+
+
+MAX_JSON_BYTES = 16 * 1024 * 1024
+"""Default size limit of :func:`read_json_file` (16 MiB: the project's largest JSON record is ~100 KB)."""
+
+
+class ResourceLimitError(ValueError):
+    """An input asks for more than a documented limit allows.
+
+    Attributes
+    ----------
+    limit_name : the parameter that sets the limit (pass a larger value of it to go beyond).
+    value : what the input asked for.
+    limit : the limit in force.
+    """
+
+    def __init__(self, message: str, *, limit_name: str, value: Any, limit: Any) -> None:
+        super().__init__(message)
+        self.limit_name = limit_name
+        self.value = value
+        self.limit = limit
+
+
+class FileFormatError(ValueError):
+    """A file is not what it should be: corrupted, tampered with, truncated, another kind or version."""
+
+
+class NotRegularFileError(ValueError, OSError):
+    """A path to read or to replace exists but is not a regular file (FIFO, device, socket, directory)."""
+
+
+class EnvironmentVariableError(ValueError):
+    """An environment variable the project reads holds a value it cannot use."""
 
 
 def real(name: str, value: Any) -> float:
@@ -73,11 +138,19 @@ def _integer(name: str, value: Any) -> int:
     return int(value)
 
 
-def positive_int(name: str, value: Any, minimum: int = 1) -> int:
-    """An integer ``>= minimum`` (default 1); ``2.0`` is accepted, ``2.5``, ``True`` and ``'2'`` are not."""
+def positive_int(name: str, value: Any, minimum: int = 1, maximum: int | None = None) -> int:
+    """An integer ``>= minimum`` (default 1); ``2.0`` is accepted, ``2.5``, ``True`` and ``'2'`` are not.
+
+    With ``maximum``, a larger value raises :class:`ResourceLimitError` (use it for sizes that become
+    allocations or loops: step counts, sub-steps, sample counts).
+    """
     v = _integer(name, value)
     if v < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if maximum is not None and v > maximum:
+        raise ResourceLimitError(
+            f"{name}={v} is above its limit {maximum}", limit_name=name, value=v, limit=maximum
+        )
     return v
 
 
@@ -139,4 +212,156 @@ def choice(name: str, value: Any, allowed: tuple[str, ...] | list[str]) -> str:
     """A string among ``allowed``; the error lists them."""
     if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"unknown {name} {value!r}; choose one of {list(allowed)}")
+    return value
+
+
+# -- files -----------------------------------------------------------------------------------------
+def _kind(mode: int) -> str:
+    for test, kind in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def _not_regular(what: str, path: Any, mode: int) -> NotRegularFileError:
+    return NotRegularFileError(
+        f"{what} {os.fspath(path)} is not a regular file ({_kind(mode)}); refusing to use it"
+    )
+
+
+def check_regular_file(path: str | os.PathLike, what: str = "file") -> Path:
+    """``path`` (symlinks followed) if it is an existing regular file.
+
+    Raises ``FileNotFoundError`` if nothing is there and :class:`NotRegularFileError` for a FIFO, a
+    device, a socket or a directory, without opening it (opening a FIFO blocks until a writer comes).
+    ``what`` names the file in the message (``"model file"``, ``"agent directory's config.json"``).
+    Use it before handing a path to a library that opens it itself; to read the file yourself use
+    :func:`open_regular_file`, which also closes the gap between the check and the open.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no {what} at {os.fspath(path)}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise _not_regular(what, path, st.st_mode)
+    return Path(path)
+
+
+def check_replaceable(path: str | os.PathLike, what: str = "file") -> Path:
+    """``path`` if writing it can only create or replace a regular file (nothing there, or a regular
+    file, symlinks followed); a FIFO, device, socket or directory raises :class:`NotRegularFileError`
+    (writing into a FIFO blocks until a reader comes; into ``/dev/sda`` ... ). The directory must exist.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        parent = Path(os.path.realpath(path)).parent
+        if not parent.is_dir():
+            raise FileNotFoundError(
+                f"cannot write {what} {os.fspath(path)}: directory {parent} does not exist"
+            ) from None
+        return Path(path)
+    if not stat.S_ISREG(st.st_mode):
+        raise NotRegularFileError(
+            f"refusing to replace {what} {os.fspath(path)}: it exists and is not a regular file "
+            f"({_kind(st.st_mode)})"
+        )
+    return Path(path)
+
+
+def open_regular_file(path: str | os.PathLike, what: str = "file", max_bytes: int | None = None) -> IO[bytes]:
+    """Open ``path`` for binary reading, refusing anything but a regular file, never blocking.
+
+    The file is opened with ``O_NONBLOCK`` (a FIFO then opens at once instead of waiting for a
+    writer), checked with ``fstat`` on the open descriptor (no race between check and use), and
+    refused with :class:`NotRegularFileError` unless regular. With ``max_bytes``, a larger file raises
+    :class:`ResourceLimitError`. Returns a binary file object (use it in a ``with`` block).
+    """
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no {what} at {os.fspath(path)}") from None
+    except IsADirectoryError:
+        raise NotRegularFileError(
+            f"{what} {os.fspath(path)} is not a regular file (a directory); refusing to use it"
+        ) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _not_regular(what, path, st.st_mode)
+        if max_bytes is not None and st.st_size > max_bytes:
+            raise ResourceLimitError(
+                f"{what} {os.fspath(path)} has {st.st_size} bytes, above the limit max_bytes={max_bytes}; "
+                "pass a larger max_bytes to read a file you trust",
+                limit_name="max_bytes",
+                value=st.st_size,
+                limit=max_bytes,
+            )
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_regular_file(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_JSON_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes`` bytes (see :func:`open_regular_file`);
+    a file that grows past the limit while it is read is refused too."""
+    max_bytes = positive_int("max_bytes", max_bytes)
+    with open_regular_file(path, what, max_bytes) as fh:
+        data = fh.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise ResourceLimitError(
+            f"{what} {os.fspath(path)} grew above the limit max_bytes={max_bytes} while it was read",
+            limit_name="max_bytes",
+            value=len(data),
+            limit=max_bytes,
+        )
+    return data
+
+
+def read_json_file(path: str | os.PathLike, what: str = "JSON file", max_bytes: int = MAX_JSON_BYTES) -> Any:
+    """A bounded, non-blocking read of a JSON file (see :func:`read_regular_file`).
+
+    Invalid UTF-8 or JSON, ``NaN``/``Infinity`` literals and nesting too deep to parse raise
+    :class:`FileFormatError` naming the file; check the structure you expect yourself.
+    """
+    data = read_regular_file(path, what, max_bytes)
+
+    def no_constants(name: str) -> Any:
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    try:
+        return json.loads(data.decode("utf-8"), parse_constant=no_constants)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise FileFormatError(f"{what} {os.fspath(path)} is not valid JSON: {exc}") from None
+
+
+# -- environment -----------------------------------------------------------------------------------
+def env_int(name: str, default: int, minimum: int = 1, maximum: int | None = None) -> int:
+    """The integer in environment variable ``name`` (``default`` if unset or empty).
+
+    Anything that is not a plain decimal integer in ``[minimum, maximum]`` raises
+    :class:`EnvironmentVariableError` naming the variable, its value and what is expected.
+    """
+    raw = os.environ.get(name)
+    if raw is None or raw.strip() == "":
+        return default
+    text = raw.strip()
+    expected = f"an integer >= {minimum}" + ("" if maximum is None else f" and <= {maximum}")
+    if not (text.lstrip("+-").isdigit() and text.isascii()) or len(text) > 30:
+        raise EnvironmentVariableError(f"environment variable {name}={raw!r} must be {expected}")
+    value = int(text)
+    if value < minimum or (maximum is not None and value > maximum):
+        raise EnvironmentVariableError(f"environment variable {name}={raw!r} must be {expected}")
     return value

@@ -19,10 +19,7 @@ R = TypeVar("R")
 
 def default_workers() -> int:
     """Worker processes for experiment jobs: ``RDS_GYM_WORKERS`` if set, else ``min(2, cpu count)``."""
-    env = os.environ.get("RDS_GYM_WORKERS")
-    if env:
-        return validation.positive_int("RDS_GYM_WORKERS", int(env))
-    return max(1, min(2, os.cpu_count() or 1))
+    return validation.env_int("RDS_GYM_WORKERS", default=max(1, min(2, os.cpu_count() or 1)), minimum=1)
 
 
 def _init_worker() -> None:
