@@ -20,7 +20,7 @@ from typing import Any, Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rds_gym import validation
+from rds_gym import persistence, validation
 from rds_gym.gp.cholesky import GrowingCholesky
 from rds_gym.gp.kernel import (
     HYPERPARAMETER_NAMES,
@@ -326,6 +326,9 @@ class GaussianProcess:
         jitter = validation.non_negative("jitter", self.jitter)
         X2, Y2, y_1d = _validate_xy(X, Y)
         n, d = X2.shape
+        # While a model file is loaded, its GPs may factorise only so many points (n^2 memory, n^3
+        # time): refused here, before anything is allocated; a no-op otherwise.
+        persistence.charge_train_points(n, f"a Gaussian process of {n} points in {d} dimensions")
         self._fitted = False  # stays False if anything below raises
         self._kern = kernel
         self._d, self._m, self._y_1d = d, Y2.shape[1], y_1d
@@ -392,6 +395,7 @@ class GaussianProcess:
         if not np.isfinite(y).all():
             raise ValueError("y contains NaN or infinity")
 
+        persistence.charge_train_points(1)
         n = self._n
         kern = self._kern
         qa = kern.query_row(x - self._offset)  # raises if x is too large for the kernel
