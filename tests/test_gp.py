@@ -848,3 +848,54 @@ def test_optimisation_refuses_targets_whose_likelihood_overflows():
     X, Y, _ = make_data(10, 2, 1)
     with pytest.raises(ValueError, match="Y values are too large"):
         GaussianProcess().optimize_hyperparameters(X, Y * 1e160, n_restarts=0)
+
+
+# -- hyper-parameters at their bounds -------------------------------------------------------------
+def _lasa_reshaping_data(factor: float):
+    """RDS's training pairs ``x -> xdot - f(x)``, ``f = -3 x``, of two LASA demonstrations, in mm times
+    ``factor``."""
+    from rds_gym.data import lasa
+
+    demos = [d.subsample(40).scaled(factor) for d in lasa.load("GShape").demos[:3]]
+    X = np.vstack([d.pos for d in demos])
+    return X, np.vstack([d.vel for d in demos]) + 3.0 * X
+
+
+@pytest.mark.parametrize(
+    "factor, pinned",
+    [
+        (1e-8, {("signal_variance", "lower")}),  # the noise's floor is not warned about
+        (1e3, {("signal_variance", "upper"), ("noise_variance", "upper")}),
+    ],
+)
+def test_a_hyperparameter_pinned_at_a_default_bound_is_named(factor, pinned):
+    X, Y = _lasa_reshaping_data(factor)
+    with pytest.warns(gp_module.HyperparameterBoundWarning) as record:
+        model = GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=1, random_state=0)
+    said = set()
+    for w in record:
+        if issubclass(w.category, gp_module.HyperparameterBoundWarning):
+            text = str(w.message)
+            name, side = text.split(": ")[1].split(" = ")[0], text.split(" is at its ")[1].split()[0]
+            said.add((name, side))
+            assert "Rescale the data" in text and "bounds (" in text
+            assert w.filename == __file__  # points at the caller
+    assert said == pinned
+    params = model.get_params()
+    for name, side in said:  # the named bound is where the value really is
+        low, high = gp_module.DEFAULT_BOUNDS[gp_module.HYPERPARAMETER_NAMES.index(name)]
+        assert params[name] == pytest.approx(low if side == "lower" else high, rel=1e-3)
+
+
+def test_no_bound_warning_in_the_datas_own_units_or_at_chosen_bounds():
+    X, Y = _lasa_reshaping_data(1.0)
+    extent = float(np.ptp(X, axis=0).max())
+    # RDS's bounds: the defaults for the variances, the length between 0.1 and 0.3 of the extent.
+    rds_bounds = ((1e-4, 1e8), ((0.1 * extent) ** 2, (0.3 * extent) ** 2), (1e-6, 1e6))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=1, bounds=rds_bounds, random_state=0)
+        # Bounds the caller chose are intent, not an assumption about units: no warning there.
+        tight = ((1e-4, 1e8), (1.0, 2.0), (1e-6, 1e6))
+        model = GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=0, bounds=tight)
+    assert model.get_params()["squared_length_scale"] == pytest.approx(2.0, rel=1e-3)

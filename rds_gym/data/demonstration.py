@@ -9,25 +9,38 @@ import numpy as np
 from rds_gym import validation
 
 
+def frozen_copy(a: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``a`` that cannot be made writeable again.
+
+    ``a.setflags(write=False)`` on an array that owns its memory can be undone with
+    ``setflags(write=True)``; this copy's memory is an immutable ``bytes`` object, so numpy refuses
+    that (``ValueError: cannot set WRITEABLE flag to True of this array``), for the copy and for
+    every view of it.
+    """
+    a = np.ascontiguousarray(a)
+    return np.frombuffer(a.tobytes(), dtype=a.dtype).reshape(a.shape)
+
+
 def _as_2d(name: str, a: np.ndarray) -> np.ndarray:
     """A validated, private, read-only ``(T, d)`` copy: later edits of the caller's array cannot reach it."""
-    a = np.array(validation.finite_array(name, a), dtype=float, copy=True)
+    a = np.asarray(validation.finite_array(name, a), dtype=float)
     if a.ndim == 1:
         a = a[:, None]
     if a.ndim != 2:
         raise ValueError(f"{name} must be a (T, d) array, got shape {a.shape}")
     if a.shape[0] == 0:
         raise ValueError(f"{name} is empty: a demonstration needs at least one sample")
-    a.setflags(write=False)
-    return a
+    return frozen_copy(a)
 
 
 @dataclass(frozen=True)
 class Demonstration:
     """One demonstrated trajectory ``{x_d^t, xdot_d^t}`` (paper Sec. III-A).
 
-    The arrays are validated copies and read-only (``pos[:] = ...`` raises): a demonstration cannot
-    change after it was checked, and one loaded from the LASA cache cannot alter later loads.
+    The arrays are validated copies and read-only (``pos[:] = ...`` raises), and cannot be made
+    writeable again (``pos.setflags(write=True)`` raises; see :func:`frozen_copy`): a demonstration
+    cannot change after it was checked, and one loaded from the LASA cache cannot alter later loads.
+    Pickling (e.g. to a worker process) rebuilds it through the constructor, checks included.
 
     Attributes
     ----------
@@ -45,15 +58,18 @@ class Demonstration:
         vel = _as_2d("vel", self.vel)
         if vel.shape != pos.shape:
             raise ValueError(f"vel shape {vel.shape} does not match pos shape {pos.shape}")
-        t = np.array(validation.finite_array("t", self.t), dtype=float, copy=True).reshape(-1)
+        t = np.asarray(validation.finite_array("t", self.t), dtype=float).reshape(-1)
         if t.shape[0] != pos.shape[0]:
             raise ValueError(f"t has {t.shape[0]} samples but pos has {pos.shape[0]}")
         if t.shape[0] > 1 and np.any(np.diff(t) <= 0):
             raise ValueError("t must be strictly increasing")
-        t.setflags(write=False)
         object.__setattr__(self, "pos", pos)
         object.__setattr__(self, "vel", vel)
-        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "t", frozen_copy(t))
+
+    def __reduce__(self) -> tuple[type[Demonstration], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        # Unpickled arrays would own their memory (writeable again): rebuild through the checks.
+        return (type(self), (np.array(self.pos), np.array(self.vel), np.array(self.t)))
 
     @classmethod
     def from_positions(cls, pos: np.ndarray, dt: float) -> Demonstration:

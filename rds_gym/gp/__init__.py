@@ -23,6 +23,7 @@ from rds_gym.gp.process import (
     MAX_OPTIMIZE_POINTS,
     WARN_OPTIMIZE_POINTS,
     GaussianProcess,
+    HyperparameterBoundWarning,
     NotFittedError,
     SlowOptimizationWarning,
 )
@@ -32,6 +33,7 @@ __all__ = [
     "GaussianProcess",
     "GrowingCholesky",
     "HYPERPARAMETER_NAMES",
+    "HyperparameterBoundWarning",
     "MAX_OPTIMIZE_POINTS",
     "NotFittedError",
     "OptimizationProgress",

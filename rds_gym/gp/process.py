@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from rds_gym import persistence, validation
 from rds_gym.gp.cholesky import GrowingCholesky
 from rds_gym.gp.kernel import (
+    DEFAULT_BOUNDS,
     HYPERPARAMETER_NAMES,
     SquaredExponential,
     check_bounds,
@@ -40,6 +41,7 @@ from rds_gym.gp.likelihood import (
 
 __all__ = [
     "GaussianProcess",
+    "HyperparameterBoundWarning",
     "MAX_OPTIMIZE_POINTS",
     "NotFittedError",
     "SlowOptimizationWarning",
@@ -68,6 +70,54 @@ class NotFittedError(ValueError, AttributeError):
 
 class SlowOptimizationWarning(UserWarning):
     """Hyper-parameter optimisation on this many points will take long (see ``max_optimize_points``)."""
+
+
+class HyperparameterBoundWarning(UserWarning):
+    """The optimised value of a hyper-parameter sits at one of its bounds, so the bound, not the data,
+    chose it: typically the data's units are far from those the bounds assume (see ``bounds``)."""
+
+
+# A bound is active when the optimum is within this distance of it in log space (0.1 % of the value):
+# L-BFGS-B projects onto an active bound, so a pinned parameter lands on it or within rounding.
+_AT_BOUND_LOG_TOL = 1e-3
+
+
+def _warn_at_bounds(
+    theta: FloatArray,
+    log_b: FloatArray,
+    bounds: tuple[tuple[float, float], ...],
+    X: FloatArray,
+    Y: FloatArray,
+) -> None:
+    """One :class:`HyperparameterBoundWarning` per hyper-parameter that ends at a default bound.
+
+    Only the defaults (:data:`~rds_gym.gp.kernel.DEFAULT_BOUNDS`) are an assumption about the data's
+    units; bounds a caller chose for the data (as RDS does for the length, relative to the data's
+    extent) are intent, and an optimum there is what they asked for. The noise variance's lower
+    bound is a numerical floor that noise-free data (smooth demonstrations) legitimately reach: not
+    warned about (at tiny units the signal variance reaches its lower bound too, and is).
+    """
+    extent = float(np.ptp(X, axis=0).max()) if X.shape[0] > 1 else 0.0
+    scale = {
+        "signal_variance": f"the targets' variance is {float(np.var(Y)):.3g}",
+        "squared_length_scale": f"the inputs' largest extent squared is {extent**2:.3g}",
+        "noise_variance": f"the targets' variance is {float(np.var(Y)):.3g}",
+    }
+    for i, name in enumerate(HYPERPARAMETER_NAMES):
+        if tuple(bounds[i]) != tuple(DEFAULT_BOUNDS[i]):
+            continue
+        for side, j in (("lower", 0), ("upper", 1)):
+            if name == "noise_variance" and side == "lower":
+                continue  # noise-free data (smooth demonstrations) legitimately prefer the floor
+            if abs(float(theta[i] - log_b[i, j])) <= _AT_BOUND_LOG_TOL:
+                lo, hi = math.exp(log_b[i, 0]), math.exp(log_b[i, 1])
+                warnings.warn(
+                    f"optimize_hyperparameters: {name} = {math.exp(theta[i]):.4g} is at its {side} bound "
+                    f"(bounds ({lo:.3g}, {hi:.3g})) and {scale[name]}: the bound, not the data, chose it. "
+                    "Rescale the data (its units) or pass wider bounds=.",
+                    HyperparameterBoundWarning,
+                    stacklevel=3,
+                )
 
 
 def _as_float_array(name: str, value: ArrayLike) -> FloatArray:
@@ -634,6 +684,15 @@ class GaussianProcess:
             ``callback(progress)`` with an :class:`~rds_gym.gp.likelihood.OptimizationProgress`
             after every L-BFGS-B iteration (e.g. to print progress or to stop by raising).
 
+        Warns
+        -----
+        HyperparameterBoundWarning
+            For each hyper-parameter whose optimum lies at one of its default bounds (within 0.1 %),
+            naming the parameter, the bound and the data's scale: at extreme units (data in 1e-8 or
+            1e3 of the defaults' scale) the bounds decide, not the likelihood. Bounds you pass for a
+            parameter are taken as intended and not warned about, nor is the noise variance's lower
+            bound (a numerical floor that noise-free data legitimately reach).
+
         Returns
         -------
         self
@@ -701,6 +760,7 @@ class GaussianProcess:
                 f"+ jitter) I is numerically singular everywhere tried (bounds {b}); raise the lower "
                 "bound of noise_variance or remove duplicate points"
             )
+        _warn_at_bounds(result.theta, log_b, b, X2, Y2)
         kernel = SquaredExponential.from_theta(result.theta, b)
         self.set_params(**kernel.hyperparameters())
         return self._fit(kernel, X2, Y2[:, 0] if y_1d else Y2)
