@@ -96,3 +96,53 @@ def test_spurious_demonstration():
     d = synthetic.spurious_demonstration()
     np.testing.assert_allclose(d.pos[0], [0, 0])
     np.testing.assert_allclose(d.pos[-1], [0.6, 0.6])
+
+
+# -- what a loaded demonstration lets a caller do ---------------------------------------------------
+def test_lasa_arrays_cannot_be_made_writeable_again():
+    demo = lasa.load("Angle")[0]
+    for arr in (demo.pos, demo.vel, demo.t, demo.pos[:10], demo.pos.T, demo.pos.view()):
+        assert not arr.flags.writeable
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            arr.setflags(write=True)
+        with pytest.raises(ValueError, match="read-only"):
+            arr[...] = 0.0
+    assert np.abs(lasa.load("Angle")[0].pos).max() > 1.0  # the cache is untouched
+    derived = [
+        demo.subsample(100),
+        demo.drop_last(5),
+        demo.scaled(2.0),
+        Demonstration.from_positions(demo.pos, 0.01),
+    ]
+    for d in derived:
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            d.pos.setflags(write=True)
+
+
+def test_a_pickled_demonstration_stays_checked_and_frozen():
+    import pickle
+
+    demo = lasa.load("Angle")[1]
+    back = pickle.loads(pickle.dumps(demo))
+    np.testing.assert_array_equal(back.pos, demo.pos)
+    np.testing.assert_array_equal(back.t, demo.t)
+    with pytest.raises(ValueError, match="WRITEABLE"):
+        back.vel.setflags(write=True)
+
+
+def test_a_fifo_in_the_lasa_directory_is_refused_not_waited_on(tmp_path, monkeypatch):
+    import os
+
+    from test_validation import returns_within
+
+    from rds_gym.validation import NotRegularFileError
+
+    os.mkfifo(tmp_path / "Angle.mat")
+    monkeypatch.setenv(lasa.ENV_VAR, str(tmp_path))
+    with pytest.raises(NotRegularFileError, match=r"LASA file .*Angle.mat is not a regular file \(a FIFO"):
+        returns_within(5, lasa.load, "Angle")
+    with pytest.raises(FileNotFoundError, match="no LASA file at"):
+        lasa.load("GShape")
+    (tmp_path / "Sine.mat").write_bytes(b"not a mat file")
+    with pytest.raises(ValueError, match="not a readable LASA .mat file"):
+        lasa.load("Sine")

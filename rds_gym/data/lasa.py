@@ -16,9 +16,12 @@ from pathlib import Path
 import numpy as np
 from scipy.io import loadmat
 
+from rds_gym import validation
 from rds_gym.data.demonstration import Demonstration
 
 ENV_VAR = "RDS_GYM_LASA_DIR"
+MAX_FILE_BYTES = 16 * 1024 * 1024
+"""Largest ``.mat`` file read (16 MiB; the dataset's largest, Leaf_2, is 0.37 MB)."""
 
 SINGLE_NAMES: tuple[str, ...] = (
     "Angle", "BendedLine", "CShape", "DoubleBendedLine", "GShape", "heee", "JShape", "JShape_2",
@@ -74,21 +77,21 @@ def data_dir() -> Path:
 def _field(record: np.ndarray, name: str) -> np.ndarray:
     try:
         return np.asarray(record[name][0, 0], dtype=float)
-    except (ValueError, KeyError, IndexError) as exc:
-        raise ValueError(f"LASA record has no usable field {name!r}") from exc
+    except (ValueError, KeyError, IndexError, TypeError) as exc:
+        raise validation.FileFormatError(f"LASA record has no usable field {name!r}") from exc
 
 
 @lru_cache(maxsize=64)
 def _load_cached(name: str, directory: str) -> Motion:
     path = Path(directory) / f"{name}.mat"
-    if not path.is_file():
-        raise FileNotFoundError(f"LASA file {path} is missing")
-    try:
-        mat = loadmat(path)
-        records = mat["demos"][0]
-        dt = float(np.asarray(mat["dt"]).reshape(-1)[0])
-    except Exception as exc:  # scipy raises several types on bad files
-        raise ValueError(f"{path} is not a readable LASA .mat file: {exc}") from exc
+    # A FIFO or device in place of the file is refused before it is read (never blocks).
+    with validation.open_regular_file(path, "LASA file", max_bytes=MAX_FILE_BYTES) as fh:
+        try:
+            mat = loadmat(fh)
+            records = mat["demos"][0]
+            dt = float(np.asarray(mat["dt"]).reshape(-1)[0])
+        except Exception as exc:  # scipy raises several types on bad files
+            raise validation.FileFormatError(f"{path} is not a readable LASA .mat file: {exc}") from exc
     demos = []
     for rec in records:
         pos = _field(rec, "pos").T
