@@ -378,8 +378,8 @@ def _read(
         version = header.get("version")
         if version != FORMAT_VERSION or type(version) is not int:
             raise FileFormatError(
-                f"{bad}: format version {reprlib.repr(version)} ({type(version).__name__}); this rds-gym reads "
-                f"version {FORMAT_VERSION} (int) only"
+                f"{bad}: format version {reprlib.repr(version)} ({type(version).__name__}); "
+                f"this rds-gym reads version {FORMAT_VERSION} (int) only"
             )
         shapes = _declared_shapes(bad, header.get("shapes"), set(infos) - {_HEADER})
         for key, (shape, _dtype) in shapes.items():

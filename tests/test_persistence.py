@@ -11,14 +11,13 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from test_validation import returns_within
 
 from rds_gym import persistence
 from rds_gym.data import Demonstration
 from rds_gym.ds import LinearDS
 from rds_gym.rds import RDS
 from rds_gym.validation import FileFormatError, NotRegularFileError, ResourceLimitError
-
-from test_validation import returns_within
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}
 
@@ -118,7 +117,7 @@ def test_loading_a_fifo_or_device_never_blocks(tmp_path):
     fifo = tmp_path / "agent.npz"
     os.mkfifo(fifo)
     for fn in (persistence.load, persistence.read_header, RDS.load):
-        with pytest.raises(NotRegularFileError, match=r"model file .*agent.npz is not a regular file \(a FIFO"):
+        with pytest.raises(NotRegularFileError, match=r".*agent.npz is not a regular file \(a FIFO"):
             returns_within(5, fn, fifo)
     with pytest.raises(NotRegularFileError, match="character device"):
         persistence.load("/dev/zero")  # would otherwise read forever

@@ -144,4 +144,3 @@ def test_rds_gym_workers_is_read_through_the_named_check(monkeypatch):
     assert parallel.default_workers() == 3
     monkeypatch.delenv("RDS_GYM_WORKERS")
     assert parallel.default_workers() == max(1, min(2, os.cpu_count() or 1))
-
