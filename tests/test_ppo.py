@@ -17,12 +17,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml  # type: ignore[import-untyped]
+from stable_baselines3 import PPO
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import rds_gym  # noqa: F401
 from rds_gym.agents import ppo
-from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction, task_facts
+from rds_gym.agents.config import algo_parameters
+from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
+from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction
 from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import task_spec
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
@@ -51,7 +55,7 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
     result = trained[variant]
     assert result.env_steps >= (6000 if variant == "bc-ppo" else 2048)
     assert result.wall_clock_s > 0
-    for name in ("agent.json", "model.zip", "vecnormalize.pkl", "curve.csv", "config.json"):
+    for name in ("agent.json", "model.zip", "normalization.npz", "curve.csv", "config.json"):
         assert (result.path / name).is_file(), name
     assert result.curve[0]["ppo_steps"] == 0 and result.curve[-1]["env_steps"] == result.env_steps
     agent = ppo.load(result.path)
@@ -60,8 +64,8 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
     env = ppo.plain_env(LASA, "Sshape")
     try:
         # A reloaded agent scores exactly what the live one scored at the end of training.
-        outcomes = ppo.evaluate_starts(agent, env, ppo.evaluation_starts(LASA))
-        assert ppo.summarize(outcomes)["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-9)
+        outcomes = evaluate_starts(agent, env, evaluation_starts(task_spec(env)))
+        assert summarize(outcomes)["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-9)
         obs, _ = env.reset(seed=0, options={"demo": 0})
         single, _ = agent.predict(obs)
         batch, _ = agent.predict(np.stack([obs, obs]))
@@ -208,7 +212,7 @@ def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -
             if terminated:
                 break
             assert info["completion_charge"] == 0.0
-        n_ref = int(np.ceil(task_facts(env).references[1].duration / 0.025 - 1e-9))
+        n_ref = int(np.ceil(task_spec(env).references[1].duration / 0.025 - 1e-9))
         later = sum(float(oracle.step(np.zeros(2))[1]) for _ in range(n_ref - k))
         assert k < n_ref and info["completion_charge"] < -1.0
         assert info["completion_charge"] == pytest.approx(later, rel=1e-3)  # measured: 7e-5
@@ -226,18 +230,18 @@ def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
     )
     env = gym.make(LASA, shape="Sshape")
     try:
-        facts = task_facts(env)
+        spec = task_spec(env)
         # inside: feed-forward -10 mm/s plus K = 5 times the gap to where the demo is one step later
         x = np.array([10.0, 1.0])
-        a = ppo.teacher_action(demo, 0.0, x, facts, tracking_gain=5.0)
-        xd = np.array([10 * (1 - facts.control_dt), 0.0])
+        a = ppo.teacher_action(demo, 0.0, x, spec, tracking_gain=5.0)
+        xd = np.array([10 * (1 - spec.control_dt), 0.0])
         np.testing.assert_allclose(a, (np.array([-10.0, 0.0]) + 5.0 * (xd - x)) / 100.0)
         # after the demonstration: xdot = -3 x, in action units
         np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), facts, 5.0), [-0.12, 0.06]
+            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), spec, 5.0), [-0.12, 0.06]
         )
         np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), facts, 5.0), [-1.0, 0.0]
+            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), spec, 5.0), [-1.0, 0.0]
         )
     finally:
         env.close()
@@ -248,7 +252,11 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
     result = ppo.train("residual-ppo", JOINT, None, 256, 3, tmp_path / "j", config=cfg)
     agent = ppo.load(result.path)
     assert (agent.env_id, agent.shape) == (JOINT, None)
-    assert len(result.curve) >= 2 and set(ppo.evaluation_starts(JOINT)) == {(None, "train")}
+    env = ppo.plain_env(JOINT, None)
+    try:
+        assert len(result.curve) >= 2 and evaluation_starts(task_spec(env)) == [(0, "seen")]
+    finally:
+        env.close()
     with pytest.raises(ValueError, match="cannot act"):
         agent.check_compatible(LASA, "Sshape")
 
@@ -273,12 +281,12 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
         ({"config": {"learning_rate": "3e-4"}}, TypeError, "learning_rate"),
         ({"config": {"seed": 3}}, ValueError, "set by train"),
         ({"config": {"policy_kwargs": "dict(net_arch=[64"}}, ValueError, "policy_kwargs"),
-        ({"config": {"bc": {}}}, ValueError, "only for bc-ppo"),
+        ({"config": {"bc": {}}}, ValueError, r"unknown config keys \['bc'\]"),
         ({"config": {"env_wrapper": ["no.such.Wrapper"]}}, ValueError, "unknown env_wrapper"),
         (
             {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.PotentialShaping": {"gamma": 0.9}}]}},
             ValueError,
-            "must equal PPO's gamma",
+            "must equal the learner's gamma",
         ),
         (
             {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.ResidualDSAction": {}}]}},
@@ -308,7 +316,7 @@ def test_bad_input_is_refused(tmp_path: Path, kwargs: dict, error: type, match: 
 
 
 def test_load_refuses_missing_or_foreign_directories(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match="no saved PPO agent"):
+    with pytest.raises(FileNotFoundError, match="no saved learned agent"):
         ppo.load(tmp_path)
     (tmp_path / "agent.json").write_text(json.dumps({"format_version": 99}))
     with pytest.raises(ValueError, match="format_version"):
@@ -329,5 +337,5 @@ def test_configs_resolve_and_plain_ppo_is_zoo_readable(variant: str) -> None:
     if variant != "bc-ppo":  # bc-ppo's bc section is ours; the other two use zoo keys only
         table = yaml.safe_load((ppo.CONFIG_DIR / ppo.CONFIG_FILES[variant]).read_text())
         for entry in table.values():
-            assert set(entry) <= ZOO_KEYS | set(ppo._PPO_KEYS)
+            assert set(entry) <= ZOO_KEYS | set(algo_parameters(PPO))
             assert isinstance(entry["policy_kwargs"], str)  # zoo evaluates it as Python

@@ -10,6 +10,8 @@ env's control period. It follows stable-baselines3's ``predict`` contract, so
 
 from __future__ import annotations
 
+import contextvars
+import copy
 import os
 import time
 from pathlib import Path
@@ -18,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import persistence, validation
+from rds_gym.agents.episodes import TRAIN_DEMOS, train_demos
 from rds_gym.data import Demonstration
 from rds_gym.generators import MotionGenerator, as_generator
 from rds_gym.methods import get_method, make_learner
@@ -25,19 +28,20 @@ from rds_gym.rds import as_demos
 
 __all__ = ["DSAgent", "TRAIN_DEMOS", "N_SAMPLES", "N_DROP", "training_demonstrations"]
 
-TRAIN_DEMOS = (0, 1, 2)
-"""Every agent learns from the first 3 demonstrations of a shape, as in the paper's Table I."""
 N_SAMPLES = 100
 N_DROP = 10
 """Table I's preprocessing: 100 samples per demonstration, the last 10 removed (locality at the goal)."""
 
 
-def training_demonstrations(spec: Any, indices: tuple[int, ...] = TRAIN_DEMOS) -> list[Demonstration]:
-    """The demonstrations agents learn from: ``indices`` of the spec's, sub-sampled as in Table I.
+def training_demonstrations(spec: Any, indices: tuple[int, ...] | None = None) -> list[Demonstration]:
+    """The demonstrations agents learn from: ``indices`` of the spec's (default
+    :func:`~rds_gym.agents.episodes.train_demos`), sub-sampled as in Table I.
 
     Joint-space demonstrations (few samples) are used as they are.
     """
     demos = spec.demonstrations
+    if indices is None:
+        indices = train_demos(spec)
     for i in indices:
         if not 0 <= i < len(demos):
             raise ValueError(f"demonstration index {i} out of range: the env has {len(demos)}")
@@ -84,7 +88,8 @@ class DSAgent:
     ) -> DSAgent:
         """Fit ``method`` (a registry name) on the env's demonstrations ``demos`` (Table I preprocessing).
 
-        ``demos`` defaults to :data:`TRAIN_DEMOS` (those the env has: JointReshape has one).
+        ``demos`` defaults to :data:`~rds_gym.agents.episodes.TRAIN_DEMOS` (those the env has:
+        JointReshape has one).
         ``overrides`` are settings of the method (e.g. ``c_bar=5.0``).
         """
         from rds_gym.envs import task_spec
@@ -98,9 +103,7 @@ class DSAgent:
     ) -> DSAgent:
         """As :meth:`from_env`, from the env's :class:`~rds_gym.envs.spec.TaskSpec`."""
         get_method(method)
-        if demos is None:
-            demos = TRAIN_DEMOS[: len(spec.demonstrations)]
-        train = training_demonstrations(spec, tuple(demos))
+        train = training_demonstrations(spec, None if demos is None else tuple(demos))
         t0 = time.perf_counter()
         learner = make_learner(method, spec.dim, spec.goal, demos=train, **overrides)
         learner.fit(train)
@@ -125,8 +128,19 @@ class DSAgent:
         obs = validation.finite_array("observation", observation)
         single = obs.ndim == 1
         obs2 = obs[None, :] if single else obs
-        if obs2.ndim != 2 or obs2.shape[1] <= self.spec.position_slice.stop - 1:
-            raise ValueError(f"observation must be (n_envs, obs_dim) for {self.spec.env_id}, got {obs.shape}")
+        n_obs = 2 * int(self.spec.dim) + 1  # position, velocity, phase
+        if obs2.ndim != 2 or obs2.shape[1] != n_obs:
+            raise ValueError(
+                f"observation must have shape ({n_obs},) or (N, {n_obs}) for {self.spec.env_id}, "
+                f"got {obs.shape}"
+            )
+        if episode_start is not None:
+            flags = np.asarray(episode_start)
+            if flags.dtype.kind not in "bi" or flags.size != obs2.shape[0]:
+                raise TypeError(
+                    f"episode_start must be None or {obs2.shape[0]} booleans (one per observation row), "
+                    f"got {episode_start!r}"
+                )
         x = obs2[:, self.spec.position_slice].astype(float)
         n = x.shape[0]
         if state is None:
@@ -152,11 +166,15 @@ class DSAgent:
         only where the current prediction misses it by more than ``c_bar``)."""
         if not hasattr(self.learner, "partial_fit"):
             raise TypeError(f"method {self.method!r} is not incremental: it has no partial_fit")
-        for d in as_demos(demo):
+        demos = as_demos(demo)
+        for d in demos:  # all checked before any is learned
             if d.dim != self.spec.dim:
                 raise ValueError(f"demonstration dim {d.dim} != the env's task dim {self.spec.dim}")
-            self.learner.partial_fit(d)
-        self.generator = as_generator(self.learner)
+        learner = copy.deepcopy(self.learner)  # all or nothing: the agent changes only if every fit succeeds
+        for d in demos:
+            learner.partial_fit(d)
+        self.learner = learner
+        self.generator = as_generator(learner)
         return self
 
     # -- compatibility and persistence --------------------------------------------------------------
@@ -175,7 +193,7 @@ class DSAgent:
     @classmethod
     def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> DSAgent:
         learner = persistence.unpack(config["generator"], arrays, "generator")
-        return cls(learner, _SavedSpec.from_header(config["spec"]), config.get("method"))
+        return cls(learner, _spec_from_header(config.get("spec")), config.get("method"))
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the agent (its generator and the env it is for) in the one model format."""
@@ -183,14 +201,24 @@ class DSAgent:
 
     @classmethod
     def load(cls, path: str | os.PathLike, env: Any = None) -> DSAgent:
-        """Read an agent; with ``env``, also check it was built for that env and shape, and use its spec."""
-        agent = persistence.load(path, cls)
+        """Read an agent; with ``env``, check it was built for that env (id, shape, settings) and act in
+        its spec, else in the registered environment's (``ValueError`` if the file records other settings).
+
+        A path that is not a regular file (a FIFO, a directory) is refused before it is opened.
+        """
+        from rds_gym.agents.files import check_regular_file
+
+        check_regular_file(path, "DS agent file")
+        spec = None
         if env is not None:
             from rds_gym.envs import task_spec
 
             spec = task_spec(env)
-            agent.check_compatible(spec.env_id, spec.shape)
-            agent.spec = spec
+        token = _LOAD_SPEC.set(spec)
+        try:
+            agent: DSAgent = persistence.load(path, cls)
+        finally:
+            _LOAD_SPEC.reset(token)
         return agent
 
     def __repr__(self) -> str:
@@ -209,19 +237,62 @@ def _spec_header(spec: Any) -> dict:
     }
 
 
-class _SavedSpec:
-    """What a saved agent needs of its env's spec to act (the full spec comes back with ``load(env=)``)."""
+_LOAD_SPEC: contextvars.ContextVar[Any] = contextvars.ContextVar("rds_gym_ds_agent_load_spec", default=None)
+"""The spec :meth:`DSAgent.load` was given (its ``env``'s), seen by :meth:`DSAgent.from_state`."""
 
-    def __init__(self, header: dict) -> None:
-        self.env_id = str(header["env_id"])
-        self.shape = header["shape"]
-        self.dim = validation.positive_int("dim", header["dim"])
-        self.control_dt = validation.positive("control_dt", header["control_dt"])
-        self.max_speed = validation.positive("max_speed", header["max_speed"])
+
+def _spec_from_header(header: Any) -> Any:
+    """The :class:`~rds_gym.envs.spec.TaskSpec` a saved agent acts in: that of the environment
+    :meth:`DSAgent.load` was given, else the registered environment's (made once, then closed),
+    checked against what the file recorded (dim, control period, speed scale, goal, layout)."""
+    if not isinstance(header, dict):
+        raise ValueError(f"malformed DS agent file: its spec must be a mapping, got {header!r}")
+    try:
+        env_id, shape = header["env_id"], header["shape"]
+        dim = validation.positive_int("dim", header["dim"])
+        saved = {
+            "control_dt": validation.positive("control_dt", header["control_dt"]),
+            "max_speed": validation.positive("max_speed", header["max_speed"]),
+        }
         a, b = header["position_slice"]
-        self.position_slice = slice(int(a), int(b))
-        self.goal = validation.vector("goal", header["goal"], self.dim)
+        goal = validation.vector("goal", header["goal"], dim)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"malformed DS agent file: spec {exc}") from None
+    from rds_gym.envs import ENV_IDS
 
-    @classmethod
-    def from_header(cls, header: dict) -> _SavedSpec:
-        return cls(header)
+    validation.choice("env_id", env_id, ENV_IDS)
+    spec = _LOAD_SPEC.get()
+    if spec is None:
+        import gymnasium as gym
+
+        kwargs: dict[str, Any] = (
+            {} if shape is None else {"shape": validation.choice("shape", shape, _shapes())}
+        )
+        env = gym.make(env_id, **kwargs)
+        try:
+            from rds_gym.envs import task_spec
+
+            spec = task_spec(env)
+        finally:
+            env.close()
+    if spec.env_id != env_id or (shape is not None and spec.shape != shape):
+        raise ValueError(
+            f"this agent was built for {env_id} shape {shape!r}, not {spec.env_id} shape {spec.shape!r}"
+        )
+    mismatch = [k for k, v in saved.items() if not np.isclose(getattr(spec, k), v, rtol=1e-12, atol=0)]
+    if int(spec.dim) != dim or (spec.position_slice.start, spec.position_slice.stop) != (int(a), int(b)):
+        mismatch.append("observation layout")
+    if not np.allclose(spec.goal, goal, rtol=0, atol=1e-9):
+        mismatch.append("goal")
+    if mismatch:
+        raise ValueError(
+            f"this agent was built for an {env_id} with other settings ({', '.join(mismatch)} differ from "
+            "the registered environment's): load it with DSAgent.load(path, env=<that environment>)"
+        )
+    return spec
+
+
+def _shapes() -> tuple[str, ...]:
+    from rds_gym.data import lasa
+
+    return tuple(lasa.NAMES)

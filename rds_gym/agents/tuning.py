@@ -3,7 +3,7 @@
 Trials are listed in a YAML file (default ``rds_gym/agents/configs/tuning_trials.yml``), each::
 
     - name: ppo-sshape-g995          # unique
-      variant: ppo                   # one of rds_gym.agents.ppo.VARIANTS
+      variant: ppo                   # a registered learned agent (rds_gym.agents.variant)
       shape: Sshape
       timesteps: 300000              # the budget (env steps, BC's included)
       seed: 0
@@ -12,7 +12,7 @@ Trials are listed in a YAML file (default ``rds_gym/agents/configs/tuning_trials
 
 ``run`` trains the trials that are not yet in the CSV, one at a time (resumable: a trial is recorded
 only when it has finished), evaluates the saved final and best models with
-:func:`rds_gym.agents.ppo.evaluate_starts` on the plain environment and appends one row per trial to
+:func:`rds_gym.agents.episodes.evaluate_starts` on the plain environment and appends one row per trial to
 ``--csv`` and one row per start to ``<csv stem>_starts.csv``; ``table`` rewrites the Markdown table
 from the CSV (with ``<csv stem>_notes.md``, if it exists, above the table). Usage::
 
@@ -33,10 +33,15 @@ from typing import Any
 import yaml  # type: ignore[import-untyped]
 
 from rds_gym import validation
-from rds_gym.agents import ppo
+from rds_gym.agents.config import CONFIG_DIR
+from rds_gym.agents.episodes import LOOSE_FACTOR, evaluate_starts, evaluation_starts, summarize
+from rds_gym.agents.learned import LearnedAgent
+from rds_gym.agents.training import LASA_ENV_ID, plain_env, train
+from rds_gym.agents.variant import variant_names
+from rds_gym.envs import task_spec
 
-TRIALS_FILE = ppo.CONFIG_DIR / "tuning_trials.yml"
-BASE_FILE = ppo.CONFIG_DIR / "tuning_base.yml"
+TRIALS_FILE = CONFIG_DIR / "tuning_trials.yml"
+BASE_FILE = CONFIG_DIR / "tuning_base.yml"
 """The frozen per-variant base the trials' ``config`` overrides (not the live recommended YAML)."""
 DEFAULT_CSV = Path("results/bench/ppo_tuning.csv")
 DEFAULT_RUNS = Path("runs/tuning")
@@ -52,6 +57,9 @@ START_COLUMNS = (
     "steps",
 )  # fmt: skip
 
+_RECORD_KEY = {"loose_success": "success_loose", "sea": "env_sea", "episode_return": "return"}
+"""Column of the per-start CSV → key of :func:`rds_gym.agents.episodes.run_episode`'s record."""
+
 
 def read_trials(path: Path) -> list[dict[str, Any]]:
     """The trials of a YAML file, checked (names unique, variants known, budgets positive)."""
@@ -66,7 +74,7 @@ def read_trials(path: Path) -> list[dict[str, Any]]:
         if t["name"] in seen:
             raise ValueError(f"trial name {t['name']!r} is used twice in {path}")
         seen.add(t["name"])
-        validation.choice("variant", t.get("variant"), ppo.VARIANTS)
+        validation.choice("variant", t.get("variant"), variant_names())
         validation.positive_int("timesteps", t.get("timesteps"))
         validation.non_negative_int("seed", t.get("seed", 0))
     return trials
@@ -89,38 +97,38 @@ def _append(path: Path, columns: Sequence[str], rows: list[dict[str, Any]]) -> N
         writer.writerows(rows)
 
 
-def _per_start(outcomes: list[ppo.StartOutcome]) -> str:
+def _per_start(outcomes: list[dict[str, Any]]) -> str:
     """``d0:S/123`` per start: ``S`` success, ``s`` loose success only, ``-`` neither; then the SEA."""
     marks = []
     for o in outcomes:
-        m = "S" if o.success else ("s" if o.loose_success else "-")
-        marks.append(f"d{o.demo}:{m}/{o.sea:.0f}")
+        m = "S" if o["success"] else ("s" if o["success_loose"] else "-")
+        marks.append(f"d{o['demo']}:{m}/{o['env_sea']:.0f}")
     return " ".join(marks)
 
 
-def run_trial(trial: dict[str, Any], runs: Path, env_id: str = ppo.LASA_ENV_ID) -> tuple[dict, list[dict]]:
+def run_trial(trial: dict[str, Any], runs: Path, env_id: str = LASA_ENV_ID) -> tuple[dict, list[dict]]:
     """Train one trial, evaluate its final and best models; returns the summary row and per-start rows."""
     out = runs / trial["name"]
     with open(BASE_FILE) as fh:
         base = yaml.safe_load(fh)[trial["variant"]]
-    result = ppo.train(
+    result = train(
         trial["variant"], env_id, trial.get("shape"), int(trial["timesteps"]), int(trial.get("seed", 0)), out,
         config=trial.get("config"), eval_freq=trial.get("eval_freq"), base_config=base,
     )  # fmt: skip
-    starts = ppo.evaluation_starts(env_id)
-    env = ppo.plain_env(env_id, trial.get("shape"))
+    env = plain_env(env_id, trial.get("shape"))
+    starts = evaluation_starts(task_spec(env))
     try:
-        final = ppo.evaluate_starts(ppo.load(out), env, starts)
+        final = evaluate_starts(LearnedAgent.load(out), env, starts)
         best_dir = out / "best"
         best = (
-            ppo.evaluate_starts(ppo.load(best_dir), env, starts)
+            evaluate_starts(LearnedAgent.load(best_dir), env, starts)
             if (best_dir / "agent.json").is_file()
             else []
         )
         best_steps = json.loads((best_dir / "agent.json").read_text()).get("env_steps") if best else None
     finally:
         env.close()
-    s_final, s_best = ppo.summarize(final), ppo.summarize(best) if best else {}
+    s_final, s_best = summarize(final), summarize(best) if best else {}
     row: dict[str, Any] = {
         "name": trial["name"], "variant": trial["variant"], "shape": trial.get("shape"),
         "seed": trial.get("seed", 0), "timesteps": trial["timesteps"], "env_steps": result.env_steps,
@@ -132,7 +140,7 @@ def run_trial(trial: dict[str, Any], runs: Path, env_id: str = ppo.LASA_ENV_ID) 
         "resolved_config": (out / "config.json").read_text().replace("\n", " "),
     }  # fmt: skip
     start_rows = [
-        {"name": trial["name"], "model": model, **{k: getattr(o, k) for k in START_COLUMNS[2:]}}
+        {"name": trial["name"], "model": model, **{k: o[_RECORD_KEY.get(k, k)] for k in START_COLUMNS[2:]}}
         for model, outcomes in (("final", final), ("best", best))
         for o in outcomes
     ]
@@ -157,7 +165,7 @@ Written by `python -m rds_gym.agents.tuning table` from `results/bench/ppo_tunin
 trial is evaluated the same way: the plain `rds_gym/LasaDraw-v0` (no shaping, no start noise),
 deterministic actions, one episode from each of the 3 training starts (demonstrations 0-2) and the 4
 held-out starts (3-6). *Success*: the env's goal tolerance (1 mm) reached; *loose*: the episode ends
-within {ppo.LOOSE_FACTOR:g} x the tolerance (5 mm). SEA: the env's end-of-episode SEA (mm²), mean over
+within {LOOSE_FACTOR:g} x the tolerance (5 mm). SEA: the env's end-of-episode SEA (mm²), mean over
 the starts. Final distance in mm. *best*: the checkpoint with the best training-start success (then
 SEA) among the periodic evaluations (held-out starts never select). Per start: `S` success, `s` loose
 success only, `-` neither, then the SEA.

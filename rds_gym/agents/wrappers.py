@@ -19,13 +19,13 @@
 - :class:`ReferenceCompletion` (training only): on reaching the goal, charges the area of the part
   of the reference the episode ended before (the environment never scores it, which makes dashing
   straight to the goal nearly as rewarding as tracking the shape; see the class).
-- :func:`task_facts`: what an agent needs to know about a task (goal, units, slices of the
-  observation), read from ``rds_gym.envs.task_spec`` when that exists, else from the unwrapped env.
+
+What a wrapper needs of the task (goal, units, slices of the observation, references) is read from
+its :class:`~rds_gym.envs.spec.TaskSpec` (:func:`rds_gym.envs.task_spec`), the one view of it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -34,81 +34,8 @@ from gymnasium import spaces
 
 from rds_gym import metrics, validation
 from rds_gym.ds import LinearDS
-
-
-@dataclass(frozen=True)
-class TaskFacts:
-    """The task quantities the baselines use (a subset of the envs' task spec).
-
-    Attributes
-    ----------
-    dim : dimension of the controlled position (2 for LasaDraw, 7 for JointReshape).
-    goal : ``(dim,)`` goal position, task units.
-    max_speed : task units/s per action unit.
-    control_dt : control period (s).
-    goal_tolerance : success radius (task units).
-    max_steps : episode time limit (steps).
-    position_slice, velocity_slice : where position and velocity sit in the observation.
-    demonstrations : every demonstration of the task, by index (LasaDraw: all 7 of the shape, which
-        ``reset(options={"demo": i})`` starts from and scores against; JointReshape: the one line).
-    references : what an episode with reference index ``i`` (``reset``'s ``info["demo"]``, 0 if
-        absent) is scored against (LasaDraw: the demonstrations; JointReshape: the whole motion).
-    """
-
-    dim: int
-    goal: np.ndarray
-    max_speed: float
-    control_dt: float
-    goal_tolerance: float
-    max_steps: int
-    position_slice: slice
-    velocity_slice: slice
-    demonstrations: tuple[Any, ...]
-    references: tuple[Any, ...]
-    area_scale: float = 1.0
-
-
-def task_facts(env: gym.Env) -> TaskFacts:
-    """The :class:`TaskFacts` of an environment (any wrapper of a registered rds_gym env)."""
-    import rds_gym.envs
-
-    task_spec = getattr(rds_gym.envs, "task_spec", None)  # the envs' typed spec, where it exists
-    if task_spec is not None:
-        spec = task_spec(env)
-        return TaskFacts(
-            dim=int(spec.dim),
-            goal=np.asarray(spec.goal, dtype=float),
-            max_speed=float(spec.max_speed),
-            control_dt=float(spec.control_dt),
-            goal_tolerance=float(spec.goal_tolerance),
-            max_steps=int(spec.max_steps),
-            position_slice=spec.position_slice,
-            velocity_slice=spec.velocity_slice,
-            demonstrations=tuple(spec.demonstrations),
-            references=tuple(spec.references),
-            area_scale=float(spec.reward.area_scale),
-        )
-    u: Any = env.unwrapped
-    for name in ("goal", "max_speed", "control_dt", "demonstrations", "reward_config", "max_steps"):
-        if not hasattr(u, name):
-            raise TypeError(f"env must be an rds_gym environment (no attribute {name!r}), got {u!r}")
-    goal = np.asarray(u.goal, dtype=float)
-    task = getattr(u, "task", None)
-    demos = getattr(task, "all_demos", None) or u.demonstrations
-    dim = goal.size
-    return TaskFacts(
-        dim=dim,
-        goal=goal,
-        max_speed=float(u.max_speed),
-        control_dt=float(u.control_dt),
-        goal_tolerance=float(u.reward_config.goal_tolerance),
-        max_steps=int(u.max_steps),
-        position_slice=slice(0, dim),
-        velocity_slice=slice(dim, 2 * dim),
-        demonstrations=tuple(demos),
-        references=tuple(demos) if task is not None and hasattr(task, "all_demos") else (u.reference,),
-        area_scale=float(u.reward_config.area_scale),
-    )
+from rds_gym.envs import task_spec
+from rds_gym.envs.tasks.scoring import aligned_reference
 
 
 class ResidualMap:
@@ -183,9 +110,9 @@ class ResidualDSAction(gym.Wrapper):
 
     def __init__(self, env: gym.Env, gain: float = 3.0, scale: float = 0.5, clip_base: bool = False) -> None:
         super().__init__(env)
-        facts = task_facts(env)
-        self.residual = ResidualMap(gain, scale, facts.goal, facts.max_speed, facts.position_slice, clip_base)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(facts.dim,), dtype=np.float32)
+        spec = task_spec(env)
+        self.residual = ResidualMap(gain, scale, spec.goal, spec.max_speed, spec.position_slice, clip_base)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(spec.dim,), dtype=np.float32)
         self._last_obs: np.ndarray | None = None
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -203,14 +130,9 @@ class ResidualDSAction(gym.Wrapper):
 
 
 def aligned_positions(reference: Any, control_dt: float, n_steps: int) -> np.ndarray:
-    """``reference`` at ``t[0] + k * control_dt``, ``k = 0..n_steps`` (linear interpolation, held at its end).
-
-    The environments score step ``k`` against this point (the reward's time-aligned reference).
-    """
-    t = reference.t[0] + np.arange(n_steps + 1) * control_dt
-    return np.stack(
-        [np.interp(t, reference.t, reference.pos[:, i]) for i in range(reference.pos.shape[1])], 1
-    )
+    """``reference`` at ``t[0] + k * control_dt``, ``k = 0..n_steps``: the environments' own
+    :func:`rds_gym.envs.tasks.scoring.aligned_reference` (the point step ``k`` is scored against)."""
+    return aligned_reference(reference, control_dt, n_steps)
 
 
 class PotentialShaping(gym.Wrapper):
@@ -259,10 +181,10 @@ class PotentialShaping(gym.Wrapper):
         self.weight = validation.non_negative("weight", weight)
         self.distance_scale = validation.positive("distance_scale", distance_scale)
         self.tracking_weight = validation.non_negative("tracking_weight", tracking_weight)
-        self._facts = task_facts(env)
+        self._spec = task_spec(env)
         self._phi = 0.0
         self._k = 0
-        self._aligned = np.zeros((1, self._facts.dim))
+        self._aligned = np.zeros((1, self._spec.dim))
 
     def potential(self, distance: float, position: np.ndarray | None = None, k: int = 0) -> float:
         """``Phi`` at goal distance ``distance``; with ``tracking_weight > 0`` also ``|position - r_k|``."""
@@ -276,16 +198,16 @@ class PotentialShaping(gym.Wrapper):
         obs, info = self.env.reset(**kwargs)
         self._k = 0
         if self.tracking_weight > 0:
-            f = self._facts
+            f = self._spec
             ref = f.references[int(info.get("demo", 0))]
             self._aligned = aligned_positions(ref, f.control_dt, f.max_steps)
-        self._phi = self.potential(info["distance_to_goal"], np.asarray(obs)[self._facts.position_slice], 0)
+        self._phi = self.potential(info["distance_to_goal"], np.asarray(obs)[self._spec.position_slice], 0)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._k += 1
-        x = np.asarray(obs)[self._facts.position_slice]
+        x = np.asarray(obs)[self._spec.position_slice]
         zero = terminated and self.terminal == "zero"
         phi = 0.0 if zero else self.potential(info["distance_to_goal"], x, self._k)
         shaping = self.gamma * phi - self._phi
@@ -316,13 +238,13 @@ class ReferenceCompletion(gym.Wrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        self._facts = task_facts(env)
-        self._aligned = np.zeros((1, self._facts.dim))
+        self._spec = task_spec(env)
+        self._aligned = np.zeros((1, self._spec.dim))
         self._k = 0
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        f = self._facts
+        f = self._spec
         ref = f.references[int(info.get("demo", 0))]
         n = int(np.ceil((ref.t[-1] - ref.t[0]) / f.control_dt - 1e-9))
         self._aligned = aligned_positions(ref, f.control_dt, max(n, 0))
@@ -335,8 +257,8 @@ class ReferenceCompletion(gym.Wrapper):
         charge = 0.0
         if terminated and self._k < len(self._aligned) - 1:
             rest = self._aligned[self._k :]
-            x = np.broadcast_to(np.asarray(obs, dtype=float)[self._facts.position_slice], rest.shape)
-            charge = -float(np.sum(metrics.segment_areas(x, rest))) / self._facts.area_scale
+            x = np.broadcast_to(np.asarray(obs, dtype=float)[self._spec.position_slice], rest.shape)
+            charge = -float(np.sum(metrics.segment_areas(x, rest))) / self._spec.reward.area_scale
         info["completion_charge"] = charge
         return obs, float(reward) + charge, terminated, truncated, info
 

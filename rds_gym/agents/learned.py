@@ -1,0 +1,273 @@
+"""A trained learned baseline as an agent: SB3 model + observation normalisation (+ residual map).
+
+:class:`LearnedAgent` acts through stable-baselines3's ``predict`` contract, checked once here:
+observations must be ``(n_obs,)`` or ``(N, n_obs)`` for the environment it was trained on (another
+environment's observations are refused by shape), ``episode_start`` ``None`` or one boolean per
+row, ``state`` ``None`` (the policies are feed-forward). :meth:`LearnedAgent.save` writes the
+directory layout of :mod:`rds_gym.agents.files` atomically; :meth:`LearnedAgent.load` reads it
+without executing anything from it (and reads the first layout, with ``vecnormalize.pkl``, through
+the restricted unpickler). ``PPOAgent`` is the former name.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rds_gym import validation
+from rds_gym.agents.files import (
+    AgentFileError,
+    ObsNormalization,
+    box_from_json,
+    box_to_json,
+    check_regular_file,
+    load_sb3_model,
+    read_vecnormalize_pickle,
+    write_files,
+)
+
+__all__ = ["FORMAT_VERSION", "LearnedAgent", "PPOAgent", "json_default"]
+
+FORMAT_VERSION = 2
+"""Version of the saved agent directory: 2 = ``agent.json`` + ``model.zip`` + ``normalization.npz``
+(1 had ``vecnormalize.pkl``, still read safely)."""
+
+AGENT_FILE = "agent.json"
+MODEL_FILE = "model.zip"
+NORM_FILE = "normalization.npz"
+LEGACY_NORM_FILE = "vecnormalize.pkl"
+_MAX_META_BYTES = 4 * 1024 * 1024
+
+
+def json_default(value: Any) -> Any:
+    """JSON for numpy scalars / arrays; ``repr`` for anything else (schedules, classes)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if hasattr(value, "initial") and type(value).__name__ == "LinearSchedule":
+        return f"lin_{value.initial}"
+    return repr(value)
+
+
+class LearnedAgent:
+    """A trained learned baseline.
+
+    Parameters
+    ----------
+    model : the SB3 model (its policy acts on normalised observations).
+    normalizer : the observation statistics (:class:`~rds_gym.agents.files.ObsNormalization`), or ``None``.
+    meta : what ``agent.json`` records (``env_id``, ``shape``, ``variant``, ``seed``, ``env_kwargs``, ...).
+    residual : for residual agents, the :class:`~rds_gym.agents.wrappers.ResidualMap` composing actions.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        normalizer: ObsNormalization | Any | None,
+        meta: dict[str, Any],
+        residual: Any = None,
+    ) -> None:
+        if normalizer is not None and not isinstance(normalizer, ObsNormalization):
+            normalizer = ObsNormalization.from_vecnormalize(normalizer)  # a live VecNormalize
+        self.model = model
+        self.normalizer: ObsNormalization | None = normalizer
+        self.meta = meta
+        self.residual = residual
+        shape = model.observation_space.shape
+        self.n_obs = int(np.prod(shape)) if shape else 0
+
+    # -- identity -------------------------------------------------------------------------------------
+    @property
+    def obs_normalizer(self) -> ObsNormalization | None:
+        """The former name of :attr:`normalizer`."""
+        return self.normalizer
+
+    @property
+    def env_id(self) -> str:
+        return str(self.meta["env_id"])
+
+    @property
+    def shape(self) -> str | None:
+        return self.meta.get("shape")
+
+    @property
+    def variant(self) -> str:
+        return str(self.meta["variant"])
+
+    @property
+    def seed(self) -> int:
+        return int(self.meta.get("seed", 0))
+
+    def check_compatible(self, env_id: str, shape: str | None) -> None:
+        """Raise ``ValueError`` unless this agent was trained on ``env_id`` (and ``shape``)."""
+        if env_id != self.env_id or shape != self.shape:
+            raise ValueError(
+                f"this {self.variant} agent was trained on {self.env_id} shape={self.shape!r}; "
+                f"it cannot act in {env_id} shape={shape!r}"
+            )
+
+    # -- the SB3 predict contract -----------------------------------------------------------------------
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """Environment actions for one observation ``(n_obs,)`` or a batch ``(N, n_obs)``.
+
+        Returns ``(actions, None)``: ``(dim,)`` or ``(N, dim)`` float32 in ``[-1, 1]`` (for residual
+        agents the DS command plus the learned correction, clipped). Misuse raises ``ValueError`` /
+        ``TypeError`` naming the argument: a wrong observation shape (another environment's), NaN,
+        an ``episode_start`` that is not one boolean per row, a non-``None`` ``state``.
+        """
+        obs = validation.finite_array("observation", observation)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.n_obs:
+            raise ValueError(
+                f"observation must have shape ({self.n_obs},) or (N, {self.n_obs}) for {self.env_id}, "
+                f"got {obs.shape}"
+            )
+        n = 1 if obs.ndim == 1 else obs.shape[0]
+        if state is not None:
+            raise ValueError(f"state must be None (the {self.variant} policy has no recurrent state)")
+        if episode_start is not None:
+            starts = np.asarray(episode_start)
+            if starts.dtype.kind not in "bi" or starts.size != n:
+                raise TypeError(
+                    f"episode_start must be None or {n} booleans (one per observation row), "
+                    f"got {episode_start!r}"
+                )
+        if not isinstance(deterministic, (bool, np.bool_)):
+            raise TypeError(f"deterministic must be a bool, got {deterministic!r}")
+        net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
+        action, _ = self.model.predict(net_obs, deterministic=bool(deterministic))
+        if self.residual is not None:
+            action = self.residual(obs, action)
+        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), None
+
+    # -- files ---------------------------------------------------------------------------------------
+    def save(self, directory: str | os.PathLike) -> Path:
+        """Write ``agent.json``, ``model.zip`` and ``normalization.npz`` into ``directory`` at once: an
+        error while writing (a full disk) leaves a previous agent there intact
+        (:func:`rds_gym.agents.files.write_files`)."""
+        directory = Path(directory)
+        buf = io.BytesIO()
+        self.model.save(buf)
+        meta = {**self.meta, "format_version": FORMAT_VERSION}
+        meta["residual"] = None if self.residual is None else self.residual.to_config()
+        meta["normalized"] = self.normalizer is not None
+        meta["spaces"] = {
+            "observation": box_to_json(self.model.observation_space),
+            "action": box_to_json(self.model.action_space),
+        }
+        files = {MODEL_FILE: buf.getvalue()}
+        if self.normalizer is not None:
+            files[NORM_FILE] = self.normalizer.to_bytes()
+        files[AGENT_FILE] = json.dumps(meta, indent=2, default=json_default).encode()
+        remove = (LEGACY_NORM_FILE,) if self.normalizer is not None else (NORM_FILE, LEGACY_NORM_FILE)
+        return write_files(directory, files, remove=remove)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, trust: bool = False) -> LearnedAgent:
+        """Read an agent saved by :meth:`save` (its directory, or the ``agent.json`` in it).
+
+        Nothing from the files is executed: the SB3 archive's serialised entries are rebuilt from the
+        saved config (:func:`~rds_gym.agents.files.load_sb3_model`); an archive holding other pickled
+        entries raises :class:`~rds_gym.agents.files.UnsafeAgentError` unless ``trust=True``.
+        """
+        from rds_gym.agents.variant import get_variant
+
+        path = Path(path)
+        directory = path.parent if path.name == AGENT_FILE else path
+        meta_file = directory / AGENT_FILE
+        if not directory.is_dir():
+            if path.is_file() and path.suffix == ".npz":
+                raise AgentFileError(f"{path} is a DS agent file, not a learned agent's directory")
+            raise FileNotFoundError(
+                f"no saved learned agent at {path} (expected a directory with {AGENT_FILE})"
+            )
+        if not meta_file.exists():
+            raise FileNotFoundError(f"no saved learned agent at {path} (missing {meta_file})")
+        check_regular_file(meta_file, AGENT_FILE)
+        if os.stat(meta_file).st_size > _MAX_META_BYTES:
+            raise AgentFileError(f"{meta_file} is larger than {_MAX_META_BYTES} bytes")
+        try:
+            meta = json.loads(meta_file.read_text())
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise AgentFileError(f"{meta_file} is not JSON: {exc}") from None
+        if not isinstance(meta, dict):
+            raise AgentFileError(f"{meta_file} must hold a JSON object")
+        version = meta.get("format_version")
+        if version not in (1, FORMAT_VERSION):
+            raise AgentFileError(
+                f"{meta_file}: format_version {version!r}; this rds-gym reads 1 and {FORMAT_VERSION}"
+            )
+        for key in ("env_id", "variant"):
+            if not isinstance(meta.get(key), str):
+                raise AgentFileError(
+                    f"{meta_file} has no {key!r} (a learned agent records what it was trained on)"
+                )
+        from rds_gym.envs import ENV_IDS
+
+        validation.choice("env_id", meta["env_id"], ENV_IDS)
+        variant = get_variant(meta["variant"])
+        config = meta.get("config")
+        if config is None and (directory / "config.json").is_file():
+            config = json.loads(check_regular_file(directory / "config.json").read_text())
+        if not isinstance(config, dict):
+            raise AgentFileError(f"{meta_file}: no config recorded (neither in agent.json nor config.json)")
+        plan = variant.plan(config)
+        if "spaces" in meta:
+            obs_space = box_from_json("spaces.observation", meta["spaces"].get("observation"))
+            act_space = box_from_json("spaces.action", meta["spaces"].get("action"))
+        else:
+            obs_space, act_space = _env_spaces(meta["env_id"], meta.get("env_kwargs") or {})
+        model = load_sb3_model(
+            directory / MODEL_FILE, variant.algo, obs_space, act_space,
+            {**plan.algo_kwargs, **variant.rebuilt_entries(plan)}, trust=trust,
+        )  # fmt: skip
+        normalizer = None
+        if meta.get("normalized"):
+            if (directory / NORM_FILE).exists():
+                normalizer = ObsNormalization.load(directory / NORM_FILE)
+            else:
+                normalizer = read_vecnormalize_pickle(directory / LEGACY_NORM_FILE, trust=trust)
+            if normalizer.n_obs != int(np.prod(obs_space.shape)):
+                raise AgentFileError(
+                    f"{directory}: normalisation statistics do not match the model's observations"
+                )
+        residual = None
+        if meta.get("residual") is not None:
+            from rds_gym.agents.wrappers import ResidualMap
+
+            try:
+                residual = ResidualMap.from_config(meta["residual"])
+            except (KeyError, TypeError, ValueError) as exc:
+                raise AgentFileError(f"{meta_file}: malformed residual map: {exc}") from None
+        return cls(model, normalizer, meta, residual)
+
+    def __repr__(self) -> str:
+        return f"LearnedAgent(variant={self.variant!r}, env={self.env_id}, shape={self.shape!r})"
+
+
+def _env_spaces(env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
+    """The observation and action spaces of a registered environment (made and closed)."""
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+PPOAgent = LearnedAgent
+"""The former name of :class:`LearnedAgent`."""
