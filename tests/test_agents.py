@@ -107,3 +107,50 @@ def test_bad_agent_input():
     with pytest.raises(ValueError, match="out of range"):
         DSAgent.from_env(env, demos=(0, 9))
     env.close()
+
+
+def test_add_demonstration_is_all_or_nothing(sshape_agent, monkeypatch):
+    import copy
+
+    from rds_gym.data import Demonstration
+
+    agent = copy.deepcopy(sshape_agent)
+    n0 = agent.learner.n_train
+    good = training_demonstrations(agent.spec, (6,))[0]
+    t = np.linspace(0, 1, 20)
+    wrong = Demonstration(pos=np.zeros((20, 3)), vel=np.zeros((20, 3)), t=t)
+    with pytest.raises(ValueError, match="dim 3"):
+        agent.add_demonstration([good, wrong])
+    assert agent.learner.n_train == n0  # the good one was not kept either
+    # a fit that fails part-way (here: on the second demonstration) leaves the agent as it was
+    calls = {"n": 0}
+    real = type(agent.learner).partial_fit
+
+    def failing(self, demo):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise RuntimeError("fit failed")
+        return real(self, demo)
+
+    monkeypatch.setattr(type(agent.learner), "partial_fit", failing)
+    with pytest.raises(RuntimeError, match="fit failed"):
+        agent.add_demonstration([good, training_demonstrations(agent.spec, (5,))[0]])
+    assert agent.learner.n_train == n0 and calls["n"] == 2
+    monkeypatch.undo()
+    agent.add_demonstration(good)
+    assert agent.learner.n_train > n0
+
+
+def test_ds_predict_rejects_other_environments_and_misuse(sshape_agent, tmp_path):
+    import os
+
+    for bad in (np.zeros(15), np.zeros(2), np.zeros((2, 15))):
+        with pytest.raises(ValueError, match=r"observation must have shape \(5,\) or \(N, 5\)"):
+            sshape_agent.predict(bad)
+    obs = np.zeros(5)
+    _, st = sshape_agent.predict(obs)
+    with pytest.raises(TypeError, match="episode_start"):
+        sshape_agent.predict(obs, state=st, episode_start="yes")
+    os.mkfifo(tmp_path / "fifo.npz")
+    with pytest.raises(ValueError, match="not a regular file"):
+        DSAgent.load(tmp_path / "fifo.npz")  # returns at once: never opened

@@ -339,3 +339,195 @@ def test_configs_resolve_and_plain_ppo_is_zoo_readable(variant: str) -> None:
         for entry in table.values():
             assert set(entry) <= ZOO_KEYS | set(algo_parameters(PPO))
             assert isinstance(entry["policy_kwargs"], str)  # zoo evaluates it as Python
+
+
+# -- saved agents: nothing executed, nothing lost, strict predict ------------------------------------
+TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 64-step ppo agent (untrained: only its files matter here)."""
+    out = tmp_path_factory.mktemp("tiny") / "agent"
+    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_freq=10**6)
+    return out
+
+
+class _Payload:
+    """Unpickling this creates ``target``: proof that the file's code ran."""
+
+    def __init__(self, target: Path) -> None:
+        self.target = target
+
+    def __reduce__(self) -> tuple:
+        return (open, (str(self.target), "w"))
+
+
+def _copy_agent(src: Path, dst: Path) -> Path:
+    import shutil
+
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("best", "checkpoints", "tb"))
+    return dst
+
+
+def _inject(model_zip: Path, key: str, payload: object) -> None:
+    """Replace (or add) ``key`` in the SB3 archive's data by a cloudpickle entry holding ``payload``."""
+    import base64
+    import pickle
+    import zipfile
+
+    with zipfile.ZipFile(model_zip) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    data = json.loads(members["data"])
+    data[key] = {":type:": "<class 'x'>", ":serialized:": base64.b64encode(pickle.dumps(payload)).decode()}
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(model_zip, "w") as zf:
+        for name, blob in members.items():
+            zf.writestr(name, blob)
+
+
+def test_saved_archive_holds_only_entries_the_loader_rebuilds(tiny: Path) -> None:
+    from rds_gym.agents.files import REBUILT_ENTRIES, serialized_entries
+
+    entries = serialized_entries(tiny / "model.zip")
+    assert entries and set(entries) <= set(REBUILT_ENTRIES), entries
+    assert not (tiny / "vecnormalize.pkl").exists() and (tiny / "normalization.npz").is_file()
+
+
+@pytest.mark.parametrize("key", ["policy_class", "observation_space", "lr_schedule", "clip_range"])
+def test_pickled_payload_in_a_rebuilt_entry_never_runs(tiny: Path, tmp_path: Path, key: str) -> None:
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    target = tmp_path / "pwned"
+    _inject(agent_dir / "model.zip", key, _Payload(target))
+    agent = ppo.load(agent_dir)  # the entry is rebuilt from the config, never unpickled
+    assert not target.exists()
+    obs = np.zeros(5)
+    np.testing.assert_array_equal(agent.predict(obs)[0], ppo.load(tiny).predict(obs)[0])
+
+
+def test_unknown_pickled_entry_is_refused_unless_trusted(tiny: Path, tmp_path: Path) -> None:
+    from rds_gym.agents.files import UnsafeAgentError
+
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    target = tmp_path / "pwned"
+    _inject(agent_dir / "model.zip", "evil", _Payload(target))
+    with pytest.raises(UnsafeAgentError, match="evil.*trust=True"):
+        ppo.load(agent_dir)
+    assert not target.exists()
+    ppo.load(agent_dir, trust=True)  # the user vouches for it: SB3 unpickles, the payload runs
+    assert target.exists()
+
+
+def test_vecnormalize_pickle_is_read_without_running_it(tiny: Path, tmp_path: Path) -> None:
+    import pickle
+
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from rds_gym.agents.files import UnsafeAgentError, read_vecnormalize_pickle
+
+    # A real SB3 pickle (what rl-baselines3-zoo writes) gives the same statistics as the npz file.
+    agent = ppo.load(tiny)
+    assert agent.normalizer is not None
+    venv = make_vec_env(LASA, n_envs=1, env_kwargs={"shape": "Angle"})
+    try:
+        vn = agent.normalizer.to_vecnormalize(venv)
+        vn.save(str(tmp_path / "vecnormalize.pkl"))
+    finally:
+        venv.close()
+    stats = read_vecnormalize_pickle(tmp_path / "vecnormalize.pkl")
+    np.testing.assert_array_equal(stats.obs_mean, agent.normalizer.obs_mean)
+    np.testing.assert_array_equal(stats.obs_var, agent.normalizer.obs_var)
+    # ... and a first-layout agent directory whose vecnormalize.pkl carries a payload is refused.
+    legacy = _copy_agent(tiny, tmp_path / "legacy")
+    (legacy / "normalization.npz").unlink()
+    meta = json.loads((legacy / "agent.json").read_text())
+    (legacy / "agent.json").write_text(json.dumps({**meta, "format_version": 1}))
+    target = tmp_path / "pwned"
+    (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps(_Payload(target)))
+    with pytest.raises(UnsafeAgentError, match="io.open, which loading it would run"):
+        ppo.load(legacy)
+    assert not target.exists()
+    (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps({"obs_rms": _Payload(target)}))
+    with pytest.raises(UnsafeAgentError):
+        ppo.load(legacy)
+    assert not target.exists()
+    # the npz statistics replaced by a pickle: refused as a malformed file, nothing runs
+    forged = _copy_agent(tiny, tmp_path / "forged")
+    (forged / "normalization.npz").write_bytes(pickle.dumps(_Payload(target)))
+    with pytest.raises(ValueError):
+        ppo.load(forged)
+    assert not target.exists()
+
+
+def test_save_over_an_agent_on_a_full_disk_keeps_the_old_one(tiny: Path, tmp_path: Path, monkeypatch) -> None:
+    import errno
+    import os
+
+    import rds_gym.agents.files as files
+
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    before = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
+    agent = ppo.load(agent_dir)
+    real_fdopen = os.fdopen
+
+    class FullDisk:
+        """Writes the first 3000 bytes of each file, then fails as a full disk does."""
+
+        def __init__(self, fh) -> None:  # noqa: ANN001
+            self.fh = fh
+
+        def __enter__(self) -> FullDisk:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.fh.close()
+
+        def write(self, data: bytes) -> int:
+            self.fh.write(data[:3000])
+            self.fh.flush()
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files.os, "fdopen", lambda fd, mode: FullDisk(real_fdopen(fd, mode)))
+    with pytest.raises(OSError, match="No space left"):
+        agent.save(agent_dir)
+    monkeypatch.undo()
+    after = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
+    assert after == before  # byte for byte, and no temporary file left behind
+    ppo.load(agent_dir)
+
+
+def test_predict_rejects_other_environments_and_misuse(tiny: Path) -> None:
+    agent = ppo.load(tiny)
+    for bad in (np.zeros(15), np.zeros(2), np.zeros((3, 15)), np.zeros((2, 2, 5))):
+        with pytest.raises(ValueError, match=r"observation must have shape \(5,\) or \(N, 5\)"):
+            agent.predict(bad)
+    with pytest.raises(TypeError, match="episode_start"):
+        agent.predict(np.zeros(5), episode_start="yes")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="episode_start"):
+        agent.predict(np.zeros((2, 5)), episode_start=np.ones(3, bool))
+    with pytest.raises(ValueError, match="state must be None"):
+        agent.predict(np.zeros(5), state=np.zeros(2))
+    actions, state = agent.predict(np.zeros((2, 5)), episode_start=np.array([True, False]))
+    assert actions.shape == (2, 2) and state is None
+
+
+def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
+    import os
+
+    from rds_gym.agents.files import AgentFileError
+
+    no_env = _copy_agent(tiny, tmp_path / "no_env")
+    meta = json.loads((no_env / "agent.json").read_text())
+    del meta["env_id"]
+    (no_env / "agent.json").write_text(json.dumps(meta))
+    with pytest.raises(AgentFileError, match="no 'env_id'"):
+        ppo.load(no_env)
+    fifo_dir = tmp_path / "fifo"
+    fifo_dir.mkdir()
+    os.mkfifo(fifo_dir / "agent.json")
+    with pytest.raises(AgentFileError, match="not a regular file"):
+        ppo.load(fifo_dir)  # returns at once: the FIFO is never opened
+    ds_file = tmp_path / "agent.npz"
+    ds_file.write_bytes(b"x")
+    with pytest.raises(AgentFileError, match="DS agent file"):
+        ppo.load(ds_file)
