@@ -220,24 +220,72 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 # -- bench -------------------------------------------------------------------------------------------
-def _bench(args: argparse.Namespace) -> int:
+FULL_BENCH = Path("results/bench")
+QUICK_BENCH = Path("results/bench-quick")
+
+
+def _bench_agent_names() -> list[str]:
+    from rds_gym.bench.runner import AGENT_KINDS
+    from rds_gym.methods import method_names
+
+    names = list(method_names())
+    for kind in AGENT_KINDS.values():
+        names += [a for a in kind.agents or () if a not in names]
+    return names
+
+
+def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
+    """The jobs, output directory and command line of a bench run; ``UsageError`` for bad selections."""
     from rds_gym import bench
-    from rds_gym.bench.summary import write_summary
 
     grid = bench.QUICK if args.quick else bench.FULL
     jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
+    command = "rds-gym bench" + (" --quick" if args.quick else "")
     if args.agents:
+        known = _bench_agent_names()
+        unknown = [a for a in args.agents if a not in known]
+        if unknown:
+            raise UsageError(f"unknown agent(s) {', '.join(unknown)}; valid: {', '.join(known)}")
         jobs = [j for j in jobs if j.agent in args.agents]
+        command += " --agents " + " ".join(args.agents)
     if args.shapes:
         jobs = [j for j in jobs if j.shape in args.shapes or j.shape is None]
-    out = Path(args.out) if args.out else Path("results/bench-quick" if args.quick else "results/bench")
-    command = "rds-gym bench" + (" --quick" if args.quick else "")
+        command += " --shapes " + " ".join(args.shapes)
+    if not jobs:
+        raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
+    subset = bool(args.agents or args.shapes)
+    full = QUICK_BENCH if args.quick else FULL_BENCH
+    if args.out:
+        out = Path(args.out)
+        if subset and out.resolve() == full.resolve():
+            raise UsageError(
+                f"a run on a subset (--agents / --shapes) must not write over {full}; use another --out"
+            )
+    else:
+        # A run on some agents or shapes never overwrites the committed full results (as `reproduce`).
+        out = PARTIAL_RESULTS / full.name if subset else full
+    return jobs, out, command
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import signal
+
+    from rds_gym import bench
+    from rds_gym.bench.runner import check_out_dir
+    from rds_gym.bench.summary import write_summary
+
+    jobs, out, command = _bench_jobs(args)
+    check_out_dir(out)
     if args.backend == "ray" and args.address:
         from rds_gym.bench.runner import check_ray_address
 
         check_ray_address(args.address)
     t0 = time.perf_counter()
 
+    def on_term(signum: int, frame: Any) -> None:  # SIGTERM stops like Ctrl-C: finished runs are kept
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -251,11 +299,26 @@ def _bench(args: argparse.Namespace) -> int:
             bar.update(1)
             bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
 
-    new = bench.run_jobs(
-        jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress
-    )
+    bad: list[dict] = []
+    try:
+        new = bench.run_jobs(
+            jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress,
+            bad=bad,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print(
+            f"rds-gym: interrupted; the finished runs are kept in {out}/runs/ (rerun to resume)",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if bar is not None:
         bar.close()
+    for b in bad:
+        print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
     ids = {j.job_id for j in jobs}
     records = [r for r in bench.load_records(out) if r.get("job_id") in ids]
     md = write_summary(records, out, command, figures=not args.no_figures)
@@ -279,7 +342,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--quick", action="store_true", help="a few shapes, short PPO (~4 min); → results/bench-quick/"
     )
-    b.add_argument("--out", help="output directory (default results/bench, or results/bench-quick)")
+    b.add_argument(
+        "--out",
+        help="output directory (default results/bench, or results/bench-quick; with --agents / --shapes "
+        "results/partial/bench[-quick], never the full one)",
+    )
     b.add_argument("--backend", choices=("local", "ray"), default="local")
     b.add_argument("--address", help="Ray cluster address host:port (backend ray; default: a local instance)")
     b.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")

@@ -1,14 +1,49 @@
-"""The bench: jobs, the resumable store, failures recorded, backends (local processes, Ray), summaries."""
+"""The bench: jobs, the resumable store, failures recorded, backends (local processes, Ray), summaries,
+misuse (unknown names, subsets, full disks, copied / edited / malformed records, FIFOs, signals)."""
 
+import errno
 import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from dataclasses import asdict
+from pathlib import Path
 
+import numpy as np
 import pytest
 
-from rds_gym import bench
-from rds_gym.bench.runner import Job, check_ray_address, load_records, run_jobs
+from rds_gym import bench, cli
+from rds_gym.bench import runner
+from rds_gym.bench.protocol import Protocol
+from rds_gym.bench.runner import (
+    Job,
+    RecordError,
+    StoreError,
+    check_ray_address,
+    check_record,
+    load_records,
+    run_jobs,
+)
 from rds_gym.bench.summary import agent_table, episode_rows, write_summary
 
 LASA = "rds_gym/LasaDraw-v0"
+
+
+def fake_record(job: Job, out: str) -> dict:
+    """A valid record without fitting anything (two clean episodes)."""
+    eps = [
+        {"demo": d, "condition": "clean", "split": "seen" if d < 3 else "held-out", "success": True,
+         "success_loose": True, "stalled": False, "sea": 100.0 + d, "sea_floor": 30.0, "shape_error": 10.0,
+         "final_distance": 0.5, "time_to_goal": 3.0, "steps": 100, "return": -1.0}
+        for d in (0, 4)
+    ]  # fmt: skip
+    return {"job": asdict(job), "job_id": job.job_id, "kind": job.kind, "status": "ok", "env_samples": 0,
+            "train_seconds": 0.1, "curve": [], "episodes": eps, "wall_clock_s": 0.1}  # fmt: skip
 
 
 def test_grids():
@@ -19,12 +54,14 @@ def test_grids():
     ds = [j for j in full if j.kind == "ds" and j.env_id == LASA]
     assert len({j.shape for j in ds}) == 26
     ppo = [j for j in full if j.kind == "ppo" and j.env_id == LASA]
-    assert len(ppo) == 3 * 4 * 2 and all(j.timesteps >= 200_000 for j in ppo)
+    assert len(ppo) == 3 * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
+    assert {j.shape for j in ppo} == set(bench.TEST_SHAPES)
     assert len({j.job_id for j in full}) == len(full)
+    assert {j.protocol for j in full} == {bench.FULL.protocol.name}
 
 
 def test_local_run_is_resumable_and_records_failures(tmp_path):
-    jobs = [Job("Linear+RDS", LASA, "Angle"), Job("No+Such", LASA, "Angle")]
+    jobs = [Job("Linear+RDS", LASA, "Trapezoid"), Job("No+Such", LASA, "Trapezoid")]
     seen = []
     records = run_jobs(jobs, tmp_path, workers=1, progress=lambda i, n, r: seen.append((i, n, r["status"])))
     status = {r["job_id"]: r["status"] for r in records}
@@ -32,38 +69,160 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     assert "unknown method" in next(r for r in records if r["status"] == "error")["error"]
     assert seen[-1][:2] == (2, 2)
     ok = next(r for r in records if r["status"] == "ok")
-    assert len(ok["episodes"]) == 7 * 4  # every start under every condition
+    assert len(ok["episodes"]) == 7 * 4  # every start under every condition; no offsets off the test shapes
     assert {e["split"] for e in ok["episodes"]} == {"seen", "held-out"}
+    assert {e["stalled"] for e in ok["episodes"] if e["condition"] == "hold"} == {None}
     # a rerun skips the finished job and retries only the failed one
     again = run_jobs(jobs, tmp_path, workers=1)
     assert [r["job_id"] for r in again] == [jobs[1].job_id]
     rows = episode_rows(load_records(tmp_path))
     table = agent_table(rows, LASA)
     assert table[0]["agent"] == "Linear+RDS" and table[0]["success"] == 1.0
+    est, lo, hi = table[0]["sea_seen_ci"]
+    assert lo <= est <= hi
     md = write_summary(load_records(tmp_path), tmp_path, "test", figures=True)
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
     assert (tmp_path / "episodes.csv").read_text().count("\n") == 28 + 1
-    assert (tmp_path / "paths_Angle.png").exists() and (tmp_path / f"bars_{LASA.split('/')[-1]}.png").exists()
+    assert (tmp_path / "paths_Trapezoid.png").exists() and (tmp_path / "bars_LasaDraw-v0.png").exists()
+    assert (tmp_path / "headline_LasaDraw-v0.png").exists()
 
 
-def test_a_corrupt_record_is_reported_not_fatal(tmp_path):
+def test_offset_starts_are_where_the_protocol_says(tmp_path):
+    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
+    from rds_gym.bench.protocol import offset_starts
+    from rds_gym.envs import make, task_spec
+
+    env = make(LASA, shape="Angle")
+    spec = task_spec(env)
+    env.close()
+    agent = DSAgent.from_spec(spec, "Linear+RDS")
+    proto = Protocol("test", offsets_mm=(0.0, 5.0), draws=2, offset_shapes=("Angle",))
+    rows = evaluate_agent(agent, LASA, "Angle", conditions=CONDITIONS[:1], demos=(0, 1), protocol=proto)
+    offs = [r for r in rows if r["condition"] == "offset"]
+    assert len(offs) == 3 * (1 + 2) and {r["offset_mm"] for r in offs} == {0.0, 5.0}
+    clean0 = next(r for r in rows if r["condition"] == "clean" and r["demo"] == 0)
+    zero0 = next(r for r in offs if r["demo"] == 0 and r["offset_mm"] == 0.0)
+    assert zero0["sea"] == clean0["sea"]
+    # the executed path starts at the demonstration's start plus the drawn offset (the arm is set exactly)
+    env = make(LASA, shape="Angle")
+    try:
+        from rds_gym.bench.evaluate import run_episode
+
+        delta = offset_starts("Angle", 2, 5.0, 2)[1]
+        rec = run_episode(env, agent, 2, 0, offset=delta)
+        start = np.asarray(rec["path"][0])
+        assert np.linalg.norm(start - (spec.starts[2] + delta)) < 0.05
+        assert abs(np.linalg.norm(start - spec.starts[2]) - 5.0) < 0.05
+        # the override is gone afterwards
+        _, info = env.reset(options={"demo": 2})
+        assert np.linalg.norm(np.asarray(env.unwrapped.task.score.path[0]) - spec.starts[2]) < 0.05
+    finally:
+        env.close()
+
+
+# -- issue 11 item 3: unknown names, subsets never over the full results ------------------------------
+def test_unknown_agents_are_an_error_and_touch_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["bench", "--agents", "NoSuchAgent", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown agent(s) NoSuchAgent" in err
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_subset_writes_elsewhere(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    parser = cli.build_parser()
+    jobs, out, command = cli._bench_jobs(parser.parse_args(["bench", "--agents", "DMP", "--shapes", "Angle"]))
+    assert [j.job_id for j in jobs] == ["DMP_LasaDraw-v0_Angle_s0"]
+    assert out == Path("results/partial/bench") and "--agents DMP --shapes Angle" in command
+    _, out, _ = cli._bench_jobs(parser.parse_args(["bench"]))
+    assert out == Path("results/bench")
+    with pytest.raises(cli.UsageError, match="must not write over"):
+        cli._bench_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "results/bench"]))
+    with pytest.raises(cli.UsageError, match="no bench job"):
+        cli._bench_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
+
+
+# -- item 5: a full disk keeps every finished run and names the file ----------------------------------
+def test_a_full_disk_keeps_finished_runs_and_names_the_file(tmp_path, monkeypatch):
+    real = runner.atomic_write_bytes
+    calls = []
+
+    def full_after_one(path, data):
+        calls.append(path)
+        if len(calls) > 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, data)
+
+    monkeypatch.setattr(runner, "atomic_write_bytes", full_after_one)
+    jobs = [Job("DMP", LASA, s) for s in ("Angle", "Sshape", "Snake")]
+    with pytest.raises(StoreError) as info:
+        run_jobs(jobs, tmp_path, workers=1, compute=fake_record)
+    assert info.value.errno == errno.ENOSPC and jobs[1].job_id in str(info.value)
+    assert "No space left" in str(info.value)
+    kept = load_records(tmp_path)
+    assert [r["job_id"] for r in kept] == [jobs[0].job_id]
+
+
+# -- item 7: copied, edited and malformed records -------------------------------------------------
+def test_copied_edited_and_malformed_records_are_reported_and_recomputed(tmp_path):
+    job = Job("DMP", LASA, "Angle")
+    run_jobs([job], tmp_path, workers=1, compute=fake_record)
+    runs = tmp_path / "runs"
+    good = json.loads((runs / f"{job.job_id}.json").read_text())
+    (runs / "backup.json").write_text(json.dumps(good))  # a copy
+    edited = dict(good, job=dict(good["job"], agent="SEDS"))  # another agent's name in DMP's file
+    other = Job("DMP", LASA, "Sshape")
+    (runs / f"{other.job_id}.json").write_text(json.dumps(edited))
+    missing = {k: v for k, v in fake_record(Job("DMP", LASA, "Snake"), "").items() if k != "episodes"}
+    (runs / "DMP_LasaDraw-v0_Snake_s0.json").write_text(json.dumps(missing))
+    malformed = {
+        "deep.json": "[" * 100_000 + "]" * 100_000,
+        "huge.json": json.dumps(dict(good, job=dict(good["job"], seed=10**400))),
+        "inf.json": json.dumps(dict(good, job=dict(good["job"], seed=1e400))),
+        "list.json": "[1, 2]",
+        "jobnull.json": json.dumps(dict(good, job=None)),
+        "episodes.json": json.dumps(dict(good, episodes=[None])),
+        "binary.json": b"\xff\xfe\x00".decode("latin-1"),
+    }
+    for name, text in malformed.items():
+        (runs / name).write_text(text, encoding="latin-1")
+    bad: list = []
+    records = load_records(tmp_path, bad)
+    assert [r["job_id"] for r in records] == [job.job_id]
+    reasons = {Path(b["file"]).name: b["error"] for b in bad}
+    assert set(reasons) == {
+        "backup.json",
+        f"{other.job_id}.json",
+        "DMP_LasaDraw-v0_Snake_s0.json",
+        *malformed,
+    }
+    assert "stored as backup.json" in reasons["backup.json"]
+    assert "does not match" in reasons[f"{other.job_id}.json"]
+    assert "episodes" in reasons["DMP_LasaDraw-v0_Snake_s0.json"]
+    # the summary counts the shape once; the bad jobs are recomputed
+    rows = episode_rows(records)
+    assert len(rows) == 2
+    again = run_jobs([job, other], tmp_path, workers=1, compute=fake_record)
+    assert [r["job_id"] for r in again] == [other.job_id]
+    with pytest.raises(RecordError):
+        check_record({"job": {"agent": "DMP"}})
+
+
+# -- item 10: FIFOs never block -------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["episodes.csv", "config.json", "runs/DMP_LasaDraw-v0_Angle_s0.json"])
+def test_a_fifo_in_the_output_is_refused(tmp_path, name):
     (tmp_path / "runs").mkdir()
-    (tmp_path / "runs" / "broken.json").write_text("{not json")
-    recs = load_records(tmp_path)
-    assert recs[0]["status"] == "error" and "unreadable" in recs[0]["error"]
+    os.mkfifo(tmp_path / name)
+    t0 = time.monotonic()
+    with pytest.raises(StoreError, match="not a regular file"):
+        run_jobs([Job("DMP", LASA, "Angle")], tmp_path, workers=1, compute=fake_record)
+    assert time.monotonic() - t0 < 5
 
 
-def test_two_jobs_on_a_local_ray_instance(tmp_path):
-    pytest.importorskip("ray")
-    jobs = [Job("Linear+RDS", "rds_gym/JointReshape-v0", None), Job("Linear+RDS", LASA, "Angle")]
-    records = run_jobs(jobs, tmp_path, backend="ray", workers=2)
-    assert sorted(r["status"] for r in records) == ["ok", "ok"]
-    assert all(
-        json.loads((tmp_path / "runs" / f"{j.job_id}.json").read_text())["status"] == "ok" for j in jobs
-    )
-
-
+# -- item 8: Ray ------------------------------------------------------------------------------------
 def test_a_ray_address_that_does_not_answer():
     with pytest.raises(ConnectionError, match="no Ray cluster"):
         check_ray_address("127.0.0.1:1", timeout=1.0)
@@ -71,3 +230,195 @@ def test_a_ray_address_that_does_not_answer():
         check_ray_address("nonsense")
     with pytest.raises(ValueError, match="backend"):
         run_jobs([], "unused", backend="slurm")
+
+
+def test_a_plain_tcp_listener_is_not_a_ray_cluster():
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    accepted = []
+    stop = threading.Event()
+
+    def accept() -> None:
+        srv.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                accepted.append(srv.accept()[0])  # accept, never answer
+            except OSError:
+                pass
+
+    th = threading.Thread(target=accept, daemon=True)
+    th.start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(ConnectionError, match="not a Ray cluster"):
+            check_ray_address(f"127.0.0.1:{srv.getsockname()[1]}", timeout=2.0)
+    finally:
+        stop.set()
+        th.join()
+        for c in accepted:
+            c.close()
+        srv.close()
+    assert time.monotonic() - t0 < 10
+
+
+def test_two_jobs_on_a_local_ray_instance(tmp_path):
+    pytest.importorskip("ray")
+    import ray
+
+    jobs = [Job("Linear+RDS", "rds_gym/JointReshape-v0", None), Job("Linear+RDS", LASA, "Trapezoid")]
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        check_ray_address(ray.get_runtime_context().gcs_address)  # a real GCS passes the handshake
+        records = run_jobs(jobs, tmp_path, backend="ray", workers=2)
+    finally:
+        ray.shutdown()
+    assert sorted(r["status"] for r in records) == ["ok", "ok"]
+    assert all(
+        json.loads((tmp_path / "runs" / f"{j.job_id}.json").read_text())["status"] == "ok" for j in jobs
+    )
+
+
+# -- item 9: Ctrl-C and kill -9 -------------------------------------------------------------------
+SCRIPT = """
+import os, sys, time
+from dataclasses import asdict
+from pathlib import Path
+
+from rds_gym.bench.runner import Job, run_jobs
+
+
+def slow(job, out):
+    (Path(out) / "pids").mkdir(exist_ok=True)
+    (Path(out) / "pids" / str(os.getpid())).touch()
+    time.sleep(1.0)
+    return {{"job": asdict(job), "job_id": job.job_id, "kind": job.kind, "status": "error", "error": "x"}}
+
+
+if __name__ == "__main__":
+    jobs = [Job("DMP", "rds_gym/LasaDraw-v0", "Angle", seed=i) for i in range(40)]
+    try:
+        run_jobs(jobs, {out!r}, workers=2, compute=slow)
+    except KeyboardInterrupt:
+        sys.exit(130)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+def _start_bench(tmp_path):
+    script = tmp_path / "bench_script.py"
+    out = tmp_path / "out"
+    script.write_text(textwrap.dedent(SCRIPT.format(out=str(out))))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        done = list((out / "runs").glob("*.json")) if (out / "runs").is_dir() else []
+        pids = [int(p.name) for p in (out / "pids").iterdir()] if (out / "pids").is_dir() else []
+        if done and len(set(pids)) >= 2:
+            return proc, out, sorted(set(pids))
+        time.sleep(0.1)
+    proc.kill()
+    pytest.fail("the bench did not start its workers within 60 s")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_within_seconds_and_keeps_finished_runs(tmp_path):
+    proc, out, pids = _start_bench(tmp_path)
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
+    t0 = time.monotonic()
+    assert proc.wait(timeout=15) == 130
+    assert time.monotonic() - t0 < 10
+    n = len(list((out / "runs").glob("*.json")))
+    assert 1 <= n < 40
+    time.sleep(1.5)
+    assert len(list((out / "runs").glob("*.json"))) == n  # nothing ran on after the stop
+    assert not [p for p in pids if _alive(p)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_die_with_a_killed_bench(tmp_path):
+    proc, out, pids = _start_bench(tmp_path)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and [p for p in pids if _alive(p)]:
+        time.sleep(0.1)
+    assert not [p for p in pids if _alive(p)]
+
+
+# -- the protocol (issue 12) --------------------------------------------------------------------------
+def test_the_shape_lists_follow_the_turning_angle():
+    from rds_gym.bench.protocol import TEST_SHAPES, TUNING_SHAPES, TURNING_ANGLES_DEG, turning_angle
+    from rds_gym.data import lasa
+
+    assert not set(TEST_SHAPES) & set(TUNING_SHAPES)
+    for name, angle in TURNING_ANGLES_DEG.items():
+        assert turning_angle(lasa.load(name).demos[0].pos) == pytest.approx(angle, abs=1.0), name
+    test = [TURNING_ANGLES_DEG[s] for s in TEST_SHAPES]
+    assert test == sorted(test)  # listed easy to hard
+    # analytic: a quarter circle turns 90°, a straight line 0°
+    t = np.linspace(0, np.pi / 2, 500)
+    assert turning_angle(np.stack([np.cos(t), np.sin(t)], 1)) == pytest.approx(90.0, abs=1.0)
+    assert turning_angle(np.stack([t, 2 * t], 1)) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_offset_draws_are_the_same_for_everyone_and_of_the_right_length():
+    from rds_gym.bench.protocol import offset_starts, validation_starts
+
+    a = offset_starts("Sshape", 1, 10.0, 20)
+    assert a.shape == (20, 2) and np.allclose(np.linalg.norm(a, axis=1), 10.0)
+    assert np.array_equal(a, offset_starts("Sshape", 1, 10.0, 20))  # no agent, no global state
+    assert np.array_equal(a[:5], offset_starts("Sshape", 1, 10.0, 5))
+    assert not np.allclose(a, offset_starts("Sshape", 2, 10.0, 20))
+    assert np.array_equal(offset_starts("Sshape", 1, 0.0), np.zeros((1, 2)))
+    v = validation_starts("Sshape", 1)
+    assert not any(np.allclose(v_i, a_i) for v_i in v for a_i in a)
+
+
+def test_stall_definition_on_analytic_paths_and_on_every_demonstration():
+    from rds_gym.bench.protocol import stalled
+    from rds_gym.data import lasa
+    from rds_gym.envs.tasks.scoring import aligned_reference
+
+    dt, goal = 0.025, np.zeros(2)
+    move = np.linspace([60.0, 0.0], [30.0, 0.0], 40)
+    stand = np.repeat([[30.0, 0.0]], 41, axis=0)  # 1 s standing, 30 mm from the goal
+    path = np.concatenate([move, stand, np.linspace([30.0, 0.0], [0.0, 0.0], 40)])
+    assert stalled(path, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    short = np.concatenate([move, stand[:20], np.linspace([30.0, 0.0], [0.0, 0.0], 40)])
+    assert not stalled(short, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    at_goal = np.concatenate([np.linspace([60.0, 0.0], [2.0, 0.0], 40), np.repeat([[2.0, 0.0]], 80, axis=0)])
+    assert not stalled(at_goal, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    for name in lasa.SINGLE_NAMES:
+        for demo in lasa.load(name).demos:
+            speed = np.linalg.norm(np.diff(demo.pos, axis=0), axis=1).sum() / demo.duration
+            ref = aligned_reference(demo, dt, int(demo.duration / dt))
+            assert not stalled(ref, demo.pos[-1], dt, speed, 1.0), name
+
+
+def test_bootstrap_intervals_against_scipy():
+    from scipy import stats
+
+    from rds_gym.bench.protocol import bootstrap_ci, bootstrap_ratio_ci
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(10.0, 2.0, 200)
+    est, lo, hi = bootstrap_ci([x], np.mean, n=4000)
+    ref = stats.bootstrap((x,), np.mean, n_resamples=4000, method="percentile", random_state=1)
+    assert est == pytest.approx(x.mean())
+    assert lo == pytest.approx(ref.confidence_interval.low, abs=0.08)
+    assert hi == pytest.approx(ref.confidence_interval.high, abs=0.08)
+    # strata keep their counts: two shapes at very different levels give a tight interval
+    runs = [rng.normal(1.0, 0.1, 20) for _ in range(5)] + [rng.normal(100.0, 1.0, 20) for _ in range(5)]
+    _, lo, hi = bootstrap_ci(runs, np.mean, strata=["a"] * 5 + ["b"] * 5)
+    assert 49.5 < lo < hi < 51.5
+    r, lo, hi = bootstrap_ratio_ci([x * 2], [x], np.median)
+    assert r == pytest.approx(2.0) and lo < 2.0 < hi + 1e-9
+    assert all(np.isnan(bootstrap_ci([[np.nan]])))

@@ -1,15 +1,17 @@
 """The comparison bench: agents × shapes × seeds → ``results/bench/``.
 
 ``rds-gym bench`` runs the :data:`FULL` grid (resumable), ``rds-gym bench --quick`` the :data:`QUICK` one.
-See :mod:`rds_gym.bench.evaluate` for the evaluation protocol shared by every agent,
+See :mod:`rds_gym.bench.protocol` for the comparison protocol (shapes, starts, measures, intervals),
+:mod:`rds_gym.bench.evaluate` for the episodes every agent runs,
 :mod:`rds_gym.bench.runner` for jobs, the store and the backends, :mod:`rds_gym.bench.summary` for
 the tables.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL, TEST_SHAPES, TUNING_SHAPES, Protocol
 from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
 
 __all__ = [
@@ -22,6 +24,8 @@ __all__ = [
     "run_jobs",
     "load_records",
     "PPO_VARIANTS",
+    "TEST_SHAPES",
+    "TUNING_SHAPES",
 ]
 
 LASA = "rds_gym/LasaDraw-v0"
@@ -42,6 +46,8 @@ class Grid:
     joint_ds_agents: tuple[str, ...] = ("Linear+RDS",)
     joint_ppo_variants: tuple[str, ...] = ()
     joint_ppo_timesteps: int = 0
+    protocol: Protocol = field(default=FULL_PROTOCOL)
+    """How every job of the grid is evaluated (offsets and draws)."""
 
 
 def _all_single() -> tuple[str, ...]:
@@ -59,23 +65,26 @@ QUICK = Grid(
     ppo_shapes=("Angle",),
     ppo_seeds=(0,),
     ppo_timesteps=40_000,
+    protocol=QUICK_PROTOCOL,
 )
-"""Two shapes, the Table I agents, short PPO (40 k steps: the wiring, not a result; bc-ppo spends 20 k
-of them on its value warm-up), both environments: about 4 minutes on 2 idle cores."""
+"""Two test shapes, the Table I agents, short PPO (40 k steps: the wiring, not a result; bc-ppo spends
+20 k of them on its value warm-up), both environments, the offsets with 3 draws: the same tables and
+figures as the full bench in a few minutes."""
 
 FULL = Grid(
     ds_agents=None,
     ds_shapes=("*",),
     ppo_variants=PPO_VARIANTS,
-    ppo_shapes=("Angle", "Sshape", "GShape", "Snake"),
-    ppo_seeds=(0, 1),
+    ppo_shapes=TEST_SHAPES,
+    ppo_seeds=(0, 1, 2, 3, 4),
     ppo_timesteps=200_000,
     joint_ppo_variants=("ppo",),
     joint_ppo_timesteps=200_000,
+    protocol=FULL_PROTOCOL,
 )
-"""Every DS agent on all 26 shapes; the three PPO variants on 4 shapes (easy to hard) × 2 seeds, 200 k
-environment steps each (the tuning runs, at 300 k, had their best training-start checkpoint at or before
-60 k steps on Sshape, bc-ppo's right after behaviour cloning); PPO from scratch on JointReshape × 2 seeds."""
+"""Every DS agent on all 26 shapes (offset starts on the 4 test shapes); the learned agents on the 4
+test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k environment steps each;
+PPO from scratch on JointReshape × 5 seeds."""
 
 
 def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
@@ -87,15 +96,18 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     steps = grid.ppo_timesteps if timesteps is None else timesteps
     joint_steps = grid.joint_ppo_timesteps if timesteps is None else timesteps
     # Shape-major: an interrupted run leaves whole shapes (every variant and seed) done.
+    p = grid.protocol.name
     jobs = [
-        Job(v, LASA, s, seed, steps)
+        Job(v, LASA, s, seed, steps, p)
         for s in grid.ppo_shapes
         for seed in grid.ppo_seeds
         for v in grid.ppo_variants
     ]
     jobs += [
-        Job(v, JOINT, None, seed, joint_steps) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
+        Job(v, JOINT, None, seed, joint_steps, p) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
     ]
-    jobs += [Job(a, LASA, s) for s in shapes for a in ds_agents]
-    jobs += [Job(a, JOINT, None) for a in grid.joint_ds_agents if a in ds_agents]
+    # DS jobs on the offset shapes first: they are the long ones of the DS part.
+    ordered = sorted(shapes, key=lambda s: not grid.protocol.runs_offsets(s))
+    jobs += [Job(a, LASA, s, protocol=p) for s in ordered for a in ds_agents]
+    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.joint_ds_agents if a in ds_agents]
     return jobs

@@ -12,10 +12,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rds_gym.bench.summary import agent_table  # noqa: E402
+from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
+from rds_gym.bench.summary import REFERENCE_AGENT, agent_table  # noqa: E402
 from rds_gym.experiments.plots import save  # noqa: E402
 
-__all__ = ["paths_figure", "learning_curves", "bars", "write_all"]
+__all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
 
 
 def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: int = 0) -> Path | None:
@@ -59,31 +60,88 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
     return save(fig, path)
 
 
-def learning_curves(records: list[dict[str, Any]], path: Path) -> Path | None:
-    """PPO evaluation SEA and success against environment steps, one line per run."""
-    recs = [r for r in records if r.get("status") == "ok" and r["kind"] == "ppo" and r.get("curve")]
-    if not recs:
+def learning_curves(curves: list[dict[str, Any]], path: Path) -> Path | None:
+    """Every learned run's evaluation SEA and success against environment steps, one line per run."""
+    if not curves:
         return None
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     colors: dict[str, Any] = {}
-    for rec in recs:
-        curve = rec["curve"]
-        steps = [c.get("env_steps", c.get("timesteps")) for c in curve]
-        key = rec["job"]["agent"]
-        color = colors.setdefault(key, f"C{len(colors)}")
-        label = f"{key} {rec['job']['shape']} s{rec['job']['seed']}"
-        if "sea" in curve[0]:
-            a1.plot(steps, [c["sea"] for c in curve], color=color, lw=1, label=label)
-        if "success" in curve[0]:
-            a2.plot(steps, [c["success"] for c in curve], color=color, lw=1)
+    runs: dict[tuple[str, str, str, int], list[dict[str, Any]]] = defaultdict(list)
+    for c in curves:
+        runs[(c["agent"], c["env_id"], c["shape"], c["seed"])].append(c)
+    for (agent, *_), pts in sorted(runs.items()):
+        pts = sorted(pts, key=lambda c: c["env_steps"])
+        color = colors.setdefault(agent, f"C{len(colors)}")
+        label = agent if sum(k[0] == agent for k in runs) == 1 else None
+        x = [c["env_steps"] for c in pts]
+        a1.plot(x, [c["sea"] for c in pts], color=color, lw=0.8, alpha=0.7)
+        a2.plot(x, [c["success"] for c in pts], color=color, lw=0.8, alpha=0.7, label=label)
+    for agent, color in colors.items():
+        a1.plot([], [], color=color, label=agent)
     a1.set_yscale("log")
     a1.set_xlabel("environment steps")
-    a1.set_ylabel("evaluation SEA [mm²]")
+    a1.set_ylabel("evaluation SEA (training starts)")
     a2.set_xlabel("environment steps")
     a2.set_ylabel("evaluation success rate")
-    if a1.get_legend_handles_labels()[0]:
-        a1.legend(fontsize=6, ncol=2)
-    fig.suptitle("PPO learning curves (evaluation on the training starts)")
+    a2.set_ylim(-0.05, 1.05)
+    a1.legend(fontsize=7)
+    fig.suptitle("Learning curves of every learned run (evaluation on the training starts)")
+    return save(fig, path)
+
+
+def _band(values: list[float], strata: list[str]) -> tuple[float, float, float]:
+    return bootstrap_ci([[v] for v in values], np.median, strata, n=500)
+
+
+def headline(
+    rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_id: str, path: Path
+) -> Path | None:
+    """SEA and success against environment samples on the test shapes: each learned agent's median
+    over its runs with a bootstrap 95 % band, each DS agent a horizontal line (0 samples)."""
+    shapes = {r["shape"] for r in rows if r["env_id"] == env_id} & set(TEST_SHAPES)
+    shapes = shapes or {r["shape"] for r in rows if r["env_id"] == env_id}
+    clean = [
+        r for r in rows
+        if r["env_id"] == env_id and r["condition"] == "clean" and r["split"] == "seen"
+        and r["shape"] in shapes
+    ]  # fmt: skip
+    if not clean:
+        return None
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    ds = sorted({r["agent"] for r in clean if r["kind"] == "ds"})
+    styles = ["-", "--", ":", "-."]
+    for i, agent in enumerate(ds):
+        rs = [r for r in clean if r["agent"] == agent]
+        sea = np.nanmedian([r["sea"] if r["sea"] is not None else np.nan for r in rs])
+        ok = np.mean([bool(r["success"]) for r in rs])
+        kw = {"color": "0.2" if agent == REFERENCE_AGENT else "0.6", "ls": styles[i % 4], "lw": 1.2}
+        a1.axhline(sea, **kw, label=f"{agent} (0 samples)")
+        a2.axhline(ok, **kw)
+    cs = [c for c in curves if c["env_id"] == env_id and c["shape"] in shapes]
+    for j, agent in enumerate(sorted({c["agent"] for c in cs})):
+        mine = [c for c in cs if c["agent"] == agent]
+        steps = sorted({c["env_steps"] for c in mine})
+        for ax, key in ((a1, "sea"), (a2, "success")):
+            est, lo, hi = [], [], []
+            for s in steps:
+                at = [c for c in mine if c["env_steps"] == s and c[key] == c[key]]
+                e, low, high = _band([c[key] for c in at], [c["shape"] for c in at])
+                est.append(e)
+                lo.append(low)
+                hi.append(high)
+            color = f"C{j}"
+            ax.plot(steps, est, color=color, lw=1.6, label=agent if key == "sea" else None)
+            ax.fill_between(steps, lo, hi, color=color, alpha=0.2)
+    a1.set_yscale("log")
+    a1.set_ylabel("SEA, seen starts (median over runs)")
+    a2.set_ylabel("success, seen starts")
+    a2.set_ylim(-0.05, 1.05)
+    for ax in (a1, a2):
+        ax.set_xlabel("environment samples")
+    a1.legend(fontsize=7)
+    names = ", ".join(sorted(shapes))
+    fig.suptitle(f"{env_id} ({names}): learned agents against the DS agents (lines, no env samples)")
+    fig.tight_layout()
     return save(fig, path)
 
 
@@ -94,7 +152,7 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
         if r["env_id"] == env_id:
             shapes_by_agent[r["agent"]].add(r["shape"])
     common = set.intersection(*shapes_by_agent.values()) if shapes_by_agent else set()
-    table = agent_table(rows, env_id, "clean", common or None)
+    table = agent_table(rows, env_id, "clean", common or None, intervals=False)
     if not table:
         return None
     names = [t["agent"] for t in table]
@@ -125,23 +183,26 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     return save(fig, path)
 
 
-def write_all(records: list[dict[str, Any]], rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    """Every figure of the bench into ``out``."""
-    written: list[Path] = []
-    shapes = defaultdict(set)
-    for r in records:
-        if r.get("status") == "ok" and "LasaDraw" in r["job"]["env_id"]:
-            shapes[r["job"]["shape"]].add(r["job"]["agent"])
-    ppo_shapes = sorted(s for s, agents in shapes.items() if agents & {"ppo", "bc-ppo", "residual-ppo"})
-    for shape in ppo_shapes or sorted(shapes)[:4]:
-        p = paths_figure(records, shape, out / f"paths_{shape}.png")
-        if p:
-            written.append(p)
-    p = learning_curves(records, out / "ppo_learning_curves.png")
-    if p:
-        written.append(p)
+def write_all(
+    records: list[dict[str, Any]],
+    rows: list[dict[str, Any]],
+    out: Path,
+    curves: list[dict[str, Any]] | None = None,
+) -> list[Path]:
+    """Every figure of the bench into ``out``: paths on the test shapes, the headline (SEA and success
+    against samples), learning curves, bars."""
+    from rds_gym.bench.summary import curve_rows
+
+    curves = curve_rows(records) if curves is None else curves
+    written: list[Path | None] = []
+    shapes = sorted({
+        r["job"]["shape"] for r in records if r.get("status") == "ok" and "LasaDraw" in r["job"]["env_id"]
+    })  # fmt: skip
+    for shape in [s for s in TEST_SHAPES if s in shapes] or shapes[:4]:
+        written.append(paths_figure(records, shape, out / f"paths_{shape}.png"))
+    written.append(learning_curves(curves, out / "learning_curves.png"))
     for env_id in sorted({r["env_id"] for r in rows}):
-        p = bars(rows, env_id, out / f"bars_{env_id.split('/')[-1]}.png")
-        if p:
-            written.append(p)
-    return written
+        name = env_id.split("/")[-1]
+        written.append(headline(rows, curves, env_id, out / f"headline_{name}.png"))
+        written.append(bars(rows, env_id, out / f"bars_{name}.png"))
+    return [p for p in written if p is not None]

@@ -1,24 +1,36 @@
 """Bench jobs, the resumable store, and the backends that run jobs in parallel.
 
 A job is one agent on one environment / shape / seed: fit or train it, then evaluate it with the one
-protocol (:mod:`rds_gym.bench.evaluate`). Each finished job is one JSON file under ``out/runs/``,
-written atomically, so an interrupted bench loses only the jobs under way: a rerun skips every job
-whose file says ``"status": "ok"`` and retries the failed ones. A failed job is recorded with its
-error and the rest go on.
+protocol (:mod:`rds_gym.bench.evaluate`). Each finished job is one JSON record under ``out/runs/``
+(``<job_id>.json``), written atomically by the coordinating process the moment the job finishes, so
+an interrupted bench (Ctrl-C, SIGTERM, a full disk, ``kill -9``) loses only the jobs under way. A rerun
+skips every job whose record is valid and says ``"status": "ok"``; failed, malformed, copied or edited
+records are reported (:func:`check_record`) and recomputed. A failed job is recorded with its error and
+the rest go on.
 
-Backends: ``"local"`` (worker processes on this machine, the default) and ``"ray"`` (a Ray cluster at
-``address``, or a local Ray instance when no address is given).
+How a job is computed depends on its agent's *kind*, looked up in :data:`AGENT_KINDS` (one table:
+``"ds"`` for every registered method, ``"ppo"`` for the PPO variants); a new kind of agent adds one
+:func:`register_kind` call and touches nothing here.
+
+Backends: ``"local"`` (worker processes on this machine, the default; they ignore Ctrl-C, which the
+coordinator handles, and die with it) and ``"ray"`` (a Ray cluster at ``address``, or a local Ray
+instance when no address is given).
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import signal
 import socket
+import stat
+import sys
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -27,30 +39,140 @@ from typing import Any
 from rds_gym import validation
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["Job", "run_job", "run_jobs", "load_records", "PPO_VARIANTS", "check_ray_address"]
+__all__ = [
+    "AGENT_KINDS",
+    "AgentKind",
+    "Job",
+    "PPO_VARIANTS",
+    "RecordError",
+    "StoreError",
+    "check_out_dir",
+    "check_ray_address",
+    "check_record",
+    "kind_of",
+    "load_records",
+    "register_kind",
+    "run_job",
+    "run_jobs",
+    "store_record",
+]
 
 PPO_VARIANTS = ("ppo", "bc-ppo", "residual-ppo")
 
+MAX_RECORD_BYTES = 64 * 2**20
+"""A run record larger than this is refused unread (a real one is well under 1 MB)."""
 
+
+class RecordError(ValueError):
+    """A run record that is malformed, edited, or stored under another job's file name."""
+
+
+class StoreError(OSError):
+    """The bench's store cannot be read or written (full disk, a FIFO or directory in place of a file)."""
+
+
+# -- agent kinds -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AgentKind:
+    """How the bench computes the jobs of one kind of agent.
+
+    ``agents`` lists the agent names of this kind (``None``: every name no other kind claims, that is
+    the registered methods); ``train(job, out)`` returns the fitted / trained agent and a dictionary
+    with at least ``train_seconds``, ``env_samples`` and ``curve``; ``learned`` says whether its
+    ``timesteps`` is part of the job (a budget of environment samples).
+    """
+
+    name: str
+    agents: tuple[str, ...] | None
+    train: Callable[[Job, Path], tuple[Any, dict[str, Any]]]
+    learned: bool = False
+
+
+AGENT_KINDS: dict[str, AgentKind] = {}
+"""Kind name → :class:`AgentKind`; :func:`kind_of` resolves an agent name through it."""
+
+
+def register_kind(kind: AgentKind) -> AgentKind:
+    """Add ``kind`` to :data:`AGENT_KINDS` (its agent names must not be claimed by another kind)."""
+    for other in AGENT_KINDS.values():
+        if other.name != kind.name and kind.agents and other.agents and set(kind.agents) & set(other.agents):
+            raise ValueError(f"agent kind {kind.name!r} claims names of {other.name!r}")
+    AGENT_KINDS[kind.name] = kind
+    return kind
+
+
+def kind_of(agent: str) -> str:
+    """The kind (a key of :data:`AGENT_KINDS`) that computes ``agent``."""
+    for kind in AGENT_KINDS.values():
+        if kind.agents is not None and agent in kind.agents:
+            return kind.name
+    return next((k.name for k in AGENT_KINDS.values() if k.agents is None), "ds")
+
+
+def _train_ds(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.envs import task_spec
+
+    kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
+    env = gym.make(job.env_id, **kwargs)
+    try:
+        spec = task_spec(env)
+        demos = tuple(range(min(3, len(spec.demonstrations))))
+        agent = DSAgent.from_spec(spec, job.agent, demos=demos)
+    finally:
+        env.close()
+    return agent, {"train_seconds": agent.fit_seconds_, "env_samples": 0, "curve": []}
+
+
+def _train_ppo(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
+    from rds_gym.agents import ppo
+
+    result = ppo.train(job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id)
+    # As rl-zoo users do: the checkpoint that did best on the *training* starts (EvalCallback's
+    # best model; held-out starts never select), else the final one.
+    best = Path(result.path) / "best"
+    agent = ppo.load(best if best.is_dir() else result.path)
+    curve = result.curve
+    if hasattr(curve, "to_dict"):
+        curve = curve.to_dict("records")
+    return agent, {
+        "train_seconds": result.wall_clock_s,
+        "env_samples": int(result.env_steps),
+        "curve": curve,
+        "checkpoint": "best" if best.is_dir() else "final",
+    }
+
+
+register_kind(AgentKind("ds", None, _train_ds))
+register_kind(AgentKind("ppo", PPO_VARIANTS, _train_ppo, learned=True))
+
+
+# -- jobs --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Job:
-    """One bench run. ``agent`` is a registry method name (a DS agent) or a PPO variant."""
+    """One bench run. ``agent`` is a registry method name (a DS agent) or a learned agent's name."""
 
     agent: str
     env_id: str
     shape: str | None
     seed: int = 0
     timesteps: int = 0
+    protocol: str = "offsets-v1"
+    """The evaluation protocol's name (:data:`rds_gym.bench.protocol.PROTOCOLS`)."""
 
     @property
     def kind(self) -> str:
-        return "ppo" if self.agent in PPO_VARIANTS else "ds"
+        return kind_of(self.agent)
 
     @property
     def job_id(self) -> str:
         env = self.env_id.split("/")[-1]
         shape = self.shape or "-"
-        steps = f"_{self.timesteps}" if self.kind == "ppo" else ""
+        learned = AGENT_KINDS[self.kind].learned if self.kind in AGENT_KINDS else False
+        steps = f"_{self.timesteps}" if learned else ""
         return f"{self.agent}_{env}_{shape}_s{self.seed}{steps}".replace("+", "-").replace("/", "-")
 
 
@@ -67,96 +189,312 @@ def _limit_threads() -> None:
         pass
 
 
-def run_job(job: Job, out: str | os.PathLike) -> dict[str, Any]:
-    """Run ``job`` (fit/train + evaluate) and write its record to ``out/runs/<job_id>.json``."""
+def compute_record(job: Job, out: str | os.PathLike) -> dict[str, Any]:
+    """Fit/train ``job``'s agent and evaluate it; the record (``status`` ok or error), not stored."""
     _limit_threads()
     out = Path(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
     record: dict[str, Any] = {"job": asdict(job), "job_id": job.job_id, "kind": job.kind}
     t0 = time.perf_counter()
     try:
-        record.update(_execute(job, out))
+        from rds_gym.bench.evaluate import evaluate_agent
+        from rds_gym.bench.protocol import PROTOCOLS
+
+        protocol = PROTOCOLS[validation.choice("protocol", job.protocol, tuple(PROTOCOLS))]
+        agent, train = AGENT_KINDS[job.kind].train(job, out)
+        record.update(train)
+        record["episodes"] = evaluate_agent(agent, job.env_id, job.shape, seed=job.seed, protocol=protocol)
         record["status"] = "ok"
     except Exception as exc:  # noqa: BLE001 - recorded, the bench goes on
         record["status"] = "error"
         record["error"] = f"{type(exc).__name__}: {exc}"
         record["traceback"] = traceback.format_exc()
     record["wall_clock_s"] = time.perf_counter() - t0
-    atomic_write_bytes(out / "runs" / f"{job.job_id}.json", json.dumps(record).encode())
     return record
 
 
-def _execute(job: Job, out: Path) -> dict[str, Any]:
-    import gymnasium as gym
+def store_record(record: Mapping[str, Any], out: str | os.PathLike) -> Path:
+    """Write ``record`` to ``out/runs/<job_id>.json`` atomically; :class:`StoreError` names the path."""
+    path = Path(out) / "runs" / f"{record['job_id']}.json"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, json.dumps(record).encode())
+    except ValueError as exc:  # not a regular file
+        raise StoreError(errno.EEXIST, f"cannot store the run record: {exc}", str(path)) from None
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise StoreError(exc.errno or errno.EIO, f"cannot store the run record: {reason}", str(path)) from exc
+    return path
 
-    import rds_gym  # noqa: F401
-    from rds_gym.bench.evaluate import evaluate_agent
-    from rds_gym.envs import task_spec
 
-    kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
-    agent: Any
-    if job.kind == "ds":
-        from rds_gym.agents.ds_agent import DSAgent
+def run_job(job: Job, out: str | os.PathLike) -> dict[str, Any]:
+    """Run ``job`` (fit/train + evaluate) and store its record in ``out/runs/<job_id>.json``."""
+    record = compute_record(job, out)
+    store_record(record, out)
+    return record
 
-        env = gym.make(job.env_id, **kwargs)
-        try:
-            spec = task_spec(env)
-            demos = tuple(range(min(3, len(spec.demonstrations))))
-            agent = DSAgent.from_spec(spec, job.agent, demos=demos)
-        finally:
-            env.close()
-        train = {"train_seconds": agent.fit_seconds_, "env_samples": 0, "curve": []}
-    else:
-        from rds_gym.agents import ppo
 
-        result = ppo.train(
-            job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id
+# -- the store ---------------------------------------------------------------------------------------
+_EPISODE_FIELDS: dict[str, tuple[type, ...]] = {
+    "demo": (int,),
+    "condition": (str,),
+    "split": (str,),
+    "success": (bool,),
+    "sea": (int, float, type(None)),
+    "final_distance": (int, float, type(None)),
+}
+_RUN_FIELDS: dict[str, tuple[type, ...]] = {
+    "env_samples": (int,),
+    "train_seconds": (int, float),
+    "episodes": (list,),
+    "curve": (list,),
+}
+
+
+def _typed(value: Any, types: tuple[type, ...]) -> bool:
+    if isinstance(value, bool) and bool not in types:
+        return False
+    return isinstance(value, types)
+
+
+def check_record(record: Any, stem: str | None = None) -> dict[str, Any]:
+    """Validate a run record (schema; its job key is its file name ``stem``); raises :class:`RecordError`.
+
+    A record's ``job`` must rebuild a :class:`Job` whose ``job_id`` is the record's ``job_id`` and the
+    file's name, so a copied (``backup.json``) or edited record (another agent's name) is rejected
+    rather than counted; a record that says ``ok`` must carry every field the summary reads.
+    """
+    if not isinstance(record, dict):
+        raise RecordError(f"a run record is a JSON object, got {type(record).__name__}")
+    job = record.get("job")
+    if not isinstance(job, dict):
+        raise RecordError("record has no 'job' object")
+    spec = {
+        "agent": (str,), "env_id": (str,), "shape": (str, type(None)), "seed": (int,), "timesteps": (int,),
+        "protocol": (str,),
+    }  # fmt: skip
+    for key, types in spec.items():
+        if not _typed(job.get(key), types):
+            raise RecordError(f"record's job.{key} is missing or of the wrong type")
+    for key in ("seed", "timesteps"):
+        if not 0 <= job[key] < 2**63:
+            raise RecordError(f"record's job.{key} is out of range")
+    if set(job) != set(spec):
+        raise RecordError(f"record's job has unexpected keys {sorted(set(job) - set(spec))}")
+    job_id = Job(**job).job_id
+    if record.get("job_id") != job_id:
+        raise RecordError(f"record's job_id {record.get('job_id')!r} does not match its job ({job_id})")
+    if stem is not None and stem != job_id:
+        raise RecordError(f"record of job {job_id} stored as {stem}.json (a copy or a renamed file)")
+    status = record.get("status")
+    if status not in ("ok", "error"):
+        raise RecordError(f"record's status must be 'ok' or 'error', got {status!r}"[:200])
+    if record.get("kind") != kind_of(job["agent"]):
+        raise RecordError(f"record's kind {record.get('kind')!r} is not {kind_of(job['agent'])!r}"[:200])
+    if status == "error":
+        return record
+    for key, types in _RUN_FIELDS.items():
+        if not _typed(record.get(key), types):
+            raise RecordError(f"record marked ok has no valid {key!r}")
+    if not record["episodes"]:
+        raise RecordError("record marked ok has no episodes")
+    for i, ep in enumerate(record["episodes"]):
+        if not isinstance(ep, dict):
+            raise RecordError(f"episode {i} is not an object")
+        for key, types in _EPISODE_FIELDS.items():
+            if not _typed(ep.get(key), types):
+                raise RecordError(f"episode {i} has no valid {key!r}")
+    return record
+
+
+def _check_regular(path: Path) -> None:
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise StoreError(
+            exc.errno or errno.EIO, f"cannot read the bench store: {exc.strerror}", str(path)
+        ) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise StoreError(
+            errno.EINVAL, "not a regular file (a FIFO, device or directory); refusing it", str(path)
         )
-        # As rl-zoo users do: the checkpoint that did best on the *training* starts (EvalCallback's
-        # best model; held-out starts never select), else the final one.
-        best = Path(result.path) / "best"
-        agent = ppo.load(best if best.is_dir() else result.path)
-        curve = result.curve
-        if hasattr(curve, "to_dict"):
-            curve = curve.to_dict("records")
-        train = {
-            "train_seconds": result.wall_clock_s,
-            "env_samples": int(result.env_steps),
-            "curve": curve,
-            "checkpoint": "best" if best.is_dir() else "final",
-        }
-    episodes = evaluate_agent(agent, job.env_id, job.shape, seed=job.seed)
-    return {**train, "episodes": episodes}
 
 
-def load_records(out: str | os.PathLike) -> list[dict[str, Any]]:
-    """Every job record under ``out/runs/`` (a corrupt file is reported as a failed record)."""
+SUMMARY_FILES = ("episodes.csv", "summary.md", "curves.csv", "config.json")
+
+
+def check_out_dir(out: str | os.PathLike) -> None:
+    """Refuse (:class:`StoreError`) an output directory whose files or run records are not regular files.
+
+    Run before any computation, so a FIFO or device never blocks the bench and never surfaces only
+    after hours of runs.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise StoreError(errno.ENOTDIR, "the bench output is not a directory", str(out))
+    for name in SUMMARY_FILES:
+        _check_regular(out / name)
+    runs = out / "runs"
+    if runs.exists() and not runs.is_dir():
+        raise StoreError(errno.ENOTDIR, "the run store is not a directory", str(runs))
+    if runs.is_dir():
+        for path in sorted(runs.glob("*.json")):
+            _check_regular(path)
+
+
+def _read_record(path: Path) -> dict[str, Any]:
+    """One record file, validated; raises :class:`RecordError` for anything unusable."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise RecordError(f"unreadable record: {exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise RecordError("unreadable record: not a regular file")
+    if st.st_size > MAX_RECORD_BYTES:
+        raise RecordError(f"unreadable record: {st.st_size} bytes (limit {MAX_RECORD_BYTES})")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            text = fh.read(MAX_RECORD_BYTES + 1).decode("utf-8")
+        record = json.loads(text)
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise RecordError(f"unreadable record: {type(exc).__name__}: {str(exc)[:200]}") from None
+    return check_record(record, path.stem)
+
+
+def load_records(out: str | os.PathLike, bad: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """Every valid job record under ``out/runs/``, sorted by file name.
+
+    A record that cannot be used (unreadable, malformed, stored under another job's name, edited) is
+    left out and described in ``bad`` (``{"file", "error"}`` each), if given; its job is recomputed.
+    """
     records = []
     for path in sorted((Path(out) / "runs").glob("*.json")):
         try:
-            records.append(json.loads(path.read_text()))
-        except (OSError, json.JSONDecodeError) as exc:
-            records.append({"job_id": path.stem, "status": "error", "error": f"unreadable record: {exc}"})
+            records.append(_read_record(path))
+        except RecordError as exc:
+            if bad is not None:
+                bad.append({"file": str(path), "error": str(exc)})
     return records
 
 
-def _done(out: Path) -> set[str]:
-    return {r["job_id"] for r in load_records(out) if r.get("status") == "ok"}
+def _done(out: Path, bad: list[dict[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
+    """job_id → job (as a dict) of every valid finished record."""
+    return {r["job_id"]: r["job"] for r in load_records(out, bad) if r.get("status") == "ok"}
+
+
+# -- Ray -----------------------------------------------------------------------------------------
+RAY_AUTH_HINT = (
+    "a cluster started by Ray 2.60's `ray start --head` enforces token authentication: set "
+    "RAY_AUTH_MODE=token (the token is read from ~/.ray/auth_token) before running the bench"
+)
 
 
 def check_ray_address(address: str, timeout: float = 5.0) -> None:
-    """Raise ``ConnectionError`` unless something answers at a Ray ``host:port`` address."""
+    """Raise ``ConnectionError`` within ``timeout`` s unless a Ray GCS (gRPC) answers at ``host:port``.
+
+    A TCP connection is not enough (any listener accepts one, and ``ray.init`` then retries for
+    minutes): the server must also complete an HTTP/2 (gRPC) handshake.
+    """
     if address in ("auto", "local"):
         return
     host, _, port = address.removeprefix("ray://").rpartition(":")
-    if not host or not port.isdigit():
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ValueError(f"Ray address must be host:port (or 'auto'), got {address!r}")
     try:
         socket.create_connection((host, int(port)), timeout=timeout).close()
     except OSError as exc:
         raise ConnectionError(f"no Ray cluster answers at {address}: {exc}") from None
+    if not _speaks_http2(host, int(port), timeout):
+        raise ConnectionError(
+            f"something listens at {address} but it is not a Ray cluster (no gRPC/HTTP-2 answer within "
+            f"{timeout:g} s)"
+        )
 
 
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+"""The HTTP/2 client connection preface and an empty SETTINGS frame (RFC 9113 §3.4)."""
+
+
+def _speaks_http2(host: str, port: int, timeout: float) -> bool:
+    """Whether the server at ``host:port`` answers the HTTP/2 preface with a SETTINGS frame (as gRPC,
+    and so Ray's GCS, does) within ``timeout`` seconds."""
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as conn:
+            conn.settimeout(timeout)
+            conn.sendall(_HTTP2_PREFACE)
+            deadline = time.monotonic() + timeout
+            head = b""
+            while len(head) < 9 and time.monotonic() < deadline:
+                chunk = conn.recv(9 - len(head))
+                if not chunk:
+                    return False
+                head += chunk
+    except OSError:
+        return False
+    return len(head) == 9 and head[3] == 0x4  # frame type SETTINGS
+
+
+def _ray_init(address: str | None, workers: int) -> None:
+    import ray
+
+    if address is None:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        return
+    try:
+        ray.init(address=address, log_to_driver=False)
+    except (ConnectionError, RuntimeError) as exc:
+        hint = "" if os.environ.get("RAY_AUTH_MODE") == "token" else f"; {RAY_AUTH_HINT}"
+        raise ConnectionError(f"cannot join the Ray cluster at {address}: {str(exc)[:200]}{hint}") from None
+
+
+# -- the local backend's workers -------------------------------------------------------------------
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent: int) -> None:
+    """Each local worker: ignore Ctrl-C (the coordinator handles it) and die with the coordinator.
+
+    The kernel kills the worker when its parent dies (``PR_SET_PDEATHSIG``, Linux); elsewhere, and
+    as a second line, a daemon thread exits the worker once its parent process is gone.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="rds-gym-parent-watch", daemon=True).start()
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queue and end the workers now (the jobs under way are lost, finished ones are stored)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + 3.0
+    for p in processes:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+
+
+# -- running -----------------------------------------------------------------------------------------
 def run_jobs(
     jobs: Iterable[Job],
     out: str | os.PathLike,
@@ -165,17 +503,34 @@ def run_jobs(
     address: str | None = None,
     resume: bool = True,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    compute: Callable[[Job, str], dict[str, Any]] = compute_record,
+    bad: list[dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` (skipping finished ones when ``resume``) on ``backend``; returns the new records."""
+    """Run ``jobs`` (skipping finished ones when ``resume``) on ``backend``; returns the new records.
+
+    Each record is stored (:func:`store_record`) as soon as its job finishes. ``compute`` computes
+    one record (default :func:`compute_record`; a picklable top-level function). Records that could
+    not be used are described in ``bad`` and recomputed. On Ctrl-C (``KeyboardInterrupt``) no queued
+    job starts, the workers are stopped and the exception propagates; a store that cannot be written
+    raises :class:`StoreError` naming the file, after stopping the workers the same way.
+    """
     validation.choice("backend", backend, ("local", "ray"))
     workers = validation.positive_int("workers", workers)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    done = _done(out) if resume else set()
-    todo = [j for j in jobs if j.job_id not in done]
+    check_out_dir(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(
+            exc.errno or errno.EIO, f"cannot create the bench output: {exc.strerror}", str(out)
+        ) from None
+    done = _done(out, bad) if resume else {}
+    # A record counts for a job only if it ran that very job (same protocol, budget, seed, ...).
+    todo = [j for j in jobs if done.get(j.job_id) != asdict(j)]
     records: list[dict[str, Any]] = []
 
     def report(rec: dict[str, Any]) -> None:
+        store_record(rec, out)
         records.append(rec)
         if progress is not None:
             progress(len(records), len(todo), rec)
@@ -185,12 +540,24 @@ def run_jobs(
     if backend == "local":
         if workers == 1:
             for job in todo:
-                report(run_job(job, out))
+                report(compute(job, str(out)))
             return records
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(run_job, job, str(out)) for job in todo]
-            for fut in as_completed(futures):
-                report(fut.result())
+        pool = ProcessPoolExecutor(
+            max_workers=min(workers, len(todo)),
+            mp_context=get_context("spawn"),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
+            pending: set[Future] = {pool.submit(compute, job, str(out)) for job in todo}
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    report(fut.result())
+        except BaseException:
+            _stop_pool(pool)
+            raise
+        pool.shutdown(wait=True)
         return records
     try:
         import ray
@@ -200,16 +567,18 @@ def run_jobs(
         check_ray_address(address)
     started = not ray.is_initialized()
     if started:
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+        _ray_init(address, workers)
+    refs: list[Any] = []
     try:
-        remote = ray.remote(num_cpus=1)(run_job)
-        pending = [remote.remote(job, str(out.resolve())) for job in todo]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
+        remote = ray.remote(num_cpus=1)(compute)
+        refs = [remote.remote(job, str(out.resolve())) for job in todo]
+        while refs:
+            ready, refs = ray.wait(refs, num_returns=1)
             report(ray.get(ready[0]))
+    except BaseException:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if started:
             ray.shutdown()

@@ -1,28 +1,51 @@
-"""Summaries of a bench: every episode as CSV, the headline tables as Markdown, and figures."""
+"""Summaries of a bench: every episode and every learning-curve point as CSV, the tables as Markdown.
+
+Every headline number comes with a bootstrap 95 % interval (:func:`rds_gym.bench.protocol.bootstrap_ci`,
+runs resampled within shapes, episodes within runs): ``median [low, high]``.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
+import math
 from collections import defaultdict
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci, bootstrap_ratio_ci
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["episode_rows", "agent_table", "write_summary"]
+__all__ = [
+    "episode_rows",
+    "curve_rows",
+    "agent_table",
+    "offset_table",
+    "samples_to_match",
+    "write_summary",
+    "REFERENCE_AGENT",
+]
+
+REFERENCE_AGENT = "Linear+RDS"
+"""The DS agent learned agents are measured against (the paper's method on its simplest base)."""
 
 EPISODE_FIELDS = (
-    "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "success", "success_loose",
-    "final_distance", "time_to_goal", "sea", "sea_floor", "shape_error", "steps", "return",
-    "env_samples", "train_seconds",
+    "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
+    "success", "success_loose", "stalled", "final_distance", "time_to_goal", "sea", "sea_floor",
+    "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s",
 )  # fmt: skip
+CURVE_FIELDS = ("agent", "shape", "seed", "env_steps", "sea", "success")
+
+
+def _shape_label(shape: str | None) -> str:
+    return "-" if shape is None else str(shape)
 
 
 def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One flat row per evaluated episode of the successful records."""
+    """One flat row per evaluated episode of the successful records (shape ``"-"`` without shapes)."""
     rows = []
     for rec in records:
         if rec.get("status") != "ok":
@@ -30,27 +53,87 @@ def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         job = rec["job"]
         for ep in rec["episodes"]:
             rows.append({
-                "agent": job["agent"], "kind": rec["kind"], "env_id": job["env_id"], "shape": job["shape"],
-                "seed": job["seed"], "env_samples": rec["env_samples"], "train_seconds": rec["train_seconds"],
                 **{k: ep[k] for k in EPISODE_FIELDS if k in ep},
+                "agent": job["agent"], "kind": rec["kind"], "env_id": job["env_id"],
+                "shape": _shape_label(job["shape"]), "seed": job["seed"], "env_samples": rec["env_samples"],
+                "train_seconds": rec["train_seconds"], "wall_clock_s": rec.get("wall_clock_s", float("nan")),
             })  # fmt: skip
     return rows
 
 
+def _curve_value(point: dict[str, Any], key: str) -> float:
+    """A curve point's ``key`` (``sea``, ``success``; PPO's curves store them as ``train_<key>``)."""
+    for k in (key, f"train_{key}"):
+        v = point.get(k)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return float(v)
+    return float("nan")
+
+
+def curve_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Learning-curve points of every learned run: agent, shape, seed, env_steps, sea, success."""
+    rows = []
+    for rec in records:
+        if rec.get("status") != "ok" or not rec.get("curve"):
+            continue
+        job = rec["job"]
+        for point in rec["curve"]:
+            if not isinstance(point, dict):
+                continue
+            steps = point.get("env_steps", point.get("timesteps"))
+            if not isinstance(steps, (int, float)) or isinstance(steps, bool):
+                continue
+            rows.append({
+                "agent": job["agent"], "env_id": job["env_id"], "shape": _shape_label(job["shape"]),
+                "seed": job["seed"], "env_steps": int(steps), "sea": _curve_value(point, "sea"),
+                "success": _curve_value(point, "success"),
+            })  # fmt: skip
+    return rows
+
+
+def _num(v: Any) -> float:
+    if v is None or isinstance(v, str):
+        return float("nan")
+    return float(v)
+
+
+def _runs(rows: Iterable[dict[str, Any]], key: str) -> tuple[list[list[float]], list[str]]:
+    """Episode values of ``key`` grouped by run (shape, seed), and each run's shape (the stratum)."""
+    by: dict[tuple[str, int], list[float]] = defaultdict(list)
+    for r in rows:
+        by[(r["shape"], r["seed"])].append(_num(r.get(key)))
+    keys = sorted(by)
+    return [by[k] for k in keys], [k[0] for k in keys]
+
+
+def _ci(rows: list[dict[str, Any]], key: str, stat: Callable[[np.ndarray], float]) -> tuple[float, ...]:
+    runs, strata = _runs(rows, key)
+    return bootstrap_ci(runs, stat, strata)
+
+
 def _median(values: list[float]) -> float:
-    arr = np.asarray([v for v in values if v == v], dtype=float)
+    arr = np.asarray([_num(v) for v in values], dtype=float)
+    arr = arr[np.isfinite(arr)]
     return float(np.median(arr)) if arr.size else float("nan")
 
 
 def _mean(values: list[Any]) -> float:
-    return float(np.mean(np.asarray(values, dtype=float))) if values else float("nan")
+    arr = np.asarray([_num(v) for v in values], dtype=float)
+    arr = arr[np.isfinite(arr)]
+    return float(np.mean(arr)) if arr.size else float("nan")
 
 
 def agent_table(
-    rows: list[dict[str, Any]], env_id: str, condition: str = "clean", shapes: set | None = None
+    rows: list[dict[str, Any]],
+    env_id: str,
+    condition: str = "clean",
+    shapes: set | None = None,
+    intervals: bool = True,
 ) -> list[dict[str, Any]]:
-    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): SEA (seen / held-out),
-    success, samples, training time."""
+    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): SEA and shape error
+    (seen / held-out, medians), success, stall rate, final distance, time to goal (means / medians),
+    env samples, training and wall-clock time; with ``intervals`` the headline numbers as
+    ``(estimate, low, high)`` in ``*_ci`` keys."""
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["env_id"] == env_id and r["condition"] == condition and (shapes is None or r["shape"] in shapes):
@@ -60,7 +143,7 @@ def agent_table(
         seen = [r for r in rs if r["split"] == "seen"]
         held = [r for r in rs if r["split"] == "held-out"]
         runs = {(r["shape"], r["seed"]): r for r in rs}
-        table.append({
+        row: dict[str, Any] = {
             "agent": agent,
             "kind": rs[0]["kind"],
             "shapes": len({r["shape"] for r in rs}),
@@ -73,14 +156,45 @@ def agent_table(
             "sea_floor": _median([r["sea_floor"] for r in rs]),
             "success": _mean([r["success"] for r in rs]),
             "success_loose": _mean([r["success_loose"] for r in rs]),
+            "stall_rate": _mean([r.get("stalled") for r in rs]),
             "final_distance": _median([r["final_distance"] for r in rs]),
+            "time_to_goal": _median([r["time_to_goal"] for r in rs]),
             "env_samples": _mean([r["env_samples"] for r in runs.values()]),
             "train_seconds": _mean([r["train_seconds"] for r in runs.values()]),
-        })  # fmt: skip
+            "wall_clock_s": _mean([r.get("wall_clock_s") for r in runs.values()]),
+        }
+        if intervals:
+            row["sea_seen_ci"] = _ci(seen, "sea", np.median)
+            row["sea_held_out_ci"] = _ci(held, "sea", np.median)
+            row["success_ci"] = _ci(rs, "success", np.mean)
+            row["stall_rate_ci"] = _ci(rs, "stalled", np.mean)
+        table.append(row)
     return sorted(table, key=lambda t: (t["kind"] != "ds", t["agent"]))
 
 
+def offset_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None = None) -> list[dict[str, Any]]:
+    """Per agent and start offset (condition ``offset``): SEA, shape error, success and stall rate."""
+    by: dict[tuple[str, float], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["env_id"] == env_id and r["condition"] == "offset" and (shapes is None or r["shape"] in shapes):
+            by[(r["agent"], float(r["offset_mm"]))].append(r)
+    out = []
+    for (agent, offset), rs in sorted(by.items(), key=lambda kv: (kv[1][0]["kind"] != "ds", kv[0])):
+        out.append({
+            "agent": agent, "offset_mm": offset, "episodes": len(rs), "shapes": len({r["shape"] for r in rs}),
+            "sea_ci": _ci(rs, "sea", np.median), "shape_error": _median([r["shape_error"] for r in rs]),
+            "success_ci": _ci(rs, "success", np.mean), "stall_rate_ci": _ci(rs, "stalled", np.mean),
+            "final_distance": _median([r["final_distance"] for r in rs]),
+        })  # fmt: skip
+    return out
+
+
 def _fmt(v: Any) -> str:
+    if isinstance(v, tuple) and len(v) == 3:
+        est, lo, hi = v
+        if not math.isfinite(est):
+            return "–"
+        return f"{_fmt(float(est))} [{_fmt(float(lo))}, {_fmt(float(hi))}]"
     if isinstance(v, float):
         if v != v:
             return "–"
@@ -91,62 +205,94 @@ def _fmt(v: Any) -> str:
 def _md_table(rows: list[dict[str, Any]], columns: list[tuple[str, str]]) -> str:
     head = "| " + " | ".join(title for _, title in columns) + " |"
     sep = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(_fmt(r[key]) for key, _ in columns) + " |" for r in rows]
+    body = ["| " + " | ".join(_fmt(r.get(key, float("nan"))) for key, _ in columns) + " |" for r in rows]
     return "\n".join([head, sep, *body])
 
 
 COLUMNS = [
     ("agent", "agent"), ("shapes", "shapes"), ("runs", "runs"),
-    ("sea_seen", "SEA seen"), ("sea_held_out", "SEA held-out"),
+    ("sea_seen_ci", "SEA seen"), ("sea_held_out_ci", "SEA held-out"),
     ("shape_error_seen", "shape err. seen"), ("shape_error_held_out", "shape err. held-out"),
-    ("sea_floor", "SEA floor"), ("success", "success"), ("success_loose", "success (5× tol.)"),
-    ("final_distance", "final dist."), ("env_samples", "env samples"), ("train_seconds", "train [s]"),
+    ("sea_floor", "SEA floor"), ("success_ci", "success"), ("success_loose", "success (5× tol.)"),
+    ("stall_rate_ci", "stall rate"), ("final_distance", "final dist."), ("time_to_goal", "time to goal [s]"),
+    ("env_samples", "env samples"), ("train_seconds", "train [s]"), ("wall_clock_s", "wall-clock [s]"),
+]  # fmt: skip
+OFFSETS = [
+    ("agent", "agent"), ("offset_mm", "offset [mm]"), ("episodes", "episodes"), ("sea_ci", "SEA"),
+    ("shape_error", "shape err."), ("success_ci", "success"), ("stall_rate_ci", "stall rate"),
+    ("final_distance", "final dist."),
+]  # fmt: skip
+ROBUSTNESS = [
+    ("agent", "agent"), ("condition", "condition"), ("episodes", "episodes"), ("success_ci", "success"),
+    ("success_loose", "success (5× tol.)"), ("stall_rate_ci", "stall rate"), ("sea", "SEA (all starts)"),
+    ("final_distance", "final dist."),
+]  # fmt: skip
+RATIOS = [
+    ("agent", "learned agent"), ("shapes", "shapes"), ("ref_sea", f"{REFERENCE_AGENT} SEA seen"),
+    ("agent_sea", "agent SEA seen"), ("sea_ratio", f"SEA ratio agent / {REFERENCE_AGENT}"),
+    ("ref_success", f"{REFERENCE_AGENT} success"), ("agent_success", "agent success"),
+    ("env_samples", "env samples"), ("samples_to_match", f"samples to match {REFERENCE_AGENT}"),
 ]  # fmt: skip
 
 
+def samples_to_match(
+    curves: list[dict[str, Any]], agent: str, target: float, shapes: set | None = None
+) -> float | None:
+    """The first ``env_steps`` at which ``agent``'s learning curve (median over its runs of the
+    evaluation SEA on the training starts) is at or below ``target``; ``None``: not within budget.
+
+    Only the steps every run of the agent evaluated at count (a median over all its runs).
+    """
+    by_step: dict[int, list[float]] = defaultdict(list)
+    runs = {(c["shape"], c["seed"]) for c in curves if c["agent"] == agent}
+    for c in curves:
+        if c["agent"] == agent and (shapes is None or c["shape"] in shapes):
+            by_step[c["env_steps"]].append(c["sea"])
+    for step in sorted(by_step):
+        values = by_step[step]
+        if len(values) == len(runs) and _median(values) <= target:
+            return float(step)
+    return None
+
+
 def ratio_table(
-    rows: list[dict[str, Any]], env_id: str, reference: str = "Linear+RDS"
+    rows: list[dict[str, Any]],
+    env_id: str,
+    curves: list[dict[str, Any]] | None = None,
+    reference: str = REFERENCE_AGENT,
 ) -> list[dict[str, Any]]:
-    """Per shape PPO trained on: the reference DS agent's median SEA / success against the best PPO."""
-    by = defaultdict(list)
-    for r in rows:
-        if r["env_id"] == env_id and r["condition"] == "clean":
-            by[(r["shape"], r["agent"])].append(r)
-    shapes = sorted({s for s, a in by if a in ("ppo", "bc-ppo", "residual-ppo")}, key=str)
+    """Per learned agent, on the shapes it shares with ``reference`` (clean seen starts): both median
+    SEAs, their ratio with a bootstrap interval, success, and the samples it needs to match."""
+    clean = [r for r in rows if r["env_id"] == env_id and r["condition"] == "clean" and r["split"] == "seen"]
+    learned = sorted({r["agent"] for r in clean if r["kind"] != "ds"})
     out = []
-    for shape in shapes:
-        ref = by.get((shape, reference))
-        ppo = {a: rs for (s, a), rs in by.items() if s == shape and a in ("ppo", "bc-ppo", "residual-ppo")}
-        if not ref or not ppo:
+    for agent in learned:
+        mine = [r for r in clean if r["agent"] == agent]
+        shapes = {r["shape"] for r in mine}
+        ref = [r for r in clean if r["agent"] == reference and r["shape"] in shapes]
+        if not ref:
             continue
-        best = min(ppo, key=lambda a: _median([r["sea"] for r in ppo[a]]))
+        shapes &= {r["shape"] for r in ref}
+        mine = [r for r in mine if r["shape"] in shapes]
+        (num, num_strata), (den, den_strata) = _runs(mine, "sea"), _runs(ref, "sea")
         ref_sea = _median([r["sea"] for r in ref])
-        best_sea = _median([r["sea"] for r in ppo[best]])
+        match = samples_to_match([c for c in curves or [] if c["env_id"] == env_id], agent, ref_sea, shapes)
         out.append({
-            "shape": shape, "best_ppo": best, "ref_sea": ref_sea, "ppo_sea": best_sea,
-            "sea_ratio": ref_sea / best_sea if best_sea else float("nan"),
-            "ref_success": _mean([r["success"] for r in ref]),
-            "ppo_success": _mean([r["success"] for r in ppo[best]]),
-            "ppo_samples": _mean([r["env_samples"] for r in ppo[best]]),
+            "agent": agent, "shapes": len(shapes), "ref_sea": ref_sea,
+            "agent_sea": _ci(mine, "sea", np.median),
+            "sea_ratio": bootstrap_ratio_ci(num, den, np.median, num_strata, den_strata),
+            "ref_success": _ci(ref, "success", np.mean), "agent_success": _ci(mine, "success", np.mean),
+            "env_samples": _mean([r["env_samples"] for r in mine]),
+            "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
         })  # fmt: skip
     return out
 
 
-ROBUSTNESS = [
-    ("agent", "agent"), ("condition", "condition"), ("episodes", "episodes"), ("success", "success"),
-    ("success_loose", "success (5× tol.)"), ("sea", "SEA (all starts)"), ("final_distance", "final dist."),
-]  # fmt: skip
-RATIOS = [
-    ("shape", "shape"), ("best_ppo", "best PPO"), ("ref_sea", "RDS SEA"), ("ppo_sea", "PPO SEA"),
-    ("sea_ratio", "SEA ratio RDS/PPO"), ("ref_success", "RDS success"), ("ppo_success", "PPO success"),
-    ("ppo_samples", "PPO env samples"),
-]  # fmt: skip
-
-
 def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None) -> list[dict[str, Any]]:
-    """Per agent and condition: success rates, median SEA and final distance over every start."""
+    """Per agent and perturbation condition: success and stall rates, median SEA and final distance."""
     out = []
-    for cond in sorted({r["condition"] for r in rows}, key=lambda c: (c != "clean", c)):
+    conditions = {r["condition"] for r in rows if r["condition"] not in ("clean", "offset")}
+    for cond in sorted(conditions):
         for t in agent_table(rows, env_id, cond, shapes):
             rs = [
                 r for r in rows
@@ -154,70 +300,105 @@ def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None
                 and (shapes is None or r["shape"] in shapes)
             ]  # fmt: skip
             out.append({**t, "condition": cond, "sea": _median([r["sea"] for r in rs])})
-    return sorted(
-        out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"] != "clean", t["condition"])
-    )
+    return sorted(out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"]))
 
 
-def _env_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
+def _headline_shapes(env_rows: list[dict[str, Any]]) -> set[str]:
+    """The test shapes present (LASA), else every shape the rows have."""
+    present = {r["shape"] for r in env_rows}
+    test = present & set(TEST_SHAPES)
+    return test or present
+
+
+def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_id: str) -> list[str]:
     units = "rad²" if "JointReshape" in env_id else "mm²"
     env_rows = [r for r in rows if r["env_id"] == env_id]
-    by_agent: dict[str, set] = defaultdict(set)
-    for r in env_rows:
-        by_agent[r["agent"]].add(r["shape"])
-    common = set.intersection(*by_agent.values()) if by_agent else set()
-    shapes = sorted({r["shape"] for r in env_rows}, key=str)
+    shapes = sorted({r["shape"] for r in env_rows})
+    head = _headline_shapes(env_rows)
     lines: list[str] = []
-    if len(shapes) > len(common) and common:
-        names = ", ".join(sorted(map(str, common)))
-        lines += ["", f"## {env_id}: every agent on the shapes all of them ran ({names}), clean starts", ""]
-        lines += [f"SEA and shape error in {units}, medians over episodes.", ""]
-        lines += [_md_table(agent_table(rows, env_id, "clean", common), COLUMNS)]
-    title = f"{len(shapes)} shapes" if shapes != [None] else "its one reference"
-    lines += ["", f"## {env_id}: every agent on {title}, clean starts", ""]
-    lines += [f"SEA and shape error in {units}, medians over episodes.", ""]
-    lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
-    scope = common if common else None
-    lines += ["", f"## {env_id}: robustness (noisy starts, push, hold)", ""]
-    lines += [_md_table(robustness_table(rows, env_id, scope), ROBUSTNESS)]
-    ratios = ratio_table(rows, env_id)
+    title = ", ".join(sorted(head)) if shapes != ["-"] else "its one reference"
+    lines += ["", f"## {env_id}: every agent on the test shapes ({title}), clean starts", ""]
+    lines += [
+        f"SEA and shape error in {units}, medians over episodes; success and stall rates over episodes;"
+    ]
+    lines += ["`x [lo, hi]`: estimate and bootstrap 95 % interval.", ""]
+    lines += [_md_table(agent_table(rows, env_id, "clean", head), COLUMNS)]
+    if len(shapes) > len(head):
+        lines += [
+            "",
+            f"## {env_id}: every agent on all the shapes it ran ({len(shapes)} shapes), clean starts",
+            "",
+        ]
+        lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
+    offsets = offset_table(rows, env_id)
+    if offsets:
+        n = len({r["shape"] for r in env_rows if r["condition"] == "offset"})
+        lines += ["", f"## {env_id}: start offsets around the seen starts ({n} shapes)", ""]
+        lines += [
+            "The same offset draws for every agent (rds_gym.bench.protocol); 0 mm = the clean seen starts.",
+            "",
+        ]
+        lines += [_md_table(offsets, OFFSETS)]
+    robust = robustness_table(rows, env_id, head)
+    if robust:
+        lines += ["", f"## {env_id}: robustness on the test shapes (noisy starts, push, hold)", ""]
+        lines += ["Stall rate is not scored under hold (the arm is held by force).", ""]
+        lines += [_md_table(robust, ROBUSTNESS)]
+    ratios = ratio_table(rows, env_id, curves)
     if ratios:
-        lines += ["", f"## {env_id}: Linear+RDS against the best PPO variant per shape (clean starts)", ""]
+        lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
         lines += [_md_table(ratios, RATIOS)]
     return lines
 
 
-def write_summary(records: list[dict[str, Any]], out: str | Path, command: str, figures: bool = True) -> Path:
-    """Write ``episodes.csv``, ``summary.md`` (and figures) for the records; returns the Markdown path."""
-    out = Path(out)
-    rows = episode_rows(records)
+def _csv(rows: list[dict[str, Any]], fields: tuple[str, ...]) -> bytes:
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(EPISODE_FIELDS), extrasaction="ignore")
+    writer = csv.DictWriter(buf, fieldnames=list(fields), extrasaction="ignore")
     writer.writeheader()
     writer.writerows(rows)
-    atomic_write_bytes(out / "episodes.csv", buf.getvalue().encode())
+    return buf.getvalue().encode()
+
+
+def write_summary(
+    records: list[dict[str, Any]],
+    out: str | Path,
+    command: str,
+    figures: bool = True,
+    bad: list[dict[str, Any]] | None = None,
+) -> Path:
+    """Write ``episodes.csv``, ``curves.csv``, ``summary.md`` (and figures); returns the Markdown path."""
+    out = Path(out)
+    rows = episode_rows(records)
+    curves = curve_rows(records)
+    atomic_write_bytes(out / "episodes.csv", _csv(rows, EPISODE_FIELDS))
+    atomic_write_bytes(out / "curves.csv", _csv(curves, CURVE_FIELDS))
     lines = [
-        "# Bench: demonstration-reshaped DS agents against PPO baselines",
+        "# Bench: demonstration-reshaped DS agents against learned baselines",
         "",
         f"Produced by `{command}` (every number below is computed from `episodes.csv`).",
         "",
-        "Protocol: every agent learns from the first 3 demonstrations of a shape; evaluation from the starts",
-        "of all demonstrations (seen = the 3 training ones, held-out = the rest), deterministic actions, the",
-        "plain environment. SEA: the paper's swept error area against that start's 100-sample",
-        "demonstration (path re-sampling), medians; its floor is what a perfect tracing scores;",
-        "shape error: both paths re-sampled by arc length (0 for a perfect tracing). Success: within the",
-        "env's goal tolerance (LASA 1 mm, joints 0.01 rad) / within 5× it.",
+        "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
+        "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
+        "and, on the test shapes, from the seen starts offset by 2-20 mm; deterministic actions, the plain",
+        "environment. SEA: the paper's swept error area against that start's 100-sample demonstration",
+        "(path re-sampling), medians; its floor is what a perfect tracing scores; shape error: both paths",
+        "re-sampled by arc length (0 for a perfect tracing). Success: within the env's goal tolerance at",
+        "the end / within 5x it. Stall: standing (< 5 % of the reference's mean speed for 1 s) farther",
+        "than 5 tolerances from the goal.",
     ]
     for env_id in sorted({r["env_id"] for r in rows}):
-        lines += _env_sections(rows, env_id)
+        lines += _env_sections(rows, curves, env_id)
     failed = [r for r in records if r.get("status") != "ok"]
     if failed:
         lines += ["", "## Failed runs", ""]
-        lines += [f"- `{r['job_id']}`: {r.get('error', '?')}" for r in failed]
+        lines += [f"- `{r['job_id']}`: {str(r.get('error', '?'))[:300]}" for r in failed]
+    if bad:
+        lines += ["", "## Records ignored (recomputed)", ""]
+        lines += [f"- `{Path(b['file']).name}`: {b['error']}" for b in bad]
     md = out / "summary.md"
     atomic_write_bytes(md, ("\n".join(lines) + "\n").encode())
     if figures and rows:
         from rds_gym.bench import figures as figs
 
-        figs.write_all(records, rows, out)
+        figs.write_all(records, rows, out, curves)
     return md

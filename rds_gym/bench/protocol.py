@@ -1,0 +1,299 @@
+"""The comparison protocol: which shapes, which starts, what is measured, and how sure we are.
+
+Everything here is fixed from principle before any agent's number was looked at (issue 12, "A
+protocol that separates agents"); change it only for a reason stated here, never to move a result.
+
+Shapes
+    The 26 LASA single shapes are ordered by a property of the data alone: the **total turning
+    angle** of demonstration 0 sub-sampled to 100 points (:func:`turning_angle`, the summed absolute
+    change of the direction of motion). A motion that turns more is harder to trace and to generalise.
+    :data:`TEST_SHAPES` span easy to hard (Angle 226°, GShape 529°, Sshape 534°, Snake 649°) and are
+    the only shapes results are reported on for learned agents; :data:`TUNING_SHAPES` (Trapezoid 293°,
+    Sine 493°, Leaf_2 628°) interleave them on the same scale and are the only shapes any
+    hyper-parameter search may use — never reported as results. DS agents, which have no
+    hyper-parameters tuned here, run on all 26 (:data:`DS_SHAPES`).
+
+Starts
+    Generalisation is measured where it is hard: from each *seen* demonstration's start (the 3 an
+    agent learned from) offset by :data:`OFFSETS_MM` = 0, 2, 5, 10, 20 mm in a uniformly random
+    direction, :data:`N_DRAWS` draws per non-zero offset (0 mm is the one clean start), scored
+    against that demonstration. The draws are seeded from (shape, demonstration, offset, draw) only —
+    never from the agent or its seed — so every agent meets the very same starts
+    (:func:`offset_starts`). The 4 held-out LASA starts stay as their own row (``split = held-out``
+    of the clean condition). Checkpoint selection, if any, uses :func:`validation_starts`: a
+    separately seeded set (other salt, offsets drawn in 1–10 mm) that is never reported.
+
+Measures (per episode; :func:`stalled` and :mod:`rds_gym.bench.evaluate`)
+    SEA and shape error against the reference, success (within the goal tolerance at the end),
+    final distance, time to goal, and the **stall**: an episode stalls if, for at least
+    :data:`STALL_SECONDS` while farther than :data:`STALL_RADIUS_FACTOR` × the goal tolerance from
+    the goal, it moves less than :data:`STALL_SPEED_FRACTION` of its reference's mean speed — it has
+    stopped short of the goal (the spurious equilibria of ``f + u`` away from the data, until the
+    clock switches ``u`` off). A demonstration never does that: its slowest second away from the goal
+    moves far more (checked by the tests on all 26 shapes). Under the ``hold`` perturbation the arm is
+    held by force, so the stall is not scored there.
+
+Intervals
+    Every headline number carries a percentile bootstrap 95 % interval (:func:`bootstrap_ci`,
+    :data:`N_BOOTSTRAP` resamples), resampling the *runs* (agent × shape × seed) within each shape
+    (stratified), and the episodes within each run, so an interval reflects both seeds and starts;
+    a ratio of two agents' numbers is bootstrapped as a ratio of the paired resamples.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "TEST_SHAPES",
+    "TUNING_SHAPES",
+    "DS_SHAPES",
+    "TURNING_ANGLES_DEG",
+    "OFFSETS_MM",
+    "N_DRAWS",
+    "N_VALIDATION_DRAWS",
+    "STALL_SECONDS",
+    "STALL_SPEED_FRACTION",
+    "STALL_RADIUS_FACTOR",
+    "N_BOOTSTRAP",
+    "Protocol",
+    "FULL_PROTOCOL",
+    "QUICK_PROTOCOL",
+    "turning_angle",
+    "offset_starts",
+    "validation_starts",
+    "stalled",
+    "bootstrap_ci",
+    "bootstrap_ratio_ci",
+]
+
+TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
+"""Reported shapes for every agent, easy to hard by :func:`turning_angle` (226°, 529°, 534°, 649°)."""
+
+TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
+"""Hyper-parameter search only, never reported (293°, 493°, 628°: interleaved with the test shapes)."""
+
+TURNING_ANGLES_DEG: dict[str, float] = {
+    "Angle": 226.0,
+    "Trapezoid": 293.0,
+    "Sine": 493.0,
+    "GShape": 529.0,
+    "Sshape": 534.0,
+    "Leaf_2": 628.0,
+    "Snake": 649.0,
+}
+"""The turning angles the shape lists were chosen by (rounded; recomputed by the tests)."""
+
+
+def _all_single() -> tuple[str, ...]:
+    from rds_gym.data import lasa
+
+    return tuple(lasa.SINGLE_NAMES)
+
+
+DS_SHAPES = "*"
+"""DS agents run on every LASA single shape (``"*"``: :data:`rds_gym.data.lasa.SINGLE_NAMES`)."""
+
+OFFSETS_MM: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0, 20.0)
+"""Start offsets around each seen demonstration's start (mm). The held-out LASA starts sit a median
+1.9 mm from a seen one, so 2 mm is the LASA spread and 5–20 mm is where generalisation is tested."""
+
+N_DRAWS = 20
+"""Draws (directions) per non-zero offset and seen demonstration."""
+
+N_VALIDATION_DRAWS = 5
+"""Draws per validation offset (checkpoint selection only, never reported)."""
+
+VALIDATION_OFFSETS_MM: tuple[float, ...] = (1.0, 3.0, 7.0)
+
+STALL_SECONDS = 1.0
+"""A stall lasts at least this long (40 control steps: far beyond the controller's lag of a few steps,
+well short of the clock's switch-off time ``t_f`` that ends RDS's stalls)."""
+
+STALL_SPEED_FRACTION = 0.05
+"""Moving less than this fraction of the reference's mean speed (over :data:`STALL_SECONDS`) is standing."""
+
+STALL_RADIUS_FACTOR = 5.0
+"""A stall counts only farther than this many goal tolerances from the goal (a DS slows to the goal)."""
+
+N_BOOTSTRAP = 2000
+"""Bootstrap resamples per interval."""
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """One evaluation protocol: the offsets and draws, and on which shapes they run.
+
+    ``offset_shapes`` ``None`` means every shape an agent runs on. ``name`` goes into each record, so a
+    record evaluated under another protocol is recomputed rather than mixed in.
+    """
+
+    name: str
+    offsets_mm: tuple[float, ...] = OFFSETS_MM
+    draws: int = N_DRAWS
+    offset_shapes: tuple[str, ...] | None = TEST_SHAPES
+
+    def runs_offsets(self, shape: str | None) -> bool:
+        """Whether episodes from offset starts run for ``shape`` (LASA shapes only)."""
+        if shape is None or self.draws < 1:
+            return False
+        return self.offset_shapes is None or shape in self.offset_shapes
+
+
+FULL_PROTOCOL = Protocol("offsets-v1")
+"""The reported protocol: 0/2/5/10/20 mm × 20 draws around the seen starts of the test shapes."""
+
+QUICK_PROTOCOL = Protocol("offsets-quick-v1", draws=3)
+"""``--quick``: the same offsets with 3 draws (the wiring and the figures, not a result)."""
+
+PROTOCOLS = {p.name: p for p in (FULL_PROTOCOL, QUICK_PROTOCOL)}
+
+
+def turning_angle(pos: np.ndarray, n: int = 100) -> float:
+    """Total turning angle (degrees) of a path ``pos`` ``(T, 2)`` sub-sampled to ``n`` points in time.
+
+    The sum of the absolute angles between successive displacement vectors (zero-length steps skipped).
+    """
+    pos = np.asarray(pos, dtype=float)
+    idx = np.unique(np.linspace(0, len(pos) - 1, min(n, len(pos))).round().astype(int))
+    d = np.diff(pos[idx], axis=0)
+    d = d[np.linalg.norm(d, axis=1) > 1e-12]
+    if len(d) < 2:
+        return 0.0
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.angle(np.exp(1j * np.diff(heading)))
+    return float(np.degrees(np.abs(turn).sum()))
+
+
+def _rng(*key: object) -> np.random.Generator:
+    digest = hashlib.sha256("/".join(map(str, key)).encode()).digest()
+    return np.random.default_rng(int.from_bytes(digest[:8], "little"))
+
+
+def _directions(salt: str, shape: str, demo: int, offset: float, draws: int) -> np.ndarray:
+    angles = np.array([_rng(salt, shape, demo, f"{offset:g}", k).uniform(0, 2 * np.pi) for k in range(draws)])
+    return np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+
+def offset_starts(shape: str, demo: int, offset_mm: float, draws: int = N_DRAWS) -> np.ndarray:
+    """``(draws, 2)`` offsets (mm) of length ``offset_mm`` to add to demonstration ``demo``'s start.
+
+    Draw ``k``'s direction depends only on (shape, demo, offset, k): the same for every agent and seed,
+    and the first ``k`` draws of a longer list are the same draws. 0 mm gives one zero offset.
+    """
+    if offset_mm == 0:
+        return np.zeros((1, 2))
+    return offset_mm * _directions("test", shape, demo, offset_mm, draws)
+
+
+def validation_starts(shape: str, demo: int, draws: int = N_VALIDATION_DRAWS) -> np.ndarray:
+    """Offsets for checkpoint selection: :data:`VALIDATION_OFFSETS_MM` × ``draws``, another salt."""
+    return np.concatenate(
+        [r * _directions("validation", shape, demo, r, draws) for r in VALIDATION_OFFSETS_MM]
+    )
+
+
+def stalled(
+    path: np.ndarray,
+    goal: np.ndarray,
+    control_dt: float,
+    reference_speed: float,
+    goal_tolerance: float,
+    seconds: float = STALL_SECONDS,
+    fraction: float = STALL_SPEED_FRACTION,
+    radius_factor: float = STALL_RADIUS_FACTOR,
+) -> bool:
+    """Whether ``path`` (one row per control step) stalls away from ``goal`` (see the module notes).
+
+    True if some window of ``seconds`` lies wholly farther than ``radius_factor * goal_tolerance``
+    from the goal and the path's displacement over it is below ``fraction * reference_speed * seconds``.
+    """
+    path = np.asarray(path, dtype=float)
+    w = max(1, int(round(seconds / control_dt)))
+    if len(path) <= w:
+        return False
+    far = np.linalg.norm(path - np.asarray(goal, dtype=float), axis=1) > radius_factor * goal_tolerance
+    moved = np.linalg.norm(path[w:] - path[:-w], axis=1)
+    # every point of the window [i, i + w] far from the goal: a running count of near points
+    near = np.concatenate([[0], np.cumsum(~far)])
+    window_far = (near[w + 1 :] - near[: len(path) - w]) == 0
+    return bool(np.any(window_far & (moved < fraction * reference_speed * seconds)))
+
+
+def _resample(groups: list[list[np.ndarray]], rng: np.random.Generator) -> np.ndarray:
+    """One stratified two-level resample: strata kept, runs resampled within each, episodes within runs."""
+    out = []
+    for runs in groups:
+        for i in rng.integers(0, len(runs), len(runs)):
+            run = runs[i]
+            out.append(run[rng.integers(0, len(run), len(run))])
+    return np.concatenate(out)
+
+
+def _strata(runs: Sequence[Sequence[float]], strata: Sequence[object] | None) -> list[list[np.ndarray]]:
+    keys = list(strata) if strata is not None else [0] * len(runs)
+    if len(keys) != len(runs):
+        raise ValueError(f"strata has {len(keys)} labels for {len(runs)} runs")
+    by: dict[object, list[np.ndarray]] = {}
+    for key, run in zip(keys, runs, strict=True):
+        arr = np.asarray(run, dtype=float)
+        arr = arr[np.isfinite(arr)]
+        if arr.size:
+            by.setdefault(key, []).append(arr)
+    return list(by.values())
+
+
+def bootstrap_ci(
+    runs: Sequence[Sequence[float]],
+    statistic: Callable[[np.ndarray], float] = np.mean,
+    strata: Sequence[object] | None = None,
+    n: int = N_BOOTSTRAP,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, float, float]:
+    """``(estimate, low, high)``: ``statistic`` of all episodes and its percentile bootstrap interval.
+
+    ``runs`` holds each run's episode values (non-finite ones dropped); ``strata`` labels each run
+    (e.g. its shape) and resampling keeps every stratum's number of runs. All-NaN input gives NaNs.
+    """
+    groups = _strata(runs, strata)
+    if not groups:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+    estimate = float(statistic(np.concatenate([r for g in groups for r in g])))
+    boot = np.array([statistic(_resample(groups, rng)) for _ in range(n)], dtype=float)
+    lo, hi = np.nanquantile(boot, [(1 - level) / 2, (1 + level) / 2])
+    return estimate, float(lo), float(hi)
+
+
+def bootstrap_ratio_ci(
+    num: Sequence[Sequence[float]],
+    den: Sequence[Sequence[float]],
+    statistic: Callable[[np.ndarray], float] = np.median,
+    num_strata: Sequence[object] | None = None,
+    den_strata: Sequence[object] | None = None,
+    n: int = N_BOOTSTRAP,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, float, float]:
+    """``(ratio, low, high)`` of ``statistic(num) / statistic(den)``, both resampled independently."""
+    g_num, g_den = _strata(num, num_strata), _strata(den, den_strata)
+    if not g_num or not g_den:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+
+    def stat(groups: list[list[np.ndarray]]) -> float:
+        return float(statistic(np.concatenate([r for g in groups for r in g])))
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        estimate = stat(g_num) / stat(g_den)
+        boot = np.array(
+            [statistic(_resample(g_num, rng)) / statistic(_resample(g_den, rng)) for _ in range(n)],
+            dtype=float,
+        )
+    lo, hi = np.nanquantile(boot, [(1 - level) / 2, (1 + level) / 2])
+    return float(estimate), float(lo), float(hi)
