@@ -83,6 +83,10 @@ def _run_experiments(args: argparse.Namespace) -> int:
             kwargs["shapes"] = tuple(args.shapes)
         elif partial:
             print(f"[{name}] takes no shapes; running it whole", file=sys.stderr)
+        if getattr(args, "models", None):
+            if "models" not in module.run.__code__.co_varnames:
+                raise UsageError(f"--models is for experiments that re-score committed models, not {name}")
+            kwargs["models"] = Path(args.models)
         module.run(out, **kwargs)
         md = out / f"{name.replace('-', '_')}.md"
         if md.exists():
@@ -325,6 +329,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--shapes", nargs="+", metavar="SHAPE", help="LASA shapes (default: the 26 single shapes)"
     )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rep.add_argument(
+        "--models",
+        metavar="DIR",
+        help="re-score with the fitted models a run committed (e.g. results/paper/models), no re-training",
+    )
     rep.set_defaults(func=_reproduce)
 
     rp = sub.add_parser("replay", help="replay an environment's reference open loop (smoke test, picture)")

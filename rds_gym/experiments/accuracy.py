@@ -1,11 +1,14 @@
 """Paper Table I / Fig. 3: accuracy of every registered method on the 26 LASA shapes.
 
-One protocol for every row (:data:`PROTOCOL`, written into ``accuracy.md`` by :func:`protocol_text`),
-fixed before any number was looked at:
+One protocol for every row (:data:`PROTOCOL`, written into ``accuracy.md`` by :func:`protocol_text`).
+Its history, as the commits show it: ``t_f`` was 10 s at first, then ``0.9 ×`` and ``0.92 ×`` the
+longest demonstration ("chosen from rds-gym reproduce tf-sweep", with Linear+RDS numbers committed),
+and only then the rule below (``1.2 ×``, from the paper's "larger than the demonstration time"), so
+``t_f`` was *not* fixed before any number was looked at; the rest was not changed after:
 
 * the paper's Sec. V-A data: first 3 demonstrations of each shape, sub-sampled to 100 samples, the
   last 10 removed, all 90 used for training (no sparsity), settings from the method registry
-  (RDS: GP hyper-parameters by maximum marginal likelihood);
+  (RDS: GP hyper-parameters by maximum marginal likelihood, in the regimes of :data:`GP_REGIMES`);
 * the clock's ``t_f`` by the paper's rule "larger than the demonstration time" (Sec. V-E): the
   registry's default, ``T_F_FACTOR = 1.2 ×`` the longest training demonstration, which is longer
   than every reproduced demonstration; the same rule for every method with a clock, never tuned;
@@ -30,13 +33,16 @@ from typing import Any, Literal
 
 import numpy as np
 
-from rds_gym import methods, metrics, validation
+from rds_gym import methods, metrics, persistence, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
+from rds_gym.ds.seds import SEDS
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 from rds_gym.generators import as_generator
 from rds_gym.integrate import rollout
+from rds_gym.lmds import LMDS
+from rds_gym.rds import RDS
 
 COMMAND = "rds-gym reproduce accuracy"
 
@@ -50,7 +56,94 @@ PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, f
 }
 
 TABLE_METHODS = ("Linear+RDS", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP", "Linear+RDS-gated")
-"""The rows of Table I, in order; the last is rds-gym's variant (:mod:`rds_gym.rds_variants`)."""
+"""The registry methods of Table I, in order; the last is rds-gym's variant (:mod:`rds_gym.rds_variants`)."""
+
+ML_RELATIVE_BOUNDS = (1e-3, 10.0)
+"""Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
+metres on LASA), so wide that it is reported, per row, whether it ever binds."""
+
+AUTHORS_GP: dict[str, Any] = {
+    "optimize_hyperparameters": False,
+    "signal_variance": 1.0,
+    "squared_length_scale": 2.0,
+    "noise_variance": 0.3,
+}
+"""The authors' fixed GP (their ``main_LASA.m``: ``logtheta = [log(2); log(sqrt(1)); log(sqrt(.3))]``
+with the kernel ``exp(-|d|²/(2 l))``): σ_k² = 1, l = 2 mm² (a 1.41 mm length), σ_n² = 0.3."""
+
+GP_REGIMES: dict[str, dict[str, Any]] = {
+    "bounded": {},
+    "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
+    "authors": AUTHORS_GP,
+}
+"""GP hyper-parameter regimes of the RDS / LMDS rows: the registry's maximum likelihood with the
+length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum likelihood as the
+paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
+
+BASES = ("registry", "seds", "authors")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of Table I: a registry ``method`` in a GP ``gp`` regime (:data:`GP_REGIMES`) on a ``base``.
+
+    ``base``: ``"registry"`` the method as registered (it fits its own base); ``"seds"`` the shape's
+    SEDS fitted once and shared by the rows SEDS, SEDS+RDS and SEDS+LMDS (the same model the
+    registry's SEDS+RDS would fit, trained once; saved to ``models/``); ``"authors"`` the authors'
+    shipped SEDS model of the shape (:mod:`rds_gym.experiments.authors`; needs
+    ``RDS_GYM_AUTHORS_DIR``). With ``"seds"`` / ``"authors"`` the method is ``"SEDS"`` (the base
+    alone) or ``"SEDS+RDS"`` / ``"SEDS+LMDS"`` (its reshaper's settings).
+    """
+
+    name: str
+    method: str
+    gp: str = "bounded"
+    base: str = "registry"
+
+    def __post_init__(self) -> None:
+        validation.choice("gp", self.gp, list(GP_REGIMES))
+        validation.choice("base", self.base, list(BASES))
+        if self.base != "registry":
+            validation.choice("method", self.method, ["SEDS", "SEDS+RDS", "SEDS+LMDS"])
+
+
+TABLE_ROWS: tuple[Row, ...] = (
+    Row("Linear+RDS", "Linear+RDS"),
+    Row("Linear+RDS, ML", "Linear+RDS", "ml"),
+    Row("Linear+RDS, authors' GP", "Linear+RDS", "authors"),
+    Row("Linear+LMDS", "Linear+LMDS"),
+    Row("Linear+LMDS, ML", "Linear+LMDS", "ml"),
+    Row("Linear+LMDS, authors' GP", "Linear+LMDS", "authors"),
+    Row("SEDS", "SEDS", base="seds"),
+    Row("SEDS (authors' models)", "SEDS", base="authors"),
+    Row("SEDS+RDS", "SEDS+RDS", base="seds"),
+    Row("SEDS+RDS, ML", "SEDS+RDS", "ml", base="seds"),
+    Row("SEDS+RDS, authors' GP", "SEDS+RDS", "authors", base="seds"),
+    Row("authors' SEDS + RDS", "SEDS+RDS", base="authors"),
+    Row("authors' SEDS + RDS, ML", "SEDS+RDS", "ml", base="authors"),
+    Row("authors' SEDS + RDS, authors' GP", "SEDS+RDS", "authors", base="authors"),
+    Row("SEDS+LMDS", "SEDS+LMDS", base="seds"),
+    Row("SEDS+LMDS, ML", "SEDS+LMDS", "ml", base="seds"),
+    Row("DMP", "DMP"),
+    Row("Linear+RDS-gated", "Linear+RDS-gated"),
+    Row("Linear+RDS-gated, ML", "Linear+RDS-gated", "ml"),
+)
+"""The rows of ``accuracy.md``, in order: every RDS / LMDS row in the registry's bounded regime, with
+plain maximum likelihood (``, ML``) and with the authors' fixed GP (``, authors' GP``)."""
+
+_ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS}
+
+
+def row_spec(name: str | Row) -> Row:
+    """The :class:`Row` called ``name`` (a row of :data:`TABLE_ROWS`, or any registry method as is)."""
+    if isinstance(name, Row):
+        return name
+    if name in _ROWS_BY_NAME:
+        return _ROWS_BY_NAME[name]
+    if resolve_method(name) is None:
+        raise ValueError(f"{name!r} is neither a Table I row ({list(_ROWS_BY_NAME)}) nor a registered method")
+    return Row(name, name)
+
 
 N_HELDOUT = 4  # LASA has 7 demonstrations per shape; the paper trains on the first 3
 TIME_INDEXED = ("DMP",)
@@ -106,23 +199,30 @@ def protocol_text(protocol: Protocol = PROTOCOL) -> str:
         else "finite differences of the kept positions"
     )
     return (
-        f"**Protocol** (one for every row, fixed before any number was looked at). Data as the paper's "
-        f"Sec. V-A: the first {protocol.n_demos} demonstrations of each of the 26 LASA shapes, "
-        f"sub-sampled to {protocol.n_samples} samples (offset {protocol.offset}), velocities = {vel}, "
-        f"the last {protocol.n_drop} samples removed, all {protocol.n_samples - protocol.n_drop} "
-        "points used (no sparsity); every method with its registry defaults (RDS and LMDS: GP "
-        "hyper-parameters by maximum marginal likelihood, the length bounded to 0.1-0.3 × the data's "
-        "extent). Clock: the paper says it used t_f larger than the demonstration time, so "
-        f"t_f = {protocol.t_f_factor:g} × the longest training demonstration of the shape (longer than "
-        "each reproduced demonstration), the same rule for every method with a clock and never tuned "
-        "against the paper's numbers. One reproduction from each training demonstration's start, each "
-        f"rolled out on its own (RK4, dt = {protocol.dt:g} s) until it converges (within "
-        f"{protocol.tol:g} mm with the input off); each reproduction is scored twice: the full rollout, "
-        f"and the rollout stopped at its first arrival within {protocol.arrival_tol:g} mm of the goal "
-        "(independent of t_f). SEA as the paper: the reproduction re-sampled equidistantly along its "
-        "path to the 100 samples of the demonstration it starts from (not the trimmed 90); shape error: "
-        "the floor-free variant (both paths re-sampled along their arc length). V_rmse: the field with "
-        "the clock on (s = 1) at the training points against their velocities, and at the points of the "
+        f"**Protocol** (one for every row). Data as the paper's Sec. V-A: the first {protocol.n_demos} "
+        f"demonstrations of each of the 26 LASA shapes, sub-sampled to {protocol.n_samples} samples at "
+        f"indices round(linspace({protocol.offset}, 999, {protocol.n_samples})) — the authors' code "
+        "takes 1:10:1000 (every 10th sample from the first, without the last; their SEDS models were "
+        "trained on those plus the last point), a different sub-sampling that ours shifts by up to "
+        f"9 samples; velocities = {vel}, the last {protocol.n_drop} samples removed, all "
+        f"{protocol.n_samples - protocol.n_drop} points used (no sparsity); every method with its "
+        "registry defaults, the RDS and LMDS rows in three GP regimes (see the row suffixes). Clock: "
+        f"t_f = {protocol.t_f_factor:g} × the longest training demonstration of the shape (the paper: "
+        "larger than the demonstration time), the same rule for every method with a clock. This rule "
+        "came last: t_f was 10 s, then 0.9 and 0.92 × the demonstration (chosen from a t_f sweep "
+        "whose Linear+RDS numbers had been looked at), before it was set to this rule. One reproduction "
+        "from each training demonstration's start, each rolled out on its own (RK4, dt = "
+        f"{protocol.dt:g} s) until it converges (within {protocol.tol:g} mm with the input off); each "
+        "reproduction is scored twice: the full rollout, and the rollout stopped at its first arrival "
+        f"within {protocol.arrival_tol:g} mm of the goal (independent of t_f). This is not what the "
+        "authors' MATLAB loop (main_LASA.m) does: it runs Multi_Models_4 with demonstrations 1, 3, 5, "
+        "7, blends f + w (GP − f) with the GP on the velocities, takes Euler steps of 10 × the data's "
+        "dt, cuts the blend at step 95 (≈ 0.98 × the mean demonstration time) and then decays it as "
+        "exp(−13 t), stops within 1e-3 mm of the goal, and scores a per-axis DTW. SEA as the paper: the "
+        "reproduction re-sampled equidistantly along its path to the 100 samples of the demonstration "
+        "it starts from (not the trimmed 90); shape error: the floor-free variant (both paths "
+        "re-sampled along their arc length). V_rmse: the field with the clock on (s = 1) at the "
+        "training points against their velocities, and at the points of the "
         f"{N_HELDOUT} held-out demonstrations of the shape (same sub-sampling)."
     )
 
@@ -240,22 +340,119 @@ def reproduce(generator: Any, start: np.ndarray, protocol: Protocol, duration: f
     return roll.x[0], roll.until_arrival(0), roll
 
 
+SEDS_MODEL_DIR = Path("models") / "seds"
+"""Where :func:`run` saves each shape's fitted SEDS (rds-gym's safe format), relative to its output."""
+
+
+def fit_seds(shape: str, demos: list[Demonstration]) -> SEDS:
+    """The shape's SEDS with the registry's settings, fitted on ``demos`` (rows SEDS, SEDS+RDS, SEDS+LMDS)."""
+    method = methods.get_method("SEDS")
+    return method.build(demos[0].dim, np.zeros(demos[0].dim), **method.params(demos)).fit(demos)
+
+
+def seds_model_path(models: Path, shape: str) -> Path:
+    """The file of ``shape``'s SEDS under a models directory (``<models>/seds/<shape>.npz``)."""
+    return Path(models) / "seds" / f"{validation.choice('shape', shape, list(lasa.NAMES))}.npz"
+
+
+def base_for(row: Row, shape: str, demos: list[Demonstration], models: Path | None = None) -> tuple[Any, str]:
+    """The base DS of a ``"seds"`` / ``"authors"`` row and its kind (``"seds"`` or ``"gmr"``).
+
+    ``"seds"``: loaded from ``models`` (``seds_model_path``) when given, else fitted by :func:`fit_seds`.
+    """
+    if row.base == "authors":
+        from rds_gym.experiments import authors
+
+        return authors.authors_ds(shape)
+    if models is not None:
+        return persistence.load(seds_model_path(models, shape), SEDS), "seds"
+    return fit_seds(shape, demos), "seds"
+
+
+def fit_row(
+    row: Row | str,
+    shape: str,
+    demos: list[Demonstration],
+    protocol: Protocol = PROTOCOL,
+    base: Any = None,
+) -> Any:
+    """Fit one Table I row on ``demos``; ``base`` is the row's base DS when it has one (:func:`base_for`)."""
+    spec = row_spec(row)
+    overrides = dict(GP_REGIMES[spec.gp]) if spec.method != "SEDS" else {}
+    if spec.base == "registry":
+        return fit_learner(spec.method, demos, protocol, **overrides)
+    if base is None:
+        raise ValueError(f"row {spec.name!r} needs its base DS (see base_for)")
+    if spec.method == "SEDS":
+        return base
+    method = methods.get_method(spec.method)
+    if "t_f" in method.defaults and "t_f" not in overrides:
+        overrides["t_f"] = methods.t_f_rule(protocol.t_f_factor)(demos)
+    params = method.params(demos, **overrides)
+    params.pop("seds", None)
+    cls = RDS if spec.method.endswith("+RDS") else LMDS
+    return cls(base, **params).fit(demos)
+
+
+def gp_lengths(learner: Any) -> list[dict[str, Any]]:
+    """Each GP of a fitted learner: its name, fitted length ``sqrt(l)`` and whether a length bound binds.
+
+    ``binds`` is ``"low"`` / ``"high"`` when the length lies within 0.1 % of that end of its
+    optimisation bounds, ``"none"`` when inside, ``"fixed"`` when the hyper-parameters were not optimised.
+    """
+    out = []
+    optimised = bool(getattr(learner, "optimize_hyperparameters", False))
+    for attr in ("gp_", "rotation_gp_", "speed_gp_"):
+        gp = getattr(learner, attr, None)
+        if gp is None:
+            continue
+        kern = gp.kernel_
+        length = float(kern.length)
+        lo, hi = (float(np.sqrt(b)) for b in kern.bounds[1])
+        if not optimised:
+            binds = "fixed"
+        elif length <= lo * (1 + 1e-3):
+            binds = "low"
+        elif length >= hi * (1 - 1e-3):
+            binds = "high"
+        else:
+            binds = "none"
+        out.append({"gp": attr.rstrip("_"), "length_mm": length, "low_mm": lo, "high_mm": hi, "binds": binds})
+    return out
+
+
 def reproduce_shape(
-    shape: str, method: str = "Linear+RDS", protocol: Protocol = PROTOCOL, keep_model: bool = False
+    shape: str,
+    method: str | Row = "Linear+RDS",
+    protocol: Protocol = PROTOCOL,
+    keep_model: bool = False,
+    base: Any = None,
+    base_fit_time: float = 0.0,
 ) -> ShapeResult:
-    """Fit ``method`` on one shape under ``protocol``; reproduce and score each training demonstration."""
+    """Fit a row (or registry method) on one shape under ``protocol``; reproduce and score each
+    training demonstration. ``base``: the row's base DS if it has one (else fitted / loaded here)."""
+    spec = row_spec(method)
     refs = reference_demos(shape, protocol)
     demos = training_demos(shape, protocol)
+    base_kind = ""
+    if spec.base != "registry" and base is None:
+        t0 = time.perf_counter()
+        base, base_kind = base_for(spec, shape, demos)
+        base_fit_time = time.perf_counter() - t0
+    elif spec.base != "registry":
+        base_kind = "gmr" if type(base).__name__ == "GMRDS" else "seds"
     t0 = time.perf_counter()
-    learner = fit_learner(method, demos, protocol)
-    fit_time = time.perf_counter() - t0
+    learner = fit_row(spec, shape, demos, protocol, base)
+    fit_time = time.perf_counter() - t0 + base_fit_time
     gen = as_generator(learner)
     goal = np.asarray(gen.goal, dtype=float)
     duration = float(gen.off_time) + max(d.duration for d in refs) + 10.0
-    timed = method in TIME_INDEXED
+    timed = spec.method in TIME_INDEXED
     vr_held = pooled_vrmse(gen, heldout_demos(shape, protocol), timed, protocol)
-    gp = getattr(learner, "gp_", None)
-    length = float(np.sqrt(gp.get_params()["squared_length_scale"])) if gp is not None else float("nan")
+    gps = gp_lengths(learner)
+    length = gps[0]["length_mm"] if gps else float("nan")
+    binds = next((g["binds"] for g in gps if g["binds"] in ("low", "high")), gps[0]["binds"] if gps else "")
+    hp = learner.gp_.get_params() if getattr(learner, "gp_", None) is not None else {}
     rows, paths, arrival_paths = [], [], []
     for i, (demo, ref) in enumerate(zip(demos, refs, strict=True)):
         path, to_arrival, roll = reproduce(gen, demo.pos[0], protocol, duration)
@@ -264,7 +461,7 @@ def reproduce_shape(
         arrival_paths.append(to_arrival)
         rows.append(
             {
-                "method": method,
+                "method": spec.name,
                 "shape": shape,
                 "demo": i,
                 "sea_mm2": metrics.swept_error_area(path, ref.pos, resample="path"),
@@ -284,15 +481,55 @@ def reproduce_shape(
                 "demo_duration_s": ref.duration,
                 "n_train": int(getattr(learner, "n_train", 0)),
                 "length_mm": length,
+                "length_bounds_mm": " ".join(f"{g['low_mm']:.3g}-{g['high_mm']:.3g}" for g in gps),
+                "lengths_mm": " ".join(f"{g['gp']}:{g['length_mm']:.3g}:{g['binds']}" for g in gps),
+                "length_bound_binds": binds,
+                "signal_variance": float(hp.get("signal_variance", float("nan"))),
+                "squared_length_scale_mm2": float(hp.get("squared_length_scale", float("nan"))),
+                "noise_variance": float(hp.get("noise_variance", float("nan"))),
+                "gp_regime": spec.gp if gps else "",
+                "base": spec.base if spec.base != "registry" else "",
+                "base_kind": base_kind,
                 "fit_time_s": fit_time,
             }
         )
-    return ShapeResult(method, shape, demos, paths, arrival_paths, rows, learner if keep_model else None)
+    return ShapeResult(spec.name, shape, demos, paths, arrival_paths, rows, learner if keep_model else None)
 
 
 def _job(args: tuple[str, str, Protocol]) -> ShapeResult:
     method, shape, protocol = args
     return reproduce_shape(shape, method, protocol)
+
+
+def shape_rows(
+    shape: str, rows: tuple[Row, ...], protocol: Protocol = PROTOCOL, models: Path | None = None
+) -> tuple[list[ShapeResult], SEDS | None]:
+    """Every row of ``rows`` on one shape, the SEDS base fitted (or loaded from ``models``) once and
+    shared; returns the results and that SEDS (``None`` if no row needs it)."""
+    demos = training_demos(shape, protocol)
+    seds, seds_time, authors_base, authors_time = None, 0.0, None, 0.0
+    out = []
+    for row in rows:
+        base, base_time = None, 0.0
+        if row.base == "seds":
+            if seds is None:
+                t0 = time.perf_counter()
+                seds, _ = base_for(row, shape, demos, models)
+                seds_time = time.perf_counter() - t0
+            base, base_time = seds, seds_time
+        elif row.base == "authors":
+            if authors_base is None:
+                t0 = time.perf_counter()
+                authors_base, _ = base_for(row, shape, demos)
+                authors_time = time.perf_counter() - t0
+            base, base_time = authors_base, authors_time
+        out.append(reproduce_shape(shape, row, protocol, base=base, base_fit_time=base_time))
+    return out, seds
+
+
+def _shape_job(args: tuple[str, tuple[Row, ...], Protocol, Path | None]) -> tuple[list[ShapeResult], Any]:
+    shape, rows, protocol, models = args
+    return shape_rows(shape, rows, protocol, models)
 
 
 def run_table(
@@ -302,7 +539,7 @@ def run_table(
     workers: int | None = None,
     label: str = "accuracy",
 ) -> list[ShapeResult]:
-    """Every (method, shape) of the table under ``protocol``, in parallel over jobs."""
+    """Every (row or method, shape) of the table under ``protocol``, in parallel over jobs."""
     return run_jobs([(m, s, protocol) for m in method_names for s in shapes], workers, label)
 
 
@@ -314,25 +551,68 @@ def run_jobs(
 
 
 # -- the experiment -----------------------------------------------------------------------------------
+def row_available(row: Row) -> bool:
+    """Whether a row can run here: its method is registered, and an authors' row finds their models."""
+    if resolve_method(row.method) is None:
+        return False
+    if row.base == "authors":
+        from rds_gym.experiments import authors
+
+        return authors.available()
+    return True
+
+
 def run(
     out: Path,
     shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
     figures: bool = True,
-    methods_: tuple[str, ...] = TABLE_METHODS,
+    methods_: tuple[str | Row, ...] | None = None,
     workers: int | None = None,
+    models: Path | None = None,
 ) -> list[dict]:
-    """Table I on ``shapes``: ``accuracy.csv``, ``accuracy.md`` and the figures in ``out``."""
+    """Table I on ``shapes``: ``accuracy.csv``, ``accuracy.md`` and the figures in ``out``.
+
+    ``methods_``: rows (names of :data:`TABLE_ROWS` or registry methods), default every row of
+    :data:`TABLE_ROWS`. Each shape's SEDS is fitted once and saved to ``out/models/seds/<shape>.npz``;
+    with ``models`` (a directory such a run wrote, e.g. ``results/paper/models``) the committed SEDS
+    models are loaded instead of re-trained, so the table is re-scored without SEDS training.
+    """
     t0 = time.perf_counter()
-    have, missing = available_methods(methods_)
-    results = run_table(have, shapes, PROTOCOL, workers)
+    wanted = tuple(row_spec(m) for m in (TABLE_ROWS if methods_ is None else methods_))
+    have = tuple(r for r in wanted if row_available(r))
+    missing = tuple(r for r in wanted if r not in have)
+    models = None if models is None else Path(models)
+    if models is not None and any(r.base == "seds" for r in have):
+        absent = [s for s in shapes if not seds_model_path(models, s).is_file()]
+        if absent:
+            raise FileNotFoundError(f"no SEDS model for {absent} under {models / 'seds'}")
+    jobs = [(s, have, PROTOCOL, models) for s in shapes]
+    per_shape = parallel_map(_shape_job, jobs, workers=workers, label="accuracy")
     elapsed = time.perf_counter() - t0
+    results = [res for shape_results, _ in per_shape for res in shape_results]
+    if models is None:
+        for shape, (_, seds) in zip(shapes, per_shape, strict=True):
+            if seds is not None:
+                persistence.save(
+                    seds,
+                    seds_model_path(out / "models", shape),
+                    metadata={"shape": shape, "command": COMMAND, "protocol": protocol_summary()},
+                )
+    order = {r.name: i for i, r in enumerate(have)}
+    results.sort(key=lambda res: order[res.method])
     rows = [r for res in results for r in res.rows]
     write_csv(rows, out / "accuracy.csv")
-    text = summary_markdown(rows, have, missing, elapsed, workers_used(workers))
-    write_markdown(text, out / "accuracy.md", COMMAND)
+    text = summary_markdown(rows, tuple(r.name for r in have), tuple(r.name for r in missing), elapsed,
+                            workers_used(workers), models)  # fmt: skip
+    write_markdown(text, out / "accuracy.md", COMMAND + (f" --models {models}" if models else ""))
     if figures:
         _figures(out, results, shapes)
     return rows
+
+
+def protocol_summary(protocol: Protocol = PROTOCOL) -> dict[str, Any]:
+    """The protocol's fields (JSON-able, for model files' metadata)."""
+    return {k: getattr(protocol, k) for k in protocol.__dataclass_fields__}
 
 
 def workers_used(workers: int | None) -> int:
@@ -376,58 +656,104 @@ def method_stats(rows: list[dict], name: str) -> dict[str, tuple[float, float, f
     return out
 
 
+def _binds(sel: list[dict]) -> str:
+    """``low / high``: fits (one per shape) whose length sits on a bound; ``fixed`` if not optimised."""
+    fits = [r for r in sel if r["demo"] == 0]
+    kinds = [str(r.get("length_bound_binds", "")) for r in fits]
+    if not any(kinds):
+        return ""
+    if all(k == "fixed" for k in kinds):
+        return "fixed"
+    return f"{kinds.count('low')} / {kinds.count('high')} of {len(fits)}"
+
+
+def _length_range(sel: list[dict]) -> str:
+    vals = [float(r["length_mm"]) for r in sel if r["demo"] == 0 and np.isfinite(float(r["length_mm"]))]
+    return f"{min(vals):.1f}–{max(vals):.1f}" if vals else ""
+
+
 def summary_markdown(
-    rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...], elapsed: float, workers: int = 1
+    rows: list[dict],
+    have: tuple[str, ...],
+    missing: tuple[str, ...],
+    elapsed: float,
+    workers: int = 1,
+    models: Path | None = None,
 ) -> str:
+    """``accuracy.md``: the table, the protocol, the paper's claims measured."""
     table = []
-    for name in TABLE_METHODS:
+    names = list(have) + [m for m in missing if m not in have]
+    for name in names:
         if name in have:
             sel = [r for r in rows if r["method"] == name]
             arrived = sum(bool(r["arrived"]) for r in sel)
+            kinds = {r.get("base_kind", "") for r in sel} - {""}
+            n_gmr = sum(r["base_kind"] == "gmr" for r in sel if r["demo"] == 0)
+            note = f" ¹ ({n_gmr} GMR)" if "gmr" in kinds else ""
             table.append(
                 [
-                    f"{name} (rds-gym)",
+                    f"{name}{note}",
                     triple([r["sea_mm2"] for r in sel], 0),
                     triple([r["sea_arrival_mm2"] for r in sel], 0),
                     triple([r["shape_error_mm2"] for r in sel], 0),
                     triple([r["vrmse_mm_s"] for r in sel], 1),
                     triple([r["vrmse_heldout_mm_s"] for r in sel if r["demo"] == 0], 1),
                     f"{arrived} / {len(sel)}",
+                    _length_range(sel),
+                    _binds(sel),
                 ]
             )
-        elif name in missing:
-            table.append([f"{name} (rds-gym)", "not registered", "", "", "", "", ""])
+        else:
+            spec = row_spec(name) if name in _ROWS_BY_NAME else None
+            authors_row = spec is not None and spec.base == "authors"
+            why = "needs RDS_GYM_AUTHORS_DIR" if authors_row else "not registered"
+            table.append([name, why, "", "", "", "", "", "", ""])
         if name in PAPER_TABLE_I:
-            table.append([f"{name} (paper)", _paper(name, 0), "", "", _paper(name, 1), "", "78"])
+            table.append([f"{name} (paper)", _paper(name, 0), "", "", _paper(name, 1), "", "78", "", ""])
     text = "# Accuracy on the LASA dataset (paper Table I)\n\n"
     text += markdown_table(
         [
-            "Method",
+            "Row",
             "SEA [mm²] full rollout",
             "SEA [mm²] to 1st arrival (1 mm)",
             "shape error [mm²] (floor-free)",
             "V_rmse [mm/s] training points",
             "V_rmse [mm/s] held-out demos",
             "arrived within 1 mm",
+            "GP length [mm] (min–max)",
+            "length bound binds (low / high)",
         ],
         table,
     )
     text += (
         "\nEvery cell: median / Q10 / Q90 over the reproductions (V_rmse held-out: over the shapes). "
         f"{', '.join(TIME_INDEXED)}: no velocity field, its V_rmse is along its own reproduction from "
-        "each demonstration's start, at the demonstration's time stamps.\n\n"
+        "each demonstration's start, at the demonstration's time stamps. GP length: sqrt(l) of the "
+        "first GP (LMDS: the rotation GP); a bound binds when the fitted length lies within 0.1 % of it "
+        "(LMDS: either GP), counted once per shape.\n\n"
+        "Row suffixes: none = the registry's GP (maximum likelihood, length bounded to 0.1–0.3 × the "
+        "data's extent); `, ML` = plain maximum likelihood as the paper's Sec. V-A says (length bounds "
+        f"{ML_RELATIVE_BOUNDS[0]:g}–{ML_RELATIVE_BOUNDS[1]:g} × the extent, which the last column shows "
+        "never bind); `, authors' GP` = the authors' fixed short GP of their main_LASA.m (σ_k² = 1, "
+        "l = 2 mm², σ_n² = 0.3, no optimisation). `SEDS (authors' models)` / `authors' SEDS + RDS`: the "
+        "SEDS models shipped in the authors' repository (matteosaveriano/RDS, read from "
+        "RDS_GYM_AUTHORS_DIR), trained on their sub-sampling 1:10:1000 plus the last point; ¹ where "
+        "SEDS.from_gmm refuses a model (a component without its equilibrium at the goal) it is used "
+        "as plain GMR, without the stability guarantee.\n\n"
     )
     text += protocol_text() + "\n\n"
     text += _targets(rows, have)
     if missing:
-        text += (
-            f"\nNot registered when this ran: {', '.join(missing)} (rows listed as such; "
-            "`rds_gym.methods.method_names()` lists what is).\n"
-        )
+        text += f"\nNot run here: {', '.join(missing)} (listed with the reason).\n"
     n_shapes = len({r["shape"] for r in rows})
+    src = (
+        f"SEDS models loaded from {models} (re-scored, no SEDS training)"
+        if models is not None
+        else "training included; each shape's SEDS saved to models/seds/"
+    )
     text += (
-        f"\n{len(rows)} reproductions over {n_shapes} shapes, {len(have)} methods; wall time "
-        f"{elapsed:.0f} s with {workers} worker process(es), training included.\n"
+        f"\n{len(rows)} reproductions over {n_shapes} shapes, {len(have)} rows; wall time "
+        f"{elapsed:.0f} s with {workers} worker process(es), {src}.\n"
     )
     return text
 
@@ -436,28 +762,31 @@ def _targets(rows: list[dict], have: tuple[str, ...]) -> str:
     """The paper's claims, checked against the measurement (text only; no number is adjusted)."""
     lines = ["**The paper's claims, measured.**"]
     stats = {m: method_stats(rows, m) for m in have}
-    if "SEDS+RDS" in stats:
-        sea, vr = stats["SEDS+RDS"]["sea_mm2"][0], stats["SEDS+RDS"]["vrmse_mm_s"][0]
-        lines.append(
-            f"- SEDS+RDS median SEA {sea:.0f} mm² (paper 81: {'met' if sea <= 81 else 'not met'}), "
-            f"median V_rmse {vr:.1f} mm/s (paper 2.0: {'met' if vr <= 2.0 else 'not met'})."
-        )
-    for base in ("Linear", "SEDS"):
-        r, lm = f"{base}+RDS", f"{base}+LMDS"
-        if r in stats and lm in stats:
-            for key, what in (("sea_mm2", "median SEA"), ("vrmse_mm_s", "median V_rmse")):
-                a, b = stats[r][key][0], stats[lm][key][0]
-                verdict = "RDS better, as the paper" if a < b else "LMDS better, unlike the paper"
-                lines.append(f"- {r} vs {lm}, {what}: {a:.3g} vs {b:.3g} ({verdict}).")
+    for name in ("SEDS+RDS", "SEDS+RDS, ML", "authors' SEDS + RDS, ML"):
+        if name in stats:
+            sea, vr = stats[name]["sea_mm2"][0], stats[name]["vrmse_mm_s"][0]
+            lines.append(
+                f"- {name}: median SEA {sea:.0f} mm² "
+                f"(paper's SEDS+RDS 81: {'met' if sea <= 81 else 'not met'}), "
+                f"median V_rmse {vr:.1f} mm/s (paper 2.0: {'met' if vr <= 2.0 else 'not met'})."
+            )
+    for suffix in ("", ", ML", ", authors' GP"):
+        for base in ("Linear", "SEDS"):
+            r, lm = f"{base}+RDS{suffix}", f"{base}+LMDS{suffix}"
+            if r in stats and lm in stats:
+                for key, what in (("sea_mm2", "median SEA"), ("vrmse_mm_s", "median V_rmse")):
+                    a, b = stats[r][key][0], stats[lm][key][0]
+                    verdict = "RDS better, as the paper" if a < b else "LMDS better, unlike the paper"
+                    lines.append(f"- {r} vs {lm}, {what}: {a:.3g} vs {b:.3g} ({verdict}).")
     if "Linear+RDS" in stats and "Linear+RDS-gated" in stats:
         p, g = stats["Linear+RDS"], stats["Linear+RDS-gated"]
         lines.append(
-            f"- Near-goal spurious equilibria (see equilibria.md): Linear+RDS full-rollout SEA Q90 "
+            f"- Spurious equilibria (see equilibria.md): Linear+RDS full-rollout SEA Q90 "
             f"{p['sea_mm2'][2]:.0f} mm² against {p['sea_arrival_mm2'][2]:.0f} mm² when stopped at the "
             f"first arrival; the gated variant {g['sea_mm2'][2]:.0f} / {g['sea_arrival_mm2'][2]:.0f} mm²."
         )
     if len(lines) == 1:
-        lines.append("- (needs SEDS+RDS or an RDS/LMDS pair registered)")
+        lines.append("- (needs SEDS+RDS or an RDS/LMDS pair)")
     return "\n".join(lines) + "\n"
 
 
