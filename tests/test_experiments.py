@@ -81,6 +81,56 @@ def test_arrival_cut_is_the_prefix_up_to_first_arrival():
         assert np.linalg.norm(cut[-1]) < 1.0 <= np.linalg.norm(cut[-2])
 
 
+def test_rows_gp_regimes_and_bound_binding():
+    demos = accuracy.training_demos("Line")
+    fixed = accuracy.fit_row("Linear+RDS, authors' GP", "Line", demos)
+    assert fixed.gp_.get_params()["squared_length_scale"] == pytest.approx(2.0)
+    assert fixed.gp_.get_params()["noise_variance"] == pytest.approx(0.3)
+    assert [g["binds"] for g in accuracy.gp_lengths(fixed)] == ["fixed"]
+    # a lower bound far above what the likelihood wants binds, and is reported as binding
+    from rds_gym.ds import LinearDS
+    from rds_gym.rds import RDS
+
+    tight = RDS(LinearDS(3.0, dim=2), optimize_hyperparameters=True, relative_length_bounds=(0.5, 0.6)).fit(
+        demos
+    )
+    extent = float(np.linalg.norm(np.ptp(np.concatenate([d.pos for d in demos]), axis=0)))
+    (g,) = accuracy.gp_lengths(tight)
+    assert g["binds"] == "low" and g["length_mm"] == pytest.approx(0.5 * extent, rel=1e-3)
+    ml = accuracy.fit_row("Linear+RDS, ML", "Line", demos)
+    (g,) = accuracy.gp_lengths(ml)
+    assert g["binds"] == "none" and g["low_mm"] == pytest.approx(1e-3 * extent, rel=1e-6)
+    with pytest.raises(ValueError, match="neither a Table I row"):
+        accuracy.row_spec("Linear+RDS, nonsense")
+    with pytest.raises(ValueError, match="gp"):
+        accuracy.Row("x", "Linear+RDS", gp="tight")
+    with pytest.raises(ValueError, match="needs its base"):
+        accuracy.fit_row("SEDS+RDS", "Line", demos)
+
+
+def test_seds_rows_share_one_fit_and_rescore_from_saved_models(tmp_path):
+    rows = (accuracy.row_spec("SEDS"), accuracy.row_spec("SEDS+RDS, authors' GP"))
+    res, seds = accuracy.shape_rows("Line", rows)
+    from rds_gym import persistence
+    from rds_gym.ds.seds import SEDS
+
+    (tmp_path / "seds").mkdir()
+    path = persistence.save(seds, accuracy.seds_model_path(tmp_path, "Line"))
+    assert path == tmp_path / "seds" / "Line.npz"
+    again, loaded = accuracy.shape_rows("Line", rows, models=tmp_path)
+    assert isinstance(loaded, SEDS)
+    for a, b in zip(res, again, strict=True):  # the same model, re-scored: the same numbers
+        for ra, rb in zip(a.rows, b.rows, strict=True):
+            assert ra["sea_mm2"] == pytest.approx(rb["sea_mm2"], rel=1e-9)
+            assert ra["vrmse_mm_s"] == pytest.approx(rb["vrmse_mm_s"], rel=1e-9)
+    # the RDS row reshapes that very SEDS: its training targets are xdot - SEDS(x)
+    rds = accuracy.fit_row(rows[1], "Line", accuracy.training_demos("Line"), base=loaded)
+    X, Y = rds.training_data(accuracy.training_demos("Line"))
+    np.testing.assert_allclose(
+        Y, np.concatenate([d.vel for d in accuracy.training_demos("Line")]) - loaded(X)
+    )
+
+
 # -- Table I on a subset (default run) -------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def subset_table(tmp_path_factory):
@@ -163,6 +213,29 @@ def test_find_equilibria_on_an_analytic_field():
     assert [e.stable for e in eqs] == [False, True, True]
     with pytest.raises(ValueError):
         equilibria.find_equilibria(field, np.zeros(2), -1.0)
+
+
+def test_find_equilibria_in_a_box_finds_zeros_far_from_the_centre():
+    # zeros at x1 in {0, ±1, ±3}... here f = (x1 (1 - x1²)(9 - x1²), -x2): stable at ±1? check by sign
+    def field(x):
+        return np.array([x[0] * (1 - x[0] ** 2) * (x[0] ** 2 - 9.0) / 10.0, -x[1]])
+
+    # df1/dx1 at 0: -0.9 (stable), at ±1: +1.6 (saddles), at ±3: -4.8 (stable)
+    eqs = equilibria.find_equilibria_in_box(field, np.array([-4.0, -2.0]), np.array([4.0, 2.0]), 17)
+    assert [round(float(e.x[0]), 6) for e in sorted(eqs, key=lambda e: e.x[0])] == [-3, -1, 0, 1, 3]
+    assert {round(e.distance, 6): e.stable for e in eqs} == {0.0: True, 1.0: False, 3.0: True}
+    near = equilibria.find_equilibria(field, np.zeros(2), 2.0, n_grid=9)
+    assert max(e.distance for e in near) < 2.0  # the ball misses the stable pair at ±3
+    with pytest.raises(ValueError, match="low < high"):
+        equilibria.find_equilibria_in_box(field, np.array([1.0, 0.0]), np.array([0.0, 1.0]))
+
+
+def test_workspace_survey_finds_the_sshape_trap_away_from_the_goal():
+    # measured (equilibria.md, the comparison issue): Linear+RDS on Sshape has a stable equilibrium
+    # at about (40.2, -10.3) mm, 41.5 mm from the goal and 14.8 mm from the nearest training point
+    row, _, _ = equilibria.survey_shape("Sshape", "Linear+RDS")
+    assert row["n_stable_beyond_radius"] >= 1
+    _band(row["far_stable_to_data_mm"], 12.0, 18.0)
 
 
 def test_linear_rds_has_near_goal_spurious_equilibria():

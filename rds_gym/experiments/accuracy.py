@@ -593,9 +593,11 @@ def run(
     if models is None:
         for shape, (_, seds) in zip(shapes, per_shape, strict=True):
             if seds is not None:
+                path = seds_model_path(out / "models", shape)
+                path.parent.mkdir(parents=True, exist_ok=True)
                 persistence.save(
                     seds,
-                    seds_model_path(out / "models", shape),
+                    path,
                     metadata={"shape": shape, "command": COMMAND, "protocol": protocol_summary()},
                 )
     order = {r.name: i for i, r in enumerate(have)}

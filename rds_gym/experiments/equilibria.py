@@ -31,6 +31,17 @@ SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
 METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
+WORKSPACE_GRID = 21  # starts per axis over the whole workspace box
+WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
+
+
+def workspace_box(X: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The searched workspace: the bounding box of the training points and the goal, widened on every
+    side by :data:`WORKSPACE_MARGIN` × its larger side."""
+    pts = np.vstack([X, goal[None, :]])
+    low, high = pts.min(axis=0), pts.max(axis=0)
+    pad = WORKSPACE_MARGIN * float(np.max(high - low))
+    return low - pad, high + pad
 
 
 @dataclass(frozen=True)
@@ -80,18 +91,60 @@ def find_equilibria(
         starts = center + radius * v / np.linalg.norm(v, axis=1, keepdims=True) * rng.uniform(
             0, 1, (len(v), 1)
         )
+    return _solve_from(
+        field, starts, center, lambda x: bool(np.linalg.norm(x - center) <= radius), tol, merge * radius
+    )
+
+
+def find_equilibria_in_box(
+    field: Callable[[np.ndarray], np.ndarray],
+    low: np.ndarray,
+    high: np.ndarray,
+    n_grid: int = GRID,
+    center: np.ndarray | None = None,
+    tol: float = 1e-6,
+    merge: float = 1e-4,
+) -> list[Equilibrium]:
+    """Every zero of a 2-D ``field`` in the box ``[low, high]`` reached from an ``n_grid``² grid of starts.
+
+    Acceptance and merging as :func:`find_equilibria` (merge distance ``merge ×`` the box diagonal);
+    distances are measured to ``center`` (default the box centre).
+    """
+    low = validation.finite_array("low", low, ndim=1)
+    high = validation.finite_array("high", high, ndim=1)
+    if low.shape != (2,) or high.shape != (2,) or not np.all(low < high):
+        raise ValueError(f"the box needs 2-D corners with low < high, got {low}, {high}")
+    n_grid = validation.positive_int("n_grid", n_grid)
+    c = (low + high) / 2 if center is None else validation.vector("center", center, 2)
+    gx, gy = (np.linspace(low[i], high[i], n_grid) for i in range(2))
+    starts = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
+    diag = float(np.linalg.norm(high - low))
+    return _solve_from(
+        field, starts, c, lambda x: bool(np.all(x >= low) and np.all(x <= high)), tol, merge * diag
+    )
+
+
+def _solve_from(
+    field: Callable[[np.ndarray], np.ndarray],
+    starts: np.ndarray,
+    center: np.ndarray,
+    inside: Callable[[np.ndarray], bool],
+    tol: float,
+    merge_dist: float,
+) -> list[Equilibrium]:
+    d = center.size
     scale = max(1.0, max(float(np.linalg.norm(field(s))) for s in starts[:: max(1, len(starts) // 9)]))
     found: list[np.ndarray] = []
     for s in starts:
         sol = root(field, s, method="hybr", options={"xtol": 1e-12, "maxfev": 100 * (d + 1)})
         x = np.asarray(sol.x, dtype=float)
-        if not np.all(np.isfinite(x)) or np.linalg.norm(x - center) > radius:
+        if not np.all(np.isfinite(x)) or not inside(x):
             continue
         if np.linalg.norm(field(x)) > tol * scale:
             continue
-        if all(np.linalg.norm(x - y) > merge * radius for y in found):
+        if all(np.linalg.norm(x - y) > merge_dist for y in found):
             found.append(x)
-    h = 1e-6 * radius
+    h = 1e-6 * max(merge_dist * 1e4, 1e-3)
     out = [
         Equilibrium(x, float(np.linalg.norm(x - center)), np.linalg.eigvals(numerical_jacobian(field, x, h)))
         for x in found
@@ -129,10 +182,19 @@ def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equ
     demos = accuracy.training_demos(shape)
     model = accuracy.fit_learner(method, demos)
     goal = np.zeros(2)
-    eqs = find_equilibria(clock_on_field(model), goal, SEARCH_RADIUS)
+    field = clock_on_field(model)
+    eqs = find_equilibria(field, goal, SEARCH_RADIUS)
     spurious = [e for e in eqs if e.distance > GOAL_TOL]
     stable = [e for e in spurious if e.stable]
     X = np.concatenate([d.pos for d in demos])
+    low, high = workspace_box(X, goal)
+    wide = find_equilibria_in_box(field, low, high, WORKSPACE_GRID, center=goal)
+    every = list(spurious) + [
+        e for e in wide if e.distance > GOAL_TOL and all(np.linalg.norm(e.x - f.x) > 1e-3 for f in spurious)
+    ]
+    stable_all = [e for e in every if e.stable]
+    far = [e for e in stable_all if e.distance > SEARCH_RADIUS]
+    to_data = [float(np.min(np.linalg.norm(X - e.x, axis=1))) for e in far]
     gp = getattr(model, "gp_", None)
     length = float(np.sqrt(gp.get_params()["squared_length_scale"])) if gp is not None else float("nan")
     u_goal = model.reshaping_input(goal) if hasattr(model, "reshaping_input") else np.full(2, np.nan)
@@ -151,6 +213,11 @@ def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equ
         "length_mm": length,
         "gate_radius_mm": gate,
         "n_spurious_in_gate": sum(e.distance < gate for e in spurious) if np.isfinite(gate) else -1,
+        "n_stable_workspace": len(stable_all),
+        "n_stable_beyond_radius": len(far),
+        "far_stable_to_data_mm": min(to_data) if to_data else float("nan"),
+        "n_stable_outside_gate": sum(e.distance >= gate for e in stable_all) if np.isfinite(gate) else -1,
+        "far_stable_mm": " ".join(f"{e.distance:.1f}@{dd:.1f}" for e, dd in zip(far, to_data, strict=True)),
         "distances_mm": " ".join(f"{e.distance:.2f}{'s' if e.stable else 'u'}" for e in spurious),
     }
     return row, eqs, model
@@ -186,28 +253,40 @@ def run(
 
 
 def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...]) -> str:
-    text = "# Near-goal spurious equilibria of the reshaped field (clock on, s = 1)\n\n"
+    text = "# Spurious equilibria of the reshaped field (clock on, s = 1), in the whole workspace\n\n"
     summary = []
     for m in have:
         sel = [r for r in rows if r["method"] == m]
         with_stable = [r for r in sel if r["n_spurious_stable"] > 0]
         near = [r["nearest_stable_mm"] for r in with_stable]
+        anywhere = [r for r in sel if r["n_stable_workspace"] > 0]
+        beyond = [r for r in sel if r["n_stable_beyond_radius"] > 0]
+        to_data = [r["far_stable_to_data_mm"] for r in beyond]
+        gated = m.endswith("gated")
         summary.append(
             [
                 m,
                 f"{len(with_stable)} / {len(sel)}",
                 f"{min(near):.2f} – {max(near):.2f}" if near else "–",
+                f"{len(anywhere)} / {len(sel)}",
+                f"{len(beyond)} / {len(sel)}",
+                f"{min(to_data):.1f} – {max(to_data):.1f}" if to_data else "–",
                 f"{sum(r['goal_is_equilibrium'] for r in sel)} / {len(sel)}",
-                f"{sum(max(r['n_spurious_in_gate'], 0) for r in sel)}" if m.endswith("gated") else "–",
+                f"{sum(max(r['n_spurious_in_gate'], 0) for r in sel)}" if gated else "–",
+                f"{sum(r['n_stable_outside_gate'] > 0 for r in sel)} / {len(sel)}" if gated else "–",
             ]
         )
     text += markdown_table(
         [
             "method",
-            f"shapes with a stable spurious equilibrium within {SEARCH_RADIUS:g} mm",
+            f"shapes with a stable spurious equilibrium within {SEARCH_RADIUS:g} mm of the goal",
             "distance of the nearest one [mm] (min – max)",
+            "shapes with one anywhere in the workspace",
+            f"shapes with one farther than {SEARCH_RADIUS:g} mm from the goal",
+            "those: distance to the nearest training point [mm]",
             "goal is an equilibrium (s = 1)",
             "spurious equilibria inside the gate radius R",
+            "shapes with a stable one outside R",
         ],
         summary,
     )
@@ -216,7 +295,9 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
     lengths = [r["length_mm"] for r in paper]
     text += (
         f"\nRoot finding (scipy.optimize.root, hybr) from a {GRID}×{GRID} grid over the "
-        f"±{SEARCH_RADIUS:g} mm square around the goal, on the field f + u with the clock on, each "
+        f"±{SEARCH_RADIUS:g} mm square around the goal, and from a {WORKSPACE_GRID}×{WORKSPACE_GRID} grid "
+        "over the whole workspace (the bounding box of the training points and the goal, widened by "
+        f"{WORKSPACE_MARGIN:g} × its larger side on every side), on the field f + u with the clock on, each "
         "method fitted under the Table I protocol (accuracy.md); stable = every Jacobian eigenvalue "
         "with negative real part; a zero within "
         f"{GOAL_TOL:g} mm of the goal counts as the goal.\n\n"

@@ -61,7 +61,7 @@ START_GROUP_FRACTION = 0.5
 GP_PARAMS: dict[str, float] = dict(PAPER_GP)  # σ_k² = 1 (mm/s)², l = 3 mm², σ_n² = 0.4 (mm/s)²
 N_COMPONENTS = PAPER_N_COMPONENTS
 C_BAR = 10.0  # mm/s, the paper's 0.01 m/s
-C_BAR_SENSITIVITY = (0.01, 1.0)  # mm/s: the paper's number read in the data's units, and between
+C_BAR_SENSITIVITY = (0.01, 1.0, 3.0, 5.0)  # mm/s: the paper's number read in the data's units, and between
 T_F = 10.0  # s
 DT = 0.01  # s
 TOL = 0.1  # mm: a reproduction has converged within this distance of the goal
@@ -414,20 +414,55 @@ def summary_markdown(results: Sequence[SetResult], elapsed: float) -> str:
         )
     # sensitivity to c_bar
     sens = sorted({r["c_bar_mm_s"] for res in results for r in res.rows if r["case"] == 3})
-    srows = []
+    srows, at_paper_fraction = [], []
     for c in sens:
         sc = case_summary(results, 3, c)
+        lo_k, hi_k = 100 * min(sc["kept"]), 100 * max(sc["kept"])
+        rel = sc["sea"][0] / s[2]["sea"][0] - 1
+        speed = t2 / sc["time"][0] if sc["time"][0] > 0 else float("inf")
+        if lo_k <= PAPER_KEPT[1] and hi_k >= PAPER_KEPT[0]:
+            at_paper_fraction.append((c, lo_k, hi_k, rel, speed))
         srows.append(
             [
                 f"{c:g}" + (" (0.01 m/s)" if c == C_BAR else ""),
-                f"{100 * min(sc['kept']):.0f}–{100 * max(sc['kept']):.0f} %",
+                f"{lo_k:.0f}–{hi_k:.0f} %",
                 _fmt3(sc["sea"], 1),
+                f"{100 * rel:+.0f} %",
                 f"{sc['time'][0]:.3g} ± {sc['time'][1]:.2g}",
+                f"{speed:.0f}×",
             ]
         )
     text += "\n## Case 3 at other thresholds c̄\n\n" + markdown_table(
-        ["c̄ [mm/s]", "points kept", "SEA [mm²] (Me / Q10 / Q90)", "update time [s]"], srows
+        [
+            "c̄ [mm/s]",
+            "points kept",
+            "SEA [mm²] (Me / Q10 / Q90)",
+            "median SEA vs case 2",
+            "update time [s]",
+            "faster than case 2",
+        ],
+        srows,
     )
+    paper_ratio = PAPER_TABLE_III[2][3][0] / PAPER_TABLE_III[3][3][0]
+    text += (
+        f"\nThe paper's own update times give a {paper_ratio:.0f}× speed-up of case 3 over case 2 "
+        f"({PAPER_TABLE_III[2][3][0]:g} s vs {PAPER_TABLE_III[3][3][0]:g} s); the issue's target above is "
+        f"{TARGET_TIME_RATIO:g}×. The paper's c̄ = 0.01 m/s ({C_BAR:g} mm/s) and its kept fraction "
+        f"({PAPER_KEPT[0]}–{PAPER_KEPT[1]} %) conflict here: at {C_BAR:g} mm/s RDS keeps "
+        f"{100 * min(kept):.0f}–{100 * max(kept):.0f} %. "
+    )
+    if at_paper_fraction:
+        text += (
+            "The kept-fraction range overlaps the paper's at c̄ = "
+            + ", ".join(
+                f"{c:g} mm/s ({lo:.0f}–{hi:.0f} % kept, median SEA {100 * r:+.0f} % vs case 2, "
+                f"{sp:.0f}× faster)"
+                for c, lo, hi, r, sp in at_paper_fraction
+            )
+            + ": both readings are shown, neither is tuned to the paper's SEA.\n"
+        )
+    else:
+        text += "No threshold of the table keeps the paper's fraction.\n"
     # why case 1 is poor: the initial CLF contradicts the later motions
     viol = [v for res in results for v in res.initial_violation[1:]]
     text += (
