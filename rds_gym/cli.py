@@ -30,7 +30,9 @@ EXPERIMENTS = (
     "highdim",
     "spurious",
     "multimodel",
+    "retrain",
 )
+NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)
 FULL_RESULTS = Path("results/paper")
 PARTIAL_RESULTS = Path("results/partial")
 
@@ -73,7 +75,8 @@ def _run_experiments(args: argparse.Namespace) -> int:
     else:
         # A run on some shapes must never overwrite the committed full results.
         out = PARTIAL_RESULTS if partial else FULL_RESULTS
-    names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    every = tuple(n for n in EXPERIMENTS if n not in NOT_IN_ALL)
+    names = every if args.experiment == "all" else (args.experiment,)
     figures = not args.no_figures
     out.mkdir(parents=True, exist_ok=True)
     for name in names:

@@ -336,3 +336,24 @@ def test_cli_replay_writes_a_frame(tmp_path, capsys):
     assert cli.main(["replay", "rds_gym/JointReshape-v0", "--out", str(out)]) == 0
     assert "success True" in capsys.readouterr().out
     assert out.stat().st_size > 5_000
+
+
+def test_retrain_summary_bands_and_moved_shapes(tmp_path):
+    from rds_gym.experiments import retrain
+    from rds_gym.experiments.io import write_csv
+
+    def rows(scale_worm):
+        out = []
+        for shape, sea in (("GShape", 100.0), ("Worm", 200.0 * scale_worm)):
+            for demo in range(3):
+                row = {"method": "SEDS", "shape": shape, "demo": demo, "sea_mm2": sea, "vrmse_mm_s": 5.0}
+                out.append(row)
+        return out
+
+    write_csv(rows(1.0), tmp_path / "accuracy.csv")
+    write_csv(rows(1.5), tmp_path / "retrain" / "Haswell.csv")
+    write_csv(rows(1.001), tmp_path / "retrain" / "Sandybridge.csv")
+    text = retrain.summary_markdown(tmp_path)
+    assert "| SEDS | Haswell | 200 / 100 / 300 | 5.00 / 5.00 / 5.00 | 1 / 2 |" in text  # Worm moved 50 %
+    assert "| SEDS | Sandybridge |" in text and "| 0 / 2 |" in text  # 0.1 %: not moved
+    assert "| SEDS | 150–200 |" in text  # the median's band over the three runs

@@ -1,0 +1,149 @@
+"""How far a re-train moves Table I: the trained rows re-fitted under another BLAS kernel.
+
+SEDS (L-BFGS-B over a non-convex objective, 3 restarts, the best kept) and the GP's likelihood
+optimisation are seeded, single-threaded in the experiments and stop on fixed tolerances, so one
+machine repeats itself bit for bit; another machine's BLAS rounds differently, an optimiser path
+forks, and a shape can land in another local optimum. This experiment measures that band instead of
+guessing it: run it once per OpenBLAS kernel (numpy's OpenBLAS picks it from ``OPENBLAS_CORETYPE``)::
+
+    OPENBLAS_CORETYPE=Haswell     rds-gym reproduce retrain
+    OPENBLAS_CORETYPE=Sandybridge rds-gym reproduce retrain
+
+Each run re-trains the rows of :data:`ROWS` on the 26 shapes (``retrain/<kernel>.csv``), and re-scores
+them from the committed SEDS models (``models/seds``, written by ``rds-gym reproduce accuracy``) without
+training (``retrain/<kernel>-rescored.csv``). ``retrain.md`` compares every run found with the committed
+``accuracy.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the committed
+one included) and how many shapes moved by more than 1 %.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rds_gym import metrics
+from rds_gym.data import lasa
+from rds_gym.experiments import accuracy
+from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
+from rds_gym.experiments.parallel import parallel_map
+
+COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
+ROWS = ("Linear+RDS", "SEDS", "SEDS+RDS", "SEDS+RDS, ML", "SEDS+LMDS")
+"""The trained rows whose numbers a re-train can move (the DMP and the authors' models have no
+optimiser; the other RDS / LMDS rows share these rows' fits)."""
+KEYS = ("sea_mm2", "vrmse_mm_s")
+MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions changed by more than 1 %
+
+
+def kernel_label() -> str:
+    """The OpenBLAS kernel this process runs under (``OPENBLAS_CORETYPE``, else ``default``)."""
+    raw = os.environ.get("OPENBLAS_CORETYPE", "").strip()
+    return "".join(c for c in raw if c.isalnum()) or "default"
+
+
+def _slim(rows: list[dict]) -> list[dict]:
+    keep = ("method", "shape", "demo", "sea_mm2", "sea_arrival_mm2", "vrmse_mm_s", "length_mm", "arrived")
+    return [{k: r[k] for k in keep} for r in rows]
+
+
+def run(
+    out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, figures: bool = True, workers: int | None = None
+) -> list[dict]:
+    """Re-train and re-score :data:`ROWS` under this process's kernel; write ``retrain.md`` from all runs."""
+    label = kernel_label()
+    rows_spec = tuple(accuracy.row_spec(r) for r in ROWS)
+    t0 = time.perf_counter()
+    trained = parallel_map(
+        accuracy._shape_job, [(s, rows_spec, accuracy.PROTOCOL, None) for s in shapes], workers, "retrain"
+    )
+    rows = [r for res, _ in trained for sr in res for r in sr.rows]
+    write_csv(_slim(rows), out / "retrain" / f"{label}.csv")
+    models = out / "models"
+    if all(accuracy.seds_model_path(models, s).is_file() for s in shapes):
+        jobs = [(s, rows_spec, accuracy.PROTOCOL, models) for s in shapes]
+        rescored = parallel_map(accuracy._shape_job, jobs, workers, "rescore")
+        write_csv(
+            _slim([r for res, _ in rescored for sr in res for r in sr.rows]),
+            out / "retrain" / f"{label}-rescored.csv",
+        )
+    elapsed = time.perf_counter() - t0
+    write_markdown(summary_markdown(out, elapsed), out / "retrain.md", COMMAND)
+    return rows
+
+
+def _read(path: Path) -> list[dict]:
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _per_shape(rows: list[dict], name: str) -> dict[str, float]:
+    by: dict[str, list[float]] = {}
+    for r in rows:
+        if r["method"] == name:
+            by.setdefault(r["shape"], []).append(float(r["sea_mm2"]))
+    return {s: float(np.mean(v)) for s, v in by.items()}
+
+
+def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
+    """``retrain.md`` from ``accuracy.csv`` (the committed run) and every ``retrain/*.csv`` in ``out``."""
+    runs: dict[str, list[dict]] = {}
+    ref_path = out / "accuracy.csv"
+    if ref_path.is_file():
+        runs["committed (accuracy.csv)"] = _read(ref_path)
+    for path in sorted((out / "retrain").glob("*.csv")):
+        runs[path.stem] = _read(path)
+    text = "# Table I under a re-train: the band across BLAS kernels\n\n"
+    if not runs:
+        return text + "No run found.\n"
+    ref = runs.get("committed (accuracy.csv)")
+    table, bands = [], []
+    for name in ROWS:
+        stats = {}
+        for label, rows in runs.items():
+            sel = [r for r in rows if r["method"] == name]
+            if sel:
+                stats[label] = {k: metrics.summary([float(r[k]) for r in sel]) for k in KEYS}
+        for label, st in stats.items():
+            moved = ""
+            if ref is not None and label != "committed (accuracy.csv)":
+                a, b = _per_shape(ref, name), _per_shape(runs[label], name)
+                common = sorted(set(a) & set(b))
+                n = sum(abs(b[s] - a[s]) > MOVED * max(abs(a[s]), 1e-12) for s in common)
+                moved = f"{n} / {len(common)}"
+            sea, vr = st["sea_mm2"], st["vrmse_mm_s"]
+            table.append(
+                [name, label, " / ".join(f"{v:.0f}" for v in sea), " / ".join(f"{v:.2f}" for v in vr), moved]
+            )
+        if len(stats) > 1:
+            cells = [name]
+            for k, digits in (("sea_mm2", 0), ("vrmse_mm_s", 2)):
+                for q in range(3):
+                    vals = [st[k][q] for st in stats.values()]
+                    cells.append(f"{min(vals):.{digits}f}–{max(vals):.{digits}f}")
+            bands.append(cells)
+    text += markdown_table(
+        [
+            "row",
+            "run",
+            "SEA [mm²] Me / Q10 / Q90",
+            "V_rmse [mm/s] Me / Q10 / Q90",
+            f"shapes whose SEA moved > {100 * MOVED:g} % vs committed",
+        ],
+        table,
+    )
+    if bands:
+        text += "\n**The band** (min–max over the runs above, the committed one included):\n\n"
+        text += markdown_table(
+            ["row", "SEA Me", "SEA Q10", "SEA Q90", "V_rmse Me", "V_rmse Q10", "V_rmse Q90"], bands
+        )
+    text += (
+        "\nRuns: `<kernel>` re-trains SEDS and the GP hyper-parameters under that OpenBLAS kernel; "
+        "`<kernel>-rescored` loads the committed SEDS models (models/seds) and re-fits only the GP. "
+        "Everything else is the protocol of accuracy.md. "
+        + (f"Last run: {elapsed:.0f} s.\n" if np.isfinite(elapsed) else "\n")
+    )
+    return text
