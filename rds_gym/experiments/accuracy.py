@@ -598,7 +598,12 @@ def run(
                 persistence.save(
                     seds,
                     path,
-                    metadata={"shape": shape, "command": COMMAND, "protocol": protocol_summary()},
+                    metadata={
+                        "shape": shape,
+                        "command": COMMAND,
+                        "protocol": protocol_summary(),
+                        "blas_kernel": _blas_kernel(),
+                    },
                 )
     order = {r.name: i for i, r in enumerate(have)}
     results.sort(key=lambda res: order[res.method])
@@ -610,6 +615,14 @@ def run(
     if figures:
         _figures(out, results, shapes)
     return rows
+
+
+def _blas_kernel() -> str:
+    from threadpoolctl import threadpool_info
+
+    return next(
+        (str(i.get("architecture") or "") for i in threadpool_info() if i.get("user_api") == "blas"), ""
+    )
 
 
 def protocol_summary(protocol: Protocol = PROTOCOL) -> dict[str, Any]:

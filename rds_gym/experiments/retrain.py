@@ -40,8 +40,14 @@ MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions chang
 
 
 def kernel_label() -> str:
-    """The OpenBLAS kernel this process runs under (``OPENBLAS_CORETYPE``, else ``default``)."""
-    raw = os.environ.get("OPENBLAS_CORETYPE", "").strip()
+    """The BLAS kernel this process runs under, as OpenBLAS reports it (``OPENBLAS_CORETYPE`` if it
+    reports nothing, else ``default``)."""
+    from threadpoolctl import threadpool_info
+
+    arch = next(
+        (str(i.get("architecture") or "") for i in threadpool_info() if i.get("user_api") == "blas"), ""
+    )
+    raw = arch or os.environ.get("OPENBLAS_CORETYPE", "").strip()
     return "".join(c for c in raw if c.isalnum()) or "default"
 
 
@@ -88,18 +94,29 @@ def _per_shape(rows: list[dict], name: str) -> dict[str, float]:
     return {s: float(np.mean(v)) for s, v in by.items()}
 
 
+def _committed_kernel(out: Path) -> str:
+    """The kernel the committed SEDS models were trained under (their files' metadata), if recorded."""
+    from rds_gym import persistence
+
+    for path in sorted((out / "models" / "seds").glob("*.npz"))[:1]:
+        meta = persistence.read_header(path).get("metadata", {})
+        return str(meta.get("blas_kernel", "kernel not recorded"))
+    return "kernel not recorded"
+
+
 def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
     """``retrain.md`` from ``accuracy.csv`` (the committed run) and every ``retrain/*.csv`` in ``out``."""
     runs: dict[str, list[dict]] = {}
     ref_path = out / "accuracy.csv"
     if ref_path.is_file():
-        runs["committed (accuracy.csv)"] = _read(ref_path)
+        runs[f"committed (accuracy.csv, {_committed_kernel(out)})"] = _read(ref_path)
     for path in sorted((out / "retrain").glob("*.csv")):
         runs[path.stem] = _read(path)
     text = "# Table I under a re-train: the band across BLAS kernels\n\n"
     if not runs:
         return text + "No run found.\n"
-    ref = runs.get("committed (accuracy.csv)")
+    ref_label = next((k for k in runs if k.startswith("committed")), "")
+    ref = runs.get(ref_label)
     table, bands = [], []
     for name in ROWS:
         stats = {}
@@ -109,7 +126,7 @@ def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
                 stats[label] = {k: metrics.summary([float(r[k]) for r in sel]) for k in KEYS}
         for label, st in stats.items():
             moved = ""
-            if ref is not None and label != "committed (accuracy.csv)":
+            if ref is not None and label != ref_label:
                 a, b = _per_shape(ref, name), _per_shape(runs[label], name)
                 common = sorted(set(a) & set(b))
                 n = sum(abs(b[s] - a[s]) > MOVED * max(abs(a[s]), 1e-12) for s in common)
