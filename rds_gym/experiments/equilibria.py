@@ -1,13 +1,15 @@
-"""Near-goal spurious equilibria of RDS on LASA (a finding about the method; paper Sec. V-E).
+"""Spurious equilibria of RDS on LASA, near the goal and in the whole workspace (paper Sec. V-E).
 
 The paper's Sec. V-E: RDS has a spurious equilibrium wherever ``u(x) = -f(x)`` with ``s = 1``, which it
 calls "improbable in realistic cases". On LASA under the Table I protocol it is the rule: the
 demonstrations slow down as they reach the goal, so ``u ≈ -f`` at their last kept points, and the
-GP carries that into the data-free ball around the goal (``u(goal) != 0``). This experiment finds
-every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal, for each shape,
-by Newton-type root finding (``scipy.optimize.root``) from a grid of starts, classifies each by the
-eigenvalues of the field's Jacobian, and does the same for rds-gym's variant
-:class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its radius ``R``.
+GP carries that into the data-free ball around the goal (``u(goal) != 0``); and where the GP
+extrapolates ``u ≈ -f`` beside the data (Sshape: a trap 14.8 mm from the data). This experiment finds
+every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal and in the whole
+workspace (:func:`workspace_box`), for each shape, by Newton-type root finding (``scipy.optimize.root``)
+from grids of starts, classifies each by the eigenvalues of the field's Jacobian, and does the same
+for rds-gym's variant :class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its
+radius ``R`` (and may keep stable ones outside it). Their distances scale with the GP's length.
 """
 
 from __future__ import annotations
@@ -316,8 +318,16 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
         "invariant, and Theorem 1 still holds (u stays bounded, the clock still switches it off). R is "
         "two fitted lengths, shrunk per fit until the gate changes u at no training point (column "
         "gate_radius_mm of equilibria.csv). The table above checks numerically that no spurious "
-        "equilibrium lies inside R; the ones it still has lie outside R.\n\n"
+        "equilibrium lies inside R; the ones it still has lie outside R"
     )
+    gated_rows = [r for r in rows if str(r["method"]).endswith("gated")]
+    if gated_rows:
+        n_out = sum(r["n_stable_outside_gate"] > 0 for r in gated_rows)
+        text += (
+            f": {n_out} of {len(gated_rows)} shapes keep a stable spurious equilibrium outside R, so the "
+            "variant removes them near the goal, not everywhere"
+        )
+    text += ".\n\n"
     text += "Per shape (distances of every spurious equilibrium found, s = stable, u = unstable):\n\n"
     table = [
         [
