@@ -181,8 +181,9 @@ def test_subset_gated_variant_band(subset_table):
 @pytest.mark.slow
 def test_full_table_I_bands(tmp_path):
     rows = accuracy.run(tmp_path, figures=False)
+    n_rows = sum(accuracy.row_available(r) for r in accuracy.TABLE_ROWS)
+    assert len(rows) == 78 * n_rows
     have = accuracy.available_methods()[0]
-    assert len(rows) == 78 * len(have)
     # measured (results/paper/accuracy.md): median / Q90 full, Q90 to first arrival, median V_rmse
     bands = {
         "Linear+RDS": ((100, 140), (550, 900), (420, 640), (1.9, 2.6)),

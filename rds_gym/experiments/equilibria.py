@@ -32,7 +32,8 @@ COMMAND = "rds-gym reproduce equilibria"
 SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
-METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
+METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS", "Linear+RDS, authors' GP")
+"""Surveyed rows (registry methods or Table I rows on the registry's base, see accuracy.TABLE_ROWS)."""
 WORKSPACE_GRID = 21  # starts per axis over the whole workspace box
 WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
 
@@ -182,7 +183,7 @@ def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GR
 def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:
     """Fit ``method`` on one shape (Table I protocol) and find its equilibria near the goal."""
     demos = accuracy.training_demos(shape)
-    model = accuracy.fit_learner(method, demos)
+    model = accuracy.fit_row(method, shape, demos)
     goal = np.zeros(2)
     field = clock_on_field(model)
     eqs = find_equilibria(field, goal, SEARCH_RADIUS)
@@ -239,7 +240,9 @@ def run(
     workers: int | None = None,
 ) -> list[dict]:
     """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
-    have, missing = accuracy.available_methods(methods_)
+    specs = [accuracy.row_spec(m) for m in methods_]
+    have = tuple(r.name for r in specs if r.base == "registry" and accuracy.row_available(r))
+    missing = tuple(r.name for r in specs if r.name not in have)
     jobs = [(s, m) for m in have for s in shapes]
     res = parallel_map(_job, jobs, workers=workers, label="equilibria")
     rows = [r for r, _, _ in res]
@@ -248,7 +251,8 @@ def run(
     if figures:
         for m in have:
             sel = [(j[0], row, eqs, grid) for j, (row, eqs, grid) in zip(jobs, res, strict=True) if j[1] == m]
-            fname = "equilibria_" + m.lower().replace("+", "_").replace("-", "_") + ".png"
+            slug = "".join(c if c.isalnum() else "_" for c in m.lower()).strip("_")
+            fname = "equilibria_" + "_".join(filter(None, slug.split("_"))) + ".png"
             _figure(out / fname, m, sel)
         _distance_figure(out / "equilibria_distances.png", rows, have)
     return rows
