@@ -30,7 +30,9 @@ EXPERIMENTS = (
     "highdim",
     "spurious",
     "multimodel",
+    "retrain",
 )
+NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)
 FULL_RESULTS = Path("results/paper")
 PARTIAL_RESULTS = Path("results/partial")
 
@@ -73,7 +75,8 @@ def _run_experiments(args: argparse.Namespace) -> int:
     else:
         # A run on some shapes must never overwrite the committed full results.
         out = PARTIAL_RESULTS if partial else FULL_RESULTS
-    names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    every = tuple(n for n in EXPERIMENTS if n not in NOT_IN_ALL)
+    names = every if args.experiment == "all" else (args.experiment,)
     figures = not args.no_figures
     out.mkdir(parents=True, exist_ok=True)
     for name in names:
@@ -83,6 +86,10 @@ def _run_experiments(args: argparse.Namespace) -> int:
             kwargs["shapes"] = tuple(args.shapes)
         elif partial:
             print(f"[{name}] takes no shapes; running it whole", file=sys.stderr)
+        if getattr(args, "models", None):
+            if "models" not in module.run.__code__.co_varnames:
+                raise UsageError(f"--models is for experiments that re-score committed models, not {name}")
+            kwargs["models"] = Path(args.models)
         module.run(out, **kwargs)
         md = out / f"{name.replace('-', '_')}.md"
         if md.exists():
@@ -389,6 +396,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--shapes", nargs="+", metavar="SHAPE", help="LASA shapes (default: the 26 single shapes)"
     )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rep.add_argument(
+        "--models",
+        metavar="DIR",
+        help="re-score with the fitted models a run committed (e.g. results/paper/models), no re-training",
+    )
     rep.set_defaults(func=_reproduce)
 
     rp = sub.add_parser("replay", help="replay an environment's reference open loop (smoke test, picture)")
