@@ -35,6 +35,10 @@ CONTROL_DT = 0.025
 """Default control period (s): the LASA sampling period (~2.5 ms) times 10."""
 N_SUBSTEPS = 6
 """Default physics steps per control step: 0.025 s at PyBullet's 240 Hz."""
+MAX_SUBSTEPS = 1000
+"""Largest ``n_substeps``: a control step of 1000 physics steps already takes about a second."""
+MAX_EPISODE_STEPS = 1_000_000
+"""Largest ``max_steps``: the episode's reference and path arrays are allocated at reset."""
 
 
 class ArmTaskEnv(gym.Env):
@@ -51,6 +55,8 @@ class ArmTaskEnv(gym.Env):
     control_dt, n_substeps : seconds per step, physics steps per step.
     max_steps : time limit in steps (the environment truncates itself); ``None``: the task's default.
     render_mode : ``None``, ``"rgb_array"`` or ``"human"``; ``render_size``: ``(width, height)`` of images.
+    reference_offsets : ``None`` (default) or step offsets ``(o_1, ..)``: append the aligned reference
+        at steps ``k + o_i``, relative to the position, to the observation (for learned agents).
 
     The episode protocol is enforced: :meth:`step` before the first :meth:`reset`, or after a step that
     returned ``terminated`` or ``truncated``, raises ``gymnasium.error.ResetNeeded``; after :meth:`close`,
@@ -58,6 +64,8 @@ class ArmTaskEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / CONTROL_DT)}
+    TASK: type[ReferenceTask]
+    """The task class a registered environment performs (read by :func:`rds_gym.envs.perturbations`)."""
 
     def __init__(
         self,
@@ -71,6 +79,7 @@ class ArmTaskEnv(gym.Env):
         max_steps: int | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -83,11 +92,12 @@ class ArmTaskEnv(gym.Env):
         )
         self.start_noise = validation.non_negative("start_noise", start_noise)
         self.control_dt = validation.positive("control_dt", control_dt)
-        n_substeps = validation.positive_int("n_substeps", n_substeps)
-        self.max_steps = validation.positive_int(
-            "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps
+        n_substeps = _bounded_int("n_substeps", n_substeps, MAX_SUBSTEPS)
+        self.max_steps = _bounded_int(
+            "max_steps", task.DEFAULT_MAX_STEPS if max_steps is None else max_steps, MAX_EPISODE_STEPS
         )
         self.perturbation = parse_perturbation(perturbation, task.dim)
+        task.set_reference_offsets(reference_offsets)
         self._render_size = _image_size(render_size)
         self.render_mode = render_mode
         if self.control_dt != CONTROL_DT:
@@ -142,7 +152,7 @@ class ArmTaskEnv(gym.Env):
             self._view.gui_reference(task.reference.pos)
             self._last_wall = time.perf_counter()
         info = {"distance_to_goal": task.distance_to_goal(x), "demo": index, "is_success": False}
-        return task.observe(x, xdot, 0.0), info
+        return task.observe(x, xdot, 0.0, 0), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control step (see the environment's docstring for spaces, reward and episode end)."""
@@ -156,7 +166,8 @@ class ArmTaskEnv(gym.Env):
         self._needs_reset = terminated or truncated
         if self.sim.gui:
             self._show_step()
-        return self.task.observe(x, xdot, self._k * self.control_dt), reward, terminated, truncated, info
+        obs = self.task.observe(x, xdot, self._k * self.control_dt, self._k)
+        return obs, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: an ``(H, W, 3)`` uint8 image with the reference and executed paths drawn on."""
@@ -250,6 +261,14 @@ class ArmTaskEnv(gym.Env):
         if wait > 0:
             time.sleep(wait)
         self._last_wall = time.perf_counter()
+
+
+def _bounded_int(name: str, value: Any, maximum: int) -> int:
+    """A positive integer at most ``maximum``; ``ValueError`` naming ``name`` and the bound otherwise."""
+    v = validation.positive_int(name, value)
+    if v > maximum:
+        raise ValueError(f"{name} must be an integer in [1, {maximum}], got {value!r}")
+    return v
 
 
 def _image_size(size: Any) -> tuple[int, int]:

@@ -15,9 +15,10 @@ JointReshape the one reference is the whole motion (DS, demonstrated line, DS) a
 demonstration is the line the original motion ``xdot = ds_gain (goal - x)`` is to be reshaped by.
 
 Observations and actions. ``obs[position_slice]`` is the position, ``obs[velocity_slice]`` the
-velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the reference's duration
-(all clipped to the observation space). An action ``a`` in ``[-1, 1]^dim`` commands the velocity
-``a * max_speed``; :meth:`TaskSpec.action` converts a velocity.
+velocity (task units/s), ``obs[phase_index]`` the phase, elapsed time over the reference's duration,
+and, with the env's ``reference_offsets``, ``obs[reference_slice]`` the reference points ahead,
+relative to the position (all clipped to the observation space). An action ``a`` in ``[-1, 1]^dim``
+commands the velocity ``a * max_speed``; :meth:`TaskSpec.action` converts a velocity.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs.frame import TaskFrame
-from rds_gym.envs.tasks.scoring import RewardConfig
+from rds_gym.envs.tasks.scoring import RewardConfig, reference_steps
 
 
 def read_only(a: np.ndarray) -> np.ndarray:
@@ -68,11 +69,16 @@ class TaskSpec:
         JointReshape: the joint limits); the observed position is clipped to it too.
     control_dt : seconds per environment step.
     max_speed : task units/s that action 1.0 means (actions are clipped to ``[-1, 1]``).
-    max_steps : the time limit in steps; the environment truncates itself there (its one source).
-    reward : weights of the reward: ``-area / area_scale`` per step, ``+success_bonus`` on reaching
-        ``goal_tolerance``, ``-distance_penalty * distance`` on truncation.
+    max_steps : the time limit in steps (truncation): the environment truncates itself there; it is
+        also the registered ``spec.max_episode_steps`` unless changed.
+    reward : weights of the reward: ``-area / area_scale`` per step, ``+success_bonus`` on success
+        (the first step at or after the end of the reference within ``goal_tolerance``; it
+        terminates), ``-distance_penalty * distance * control_dt`` per step after the reference has
+        ended and outside the tolerance (see :meth:`reference_steps`).
     position_slice, velocity_slice : where the position and velocity sit in the observation.
-    phase_index : where the phase sits (the last entry, ``-1``).
+    phase_index : where the phase sits (``2 * dim``, after the velocity).
+    reference_offsets : look-ahead steps of the reference points in the observation (the env's
+        ``reference_offsets``; empty by default); :attr:`reference_slice` is where they sit.
     frame : LasaDraw's task plane in the world (dataset units to metres); ``None`` in joint space.
     ds_gain : the gain of the original motion ``xdot = ds_gain (goal - x)`` a task prescribes
         (JointReshape: 3, paper Sec. V-C); ``None`` if it prescribes none (LasaDraw).
@@ -100,16 +106,35 @@ class TaskSpec:
     phase_index: int
     frame: TaskFrame | None
     ds_gain: float | None
+    reference_offsets: tuple[int, ...] = ()
+
+    @property
+    def reference_slice(self) -> slice:
+        """Where ``r_{k+o} - x`` for every offset ``o`` sits (``len(reference_offsets) * dim`` entries,
+        offset-major); an empty slice without reference offsets."""
+        start = 2 * self.dim + 1
+        return slice(start, start + len(self.reference_offsets) * self.dim)
+
+    def reference_points(self, obs: np.ndarray) -> np.ndarray:
+        """The observed reference points relative to the position, ``(..., len(reference_offsets), dim)``."""
+        r = np.array(obs[..., self.reference_slice], dtype=float)
+        return r.reshape(*r.shape[:-1], len(self.reference_offsets), self.dim)
 
     @property
     def goal_tolerance(self) -> float:
-        """The success radius around the goal (task units): reaching it terminates the episode."""
+        """The success radius around the goal (task units): within it once the reference has ended, the
+        episode terminates with success."""
         return self.reward.goal_tolerance
 
     @property
     def train_demonstrations(self) -> tuple[Demonstration, ...]:
         """``demonstrations[i]`` for ``i`` in :attr:`train_indices` (JointReshape: its one line)."""
         return tuple(self.demonstrations[i] for i in self.train_indices)
+
+    def reference_steps(self, index: int) -> int:
+        """Control steps until ``references[index]`` has ended (``ceil(duration / control_dt)``):
+        an episode scored against it can succeed (terminate) from that step on."""
+        return reference_steps(self.references[index], self.control_dt)
 
     @property
     def horizon(self) -> float:
@@ -162,9 +187,10 @@ class TaskSpec:
             reward=task.reward,
             position_slice=slice(0, d),
             velocity_slice=slice(d, 2 * d),
-            phase_index=-1,
+            phase_index=2 * d,
             frame=task.frame,
             ds_gain=task.ds_gain,
+            reference_offsets=tuple(task.reference_offsets),
         )
 
     def action(self, velocity: np.ndarray) -> np.ndarray:
