@@ -14,8 +14,8 @@ import numpy as np
 
 from rds_gym import persistence
 from rds_gym.data import Demonstration
-from rds_gym.generators import MotionGenerator, as_generator, is_dynamical_system
-from rds_gym.integrate import rollout
+from rds_gym.generators.base import as_generator, is_dynamical_system, is_motion_generator
+from rds_gym.generators.integrate import rollout
 
 __all__ = ["check_dynamical_system", "check_motion_generator", "check_learner"]
 
@@ -118,7 +118,7 @@ def check_motion_generator(
 ) -> None:
     """A motion generator: state shapes, batch independence, purity, determinism, bad input,
     convergence of rollouts from ``starts`` (default random ones), save/load round trip."""
-    assert isinstance(gen, MotionGenerator), f"{type(gen).__name__} does not implement MotionGenerator"
+    assert is_motion_generator(gen), f"{type(gen).__name__} does not implement MotionGenerator"
     d = int(gen.dim)
     goal = np.asarray(gen.goal, dtype=float)
     X = _starts(goal, scale, 5, 1) if starts is None else np.asarray(starts, dtype=float)

@@ -155,8 +155,8 @@ def _train(args: argparse.Namespace) -> int:
 
 def _load_agent(spec_or_path: str, env):  # noqa: ANN001, ANN202
     from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.catalogue import method_names
     from rds_gym.envs import task_spec
-    from rds_gym.methods import method_names
 
     spec = task_spec(env)
     if spec_or_path in method_names():
@@ -230,7 +230,7 @@ QUICK_BENCH = Path("results/bench-quick")
 
 def _bench_agent_names() -> list[str]:
     from rds_gym.bench.runner import AGENT_KINDS
-    from rds_gym.methods import method_names
+    from rds_gym.catalogue import method_names
 
     names = list(method_names())
     for kind in AGENT_KINDS.values():

@@ -9,8 +9,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import rds_gym  # noqa: F401
 from rds_gym.agents.ds_agent import DSAgent, training_demonstrations
 from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent, run_episode
+from rds_gym.catalogue import method_names
 from rds_gym.envs import task_spec
-from rds_gym.methods import method_names
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"

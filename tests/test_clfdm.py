@@ -11,22 +11,17 @@ from hypothesis import strategies as st
 from scipy.optimize import OptimizeResult
 
 from rds_gym import persistence
+from rds_gym.catalogue import get_method
 from rds_gym.checks import check_dynamical_system, check_learner
 from rds_gym.data import Demonstration, lasa
-from rds_gym.ds import clfdm
-from rds_gym.ds.clfdm import (
-    CLFDM,
-    CLFDMRDS,
-    GPDS,
-    WSAQF,
-    CLFConvergenceError,
-    StabilizedDS,
-    learn_wsaqf,
-    wsaqf_from_parameters,
-    wsaqf_objective,
-    wsaqf_parameter_count,
-)
-from rds_gym.integrate import rollout
+from rds_gym.ds import wsaqf_learning
+from rds_gym.ds.clfdm import CLFDM
+from rds_gym.ds.gpds import GPDS
+from rds_gym.ds.stabilized import StabilizedDS
+from rds_gym.ds.wsaqf import WSAQF, wsaqf_from_parameters, wsaqf_parameter_count
+from rds_gym.ds.wsaqf_learning import CLFConvergenceError, learn_wsaqf, wsaqf_objective
+from rds_gym.generators.clfdm_rds import CLFDMRDS
+from rds_gym.generators.integrate import rollout
 
 
 @persistence.register("tests.UnstableLinear")
@@ -183,7 +178,7 @@ def test_non_convergence_is_reported():
 def _stopping_in_the_line_search(monkeypatch, at_start: bool) -> None:
     """Make L-BFGS-B report a line-search stop ("ABNORMAL", status 2), as other BLAS kernels do: at the
     optimum it really reached, or at the initial guess (where descent is plainly left)."""
-    real = clfdm.minimize
+    real = wsaqf_learning.minimize
 
     def stopped(fun, x0, **kw):
         res = real(fun, x0, **kw)
@@ -192,7 +187,7 @@ def _stopping_in_the_line_search(monkeypatch, at_start: bool) -> None:
             x=x, fun=fun(x, *kw["args"])[0], success=False, status=2, nit=res.nit, message="ABNORMAL: "
         )
 
-    monkeypatch.setattr(clfdm, "minimize", stopped)
+    monkeypatch.setattr(wsaqf_learning, "minimize", stopped)
 
 
 def test_a_line_search_stop_without_descent_left_is_a_converged_fit(monkeypatch):
@@ -371,10 +366,8 @@ def test_learners_pass_the_conformance_checks():
 
 
 def test_method_entries():
-    names = [m.name for m in clfdm.registry_entries()]
-    assert names == ["GP+CLFDM", "GP+CLFDM+RDS"]
-    for m in clfdm.registry_entries():
-        learner = m.build(2, np.zeros(2), **m.params())
+    for m in (get_method("GP+CLFDM"), get_method("GP+CLFDM+RDS")):
+        learner = m.learner(2)
         assert hasattr(learner, "partial_fit") and m.incremental
 
 

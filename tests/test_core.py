@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from rds_gym import checks, metrics, persistence, validation
+from rds_gym.catalogue import Method, fit_method, get_method, make_learner, method_names, register_method
 from rds_gym.data import Demonstration, lasa
 from rds_gym.ds import DynamicalSystem, LinearDS
-from rds_gym.generators import DSGenerator, MotionGenerator, as_generator
-from rds_gym.integrate import DivergenceError, rollout
-from rds_gym.methods import Method, fit_method, get_method, make_learner, method_names, register_method
-from rds_gym.rds import RDS
+from rds_gym.generators.base import DSGenerator, MotionGenerator, as_generator
+from rds_gym.generators.integrate import DivergenceError, rollout
+from rds_gym.generators.rds import RDS
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}
 

@@ -3,9 +3,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rds_gym import checks, metrics
+from rds_gym.catalogue import get_method
 from rds_gym.data import Demonstration, lasa
-from rds_gym.dmp import DMP, registry_entries, time_indexed_velocity_rmse
-from rds_gym.integrate import rollout
+from rds_gym.generators.dmp import DMP, time_indexed_velocity_rmse
+from rds_gym.generators.integrate import rollout
 
 
 def curved_demo(T: float = 2.0, n: int = 401, y0=(1.0, -0.5), g=(0.2, 0.3)) -> Demonstration:
@@ -54,7 +55,7 @@ def test_weights_and_open_loop_match_movement_primitives():
     f_ref = ref.forcing_term(demo.t).T
     np.testing.assert_allclose(ours.forcing_term(demo.t), f_ref, atol=1e-4 * np.abs(f_ref).max())
     np.testing.assert_allclose(ours.weights_[:10], ref.forcing_term.weights_.T[:10], rtol=1e-4)
-    # open loop: their Euler at 1e-5 s against our batch generator under rds_gym.integrate.rollout
+    # open loop: their Euler at 1e-5 s against our batch generator under rds_gym.generators.integrate.rollout
     T, Y = ref.open_loop(step_function="euler-cython")
     roll = rollout(ours, demo.pos[0], dt=0.01, duration=demo.duration)
     Yi = np.stack([np.interp(roll.t, T, Y[:, k]) for k in range(2)], axis=1)
@@ -158,7 +159,7 @@ def test_time_indexed_velocity_rmse_vanishes_on_the_dmps_own_motion():
 # -- conformance, persistence, bad input ------------------------------------------------------------
 def test_conformance_on_lasa_angle():
     _, demos = lasa_protocol("Angle")
-    method = registry_entries()[0]
+    method = get_method("DMP")
     assert method.name == "DMP" and not method.incremental
     gen = checks.check_learner(lambda: method.build(2, np.zeros(2), **method.params()), demos)
     refs, _ = lasa_protocol("Angle")
@@ -242,7 +243,7 @@ def test_bad_input():
 def test_table_i_protocol_band():
     """The accuracy protocol on the 26 LASA shapes; bands around our measured numbers (SEA
     114 / 59 / 243 mm², time-indexed V_rmse 6.1 / 3.4 / 11.3 mm/s)."""
-    method = registry_entries()[0]
+    method = get_method("DMP")
     sea, vr = [], []
     for shape in lasa.SINGLE_NAMES:
         refs, demos = lasa_protocol(shape)
@@ -256,16 +257,18 @@ def test_table_i_protocol_band():
     np.testing.assert_allclose(metrics.summary(vr), (6.1, 3.4, 11.3), rtol=0.15)
 
 
-@pytest.mark.parametrize("first", ["rds_gym.dmp", "rds_gym.lmds", "rds_gym.methods"])
-def test_registry_entries_import_in_any_order(first):
+@pytest.mark.parametrize("first", ["rds_gym.generators.dmp", "rds_gym.generators.lmds", "rds_gym.catalogue"])
+def test_catalogue_entries_import_in_any_order(first):
     import subprocess
     import sys
 
     code = (
         f"import {first}\n"
-        "from rds_gym import dmp, lmds, methods\n"
-        "assert dmp.registry_entries()[0] is methods.get_method('DMP')\n"
-        "assert [m.name for m in lmds.registry_entries()] == ['Linear+LMDS', 'SEDS+LMDS']\n"
-        "assert lmds.registry_entries()[1] is methods.get_method('SEDS+LMDS')\n"
+        "from rds_gym import catalogue\n"
+        "from rds_gym.generators.dmp import DMP\n"
+        "from rds_gym.generators.lmds import LMDS\n"
+        "assert isinstance(catalogue.make_learner('DMP', 2), DMP)\n"
+        "assert isinstance(catalogue.make_learner('SEDS+LMDS', 2), LMDS)\n"
+        "assert catalogue.method_names()[:7] == catalogue.TABLE_I\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

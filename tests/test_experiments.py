@@ -10,10 +10,10 @@ import csv
 import numpy as np
 import pytest
 
-from rds_gym import cli, methods, metrics
+from rds_gym import catalogue, cli, metrics
 from rds_gym.data import lasa
 from rds_gym.experiments import accuracy, equilibria, highdim, sensitivity, sparsity, spurious, tf_sweep
-from rds_gym.integrate import rollout
+from rds_gym.generators.integrate import rollout
 
 SUBSET = ("GShape", "Worm", "Leaf_2", "Line")
 
@@ -55,8 +55,8 @@ def test_t_f_rule_follows_the_paper_and_the_registry():
     demos = accuracy.training_demos("GShape")
     refs = accuracy.reference_demos("GShape")
     model = accuracy.fit_learner("Linear+RDS", demos)
-    assert model.t_f == pytest.approx(methods.T_F_FACTOR * max(d.duration for d in demos))
-    assert model.t_f == pytest.approx(methods.get_method("Linear+RDS").params(demos)["t_f"])
+    assert model.t_f == pytest.approx(catalogue.T_F_FACTOR * max(d.duration for d in demos))
+    assert model.t_f == pytest.approx(catalogue.get_method("Linear+RDS").params(demos)["t_f"])
     assert all(model.t_f > r.duration for r in refs)  # "larger than the demonstration time"
     text = accuracy.protocol_text()
     assert "t_f = 1.2 ×" in text and "within 1 mm" in text and "0.92" not in text
@@ -89,7 +89,7 @@ def test_rows_gp_regimes_and_bound_binding():
     assert [g["binds"] for g in accuracy.gp_lengths(fixed)] == ["fixed"]
     # a lower bound far above what the likelihood wants binds, and is reported as binding
     from rds_gym.ds import LinearDS
-    from rds_gym.rds import RDS
+    from rds_gym.generators.rds import RDS
 
     tight = RDS(LinearDS(3.0, dim=2), optimize_hyperparameters=True, relative_length_bounds=(0.5, 0.6)).fit(
         demos
@@ -148,7 +148,7 @@ def test_subset_table_writes_every_file(subset_table):
     md = (out / "accuracy.md").read_text()
     assert "Linear+RDS (paper) | 124 / 25 / 604" in md and "Protocol" in md
     for name in ("SEDS+RDS", "DMP", "Linear+LMDS"):  # asked not to run: listed as not run
-        assert f"{name} (rds-gym) | not registered" in md or name in methods.method_names()
+        assert f"{name} (rds-gym) | not registered" in md or name in catalogue.method_names()
     assert (out / "accuracy_linear_rds.png").stat().st_size > 10_000
     assert (out / "accuracy_linear_rds_gated.png").stat().st_size > 10_000
     assert (out / "streamlines.png").stat().st_size > 10_000

@@ -6,11 +6,12 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from rds_gym import checks, metrics, persistence
+from rds_gym.catalogue import get_method
 from rds_gym.data import Demonstration, lasa
 from rds_gym.ds import LinearDS
-from rds_gym.integrate import rollout
-from rds_gym.lmds import LMDS, registry_entries, rotate, rotation_matrices, rotation_targets
-from rds_gym.rds import RDS
+from rds_gym.generators.integrate import rollout
+from rds_gym.generators.lmds import LMDS, rotate, rotation_matrices, rotation_targets
+from rds_gym.generators.rds import RDS
 
 FIXED = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-4}
 
@@ -256,7 +257,7 @@ def test_generator_base_state_passes_through():
 
 def test_conformance_on_lasa_angle():
     _, demos = lasa_protocol("Angle")
-    method = registry_entries()[0]
+    method = get_method("Linear+LMDS")
     assert method.name == "Linear+LMDS" and method.incremental
     gen = checks.check_learner(lambda: method.build(2, np.zeros(2), **method.params()), demos)
     # a band around the measured reproduction error (SEA 328 / 239 / 182 mm², tol 0.1 mm)
@@ -302,7 +303,7 @@ def test_save_load_round_trip(tmp_path):
 
 def test_seds_lmds_fits_its_base_first(tmp_path):
     _, demos = lasa_protocol("Angle")
-    method = registry_entries()[1]
+    method = get_method("SEDS+LMDS")
     assert method.name == "SEDS+LMDS"
     learner = method.build(
         2, np.zeros(2), **method.params(seds={"n_components": 2, "n_restarts": 1}, n_restarts=1)
@@ -339,7 +340,7 @@ def test_bad_input():
         with pytest.raises(ValueError, match="2-D .* and 3-D"):
             LMDS(LinearDS(1.0, dim=d))
         with pytest.raises(ValueError, match="2-D .* and 3-D"):
-            registry_entries()[0].build(d, np.zeros(d), **registry_entries()[0].params())
+            get_method("Linear+LMDS").build(d, np.zeros(d), **get_method("Linear+LMDS").params())
     model = LMDS(f, optimize_hyperparameters=False)
     with pytest.raises(ValueError, match="no demonstrations"):
         model.fit([])
@@ -377,7 +378,7 @@ def test_bad_input():
 def test_table_i_linear_lmds_band():
     """Paper Table I protocol on the 26 LASA shapes; bands around our measured numbers (SEA
     116 / 46 / 334 mm², V_rmse 3.0 / 1.8 / 5.8 mm/s; the paper's row: 233 / 44 / 842, 6.6 / 3.2 / 32.4)."""
-    method = registry_entries()[0]
+    method = get_method("Linear+LMDS")
     sea, vr = [], []
     for shape in lasa.SINGLE_NAMES:
         refs, demos = lasa_protocol(shape)

@@ -16,7 +16,7 @@ from test_validation import returns_within
 from rds_gym import persistence
 from rds_gym.data import Demonstration
 from rds_gym.ds import LinearDS
-from rds_gym.rds import RDS
+from rds_gym.generators.rds import RDS
 from rds_gym.validation import FileFormatError, NotRegularFileError, ResourceLimitError
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}

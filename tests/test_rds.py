@@ -6,10 +6,10 @@ from scipy.integrate import solve_ivp
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from rds_gym.clock import Clock
 from rds_gym.data import Demonstration, synthetic
 from rds_gym.ds import LinearDS
-from rds_gym.rds import RDS
+from rds_gym.generators.clock import Clock
+from rds_gym.generators.rds import RDS
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}
 
@@ -44,7 +44,7 @@ def test_clock_closed_form_matches_numerical_integration():
     sol = solve_ivp(lambda t, s: clk.rate(s, t), (0, 2.0), [0.3], max_step=1e-3, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(clk.value(sol.t), sol.y[0], atol=1e-6)
     assert clk.value(0.0) == pytest.approx(0.3)
-    assert 0.999 * 1e-6 <= clk.value(clk.off_time(1e-6)) <= 1e-6
+    assert 0.999 * 1e-6 <= clk.value(clk.decayed_by(1e-6)) <= 1e-6
     for bad in ({"alpha": 0}, {"t_f": -1}, {"s0": 1.5}, {"alpha": np.nan}):
         with pytest.raises(ValueError):
             Clock(**bad)
@@ -180,7 +180,7 @@ def test_theorem_1_every_rollout_reaches_the_goal(case):
     )
     model.fit(demo)
     lam_min = np.linalg.eigvalsh(0.5 * (A + A.T)).min()
-    roll = model.rollout(x0, dt=0.01, duration=model.clock.off_time() + 25.0 / lam_min, tol=1e-3)
+    roll = model.rollout(x0, dt=0.01, duration=model.clock.decayed_by() + 25.0 / lam_min, tol=1e-3)
     assert roll.converged.all()
     assert roll.t[-1] > t_f
 

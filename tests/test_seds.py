@@ -22,7 +22,7 @@ from rds_gym.ds.seds import (
     _objective,
     _unpack,
 )
-from rds_gym.integrate import rollout
+from rds_gym.generators.integrate import rollout
 
 LASA_SHAPES = ("Sshape", "GShape", "Angle")
 

@@ -1,16 +1,16 @@
-"""GatedRDS (rds_gym.rds_variants): no equilibrium but the goal in its ball, Theorem 1, conformance."""
+"""GatedRDS (rds_gym.generators.gated): no equilibrium but the goal in its ball, Theorem 1, conformance."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rds_gym import checks, methods, metrics, persistence
+from rds_gym import catalogue, checks, metrics, persistence
 from rds_gym.data import Demonstration, synthetic
 from rds_gym.ds import LinearDS
 from rds_gym.experiments import accuracy, equilibria
-from rds_gym.rds import RDS
-from rds_gym.rds_variants import METHODS, GatedRDS, smoothstep
+from rds_gym.generators.gated import GatedRDS, smoothstep
+from rds_gym.generators.rds import RDS
 
 K = 3.0
 
@@ -143,7 +143,7 @@ def test_theorem_1_gated_rds_converges_from_anywhere(lasa_gated):
 
 def test_conformance_and_persistence():
     demos = accuracy.training_demos("Worm")
-    method = METHODS[0]
+    method = catalogue.get_method("Linear+RDS-gated")
     make = lambda: method.build(2, np.zeros(2), **method.params(demos))  # noqa: E731
     gen = checks.check_learner(make, demos)
     assert isinstance(gen, GatedRDS)
@@ -157,8 +157,8 @@ def test_conformance_and_persistence():
 
 
 def test_method_entry_shares_linear_rds_settings():
-    variant = dict(METHODS[0].defaults)
-    paper = dict(methods.get_method("Linear+RDS").defaults)
+    variant = dict(catalogue.get_method("Linear+RDS-gated").defaults)
+    paper = dict(catalogue.get_method("Linear+RDS").defaults)
     for key in ("gate_radius", "gate_lengths", "gate_width", "gate_inward", "spare_demonstrations"):
         variant.pop(key)
     t_variant, t_paper = variant.pop("t_f"), paper.pop("t_f")

@@ -21,10 +21,10 @@ import numpy as np
 
 from rds_gym import persistence, validation
 from rds_gym.agents.episodes import TRAIN_DEMOS, train_demos
+from rds_gym.catalogue import get_method, make_learner
 from rds_gym.data import Demonstration
-from rds_gym.generators import MotionGenerator, as_generator
-from rds_gym.methods import get_method, make_learner
-from rds_gym.rds import as_demos
+from rds_gym.generators.base import MotionGenerator, as_generator
+from rds_gym.learner import IncrementalLearner, as_demos
 
 __all__ = ["DSAgent", "TRAIN_DEMOS", "N_SAMPLES", "N_DROP", "training_demonstrations"]
 
@@ -164,7 +164,7 @@ class DSAgent:
     def add_demonstration(self, demo: Demonstration) -> DSAgent:
         """Correct the skill with a new demonstration (the learner's ``partial_fit``: RDS keeps a point
         only where the current prediction misses it by more than ``c_bar``)."""
-        if not hasattr(self.learner, "partial_fit"):
+        if not isinstance(self.learner, IncrementalLearner):  # as its Method.incremental says (registry)
             raise TypeError(f"method {self.method!r} is not incremental: it has no partial_fit")
         demos = as_demos(demo)
         for d in demos:  # all checked before any is learned

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import metrics, validation
+from rds_gym.catalogue import TRAIN_DEMOS
 
 __all__ = [
     "LOOSE_FACTOR",
@@ -41,8 +42,6 @@ __all__ = [
     "train_demos",
 ]
 
-TRAIN_DEMOS: tuple[int, ...] = (0, 1, 2)
-"""The demonstrations every learner gets: the first three of a shape, as in the paper's Table I."""
 LOOSE_FACTOR = 5.0
 """Loose success: the episode ends within ``LOOSE_FACTOR x goal_tolerance`` of the goal (LASA: 5 mm)."""
 N_REFERENCE = 100

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL, TEST_SHAPES, TUNING_SHAPES, Protocol
 from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
+from rds_gym.catalogue import TABLE_I
 
 __all__ = [
     "Grid",
@@ -56,7 +57,7 @@ def _all_single() -> tuple[str, ...]:
     return tuple(lasa.SINGLE_NAMES)
 
 
-TABLE_I_AGENTS = ("Linear+RDS", "Linear+RDS-gated", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP")
+TABLE_I_AGENTS = TABLE_I  # the catalogue's one order
 
 QUICK = Grid(
     ds_agents=TABLE_I_AGENTS,
@@ -89,7 +90,7 @@ PPO from scratch on JointReshape × 5 seeds."""
 
 def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     """The jobs of ``grid`` (PPO first: they are the long ones); ``timesteps`` overrides PPO's budget."""
-    from rds_gym.methods import method_names
+    from rds_gym.catalogue import method_names
 
     ds_agents = method_names() if grid.ds_agents is None else grid.ds_agents
     shapes = _all_single() if grid.ds_shapes == ("*",) else grid.ds_shapes

@@ -30,6 +30,7 @@ import numpy as np
 
 from rds_gym import metrics
 from rds_gym.bench.protocol import Protocol, offset_starts, stalled
+from rds_gym.catalogue import TRAIN_DEMOS
 
 __all__ = ["Condition", "CONDITIONS", "LOOSE_TOLERANCE_FACTOR", "evaluate_agent", "run_episode"]
 
@@ -152,7 +153,7 @@ def evaluate_agent(
     shape: str | None,
     conditions: tuple[Condition, ...] = CONDITIONS,
     demos: tuple[int, ...] | None = None,
-    seen: tuple[int, ...] = (0, 1, 2),
+    seen: tuple[int, ...] = TRAIN_DEMOS,
     seed: int = 0,
     protocol: Protocol | None = None,
 ) -> list[dict[str, Any]]:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+import inspect
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+__all__ = ["DynamicalSystem", "declares", "DS_ATTRIBUTES"]
 
 
 @runtime_checkable
@@ -24,3 +27,20 @@ class DynamicalSystem(Protocol):
     def dim(self) -> int: ...
 
     def __call__(self, x: np.ndarray) -> np.ndarray: ...
+
+
+DS_ATTRIBUTES = ("goal", "dim", "__call__")
+"""What makes an object a :class:`DynamicalSystem` (looked up statically by :func:`declares`)."""
+
+_MISSING = object()
+
+
+def declares(obj: Any, names: tuple[str, ...]) -> bool:
+    """Whether ``obj`` (its class or itself) defines every attribute in ``names``, looked up statically.
+
+    ``isinstance`` on a ``runtime_checkable`` protocol evaluates properties on Python 3.11 (an unfitted
+    learner whose ``goal`` raises then is no DS) and not on 3.12; this test never runs a property, so
+    what counts as a DS or a generator is decided by what the class declares, on every version.
+    Fitted or not is a separate matter: an unfitted learner says so (``NotFittedError``) when used.
+    """
+    return all(inspect.getattr_static(obj, name, _MISSING) is not _MISSING for name in names)

@@ -33,16 +33,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from rds_gym import methods, metrics, persistence, validation
+from rds_gym import catalogue, metrics, persistence, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.ds.seds import SEDS
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
-from rds_gym.generators import as_generator
-from rds_gym.integrate import rollout
-from rds_gym.lmds import LMDS
-from rds_gym.rds import RDS
+from rds_gym.generators.base import as_generator
+from rds_gym.generators.integrate import rollout
+from rds_gym.generators.lmds import LMDS
+from rds_gym.generators.rds import RDS
+from rds_gym.registry import Method
 
 COMMAND = "rds-gym reproduce accuracy"
 
@@ -55,8 +56,8 @@ PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, f
     "SEDS+LMDS": ((195, 66, 437), (6.2, 2.4, 13.3)),
 }
 
-TABLE_METHODS = ("Linear+RDS", "Linear+LMDS", "SEDS", "SEDS+RDS", "SEDS+LMDS", "DMP", "Linear+RDS-gated")
-"""The registry methods of Table I, in order; the last is rds-gym's variant (:mod:`rds_gym.rds_variants`)."""
+TABLE_METHODS = catalogue.TABLE_I
+"""Table I's registry methods in order (:data:`rds_gym.catalogue.TABLE_I`); the last is rds-gym's variant."""
 
 ML_RELATIVE_BOUNDS = (1e-3, 10.0)
 """Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
@@ -170,10 +171,10 @@ class Protocol:
     arrival_tol : radius (mm) of the first arrival at which the second reproduction is cut.
     """
 
-    n_demos: int = 3
+    n_demos: int = len(catalogue.TRAIN_DEMOS)
     n_samples: int = 100
     n_drop: int = 10
-    t_f_factor: float = methods.T_F_FACTOR
+    t_f_factor: float = catalogue.T_F_FACTOR
     velocities: Literal["recorded", "finite-difference"] = "recorded"
     offset: int = 0
     dt: float = 0.01
@@ -256,13 +257,9 @@ def heldout_demos(shape: str, protocol: Protocol = PROTOCOL) -> list[Demonstrati
 
 
 # -- methods ------------------------------------------------------------------------------------------
-def resolve_method(name: str) -> methods.Method | None:
-    """The method ``name`` from the registry, else from :mod:`rds_gym.rds_variants`; ``None`` if neither."""
-    if name in methods.method_names():
-        return methods.get_method(name)
-    from rds_gym import rds_variants
-
-    return next((m for m in rds_variants.METHODS if m.name == name), None)
+def resolve_method(name: str) -> Method | None:
+    """The registered method ``name``; ``None`` if there is none."""
+    return catalogue.get_method(name) if name in catalogue.method_names() else None
 
 
 def available_methods(names: tuple[str, ...] = TABLE_METHODS) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -275,9 +272,9 @@ def fit_learner(name: str, demos: list[Demonstration], protocol: Protocol = PROT
     """Fit method ``name`` on ``demos`` with the protocol's ``t_f``; returns the fitted learner."""
     method = resolve_method(name)
     if method is None:
-        raise ValueError(f"method {name!r} is not registered; registered: {list(methods.method_names())}")
+        raise ValueError(f"method {name!r} is not registered; registered: {list(catalogue.method_names())}")
     if "t_f" in method.defaults and "t_f" not in overrides:
-        overrides["t_f"] = methods.t_f_rule(protocol.t_f_factor)(demos)
+        overrides["t_f"] = catalogue.t_f_rule(protocol.t_f_factor)(demos)
     dim = demos[0].dim
     learner = method.build(dim, np.zeros(dim), **method.params(demos, **overrides))
     learner.fit(demos)
@@ -346,7 +343,7 @@ SEDS_MODEL_DIR = Path("models") / "seds"
 
 def fit_seds(shape: str, demos: list[Demonstration]) -> SEDS:
     """The shape's SEDS with the registry's settings, fitted on ``demos`` (rows SEDS, SEDS+RDS, SEDS+LMDS)."""
-    method = methods.get_method("SEDS")
+    method = catalogue.get_method("SEDS")
     return method.build(demos[0].dim, np.zeros(demos[0].dim), **method.params(demos)).fit(demos)
 
 
@@ -385,9 +382,9 @@ def fit_row(
         raise ValueError(f"row {spec.name!r} needs its base DS (see base_for)")
     if spec.method == "SEDS":
         return base
-    method = methods.get_method(spec.method)
+    method = catalogue.get_method(spec.method)
     if "t_f" in method.defaults and "t_f" not in overrides:
-        overrides["t_f"] = methods.t_f_rule(protocol.t_f_factor)(demos)
+        overrides["t_f"] = catalogue.t_f_rule(protocol.t_f_factor)(demos)
     params = method.params(demos, **overrides)
     params.pop("seds", None)
     cls = RDS if spec.method.endswith("+RDS") else LMDS

@@ -8,7 +8,7 @@ extrapolates ``u ≈ -f`` beside the data (Sshape: a trap 14.8 mm from the data)
 every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal and in the whole
 workspace (:func:`workspace_box`), for each shape, by Newton-type root finding (``scipy.optimize.root``)
 from grids of starts, classifies each by the eigenvalues of the field's Jacobian, and does the same
-for rds-gym's variant :class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its
+for rds-gym's variant :class:`~rds_gym.generators.gated.GatedRDS`, which has none but the goal within its
 radius ``R`` (and may keep stable ones outside it). Their distances scale with the GP's length.
 """
 
@@ -316,7 +316,7 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
         "the SEA up to the first arrival does not (accuracy.md, sensitivity.md, tf_sweep.md). The "
         "paper (Sec. V-E) calls u = −f away from the goal improbable in realistic cases; under its own "
         "Table I protocol it is the rule.\n\n"
-        "**The gated variant** (rds_gym.rds_variants.GatedRDS, row Linear+RDS-gated) removes, within "
+        "**The gated variant** (rds_gym.generators.gated.GatedRDS, row Linear+RDS-gated) removes, within "
         "R of the goal, the part of u that pushes outward against f, so that f + s u has an inward "
         "radial component for every s: no equilibrium but the goal in the ball, which is forward "
         "invariant, and Theorem 1 still holds (u stays bounded, the clock still switches it off). R is "

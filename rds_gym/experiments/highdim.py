@@ -22,7 +22,7 @@ import numpy as np
 from rds_gym.data import synthetic
 from rds_gym.ds import LinearDS
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
-from rds_gym.rds import RDS
+from rds_gym.generators.rds import RDS
 
 COMMAND = "rds-gym reproduce highdim"
 PAPER_POINTS_KEPT = 26

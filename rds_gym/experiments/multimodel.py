@@ -42,9 +42,12 @@ import numpy as np
 from rds_gym import metrics, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
-from rds_gym.ds.clfdm import CLFDM, CLFDMRDS, GPDS, PAPER_GP, PAPER_N_COMPONENTS
+from rds_gym.ds.clfdm import CLFDM
+from rds_gym.ds.gpds import GPDS, PAPER_GP
+from rds_gym.ds.wsaqf_learning import PAPER_N_COMPONENTS
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
-from rds_gym.integrate import rollout
+from rds_gym.generators.clfdm_rds import CLFDMRDS
+from rds_gym.generators.integrate import rollout
 
 COMMAND = "rds-gym reproduce multimodel"
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import methods, metrics
+from rds_gym import catalogue, metrics
 from rds_gym.data import lasa
 from rds_gym.experiments import accuracy
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
@@ -43,7 +43,7 @@ def incremental_shape(args: tuple[str, tuple[float, ...]]) -> list[dict]:
     batch = accuracy.fit_learner(METHOD, demos).gp_.get_params()  # for comparison only
     method = accuracy.resolve_method(METHOD)
     assert method is not None
-    t_f = methods.t_f_rule(protocol.t_f_factor)(demos)
+    t_f = catalogue.t_f_rule(protocol.t_f_factor)(demos)
     rows = []
     for c_bar in c_bars:
         params: dict[str, Any] = method.params(

@@ -16,7 +16,7 @@ from rds_gym import metrics
 from rds_gym.data import synthetic
 from rds_gym.ds import LinearDS
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
-from rds_gym.rds import RDS
+from rds_gym.generators.rds import RDS
 
 COMMAND = "rds-gym reproduce spurious"
 START = np.array([2.0, 2.0])

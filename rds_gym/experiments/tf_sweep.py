@@ -3,7 +3,7 @@
 Too small a ``t_f`` switches ``u`` off before the demonstrated path is covered; too large a one lets
 the motion, once it has reached the goal, be pulled to a near-goal spurious equilibrium and wait
 there until ``t_f`` (``rds-gym reproduce equilibria``). ``t_f`` is swept as a multiple of each shape's
-longest training demonstration; the accuracy protocol uses ``rds_gym.methods.T_F_FACTOR`` (1.2, the
+longest training demonstration; the accuracy protocol uses ``rds_gym.catalogue.T_F_FACTOR`` (1.2, the
 paper's "larger than the demonstration time"), never a value chosen from this sweep.
 """
 

@@ -14,37 +14,13 @@ from typing import Any
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.clock import Clock
-from rds_gym.generators import as_generator
+from rds_gym.generators.base import as_generator
+from rds_gym.generators.clock import Clock
+from rds_gym.generators.integrate import RolloutMixin
 from rds_gym.gp import GaussianProcess
-from rds_gym.integrate import Rollout, RolloutMixin
+from rds_gym.learner import as_demos, demo_arrays
 
-__all__ = ["RDS", "Rollout", "as_demos", "demo_arrays"]
-
-
-def as_demos(demos: Any) -> list:
-    """A list of demonstrations from one demonstration or an iterable of them (never empty)."""
-    if hasattr(demos, "pos"):
-        return [demos]
-    if demos is None or isinstance(demos, (str, bytes)):
-        raise TypeError(f"expected a Demonstration or a list of them, got {demos!r}")
-    demos = list(demos)
-    if not demos:
-        raise ValueError("no demonstrations given")
-    return demos
-
-
-def demo_arrays(demo: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
-    """A demonstration's ``(pos, vel)`` as validated ``(T, dim)`` arrays (``T >= 1``)."""
-    if not (hasattr(demo, "pos") and hasattr(demo, "vel")):
-        raise TypeError(f"a demonstration needs 'pos' and 'vel' arrays, got {type(demo).__name__}")
-    if np.size(demo.pos) == 0:
-        raise ValueError("empty demonstration: pos has no samples")
-    pos, _ = validation.points(demo.pos, dim, "demonstration pos")
-    vel, _ = validation.points(demo.vel, dim, "demonstration vel")
-    if pos.shape != vel.shape:
-        raise ValueError(f"demonstration pos {pos.shape} and vel {vel.shape} differ in shape")
-    return pos, vel
+__all__ = ["RDS"]
 
 
 @persistence.register("RDS")

@@ -9,11 +9,13 @@ switches ``u`` off after ``t_f``), nor is a DMP (its phase). Both implement :cla
 * ``advance(state, dt, x)`` -- the state ``dt`` seconds later (``x``: the positions at the start of
   the step, for generators whose state is coupled to the position); never mutates its input;
 * ``phase(state)`` -- ``(N,)`` a scalar summary for plots and reports (RDS: the clock ``s``);
-* ``off_time`` -- the time after which the generator is its plain base system (RDS: ``t_f``).
+* ``off_time`` -- the time after which the generator's target is its plain base system (RDS: ``t_f``,
+  when the clock's target ``s_hat`` switches to 0; ``s`` itself then decays at rate ``alpha``, see
+  :meth:`rds_gym.generators.clock.Clock.decayed_by`; a DMP: its duration ``tau``; a DS: 0).
 
 The state is explicit, so one generator object drives any number of vectorised environments (an agent
 keeps one row per environment and resets rows on ``episode_start``) and the integrator
-(:func:`rds_gym.integrate.rollout`) needs nothing method-specific. Generators are pure functions of
+(:func:`rds_gym.generators.integrate.rollout`) needs nothing method-specific. Generators are pure functions of
 ``(x, state)``: the same call gives the same answer.
 """
 
@@ -24,9 +26,16 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.ds.base import DynamicalSystem
+from rds_gym.ds.base import DS_ATTRIBUTES, DynamicalSystem, declares
 
-__all__ = ["MotionGenerator", "DSGenerator", "as_generator", "is_dynamical_system"]
+__all__ = [
+    "MotionGenerator",
+    "GENERATOR_ATTRIBUTES",
+    "DSGenerator",
+    "as_generator",
+    "is_dynamical_system",
+    "is_motion_generator",
+]
 
 
 @runtime_checkable
@@ -51,9 +60,19 @@ class MotionGenerator(Protocol):
     def phase(self, state: np.ndarray) -> np.ndarray: ...
 
 
+GENERATOR_ATTRIBUTES = ("goal", "dim", "off_time", "initial_state", "velocity", "advance", "phase")
+"""What makes an object a :class:`MotionGenerator` (looked up statically by ``declares``)."""
+
+
+def is_motion_generator(obj: Any) -> bool:
+    """True if ``obj``'s class declares the :class:`MotionGenerator` protocol (fitted or not)."""
+    return declares(obj, GENERATOR_ATTRIBUTES)
+
+
 def is_dynamical_system(obj: Any) -> bool:
-    """True for an autonomous DS (callable with ``goal`` and ``dim``) that is not a motion generator."""
-    return isinstance(obj, DynamicalSystem) and not isinstance(obj, MotionGenerator)
+    """True for an autonomous DS (declares ``goal``, ``dim``, ``__call__``) that is not a motion generator,
+    fitted or not (decided by what the class declares, the same on every Python version)."""
+    return declares(obj, DS_ATTRIBUTES) and not is_motion_generator(obj)
 
 
 @persistence.register("DSGenerator")
@@ -108,7 +127,7 @@ class DSGenerator:
 
 def as_generator(obj: Any) -> MotionGenerator:
     """``obj`` itself if it is a :class:`MotionGenerator`, a :class:`DSGenerator` if it is a DS."""
-    if isinstance(obj, MotionGenerator):
+    if is_motion_generator(obj):
         return obj
     if is_dynamical_system(obj):
         return DSGenerator(obj)

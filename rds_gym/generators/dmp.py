@@ -30,8 +30,9 @@ Choices, documented where they act:
   time-indexed reference). ``velocity(x, state) = ydot + feedback_gain (y - x)``: with the default
   ``feedback_gain = 0`` the command is the DMP's own velocity whatever the measured ``x``; ``> 0``
   adds a tracking term that pulls a perturbed ``x`` back onto the reference at rate ``feedback_gain``
-  (1/s). Either way, when ``x`` follows the generator (``x = y``), :func:`rds_gym.integrate.rollout`
-  reproduces the DMP's open-loop trajectory to integration accuracy;
+  (1/s). Either way, when ``x`` follows the generator (``x = y``), the integrator
+  (:func:`rds_gym.generators.integrate.rollout`) reproduces the DMP's open-loop trajectory to
+  integration accuracy;
 * instances start at rest (``ydot(0) = 0``), as the LASA demonstrations do.
 
 Unlike RDS and LMDS the DMP is time-indexed: held at a point, its reference keeps running (paper
@@ -40,16 +41,15 @@ Sec. IV); the time ``t`` of each instance is its phase's clock, ``off_time`` the
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.integrate import RolloutMixin
-from rds_gym.rds import as_demos, demo_arrays
+from rds_gym.generators.integrate import RolloutMixin
+from rds_gym.learner import as_demos, demo_arrays
 
-__all__ = ["DMP", "basis_centers_widths", "registry_entries", "time_indexed_velocity_rmse"]
+__all__ = ["DMP", "basis_centers_widths", "time_indexed_velocity_rmse"]
 
 
 def basis_centers_widths(n_weights: int, alpha_z: float, overlap: float) -> tuple[np.ndarray, np.ndarray]:
@@ -346,37 +346,3 @@ def time_indexed_velocity_rmse(dmp: DMP, demo: Any) -> float:
         state = dmp.advance(state, t[k] - t[k - 1])
         out[k] = state[0, 1 + dmp.dim :]
     return float(np.sqrt(np.mean(np.sum((out - vel) ** 2, axis=1))))
-
-
-# -- the method registry's entry (registered by rds_gym.methods) ------------------------------------
-def _build_dmp(dim: int, goal: np.ndarray, **params: Any) -> DMP:
-    goal = validation.vector("goal", goal, validation.positive_int("dim", dim))
-    return DMP(goal=goal, **params)
-
-
-@functools.cache
-def registry_entries() -> tuple[Any, ...]:
-    """The method-registry entries of this module (DMP); rds_gym.methods registers them."""
-    from rds_gym.methods import Method
-
-    return (
-        Method(
-            name="DMP",
-            summary="a discrete dynamic movement primitive (Ijspeert et al. 2013) per shape, weights "
-            "averaged over the demonstrations",
-            build=_build_dmp,
-            defaults={
-                "n_weights_per_dim": 10,
-                "alpha_y": 25.0,
-                "beta_y": 6.25,
-                "final_phase": 0.01,
-                "overlap": 0.8,
-                "regularization": 0.0,
-                # A DMP is a reference generator; executed on a robot it is tracked, as its users do.
-                # 10/s: a perturbation decays with a 0.1 s time constant (4 control periods). In a
-                # rollout x follows y exactly, so the tracking term is 0 and Table I is unaffected.
-                "feedback_gain": 10.0,
-            },
-            incremental=False,
-        ),
-    )

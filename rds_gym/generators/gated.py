@@ -46,11 +46,9 @@ from typing import Any
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.ds import LinearDS
-from rds_gym.methods import Method, t_f_rule
-from rds_gym.rds import RDS
+from rds_gym.generators.rds import RDS
 
-__all__ = ["GatedRDS", "METHODS", "smoothstep"]
+__all__ = ["GatedRDS", "smoothstep"]
 
 
 def smoothstep(z: np.ndarray) -> np.ndarray:
@@ -197,41 +195,3 @@ class GatedRDS(RDS):
             f"gate_inward={self.gate_inward}, c_bar={self.c_bar}, "
             f"{self.clock!r}, n_train={self.n_train})"
         )
-
-
-def _linear_gated_rds(dim: int, goal: np.ndarray, gain: float, **params: Any) -> GatedRDS:
-    return GatedRDS(LinearDS(gain, goal=goal), **params)
-
-
-LINEAR_RDS_GATED = Method(
-    name="Linear+RDS-gated",
-    summary=(
-        "rds-gym's variant (not the paper's): Linear+RDS whose u cannot push outward against f near "
-        "the goal, so f + s u has no equilibrium but the goal within R of it (rds_variants.GatedRDS)"
-    ),
-    build=_linear_gated_rds,
-    defaults={
-        # The paper's Linear+RDS settings (tests check they match the registered Linear+RDS) ...
-        "gain": 3.0,
-        "optimize_hyperparameters": True,
-        "relative_length_bounds": (0.1, 0.3),
-        "n_restarts": 3,
-        "random_state": 0,
-        "signal_variance": 1.0,
-        "squared_length_scale": 1.0,
-        "noise_variance": 0.1,
-        "c_bar": 0.0,
-        "alpha": 10.0,
-        "t_f": t_f_rule(),
-        # ... and the gate's.
-        "gate_radius": None,
-        "gate_lengths": 2.0,
-        "gate_width": 0.5,
-        "gate_inward": 0.1,
-        "spare_demonstrations": True,
-    },
-    incremental=True,
-)
-
-METHODS: tuple[Method, ...] = (LINEAR_RDS_GATED,)
-"""The variants' registry entries, for :func:`rds_gym.methods.register_method`."""

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import validation
-from rds_gym.generators import as_generator
+from rds_gym.generators.base import as_generator
 
 __all__ = ["Rollout", "rollout", "RolloutMixin", "DivergenceError", "MAX_STEPS", "DIVERGENCE_FACTOR"]
 

@@ -45,8 +45,9 @@ class Clock:
         after = s_tf * np.exp(-self.alpha * np.maximum(t - self.t_f, 0.0))
         return np.where(t <= self.t_f, before, after)
 
-    def off_time(self, tol: float = 1e-6) -> float:
-        """Time after which ``s < tol``: the reshaping input is off from then on."""
+    def decayed_by(self, tol: float = 1e-6) -> float:
+        """Time after which ``s < tol``: ``t_f`` plus the decay of ``s`` below ``tol``. (A generator's
+        ``off_time`` is ``t_f`` itself, when ``s_hat`` switches to 0; ``s`` decays from then on.)"""
         if not 0 < tol < 1:
             raise ValueError(f"tol must be in (0, 1), got {tol}")
         return self.t_f + max(0.0, np.log(1.0 / tol) / self.alpha)

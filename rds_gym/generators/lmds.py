@@ -53,21 +53,20 @@ with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test 
 from __future__ import annotations
 
 import copy
-import functools
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.generators import as_generator
+from rds_gym.generators.base import as_generator
+from rds_gym.generators.integrate import RolloutMixin
 from rds_gym.gp import GaussianProcess
-from rds_gym.integrate import RolloutMixin
-from rds_gym.rds import as_demos, demo_arrays
+from rds_gym.learner import as_demos, demo_arrays
 
 __all__ = [
     "LMDS",
     "SUPPORTED_DIMS",
+    "check_dim",
     "rotation_targets",
     "rotate",
     "rotation_matrices",
@@ -79,7 +78,7 @@ SUPPORTED_DIMS = (2, 3)
 _SKIP_RTOL = 1e-9  # |f(x_d)| below this fraction of the demonstration's speeds: no direction to rotate
 
 
-def _check_dim(dim: int) -> int:
+def check_dim(dim: int) -> int:
     if dim not in SUPPORTED_DIMS:
         raise ValueError(
             f"LMDS is defined in 2-D (a rotation angle) and 3-D (an axis-angle) only, got dim={dim}: in "
@@ -98,7 +97,7 @@ def rotation_targets(f: np.ndarray, v: np.ndarray) -> np.ndarray:
     """
     f = np.atleast_2d(np.asarray(f, dtype=float))
     v = np.atleast_2d(np.asarray(v, dtype=float))
-    d = _check_dim(f.shape[1])
+    d = check_dim(f.shape[1])
     dot = np.einsum("ij,ij->i", f, v)
     if d == 2:
         cross = f[:, 0] * v[:, 1] - f[:, 1] * v[:, 0]
@@ -226,7 +225,7 @@ class LMDS(persistence.Saveable, RolloutMixin):
             self.base: Any = None
         else:
             self.base = as_generator(base_ds)
-            _check_dim(int(self.base.dim))
+            check_dim(int(self.base.dim))
         self.c_bar = validation.non_negative("c_bar", c_bar)
         self.speed_ratio_bounds = self._pair(
             "speed_ratio_bounds", speed_ratio_bounds, lambda lo, hi: lo < 1.0 < hi, "low < 1 < high"
@@ -415,7 +414,7 @@ class LMDS(persistence.Saveable, RolloutMixin):
             shape: tuple[int, ...] = () if pos is None else np.shape(pos)
             if len(shape) != 2:
                 raise TypeError(f"a demonstration needs a (T, d) 'pos' array, got {type(demo).__name__}")
-            _check_dim(int(shape[1]))
+            check_dim(int(shape[1]))
 
     def _new_gp(self) -> GaussianProcess:
         return GaussianProcess(**self.hyperparameters)
@@ -555,7 +554,7 @@ class LMDS(persistence.Saveable, RolloutMixin):
         model = cls(base, **params)
         if model.fit_base and config["base_fitted"]:
             model.base = as_generator(base)
-            _check_dim(int(model.base.dim))
+            check_dim(int(model.base.dim))
         if config["rotation_hyperparameters"] is not None:
             X = arrays["X"]
             model.rotation_gp_ = GaussianProcess(**config["rotation_hyperparameters"]).fit(
@@ -571,55 +570,3 @@ class LMDS(persistence.Saveable, RolloutMixin):
 
     def __repr__(self) -> str:
         return f"LMDS(base_ds={self.base_ds!r}, c_bar={self.c_bar}, n_train={self.n_train})"
-
-
-# -- the method registry's entries (registered by rds_gym.methods) ----------------------------------
-def _linear_lmds(dim: int, goal: np.ndarray, gain: float, **lmds: Any) -> LMDS:
-    from rds_gym.ds import LinearDS
-
-    _check_dim(dim)
-    return LMDS(LinearDS(gain, goal=goal), **lmds)
-
-
-def _seds_lmds(dim: int, goal: np.ndarray, seds: Mapping[str, Any], **lmds: Any) -> LMDS:
-    from rds_gym.ds.seds import SEDS
-
-    _check_dim(dim)
-    return LMDS(SEDS(goal=goal, **dict(seds)), fit_base=True, **lmds)
-
-
-def _lmds_defaults() -> dict[str, Any]:
-    return {
-        "optimize_hyperparameters": True,
-        "relative_length_bounds": (0.1, 0.3),
-        "n_restarts": 3,
-        "random_state": 0,
-        "signal_variance": 1.0,
-        "squared_length_scale": 1.0,
-        "noise_variance": 0.1,
-        "c_bar": 0.0,
-        "speed_ratio_bounds": (0.01, 100.0),
-    }
-
-
-@functools.cache
-def registry_entries() -> tuple[Any, ...]:
-    """This module's method-registry entries (Linear+LMDS, SEDS+LMDS), registered by rds_gym.methods."""
-    from rds_gym.methods import SEDS_DEFAULTS, Method
-
-    return (
-        Method(
-            name="Linear+LMDS",
-            summary="the linear DS xdot = -gain (x - goal) locally modulated by LMDS (paper Table I)",
-            build=_linear_lmds,
-            defaults={"gain": 3.0, **_lmds_defaults()},
-            incremental=True,
-        ),
-        Method(
-            name="SEDS+LMDS",
-            summary="a SEDS fitted on the demonstrations, then locally modulated by LMDS (paper Table I)",
-            build=_seds_lmds,
-            defaults={"seds": SEDS_DEFAULTS, **_lmds_defaults()},
-            incremental=True,
-        ),
-    )
