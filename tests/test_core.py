@@ -10,12 +10,23 @@ import numpy as np
 import pytest
 
 from rds_gym import checks, metrics, persistence, validation
-from rds_gym.catalogue import Method, fit_method, get_method, make_learner, method_names, register_method
+from rds_gym.catalogue import TABLE_I, fit_method, get_method, make_learner, method_names, register_method
 from rds_gym.data import Demonstration, lasa
 from rds_gym.ds import DynamicalSystem, LinearDS
-from rds_gym.generators.base import DSGenerator, MotionGenerator, as_generator
+from rds_gym.ds.clfdm import CLFDM
+from rds_gym.ds.seds import SEDS
+from rds_gym.generators.base import (
+    DSGenerator,
+    MotionGenerator,
+    as_generator,
+    is_dynamical_system,
+    is_motion_generator,
+)
 from rds_gym.generators.integrate import DivergenceError, rollout
 from rds_gym.generators.rds import RDS
+from rds_gym.gp import NotFittedError
+from rds_gym.learner import IncrementalLearner, Learner
+from rds_gym.registry import Method, Registry
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}
 
@@ -38,6 +49,19 @@ def test_rds_is_a_generator_not_a_dynamical_system():
     assert isinstance(as_generator(LinearDS(3.0)), DSGenerator)
     with pytest.raises(TypeError, match="neither"):
         as_generator(object())
+
+
+def test_protocols_are_decided_by_declared_attributes_without_running_properties():
+    # An unfitted learner's goal / base raise (NotFittedError, ValueError); Python 3.11's isinstance on
+    # a runtime protocol evaluates them, 3.12's does not: the predicates look the attributes up statically.
+    clfdm = CLFDM()
+    assert is_dynamical_system(clfdm) and not is_motion_generator(clfdm)
+    seds_rds = RDS(SEDS(), fit_base=True)
+    assert is_motion_generator(seds_rds) and not is_dynamical_system(seds_rds)
+    assert as_generator(seds_rds) is seds_rds
+    with pytest.raises(NotFittedError, match="not fitted"):
+        as_generator(clfdm).velocity(np.zeros((1, 2)), np.zeros((1, 0)))
+    assert not is_dynamical_system(object()) and not is_motion_generator(LinearDS(3.0))
 
 
 def test_generator_state_is_per_instance():
@@ -318,6 +342,23 @@ def test_registry_names_and_errors():
         make_learner("Linear+RDS", 2, t_ff=3.0)
     with pytest.raises(ValueError, match="already registered"):
         register_method(Method("Linear+RDS", "dup", build=lambda dim, goal: LinearDS(3.0)))
+
+
+def test_catalogue_order_and_learner_protocol():
+    assert method_names()[: len(TABLE_I)] == TABLE_I
+    assert TABLE_I[0] == "Linear+RDS" and TABLE_I[-1] == "Linear+RDS-gated"
+    for name in method_names():
+        method = get_method(name)
+        learner = make_learner(name, 2, demos=[arc_demo()])
+        assert isinstance(learner, Learner)
+        assert isinstance(learner, IncrementalLearner) == method.incremental, name
+    registry = Registry()
+    liar = registry.register(
+        Method("liar", "says incremental", build=lambda dim, goal: SEDS(), incremental=True)
+    )
+    with pytest.raises(TypeError, match="without partial_fit"):
+        liar.learner(2)
+    assert registry.names() == ("liar",) and "liar" in registry and "Linear+RDS" not in registry
 
 
 def test_fit_method_applies_the_t_f_rule():

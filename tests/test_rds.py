@@ -47,7 +47,7 @@ def test_clock_closed_form_matches_numerical_integration():
     assert 0.999 * 1e-6 <= clk.value(clk.decayed_by(1e-6)) <= 1e-6
     for bad in ({"alpha": 0}, {"t_f": -1}, {"s0": 1.5}, {"alpha": np.nan}):
         with pytest.raises(ValueError):
-            Clock(**bad)
+            Clock(**{"alpha": 10.0, "t_f": 1.0, **bad})
 
 
 def test_training_data_is_eq_train_ds():

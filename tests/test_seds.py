@@ -13,15 +13,8 @@ from scipy.stats import multivariate_normal
 from rds_gym import checks, metrics, persistence
 from rds_gym.data import Demonstration, lasa
 from rds_gym.ds.base import DynamicalSystem
-from rds_gym.ds.seds import (
-    SEDS,
-    NotFittedError,
-    SEDSConvergenceWarning,
-    _fit_gmm,
-    _Layout,
-    _objective,
-    _unpack,
-)
+from rds_gym.ds.seds import SEDS, NotFittedError, SEDSConvergenceWarning
+from rds_gym.ds.seds_learning import Layout, fit_gmm, seds_objective, unpack
 from rds_gym.generators.integrate import rollout
 
 LASA_SHAPES = ("Sshape", "GShape", "Angle")
@@ -74,9 +67,9 @@ def lasa_fits():
     scale=st.floats(0.01, 30.0),
 )
 def test_every_parameter_vector_gives_stable_experts(K, d, eps, seed, scale):
-    lay = _Layout(K, d, velocity_noise=True)
+    lay = Layout(K, d, velocity_noise=True)
     theta = np.random.default_rng(seed).normal(scale=scale, size=lay.size)
-    p = _unpack(theta, lay, eps)
+    p = unpack(theta, lay, eps)
     sym_eigs = np.linalg.eigvalsh(p.A + np.swapaxes(p.A, 1, 2))
     assert np.all(sym_eigs <= -2 * eps * (1 - 1e-9))
     np.testing.assert_allclose(np.exp(p.log_pi).sum(), 1.0)
@@ -87,12 +80,12 @@ def test_every_parameter_vector_gives_stable_experts(K, d, eps, seed, scale):
 @pytest.mark.parametrize("d", [1, 2, 3])
 def test_analytic_gradient_matches_finite_differences(objective, d):
     rng = np.random.default_rng(d)
-    lay = _Layout(3, d, velocity_noise=objective == "likelihood")
+    lay = Layout(3, d, velocity_noise=objective == "likelihood")
     z, v = rng.normal(size=(40, d)), rng.normal(size=(40, d))
     for _ in range(3):
         theta = rng.normal(scale=0.5, size=lay.size)
-        J, g = _objective(theta, lay, z, v, objective, 0.1)
-        num = approx_fprime(theta, lambda t: _objective(t, lay, z, v, objective, 0.1)[0], 1e-7)
+        J, g = seds_objective(theta, lay, z, v, objective, 0.1)
+        num = approx_fprime(theta, lambda t: seds_objective(t, lay, z, v, objective, 0.1)[0], 1e-7)
         np.testing.assert_allclose(g, num, rtol=1e-4, atol=1e-5 * np.abs(num).max())
 
 
@@ -112,7 +105,7 @@ def test_em_matches_scikit_learn_on_separated_clusters():
     rng = np.random.default_rng(3)
     centers = np.array([[0, 0, 0, 0], [6, 0, 1, 0], [0, 7, 0, -2]], float)
     X = np.concatenate([c + rng.normal(size=(150, 4)) @ np.diag([1, 0.5, 0.3, 0.8]) for c in centers])
-    w, mu, cov = _fit_gmm(X, 3, np.random.default_rng(0))
+    w, mu, cov = fit_gmm(X, 3, np.random.default_rng(0))
     ref = GaussianMixture(3, covariance_type="full", tol=1e-8, n_init=3, random_state=0).fit(X)
     order = [int(np.argmin(np.linalg.norm(mu - m, axis=1))) for m in ref.means_]
     np.testing.assert_allclose(mu[order], ref.means_, atol=1e-3)

@@ -18,11 +18,12 @@ class Clock:
     Parameters
     ----------
     alpha : rate (1/s); ``s`` is within 1 % of ``s_hat`` after ``5/alpha`` s. Paper: 10.
-    t_f : time (s) after which ``s_hat = 0``.
+    t_f : time (s) after which ``s_hat = 0``. No defaults here: :class:`~rds_gym.generators.rds.RDS`
+        has them (and the catalogue's rule for ``t_f``, :func:`rds_gym.catalogue.t_f_rule`).
     s0 : initial value of ``s``; 1 (default) applies the full reshaping input from the start.
     """
 
-    def __init__(self, alpha: float = 10.0, t_f: float = 10.0, s0: float = 1.0):
+    def __init__(self, alpha: float, t_f: float, s0: float = 1.0):
         self.alpha = validation.positive("alpha", alpha)
         self.t_f = validation.positive("t_f", t_f)
         self.s0 = validation.in_range("s0", s0, 0.0, 1.0)

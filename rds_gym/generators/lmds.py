@@ -52,14 +52,12 @@ with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test 
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.generators.base import as_generator
-from rds_gym.generators.integrate import RolloutMixin
+from rds_gym.generators.reshaping import Reshaping, bounds_pair
 from rds_gym.gp import GaussianProcess
 from rds_gym.learner import as_demos, demo_arrays
 
@@ -160,7 +158,7 @@ def _unwrap_demo(theta: np.ndarray, X: np.ndarray, X_ref: np.ndarray | None, the
 
 
 @persistence.register("LMDS")
-class LMDS(persistence.Saveable, RolloutMixin):
+class LMDS(Reshaping):
     """A locally modulated DS ``xdot = exp(kappa'(x)) R(theta(x)) f(x)`` (see the module docs).
 
     A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.MotionGenerator`:
@@ -208,100 +206,40 @@ class LMDS(persistence.Saveable, RolloutMixin):
         fit_base: bool = False,
         **unknown: Any,
     ):
-        if "length_scale" in unknown:
-            raise TypeError("LMDS takes squared_length_scale= (the paper's l, a squared length)")
-        if unknown:
-            raise TypeError(f"LMDS got unexpected keyword arguments {sorted(unknown)}")
-        for name, flag in (("optimize_hyperparameters", optimize_hyperparameters), ("fit_base", fit_base)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise TypeError(f"{name} must be a bool, got {flag!r}")
-        self.fit_base = bool(fit_base)
-        self.base_ds = base_ds
-        if self.fit_base:
-            if not callable(getattr(base_ds, "fit", None)):
-                raise TypeError(
-                    f"fit_base=True needs a learner with fit(demos), got {type(base_ds).__name__}"
-                )
-            self.base: Any = None
-        else:
-            self.base = as_generator(base_ds)
-            check_dim(int(self.base.dim))
-        self.c_bar = validation.non_negative("c_bar", c_bar)
-        self.speed_ratio_bounds = self._pair(
-            "speed_ratio_bounds", speed_ratio_bounds, lambda lo, hi: lo < 1.0 < hi, "low < 1 < high"
+        super().__init__(
+            base_ds,
+            signal_variance=signal_variance,
+            squared_length_scale=squared_length_scale,
+            noise_variance=noise_variance,
+            c_bar=c_bar,
+            optimize_hyperparameters=optimize_hyperparameters,
+            n_restarts=n_restarts,
+            random_state=random_state,
+            relative_length_bounds=relative_length_bounds,
+            fit_base=fit_base,
+            unknown=unknown,
         )
-        self.optimize_hyperparameters = bool(optimize_hyperparameters)
-        self.n_restarts = validation.non_negative_int("n_restarts", n_restarts)
-        if random_state is not None:
-            random_state = validation.non_negative_int("random_state", random_state)
-        self.random_state = random_state
-        self.relative_length_bounds = self._pair(
-            "relative_length_bounds", relative_length_bounds, lambda lo, hi: lo < hi, "low < high"
-        )
-        self.hyperparameters = {
-            "signal_variance": validation.positive("signal_variance", signal_variance),
-            "squared_length_scale": validation.positive("squared_length_scale", squared_length_scale),
-            "noise_variance": validation.positive("noise_variance", noise_variance),
-        }
+        if self._base is not None:
+            check_dim(int(self._base.dim))
+        lo, hi = bounds_pair("speed_ratio_bounds", speed_ratio_bounds)
+        if not lo < 1.0 < hi:
+            raise ValueError(f"speed_ratio_bounds must satisfy low < 1 < high, got {speed_ratio_bounds!r}")
+        self.speed_ratio_bounds = (lo, hi)
         self.rotation_gp_: GaussianProcess | None = None
         self.speed_gp_: GaussianProcess | None = None
         self.n_kept_ = 0
         self.n_offered_ = 0
         self.n_skipped_ = 0
 
-    @staticmethod
-    def _pair(name: str, value: Any, ok: Any, rule: str) -> tuple[float, float]:
-        try:
-            lo_raw, hi_raw = value
-        except (TypeError, ValueError):
-            raise TypeError(f"{name} must be a (low, high) pair, got {value!r}") from None
-        lo = validation.positive(f"{name}[0]", lo_raw)
-        hi = validation.positive(f"{name}[1]", hi_raw)
-        if not ok(lo, hi):
-            raise ValueError(f"{name} must satisfy {rule}, got {value!r}")
-        return (lo, hi)
-
     def get_params(self) -> dict[str, Any]:
         """Every constructor parameter (scikit-learn style)."""
-        return {
-            "base_ds": self.base_ds,
-            **self.hyperparameters,
-            "c_bar": self.c_bar,
-            "speed_ratio_bounds": self.speed_ratio_bounds,
-            "optimize_hyperparameters": self.optimize_hyperparameters,
-            "n_restarts": self.n_restarts,
-            "random_state": self.random_state,
-            "relative_length_bounds": self.relative_length_bounds,
-            "fit_base": self.fit_base,
-        }
-
-    # -- the base system ----------------------------------------------------------------------
-    def _base(self) -> Any:
-        if self.base is None:
-            raise ValueError("this LMDS learns its base system: call fit(demos) first")
-        return self.base
-
-    @property
-    def dim(self) -> int:
-        return int(self._base().dim)
-
-    @property
-    def goal(self) -> np.ndarray:
-        return np.asarray(self._base().goal, dtype=float)
+        params = self._shared_params()
+        params["speed_ratio_bounds"] = self.speed_ratio_bounds
+        return params
 
     @property
     def n_train(self) -> int:
         return 0 if self.rotation_gp_ is None else int(self.rotation_gp_.n_train_)
-
-    def _f(self, pts: np.ndarray) -> np.ndarray:
-        base = self._base()
-        return np.asarray(base.velocity(pts, base.initial_state(pts)), dtype=float)
-
-    def base_velocity(self, x: np.ndarray) -> np.ndarray:
-        """``f(x)``: the base system's velocity (a generator base at its initial state)."""
-        pts, single = validation.points(x, self.dim)
-        v = self._f(pts)
-        return v[0] if single else v
 
     # -- the modulation -----------------------------------------------------------------------
     def _rotation(self, pts: np.ndarray) -> np.ndarray:
@@ -345,11 +283,11 @@ class LMDS(persistence.Saveable, RolloutMixin):
     # -- the motion-generator protocol: the state is the base's ---------------------------------
     @property
     def off_time(self) -> float:
-        return float(self._base().off_time)
+        return float(self.base.off_time)
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         pts, _ = validation.points(x0, self.dim, "x0")
-        return np.asarray(self._base().initial_state(pts), dtype=float)
+        return np.asarray(self.base.initial_state(pts), dtype=float)
 
     def velocity(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
         """``M(x)`` times the base's velocity of each instance in its own state."""
@@ -357,15 +295,15 @@ class LMDS(persistence.Saveable, RolloutMixin):
         st = np.atleast_2d(np.asarray(state, dtype=float))
         if st.ndim != 2 or st.shape[0] != pts.shape[0]:
             raise ValueError(f"state must have one row per point ({pts.shape[0]}), got shape {st.shape}")
-        v = self._modulate(pts, np.asarray(self._base().velocity(pts, st), dtype=float))
+        v = self._modulate(pts, np.asarray(self.base.velocity(pts, st), dtype=float))
         return v[0] if single else v
 
     def advance(self, state: np.ndarray, dt: float, x: np.ndarray | None = None) -> np.ndarray:
-        return np.asarray(self._base().advance(state, dt, x), dtype=float)
+        return np.asarray(self.base.advance(state, dt, x), dtype=float)
 
     def phase(self, state: np.ndarray) -> np.ndarray:
         """The base's phase (``1`` for a DS base)."""
-        return np.asarray(self._base().phase(state), dtype=float)
+        return np.asarray(self.base.phase(state), dtype=float)
 
     # -- learning -------------------------------------------------------------------------------
     def _demo_targets(
@@ -416,24 +354,6 @@ class LMDS(persistence.Saveable, RolloutMixin):
                 raise TypeError(f"a demonstration needs a (T, d) 'pos' array, got {type(demo).__name__}")
             check_dim(int(shape[1]))
 
-    def _new_gp(self) -> GaussianProcess:
-        return GaussianProcess(**self.hyperparameters)
-
-    def _fit_gp(self, X: np.ndarray, Y: np.ndarray, max_signal_variance: float) -> GaussianProcess:
-        gp = self._new_gp()
-        if self.optimize_hyperparameters:
-            extent = float(np.linalg.norm(np.ptp(X, axis=0)))
-            if extent == 0.0:
-                raise ValueError("cannot optimise the length scale: all demonstration points coincide")
-            lo, hi = self.relative_length_bounds
-            bounds = ((1e-4, max_signal_variance), ((lo * extent) ** 2, (hi * extent) ** 2), (1e-6, 1e6))
-            gp.optimize_hyperparameters(
-                X, Y, n_restarts=self.n_restarts, bounds=bounds, random_state=self.random_state
-            )
-        else:
-            gp.fit(X, Y)
-        return gp
-
     def fit(self, demos: Any) -> LMDS:
         """Learn ``theta`` and ``kappa'`` from every usable point of ``demos`` (no sparsity), replacing
         any previous data; with ``fit_base`` the base system is fitted on ``demos`` first.
@@ -442,11 +362,7 @@ class LMDS(persistence.Saveable, RolloutMixin):
         """
         demo_list = as_demos(demos)
         self._check_demo_dims(demo_list)
-        old_base = self.base_ds, self.base
-        if self.fit_base:
-            # On a copy: a failed fit leaves the learner (and the caller's base object) as they were.
-            fitted_base = copy.deepcopy(self.base_ds).fit(demo_list)
-            self.base_ds, self.base = fitted_base, as_generator(fitted_base)
+        old_base = self._fit_base_on(demo_list) if self.fit_base else None
         try:
             X, R, S, skipped = self._training_data(demo_list)
             if X.shape[0] == 0:
@@ -458,7 +374,8 @@ class LMDS(persistence.Saveable, RolloutMixin):
                 float(np.log(max(self.speed_ratio_bounds[1], 1 / self.speed_ratio_bounds[0])) ** 2),
             )
         except BaseException:
-            self.base_ds, self.base = old_base
+            if old_base is not None:
+                self._restore_base(old_base)
             raise
         self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
         self.n_kept_, self.n_offered_ = X.shape[0], X.shape[0] + skipped
@@ -475,10 +392,9 @@ class LMDS(persistence.Saveable, RolloutMixin):
         """
         demo_list = as_demos(demos)
         self._check_demo_dims(demo_list)
-        if self.base is None:
+        if self._base is None:
             # fit_base and not fitted yet: the base learns from this call's demonstrations, once.
-            fitted_base = copy.deepcopy(self.base_ds).fit(demo_list)
-            self.base_ds, self.base = fitted_base, as_generator(fitted_base)
+            self._fit_base_on(demo_list)
         old = (self.rotation_gp_, self.speed_gp_)
         n_before = self.n_train
         rot_gp = old[0] if old[0] is not None else self._new_gp()
@@ -506,10 +422,7 @@ class LMDS(persistence.Saveable, RolloutMixin):
                         kept += 1
         except BaseException:
             for gp in old:
-                if gp is not None and gp.n_train_ != n_before:
-                    X0 = np.array(gp.X_train_[:n_before])
-                    Y0 = np.array(np.asarray(gp.Y_train_)[:n_before])
-                    gp.fit(X0, Y0)
+                self._truncate(gp, n_before)
             raise
         if fitted:
             self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
@@ -519,14 +432,11 @@ class LMDS(persistence.Saveable, RolloutMixin):
     # -- persistence ----------------------------------------------------------------------------
     def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
         base_cfg, arrays = persistence.pack(self.base_ds, "base")
-        params = {k: v for k, v in self.get_params().items() if k != "base_ds"}
-        params["relative_length_bounds"] = list(self.relative_length_bounds)
-        params["speed_ratio_bounds"] = list(self.speed_ratio_bounds)
         fitted = self.rotation_gp_ is not None and self.speed_gp_ is not None
         config: dict[str, Any] = {
-            "params": params,
+            "params": self._params_state(),
             "base": base_cfg,
-            "base_fitted": self.base is not None,
+            "base_fitted": self._base is not None,
             "rotation_hyperparameters": self.rotation_gp_.get_params() if fitted else None,  # type: ignore[union-attr]
             "speed_hyperparameters": self.speed_gp_.get_params() if fitted else None,  # type: ignore[union-attr]
             "n_kept": self.n_kept_,
@@ -548,13 +458,10 @@ class LMDS(persistence.Saveable, RolloutMixin):
     @classmethod
     def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> LMDS:
         base = persistence.unpack(config["base"], arrays, "base")
-        params = dict(config["params"])
-        params["relative_length_bounds"] = tuple(params["relative_length_bounds"])
-        params["speed_ratio_bounds"] = tuple(params["speed_ratio_bounds"])
-        model = cls(base, **params)
+        model = cls(base, **cls._params_from_state(config["params"]))
         if model.fit_base and config["base_fitted"]:
-            model.base = as_generator(base)
-            check_dim(int(model.base.dim))
+            model._load_fitted_base(base)
+            check_dim(model.dim)
         if config["rotation_hyperparameters"] is not None:
             X = arrays["X"]
             model.rotation_gp_ = GaussianProcess(**config["rotation_hyperparameters"]).fit(

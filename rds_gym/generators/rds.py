@@ -8,15 +8,13 @@ instance), not a :class:`~rds_gym.ds.DynamicalSystem`: it is not autonomous.
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.generators.base import as_generator
 from rds_gym.generators.clock import Clock
-from rds_gym.generators.integrate import RolloutMixin
+from rds_gym.generators.reshaping import Reshaping
 from rds_gym.gp import GaussianProcess
 from rds_gym.learner import as_demos, demo_arrays
 
@@ -24,7 +22,7 @@ __all__ = ["RDS"]
 
 
 @persistence.register("RDS")
-class RDS(persistence.Saveable, RolloutMixin):
+class RDS(Reshaping):
     """A reshaped DS ``xdot = f(x) + s u(x)``, ``sdot = alpha (s_hat - s)`` (paper Eqs. resh_ds_2, clock).
 
     Globally asymptotically stable whenever the base system is (Theorem 1): ``s`` decays to 0 after
@@ -77,80 +75,31 @@ class RDS(persistence.Saveable, RolloutMixin):
         fit_base: bool = False,
         **unknown: Any,
     ):
-        if "length_scale" in unknown:
-            raise TypeError(
-                "RDS(length_scale=...) was renamed: pass squared_length_scale= (the paper's l, a squared "
-                "length; scikit-learn's length_scale is its square root)"
-            )
-        if unknown:
-            raise TypeError(f"RDS got unexpected keyword arguments {sorted(unknown)}")
-        if not isinstance(fit_base, (bool, np.bool_)):
-            raise TypeError(f"fit_base must be a bool, got {fit_base!r}")
-        self.fit_base = bool(fit_base)
-        self.base_ds = base_ds
-        # With fit_base the base is a learner fitted by fit(): it is no generator before that.
-        self._base = None if self.fit_base else as_generator(base_ds)
-        self.c_bar = validation.non_negative("c_bar", c_bar)
+        super().__init__(
+            base_ds,
+            signal_variance=signal_variance,
+            squared_length_scale=squared_length_scale,
+            noise_variance=noise_variance,
+            c_bar=c_bar,
+            optimize_hyperparameters=optimize_hyperparameters,
+            n_restarts=n_restarts,
+            random_state=random_state,
+            relative_length_bounds=relative_length_bounds,
+            fit_base=fit_base,
+            unknown=unknown,
+        )
         self.clock = Clock(alpha=alpha, t_f=t_f, s0=s0)
-        if not isinstance(optimize_hyperparameters, (bool, np.bool_)):
-            raise TypeError(f"optimize_hyperparameters must be a bool, got {optimize_hyperparameters!r}")
-        self.optimize_hyperparameters = bool(optimize_hyperparameters)
-        self.n_restarts = validation.non_negative_int("n_restarts", n_restarts)
-        if random_state is not None:
-            random_state = validation.non_negative_int("random_state", random_state)
-        self.random_state = random_state
-        try:
-            lo_raw, hi_raw = relative_length_bounds
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"relative_length_bounds must be a (low, high) pair, got {relative_length_bounds!r}"
-            ) from None
-        lo = validation.positive("relative_length_bounds[0]", lo_raw)
-        hi = validation.positive("relative_length_bounds[1]", hi_raw)
-        if not lo < hi:
-            raise ValueError(f"relative_length_bounds must satisfy low < high, got {relative_length_bounds}")
-        self.relative_length_bounds = (lo, hi)
-        self.hyperparameters = {
-            "signal_variance": validation.positive("signal_variance", signal_variance),
-            "squared_length_scale": validation.positive("squared_length_scale", squared_length_scale),
-            "noise_variance": validation.positive("noise_variance", noise_variance),
-        }
         self.gp_: GaussianProcess | None = None
         self.n_kept_ = 0
         self.n_offered_ = 0
 
     def get_params(self) -> dict[str, Any]:
         """Every constructor parameter (scikit-learn style)."""
-        return {
-            "base_ds": self.base_ds,
-            **self.hyperparameters,
-            "c_bar": self.c_bar,
-            "alpha": self.clock.alpha,
-            "t_f": self.clock.t_f,
-            "s0": self.clock.s0,
-            "optimize_hyperparameters": self.optimize_hyperparameters,
-            "n_restarts": self.n_restarts,
-            "random_state": self.random_state,
-            "relative_length_bounds": self.relative_length_bounds,
-            "fit_base": self.fit_base,
-        }
-
-    @property
-    def base(self) -> Any:
-        """The base system as a motion generator."""
-        if self._base is None:
-            raise ValueError("this RDS fits its base system in fit() (fit_base=True): call fit first")
-        return self._base
+        params = self._shared_params()
+        params.update(alpha=self.clock.alpha, t_f=self.clock.t_f, s0=self.clock.s0)
+        return params
 
     # -- the paper's quantities ----------------------------------------------------------------
-    @property
-    def dim(self) -> int:
-        return int(self.base.dim)
-
-    @property
-    def goal(self) -> np.ndarray:
-        return np.asarray(self.base.goal, dtype=float)
-
     @property
     def alpha(self) -> float:
         return self.clock.alpha
@@ -162,15 +111,6 @@ class RDS(persistence.Saveable, RolloutMixin):
     @property
     def n_train(self) -> int:
         return 0 if self.gp_ is None else int(self.gp_.n_train_)
-
-    def base_velocity(self, x: np.ndarray) -> np.ndarray:
-        """``f(x)``: the base system's velocity (a generator base at its initial state)."""
-        pts, single = validation.points(x, self.dim)
-        v = self._f(pts)
-        return v[0] if single else v
-
-    def _f(self, pts: np.ndarray) -> np.ndarray:
-        return self.base.velocity(pts, self.base.initial_state(pts))
 
     def training_data(self, demos: Any) -> tuple[np.ndarray, np.ndarray]:
         """Eq. (train_ds): inputs ``x_d`` and targets ``xdot_d - f(x_d)`` of all given demonstrations."""
@@ -240,42 +180,22 @@ class RDS(persistence.Saveable, RolloutMixin):
         return np.asarray(self.clock.value(np.atleast_2d(np.asarray(state, dtype=float))[:, 0]), dtype=float)
 
     # -- learning -------------------------------------------------------------------------------
-    def _new_gp(self) -> GaussianProcess:
-        return GaussianProcess(**self.hyperparameters)
-
     def fit(self, demos: Any) -> RDS:
         """Learn ``u`` from all points of ``demos`` (no sparsity), replacing any previous data.
 
         Atomic: if anything fails, the model is left as it was.
         """
-        old = self.base_ds, self._base
-        if self.fit_base:
-            fitted = copy.deepcopy(self.base_ds).fit(as_demos(demos))
-            self.base_ds, self._base = fitted, as_generator(fitted)
+        old = self._fit_base_on(demos) if self.fit_base else None
         try:
-            self._fit_u(demos)
+            X, Y = self.training_data(demos)
+            gp = self._fit_gp(X, Y)
         except BaseException:
-            if self.fit_base:
-                self.base_ds, self._base = old
+            if old is not None:
+                self._restore_base(old)
             raise
-        return self
-
-    def _fit_u(self, demos: Any) -> None:
-        X, Y = self.training_data(demos)
-        gp = self._new_gp()
-        if self.optimize_hyperparameters:
-            extent = float(np.linalg.norm(np.ptp(X, axis=0)))
-            if extent == 0.0:
-                raise ValueError("cannot optimise the length scale: all demonstration points coincide")
-            lo, hi = self.relative_length_bounds
-            bounds = ((1e-4, 1e8), ((lo * extent) ** 2, (hi * extent) ** 2), (1e-6, 1e6))
-            gp.optimize_hyperparameters(
-                X, Y, n_restarts=self.n_restarts, bounds=bounds, random_state=self.random_state
-            )
-        else:
-            gp.fit(X, Y)
         self.gp_ = gp
         self.n_kept_ = self.n_offered_ = X.shape[0]
+        return self
 
     def partial_fit(self, demos: Any) -> RDS:
         """Add demonstration points one by one with the sparsity rule of Eq. (cost).
@@ -288,8 +208,7 @@ class RDS(persistence.Saveable, RolloutMixin):
         base on its demonstrations first (later calls never refit it).
         """
         if self._base is None:
-            fitted = copy.deepcopy(self.base_ds).fit(as_demos(demos))
-            self.base_ds, self._base = fitted, as_generator(fitted)
+            self._fit_base_on(demos)
         X, Y = self.training_data(demos)
         old = self.gp_
         n_before = 0 if old is None else old.n_train_
@@ -304,10 +223,7 @@ class RDS(persistence.Saveable, RolloutMixin):
                     fitted = True
                     kept += 1
         except BaseException:
-            if old is not None and old.n_train_ != n_before:
-                X0 = np.array(old.X_train_[:n_before])
-                Y0 = np.array(np.asarray(old.Y_train_)[:n_before])
-                old.fit(X0, Y0)
+            self._truncate(old, n_before)
             raise
         if fitted:
             self.gp_ = gp
@@ -317,10 +233,8 @@ class RDS(persistence.Saveable, RolloutMixin):
     # -- persistence ----------------------------------------------------------------------------
     def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
         base_cfg, arrays = persistence.pack(self.base_ds, "base")
-        params = {k: v for k, v in self.get_params().items() if k != "base_ds"}
-        params["relative_length_bounds"] = list(self.relative_length_bounds)
         config: dict[str, Any] = {
-            "params": params,
+            "params": self._params_state(),
             "base": base_cfg,
             "fitted_hyperparameters": None if self.gp_ is None else self.gp_.get_params(),
             "n_kept": self.n_kept_,
@@ -334,11 +248,9 @@ class RDS(persistence.Saveable, RolloutMixin):
     @classmethod
     def from_state(cls, config: dict, arrays: dict[str, np.ndarray]) -> RDS:
         base = persistence.unpack(config["base"], arrays, "base")
-        params = dict(config["params"])
-        params["relative_length_bounds"] = tuple(params["relative_length_bounds"])
-        model = cls(base, **params)
+        model = cls(base, **cls._params_from_state(config["params"]))
         if model.fit_base and config["fitted_hyperparameters"] is not None:
-            model._base = as_generator(base)  # saved after fit: the base is the fitted one
+            model._load_fitted_base(base)  # saved after fit: the base is the fitted one
         fitted = config["fitted_hyperparameters"]
         if fitted is not None:
             gp = GaussianProcess(**fitted)
