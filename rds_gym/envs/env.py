@@ -3,7 +3,8 @@
 ``rds_gym/LasaDraw-v0`` (:class:`LasaDrawEnv`) draws a LASA shape with the end effector;
 ``rds_gym/JointReshape-v0`` (:class:`JointReshapeEnv`) moves the 7 joints along the paper's
 joint-space reference. Both reward the negative area swept between the executed and the reference
-path, step by step, plus a goal bonus or a distance penalty.
+path, step by step, over the whole reference (an episode succeeds only once the reference has ended),
+plus a goal bonus on success and, after the reference has ended, a cost per second away from the goal.
 """
 
 from __future__ import annotations
@@ -53,18 +54,31 @@ class LasaDrawEnv(ArmTaskEnv):
     | 2, 3 | end-effector velocity in the task frame | mm/s | ±3 max_speed |
     | 4 | phase: elapsed time / reference duration | - | [0, max_steps·dt / shortest of the 7 demos] |
 
+    With ``reference_offsets=(o_1, .., o_n)`` (for learned agents: what DS agents are given), ``2n``
+    more entries follow: ``r_{k+o_i} - p_k`` for each offset, the time-aligned reference ``o_i`` steps
+    ahead (held at its last point after its end) relative to the position, in mm, bounds ±120 (the
+    workspace's width). E.g. ``(0, 5, 10, 20)``: now and 0.125 / 0.25 / 0.5 s ahead.
+
     Values are clipped to the bounds (``info`` and the recorded path are not).
 
     ## Rewards
     With ``p_k`` the end-effector position after step ``k`` and ``r_k`` the reference demonstration
-    at time ``k·dt`` (linear interpolation; its last point once it has ended), each step gives
+    at time ``k·dt`` (linear interpolation; its last point once it has ended, at step
+    ``K = ceil(duration / dt)``), step ``k`` (from ``p_k-1`` to ``p_k``) gives
 
-    ``-A(p_k, p_k+1, r_k+1, r_k) / area_scale``  (``area_scale`` = 100 mm² by default)
+    ``-A(p_k-1, p_k, r_k, r_k-1) / area_scale``  (``area_scale`` = 100 mm² by default)
+    ``+ success_bonus``  on the successful step (10, see *Episode End*)
+    ``- distance_penalty · |p_k - goal| · dt``  if ``k >= K`` and ``|p_k - goal| > goal_tolerance``
 
-    where ``A`` is the tetragon area of :func:`rds_gym.metrics.segment_areas`, so an episode's area
-    terms sum to ``-swept_error_area(path, aligned_reference, resample=None) / area_scale``. Reaching
-    the goal tolerance adds ``success_bonus`` (10); being truncated subtracts
-    ``distance_penalty * distance_to_goal`` (0.1 per mm). ``info["area"]`` is the step's area (mm²).
+    where ``A`` is the tetragon area of :func:`rds_gym.metrics.segment_areas` and
+    ``distance_penalty`` = 0.1 per mm and second. The area terms of an episode sum to
+    ``-swept_error_area(path, aligned_reference, resample=None) / area_scale``, and since an episode
+    cannot end successfully before ``K`` the aligned reference always holds the *whole* demonstration:
+    a motion that reaches the goal early waits there and pays, step by step, for the part of the
+    reference it skipped (a straight dash to the goal scores below tracing the demonstration). The
+    last term charges lingering away from the goal after the reference has ended, per second, the
+    same at every step: there is no one-off truncation penalty, so bootstrapping the value through a
+    truncation is consistent. ``info["area"]`` is the step's area (mm²).
 
     ## Starting State
     The end effector at the first point of a demonstration plus uniform noise in
@@ -76,17 +90,21 @@ class LasaDrawEnv(ArmTaskEnv):
     ``TypeError``.
 
     ## Episode End
-    - Termination: the end effector is within ``goal_tolerance`` (1 mm) of the goal;
-      ``info["is_success"]`` is then ``True``.
+    - Termination (success): the first step ``k >= K`` (the reference has ended) at which the end
+      effector is within ``goal_tolerance`` (1 mm) of the goal; ``info["is_success"]`` is then
+      ``True`` (on every other step ``False``). Passing through the goal earlier does not end the
+      episode: success means being at the goal when the demonstration is, or as soon after as possible.
     - Truncation: after ``max_steps`` control steps (default 700 = 17.5 s, twice the longest
-      demonstration). The environment truncates itself (it is registered without a ``TimeLimit``);
-      change the limit with ``max_steps``.
+      demonstration) without success. The time limit is ``spec.max_episode_steps`` of the
+      registration and the environment's own ``max_steps`` alike; change it with
+      ``rds_gym.envs.make(id, max_steps=N)`` (see :mod:`rds_gym.envs`). If the reference is longer
+      than ``max_steps`` every episode is truncated.
 
     At the end ``info`` also holds ``sea`` (the paper's SEA of the whole path against the reference
     demonstration, path re-sampling, mm²), ``path`` (the executed positions ``(k+1, 2)``) and
     ``reference`` (the aligned reference ``r_0..r_k``). Every step's ``info`` has ``is_success``,
     ``distance_to_goal`` (mm) and ``area``. Once an episode has ended, ``step`` raises
-    ``gymnasium.error.ResetNeeded`` until ``reset`` (so the terminal bonus or penalty is paid once);
+    ``gymnasium.error.ResetNeeded`` until ``reset`` (so the bonus is paid once);
     after ``close``, ``step``, ``reset`` and ``render`` raise ``RuntimeError``.
 
     ## Arguments
@@ -104,6 +122,8 @@ class LasaDrawEnv(ArmTaskEnv):
     - ``robot``: a name in :data:`rds_gym.envs.robot.ROBOTS`, ``"panda"`` (default) or ``"kuka_iiwa"``.
     - ``control_dt`` (0.025 s), ``n_substeps`` (6 physics steps per control step).
     - ``max_steps``, ``area_scale``, ``success_bonus``, ``distance_penalty``, ``goal_tolerance``: above.
+    - ``reference_offsets``: ``None`` (default) or distinct step offsets in ``[0, 1000]`` of the
+      reference points added to the observation (above).
     - ``render_mode``: ``None``, ``"rgb_array"`` (headless TinyRenderer image with the reference in
       light blue, the executed path in red, the goal in green) or ``"human"`` (PyBullet GUI, real time;
       without a display it logs a warning and runs headless). ``render_size``: ``(width, height)``.
@@ -116,6 +136,9 @@ class LasaDrawEnv(ArmTaskEnv):
     ``control_dt``, ``max_speed`` and ``frame`` are shortcuts to it; a policy producing velocities ``v``
     in mm/s acts with ``v / max_speed``.
     """
+
+    TASK = LasaDrawTask
+    """The task class (its defaults, perturbation scales)."""
 
     def __init__(
         self,
@@ -136,12 +159,13 @@ class LasaDrawEnv(ArmTaskEnv):
         goal_tolerance: float = _LASA.goal_tolerance,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         reward = RewardConfig(area_scale, success_bonus, distance_penalty, goal_tolerance)
         task = LasaDrawTask(shape, demo=demo, demos=demos, n_points=n_points, reward=reward)
         super().__init__(
             task, robot, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size,
+            render_mode, render_size, reference_offsets,
         )  # fmt: skip
         self.shape: str = task.shape
         self.workspace: np.ndarray = task.workspace.copy()
@@ -169,14 +193,16 @@ class JointReshapeEnv(ArmTaskEnv):
 
     ## Observation Space
     ``Box((15,), float32)``: joint positions (rad, bounds: the joint limits), joint velocities (rad/s,
-    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.75 s]``.
-    Values are clipped to the bounds.
+    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.75 s]``;
+    with ``reference_offsets`` (as in :class:`LasaDrawEnv`) 7 more entries per offset, ``r_{k+o} - q_k``
+    (rad, bounds ± the joint range). Values are clipped to the bounds.
 
     ## Rewards
-    As in :class:`LasaDrawEnv`, in joint space: ``-A(q_k, q_k+1, r_k+1, r_k) / area_scale`` per step
-    (the 7-D tetragon area of :func:`rds_gym.metrics.segment_areas`; ``area_scale`` = 0.01 rad²),
-    ``+success_bonus`` (10) on reaching the goal, ``-distance_penalty * |q - q_goal|`` (10 per rad) on
-    truncation.
+    As in :class:`LasaDrawEnv`, in joint space, with ``K = 150`` (the 3.75 s reference):
+    ``-A(q_k-1, q_k, r_k, r_k-1) / area_scale`` per step (the 7-D tetragon area of
+    :func:`rds_gym.metrics.segment_areas`; ``area_scale`` = 0.01 rad²), ``+success_bonus`` (10) on the
+    successful step, and ``-distance_penalty · |q_k - q_goal| · dt`` (10 per rad and second) on every
+    step ``k >= K`` that ends outside the goal tolerance. No one-off truncation penalty.
 
     ## Starting State
     ``start`` plus uniform noise in ``[-start_noise, start_noise]`` rad per joint, at rest, set exactly.
@@ -184,20 +210,22 @@ class JointReshapeEnv(ArmTaskEnv):
     :class:`LasaDrawEnv`, unknown keys or other values raise).
 
     ## Episode End
-    - Termination: ``|q - q_goal| <= goal_tolerance`` (0.01 rad, Euclidean over the 7 joints).
-    - Truncation: after ``max_steps`` (default 300 = 7.5 s, twice the reference); the environment
-      truncates itself (no ``TimeLimit`` wrapper).
+    - Termination (success): the first step ``k >= K`` (the reference has ended) with
+      ``|q - q_goal| <= goal_tolerance`` (0.01 rad, Euclidean over the 7 joints).
+    - Truncation: after ``max_steps`` (default 300 = 7.5 s, twice the reference) without success;
+      ``spec.max_episode_steps`` is the same limit (as in :class:`LasaDrawEnv`).
 
     ``info`` as in :class:`LasaDrawEnv`; ``sea`` is against the whole reference (rad²). Stepping after
     the end raises ``gymnasium.error.ResetNeeded``; a closed environment raises ``RuntimeError``.
 
     ## Arguments
     ``robot`` (a name in :data:`rds_gym.envs.robot.ROBOTS`: ``"panda"`` or ``"kuka_iiwa"``),
-    ``start`` / ``goal`` (rad; default per arm, its ``ArmModel.joint_start_deg`` / ``joint_goal_deg``),
+    ``start`` / ``goal`` (rad; default per arm, ``JointReshapeTask.START_GOAL_DEG``),
     ``gain`` (3), ``offset`` (rad, 20 deg), ``t_window`` ((0.25, 1.25) s), ``tail`` (2.5 s),
     ``start_noise`` (rad), ``max_speed`` (rad/s), ``perturbation`` (as in :class:`LasaDrawEnv`, push
     velocity in rad/s per joint), ``control_dt``, ``n_substeps``, ``max_steps``, ``area_scale``,
-    ``success_bonus``, ``distance_penalty``, ``goal_tolerance``, ``render_mode`` (``"rgb_array"``: the
+    ``success_bonus``, ``distance_penalty``, ``goal_tolerance``, ``reference_offsets`` (above),
+    ``render_mode`` (``"rgb_array"``: the
     arm with the end-effector paths of the reference and of the executed motion), ``render_size``.
 
     ## For agents
@@ -206,6 +234,9 @@ class JointReshapeEnv(ArmTaskEnv):
     ``max_speed``, the observation layout. ``demonstrations``, ``goal``, ``control_dt``, ``max_speed``,
     ``reference``, ``gain`` and ``start`` are shortcuts.
     """
+
+    TASK = JointReshapeTask
+    """The task class (its defaults, perturbation scales)."""
 
     def __init__(
         self,
@@ -228,6 +259,7 @@ class JointReshapeEnv(ArmTaskEnv):
         goal_tolerance: float = _JOINT.goal_tolerance,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
+        reference_offsets: Sequence[int] | None = None,
     ) -> None:
         model = arm_model(robot)
         default_start, default_goal = default_start_goal(model)
@@ -238,7 +270,7 @@ class JointReshapeEnv(ArmTaskEnv):
         )  # fmt: skip
         super().__init__(
             task, model, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size,
+            render_mode, render_size, reference_offsets,
         )  # fmt: skip
         self.gain: float = task.gain
         """The original motion's gain (``task_spec.ds_gain``)."""

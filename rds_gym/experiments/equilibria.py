@@ -1,13 +1,15 @@
-"""Near-goal spurious equilibria of RDS on LASA (a finding about the method; paper Sec. V-E).
+"""Spurious equilibria of RDS on LASA, near the goal and in the whole workspace (paper Sec. V-E).
 
 The paper's Sec. V-E: RDS has a spurious equilibrium wherever ``u(x) = -f(x)`` with ``s = 1``, which it
 calls "improbable in realistic cases". On LASA under the Table I protocol it is the rule: the
 demonstrations slow down as they reach the goal, so ``u ≈ -f`` at their last kept points, and the
-GP carries that into the data-free ball around the goal (``u(goal) != 0``). This experiment finds
-every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal, for each shape,
-by Newton-type root finding (``scipy.optimize.root``) from a grid of starts, classifies each by the
-eigenvalues of the field's Jacobian, and does the same for rds-gym's variant
-:class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its radius ``R``.
+GP carries that into the data-free ball around the goal (``u(goal) != 0``); and where the GP
+extrapolates ``u ≈ -f`` beside the data (Sshape: a trap 14.8 mm from the data). This experiment finds
+every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal and in the whole
+workspace (:func:`workspace_box`), for each shape, by Newton-type root finding (``scipy.optimize.root``)
+from grids of starts, classifies each by the eigenvalues of the field's Jacobian, and does the same
+for rds-gym's variant :class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its
+radius ``R`` (and may keep stable ones outside it). Their distances scale with the GP's length.
 """
 
 from __future__ import annotations
@@ -30,7 +32,19 @@ COMMAND = "rds-gym reproduce equilibria"
 SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
-METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
+METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS", "Linear+RDS, authors' GP")
+"""Surveyed rows (registry methods or Table I rows on the registry's base, see accuracy.TABLE_ROWS)."""
+WORKSPACE_GRID = 21  # starts per axis over the whole workspace box
+WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
+
+
+def workspace_box(X: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The searched workspace: the bounding box of the training points and the goal, widened on every
+    side by :data:`WORKSPACE_MARGIN` × its larger side."""
+    pts = np.vstack([X, goal[None, :]])
+    low, high = pts.min(axis=0), pts.max(axis=0)
+    pad = WORKSPACE_MARGIN * float(np.max(high - low))
+    return low - pad, high + pad
 
 
 @dataclass(frozen=True)
@@ -80,18 +94,60 @@ def find_equilibria(
         starts = center + radius * v / np.linalg.norm(v, axis=1, keepdims=True) * rng.uniform(
             0, 1, (len(v), 1)
         )
+    return _solve_from(
+        field, starts, center, lambda x: bool(np.linalg.norm(x - center) <= radius), tol, merge * radius
+    )
+
+
+def find_equilibria_in_box(
+    field: Callable[[np.ndarray], np.ndarray],
+    low: np.ndarray,
+    high: np.ndarray,
+    n_grid: int = GRID,
+    center: np.ndarray | None = None,
+    tol: float = 1e-6,
+    merge: float = 1e-4,
+) -> list[Equilibrium]:
+    """Every zero of a 2-D ``field`` in the box ``[low, high]`` reached from an ``n_grid``² grid of starts.
+
+    Acceptance and merging as :func:`find_equilibria` (merge distance ``merge ×`` the box diagonal);
+    distances are measured to ``center`` (default the box centre).
+    """
+    low = validation.finite_array("low", low, ndim=1)
+    high = validation.finite_array("high", high, ndim=1)
+    if low.shape != (2,) or high.shape != (2,) or not np.all(low < high):
+        raise ValueError(f"the box needs 2-D corners with low < high, got {low}, {high}")
+    n_grid = validation.positive_int("n_grid", n_grid)
+    c = (low + high) / 2 if center is None else validation.vector("center", center, 2)
+    gx, gy = (np.linspace(low[i], high[i], n_grid) for i in range(2))
+    starts = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
+    diag = float(np.linalg.norm(high - low))
+    return _solve_from(
+        field, starts, c, lambda x: bool(np.all(x >= low) and np.all(x <= high)), tol, merge * diag
+    )
+
+
+def _solve_from(
+    field: Callable[[np.ndarray], np.ndarray],
+    starts: np.ndarray,
+    center: np.ndarray,
+    inside: Callable[[np.ndarray], bool],
+    tol: float,
+    merge_dist: float,
+) -> list[Equilibrium]:
+    d = center.size
     scale = max(1.0, max(float(np.linalg.norm(field(s))) for s in starts[:: max(1, len(starts) // 9)]))
     found: list[np.ndarray] = []
     for s in starts:
         sol = root(field, s, method="hybr", options={"xtol": 1e-12, "maxfev": 100 * (d + 1)})
         x = np.asarray(sol.x, dtype=float)
-        if not np.all(np.isfinite(x)) or np.linalg.norm(x - center) > radius:
+        if not np.all(np.isfinite(x)) or not inside(x):
             continue
         if np.linalg.norm(field(x)) > tol * scale:
             continue
-        if all(np.linalg.norm(x - y) > merge * radius for y in found):
+        if all(np.linalg.norm(x - y) > merge_dist for y in found):
             found.append(x)
-    h = 1e-6 * radius
+    h = 1e-6 * max(merge_dist * 1e4, 1e-3)
     out = [
         Equilibrium(x, float(np.linalg.norm(x - center)), np.linalg.eigvals(numerical_jacobian(field, x, h)))
         for x in found
@@ -127,12 +183,21 @@ def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GR
 def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:
     """Fit ``method`` on one shape (Table I protocol) and find its equilibria near the goal."""
     demos = accuracy.training_demos(shape)
-    model = accuracy.fit_learner(method, demos)
+    model = accuracy.fit_row(method, shape, demos)
     goal = np.zeros(2)
-    eqs = find_equilibria(clock_on_field(model), goal, SEARCH_RADIUS)
+    field = clock_on_field(model)
+    eqs = find_equilibria(field, goal, SEARCH_RADIUS)
     spurious = [e for e in eqs if e.distance > GOAL_TOL]
     stable = [e for e in spurious if e.stable]
     X = np.concatenate([d.pos for d in demos])
+    low, high = workspace_box(X, goal)
+    wide = find_equilibria_in_box(field, low, high, WORKSPACE_GRID, center=goal)
+    every = list(spurious) + [
+        e for e in wide if e.distance > GOAL_TOL and all(np.linalg.norm(e.x - f.x) > 1e-3 for f in spurious)
+    ]
+    stable_all = [e for e in every if e.stable]
+    far = [e for e in stable_all if e.distance > SEARCH_RADIUS]
+    to_data = [float(np.min(np.linalg.norm(X - e.x, axis=1))) for e in far]
     gp = getattr(model, "gp_", None)
     length = float(np.sqrt(gp.get_params()["squared_length_scale"])) if gp is not None else float("nan")
     u_goal = model.reshaping_input(goal) if hasattr(model, "reshaping_input") else np.full(2, np.nan)
@@ -151,6 +216,11 @@ def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equ
         "length_mm": length,
         "gate_radius_mm": gate,
         "n_spurious_in_gate": sum(e.distance < gate for e in spurious) if np.isfinite(gate) else -1,
+        "n_stable_workspace": len(stable_all),
+        "n_stable_beyond_radius": len(far),
+        "far_stable_to_data_mm": min(to_data) if to_data else float("nan"),
+        "n_stable_outside_gate": sum(e.distance >= gate for e in stable_all) if np.isfinite(gate) else -1,
+        "far_stable_mm": " ".join(f"{e.distance:.1f}@{dd:.1f}" for e, dd in zip(far, to_data, strict=True)),
         "distances_mm": " ".join(f"{e.distance:.2f}{'s' if e.stable else 'u'}" for e in spurious),
     }
     return row, eqs, model
@@ -170,7 +240,9 @@ def run(
     workers: int | None = None,
 ) -> list[dict]:
     """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
-    have, missing = accuracy.available_methods(methods_)
+    specs = [accuracy.row_spec(m) for m in methods_]
+    have = tuple(r.name for r in specs if r.base == "registry" and accuracy.row_available(r))
+    missing = tuple(r.name for r in specs if r.name not in have)
     jobs = [(s, m) for m in have for s in shapes]
     res = parallel_map(_job, jobs, workers=workers, label="equilibria")
     rows = [r for r, _, _ in res]
@@ -179,35 +251,48 @@ def run(
     if figures:
         for m in have:
             sel = [(j[0], row, eqs, grid) for j, (row, eqs, grid) in zip(jobs, res, strict=True) if j[1] == m]
-            fname = "equilibria_" + m.lower().replace("+", "_").replace("-", "_") + ".png"
+            slug = "".join(c if c.isalnum() else "_" for c in m.lower()).strip("_")
+            fname = "equilibria_" + "_".join(filter(None, slug.split("_"))) + ".png"
             _figure(out / fname, m, sel)
         _distance_figure(out / "equilibria_distances.png", rows, have)
     return rows
 
 
 def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...]) -> str:
-    text = "# Near-goal spurious equilibria of the reshaped field (clock on, s = 1)\n\n"
+    text = "# Spurious equilibria of the reshaped field (clock on, s = 1), in the whole workspace\n\n"
     summary = []
     for m in have:
         sel = [r for r in rows if r["method"] == m]
         with_stable = [r for r in sel if r["n_spurious_stable"] > 0]
         near = [r["nearest_stable_mm"] for r in with_stable]
+        anywhere = [r for r in sel if r["n_stable_workspace"] > 0]
+        beyond = [r for r in sel if r["n_stable_beyond_radius"] > 0]
+        to_data = [r["far_stable_to_data_mm"] for r in beyond]
+        gated = m.endswith("gated")
         summary.append(
             [
                 m,
                 f"{len(with_stable)} / {len(sel)}",
                 f"{min(near):.2f} – {max(near):.2f}" if near else "–",
+                f"{len(anywhere)} / {len(sel)}",
+                f"{len(beyond)} / {len(sel)}",
+                f"{min(to_data):.1f} – {max(to_data):.1f}" if to_data else "–",
                 f"{sum(r['goal_is_equilibrium'] for r in sel)} / {len(sel)}",
-                f"{sum(max(r['n_spurious_in_gate'], 0) for r in sel)}" if m.endswith("gated") else "–",
+                f"{sum(max(r['n_spurious_in_gate'], 0) for r in sel)}" if gated else "–",
+                f"{sum(r['n_stable_outside_gate'] > 0 for r in sel)} / {len(sel)}" if gated else "–",
             ]
         )
     text += markdown_table(
         [
             "method",
-            f"shapes with a stable spurious equilibrium within {SEARCH_RADIUS:g} mm",
+            f"shapes with a stable spurious equilibrium within {SEARCH_RADIUS:g} mm of the goal",
             "distance of the nearest one [mm] (min – max)",
+            "shapes with one anywhere in the workspace",
+            f"shapes with one farther than {SEARCH_RADIUS:g} mm from the goal",
+            "those: distance to the nearest training point [mm]",
             "goal is an equilibrium (s = 1)",
             "spurious equilibria inside the gate radius R",
+            "shapes with a stable one outside R",
         ],
         summary,
     )
@@ -216,7 +301,9 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
     lengths = [r["length_mm"] for r in paper]
     text += (
         f"\nRoot finding (scipy.optimize.root, hybr) from a {GRID}×{GRID} grid over the "
-        f"±{SEARCH_RADIUS:g} mm square around the goal, on the field f + u with the clock on, each "
+        f"±{SEARCH_RADIUS:g} mm square around the goal, and from a {WORKSPACE_GRID}×{WORKSPACE_GRID} grid "
+        "over the whole workspace (the bounding box of the training points and the goal, widened by "
+        f"{WORKSPACE_MARGIN:g} × its larger side on every side), on the field f + u with the clock on, each "
         "method fitted under the Table I protocol (accuracy.md); stable = every Jacobian eigenvalue "
         "with negative real part; a zero within "
         f"{GOAL_TOL:g} mm of the goal counts as the goal.\n\n"
@@ -235,8 +322,16 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
         "invariant, and Theorem 1 still holds (u stays bounded, the clock still switches it off). R is "
         "two fitted lengths, shrunk per fit until the gate changes u at no training point (column "
         "gate_radius_mm of equilibria.csv). The table above checks numerically that no spurious "
-        "equilibrium lies inside R; the ones it still has lie outside R.\n\n"
+        "equilibrium lies inside R; the ones it still has lie outside R"
     )
+    gated_rows = [r for r in rows if str(r["method"]).endswith("gated")]
+    if gated_rows:
+        n_out = sum(r["n_stable_outside_gate"] > 0 for r in gated_rows)
+        text += (
+            f": {n_out} of {len(gated_rows)} shapes keep a stable spurious equilibrium outside R, so the "
+            "variant removes them near the goal, not everywhere"
+        )
+    text += ".\n\n"
     text += "Per shape (distances of every spurious equilibrium found, s = stable, u = unstable):\n\n"
     table = [
         [
