@@ -24,7 +24,8 @@ that names the limit; pass a larger value to load a file you trust:
   processes that building the model factorises, counted through :func:`charge_train_points` before
   each factorisation. A GP is refitted from its training points on load, and a Cholesky factor of
   ``n`` points costs ``8 n^2`` bytes and ``n^3 / 3`` flops: 20 000 forged rows (2 KB on disk) would
-  take 3.2 GB per matrix, 5 000 take 200 MB and about a second;
+  take 3.2 GB per matrix and 64 times as long as 5 000, which take 200 MB (measured, single-threaded,
+  on the project's 2-core machine shared by 7 jobs: 2 000 points 2.8 s, 5 000 points 28 s);
 * ``max_depth`` (default :data:`MAX_DEPTH`, 32): how deeply packed objects nest.
 
 Only regular files are read: a FIFO, device or directory is refused before it is opened
@@ -95,7 +96,7 @@ MAX_TRAIN_POINTS = 5_000
 the file. The project's own models hold at most a few hundred per GP (LASA: 3 demonstrations x 90
 points = 270; 7 x 100 = 700 with every demonstration), and ML-II is refused above 2 000
 (:data:`rds_gym.gp.MAX_OPTIMIZE_POINTS`): 5 000 leaves room for models grown incrementally while
-bounding a load at ~200 MB and ~1 s per factor."""
+bounding a load at ~200 MB for the factor (n^3 time: 28 s measured on a loaded 2-core machine)."""
 MAX_DEPTH = 32
 """Default of ``max_depth``: how deeply packed objects may nest (an RDS on an RDS on a DS is depth 3)."""
 _HEADER = "__header__"
