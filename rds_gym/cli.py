@@ -1,8 +1,11 @@
 """Command line of rds-gym.
 
 - ``rds-gym bench [--quick]``: DS agents against PPO baselines → ``results/bench/`` (the product's main job);
-- ``rds-gym train ppo|bc-ppo|residual-ppo``: train one learned baseline;
-- ``rds-gym evaluate --agent NAME|PATH``: evaluate an agent with the bench's protocol;
+- ``rds-gym train ppo|bc-ppo|residual-ppo``: train one learned baseline (``--hyperparams k:v``,
+  ``--eval-freq``, ``--save-freq``, ``--resume DIR``, ``--tensorboard``);
+- ``rds-gym evaluate --agent NAME|PATH``: evaluate an agent with the bench's protocol (a method by
+  name with ``--params t_f:5``, a saved agent, a zoo run folder; ``--trust`` for pickled archives);
+- ``rds-gym record --agent NAME|PATH --out run.gif``: record one episode of an agent;
 - ``rds-gym reproduce EXPERIMENT``: the paper's experiments → ``results/paper/``;
 - ``rds-gym replay [ENV]``: replay an environment's reference open loop (smoke test, picture).
 
@@ -130,47 +133,67 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
-# -- train / evaluate --------------------------------------------------------------------------------
-def _train(args: argparse.Namespace) -> int:
-    from rds_gym.agents import ppo
+# -- train / evaluate / record ---------------------------------------------------------------------
+def _key_values(items: Sequence[str] | None, what: str) -> dict[str, Any]:
+    from rds_gym.agents.config import parse_overrides
 
-    _make_env(args.env, args.shape).close()  # validates the env id and shape before a long run
-    res = ppo.train(
-        args.variant,
-        args.env,
-        args.shape,
-        args.timesteps,
-        args.seed,
-        Path(args.out),
-        progress_bar=not args.no_progress,
-        tensorboard=args.tensorboard,
+    try:
+        return parse_overrides(list(items or []))
+    except ValueError as exc:
+        raise UsageError(f"{what}: {exc}") from None
+
+
+def _train(args: argparse.Namespace) -> int:
+    from rds_gym.agents.training import train
+
+    if args.resume is None and args.out is None:
+        raise UsageError("--out is required (or --resume DIR to continue a run in place)")
+    out = Path(args.out) if args.out else Path(args.resume)
+    if args.resume is None:
+        _make_env(args.env, args.shape).close()  # validates the env id and shape before a long run
+    overrides = _key_values(args.hyperparams, "--hyperparams")
+    res = train(
+        args.variant, args.env, args.shape, args.timesteps, args.seed, out, config=overrides or None,
+        progress_bar=not args.no_progress, tensorboard=args.tensorboard, eval_freq=args.eval_freq,
+        eval_starts=args.eval_starts, save_freq=args.save_freq,
+        resume_from=None if args.resume is None else Path(args.resume), verbose=0 if args.quiet else 1,
+    )  # fmt: skip
+    print(
+        f"{args.variant} trained for {res.env_steps} env steps in {res.wall_clock_s:.1f} s "
+        f"(evaluation {res.eval_seconds:.1f} s) → {res.path}"
     )
-    print(f"{args.variant} trained for {res.env_steps} env steps in {res.wall_clock_s:.1f} s → {res.path}")
     return 0
 
 
-def _load_agent(spec_or_path: str, env):  # noqa: ANN001, ANN202
-    from rds_gym.agents.ds_agent import DSAgent
-    from rds_gym.envs import task_spec
+def _load_cli_agent(args: argparse.Namespace) -> tuple[Any, str, str | None]:
+    """The agent of ``--agent`` and the task it acts in: a saved agent's own, or ``--env`` / ``--shape``."""
+    from rds_gym.agents.loading import load_agent
     from rds_gym.methods import method_names
 
-    spec = task_spec(env)
-    if spec_or_path in method_names():
-        demos = tuple(range(min(3, len(spec.demonstrations))))
-        return DSAgent.from_spec(spec, spec_or_path, demos=demos)
-    path = Path(spec_or_path)
-    if not path.exists():
+    params = _key_values(getattr(args, "params", None), "--params")
+    if args.agent in method_names():
+        env_id = args.env or "rds_gym/LasaDraw-v0"
+        if "LasaDraw" in env_id and args.shape is None:
+            raise UsageError(f"--agent {args.agent} on {env_id} needs --shape (the shape to learn and draw)")
+        env = _make_env(env_id, args.shape)
+        try:
+            agent = load_agent(args.agent, env=env, method_params=params)
+        finally:
+            env.close()
+        return agent, env_id, args.shape
+    if params:
+        raise UsageError("--params sets a method's parameters; a saved agent has its own")
+    path = Path(args.agent)
+    if not path.exists() and not path.is_symlink():
         raise UsageError(
-            f"--agent {spec_or_path!r} is neither a registered method ({', '.join(method_names())}) "
+            f"--agent {args.agent!r} is neither a registered method ({', '.join(method_names())}) "
             "nor an existing model file"
         )
-    if path.suffix == ".npz":
-        return DSAgent.load(path, env=env)
-    from rds_gym.agents import ppo
-
-    agent = ppo.load(path)
-    agent.check_compatible(spec.env_id, spec.shape)
-    return agent
+    agent = load_agent(path, env_id=args.env, shape=args.shape, trust=args.trust)
+    spec = getattr(agent, "spec", None)
+    env_id = args.env or (spec.env_id if spec is not None else agent.env_id)
+    shape = args.shape or (spec.shape if spec is not None else agent.shape)
+    return agent, env_id, shape
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -179,44 +202,106 @@ def _evaluate(args: argparse.Namespace) -> int:
     from rds_gym.envs import task_spec
 
     conditions = tuple(c for c in CONDITIONS if c.name in args.conditions)
-    env = _make_env(args.env, args.shape)
+    agent, env_id, shape = _load_cli_agent(args)
+    env = _make_env(env_id, shape)
     try:
-        agent = _load_agent(args.agent, env)
         n = len(task_spec(env).references)
     finally:
         env.close()
     demos = tuple(i % n for i in range(args.episodes))
     t0 = time.perf_counter()
-    episodes = evaluate_agent(agent, args.env, args.shape, conditions=conditions, demos=demos, seed=args.seed)
+    episodes = evaluate_agent(agent, env_id, shape, conditions=conditions, demos=demos, seed=args.seed)
     name = args.agent if not Path(args.agent).exists() else Path(args.agent).stem
     rows = [
-        {**ep, "agent": name, "kind": "eval", "env_id": args.env, "shape": args.shape, "seed": args.seed,
+        {**ep, "agent": name, "kind": "eval", "env_id": env_id, "shape": shape, "seed": args.seed,
          "env_samples": 0, "train_seconds": 0.0}
         for ep in episodes
     ]  # fmt: skip
     from rds_gym.bench.summary import COLUMNS, _md_table
 
     lines = [
-        f"# {name} on {args.env} {args.shape or ''}"
-        f" ({len(episodes)} episodes, {time.perf_counter() - t0:.1f} s)"
+        f"# {name} on {env_id} {shape or ''} ({len(episodes)} episodes, {time.perf_counter() - t0:.1f} s)"
     ]
     for cond in conditions:
-        lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, args.env, cond.name), COLUMNS[:10])]
+        lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, env_id, cond.name), COLUMNS[:10])]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:
         import csv
+        import io
+
+        from rds_gym.persistence import atomic_write_bytes
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         fields = [k for k in rows[0] if k != "path"]
-        with open(out / "episodes.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(rows)
-        (out / "summary.md").write_text(text)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+        atomic_write_bytes(out / "episodes.csv", buf.getvalue().encode())
+        atomic_write_bytes(out / "summary.md", text.encode())
         print(f"written to {out}/")
     return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    """Run a trained agent from one start with rendering; write the frames as a GIF (or the last as PNG)."""
+    import numpy as np
+
+    from rds_gym.agents.episodes import run_episode
+
+    out = _writable_file(args.out)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".png"):
+        raise UsageError(f"--out must end in .gif (the episode) or .png (its last frame), got {out.name!r}")
+    agent, env_id, shape = _load_cli_agent(args)
+    env = _make_env(env_id, shape, render_mode="rgb_array", render_size=(args.size, args.size))
+    frames: list[Any] = []
+
+    class _Filming:
+        """Passes actions through and renders every ``--every``-th step."""
+
+        def __init__(self) -> None:
+            self.k = 0
+
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):  # noqa: ANN202
+            if suffix == ".gif" and self.k % args.every == 0:
+                frames.append(env.render())
+            self.k += 1
+            return agent.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+    try:
+        rec = run_episode(env, _Filming(), args.demo, args.seed, keep_path=False)
+        frames.append(env.render())
+    finally:
+        env.close()
+    from PIL import Image
+
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames if f is not None]
+    if not images:
+        raise UsageError(f"{env_id} rendered no frames")
+    if suffix == ".png":
+        images[-1].save(out)
+    else:
+        ms = int(round(1000 * args.every * _control_dt(env_id, shape)))
+        images[0].save(out, save_all=True, append_images=images[1:], duration=max(ms, 20), loop=0)
+    print(
+        f"{args.agent} on {env_id} {shape or ''} from start {args.demo}: {rec['steps']} steps, "
+        f"success {rec['success']}, SEA {rec['sea']:.4g}, final distance {rec['final_distance']:.3g}; "
+        f"{len(images)} frame(s) → {out}"
+    )
+    return 0
+
+
+def _control_dt(env_id: str, shape: str | None) -> float:
+    from rds_gym.envs import task_spec
+
+    env = _make_env(env_id, shape)
+    try:
+        return float(task_spec(env).control_dt)
+    finally:
+        env.close()
 
 
 # -- bench -------------------------------------------------------------------------------------------
@@ -292,28 +377,64 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-progress", action="store_true")
     b.set_defaults(func=_bench)
 
-    t = sub.add_parser("train", help="train a PPO baseline")
-    t.add_argument("variant", choices=("ppo", "bc-ppo", "residual-ppo"))
+    from rds_gym.agents.variant import REGISTRY
+
+    t = sub.add_parser("train", help="train a learned baseline (PPO, BC-PPO, residual PPO, ...)")
+    t.add_argument("variant", choices=tuple(REGISTRY))
     t.add_argument("--env", default="rds_gym/LasaDraw-v0")
-    t.add_argument("--shape", help="LASA shape (LasaDraw only)")
-    t.add_argument("--timesteps", type=int, default=200_000)
+    t.add_argument("--shape", help="LASA shape (LasaDraw only; default the env's, GShape, recorded)")
+    t.add_argument("--timesteps", type=int, default=200_000, help="env steps (with --resume: steps to add)")
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--out", required=True, help="directory for the model, VecNormalize statistics and curve")
-    t.add_argument("--tensorboard", action="store_true", help="also write tensorboard logs into --out")
-    t.add_argument("--no-progress", action="store_true")
+    t.add_argument("--out", help="directory for the agent (model, normalisation statistics, curve)")
+    t.add_argument(
+        "--hyperparams", nargs="+", metavar="KEY:VALUE",
+        help="override config entries as the zoo does, e.g. gamma:0.99 learning_rate:lin_3e-4 n_envs:2",
+    )  # fmt: skip
+    t.add_argument(
+        "--eval-freq", type=int, help="evaluate every N env steps (default: 5 evaluations per run)"
+    )
+    t.add_argument(
+        "--eval-starts", choices=("seen", "all"), default="seen",
+        help="starts evaluated during training: the training ones (default) or all (held-out too)",
+    )  # fmt: skip
+    t.add_argument("--save-freq", type=int, help="save a checkpoint every N env steps into OUT/checkpoints/")
+    t.add_argument("--resume", metavar="DIR", help="continue training the agent saved in DIR (its config)")
+    t.add_argument("--tensorboard", action="store_true", help="also write tensorboard logs into OUT/tb")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--quiet", action="store_true", help="do not print the evaluations")
     t.set_defaults(func=_train)
 
+    agent_help = (
+        "a registered method (e.g. Linear+RDS, fitted here), a saved DS agent (.npz), a trained agent's "
+        "directory (rds-gym train), or an rl-baselines3-zoo run folder / model .zip"
+    )
+    trust_help = "allow loading pickled code from a model archive (only for files you trust)"
     e = sub.add_parser(
         "evaluate", help="evaluate an agent (registry name or saved model) with the bench protocol"
     )
-    e.add_argument("--agent", required=True, help="a registered method (e.g. Linear+RDS) or a model path")
-    e.add_argument("--env", default="rds_gym/LasaDraw-v0")
-    e.add_argument("--shape", help="LASA shape (LasaDraw only)")
+    e.add_argument("--agent", required=True, help=agent_help)
+    e.add_argument("--env", help="environment id (default: a saved agent's; else rds_gym/LasaDraw-v0)")
+    e.add_argument("--shape", help="LASA shape (required to fit a method; a saved agent's own otherwise)")
+    e.add_argument("--params", nargs="+", metavar="KEY:VALUE", help="method parameters, e.g. t_f:5 c_bar:2")
+    e.add_argument("--trust", action="store_true", help=trust_help)
     e.add_argument("--episodes", type=int, default=7, help="episodes per condition, cycling over the starts")
     e.add_argument("--conditions", nargs="+", default=["clean"], choices=("clean", "noise", "push", "hold"))
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", help="directory for episodes.csv and summary.md")
     e.set_defaults(func=_evaluate)
+
+    rc = sub.add_parser("record", help="record one episode of an agent as a GIF (or its last frame as PNG)")
+    rc.add_argument("--agent", required=True, help=agent_help)
+    rc.add_argument("--env", help="environment id (default: a saved agent's; else rds_gym/LasaDraw-v0)")
+    rc.add_argument("--shape", help="LASA shape (required to fit a method; a saved agent's own otherwise)")
+    rc.add_argument("--params", nargs="+", metavar="KEY:VALUE", help="method parameters, e.g. t_f:5")
+    rc.add_argument("--trust", action="store_true", help=trust_help)
+    rc.add_argument("--demo", type=int, default=0, help="start of this demonstration (default 0)")
+    rc.add_argument("--seed", type=int, default=0)
+    rc.add_argument("--every", type=int, default=4, help="render every N-th step (default 4)")
+    rc.add_argument("--size", type=int, default=320, help="frame width and height in pixels (default 320)")
+    rc.add_argument("--out", required=True, help="a .gif (the episode) or .png (its last frame)")
+    rc.set_defaults(func=_record)
 
     rep = sub.add_parser("reproduce", help="reproduce an experiment of the paper into results/paper/")
     rep.add_argument("experiment", choices=(*EXPERIMENTS, "all"))
@@ -349,7 +470,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         unknown = [s for s in given if s not in lasa.NAMES]
         if unknown:
             parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(lasa.NAMES)}")
-    for name in ("timesteps", "episodes", "workers"):
+    for name in ("timesteps", "episodes", "workers", "eval_freq", "save_freq", "every", "size"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
             parser.error(f"--{name} must be a positive integer, got {value}")

@@ -323,22 +323,23 @@ def test_load_refuses_missing_or_foreign_directories(tmp_path: Path) -> None:
         ppo.load(tmp_path)
 
 
-# rl-baselines3-zoo's own keys (ExperimentManager._preprocess_hyperparams), besides PPO's arguments.
-ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs", "env_wrapper",
-            "frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs"}  # fmt: skip
-
-
 @pytest.mark.parametrize("variant", ppo.VARIANTS)
-def test_configs_resolve_and_plain_ppo_is_zoo_readable(variant: str) -> None:
+def test_configs_resolve_and_are_zoo_format(variant: str) -> None:
+    from rds_gym.agents.config import ZOO_KEYS
+    from rds_gym.agents.variant import get_variant
+
+    v = get_variant(variant)
     for env_id in (LASA, JOINT):
-        cfg = ppo.load_config(variant, env_id)
-        ppo._resolve(variant, cfg)  # every entry must be valid for train()
+        cfg = v.load_config(env_id)
+        v.plan(cfg)  # every entry must be valid for train()
         assert cfg["policy"] == "MlpPolicy" and cfg["n_timesteps"] >= 200_000
-    if variant != "bc-ppo":  # bc-ppo's bc section is ours; the other two use zoo keys only
-        table = yaml.safe_load((ppo.CONFIG_DIR / ppo.CONFIG_FILES[variant]).read_text())
-        for entry in table.values():
-            assert set(entry) <= ZOO_KEYS | set(algo_parameters(PPO))
-            assert isinstance(entry["policy_kwargs"], str)  # zoo evaluates it as Python
+    # every entry keyed by an env id holds only the zoo's keys and PPO's arguments (bc-ppo's own
+    # settings sit in a top-level table the zoo never reads)
+    table = yaml.safe_load((ppo.CONFIG_DIR / v.config_file).read_text())
+    for key, entry in table.items():
+        if key.startswith("rds_gym/"):
+            assert set(entry) <= set(ZOO_KEYS) | set(algo_parameters(PPO)), key
+            assert isinstance(entry["policy_kwargs"], str)  # the zoo reads it as a Python expression
 
 
 # -- saved agents: nothing executed, nothing lost, strict predict ------------------------------------
@@ -531,3 +532,135 @@ def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
     ds_file.write_bytes(b"x")
     with pytest.raises(AgentFileError, match="DS agent file"):
         ppo.load(ds_file)
+
+
+def test_load_agent_dispatches_and_names_its_errors(tiny: Path, tmp_path: Path) -> None:
+    import os
+
+    from rds_gym.agents.files import AgentFileError, ObsNormalization
+    from rds_gym.agents.learned import LearnedAgent
+    from rds_gym.agents.loading import load_agent
+
+    assert isinstance(load_agent(tiny), LearnedAgent)
+    assert load_agent(tiny / "agent.json", env_id=LASA, shape="Angle").shape == "Angle"
+    with pytest.raises(ValueError, match="cannot act in rds_gym/LasaDraw-v0 shape='GShape'"):
+        load_agent(tiny, env_id=LASA, shape="GShape")
+    with pytest.raises(ValueError, match="needs a shape"):
+        load_agent("Linear+RDS", env_id=LASA)
+    with pytest.raises(ValueError, match="needs the task"):
+        load_agent("Linear+RDS")
+    with pytest.raises(FileNotFoundError, match="neither a registered method"):
+        load_agent(tmp_path / "nothing")
+    os.mkfifo(tmp_path / "fifo")
+    with pytest.raises(AgentFileError, match="FIFO"):
+        load_agent(tmp_path / "fifo")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(AgentFileError, match="holds no agent"):
+        load_agent(tmp_path / "empty")
+    with pytest.raises(AgentFileError, match="'ObsNormalization' model, not a DS agent"):
+        load_agent(tiny / "normalization.npz")
+    assert isinstance(ObsNormalization.load(tiny / "normalization.npz"), ObsNormalization)
+    (tmp_path / "x.txt").write_text("x")
+    with pytest.raises(AgentFileError, match="is not an agent"):
+        load_agent(tmp_path / "x.txt")
+
+
+def test_cli_evaluates_a_saved_agent_in_its_own_task(tiny: Path, capsys: pytest.CaptureFixture) -> None:
+    from rds_gym import cli
+
+    code = cli.main(["evaluate", "--agent", str(tiny), "--episodes", "1"])
+    out, err = capsys.readouterr()
+    assert code == 0 and "on rds_gym/LasaDraw-v0 Angle" in out, err
+    assert cli.main(["evaluate", "--agent", "Linear+RDS"]) == 2
+    assert "needs --shape" in capsys.readouterr().err
+    assert cli.main(["evaluate", "--agent", str(tiny), "--shape", "GShape"]) == 2
+    assert "cannot act" in capsys.readouterr().err
+
+
+def test_train_records_what_ran_and_resumes(tiny: Path, tmp_path: Path) -> None:
+    cfg = json.loads((tiny / "config.json").read_text())
+    assert cfg["n_timesteps"] == 64 and cfg["n_steps"] == 64  # what ran, not the YAML's 300 000
+    meta = json.loads((tiny / "agent.json").read_text())
+    assert meta["env_steps"] == 64 and meta["shape"] == "Angle"
+    more = ppo.train(
+        "ppo", LASA, None, 64, 1, tmp_path / "more", resume_from=tiny, eval_freq=10**6, save_freq=64
+    )
+    agent = ppo.load(more.path)
+    assert (
+        agent.meta["env_steps"] == more.env_steps == 128 and agent.meta["continued_from"]["env_steps"] == 64
+    )
+    assert (more.path / "checkpoints" / "steps_128" / "model.zip").is_file()
+    assert more.curve[0]["env_steps"] == 64 and more.curve[-1]["env_steps"] == 128
+
+
+# -- rl-baselines3-zoo as a client ---------------------------------------------------------------------
+ZOO_FAST = ["n_envs:1", "n_steps:128", "batch_size:64", "n_epochs:1"]
+
+
+def _zoo_train(tmp_path: Path, conf: Path, env_id: str, env_kwargs: list[str], algo: str = "ppo") -> Path:
+    """``python -m rl_zoo3.train`` for 256 steps; returns the run folder."""
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("rl_zoo3")
+    cmd = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", env_id, "--gym-packages", "rds_gym",
+        "--conf-file", str(conf), "-n", "256", "--hyperparams", *ZOO_FAST, "-f", str(tmp_path / "logs"),
+        "--eval-freq", "-1", "--seed", "0", "--log-interval", "-1", "--vec-env", "dummy",
+    ]  # fmt: skip
+    if env_kwargs:
+        cmd += ["--env-kwargs", *env_kwargs]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return tmp_path / "logs" / algo / f"{env_id.replace('/', '-')}_1"
+
+
+def _check_zoo_agent(folder: Path, env_id: str, shape: str | None) -> None:
+    """rds-gym loads the zoo's run safely and acts as the zoo's own (trusting) load does."""
+    import pickle
+
+    from rds_gym.agents.loading import load_agent
+
+    agent = load_agent(folder, env_id=env_id, shape=shape)
+    name = folder.name.rsplit("_", 1)[0]
+    model = PPO.load(folder / f"{name}.zip", device="cpu")  # the oracle: SB3 unpickling the zoo's files
+    with open(folder / name / "vecnormalize.pkl", "rb") as fh:
+        vn = pickle.load(fh)
+    rng = np.random.default_rng(0)
+    n_obs = agent.n_obs
+    obs = rng.normal(size=(16, n_obs)) * 10.0
+    obs[:, -1] = rng.uniform(0, 1, 16)
+    expected, _ = model.predict(vn.normalize_obs(obs), deterministic=True)
+    if agent.residual is not None:
+        expected = agent.residual(obs, expected)
+    np.testing.assert_allclose(agent.predict(obs)[0], expected, atol=1e-6)
+    env = ppo.plain_env(env_id, shape)
+    try:
+        from rds_gym.agents.episodes import run_episode
+
+        rec = run_episode(env, agent, 0, 0)
+        assert rec["steps"] > 0 and np.isfinite(rec["sea"])
+    finally:
+        env.close()
+
+
+def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    from rds_gym import cli
+
+    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / "ppo.yml", LASA, ["shape:'Angle'"])
+    _check_zoo_agent(folder, LASA, "Angle")
+    assert cli.main(["evaluate", "--agent", str(folder), "--episodes", "1"]) == 0
+    assert "Angle" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("file", ["ppo.yml", "bc_ppo.yml", "residual_ppo.yml"])
+@pytest.mark.parametrize("env_id", [LASA, JOINT])
+def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, env_id: str) -> None:
+    shape = "Sshape" if env_id == LASA else None
+    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [])
+    _check_zoo_agent(folder, env_id, shape)

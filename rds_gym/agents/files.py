@@ -296,6 +296,7 @@ _RECORD_FUNCTIONS = {
     ("numpy.random._pcg64", "PCG64"),
     ("numpy.random._generator", "Generator"),
     ("numpy.random.bit_generator", "SeedSequence"),
+    ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"),
 }
 
 

@@ -146,10 +146,30 @@ class LearnedAgent:
         if not isinstance(deterministic, (bool, np.bool_)):
             raise TypeError(f"deterministic must be a bool, got {deterministic!r}")
         net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
-        action, _ = self.model.predict(net_obs, deterministic=bool(deterministic))
+        action = self._policy_action(net_obs, bool(deterministic))
         if self.residual is not None:
             action = self.residual(obs, action)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), None
+
+    def _policy_action(self, net_obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """SB3's ``policy.predict`` for a Box action space, without its per-call overheads (the mode
+        switch only when needed): the same network, the same clipping / unscaling."""
+        import torch
+
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        batch = net_obs.reshape(-1, self.n_obs)
+        with torch.no_grad():
+            out = policy._predict(torch.as_tensor(batch, device=policy.device), deterministic=deterministic)
+        actions = out.cpu().numpy().reshape((-1, *self.model.action_space.shape))
+        space = self.model.action_space
+        actions = (
+            policy.unscale_action(actions)
+            if policy.squash_output
+            else np.clip(actions, space.low, space.high)
+        )
+        return actions[0] if net_obs.ndim == 1 else actions
 
     # -- files ---------------------------------------------------------------------------------------
     def save(self, directory: str | os.PathLike) -> Path:

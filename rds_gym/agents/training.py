@@ -144,14 +144,14 @@ class EvalStartsCallback(BaseCallback):
         self.save_freq = save_freq
         self.checkpoint_dir = checkpoint_dir
         self.eval_seconds = 0.0
-        self.base_steps = 0
+        self.eval_cpu_seconds = 0.0
 
     def evaluate_now(self, ppo_steps: int | None = None) -> dict[str, float]:
         """Evaluate, record a curve row, keep the best agent; returns the row.
 
         ``ppo_steps`` defaults to the model's step count (pass 0 before the first ``learn``).
         """
-        t_eval = time.perf_counter()
+        t_eval, c_eval = time.perf_counter(), time.process_time()
         agent = self.make_agent()
         steps = int(self.model.num_timesteps) if ppo_steps is None else ppo_steps
         row = {
@@ -173,6 +173,7 @@ class EvalStartsCallback(BaseCallback):
                 agent.meta = {**agent.meta, "env_steps": int(row["env_steps"])}
                 agent.save(self.best_dir)
         self.eval_seconds += time.perf_counter() - t_eval
+        self.eval_cpu_seconds += time.process_time() - c_eval
         if self.verbose:
             held = f" held-out success {row['heldout_success']:.2f}" if "heldout_success" in row else ""
             print(
@@ -282,7 +283,7 @@ def train(
     import torch
 
     torch.set_num_threads(1)  # one core per training process: the machine is shared
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out.mkdir(parents=True, exist_ok=True)
     env_kwargs = {**plan.env_kwargs, **kwargs_shape}
     ctx = TrainContext(env_id, shape, seed, env_kwargs, plan, out)
@@ -374,12 +375,14 @@ def train(
     finally:
         (ctx.venv or venv).close()
         eval_env.close()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     _write_curve(out / "curve.csv", callback.curve)
     summary = {
         "env_steps": env_steps,
         "wall_clock_s": wall,
         "eval_seconds": callback.eval_seconds,
+        "cpu_seconds": cpu,
+        "eval_cpu_seconds": callback.eval_cpu_seconds,
         "bc_final_mse": ctx.meta.get("bc", {}).get("final_mse"),
     }
     persistence.atomic_write_bytes(out / "train_summary.json", json.dumps(summary, indent=2).encode())

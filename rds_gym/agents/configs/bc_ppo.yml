@@ -1,5 +1,7 @@
-# PPO warm-started by behaviour cloning on the first 3 demonstrations (see rds_gym.agents.ppo).
-# The bc section is ours (not rl-baselines3-zoo's). Provisional: being tuned.
+# PPO warm-started by behaviour cloning on the first 3 demonstrations (see rds_gym.agents.bc_ppo).
+# The entries keyed by environment id are rl-baselines3-zoo format (the zoo reads this file as it is
+# and trains plain PPO from them); the behaviour-cloning settings are rds-gym's own and live in the
+# top-level `rds_gym_bc` table (keyed the same way), which the zoo never reads. Provisional.
 rds_gym/LasaDraw-v0:
   n_envs: 4
   n_timesteps: !!float 3e5
@@ -20,14 +22,6 @@ rds_gym/LasaDraw-v0:
   # Training-only (evaluation uses the plain env): trial bc-c-sshape in results/bench/ppo_tuning.md.
   env_wrapper:
     - rds_gym.agents.wrappers.ReferenceCompletion
-  bc:
-    rollouts_per_demo: 8
-    action_noise: 0.2
-    tracking_gain: 5.0
-    epochs: 200
-    batch_size: 256
-    learning_rate: !!float 1e-3
-    value_warmup_steps: 20000
 
 rds_gym/JointReshape-v0:
   n_envs: 4
@@ -41,7 +35,18 @@ rds_gym/JointReshape-v0:
   gae_lambda: 0.95
   learning_rate: !!float 1e-4
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
-  bc:
+
+# rds-gym's behaviour cloning before PPO (rds_gym.agents.bc.BC_DEFAULTS fills what is not given).
+rds_gym_bc:
+  rds_gym/LasaDraw-v0:
+    rollouts_per_demo: 8
+    action_noise: 0.2
+    tracking_gain: 5.0
+    epochs: 200
+    batch_size: 256
+    learning_rate: !!float 1e-3
+    value_warmup_steps: 20000
+  rds_gym/JointReshape-v0:
     rollouts_per_demo: 8
     action_noise: 0.2
     tracking_gain: 5.0
