@@ -394,8 +394,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-freq", type=int, help="evaluate every N env steps (default: 5 evaluations per run)"
     )
     t.add_argument(
-        "--eval-starts", choices=("seen", "all"), default="seen",
-        help="starts evaluated during training: the training ones (default) or all (held-out too)",
+        "--eval-starts", choices=("seen", "all", "none"), default="seen",
+        help="starts evaluated during training: the training ones (default), all (held-out too), none",
     )  # fmt: skip
     t.add_argument("--save-freq", type=int, help="save a checkpoint every N env steps into OUT/checkpoints/")
     t.add_argument("--resume", metavar="DIR", help="continue training the agent saved in DIR (its config)")

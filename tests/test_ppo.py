@@ -350,7 +350,7 @@ TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 64-step ppo agent (untrained: only its files matter here)."""
     out = tmp_path_factory.mktemp("tiny") / "agent"
-    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_freq=10**6)
+    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_starts="none")
     return out
 
 
@@ -583,41 +583,63 @@ def test_train_records_what_ran_and_resumes(tiny: Path, tmp_path: Path) -> None:
     meta = json.loads((tiny / "agent.json").read_text())
     assert meta["env_steps"] == 64 and meta["shape"] == "Angle"
     more = ppo.train(
-        "ppo", LASA, None, 64, 1, tmp_path / "more", resume_from=tiny, eval_freq=10**6, save_freq=64
+        "ppo", LASA, None, 64, 1, tmp_path / "more", resume_from=tiny, eval_starts="none", save_freq=64
     )
     agent = ppo.load(more.path)
     assert (
         agent.meta["env_steps"] == more.env_steps == 128 and agent.meta["continued_from"]["env_steps"] == 64
     )
     assert (more.path / "checkpoints" / "steps_128" / "model.zip").is_file()
-    assert more.curve[0]["env_steps"] == 64 and more.curve[-1]["env_steps"] == 128
+    assert more.curve == [] and not (more.path / "best").exists()  # eval_starts="none"
 
 
 # -- rl-baselines3-zoo as a client ---------------------------------------------------------------------
 ZOO_FAST = ["n_envs:1", "n_steps:128", "batch_size:64", "n_epochs:1"]
 
 
-def _zoo_train(tmp_path: Path, conf: Path, env_id: str, env_kwargs: list[str], algo: str = "ppo") -> Path:
-    """``python -m rl_zoo3.train`` for 256 steps; returns the run folder."""
+def _zoo_train(
+    tmp_path: Path,
+    conf: Path,
+    env_id: str,
+    env_kwargs: list[str],
+    algo: str = "ppo",
+    in_process: bool = False,
+) -> Path:
+    """``python -m rl_zoo3.train`` for 256 steps (in this process: ``rl_zoo3.train.train()``); returns
+    the run folder."""
     import os
     import subprocess
     import sys
 
     pytest.importorskip("rl_zoo3")
-    cmd = [
-        sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", env_id, "--gym-packages", "rds_gym",
-        "--conf-file", str(conf), "-n", "256", "--hyperparams", *ZOO_FAST, "-f", str(tmp_path / "logs"),
-        "--eval-freq", "-1", "--seed", "0", "--log-interval", "-1", "--vec-env", "dummy",
+    args = [
+        "--algo", algo, "--env", env_id, "--gym-packages", "rds_gym", "--conf-file", str(conf), "-n", "256",
+        "--hyperparams", *ZOO_FAST, "-f", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
+        "--log-interval", "-1", "--vec-env", "dummy", "--device", "cpu",
     ]  # fmt: skip
     if env_kwargs:
-        cmd += ["--env-kwargs", *env_kwargs]
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900, check=False)
-    assert done.returncode == 0, done.stderr[-3000:]
+        args += ["--env-kwargs", *env_kwargs]
+    if in_process:
+        import torch
+        from rl_zoo3.train import train as zoo_train
+
+        threads = torch.get_num_threads()
+        old = sys.argv
+        sys.argv = ["rl_zoo3.train", *args]
+        try:
+            zoo_train()
+        finally:
+            sys.argv = old
+            torch.set_num_threads(threads)
+    else:
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+        cmd = [sys.executable, "-m", "rl_zoo3.train", *args]
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900, check=False)
+        assert done.returncode == 0, done.stderr[-3000:]
     return tmp_path / "logs" / algo / f"{env_id.replace('/', '-')}_1"
 
 
-def _check_zoo_agent(folder: Path, env_id: str, shape: str | None) -> None:
+def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool = True) -> None:
     """rds-gym loads the zoo's run safely and acts as the zoo's own (trusting) load does."""
     import pickle
 
@@ -636,6 +658,8 @@ def _check_zoo_agent(folder: Path, env_id: str, shape: str | None) -> None:
     if agent.residual is not None:
         expected = agent.residual(obs, expected)
     np.testing.assert_allclose(agent.predict(obs)[0], expected, atol=1e-6)
+    if not episode:
+        return
     env = ppo.plain_env(env_id, shape)
     try:
         from rds_gym.agents.episodes import run_episode
@@ -651,8 +675,8 @@ def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
 ) -> None:
     from rds_gym import cli
 
-    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / "ppo.yml", LASA, ["shape:'Angle'"])
-    _check_zoo_agent(folder, LASA, "Angle")
+    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / "ppo.yml", LASA, ["shape:'Angle'"], in_process=True)
+    _check_zoo_agent(folder, LASA, "Angle", episode=False)
     assert cli.main(["evaluate", "--agent", str(folder), "--episodes", "1"]) == 0
     assert "Angle" in capsys.readouterr().out
 

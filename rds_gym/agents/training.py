@@ -7,8 +7,11 @@ final agent (:class:`~rds_gym.agents.learned.LearnedAgent`, atomically) with its
 Evaluation during training (:class:`EvalStartsCallback`, a plain SB3 ``BaseCallback``) runs
 :func:`rds_gym.agents.episodes.run_episode` on the plain environment (no shaping, no noise beyond the
 env's own, deterministic actions) from the *seen* (training) starts by default, every ``eval_freq``
-environment steps (default: 5 evaluations per run, :data:`DEFAULT_EVALUATIONS`). That keeps its
-cost proportionate (3 episodes of at most 700 steps per evaluation; measured in the report);
+environment steps, besides one before learning and one at the end. The default interval
+(:func:`default_eval_freq`) keeps the cost proportionate: an evaluation step costs about what a
+training step costs (measured: 1.0 vs 1.15 ms of CPU for ppo on LasaDraw), so evaluating at most
+every ``EVAL_INTERVAL_FACTOR = 20`` times the steps one evaluation can take (3 starts x 700 steps in
+LasaDraw: every 42 000 steps) costs at most ~5 % of training, and at most 10 evaluations run;
 ``eval_starts="all"`` adds the held-out starts to the curve (they are never used to select). The
 best agent on the seen starts (success, then the environment's SEA) is kept in ``out / "best"``.
 Checkpoints (``save_freq``) go to ``out / "checkpoints" / "steps_<N>"``; ``resume_from`` continues a
@@ -40,7 +43,9 @@ from rds_gym.data import lasa
 from rds_gym.envs import ENV_IDS, task_spec
 
 __all__ = [
-    "DEFAULT_EVALUATIONS",
+    "EVAL_INTERVAL_FACTOR",
+    "MAX_EVALUATIONS",
+    "default_eval_freq",
     "LASA_ENV_ID",
     "EvalStartsCallback",
     "TrainResult",
@@ -50,8 +55,16 @@ __all__ = [
 ]
 
 LASA_ENV_ID = "rds_gym/LasaDraw-v0"
-DEFAULT_EVALUATIONS = 5
-"""Evaluations per run when ``eval_freq`` is not given (besides the one before learning and at the end)."""
+EVAL_INTERVAL_FACTOR = 20
+"""The default evaluation interval is at least this many times one evaluation's worst-case steps."""
+MAX_EVALUATIONS = 10
+"""At most this many periodic evaluations by default (besides the one before learning and at the end)."""
+
+
+def default_eval_freq(timesteps: int, n_starts: int, max_steps: int) -> int:
+    """The default evaluation interval (env steps): ``max(timesteps // MAX_EVALUATIONS,
+    EVAL_INTERVAL_FACTOR * n_starts * max_steps)`` (see the module docstring)."""
+    return max(timesteps // MAX_EVALUATIONS, EVAL_INTERVAL_FACTOR * n_starts * max_steps, 1)
 
 
 def env_kwargs_for(env_id: str, shape: str | None) -> dict[str, Any]:
@@ -145,12 +158,17 @@ class EvalStartsCallback(BaseCallback):
         self.checkpoint_dir = checkpoint_dir
         self.eval_seconds = 0.0
         self.eval_cpu_seconds = 0.0
+        self.end_steps: int | None = None
+        """The model's step count at the end of training, if known (skips an evaluation just before it)."""
 
     def evaluate_now(self, ppo_steps: int | None = None) -> dict[str, float]:
         """Evaluate, record a curve row, keep the best agent; returns the row.
 
-        ``ppo_steps`` defaults to the model's step count (pass 0 before the first ``learn``).
+        ``ppo_steps`` defaults to the model's step count (pass 0 before the first ``learn``). Without
+        starts (``eval_starts="none"``) nothing is evaluated and ``{}`` is returned.
         """
+        if not self.starts:
+            return {}
         t_eval, c_eval = time.perf_counter(), time.process_time()
         agent = self.make_agent()
         steps = int(self.model.num_timesteps) if ppo_steps is None else ppo_steps
@@ -186,7 +204,9 @@ class EvalStartsCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-            self.evaluate_now()
+            remaining = self.end_steps - int(self.model.num_timesteps) if self.end_steps else None
+            if remaining is None or remaining * 2 > self.eval_freq * self.training_env.num_envs:
+                self.evaluate_now()  # (else the evaluation at the end is about to come)
         if self.save_freq and self.checkpoint_dir is not None and self.n_calls % self.save_freq == 0:
             agent = self.make_agent()
             steps = int(self.model.num_timesteps) + self.steps_offset
@@ -230,10 +250,11 @@ def train(
     config : overrides merged (top-level keys) into the variant's entry in its YAML file.
     progress_bar : show SB3's progress bar (needs ``tqdm`` and ``rich``).
     tensorboard : write tensorboard logs to ``out / "tb"`` (needs the ``tensorboard`` extra).
-    eval_freq : evaluate every this many env steps (default ``timesteps // DEFAULT_EVALUATIONS``).
+    eval_freq : evaluate every this many env steps (default :func:`default_eval_freq`).
     base_config : what ``config`` overrides instead of the variant's YAML entry (the tuning log uses
         a frozen base, so that its trials stay reproducible when the recommended YAML changes).
-    eval_starts : ``"seen"`` (default: the training starts) or ``"all"`` (also the held-out ones).
+    eval_starts : ``"seen"`` (default: the training starts), ``"all"`` (also the held-out ones) or
+        ``"none"`` (no evaluation during training: no curve, no ``best/``).
     save_freq : save a checkpoint every this many env steps (default: none).
     resume_from : a saved agent directory to continue (same variant, env and shape; its config).
     verbose : 1 prints each evaluation row.
@@ -255,7 +276,7 @@ def train(
         eval_freq = validation.positive_int("eval_freq", eval_freq)
     if save_freq is not None:
         save_freq = validation.positive_int("save_freq", save_freq)
-    validation.choice("eval_starts", eval_starts, ("seen", "all"))
+    validation.choice("eval_starts", eval_starts, ("seen", "all", "none"))
     if tensorboard:
         try:
             import tensorboard as _tb  # type: ignore[import-not-found]  # noqa: F401
@@ -352,9 +373,10 @@ def train(
 
         spec = task_spec(eval_env)
         starts = evaluation_starts(spec)
-        if eval_starts == "seen":
-            starts = [s for s in starts if s[1] == "seen"]
-        per_env = max(1, (eval_freq or max(1, timesteps // DEFAULT_EVALUATIONS)) // plan.n_envs)
+        if eval_starts != "all":
+            starts = [s for s in starts if s[1] == "seen" and eval_starts == "seen"]
+        freq = eval_freq or default_eval_freq(timesteps, len(starts), spec.max_steps)
+        per_env = max(1, freq // plan.n_envs)
         save_per_env = None if save_freq is None else max(1, save_freq // plan.n_envs)
         offset = pre_steps + prior_steps - (0 if previous is None else int(ctx.model.num_timesteps))
         callback = EvalStartsCallback(
@@ -363,11 +385,13 @@ def train(
             verbose=verbose,
         )  # fmt: skip
         callback.model = ctx.model
+        if eval_freq is None:  # an explicit eval_freq evaluates at every multiple, as asked
+            callback.end_steps = int(ctx.model.num_timesteps) + learn_steps + reserved
         # The curve starts at the policy learning starts from (random, behaviour-cloned, the bare DS).
         callback.evaluate_now(ppo_steps=int(ctx.model.num_timesteps))
         spec_variant.learn(ctx, learn_steps + reserved, callback, progress_bar, previous is not None)
         env_steps = int(ctx.model.num_timesteps) + offset
-        if not callback.curve or callback.curve[-1]["env_steps"] != env_steps:
+        if starts and (not callback.curve or callback.curve[-1]["env_steps"] != env_steps):
             callback.evaluate_now()
         ctx.meta["env_steps"] = env_steps
         ctx.meta["ppo_steps"] = int(ctx.model.num_timesteps)
