@@ -81,9 +81,13 @@ def test_step_after_the_end_raises_until_reset(env_id):
 
 
 def test_step_after_termination_raises():
-    env = gym.make(LASA, shape="Line", demo=0, goal_tolerance=200.0)  # reached at once
+    env = gym.make(LASA, shape="Line", demo=0, goal_tolerance=200.0)  # within it from the start
     try:
         env.reset(seed=0)
+        n_ref = env.unwrapped.task_spec.reference_steps(0)
+        for _ in range(n_ref - 1):  # success only once the reference has ended
+            _, reward, terminated, truncated, _ = env.step(np.zeros(2))
+            assert not (terminated or truncated) and reward < 0.1
         _, reward, terminated, _, _ = env.step(np.zeros(2))
         assert terminated and reward > 9.0
         with pytest.raises(ResetNeeded):
@@ -182,7 +186,8 @@ def test_replay_refuses_a_foreign_environment_and_bad_arguments():
 def test_replay_of_sshape_succeeds_with_the_known_sea():
     res = replay_reference(LASA, shape="Sshape", render_mode="rgb_array", render_size=(64, 48))
     assert res.is_success and res.steps < 700
-    assert res.sea == pytest.approx(102.0, abs=1.0)  # mm², what `rds-gym replay --shape Sshape` reports
+    # mm², what `rds-gym replay --shape Sshape` reports (102 before episodes ran to the reference's end)
+    assert res.sea == pytest.approx(93.8, abs=1.0)
     assert res.frame is not None and res.frame.shape == (48, 64, 3)
 
 
@@ -208,3 +213,46 @@ def test_gui_drawing_path_runs_in_real_time(env_id, monkeypatch):
         assert len(u._view._gui_items) == n_reference  # the old episode's lines are removed
     finally:
         env.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"n_substeps": 10**9}, "n_substeps must be an integer in \\[1, 1000\\]"),
+        ({"max_steps": 10**12}, "max_steps"),
+    ],
+)
+def test_huge_step_counts_are_refused_at_once(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(LASA, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["frame.txt", "frame", "frame.npz"])
+def test_saving_a_frame_with_an_unsupported_suffix_names_the_supported_ones(tmp_path, name):
+    from rds_gym.envs.replay import save_frame
+
+    with pytest.raises(ValueError, match=r"\.png, \.jpg"):
+        save_frame(tmp_path / name, np.zeros((4, 4, 3), np.uint8))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_saving_a_frame_is_atomic_and_readable(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from rds_gym.envs.replay import save_frame
+
+    out = tmp_path / "f.png"
+    out.write_bytes(b"old")
+    img = np.zeros((6, 5, 3), np.uint8)
+    img[2, 3] = (255, 0, 0)
+    save_frame(out, img)
+    back = (plt.imread(out)[..., :3] * 255).round().astype(np.uint8)
+    np.testing.assert_array_equal(back, img)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]  # no temporary file left
+
+
+def test_cli_replay_to_a_txt_file_is_a_usage_error(tmp_path, capsys):
+    from rds_gym.cli import main
+
+    assert main(["replay", "--out", str(tmp_path / "frame.txt")]) == 2
+    assert ".png" in capsys.readouterr().err
