@@ -2,7 +2,7 @@
 
 Two budgets, per environment id:
 
-1. ``env.step`` (through ``gymnasium.make``'s wrappers) costs at most 1.5x the bare physics it runs:
+1. ``env.step`` (through ``gymnasium.make``'s wrappers) costs at most 1.2x the bare physics it runs:
    the ``n_substeps`` (6) ``pybullet.stepSimulation`` calls on the environment's own client, timed
    inside that same ``env.step`` (same scene, same state of motion, same solver settings);
 2. the environment runs at least 2x the steps per second of panda-gym's ``PandaReach-v3``.
@@ -38,8 +38,9 @@ import rds_gym
 from rds_gym.envs import task_spec
 from rds_gym.envs.tasks import aligned_reference
 
-STEP_BUDGET = 1.5
-"""Largest allowed ratio of ``env.step`` to the bare physics sub-steps."""
+STEP_BUDGET = 1.2
+"""Largest allowed ratio of ``env.step`` to the bare physics sub-steps (issue 11's target; measured on a
+quiet machine: on a loaded one the Python side of a step slows down more than the physics)."""
 PANDA_GYM_FACTOR = 2.0
 """Smallest allowed ratio of our steps per second to PandaReach-v3's."""
 

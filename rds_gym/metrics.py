@@ -6,6 +6,8 @@ This module is the single home of the swept error area (SEA): environments build
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any, Literal
 
@@ -56,6 +58,33 @@ def segment_areas(reproduction: np.ndarray, demonstration: np.ndarray) -> np.nda
         raise ValueError(f"aligned paths must have equal shapes, got {xe.shape} and {xd.shape}")
     a, b, c, d = xe[:-1], xe[1:], xd[1:], xd[:-1]
     return _triangle_areas(a, b, c) + _triangle_areas(a, c, d)
+
+
+def tetragon_area(a: Sequence[float], b: Sequence[float], c: Sequence[float], d: Sequence[float]) -> float:
+    """The area of one tetragon ``(a, b, c, d)`` = ``(x_e^t, x_e^{t+1}, x_d^{t+1}, x_d^t)`` of
+    :func:`segment_areas`, for points given as plain float sequences of any (equal) length.
+
+    The same split along the diagonal ``a -- c`` and the same sum of squared 2x2 minors as
+    :func:`segment_areas` (so it agrees with it to rounding), computed without numpy: the per-step
+    reward of the environments calls it once per step, where numpy's call overhead would dominate.
+    Inputs are not validated (the caller owns finite, equal-length points).
+    """
+    return _triangle_area(a, b, c) + _triangle_area(a, c, d)
+
+
+def _triangle_area(p: Sequence[float], q: Sequence[float], r: Sequence[float]) -> float:
+    u = [qi - pi for qi, pi in zip(q, p, strict=True)]
+    v = [ri - pi for ri, pi in zip(r, p, strict=True)]
+    n = len(u)
+    if n == 2:
+        return 0.5 * abs(u[0] * v[1] - u[1] * v[0])
+    s = 0.0
+    for i in range(n - 1):
+        ui, vi = u[i], v[i]
+        for uj, vj in zip(u[i + 1 :], v[i + 1 :], strict=True):
+            m = ui * vj - uj * vi
+            s += m * m
+    return 0.5 * math.sqrt(s)
 
 
 MAX_RESAMPLE_POINTS = 1_000_000

@@ -200,3 +200,17 @@ def test_every_task_declares_its_perturbation_scales():
     assert perturbations("rds_gym/JointReshape-v0")["noise"]["start_noise"] == 0.05
     with pytest.raises(ValueError, match="LasaDraw"):
         perturbations("CartPole-v1")
+
+
+@pytest.mark.parametrize("dim", [2, 3, 7])
+def test_the_per_step_tetragon_area_agrees_with_segment_areas(dim):
+    from rds_gym import metrics
+
+    rng = np.random.default_rng(dim)
+    for scale in (1e-3, 1.0, 50.0):
+        pts = rng.normal(0.0, scale, size=(200, 4, dim))
+        pts[:20, 1] = pts[:20, 0] + 1e-9 * scale * rng.normal(size=(20, dim))  # near-degenerate steps
+        path, ref = pts[:, [0, 1]], pts[:, [3, 2]]
+        expected = np.array([metrics.segment_areas(p, r)[0] for p, r in zip(path, ref, strict=True)])
+        got = np.array([metrics.tetragon_area(*(q.tolist() for q in t)) for t in pts])
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15 * scale**2)

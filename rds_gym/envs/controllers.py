@@ -200,7 +200,7 @@ class CartesianVelocityController(VelocityController):
         self.arm.reset(self.arm.solve_ik(self.frame.to_world(start)))
 
     def _send(self, setpoint: list[float]) -> None:
-        self.arm.command(self.arm.ik(self.frame.point_to_world(*setpoint)))
+        self.arm.command(self.arm.ik_targets(self.frame.point_to_world(*setpoint)))
 
     def state(self) -> tuple[np.ndarray, Velocity]:
         self._x, v = self.frame.state_to_task(*self.arm.ee_state())

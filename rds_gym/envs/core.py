@@ -233,13 +233,16 @@ class ArmTaskEnv(gym.Env):
     # -- helpers -----------------------------------------------------------------------------------
     def _clip(self, action: Any) -> list[float]:
         """The action as floats clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
-        a = np.array(action, dtype=np.float64)
         d = self.task.dim
-        if a.shape != (d,):
-            if a.size != d:
-                raise ValueError(f"action must have shape ({d},), got {a.shape}")
-            a = a.reshape(d)
-        values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
+        if isinstance(action, np.ndarray) and action.shape == (d,) and action.dtype.kind == "f":
+            values = action.tolist()  # the common case: exact floats without a copy through float64
+        else:
+            a = np.array(action, dtype=np.float64)
+            if a.shape != (d,):
+                if a.size != d:
+                    raise ValueError(f"action must have shape ({d},), got {a.shape}")
+                a = a.reshape(d)
+            values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
         if not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
         return [min(max(v, -1.0), 1.0) for v in values]

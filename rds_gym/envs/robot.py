@@ -128,6 +128,9 @@ class Arm:
         self._ik_index = np.array([movable.index(j) for j in self.joints])
         self.lower = np.array([infos[j][8] for j in self.joints])
         self.upper = np.array([infos[j][9] for j in self.joints])
+        self._ik_list: list[int] = self._ik_index.tolist()
+        self._lower_list: list[float] = self.lower.tolist()
+        self._upper_list: list[float] = self.upper.tolist()
         self.max_velocity = np.array([infos[j][11] for j in self.joints])
         self.forces = [float(infos[j][10]) for j in self.joints]
         self.rest = np.clip(np.asarray(m.rest, dtype=float), self.lower, self.upper)
@@ -205,8 +208,28 @@ class Arm:
         )
         if not math.isfinite(sum(sol)):  # a NaN or inf anywhere makes the sum non-finite
             return self.joint_state()[0]
-        q = np.array(sol)[self._ik_index]
-        return np.minimum(np.maximum(q, self.lower, out=q), self.upper, out=q)
+        return np.array(self._clip_ik(sol))
+
+    def ik_targets(self, position: Sequence[float]) -> list[float]:
+        """:meth:`ik` as plain floats (the same numbers): the per-step path of Cartesian control."""
+        sol = self.sim.calculateInverseKinematics(
+            self.body,
+            self.model.ee_link,
+            position,
+            self.orientation,
+            jointDamping=self._damping,
+            maxNumIterations=IK_ITERATIONS,
+        )
+        if not math.isfinite(sum(sol)):
+            return self.joint_state()[0].tolist()
+        return self._clip_ik(sol)
+
+    def _clip_ik(self, sol: Sequence[float]) -> list[float]:
+        """The arm joints' entries of an IK solution, clipped into the joint limits."""
+        return [
+            min(max(sol[i], lo), hi)
+            for i, lo, hi in zip(self._ik_list, self._lower_list, self._upper_list, strict=True)
+        ]
 
     def solve_ik(
         self,

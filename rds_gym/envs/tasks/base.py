@@ -89,6 +89,8 @@ class ReferenceTask:
         self._duration = self.reference.duration
         self.score = ReferenceScore(self.goal, reward)
         self._low = self._high = np.zeros(2 * self.dim + 1)
+        self._low_list: list[float] = []
+        self._high_list: list[float] = []
         self.reference_offsets: tuple[int, ...] = ()
         self._ahead = np.zeros((1, self.dim))
         """Look-ahead offsets (steps) of the reference points added to the observation (see
@@ -203,6 +205,7 @@ class ReferenceTask:
             dtype=np.float32,
         )
         self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
+        self._low_list, self._high_list = self._low.tolist(), self._high.tolist()
         return space
 
     def observe(self, x: np.ndarray, xdot: Sequence[float], t: float, k: int = 0) -> np.ndarray:
@@ -211,15 +214,15 @@ class ReferenceTask:
         With :attr:`reference_offsets`, entries ``2d + 1 + i*d .. 2d + 1 + (i+1)*d`` hold
         ``r_{k + offsets[i]} - x``: the aligned reference (held at its last point after its end).
         """
-        d = self.dim
-        o = np.empty(self._low.size)
-        o[:d] = x
-        o[d : 2 * d] = xdot
-        o[2 * d] = t / self._duration
+        values = x.tolist()
+        values.extend(xdot.tolist() if isinstance(xdot, np.ndarray) else xdot)
+        values.append(t / self._duration)
         if self.reference_offsets:
             ref, last = self._ahead, len(self._ahead) - 1
-            for i, off in enumerate(self.reference_offsets):
-                j = 2 * d + 1 + i * d
-                o[j : j + d] = ref[min(k + off, last)] - x
-        np.minimum(np.maximum(o, self._low, out=o), self._high, out=o)
-        return o.astype(np.float32)
+            for off in self.reference_offsets:
+                values.extend((ref[min(k + off, last)] - x).tolist())
+        # clip in plain floats (cheaper than numpy calls for <= 15 numbers), then one float32 array
+        return np.array(
+            [min(max(v, lo), hi) for v, lo, hi in zip(values, self._low_list, self._high_list, strict=True)],
+            dtype=np.float32,
+        )

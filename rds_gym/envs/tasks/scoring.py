@@ -86,6 +86,9 @@ class ReferenceScore:
         self.path = np.zeros((1, self.goal.size))
         self.demo_pos = np.zeros((2, self.goal.size))
         self.k = 0
+        self._ref: list[list[float]] = [[0.0] * self.goal.size]
+        self._last: list[float] = [0.0] * self.goal.size
+        self._goal: list[float] = self.goal.tolist()
         self.control_dt = 1.0
         self.n_reference_steps = 0
         """Steps until the reference has ended: the first ``k`` with ``k * control_dt >= duration``."""
@@ -99,6 +102,10 @@ class ReferenceScore:
         self.k = 0
         self.control_dt = control_dt
         self.n_reference_steps = reference_steps(reference, control_dt)
+        # plain floats for the per-step arithmetic (d <= 7 numbers: cheaper than numpy calls)
+        self._ref = self.reference.tolist()
+        self._last = self.path[0].tolist()
+        self._goal = self.goal.tolist()
 
     def record(self, position: np.ndarray) -> tuple[float, float, bool]:
         """Append the position reached by one more step: ``(area, distance_to_goal, within)``.
@@ -111,9 +118,11 @@ class ReferenceScore:
             raise RuntimeError(f"the episode has {len(self.path) - 1} steps; call begin() for a new one")
         self.path[k] = position
         self.k = k
-        area = float(metrics.segment_areas(self.path[k - 1 : k + 1], self.reference[k - 1 : k + 1])[0])
-        d = position - self.goal
-        dist = float(np.sqrt(np.dot(d, d)))
+        p = position.tolist()
+        ref = self._ref
+        area = metrics.tetragon_area(self._last, p, ref[k], ref[k - 1])
+        self._last = p
+        dist = math.sqrt(sum((pi - gi) * (pi - gi) for pi, gi in zip(p, self._goal, strict=True)))
         return area, dist, dist <= self.config.goal_tolerance
 
     @property
