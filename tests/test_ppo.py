@@ -17,12 +17,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml  # type: ignore[import-untyped]
+from stable_baselines3 import PPO
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import rds_gym  # noqa: F401
 from rds_gym.agents import ppo
-from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction, task_facts
+from rds_gym.agents.config import algo_parameters
+from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
+from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction
 from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import task_spec
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
@@ -51,7 +55,7 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
     result = trained[variant]
     assert result.env_steps >= (6000 if variant == "bc-ppo" else 2048)
     assert result.wall_clock_s > 0
-    for name in ("agent.json", "model.zip", "vecnormalize.pkl", "curve.csv", "config.json"):
+    for name in ("agent.json", "model.zip", "normalization.npz", "curve.csv", "config.json"):
         assert (result.path / name).is_file(), name
     assert result.curve[0]["ppo_steps"] == 0 and result.curve[-1]["env_steps"] == result.env_steps
     agent = ppo.load(result.path)
@@ -60,8 +64,8 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
     env = ppo.plain_env(LASA, "Sshape")
     try:
         # A reloaded agent scores exactly what the live one scored at the end of training.
-        outcomes = ppo.evaluate_starts(agent, env, ppo.evaluation_starts(LASA))
-        assert ppo.summarize(outcomes)["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-9)
+        outcomes = evaluate_starts(agent, env, evaluation_starts(task_spec(env)))
+        assert summarize(outcomes)["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-9)
         obs, _ = env.reset(seed=0, options={"demo": 0})
         single, _ = agent.predict(obs)
         batch, _ = agent.predict(np.stack([obs, obs]))
@@ -208,7 +212,7 @@ def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -
             if terminated:
                 break
             assert info["completion_charge"] == 0.0
-        n_ref = int(np.ceil(task_facts(env).references[1].duration / 0.025 - 1e-9))
+        n_ref = int(np.ceil(task_spec(env).references[1].duration / 0.025 - 1e-9))
         later = sum(float(oracle.step(np.zeros(2))[1]) for _ in range(n_ref - k))
         assert k < n_ref and info["completion_charge"] < -1.0
         assert info["completion_charge"] == pytest.approx(later, rel=1e-3)  # measured: 7e-5
@@ -226,18 +230,18 @@ def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
     )
     env = gym.make(LASA, shape="Sshape")
     try:
-        facts = task_facts(env)
+        spec = task_spec(env)
         # inside: feed-forward -10 mm/s plus K = 5 times the gap to where the demo is one step later
         x = np.array([10.0, 1.0])
-        a = ppo.teacher_action(demo, 0.0, x, facts, tracking_gain=5.0)
-        xd = np.array([10 * (1 - facts.control_dt), 0.0])
+        a = ppo.teacher_action(demo, 0.0, x, spec, tracking_gain=5.0)
+        xd = np.array([10 * (1 - spec.control_dt), 0.0])
         np.testing.assert_allclose(a, (np.array([-10.0, 0.0]) + 5.0 * (xd - x)) / 100.0)
         # after the demonstration: xdot = -3 x, in action units
         np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), facts, 5.0), [-0.12, 0.06]
+            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), spec, 5.0), [-0.12, 0.06]
         )
         np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), facts, 5.0), [-1.0, 0.0]
+            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), spec, 5.0), [-1.0, 0.0]
         )
     finally:
         env.close()
@@ -248,7 +252,11 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
     result = ppo.train("residual-ppo", JOINT, None, 256, 3, tmp_path / "j", config=cfg)
     agent = ppo.load(result.path)
     assert (agent.env_id, agent.shape) == (JOINT, None)
-    assert len(result.curve) >= 2 and set(ppo.evaluation_starts(JOINT)) == {(None, "train")}
+    env = ppo.plain_env(JOINT, None)
+    try:
+        assert len(result.curve) >= 2 and evaluation_starts(task_spec(env)) == [(0, "seen")]
+    finally:
+        env.close()
     with pytest.raises(ValueError, match="cannot act"):
         agent.check_compatible(LASA, "Sshape")
 
@@ -273,12 +281,12 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
         ({"config": {"learning_rate": "3e-4"}}, TypeError, "learning_rate"),
         ({"config": {"seed": 3}}, ValueError, "set by train"),
         ({"config": {"policy_kwargs": "dict(net_arch=[64"}}, ValueError, "policy_kwargs"),
-        ({"config": {"bc": {}}}, ValueError, "only for bc-ppo"),
+        ({"config": {"bc": {}}}, ValueError, r"unknown config keys \['bc'\]"),
         ({"config": {"env_wrapper": ["no.such.Wrapper"]}}, ValueError, "unknown env_wrapper"),
         (
             {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.PotentialShaping": {"gamma": 0.9}}]}},
             ValueError,
-            "must equal PPO's gamma",
+            "must equal the learner's gamma",
         ),
         (
             {"config": {"env_wrapper": [{"rds_gym.agents.wrappers.ResidualDSAction": {}}]}},
@@ -308,7 +316,7 @@ def test_bad_input_is_refused(tmp_path: Path, kwargs: dict, error: type, match: 
 
 
 def test_load_refuses_missing_or_foreign_directories(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match="no saved PPO agent"):
+    with pytest.raises(FileNotFoundError, match="no saved learned agent"):
         ppo.load(tmp_path)
     (tmp_path / "agent.json").write_text(json.dumps({"format_version": 99}))
     with pytest.raises(ValueError, match="format_version"):
@@ -329,5 +337,197 @@ def test_configs_resolve_and_plain_ppo_is_zoo_readable(variant: str) -> None:
     if variant != "bc-ppo":  # bc-ppo's bc section is ours; the other two use zoo keys only
         table = yaml.safe_load((ppo.CONFIG_DIR / ppo.CONFIG_FILES[variant]).read_text())
         for entry in table.values():
-            assert set(entry) <= ZOO_KEYS | set(ppo._PPO_KEYS)
+            assert set(entry) <= ZOO_KEYS | set(algo_parameters(PPO))
             assert isinstance(entry["policy_kwargs"], str)  # zoo evaluates it as Python
+
+
+# -- saved agents: nothing executed, nothing lost, strict predict ------------------------------------
+TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 64-step ppo agent (untrained: only its files matter here)."""
+    out = tmp_path_factory.mktemp("tiny") / "agent"
+    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_freq=10**6)
+    return out
+
+
+class _Payload:
+    """Unpickling this creates ``target``: proof that the file's code ran."""
+
+    def __init__(self, target: Path) -> None:
+        self.target = target
+
+    def __reduce__(self) -> tuple:
+        return (open, (str(self.target), "w"))
+
+
+def _copy_agent(src: Path, dst: Path) -> Path:
+    import shutil
+
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("best", "checkpoints", "tb"))
+    return dst
+
+
+def _inject(model_zip: Path, key: str, payload: object) -> None:
+    """Replace (or add) ``key`` in the SB3 archive's data by a cloudpickle entry holding ``payload``."""
+    import base64
+    import pickle
+    import zipfile
+
+    with zipfile.ZipFile(model_zip) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    data = json.loads(members["data"])
+    data[key] = {":type:": "<class 'x'>", ":serialized:": base64.b64encode(pickle.dumps(payload)).decode()}
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(model_zip, "w") as zf:
+        for name, blob in members.items():
+            zf.writestr(name, blob)
+
+
+def test_saved_archive_holds_only_entries_the_loader_rebuilds(tiny: Path) -> None:
+    from rds_gym.agents.files import REBUILT_ENTRIES, serialized_entries
+
+    entries = serialized_entries(tiny / "model.zip")
+    assert entries and set(entries) <= set(REBUILT_ENTRIES), entries
+    assert not (tiny / "vecnormalize.pkl").exists() and (tiny / "normalization.npz").is_file()
+
+
+@pytest.mark.parametrize("key", ["policy_class", "observation_space", "lr_schedule", "clip_range"])
+def test_pickled_payload_in_a_rebuilt_entry_never_runs(tiny: Path, tmp_path: Path, key: str) -> None:
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    target = tmp_path / "pwned"
+    _inject(agent_dir / "model.zip", key, _Payload(target))
+    agent = ppo.load(agent_dir)  # the entry is rebuilt from the config, never unpickled
+    assert not target.exists()
+    obs = np.zeros(5)
+    np.testing.assert_array_equal(agent.predict(obs)[0], ppo.load(tiny).predict(obs)[0])
+
+
+def test_unknown_pickled_entry_is_refused_unless_trusted(tiny: Path, tmp_path: Path) -> None:
+    from rds_gym.agents.files import UnsafeAgentError
+
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    target = tmp_path / "pwned"
+    _inject(agent_dir / "model.zip", "evil", _Payload(target))
+    with pytest.raises(UnsafeAgentError, match="evil.*trust=True"):
+        ppo.load(agent_dir)
+    assert not target.exists()
+    ppo.load(agent_dir, trust=True)  # the user vouches for it: SB3 unpickles, the payload runs
+    assert target.exists()
+
+
+def test_vecnormalize_pickle_is_read_without_running_it(tiny: Path, tmp_path: Path) -> None:
+    import pickle
+
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from rds_gym.agents.files import UnsafeAgentError, read_vecnormalize_pickle
+
+    # A real SB3 pickle (what rl-baselines3-zoo writes) gives the same statistics as the npz file.
+    agent = ppo.load(tiny)
+    assert agent.normalizer is not None
+    venv = make_vec_env(LASA, n_envs=1, env_kwargs={"shape": "Angle"})
+    try:
+        vn = agent.normalizer.to_vecnormalize(venv)
+        vn.save(str(tmp_path / "vecnormalize.pkl"))
+    finally:
+        venv.close()
+    stats = read_vecnormalize_pickle(tmp_path / "vecnormalize.pkl")
+    np.testing.assert_array_equal(stats.obs_mean, agent.normalizer.obs_mean)
+    np.testing.assert_array_equal(stats.obs_var, agent.normalizer.obs_var)
+    # ... and a first-layout agent directory whose vecnormalize.pkl carries a payload is refused.
+    legacy = _copy_agent(tiny, tmp_path / "legacy")
+    (legacy / "normalization.npz").unlink()
+    meta = json.loads((legacy / "agent.json").read_text())
+    (legacy / "agent.json").write_text(json.dumps({**meta, "format_version": 1}))
+    target = tmp_path / "pwned"
+    (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps(_Payload(target)))
+    with pytest.raises(UnsafeAgentError, match="io.open, which loading it would run"):
+        ppo.load(legacy)
+    assert not target.exists()
+    (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps({"obs_rms": _Payload(target)}))
+    with pytest.raises(UnsafeAgentError):
+        ppo.load(legacy)
+    assert not target.exists()
+    # the npz statistics replaced by a pickle: refused as a malformed file, nothing runs
+    forged = _copy_agent(tiny, tmp_path / "forged")
+    (forged / "normalization.npz").write_bytes(pickle.dumps(_Payload(target)))
+    with pytest.raises(ValueError):
+        ppo.load(forged)
+    assert not target.exists()
+
+
+def test_save_over_an_agent_on_a_full_disk_keeps_the_old_one(tiny: Path, tmp_path: Path, monkeypatch) -> None:
+    import errno
+    import os
+
+    import rds_gym.agents.files as files
+
+    agent_dir = _copy_agent(tiny, tmp_path / "a")
+    before = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
+    agent = ppo.load(agent_dir)
+    real_fdopen = os.fdopen
+
+    class FullDisk:
+        """Writes the first 3000 bytes of each file, then fails as a full disk does."""
+
+        def __init__(self, fh) -> None:  # noqa: ANN001
+            self.fh = fh
+
+        def __enter__(self) -> FullDisk:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.fh.close()
+
+        def write(self, data: bytes) -> int:
+            self.fh.write(data[:3000])
+            self.fh.flush()
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files.os, "fdopen", lambda fd, mode: FullDisk(real_fdopen(fd, mode)))
+    with pytest.raises(OSError, match="No space left"):
+        agent.save(agent_dir)
+    monkeypatch.undo()
+    after = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
+    assert after == before  # byte for byte, and no temporary file left behind
+    ppo.load(agent_dir)
+
+
+def test_predict_rejects_other_environments_and_misuse(tiny: Path) -> None:
+    agent = ppo.load(tiny)
+    for bad in (np.zeros(15), np.zeros(2), np.zeros((3, 15)), np.zeros((2, 2, 5))):
+        with pytest.raises(ValueError, match=r"observation must have shape \(5,\) or \(N, 5\)"):
+            agent.predict(bad)
+    with pytest.raises(TypeError, match="episode_start"):
+        agent.predict(np.zeros(5), episode_start="yes")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="episode_start"):
+        agent.predict(np.zeros((2, 5)), episode_start=np.ones(3, bool))
+    with pytest.raises(ValueError, match="state must be None"):
+        agent.predict(np.zeros(5), state=np.zeros(2))
+    actions, state = agent.predict(np.zeros((2, 5)), episode_start=np.array([True, False]))
+    assert actions.shape == (2, 2) and state is None
+
+
+def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
+    import os
+
+    from rds_gym.agents.files import AgentFileError
+
+    no_env = _copy_agent(tiny, tmp_path / "no_env")
+    meta = json.loads((no_env / "agent.json").read_text())
+    del meta["env_id"]
+    (no_env / "agent.json").write_text(json.dumps(meta))
+    with pytest.raises(AgentFileError, match="no 'env_id'"):
+        ppo.load(no_env)
+    fifo_dir = tmp_path / "fifo"
+    fifo_dir.mkdir()
+    os.mkfifo(fifo_dir / "agent.json")
+    with pytest.raises(AgentFileError, match="not a regular file"):
+        ppo.load(fifo_dir)  # returns at once: the FIFO is never opened
+    ds_file = tmp_path / "agent.npz"
+    ds_file.write_bytes(b"x")
+    with pytest.raises(AgentFileError, match="DS agent file"):
+        ppo.load(ds_file)
