@@ -234,7 +234,7 @@ def _bench_agent_names() -> list[str]:
 
     names = list(method_names())
     for kind in AGENT_KINDS.values():
-        names += [a for a in kind.agents or () if a not in names]
+        names += [a for a in kind.names() or () if a not in names]
     return names
 
 
@@ -245,6 +245,11 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     grid = bench.QUICK if args.quick else bench.FULL
     jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
     command = "rds-gym bench" + (" --quick" if args.quick else "")
+    if args.part:
+        # One part of the grid (its DS or its learned agents) into the full directory: the summary
+        # covers every record of the grid stored there, so the parts add up to the full bench.
+        jobs = [j for j in jobs if (j.kind == "ds") == (args.part == "ds")]
+        command += f" --part {args.part}"
     if args.agents:
         known = _bench_agent_names()
         unknown = [a for a in args.agents if a not in known]
@@ -279,6 +284,7 @@ def _bench(args: argparse.Namespace) -> int:
     from rds_gym.bench.summary import write_summary
 
     jobs, out, command = _bench_jobs(args)
+    grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
     check_out_dir(out)
     if args.backend == "ray" and args.address:
         from rds_gym.bench.runner import check_ray_address
@@ -323,9 +329,10 @@ def _bench(args: argparse.Namespace) -> int:
         bar.close()
     for b in bad:
         print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
-    ids = {j.job_id for j in jobs}
+    # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
+    ids = grid_ids | {j.job_id for j in jobs}
     records = [r for r in bench.load_records(out) if r.get("job_id") in ids]
-    md = write_summary(records, out, command, figures=not args.no_figures)
+    md = write_summary(records, out, command, figures=not args.no_figures, bad=bad)
     failed = [r for r in records if r.get("status") != "ok"]
     print(md.read_text())
     print(
@@ -358,6 +365,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
     )
     b.add_argument("--shapes", nargs="+", metavar="SHAPE", help="only these shapes")
+    b.add_argument(
+        "--part",
+        choices=("ds", "learned"),
+        help="only the grid's DS agents or its learned agents, into the full directory (the parts add up)",
+    )
     b.add_argument("--timesteps", type=int, help="PPO budget per run (default: the grid's)")
     b.add_argument("--no-figures", action="store_true")
     b.add_argument("--no-progress", action="store_true")

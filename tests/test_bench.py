@@ -48,12 +48,12 @@ def fake_record(job: Job, out: str) -> dict:
 
 def test_grids():
     quick = bench.grid_jobs(bench.QUICK)
-    assert {j.agent for j in quick if j.kind == "ppo"} == {"ppo", "bc-ppo", "residual-ppo"}
+    assert {j.agent for j in quick if j.kind == "learned"} == {"ppo", "bc-ppo", "residual-ppo"}
     assert any(j.env_id.endswith("JointReshape-v0") for j in quick)
     full = bench.grid_jobs(bench.FULL)
     ds = [j for j in full if j.kind == "ds" and j.env_id == LASA]
     assert len({j.shape for j in ds}) == 26
-    ppo = [j for j in full if j.kind == "ppo" and j.env_id == LASA]
+    ppo = [j for j in full if j.kind == "learned" and j.env_id == LASA]
     assert len(ppo) == 3 * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
     assert {j.shape for j in ppo} == set(bench.TEST_SHAPES)
     assert len({j.job_id for j in full}) == len(full)
@@ -61,17 +61,20 @@ def test_grids():
 
 
 def test_local_run_is_resumable_and_records_failures(tmp_path):
-    jobs = [Job("Linear+RDS", LASA, "Trapezoid"), Job("No+Such", LASA, "Trapezoid")]
+    joint = Job("Linear+RDS", "rds_gym/JointReshape-v0", None)
+    jobs = [Job("Linear+RDS", LASA, "Trapezoid"), Job("No+Such", LASA, "Trapezoid"), joint]
     seen = []
     records = run_jobs(jobs, tmp_path, workers=1, progress=lambda i, n, r: seen.append((i, n, r["status"])))
     status = {r["job_id"]: r["status"] for r in records}
     assert status[jobs[0].job_id] == "ok" and status[jobs[1].job_id] == "error"
     assert "unknown method" in next(r for r in records if r["status"] == "error")["error"]
-    assert seen[-1][:2] == (2, 2)
-    ok = next(r for r in records if r["status"] == "ok")
-    assert len(ok["episodes"]) == 7 * 4  # every start under every condition; no offsets off the test shapes
+    assert seen[-1][:2] == (3, 3)
+    ok = next(r for r in records if r["status"] == "ok" and r["job"]["shape"] == "Trapezoid")
+    assert len(ok["episodes"]) == 7  # a shape off the test list: the 7 clean starts only
     assert {e["split"] for e in ok["episodes"]} == {"seen", "held-out"}
-    assert {e["stalled"] for e in ok["episodes"] if e["condition"] == "hold"} == {None}
+    ok = next(r for r in records if r["job_id"] == joint.job_id)
+    assert [e["condition"] for e in ok["episodes"]] == ["clean", "noise", "push", "hold"]
+    assert ok["episodes"][-1]["stalled"] is None  # held by force: not scored
     # a rerun skips the finished job and retries only the failed one
     again = run_jobs(jobs, tmp_path, workers=1)
     assert [r["job_id"] for r in again] == [jobs[1].job_id]
@@ -83,7 +86,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     md = write_summary(load_records(tmp_path), tmp_path, "test", figures=True)
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
-    assert (tmp_path / "episodes.csv").read_text().count("\n") == 28 + 1
+    assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 + 1
+    assert (tmp_path / "curves.csv").read_text().startswith("agent,shape,seed,env_steps,sea,success")
     assert (tmp_path / "paths_Trapezoid.png").exists() and (tmp_path / "bars_LasaDraw-v0.png").exists()
     assert (tmp_path / "headline_LasaDraw-v0.png").exists()
 

@@ -25,6 +25,7 @@ __all__ = [
     "load_records",
     "PPO_VARIANTS",
     "TEST_SHAPES",
+    "EXCLUDED_DS_AGENTS",
     "TUNING_SHAPES",
 ]
 
@@ -39,7 +40,8 @@ class Grid:
     ds_agents: tuple[str, ...] | None
     """Registry names; ``None`` = every registered method."""
     ds_shapes: tuple[str, ...]
-    ppo_variants: tuple[str, ...]
+    ppo_variants: tuple[str, ...] | None
+    """Learned agents (:data:`rds_gym.agents.variant.REGISTRY` names); ``None`` = every registered one."""
     ppo_shapes: tuple[str, ...]
     ppo_seeds: tuple[int, ...]
     ppo_timesteps: int
@@ -61,7 +63,7 @@ TABLE_I_AGENTS = ("Linear+RDS", "Linear+RDS-gated", "Linear+LMDS", "SEDS", "SEDS
 QUICK = Grid(
     ds_agents=TABLE_I_AGENTS,
     ds_shapes=("Angle", "Sshape"),
-    ppo_variants=PPO_VARIANTS,
+    ppo_variants=None,
     ppo_shapes=("Angle",),
     ppo_seeds=(0,),
     ppo_timesteps=40_000,
@@ -74,7 +76,7 @@ figures as the full bench in a few minutes."""
 FULL = Grid(
     ds_agents=None,
     ds_shapes=("*",),
-    ppo_variants=PPO_VARIANTS,
+    ppo_variants=None,
     ppo_shapes=TEST_SHAPES,
     ppo_seeds=(0, 1, 2, 3, 4),
     ppo_timesteps=200_000,
@@ -87,21 +89,36 @@ test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k envi
 PPO from scratch on JointReshape × 5 seeds."""
 
 
+EXCLUDED_DS_AGENTS: dict[str, str] = {
+    "GP+CLFDM+RDS": "its RDS part learns only from demonstrations added after the base CLF-DM is fitted "
+    "(partial_fit, the paper's case 3); fitted on the 3 training demonstrations at once it is GP+CLFDM "
+    "exactly (identical in all 700 episodes of the previous bench)",
+}
+"""Registered methods the full grid leaves out, with the reason (summary and README say it)."""
+
+
 def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     """The jobs of ``grid`` (PPO first: they are the long ones); ``timesteps`` overrides PPO's budget."""
     from rds_gym.methods import method_names
 
-    ds_agents = method_names() if grid.ds_agents is None else grid.ds_agents
+    ds_agents = (
+        tuple(m for m in method_names() if m not in EXCLUDED_DS_AGENTS)
+        if grid.ds_agents is None
+        else grid.ds_agents
+    )
     shapes = _all_single() if grid.ds_shapes == ("*",) else grid.ds_shapes
     steps = grid.ppo_timesteps if timesteps is None else timesteps
     joint_steps = grid.joint_ppo_timesteps if timesteps is None else timesteps
     # Shape-major: an interrupted run leaves whole shapes (every variant and seed) done.
     p = grid.protocol.name
+    if grid.ppo_variants is None:
+        from rds_gym.agents.variant import variant_names
+
+        learned = variant_names()
+    else:
+        learned = grid.ppo_variants
     jobs = [
-        Job(v, LASA, s, seed, steps, p)
-        for s in grid.ppo_shapes
-        for seed in grid.ppo_seeds
-        for v in grid.ppo_variants
+        Job(v, LASA, s, seed, steps, p) for s in grid.ppo_shapes for seed in grid.ppo_seeds for v in learned
     ]
     jobs += [
         Job(v, JOINT, None, seed, joint_steps, p) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -43,32 +43,32 @@ PATH_POINTS = 120
 
 @dataclass(frozen=True)
 class Condition:
-    """An evaluation condition: extra keyword arguments of ``gym.make``, in task units per env kind."""
+    """An evaluation condition: ``clean`` or one of the perturbations the task declares
+    (:func:`rds_gym.envs.perturbations`, in the task's own units)."""
 
     name: str
-    lasa: dict[str, Any] = field(default_factory=dict)
-    joint: dict[str, Any] = field(default_factory=dict)
 
     def kwargs(self, env_id: str) -> dict[str, Any]:
-        return dict(self.joint if "JointReshape" in env_id else self.lasa)
+        """``gymnasium.make`` keyword arguments of this condition for ``env_id``."""
+        if self.name == "clean":
+            return {}
+        from rds_gym.envs import perturbations
+
+        table = perturbations(env_id)
+        if self.name not in table:
+            raise ValueError(f"{env_id} declares no {self.name!r} perturbation (it has {', '.join(table)})")
+        return table[self.name]
 
 
 CONDITIONS: tuple[Condition, ...] = (
     Condition("clean"),
-    Condition("noise", {"start_noise": 3.0}, {"start_noise": 0.05}),
-    Condition(
-        "push",
-        {"perturbation": {"kind": "push", "start": 1.0, "duration": 0.5, "velocity": (40.0, -40.0)}},
-        {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.3, "velocity": (0.8,) * 7}},
-    ),
-    Condition(
-        "hold",
-        {"perturbation": {"kind": "hold", "start": 1.0, "duration": 1.0}},
-        {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.5}},
-    ),
+    Condition("noise"),
+    Condition("push"),
+    Condition("hold"),
 )
-"""Clean starts; uniform start noise (3 mm / 0.05 rad per axis); a 0.5 s push of 40 mm/s per axis at
-1 s (0.3 s of 0.8 rad/s per joint at 0.5 s); the arm held for 1 s from 1 s (0.5 s from 0.5 s)."""
+"""Clean starts, then the task's perturbations: uniform start noise, a push, the arm held (LasaDraw:
+3 mm per axis; 40 mm/s per axis for 0.5 s from 1 s; held for 1 s from 1 s — see the task's
+``PERTURBATIONS``)."""
 
 
 def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
@@ -165,6 +165,8 @@ def evaluate_agent(
     from rds_gym.envs import task_spec
 
     rows = []
+    if protocol is not None and not protocol.runs_perturbations(shape):
+        conditions = tuple(c for c in conditions if c.name == "clean")
     for cond in conditions:
         kwargs = cond.kwargs(env_id)
         if shape is not None:

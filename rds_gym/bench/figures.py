@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
-from rds_gym.bench.summary import REFERENCE_AGENT, agent_table  # noqa: E402
+from rds_gym.bench.summary import REFERENCE_AGENT, agent_table, aligned_curves  # noqa: E402
 from rds_gym.experiments.plots import save  # noqa: E402
 
 __all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
@@ -107,7 +107,7 @@ def headline(
     ]  # fmt: skip
     if not clean:
         return None
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(15, 4.5))
     ds = sorted({r["agent"] for r in clean if r["kind"] == "ds"})
     styles = ["-", "--", ":", "-."]
     for i, agent in enumerate(ds):
@@ -119,29 +119,25 @@ def headline(
         a2.axhline(ok, **kw)
     cs = [c for c in curves if c["env_id"] == env_id and c["shape"] in shapes]
     for j, agent in enumerate(sorted({c["agent"] for c in cs})):
-        mine = [c for c in cs if c["agent"] == agent]
-        steps = sorted({c["env_steps"] for c in mine})
         for ax, key in ((a1, "sea"), (a2, "success")):
-            est, lo, hi = [], [], []
-            for s in steps:
-                at = [c for c in mine if c["env_steps"] == s and c[key] == c[key]]
-                e, low, high = _band([c[key] for c in at], [c["shape"] for c in at])
-                est.append(e)
-                lo.append(low)
-                hi.append(high)
+            grid, runs = aligned_curves(cs, agent, key)
+            keys = list(runs)
+            bands = [_band([runs[r][i] for r in keys], [r[0] for r in keys]) for i in range(len(grid))]
+            est, lo, hi = (np.array(v) for v in zip(*bands, strict=True))
             color = f"C{j}"
-            ax.plot(steps, est, color=color, lw=1.6, label=agent if key == "sea" else None)
-            ax.fill_between(steps, lo, hi, color=color, alpha=0.2)
+            label = f"{agent} ({len(keys)} runs)" if key == "sea" else None
+            ax.plot(grid, est, color=color, lw=1.6, label=label)
+            ax.fill_between(grid, lo, hi, color=color, alpha=0.2)
     a1.set_yscale("log")
     a1.set_ylabel("SEA, seen starts (median over runs)")
     a2.set_ylabel("success, seen starts")
     a2.set_ylim(-0.05, 1.05)
     for ax in (a1, a2):
         ax.set_xlabel("environment samples")
-    a1.legend(fontsize=7)
+    fig.legend(*a1.get_legend_handles_labels(), loc="center right", fontsize=7)
     names = ", ".join(sorted(shapes))
-    fig.suptitle(f"{env_id} ({names}): learned agents against the DS agents (lines, no env samples)")
-    fig.tight_layout()
+    fig.suptitle(f"{env_id} ({names}): learned agents (median, 95 % band) against the DS agents (lines)")
+    fig.tight_layout(rect=(0, 0, 0.86, 1))
     return save(fig, path)
 
 

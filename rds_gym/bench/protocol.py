@@ -21,7 +21,9 @@ Starts
     never from the agent or its seed — so every agent meets the very same starts
     (:func:`offset_starts`). The 4 held-out LASA starts stay as their own row (``split = held-out``
     of the clean condition). Checkpoint selection, if any, uses :func:`validation_starts`: a
-    separately seeded set (other salt, offsets drawn in 1–10 mm) that is never reported.
+    separately seeded set (other salt, offsets drawn in 1–10 mm) that is never reported. The
+    perturbation conditions (noisy starts, push, hold) run on the test shapes; the other shapes run
+    the 7 clean starts (that keeps the DS part of the full bench near an hour on 2 workers).
 
 Measures (per episode; :func:`stalled` and :mod:`rds_gym.bench.evaluate`)
     SEA and shape error against the reference, success (within the goal tolerance at the end),
@@ -45,6 +47,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -136,6 +139,13 @@ class Protocol:
     offsets_mm: tuple[float, ...] = OFFSETS_MM
     draws: int = N_DRAWS
     offset_shapes: tuple[str, ...] | None = TEST_SHAPES
+    perturbation_shapes: tuple[str, ...] | None = TEST_SHAPES
+    """Shapes that also run the perturbation conditions (noise, push, hold); the others run clean starts
+    only (all 7: seen and held-out). ``None``: every shape. Tasks without shapes always run them."""
+
+    def runs_perturbations(self, shape: str | None) -> bool:
+        """Whether the perturbation conditions run for ``shape``."""
+        return shape is None or self.perturbation_shapes is None or shape in self.perturbation_shapes
 
     def runs_offsets(self, shape: str | None) -> bool:
         """Whether episodes from offset starts run for ``shape`` (LASA shapes only)."""
@@ -145,7 +155,8 @@ class Protocol:
 
 
 FULL_PROTOCOL = Protocol("offsets-v1")
-"""The reported protocol: 0/2/5/10/20 mm × 20 draws around the seen starts of the test shapes."""
+"""The reported protocol: 0/2/5/10/20 mm × 20 draws around the seen starts of the test shapes, the
+perturbations on the test shapes, clean starts (seen and held-out) on every shape."""
 
 QUICK_PROTOCOL = Protocol("offsets-quick-v1", draws=3)
 """``--quick``: the same offsets with 3 draws (the wiring and the figures, not a result)."""
@@ -224,14 +235,47 @@ def stalled(
     return bool(np.any(window_far & (moved < fraction * reference_speed * seconds)))
 
 
-def _resample(groups: list[list[np.ndarray]], rng: np.random.Generator) -> np.ndarray:
-    """One stratified two-level resample: strata kept, runs resampled within each, episodes within runs."""
-    out = []
+_NAN_STATS: dict[Callable[..., Any], Callable[..., Any]] = {
+    np.mean: np.nanmean,
+    np.median: np.nanmedian,
+    np.nanmean: np.nanmean,
+    np.nanmedian: np.nanmedian,
+}
+
+
+def _resample_stats(
+    groups: list[list[np.ndarray]], statistic: Callable[..., Any], n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``n`` stratified two-level resamples (strata kept, runs resampled within each stratum, episodes
+    within each drawn run) reduced by ``statistic``; batched with NaN padding for the mean and median."""
+    blocks = []
     for runs in groups:
-        for i in rng.integers(0, len(runs), len(runs)):
-            run = runs[i]
-            out.append(run[rng.integers(0, len(run), len(run))])
-    return np.concatenate(out)
+        width = max(len(r) for r in runs)
+        values = np.full((len(runs), width), np.nan)
+        for i, r in enumerate(runs):
+            values[i, : len(r)] = r
+        lengths = np.array([len(r) for r in runs])
+        blocks.append((values, lengths))
+    nan_stat = _NAN_STATS.get(statistic)
+    out = np.empty(n)
+    chunk = 256
+    for start in range(0, n, chunk):
+        m = min(chunk, n - start)
+        parts = []
+        for values, lengths in blocks:
+            k, width = values.shape
+            pick = rng.integers(0, k, (m, k))  # runs, per resample
+            size = lengths[pick]  # (m, k)
+            ep = np.floor(rng.random((m, k, width)) * size[..., None]).astype(int)
+            drawn = values[pick[..., None], ep]
+            drawn[np.arange(width)[None, None, :] >= size[..., None]] = np.nan
+            parts.append(drawn.reshape(m, -1))
+        sample = np.concatenate(parts, axis=1)
+        if nan_stat is not None:
+            out[start : start + m] = nan_stat(sample, axis=1)
+        else:
+            out[start : start + m] = [statistic(row[np.isfinite(row)]) for row in sample]
+    return out
 
 
 def _strata(runs: Sequence[Sequence[float]], strata: Sequence[object] | None) -> list[list[np.ndarray]]:
@@ -265,7 +309,7 @@ def bootstrap_ci(
         return (float("nan"),) * 3
     rng = np.random.default_rng(seed)
     estimate = float(statistic(np.concatenate([r for g in groups for r in g])))
-    boot = np.array([statistic(_resample(groups, rng)) for _ in range(n)], dtype=float)
+    boot = _resample_stats(groups, statistic, n, rng)
     lo, hi = np.nanquantile(boot, [(1 - level) / 2, (1 + level) / 2])
     return estimate, float(lo), float(hi)
 
@@ -291,9 +335,6 @@ def bootstrap_ratio_ci(
 
     with np.errstate(divide="ignore", invalid="ignore"):
         estimate = stat(g_num) / stat(g_den)
-        boot = np.array(
-            [statistic(_resample(g_num, rng)) / statistic(_resample(g_den, rng)) for _ in range(n)],
-            dtype=float,
-        )
+        boot = _resample_stats(g_num, statistic, n, rng) / _resample_stats(g_den, statistic, n, rng)
     lo, hi = np.nanquantile(boot, [(1 - level) / 2, (1 + level) / 2])
     return float(estimate), float(lo), float(hi)

@@ -9,8 +9,12 @@ records are reported (:func:`check_record`) and recomputed. A failed job is reco
 the rest go on.
 
 How a job is computed depends on its agent's *kind*, looked up in :data:`AGENT_KINDS` (one table:
-``"ds"`` for every registered method, ``"ppo"`` for the PPO variants); a new kind of agent adds one
-:func:`register_kind` call and touches nothing here.
+``"ds"`` for every registered method, ``"learned"`` for every learned agent of
+:data:`rds_gym.agents.variant.REGISTRY`, so a new learned baseline registered there runs here
+unchanged); a new kind of agent adds one :func:`register_kind` call and touches nothing here.
+
+Learned agents are evaluated at their **final** checkpoint: the "best" one SB3's evaluation keeps is
+selected on the training starts, which the protocol reports as "seen", so it is never used.
 
 Backends: ``"local"`` (worker processes on this machine, the default; they ignore Ctrl-C, which the
 coordinator handles, and die with it) and ``"ray"`` (a Ray cluster at ``address``, or a local Ray
@@ -58,6 +62,7 @@ __all__ = [
 ]
 
 PPO_VARIANTS = ("ppo", "bc-ppo", "residual-ppo")
+"""The PPO-based learned agents (the learned kind takes every registered variant, these included)."""
 
 MAX_RECORD_BYTES = 64 * 2**20
 """A run record larger than this is refused unread (a real one is well under 1 MB)."""
@@ -76,16 +81,21 @@ class StoreError(OSError):
 class AgentKind:
     """How the bench computes the jobs of one kind of agent.
 
-    ``agents`` lists the agent names of this kind (``None``: every name no other kind claims, that is
-    the registered methods); ``train(job, out)`` returns the fitted / trained agent and a dictionary
-    with at least ``train_seconds``, ``env_samples`` and ``curve``; ``learned`` says whether its
-    ``timesteps`` is part of the job (a budget of environment samples).
+    ``agents`` lists the agent names of this kind, or returns them when called (looked up on use;
+    ``None``: every name no other kind claims, that is the registered methods); ``train(job, out)``
+    returns the fitted / trained agent and a dictionary with at least ``train_seconds``,
+    ``env_samples`` and ``curve``; ``learned`` says whether its ``timesteps`` is part of the job (a
+    budget of environment samples).
     """
 
     name: str
-    agents: tuple[str, ...] | None
+    agents: tuple[str, ...] | Callable[[], tuple[str, ...]] | None
     train: Callable[[Job, Path], tuple[Any, dict[str, Any]]]
     learned: bool = False
+
+    def names(self) -> tuple[str, ...] | None:
+        """The agent names of this kind (``None``: the fallback kind)."""
+        return self.agents() if callable(self.agents) else self.agents
 
 
 AGENT_KINDS: dict[str, AgentKind] = {}
@@ -93,10 +103,9 @@ AGENT_KINDS: dict[str, AgentKind] = {}
 
 
 def register_kind(kind: AgentKind) -> AgentKind:
-    """Add ``kind`` to :data:`AGENT_KINDS` (its agent names must not be claimed by another kind)."""
-    for other in AGENT_KINDS.values():
-        if other.name != kind.name and kind.agents and other.agents and set(kind.agents) & set(other.agents):
-            raise ValueError(f"agent kind {kind.name!r} claims names of {other.name!r}")
+    """Add ``kind`` to :data:`AGENT_KINDS` (at most one fallback kind, whose ``agents`` is ``None``)."""
+    if kind.agents is None and any(k.agents is None and k.name != kind.name for k in AGENT_KINDS.values()):
+        raise ValueError(f"agent kind {kind.name!r}: there is already a fallback kind")
     AGENT_KINDS[kind.name] = kind
     return kind
 
@@ -104,7 +113,8 @@ def register_kind(kind: AgentKind) -> AgentKind:
 def kind_of(agent: str) -> str:
     """The kind (a key of :data:`AGENT_KINDS`) that computes ``agent``."""
     for kind in AGENT_KINDS.values():
-        if kind.agents is not None and agent in kind.agents:
+        names = kind.names()
+        if names is not None and agent in names:
             return kind.name
     return next((k.name for k in AGENT_KINDS.values() if k.agents is None), "ds")
 
@@ -127,14 +137,12 @@ def _train_ds(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
     return agent, {"train_seconds": agent.fit_seconds_, "env_samples": 0, "curve": []}
 
 
-def _train_ppo(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
+def _train_learned(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
     from rds_gym.agents import ppo
+    from rds_gym.agents.training import train
 
-    result = ppo.train(job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id)
-    # As rl-zoo users do: the checkpoint that did best on the *training* starts (EvalCallback's
-    # best model; held-out starts never select), else the final one.
-    best = Path(result.path) / "best"
-    agent = ppo.load(best if best.is_dir() else result.path)
+    result = train(job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id)
+    agent = ppo.load(Path(result.path))  # the final checkpoint (see the module notes)
     curve = result.curve
     if hasattr(curve, "to_dict"):
         curve = curve.to_dict("records")
@@ -142,12 +150,18 @@ def _train_ppo(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
         "train_seconds": result.wall_clock_s,
         "env_samples": int(result.env_steps),
         "curve": curve,
-        "checkpoint": "best" if best.is_dir() else "final",
+        "checkpoint": "final",
     }
 
 
+def _learned_names() -> tuple[str, ...]:
+    from rds_gym.agents.variant import variant_names
+
+    return variant_names()
+
+
 register_kind(AgentKind("ds", None, _train_ds))
-register_kind(AgentKind("ppo", PPO_VARIANTS, _train_ppo, learned=True))
+register_kind(AgentKind("learned", _learned_names, _train_learned, learned=True))
 
 
 # -- jobs --------------------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ __all__ = [
     "agent_table",
     "offset_table",
     "samples_to_match",
+    "aligned_curves",
     "write_summary",
     "REFERENCE_AGENT",
 ]
@@ -235,24 +236,48 @@ RATIOS = [
 ]  # fmt: skip
 
 
+def aligned_curves(
+    curves: list[dict[str, Any]], agent: str, key: str, shapes: set | None = None, points: int = 21
+) -> tuple[np.ndarray, dict[tuple[str, int], np.ndarray]]:
+    """``agent``'s learning curves on a common grid of environment steps, one array per run.
+
+    Runs evaluate at different steps (PPO's rollouts, BC's warm-up), so each run's value at a grid
+    point is its latest evaluation at or before it (NaN before its first). The grid runs from 0 to
+    the shortest run's last evaluation, in ``points`` steps.
+    """
+    runs: dict[tuple[str, int], list[tuple[int, float]]] = defaultdict(list)
+    for c in curves:
+        if c["agent"] == agent and (shapes is None or c["shape"] in shapes):
+            runs[(c["shape"], c["seed"])].append((c["env_steps"], c[key]))
+    if not runs:
+        return np.zeros(0), {}
+    end = min(max(s for s, _ in pts) for pts in runs.values())
+    grid = np.linspace(0, end, points).round()
+    out = {}
+    for run, pts in runs.items():
+        pts.sort()
+        steps = np.array([s for s, _ in pts], dtype=float)
+        vals = np.array([v for _, v in pts], dtype=float)
+        idx = np.searchsorted(steps, grid, side="right") - 1
+        out[run] = np.where(idx >= 0, vals[np.clip(idx, 0, None)], np.nan)
+    return grid, out
+
+
 def samples_to_match(
     curves: list[dict[str, Any]], agent: str, target: float, shapes: set | None = None
 ) -> float | None:
-    """The first ``env_steps`` at which ``agent``'s learning curve (median over its runs of the
-    evaluation SEA on the training starts) is at or below ``target``; ``None``: not within budget.
-
-    Only the steps every run of the agent evaluated at count (a median over all its runs).
-    """
-    by_step: dict[int, list[float]] = defaultdict(list)
-    runs = {(c["shape"], c["seed"]) for c in curves if c["agent"] == agent}
-    for c in curves:
-        if c["agent"] == agent and (shapes is None or c["shape"] in shapes):
-            by_step[c["env_steps"]].append(c["sea"])
-    for step in sorted(by_step):
-        values = by_step[step]
-        if len(values) == len(runs) and _median(values) <= target:
-            return float(step)
-    return None
+    """The first ``env_steps`` of :func:`aligned_curves`' grid at which the median over ``agent``'s
+    runs of the evaluation SEA on the training starts is at or below ``target``; ``None``: not within
+    the budget."""
+    grid, runs = aligned_curves(curves, agent, "sea", shapes)
+    if not runs:
+        return None
+    stacked = np.stack(list(runs.values()))
+    ok = np.isfinite(stacked).any(axis=0)
+    med = np.full(len(grid), np.nan)
+    med[ok] = np.nanmedian(stacked[:, ok], axis=0)
+    hit = np.nonzero(med <= target)[0]
+    return float(grid[hit[0]]) if hit.size else None
 
 
 def ratio_table(
