@@ -158,8 +158,9 @@ FULL_PROTOCOL = Protocol("offsets-v1")
 """The reported protocol: 0/2/5/10/20 mm × 20 draws around the seen starts of the test shapes, the
 perturbations on the test shapes, clean starts (seen and held-out) on every shape."""
 
-QUICK_PROTOCOL = Protocol("offsets-quick-v1", draws=3)
-"""``--quick``: the same offsets with 3 draws (the wiring and the figures, not a result)."""
+QUICK_PROTOCOL = Protocol("offsets-quick-v1", draws=2, offset_shapes=("Sshape",))
+"""``--quick``: the same offsets with 2 draws on Sshape only (the wiring and the same tables and
+figures, not a result)."""
 
 PROTOCOLS = {p.name: p for p in (FULL_PROTOCOL, QUICK_PROTOCOL)}
 
