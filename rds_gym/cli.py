@@ -310,8 +310,10 @@ def _bench(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
 
     bad: list[dict] = []
+    if args.summary_only:
+        jobs = []
     try:
-        new = bench.run_jobs(
+        new = [] if args.summary_only else bench.run_jobs(
             jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress,
             bad=bad,
         )  # fmt: skip
@@ -331,8 +333,12 @@ def _bench(args: argparse.Namespace) -> int:
         print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
     # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
     ids = grid_ids | {j.job_id for j in jobs}
-    records = [r for r in bench.load_records(out) if r.get("job_id") in ids]
-    md = write_summary(records, out, command, figures=not args.no_figures, bad=bad)
+    still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
+    records = [r for r in bench.load_records(out, still_bad) if r.get("job_id") in ids]
+    if args.summary_only:
+        for b in still_bad:
+            print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
+    md = write_summary(records, out, command, figures=not args.no_figures, bad=still_bad)
     failed = [r for r in records if r.get("status") != "ok"]
     print(md.read_text())
     print(
@@ -371,6 +377,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="only the grid's DS agents or its learned agents, into the full directory (the parts add up)",
     )
     b.add_argument("--timesteps", type=int, help="PPO budget per run (default: the grid's)")
+    b.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="run nothing: rebuild summary.md, the CSVs and the figures from the records stored in --out",
+    )
     b.add_argument("--no-figures", action="store_true")
     b.add_argument("--no-progress", action="store_true")
     b.set_defaults(func=_bench)

@@ -426,3 +426,17 @@ def test_bootstrap_intervals_against_scipy():
     r, lo, hi = bootstrap_ratio_ci([x * 2], [x], np.median)
     assert r == pytest.approx(2.0) and lo < 2.0 < hi + 1e-9
     assert all(np.isnan(bootstrap_ci([[np.nan]])))
+
+
+def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsys):
+    job = Job("DMP", LASA, "Angle", protocol=bench.QUICK.protocol.name)
+    run_jobs([job], tmp_path, workers=1, compute=fake_record)
+    runs = tmp_path / "runs"
+    (runs / "backup.json").write_text((runs / f"{job.job_id}.json").read_text())
+    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(tmp_path)]
+    assert cli.main([*argv, "--summary-only", "--no-figures", "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "0 runs now, 1 reused" in captured.out and "backup.json" in captured.err
+    text = (tmp_path / "summary.md").read_text()
+    assert "| DMP | 1 | 1 |" in text and "stored as backup.json" in text
+    assert (tmp_path / "episodes.csv").read_text().count("\n") == 2 + 1  # the copy is not counted

@@ -6,13 +6,10 @@ ones, held-out = the other 4), under each :data:`CONDITIONS` entry: clean starts
 push and a hold perturbation. Episodes run in the plain registered environment (never a training
 wrapper), with deterministic actions.
 
-Per episode: success at the env's goal tolerance and at :data:`LOOSE_TOLERANCE_FACTOR` × that
-tolerance, final distance, time to goal, the paper's SEA of the executed path against that start's
-reference (the env's ``references[i]``: LASA, the demonstration; JointReshape, the whole motion)
-sub-sampled to 100 points (Table I's protocol; path re-sampling), its floor (the SEA a perfect
-tracing scores: the full reference against its 100-sample version), the floor-free
-:func:`rds_gym.metrics.shape_error`, and whether it stalled away from the goal
-(:func:`rds_gym.bench.protocol.stalled`).
+Each episode is one run of the code base's one episode loop, :func:`rds_gym.agents.episodes.run_episode`
+(success, loose success, final distance, time to goal, the paper's SEA against that start's reference,
+its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
+(:func:`rds_gym.bench.protocol.stalled`, on the full executed path).
 
 On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
@@ -28,17 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import metrics
 from rds_gym.bench.protocol import Protocol, offset_starts, stalled
 
-__all__ = ["Condition", "CONDITIONS", "LOOSE_TOLERANCE_FACTOR", "evaluate_agent", "run_episode"]
-
-LOOSE_TOLERANCE_FACTOR = 5.0
-"""The looser success radius, in multiples of the env's goal tolerance (LASA: 5 mm)."""
-
-N_REFERENCE = 100
-PATH_POINTS = 120
-"""Executed paths of clean-start episodes are kept with at most this many points (for figures)."""
+__all__ = ["Condition", "CONDITIONS", "evaluate_agent", "run_episode"]
 
 
 @dataclass(frozen=True)
@@ -71,11 +60,6 @@ CONDITIONS: tuple[Condition, ...] = (
 ``PERTURBATIONS``)."""
 
 
-def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
-    idx = np.unique(np.linspace(0, len(path) - 1, min(n, len(path))).round().astype(int))
-    return np.asarray(path)[idx].round(3).tolist()
-
-
 @contextlib.contextmanager
 def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
     """Resets of ``env`` start at ``starts[i] + offset`` (clipped into the bounds) inside the block.
@@ -103,47 +87,23 @@ def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
 def run_episode(
     env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
 ) -> dict[str, Any]:
-    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``); returns its record."""
+    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``): the record of
+    the one episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None``
+    unless ``score_stall``)."""
+    from rds_gym.agents.episodes import run_episode as one_episode
     from rds_gym.envs import task_spec
 
     spec = task_spec(env)
     with _start_offset(env, offset):
-        obs, info = env.reset(seed=seed, options={"demo": demo})
-    state = None
-    start = np.ones(1, dtype=bool)
-    ret, steps = 0.0, 0
-    dists = [float(info["distance_to_goal"])]
-    while True:
-        action, state = agent.predict(obs[None], state=state, episode_start=start, deterministic=True)
-        start = np.zeros(1, dtype=bool)
-        obs, reward, terminated, truncated, info = env.step(action[0])
-        ret += float(reward)
-        steps += 1
-        dists.append(float(info["distance_to_goal"]))
-        if terminated or truncated:
-            break
-    path = np.asarray(info["path"], dtype=float)
-    reference = spec.references[demo]
-    ref100 = reference.subsample(min(N_REFERENCE, reference.n_samples))
-    loose = LOOSE_TOLERANCE_FACTOR * spec.goal_tolerance
-    d = np.asarray(dists)
-    inside = np.nonzero(d <= spec.goal_tolerance)[0]
-    ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
-    stall = stalled(path, spec.goal, spec.control_dt, ref_speed, spec.goal_tolerance) if score_stall else None
-    return {
-        "demo": int(demo),
-        "steps": steps,
-        "return": ret,
-        "success": bool(info["is_success"]),
-        "success_loose": bool(d.min() <= loose and d[-1] <= loose),
-        "final_distance": float(d[-1]),
-        "time_to_goal": float(inside[0] * spec.control_dt) if inside.size else float("nan"),
-        "sea": metrics.swept_error_area(path, ref100),
-        "sea_floor": metrics.swept_error_area(reference.pos, ref100),
-        "shape_error": metrics.shape_error(path, ref100),
-        "stalled": stall,
-        "path": _thin(path),
-    }
+        rec = one_episode(env, agent, demo, seed, keep_path=True)
+    stall = None
+    if score_stall:
+        path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
+        reference = spec.references[demo]
+        ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
+        stall = stalled(path, spec.goal, spec.control_dt, ref_speed, spec.goal_tolerance)
+    rec["stalled"] = stall
+    return rec
 
 
 def evaluate_agent(

@@ -418,7 +418,7 @@ def write_summary(
         lines += ["", "## Failed runs", ""]
         lines += [f"- `{r['job_id']}`: {str(r.get('error', '?'))[:300]}" for r in failed]
     if bad:
-        lines += ["", "## Records ignored (recomputed)", ""]
+        lines += ["", "## Records ignored (not counted; a run recomputes their jobs)", ""]
         lines += [f"- `{Path(b['file']).name}`: {b['error']}" for b in bad]
     md = out / "summary.md"
     atomic_write_bytes(md, ("\n".join(lines) + "\n").encode())
