@@ -1,0 +1,34 @@
+# SAC with the demonstrations in its replay buffer (RLPD-style symmetric sampling: half of every batch
+# from the teacher's demonstration transitions, half online). The teacher rollouts (3 demos x 8, DART
+# noise 0.2 on all but the first) are environment steps and count in the budget. As sac.yml otherwise;
+# learning_starts is lower because the demonstration half of each batch is there from step 0.
+default: &sacdemo
+  n_envs: 1
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  learning_rate: !!float 7.3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 1000
+  tau: 0.02
+  gamma: 0.99
+  train_freq: 4
+  gradient_steps: 2
+  ent_coef: 'auto'
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  env_wrapper:
+    - rds_gym.agents.wrappers.ReferenceCompletion
+  demo:
+    rollouts_per_demo: 8
+    action_noise: 0.2
+    tracking_gain: 5.0
+    demo_fraction: 0.5
+
+rds_gym/LasaDraw-v0:
+  <<: *sacdemo
+  env_kwargs:
+    demos: [0, 1, 2]
+    start_noise: 0.0
+
+rds_gym/JointReshape-v0:
+  <<: *sacdemo
