@@ -468,6 +468,11 @@ def load_sb3_model(
         "rollout_buffer_kwargs": lambda: {},
         "_custom_logger": lambda: False,
     }
+    # Constructor arguments the caller passes (a variant's rebuilt_entries: off-policy train_freq,
+    # replay_buffer_class, target_entropy) are rebuilt from those values too; SB3 re-derives the rest.
+    for key, value in algo_kwargs.items():
+        if key in serialized and key not in rebuilt:
+            rebuilt[key] = _constant_entry(value)
     unknown = sorted(serialized - set(rebuilt))
     if unknown and not trust:
         raise UnsafeAgentError(
@@ -485,6 +490,10 @@ def load_sb3_model(
         return algo.load(path, device="cpu", custom_objects=custom)
     except (KeyError, RuntimeError, ValueError, TypeError, AttributeError) as exc:
         raise AgentFileError(f"{path}: cannot rebuild the model from its archive: {exc}") from None
+
+
+def _constant_entry(value: Any) -> Callable[[], Any]:
+    return lambda: value
 
 
 def _constant(value: Any) -> Callable[[float], float]:

@@ -46,6 +46,11 @@ REGISTRY: dict[str, str] = {
     "ppo": "rds_gym.agents.ppo:PPOVariant",
     "bc-ppo": "rds_gym.agents.bc_ppo:BCPPOVariant",
     "residual-ppo": "rds_gym.agents.residual_ppo:ResidualPPOVariant",
+    "bc": "rds_gym.agents.bc_demos:BCVariant",
+    "sac": "rds_gym.agents.sac:SACVariant",
+    "tqc": "rds_gym.agents.sac:TQCVariant",
+    "sac-demo": "rds_gym.agents.sac:SACDemoVariant",
+    "residual-sac": "rds_gym.agents.sac:ResidualSACVariant",
 }
 """Every learned agent kind: its name and where its :class:`Variant` lives (imported on first use)."""
 

@@ -1,14 +1,26 @@
-# Behaviour cloning from the training demonstrations alone (0 environment steps): rds_gym.agents.bc.
-# Noise levels from DART's (Laskey et al. 2017) action noise 0.2 (20 mm/s) under the teacher's tracking
-# gain 5 /s: the closed-loop position deviation it causes is 20 * sqrt(0.025 / (2 * 5)) = 1 mm.
-default:
-  noisy_copies: 8
-  position_noise: 1.0
-  velocity_noise: 20.0
-  tracking_gain: 5.0
-  tail_s: 1.0
-  net_arch: [256, 256]
-  activation: ReLU
-  epochs: 200
-  batch_size: 256
-  learning_rate: !!float 1e-3
+# Behaviour cloning from the training demonstrations alone (0 environment steps): rds_gym.agents.bc_demos.
+# The policy is PPO's MlpPolicy (so it saves and loads like every learned agent); no PPO step is taken.
+# The bc section is ours. Noise levels from DART's (Laskey et al. 2017) action noise 0.2 (20 mm/s) under
+# the teacher's tracking gain 5 /s: the closed-loop position deviation it causes is
+# 20 * sqrt(0.025 / (2 * 5)) = 1 mm.
+default: &bc
+  n_envs: 1
+  n_timesteps: 1
+  policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[256, 256], vf=[64, 64]))"
+  bc:
+    noisy_copies: 8
+    position_noise: 1.0
+    velocity_noise: 20.0
+    tracking_gain: 5.0
+    tail_s: 1.0
+    epochs: 200
+    batch_size: 256
+    learning_rate: !!float 1e-3
+
+rds_gym/LasaDraw-v0:
+  <<: *bc
+  env_kwargs:
+    demos: [0, 1, 2]
+    start_noise: 0.0

@@ -6,6 +6,7 @@ default: &ressac
   n_envs: 1
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 7.3e-4
   buffer_size: 300000
   batch_size: 256
@@ -18,7 +19,6 @@ default: &ressac
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_wrapper:
     - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
-    - rds_gym.agents.wrappers.ReferenceCompletion
 
 rds_gym/LasaDraw-v0:
   <<: *ressac

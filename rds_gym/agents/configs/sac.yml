@@ -1,12 +1,14 @@
 # SAC from scratch (stable-baselines3), rl-baselines3-zoo format: keyed by environment id, else `default`.
-# Train with rds_gym.agents.sac.train("sac", ...). Observations are scaled by their bounds (no normalize).
+# Train with rds_gym.agents.sac.train("sac", ...). Observations normalised (VecNormalize, obs only).
 # Sizing for a 2-core machine (torch 1 thread): benchmarks/bench_learners.py --agents sac --settings sweep;
 # the measured ratios are in results/bench/baselines_notes.md. zoo's PyBullet SAC defaults otherwise
-# (lr 7.3e-4, tau 0.02, batch 256, auto entropy), gamma 0.99 as for the other learned agents.
+# (lr 7.3e-4, tau 0.02, batch 256, auto entropy), gamma 0.99 as for the other learned agents. No
+# training-only reward terms: since the reward fix the plain reward charges the whole reference.
 default: &sac
   n_envs: 1
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 7.3e-4
   buffer_size: 300000
   batch_size: 256
@@ -17,9 +19,6 @@ default: &sac
   gradient_steps: 2
   ent_coef: 'auto'
   policy_kwargs: "dict(net_arch=[256, 256])"
-  # Training-only (evaluation uses the plain env): charges the reference an episode skipped.
-  env_wrapper:
-    - rds_gym.agents.wrappers.ReferenceCompletion
 
 rds_gym/LasaDraw-v0:
   <<: *sac

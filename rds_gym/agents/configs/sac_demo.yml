@@ -6,6 +6,7 @@ default: &sacdemo
   n_envs: 1
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 7.3e-4
   buffer_size: 300000
   batch_size: 256
@@ -16,8 +17,6 @@ default: &sacdemo
   gradient_steps: 2
   ent_coef: 'auto'
   policy_kwargs: "dict(net_arch=[256, 256])"
-  env_wrapper:
-    - rds_gym.agents.wrappers.ReferenceCompletion
   demo:
     rollouts_per_demo: 8
     action_noise: 0.2

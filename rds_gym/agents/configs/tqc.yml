@@ -5,6 +5,7 @@ default: &tqc
   n_envs: 1
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 7.3e-4
   buffer_size: 300000
   batch_size: 256
@@ -16,8 +17,6 @@ default: &tqc
   ent_coef: 'auto'
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, n_quantiles=25)"
-  env_wrapper:
-    - rds_gym.agents.wrappers.ReferenceCompletion
 
 rds_gym/LasaDraw-v0:
   <<: *tqc

@@ -1,0 +1,151 @@
+"""The ``bc`` learned baseline: behaviour cloning from the demonstrations alone, 0 environment steps.
+
+Unlike bc-ppo's data (:func:`rds_gym.agents.bc.demonstration_pairs` drives the environment with the
+teacher, ~4 k steps per shape), the training pairs here are built from the training demonstrations
+without stepping any environment (:func:`demonstration_pairs`; the environment is built only to read
+its task spec and observation layout). For each training demonstration and control time ``t_k = k *
+control_dt`` up to its end plus ``tail_s``, the observation is the one the environment would show an
+arm on the demonstration (:func:`demo_observation`: position, velocity, phase and, with the env's
+``reference_offsets``, the reference points ahead relative to the position), labelled with the
+teacher's action there (:func:`rds_gym.agents.bc.teacher_action`). ``noisy_copies`` more copies
+perturb position and velocity with Gaussian noise, labelled by the teacher at the perturbed position
+(DART's idea without the rollouts): ``position_noise`` = 1 mm is the deviation DART's action noise
+0.2 (20 mm/s) causes under the teacher's tracking gain 5 /s, ``20 sqrt(0.025 / (2 * 5))`` = 1 mm, and
+``velocity_noise`` that 20 mm/s.
+
+The policy is SB3 PPO's ``MlpPolicy`` (so the agent saves, loads and evaluates like every learned
+agent), its Gaussian mean fitted by :func:`rds_gym.agents.bc.behaviour_clone` on observations
+normalised by statistics of the BC data, frozen. No PPO step is taken: the budget passed to
+``train`` is unused and the agent records ``env_steps = 0``. Config ``configs/bc.yml`` (zoo format
+plus its ``bc:`` section). LasaDraw only: its demonstrations are its references.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rds_gym import validation
+from rds_gym.agents.bc import FrozenRunningMeanStd, behaviour_clone, teacher_action
+from rds_gym.agents.config import Plan
+from rds_gym.agents.episodes import train_demos
+from rds_gym.agents.variant import TrainContext, Variant
+from rds_gym.envs import task_spec
+from rds_gym.envs.tasks.scoring import aligned_reference
+
+__all__ = ["BC_DEMO_DEFAULTS", "BCVariant", "demo_observation", "demonstration_pairs"]
+
+BC_DEMO_DEFAULTS: dict[str, Any] = {
+    "noisy_copies": 8,
+    "position_noise": 1.0,
+    "velocity_noise": 20.0,
+    "tracking_gain": 5.0,
+    "tail_s": 1.0,
+    "epochs": 200,
+    "batch_size": 256,
+    "learning_rate": 1e-3,
+}
+"""The ``bc`` section of ``configs/bc.yml``."""
+
+
+def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The observation at step ``k`` of an episode on reference ``index``, at ``x`` with velocity ``v``.
+
+    As the environment builds it (``[x, v, k dt / duration, r_{k+o} - x ...]``), unclipped.
+    """
+    ref = spec.references[index]
+    parts: list[np.ndarray] = [
+        np.asarray(x, float),
+        np.asarray(v, float),
+        np.array([k * spec.control_dt / ref.duration]),
+    ]
+    if spec.reference_offsets:
+        ahead = aligned_reference(ref, spec.control_dt, k + max(spec.reference_offsets))
+        parts += [ahead[k + o] - x for o in spec.reference_offsets]
+    return np.concatenate(parts)
+
+
+def demonstration_pairs(
+    env_id: str, env_kwargs: dict[str, Any], section: dict[str, Any], seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Observation / teacher-action pairs built from the training demonstrations (no env step)."""
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        spec = task_spec(env)
+        space = env.observation_space
+    finally:
+        env.close()
+    if spec.task != "lasa_draw":
+        raise ValueError(
+            f"bc from demonstrations needs rds_gym/LasaDraw-v0 (its demos are its references), got {env_id}"
+        )
+    assert isinstance(space, gym.spaces.Box)
+    rng = np.random.default_rng(seed)
+    obs_list, act_list = [], []
+    for index in train_demos(spec):
+        demo = spec.demonstrations[index]
+        n = int(np.ceil((demo.duration + float(section["tail_s"])) / spec.control_dt))
+        track = aligned_reference(demo, spec.control_dt, n)
+        for copy_index in range(1 + int(section["noisy_copies"])):
+            for k in range(n + 1):
+                t = k * spec.control_dt
+                x = track[k].copy()
+                if t <= demo.duration:
+                    td = float(demo.t[0]) + t
+                    v = np.array([np.interp(td, demo.t, demo.vel[:, i]) for i in range(spec.dim)])
+                else:
+                    v = np.zeros(spec.dim)  # at rest at the demonstration's end
+                if copy_index > 0:
+                    x = x + float(section["position_noise"]) * rng.standard_normal(spec.dim)
+                    v = v + float(section["velocity_noise"]) * rng.standard_normal(spec.dim)
+                o = np.clip(demo_observation(spec, index, k, x, v), space.low, space.high)
+                obs_list.append(o.astype(np.float32))
+                act_list.append(
+                    teacher_action(demo, float(demo.t[0]) + t, x, spec, float(section["tracking_gain"]))
+                )
+    return np.stack(obs_list), np.stack(act_list).astype(np.float32)
+
+
+class BCVariant(Variant):
+    """Behaviour cloning from demonstrations only (config ``configs/bc.yml``); no environment step."""
+
+    name = "bc"
+    algo_name = "PPO"
+    config_file = "bc.yml"
+    sections = {"bc": BC_DEMO_DEFAULTS}
+
+    def check(self, plan: Plan) -> None:
+        super().check(plan)
+        bc = plan.sections["bc"]
+        validation.non_negative_int("noisy_copies", bc["noisy_copies"])
+        for key in ("position_noise", "velocity_noise", "tail_s"):
+            validation.non_negative(key, bc[key])
+        for key in ("tracking_gain", "learning_rate"):
+            validation.positive(key, bc[key])
+        for key in ("epochs", "batch_size"):
+            validation.positive_int(key, bc[key])
+        if plan.normalize is None or not plan.normalize.get("norm_obs", True):
+            raise ValueError("bc needs normalize (observations): the cloned network sees normalised inputs")
+
+    def before_model(self, ctx: TrainContext) -> int:
+        ctx.data["bc"] = demonstration_pairs(ctx.env_id, ctx.env_kwargs, ctx.plan.sections["bc"], ctx.seed)
+        return 0
+
+    def after_model(self, ctx: TrainContext) -> None:
+        bc = ctx.plan.sections["bc"]
+        obs, acts = ctx.data.pop("bc")
+        rms = FrozenRunningMeanStd(shape=obs.shape[1:])
+        rms.mean = obs.mean(axis=0).astype(np.float64)
+        rms.var = obs.var(axis=0).astype(np.float64)
+        rms.count = float(len(obs))
+        ctx.normalizer.obs_rms = rms
+        loss = behaviour_clone(
+            ctx.model, np.asarray(ctx.normalizer.normalize_obs(obs)), acts, int(bc["epochs"]),
+            int(bc["batch_size"]), float(bc["learning_rate"]), ctx.seed,
+        )  # fmt: skip
+        ctx.meta["bc"] = {**bc, "pairs": len(obs), "demo_steps": 0, "final_mse": loss}
+
+    def learn(self, ctx: TrainContext, steps: int, callback: Any, progress_bar: bool, resume: bool) -> None:
+        """No learning from the environment: the cloned policy is the agent."""

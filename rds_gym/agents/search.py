@@ -1,0 +1,398 @@
+"""Hyper-parameter searches for the learned baselines (Optuna, resumable), on tuning shapes only.
+
+``python -m rds_gym.agents.search run --agent ppo|sac [--trials N] [--deadline HH:MM]`` runs (or
+resumes) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the sqlite file
+``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search.csv`` and
+``.md`` after every trial; ``summary`` rewrites them without running. A trial that is stopped (deadline,
+Ctrl-C, SIGTERM) is recorded as failed, so the storage stays consistent and the next ``run`` resumes.
+
+Protocol, fixed before any trial ran:
+
+- **Shapes**: :data:`TUNING_SHAPES` (Trapezoid, Sine, Leaf_2) only; the test shapes
+  (:data:`TEST_SHAPES`: Angle, GShape, Sshape, Snake) are refused.
+- **Search space**: rl-baselines3-zoo's ``sample_ppo_params`` / ``sample_sac_params`` ranges
+  (:func:`sample_ppo` / :func:`sample_sac`), narrowed only where a value cannot run here (see each).
+- **Budget**: each trial trains one seed per tuning shape for :data:`TRIAL_STEPS` env steps (PPO
+  150 k: the budget at which the issue's reference-observing PPO first traced Sshape; SAC 50 k, its
+  usual sample-efficiency advantage over PPO being ~3x and its steps ~4x dearer here) and reports
+  after each shape, so Optuna's median pruner can stop a poor trial after its first shape.
+- **Objective** (minimised): on *validation* starts, never reported anywhere else
+  (:data:`VALIDATION_DEMOS` x :data:`VALIDATION_SEEDS`, start offset :data:`VALIDATION_OFFSET_MM`
+  uniform per axis, reset seeds disjoint from the bench's), deterministic actions in the *plain*
+  environment (its reward and metrics; training-only wrappers stay in training), the mean over
+  episodes of ``log10(SEA) + (0 if success else 1)``: scale-free across shapes, and a failed
+  episode costs as much as a ten times larger area.
+- The training-only reward terms are the agent's configured ones (``configs/<agent>.yml``'s
+  ``env_wrapper``); a :class:`~rds_gym.agents.wrappers.PotentialShaping` follows the sampled gamma.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rds_gym import validation
+from rds_gym.agents.episodes import TRAIN_DEMOS, run_episode
+from rds_gym.agents.learned import LearnedAgent
+from rds_gym.agents.training import LASA_ENV_ID, train
+from rds_gym.agents.variant import get_variant
+from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
+from rds_gym.data import lasa
+
+SEARCH_VERSION = 1
+"""Bumped whenever the protocol (space, budget, objective) changes: a new study, never a mixed one."""
+TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
+TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
+AGENTS: tuple[str, ...] = ("ppo", "sac")
+TRIAL_STEPS: dict[str, int] = {"ppo": 150_000, "sac": 50_000}
+VALIDATION_DEMOS: tuple[int, ...] = TRAIN_DEMOS
+VALIDATION_SEEDS: tuple[int, ...] = (90_001, 90_002)
+VALIDATION_OFFSET_MM = 2.0
+FAIL_COST = 1.0
+"""What a failed validation episode adds to its ``log10(SEA)``."""
+RESULTS_DIR = Path(__file__).resolve().parents[2] / "results" / "bench" / "tuning"
+
+NET_ARCH = {"tiny": [64], "small": [64, 64], "medium": [256, 256], "big": [400, 300]}
+
+
+class SearchStopped(Exception):
+    """Raised inside a trial when the deadline passed or a stop signal arrived."""
+
+
+def check_tuning_shapes(shapes: tuple[str, ...]) -> tuple[str, ...]:
+    """The shapes, validated: LASA names, none of them a test shape (``ValueError`` otherwise)."""
+    for s in shapes:
+        validation.choice("shape", s, tuple(lasa.NAMES))
+        if s in TEST_SHAPES:
+            raise ValueError(f"{s} is a test shape; tuning uses only {TUNING_SHAPES} (never {TEST_SHAPES})")
+    return shapes
+
+
+# -- search spaces (rl-baselines3-zoo's rl_zoo3/hyperparams_opt.py) --------------------------------
+def sample_ppo(trial: Any) -> dict[str, Any]:
+    """zoo's ``sample_ppo_params`` ranges as config overrides for ``configs/ppo.yml`` (4 envs).
+
+    Narrowed: ``learning_rate`` to [1e-5, 3e-3] (zoo: up to 1, which diverges at once and would
+    waste a 150 k-step trial), ``n_steps`` (per env, 4 envs) to 64..1024 so a rollout is 256..4096
+    steps; ``batch_size`` is capped at the rollout size as zoo does.
+    """
+    n_steps = trial.suggest_categorical("n_steps", [64, 128, 256, 512, 1024])
+    batch = trial.suggest_categorical("batch_size", [32, 64, 128, 256, 512])
+    gamma = trial.suggest_categorical("gamma", [0.9, 0.95, 0.98, 0.99, 0.995, 0.999, 0.9999])
+    lr = trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True)
+    ent = trial.suggest_float("ent_coef", 1e-8, 0.1, log=True)
+    clip = trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3, 0.4])
+    epochs = trial.suggest_categorical("n_epochs", [1, 5, 10, 20])
+    lam = trial.suggest_categorical("gae_lambda", [0.8, 0.9, 0.92, 0.95, 0.98, 0.99, 1.0])
+    grad = trial.suggest_categorical("max_grad_norm", [0.3, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 2.0, 5.0])
+    vf = trial.suggest_float("vf_coef", 0.0, 1.0)
+    arch = trial.suggest_categorical("net_arch", ["tiny", "small", "medium"])
+    log_std = trial.suggest_float("log_std_init", -4.0, 1.0)
+    sde = trial.suggest_categorical("use_sde", [False, True])
+    cfg: dict[str, Any] = {
+        "n_envs": 4,
+        "n_steps": n_steps,
+        "batch_size": min(batch, 4 * n_steps),
+        "gamma": gamma,
+        "learning_rate": lr,
+        "ent_coef": ent,
+        "clip_range": clip,
+        "n_epochs": epochs,
+        "gae_lambda": lam,
+        "max_grad_norm": grad,
+        "vf_coef": vf,
+        "use_sde": sde,
+        "policy_kwargs": (
+            f"dict(log_std_init={log_std!r}, net_arch=dict(pi={NET_ARCH[arch]}, vf={NET_ARCH[arch]}))"
+        ),
+    }
+    if sde:
+        cfg["sde_sample_freq"] = trial.suggest_categorical("sde_sample_freq", [-1, 8, 16, 32, 64])
+    return cfg
+
+
+def sample_sac(trial: Any) -> dict[str, Any]:
+    """zoo's ``sample_sac_params`` ranges as overrides for ``configs/sac.yml``, smaller.
+
+    Narrowed for the 50 k-step budget and this machine: ``learning_rate`` [1e-5, 3e-3];
+    ``learning_starts`` {0, 1000, 5000} (zoo's 10 k / 20 k are a fifth of the budget);
+    ``train_freq`` {1, 4, 8, 16} with ``gradient_steps = train_freq // 2`` (at least 1, the update-to-
+    data ratio 0.5 that ``benchmarks/bench_learners.py`` sized); ``buffer_size`` fixed above the budget.
+    """
+    tf = trial.suggest_categorical("train_freq", [1, 4, 8, 16])
+    arch = trial.suggest_categorical("net_arch", ["small", "medium", "big"])
+    log_std = trial.suggest_float("log_std_init", -4.0, 1.0)
+    sde = trial.suggest_categorical("use_sde", [False, True])
+    return {
+        "gamma": trial.suggest_categorical("gamma", [0.9, 0.95, 0.98, 0.99, 0.995, 0.999, 0.9999]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
+        "learning_starts": trial.suggest_categorical("learning_starts", [0, 1000, 5000]),
+        "tau": trial.suggest_categorical("tau", [0.001, 0.005, 0.01, 0.02, 0.05, 0.08]),
+        "train_freq": tf,
+        "gradient_steps": max(1, tf // 2),
+        "buffer_size": 100_000,
+        "use_sde": sde,
+        "policy_kwargs": f"dict(log_std_init={log_std!r}, net_arch={NET_ARCH[arch]})",
+    }
+
+
+SAMPLERS: dict[str, Callable[[Any], dict[str, Any]]] = {"ppo": sample_ppo, "sac": sample_sac}
+
+
+def with_shaping_gamma(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """``overrides`` plus the base's ``env_wrapper``, every PotentialShaping's gamma set to the trial's."""
+    gamma = float(overrides.get("gamma", base.get("gamma", 0.99)))
+    wrappers = base.get("env_wrapper")
+    if wrappers is None:
+        return dict(overrides)
+    items = wrappers if isinstance(wrappers, list) else [wrappers]
+    out = []
+    for item in items:
+        if isinstance(item, dict) and len(item) == 1:
+            name, kw = next(iter(item.items()))
+            if WRAPPERS.get(name) is PotentialShaping:
+                item = {name: {**(kw or {}), "gamma": gamma}}
+        out.append(item)
+    return {**overrides, "env_wrapper": out}
+
+
+# -- the objective ---------------------------------------------------------------------------------
+def validation_episodes(agent: Any, shape: str) -> list[tuple[float, bool]]:
+    """``(SEA, success)`` of deterministic episodes of the plain env from the validation starts.
+
+    The plain environment with only the start offset set; episodes by
+    :func:`rds_gym.agents.episodes.run_episode` (the paper's path SEA against that start's demonstration).
+    """
+    env = gym.make(LASA_ENV_ID, shape=shape, start_noise=VALIDATION_OFFSET_MM)
+    out = []
+    try:
+        for demo in VALIDATION_DEMOS:
+            for seed in VALIDATION_SEEDS:
+                rec = run_episode(env, agent, demo, seed, keep_path=False)
+                out.append((float(rec["sea"]), bool(rec["success"])))
+    finally:
+        env.close()
+    return out
+
+
+def episode_cost(sea: float, success: bool) -> float:
+    """``log10(SEA) + (0 if success else FAIL_COST)`` (SEA floored at 1 mm²)."""
+    return math.log10(max(sea, 1.0)) + (0.0 if success else FAIL_COST)
+
+
+def _train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict[str, Any]) -> Any:
+    # eval_freq = steps: the training curve gets only its first and last rows; the objective is ours.
+    train(agent, LASA_ENV_ID, shape, steps, seed, out, config=cfg, eval_freq=steps)
+    return LearnedAgent.load(out)
+
+
+def _base_config(agent: str) -> dict[str, Any]:
+    return get_variant(agent).load_config(LASA_ENV_ID)
+
+
+def make_objective(
+    agent: str, shapes: tuple[str, ...], steps: int, workdir: Path, should_stop: Callable[[], bool]
+) -> Callable[[Any], float]:
+    """The Optuna objective: train on each tuning shape in turn, report the running mean cost."""
+    import optuna
+
+    base = _base_config(agent)
+
+    def objective(trial: Any) -> float:
+        cfg = with_shaping_gamma(base, SAMPLERS[agent](trial))
+        costs: list[float] = []
+        t0 = time.perf_counter()
+        for i, shape in enumerate(shapes):
+            if should_stop():
+                raise SearchStopped(f"stopped before shape {shape}")
+            model = _train(agent, shape, steps, trial.number, workdir / f"trial{trial.number}" / shape, cfg)
+            episodes = validation_episodes(model, shape)
+            shape_costs = [episode_cost(s, ok) for s, ok in episodes]
+            costs += shape_costs
+            trial.set_user_attr(f"{shape}_sea_median", float(np.median([s for s, _ in episodes])))
+            trial.set_user_attr(f"{shape}_success", float(np.mean([ok for _, ok in episodes])))
+            trial.set_user_attr(f"{shape}_cost", float(np.mean(shape_costs)))
+            trial.report(float(np.mean(costs)), i)
+            if trial.should_prune():
+                trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
+                raise optuna.TrialPruned()
+        trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
+        trial.set_user_attr("env_steps", steps * len(shapes))
+        return float(np.mean(costs))
+
+    return objective
+
+
+# -- storage and summaries -------------------------------------------------------------------------
+def study_name(agent: str) -> str:
+    return f"{agent}-lasa-v{SEARCH_VERSION}"
+
+
+def storage_url(agent: str, results: Path) -> str:
+    return f"sqlite:///{(results / f'{agent}_search.db').resolve()}"
+
+
+def open_study(agent: str, results: Path) -> Any:
+    """Create or resume the agent's study (TPE seeded, median pruner after 3 complete trials)."""
+    import optuna
+
+    results.mkdir(parents=True, exist_ok=True)
+    # A trial whose process died (no heartbeat for grace_period s) is marked failed on the next run.
+    storage = optuna.storages.RDBStorage(storage_url(agent, results), heartbeat_interval=60, grace_period=180)
+    return optuna.create_study(
+        study_name=study_name(agent), storage=storage, direction="minimize", load_if_exists=True,
+        sampler=optuna.samplers.TPESampler(seed=SEARCH_VERSION, n_startup_trials=5),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=0),
+    )  # fmt: skip
+
+
+def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
+    """``<agent>_search.csv`` (every trial) and ``.md`` (the protocol and the trials ranked)."""
+    trials = list(study.get_trials(deepcopy=False))
+    param_keys = sorted({k for t in trials for k in t.params})
+    attr_keys = sorted({k for t in trials for k in t.user_attrs})
+    rows = []
+    for t in trials:
+        row: dict[str, Any] = {"number": t.number, "state": t.state.name, "value": t.value}
+        row.update({f"param_{k}": t.params.get(k) for k in param_keys})
+        row.update({k: t.user_attrs.get(k) for k in attr_keys})
+        rows.append(row)
+    csv_path = results / f"{agent}_search.csv"
+    with open(csv_path, "w", newline="") as fh:
+        writer = csv.DictWriter(
+            fh, fieldnames=["number", "state", "value", *[f"param_{k}" for k in param_keys], *attr_keys]
+        )
+        writer.writeheader()
+        writer.writerows(rows)
+    done = sorted((t for t in trials if t.value is not None), key=lambda t: t.value)
+    lines = [
+        f"# {agent.upper()} hyper-parameter search ({study_name(agent)})",
+        "",
+        f"Written by `python -m rds_gym.agents.search summary --agent {agent}` from the study in "
+        f"`{agent}_search.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. Tuning shapes "
+        f"{', '.join(TUNING_SHAPES)}; {TRIAL_STEPS[agent]} env steps per shape per trial; objective: mean "
+        f"over validation episodes of log10(SEA) + {FAIL_COST} per failure (lower is better).",
+        "",
+        f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).",
+        "",
+        "| trial | state | objective | "
+        + " | ".join(f"{s} SEA (median) / success" for s in TUNING_SHAPES)
+        + " | parameters |",
+        "|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|",
+    ]
+    for t in done + [t for t in trials if t.value is None]:
+        cells = []
+        for s in TUNING_SHAPES:
+            sea, ok = t.user_attrs.get(f"{s}_sea_median"), t.user_attrs.get(f"{s}_success")
+            cells.append("" if sea is None else f"{sea:.0f} / {ok:.2f}")
+        params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted(t.params.items()))
+        value = "" if t.value is None else f"{t.value:.3f}"
+        lines.append(f"| {t.number} | {t.state.name} | {value} | " + " | ".join(cells) + f" | {params} |")
+    md_path = results / f"{agent}_search.md"
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def _states(trials: list[Any]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for t in trials:
+        out[t.state.name] = out.get(t.state.name, 0) + 1
+    return out
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+def run(
+    agent: str,
+    n_trials: int,
+    deadline: dt.datetime | None,
+    results: Path = RESULTS_DIR,
+    workdir: Path = Path("/tmp/rds_gym_search"),
+    shapes: tuple[str, ...] = TUNING_SHAPES,
+    steps: int | None = None,
+) -> Any:
+    """Run up to ``n_trials`` more trials of the agent's study (resuming it), stopping at ``deadline``."""
+    import optuna
+
+    validation.choice("agent", agent, AGENTS)
+    shapes = check_tuning_shapes(tuple(shapes))
+    n_trials = validation.positive_int("n_trials", n_trials)
+    steps = TRIAL_STEPS[agent] if steps is None else validation.positive_int("steps", steps)
+    study = open_study(agent, results)
+    stop = {"flag": False}
+
+    def should_stop() -> bool:
+        return stop["flag"] or (deadline is not None and dt.datetime.now(dt.timezone.utc) >= deadline)
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["flag"] = True
+        raise SearchStopped(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, on_signal)
+
+    def after_trial(study: Any, trial: Any) -> None:
+        write_summary(study, agent, results)
+        if should_stop():
+            study.stop()
+
+    try:
+        study.optimize(
+            make_objective(agent, shapes, steps, workdir, should_stop), n_trials=n_trials,
+            callbacks=[after_trial], catch=(SearchStopped,), gc_after_trial=True,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        write_summary(study, agent, results)
+    optuna.logging.get_logger("optuna").info("search %s: %d trials in storage", agent, len(study.trials))
+    return study
+
+
+def _deadline(text: str | None) -> dt.datetime | None:
+    if text is None:
+        return None
+    hh, mm = (int(p) for p in text.split(":"))
+    now = dt.datetime.now(dt.timezone.utc)
+    when = now.replace(hour=hh, minute=mm, second=0, microsecond=0)
+    return when if when > now else when + dt.timedelta(days=1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m rds_gym.agents.search", description=__doc__.split("\n\n")[0]
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_run = sub.add_parser("run", help="run or resume a search")
+    p_run.add_argument("--agent", choices=AGENTS, required=True)
+    p_run.add_argument("--trials", type=int, default=20, help="trials to add in this run")
+    p_run.add_argument("--deadline", help="UTC HH:MM after which no new shape or trial starts")
+    p_run.add_argument("--results", type=Path, default=RESULTS_DIR)
+    p_run.add_argument("--workdir", type=Path, default=Path("/tmp/rds_gym_search"))
+    p_sum = sub.add_parser("summary", help="rewrite the CSV / Markdown summary of a study")
+    p_sum.add_argument("--agent", choices=AGENTS, required=True)
+    p_sum.add_argument("--results", type=Path, default=RESULTS_DIR)
+    args = parser.parse_args(argv)
+    if args.command == "run":
+        run(args.agent, args.trials, _deadline(args.deadline), args.results, args.workdir)
+    else:
+        write_summary(open_study(args.agent, args.results), args.agent, args.results)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

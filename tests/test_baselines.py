@@ -1,0 +1,212 @@
+"""The baselines' own agents (SAC, TQC, SAC with demonstrations, residual SAC, BC from demos) and the search.
+
+Short trainings prove the wiring (train -> save -> safe load -> predict -> the plain env), not
+learning. Checked against independent truth: a demonstration replay buffer's batch holds exactly the
+configured share of demonstration transitions (told apart by their values); BC's demonstration-built
+observation equals what the environment shows (at the start, after steps, with reference points);
+the teacher's transitions chain as one episode and end in a true terminal; a residual agent's action
+is the clipped base DS plus its correction (computed here from ``-3 x / max_speed``); a loaded agent
+scores what the live one scored; tuning refuses the test shapes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import rds_gym  # noqa: F401
+from rds_gym.agents import bc_demos, sac, search
+from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
+from rds_gym.agents.learned import LearnedAgent
+from rds_gym.agents.training import TrainResult, plain_env, train
+from rds_gym.agents.variant import get_variant
+from rds_gym.envs import task_spec
+
+LASA = "rds_gym/LasaDraw-v0"
+TINY = {
+    "learning_starts": 100,
+    "batch_size": 32,
+    "buffer_size": 4000,
+    "train_freq": 4,
+    "gradient_steps": 2,
+    "policy_kwargs": "dict(net_arch=[32, 32])",
+}
+"""A small SAC so that a few hundred steps include gradient updates."""
+VARIANTS = ("bc", "sac", "tqc", "sac-demo", "residual-sac")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, TrainResult]:
+    out = tmp_path_factory.mktemp("baselines")
+    runs: dict[str, tuple[int, dict]] = {
+        "bc": (1, {"bc": {"epochs": 60, "noisy_copies": 4}}),
+        "sac": (300, TINY),
+        "tqc": (300, {**TINY, "policy_kwargs": "dict(net_arch=[32, 32], n_critics=2, n_quantiles=5)"}),
+        "sac-demo": (900, {**TINY, "demo": {"rollouts_per_demo": 1}}),  # 3 teacher rollouts (~550 steps)
+        "residual-sac": (300, TINY),
+    }
+    return {
+        v: train(v, LASA, "Sshape", steps, 0, out / v, config=cfg, eval_freq=10**6)
+        for v, (steps, cfg) in runs.items()
+    }
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_train_save_load_predict(trained: dict[str, TrainResult], variant: str) -> None:
+    result = trained[variant]
+    assert not (result.path / "vecnormalize.pkl").exists()
+    agent = LearnedAgent.load(result.path)  # refuses any pickled entry it cannot rebuild
+    assert (agent.env_id, agent.shape, agent.variant, agent.seed) == (LASA, "Sshape", variant, 0)
+    env = plain_env(LASA, "Sshape")
+    try:
+        obs, _ = env.reset(seed=0, options={"demo": 0})
+        action, _ = agent.predict(obs[None])
+        assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
+        starts = [s for s in evaluation_starts(task_spec(env)) if s[1] == "seen"]
+        outcome = summarize(evaluate_starts(agent, env, starts))
+    finally:
+        env.close()
+    assert outcome["train_sea"] == pytest.approx(result.curve[-1]["train_sea"], rel=1e-6)
+    meta = json.loads((result.path / "agent.json").read_text())
+    if variant == "bc":
+        assert result.env_steps == 0 and meta["env_steps"] == 0 and meta["bc"]["demo_steps"] == 0
+    elif variant == "sac-demo":
+        assert 900 <= result.env_steps < 900 + 4 and 0 < meta["demo"]["demo_steps"] < 900
+    else:
+        assert result.env_steps == 300  # a multiple of train_freq: SB3 collects 4 steps at a time
+
+
+def test_bc_from_demonstrations_alone_reaches_the_goal(trained: dict[str, TrainResult]) -> None:
+    """The cloned policy (0 env steps) ends within the loose radius from the seen starts (measured: all)."""
+    assert trained["bc"].curve[0]["env_steps"] == 0
+    assert trained["bc"].curve[0]["train_loose_success"] >= 2 / 3
+
+
+def test_residual_sac_acts_as_clipped_ds_plus_correction(trained: dict[str, TrainResult]) -> None:
+    agent = LearnedAgent.load(trained["residual-sac"].path)
+    obs = np.array([[30.0, -20.0, 0.0, 0.0, 0.1]], dtype=np.float32)
+    net_obs = agent.normalizer.normalize_obs(obs) if agent.normalizer is not None else obs
+    correction, _ = agent.model.predict(net_obs.astype(np.float32), deterministic=True)
+    base = np.clip(-3.0 * obs[:, :2] / 100.0, -1.0, 1.0)  # f(x) = -3 (x - 0), max_speed 100 mm/s
+    action, _ = agent.predict(obs)
+    np.testing.assert_allclose(action, np.clip(base + 1.0 * np.clip(correction, -1, 1), -1, 1), atol=1e-5)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.25, 0.5, 1.0])
+def test_demo_replay_buffer_mixes_the_configured_share(fraction: float) -> None:
+    obs_space = gym.spaces.Box(-1, 1, shape=(3,), dtype=np.float32)
+    act_space = gym.spaces.Box(-1, 1, shape=(2,), dtype=np.float32)
+    buf = sac.DemoReplayBuffer(1000, obs_space, act_space, "cpu", demo_fraction=fraction)
+    for _ in range(50):
+        one = np.ones((1, 3), np.float32)
+        buf.add(one, one, np.ones((1, 2), np.float32), np.zeros(1), np.zeros(1), [{}])
+        buf.add_demo(-np.ones(3), -np.ones(3), -np.ones(2), 0.0, False)
+    batch = buf.sample(64)
+    assert batch.observations.shape == (64, 3)
+    assert int((batch.observations[:, 0] < 0).sum()) == round(fraction * 64)
+    assert torch.equal(batch.actions[:, 0] < 0, batch.observations[:, 0] < 0)  # transitions stay whole
+
+
+@pytest.mark.parametrize("offsets", [None, (0, 5, 20)])
+def test_bc_observation_is_the_environments(offsets: tuple[int, ...] | None) -> None:
+    env = gym.make(LASA, shape="Sshape", reference_offsets=offsets)
+    try:
+        spec = task_spec(env)
+        obs, _ = env.reset(seed=0, options={"demo": 1})
+        built = bc_demos.demo_observation(spec, 1, 0, spec.demonstrations[1].pos[0], np.zeros(2))
+        np.testing.assert_allclose(built, obs, atol=1e-3)
+        for _ in range(40):
+            obs, *_ = env.step(np.array([0.3, -0.2], np.float32))
+        built = bc_demos.demo_observation(spec, 1, 40, obs[:2], obs[2:4])
+        np.testing.assert_allclose(built, obs, atol=1e-3)
+    finally:
+        env.close()
+
+
+def test_demonstration_transitions_chain_and_end_at_the_goal() -> None:
+    env = gym.make(LASA, shape="Sshape")
+    try:
+        transitions, steps = sac.demonstration_transitions(env, (0,), 1, 0.2, 5.0, 0)
+        assert len(transitions) == steps > task_spec(env).max_steps // 10
+        for (_, _, nxt, _, _), (obs, _, _, _, _) in zip(transitions[:-1], transitions[1:], strict=True):
+            np.testing.assert_array_equal(nxt, obs)  # consecutive: one episode, chained
+        assert transitions[-1][4] is True  # the teacher reaches the goal: a true terminal
+        assert not any(t[4] for t in transitions[:-1])
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize(
+    ("variant", "cfg", "match"),
+    [
+        ("sac", {"nonsense": 1}, "unknown config keys"),
+        ("sac", {"seed": 3}, "set by train"),
+        ("sac", {"replay_buffer_class": "x"}, "variant's"),
+        ("residual-sac", {"env_wrapper": None}, "exactly one"),
+        (
+            "residual-sac",
+            {"env_wrapper": [{"rds_gym.agents.wrappers.ResidualDSAction": {"scale": 0.5}}]},
+            "scale >= 1",
+        ),
+        ("sac", {"env_wrapper": [{"rds_gym.agents.wrappers.ResidualDSAction": {}}]}, "must not use"),
+        ("sac-demo", {"demo": {"bogus": 1}}, "unknown demo keys"),
+        ("sac-demo", {"demo": {"demo_fraction": 2.0}}, "demo_fraction"),
+        ("bc", {"normalize": False}, "needs normalize"),
+        (
+            "sac",
+            {"env_wrapper": [{"rds_gym.agents.wrappers.PotentialShaping": {"gamma": 0.5}}]},
+            "must equal",
+        ),
+    ],
+)
+def test_bad_configs_are_refused(variant: str, cfg: dict, match: str) -> None:
+    v = get_variant(variant)
+    with pytest.raises(ValueError, match=match):
+        v.plan({**v.load_config(LASA), **cfg})
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_configs_have_defaults_and_resolve(variant: str) -> None:
+    v = get_variant(variant)
+    v.plan(v.load_config(LASA))
+    if variant != "bc":
+        v.plan(v.load_config("rds_gym/JointReshape-v0"))
+
+
+def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:
+    optuna = pytest.importorskip("optuna")
+    for shape in search.TEST_SHAPES:
+        with pytest.raises(ValueError, match="test shape"):
+            search.check_tuning_shapes((shape,))
+    assert set(search.TUNING_SHAPES).isdisjoint(search.TEST_SHAPES)
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    ppo_v, sac_v = get_variant("ppo"), get_variant("sac")
+    for _ in range(20):
+        trial = study.ask()
+        cfg = search.with_shaping_gamma(ppo_v.load_config(LASA), search.sample_ppo(trial))
+        plan = ppo_v.plan({**ppo_v.load_config(LASA), **cfg})
+        assert plan.algo_kwargs["batch_size"] <= plan.n_envs * plan.algo_kwargs["n_steps"]
+        sac_v.plan({**sac_v.load_config(LASA), **search.sample_sac(trial)})
+        study.tell(trial, 0.0)
+    assert search.episode_cost(100.0, True) == pytest.approx(2.0)
+    assert search.episode_cost(100.0, False) == pytest.approx(2.0 + search.FAIL_COST)
+
+
+def test_search_storage_resumes(tmp_path: Path) -> None:
+    pytest.importorskip("optuna")
+    study = search.open_study("sac", tmp_path)
+    trial = study.ask()
+    search.sample_sac(trial)
+    trial.set_user_attr("Sine_sea_median", 123.0)
+    trial.set_user_attr("Sine_success", 1.0)
+    study.tell(trial, 2.5)
+    again = search.open_study("sac", tmp_path)
+    assert [t.value for t in again.trials] == [2.5]
+    csv_path, md_path = search.write_summary(again, "sac", tmp_path)
+    assert "| 0 | COMPLETE | 2.500 |" in md_path.read_text() and "123 / 1.00" in md_path.read_text()
+    assert csv_path.read_text().count("\n") == 2
