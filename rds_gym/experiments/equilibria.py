@@ -180,10 +180,15 @@ def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GR
     return accuracy.field_velocity(generator, np.c_[gx.ravel(), gy.ravel()]).reshape(n, n, 2)
 
 
+def _spec(method: str) -> accuracy.Row:
+    """A registry method as registered (SEDS+RDS fits its own SEDS), else a Table I row by its name."""
+    return accuracy.Row(method, method) if accuracy.resolve_method(method) else accuracy.row_spec(method)
+
+
 def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:
     """Fit ``method`` on one shape (Table I protocol) and find its equilibria near the goal."""
     demos = accuracy.training_demos(shape)
-    model = accuracy.fit_row(method, shape, demos)
+    model = accuracy.fit_row(_spec(method), shape, demos)
     goal = np.zeros(2)
     field = clock_on_field(model)
     eqs = find_equilibria(field, goal, SEARCH_RADIUS)
@@ -240,7 +245,7 @@ def run(
     workers: int | None = None,
 ) -> list[dict]:
     """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
-    specs = [accuracy.row_spec(m) for m in methods_]
+    specs = [_spec(m) for m in methods_]
     have = tuple(r.name for r in specs if r.base == "registry" and accuracy.row_available(r))
     missing = tuple(r.name for r in specs if r.name not in have)
     jobs = [(s, m) for m in have for s in shapes]

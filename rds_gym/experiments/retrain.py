@@ -32,9 +32,9 @@ from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
-ROWS = ("Linear+RDS", "SEDS", "SEDS+RDS", "SEDS+RDS, ML", "SEDS+LMDS")
-"""The trained rows whose numbers a re-train can move (the DMP and the authors' models have no
-optimiser; the other RDS / LMDS rows share these rows' fits)."""
+ROWS = ("Linear+RDS", "SEDS", "SEDS+RDS", "SEDS+RDS, ML")
+"""The trained rows whose numbers a re-train can move, the three SEDS rows sharing one SEDS fit (the
+DMP and the authors' models have no optimiser; the LMDS rows are left out to keep a run short)."""
 KEYS = ("sea_mm2", "vrmse_mm_s")
 MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions changed by more than 1 %
 
