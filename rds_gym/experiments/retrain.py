@@ -32,9 +32,10 @@ from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
-ROWS = ("Linear+RDS", "SEDS", "SEDS+RDS", "SEDS+RDS, ML")
-"""The trained rows whose numbers a re-train can move, the three SEDS rows sharing one SEDS fit (the
-DMP and the authors' models have no optimiser; the LMDS rows are left out to keep a run short)."""
+ROWS = ("SEDS", "SEDS+RDS")
+"""The rows re-trained: SEDS (the optimiser whose re-runs the issue found to differ on every shape)
+and SEDS+RDS on that SEDS (GP hyper-parameters re-fitted too). The other rows are left out to keep a
+run short (the LMDS and ML rows reshape the same SEDS; Linear+RDS only re-fits its GP)."""
 KEYS = ("sea_mm2", "vrmse_mm_s")
 MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions changed by more than 1 %
 
