@@ -33,8 +33,9 @@ from rds_gym.generators.base import MotionGenerator, as_generator
 from rds_gym.generators.clfdm_rds import CLFDMRDS, PAPER_RDS
 from rds_gym.generators.dmp import DMP
 from rds_gym.generators.gated import GatedRDS
-from rds_gym.generators.lmds import LMDS, check_dim
+from rds_gym.generators.lmds import LMDS
 from rds_gym.generators.rds import RDS
+from rds_gym.generators.rotations import check_dim
 from rds_gym.learner import Learner, as_demos
 from rds_gym.registry import DataRule, Method, Registry
 

@@ -10,8 +10,9 @@ from rds_gym.catalogue import get_method
 from rds_gym.data import Demonstration, lasa
 from rds_gym.ds import LinearDS
 from rds_gym.generators.integrate import rollout
-from rds_gym.generators.lmds import LMDS, rotate, rotation_matrices, rotation_targets
+from rds_gym.generators.lmds import LMDS
 from rds_gym.generators.rds import RDS
+from rds_gym.generators.rotations import rotate, rotation_matrices, rotation_targets
 
 FIXED = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-4}
 
