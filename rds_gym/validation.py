@@ -27,6 +27,7 @@ import json
 import math
 import numbers
 import os
+import re
 import stat
 from collections.abc import Mapping
 from pathlib import Path
@@ -256,7 +257,8 @@ def check_regular_file(path: str | os.PathLike, what: str = "file") -> Path:
 def check_replaceable(path: str | os.PathLike, what: str = "file") -> Path:
     """``path`` if writing it can only create or replace a regular file (nothing there, or a regular
     file, symlinks followed); a FIFO, device, socket or directory raises :class:`NotRegularFileError`
-    (writing into a FIFO blocks until a reader comes; into ``/dev/sda`` ... ). The directory must exist.
+    (opening a FIFO to write blocks until a reader comes; a device would be written to). The directory
+    must exist (``FileNotFoundError`` otherwise).
     """
     try:
         st = os.stat(path)
@@ -359,7 +361,7 @@ def env_int(name: str, default: int, minimum: int = 1, maximum: int | None = Non
         return default
     text = raw.strip()
     expected = f"an integer >= {minimum}" + ("" if maximum is None else f" and <= {maximum}")
-    if not (text.lstrip("+-").isdigit() and text.isascii()) or len(text) > 30:
+    if not re.fullmatch(r"[+-]?[0-9]{1,30}", text):
         raise EnvironmentVariableError(f"environment variable {name}={raw!r} must be {expected}")
     value = int(text)
     if value < minimum or (maximum is not None and value > maximum):

@@ -127,7 +127,7 @@ def test_env_int_names_the_variable(monkeypatch):
     assert validation.env_int("RDS_GYM_TEST_N", default=3) == 4
     monkeypatch.setenv("RDS_GYM_TEST_N", "")
     assert validation.env_int("RDS_GYM_TEST_N", default=3) == 3
-    for bad in ("abc", "2.5", "0", "-1", "1e3", "٣", "9" * 40):
+    for bad in ("abc", "2.5", "0", "-1", "+-3", "--3", "1e3", "٣", "0x10", "9" * 40):
         monkeypatch.setenv("RDS_GYM_TEST_N", bad)
         with pytest.raises(EnvironmentVariableError, match=r"RDS_GYM_TEST_N=.* must be an integer >= 1"):
             validation.env_int("RDS_GYM_TEST_N", default=3)
