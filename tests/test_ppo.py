@@ -187,38 +187,38 @@ def test_potential_shaping_at_the_goal(terminal: str) -> None:
 
         end = 0.0 if terminal == "zero" else phi(info["distance_to_goal"], obs[:2].astype(float), ref[-1])
         assert shaping == pytest.approx(end - phi(d0, x0, ref[0]), rel=1e-6)
-        assert end == 0.0 or end < -1.0  # the DS arrives long before the reference does
+        # The env ends an episode only once the reference has ended, at the goal: the terminal state's
+        # potential is then that of a point within the 1 mm tolerance of both (|end| <= 3 / 10).
+        assert end == 0.0 or -0.3 <= end < 0.0
     finally:
         env.close()
 
 
-def test_reference_completion_charges_what_the_env_would_have_scored_at_rest() -> None:
-    # Oracle: the same env without termination (goal tolerance 1e-9) stepped with the same actions,
-    # then held still (action 0) until the reference has ended: its area rewards after the step that
-    # reached the goal are what ReferenceCompletion charges at once (up to the arm's settling).
+def test_reference_completion_adds_nothing_to_the_fixed_reward() -> None:
+    # The environment now ends an episode only once the reference has ended (step K) and charges the
+    # skipped reference itself, so the training-only ReferenceCompletion finds nothing left to charge:
+    # the wrapped and the plain env give the same rewards, and the episode ends at K or later.
     def ds_action(obs: np.ndarray) -> np.ndarray:
         return np.clip(-3.0 * obs[:2].astype(float) / 100.0, -1, 1)
 
     env = ReferenceCompletion(gym.make(LASA, shape="Sshape"))
-    oracle = gym.make(LASA, shape="Sshape", goal_tolerance=1e-9)
+    plain = gym.make(LASA, shape="Sshape")
     try:
         obs, _ = env.reset(seed=0, options={"demo": 1})
-        obs_o, _ = oracle.reset(seed=0, options={"demo": 1})
+        obs_p, _ = plain.reset(seed=0, options={"demo": 1})
         k = 0
         while True:
-            obs, _, terminated, _, info = env.step(ds_action(obs))
-            obs_o, _, _, _, _ = oracle.step(ds_action(obs_o))
+            obs, r, terminated, truncated, info = env.step(ds_action(obs))
+            obs_p, r_p, _, _, _ = plain.step(ds_action(obs_p))
             k += 1
-            if terminated:
+            assert info["completion_charge"] == 0.0 and r == r_p
+            if terminated or truncated:
                 break
-            assert info["completion_charge"] == 0.0
         n_ref = int(np.ceil(task_spec(env).references[1].duration / 0.025 - 1e-9))
-        later = sum(float(oracle.step(np.zeros(2))[1]) for _ in range(n_ref - k))
-        assert k < n_ref and info["completion_charge"] < -1.0
-        assert info["completion_charge"] == pytest.approx(later, rel=1e-3)  # measured: 7e-5
+        assert terminated and k >= n_ref
     finally:
         env.close()
-        oracle.close()
+        plain.close()
 
 
 def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
@@ -516,6 +516,7 @@ def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
     import os
 
     from rds_gym.agents.files import AgentFileError
+    from rds_gym.validation import NotRegularFileError
 
     no_env = _copy_agent(tiny, tmp_path / "no_env")
     meta = json.loads((no_env / "agent.json").read_text())
@@ -526,7 +527,7 @@ def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
     fifo_dir = tmp_path / "fifo"
     fifo_dir.mkdir()
     os.mkfifo(fifo_dir / "agent.json")
-    with pytest.raises(AgentFileError, match="not a regular file"):
+    with pytest.raises(NotRegularFileError, match="not a regular file"):
         ppo.load(fifo_dir)  # returns at once: the FIFO is never opened
     ds_file = tmp_path / "agent.npz"
     ds_file.write_bytes(b"x")
@@ -540,6 +541,7 @@ def test_load_agent_dispatches_and_names_its_errors(tiny: Path, tmp_path: Path) 
     from rds_gym.agents.files import AgentFileError, ObsNormalization
     from rds_gym.agents.learned import LearnedAgent
     from rds_gym.agents.loading import load_agent
+    from rds_gym.validation import NotRegularFileError
 
     assert isinstance(load_agent(tiny), LearnedAgent)
     assert load_agent(tiny / "agent.json", env_id=LASA, shape="Angle").shape == "Angle"
@@ -552,7 +554,7 @@ def test_load_agent_dispatches_and_names_its_errors(tiny: Path, tmp_path: Path) 
     with pytest.raises(FileNotFoundError, match="neither a registered method"):
         load_agent(tmp_path / "nothing")
     os.mkfifo(tmp_path / "fifo")
-    with pytest.raises(AgentFileError, match="FIFO"):
+    with pytest.raises(NotRegularFileError, match="FIFO"):
         load_agent(tmp_path / "fifo")
     (tmp_path / "empty").mkdir()
     with pytest.raises(AgentFileError, match="holds no agent"):

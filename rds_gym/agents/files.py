@@ -74,8 +74,8 @@ MAX_ARCHIVE_BYTES = 512 * 1024 * 1024
 """Largest uncompressed size of an SB3 archive read without ``trust`` (a zip bomb is refused first)."""
 
 
-class AgentFileError(ValueError):
-    """A saved agent that cannot be read: missing or malformed files, wrong kind of file."""
+class AgentFileError(validation.FileFormatError):
+    """A saved agent that cannot be read: malformed files, the wrong kind of file or directory."""
 
 
 class UnsafeAgentError(AgentFileError):
@@ -84,15 +84,9 @@ class UnsafeAgentError(AgentFileError):
 
 # -- regular files only ------------------------------------------------------------------------------
 def check_regular_file(path: str | os.PathLike, what: str = "file") -> Path:
-    """``path`` if it is an existing regular file (never opens it: a FIFO or device would block)."""
-    path = Path(path)
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"no {what} at {path}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise AgentFileError(f"{path} is not a regular file (a {what} must be one)")
-    return path
+    """``path`` if it is an existing regular file, never opening it (a FIFO would block):
+    :func:`rds_gym.validation.check_regular_file` (``NotRegularFileError`` otherwise)."""
+    return validation.check_regular_file(path, what)
 
 
 # -- writing -----------------------------------------------------------------------------------------
@@ -122,7 +116,7 @@ def write_files(
         if target.exists() or target.is_symlink():
             st = os.stat(target)
             if not stat.S_ISREG(st.st_mode):
-                raise AgentFileError(f"refusing to replace {target}: it is not a regular file")
+                validation.check_replaceable(target, "agent file")
     staged: list[tuple[str, Path]] = []
     try:
         for name, data in files.items():
@@ -325,10 +319,7 @@ def read_vecnormalize_pickle(path: str | os.PathLike, trust: bool = False) -> Ob
     code runs; any other global raises :class:`UnsafeAgentError`. With ``trust=True`` the file is
     read by ``pickle`` as SB3 does.
     """
-    path = check_regular_file(path, "vecnormalize.pkl")
-    data = path.read_bytes()
-    if len(data) > 64 * 1024 * 1024:
-        raise AgentFileError(f"{path}: {len(data)} bytes is too large for normalisation statistics")
+    data = validation.read_regular_file(path, "vecnormalize.pkl", max_bytes=64 * 1024 * 1024)
     if trust:
         vn = pickle.loads(data)  # noqa: S301 - the caller vouches for the file
     else:

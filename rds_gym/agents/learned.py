@@ -25,7 +25,6 @@ from rds_gym.agents.files import (
     ObsNormalization,
     box_from_json,
     box_to_json,
-    check_regular_file,
     load_sb3_model,
     read_vecnormalize_pickle,
     write_files,
@@ -214,13 +213,7 @@ class LearnedAgent:
             )
         if not meta_file.exists():
             raise FileNotFoundError(f"no saved learned agent at {path} (missing {meta_file})")
-        check_regular_file(meta_file, AGENT_FILE)
-        if os.stat(meta_file).st_size > _MAX_META_BYTES:
-            raise AgentFileError(f"{meta_file} is larger than {_MAX_META_BYTES} bytes")
-        try:
-            meta = json.loads(meta_file.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise AgentFileError(f"{meta_file} is not JSON: {exc}") from None
+        meta = validation.read_json_file(meta_file, AGENT_FILE, max_bytes=_MAX_META_BYTES)
         if not isinstance(meta, dict):
             raise AgentFileError(f"{meta_file} must hold a JSON object")
         version = meta.get("format_version")
@@ -239,7 +232,7 @@ class LearnedAgent:
         variant = get_variant(meta["variant"])
         config = meta.get("config")
         if config is None and (directory / "config.json").is_file():
-            config = json.loads(check_regular_file(directory / "config.json").read_text())
+            config = validation.read_json_file(directory / "config.json", "agent's config.json")
         if not isinstance(config, dict):
             raise AgentFileError(f"{meta_file}: no config recorded (neither in agent.json nor config.json)")
         plan = variant.plan(config)

@@ -34,7 +34,7 @@ import numpy as np
 import yaml  # type: ignore[import-untyped]
 
 from rds_gym import validation
-from rds_gym.agents.files import AgentFileError, check_regular_file
+from rds_gym.agents.files import AgentFileError
 
 __all__ = ["load_agent", "load_zoo_agent", "read_zoo_yaml"]
 
@@ -99,7 +99,7 @@ def load_agent(
     if stat.S_ISDIR(st.st_mode):
         agent = _load_directory(path, trust)
     elif not stat.S_ISREG(st.st_mode):
-        raise AgentFileError(
+        raise validation.NotRegularFileError(
             f"{path} is not a regular file or a directory (a FIFO or device is never opened)"
         )
     elif path.suffix == ".npz":
@@ -195,13 +195,10 @@ _ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.Or
 def read_zoo_yaml(path: str | os.PathLike) -> Any:
     """A YAML file written by rl-baselines3-zoo (``config.yml``, ``args.yml``), read without executing
     anything (any Python tag other than ``OrderedDict`` is refused)."""
-    path = check_regular_file(path, "zoo YAML file")
-    if os.stat(path).st_size > _MAX_YAML_BYTES:
-        raise AgentFileError(f"{path} is larger than {_MAX_YAML_BYTES} bytes")
+    data = validation.read_regular_file(path, "zoo YAML file", max_bytes=_MAX_YAML_BYTES)
     try:
-        with open(path) as fh:
-            return yaml.load(fh, Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
+        return yaml.load(data.decode("utf-8"), Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise AgentFileError(f"{path}: not a YAML file rds-gym can read safely: {exc}") from None
 
 

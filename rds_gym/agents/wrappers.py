@@ -17,8 +17,9 @@
   |x - goal| / distance_scale``, and ``Phi = 0`` at a terminal (goal-reached) state, so the optimal
   policies of the shaped and the plain task coincide.
 - :class:`ReferenceCompletion` (training only): on reaching the goal, charges the area of the part
-  of the reference the episode ended before (the environment never scores it, which makes dashing
-  straight to the goal nearly as rewarding as tracking the shape; see the class).
+  of the reference the episode ended before. The environments' reward now does this itself (an
+  episode ends only once the reference has ended), so under it the wrapper adds nothing; it stays
+  for the configs and tuning trials that name it.
 
 What a wrapper needs of the task (goal, units, slices of the observation, references) is read from
 its :class:`~rds_gym.envs.spec.TaskSpec` (:func:`rds_gym.envs.task_spec`), the one view of it.
