@@ -690,3 +690,21 @@ def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, env_id: st
     shape = "Sshape" if env_id == LASA else None
     folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [])
     _check_zoo_agent(folder, env_id, shape)
+
+
+def test_cli_records_an_episode_of_a_saved_agent(
+    tiny: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    from PIL import Image
+
+    from rds_gym import cli
+
+    gif = tmp_path / "run.gif"
+    argv = ["record", "--agent", str(tiny), "--out", str(gif), "--every", "100", "--size", "64"]
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    with Image.open(gif) as im:
+        assert im.size == (64, 64) and im.n_frames >= 2
+    assert "from start 0" in out and str(gif) in out
+    assert cli.main(["record", "--agent", str(tiny), "--out", str(tmp_path / "x.txt")]) == 2
+    assert ".gif" in capsys.readouterr().err

@@ -5,10 +5,29 @@ This file is the whole of the variant (:class:`PPOVariant`, registered in
 :mod:`rds_gym.agents.residual_ppo`. Training is :func:`rds_gym.agents.training.train`, the agent
 :class:`rds_gym.agents.learned.LearnedAgent`, loading :func:`rds_gym.agents.loading.load_agent`.
 
-``configs/ppo.yml`` is in rl-baselines3-zoo's format and is read by the zoo unchanged::
+**rl-baselines3-zoo as a client** (``pip install 'rds-gym[zoo]'``). Every config file here
+(``ppo.yml``, ``bc_ppo.yml``, ``residual_ppo.yml``) is in the zoo's format and read by it unchanged
+(bc-ppo's behaviour cloning is rds-gym's own and is skipped by the zoo, which trains plain PPO)::
 
     python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \\
-        --conf-file rds_gym/agents/configs/ppo.yml --env-kwargs shape:"'Sshape'"
+        --conf-file rds_gym/agents/configs/ppo.yml -f logs \\
+        --env-kwargs shape:"'Sshape'" "demos:[0, 1, 2]" start_noise:0.0
+
+(the zoo's ``--env-kwargs`` replaces the config's ``env_kwargs``: repeat them). rds-gym evaluates
+the zoo's run folder without unpickling it (:func:`rds_gym.agents.loading.load_agent`)::
+
+    rds-gym evaluate --agent logs/ppo/rds_gym-LasaDraw-v0_1        # the task is read from the run
+    rds-gym record --agent logs/ppo/rds_gym-LasaDraw-v0_1 --out run.gif
+
+The zoo's own ``enjoy`` takes ``--gym-packages rds_gym``; its ``record_video`` has no such option
+and cannot see the ids unless ``rds_gym`` is imported first::
+
+    python -c "import runpy, rds_gym; runpy.run_module('rl_zoo3.record_video', run_name='__main__')" \\
+        --algo ppo --env rds_gym/LasaDraw-v0 -f logs --exp-id 1 -n 300 --env-kwargs shape:"'Sshape'"
+
+**rds-gym's own training** of the same config: ``rds-gym train ppo --shape Sshape --out runs/ppo``
+(``--hyperparams gamma:0.99 n_envs:2`` as the zoo's, ``--eval-freq``, ``--save-freq``,
+``--resume runs/ppo``, ``--tensorboard`` with ``pip install 'rds-gym[tensorboard]'``).
 
 Compatibility: the names this module exported before the split (``train``, ``load``, ``load_config``,
 ``evaluate_starts``, ...) are re-exported at the bottom; new code imports them from their homes.
