@@ -59,7 +59,8 @@ def test_t_f_rule_follows_the_paper_and_the_registry():
     assert model.t_f == pytest.approx(methods.get_method("Linear+RDS").params(demos)["t_f"])
     assert all(model.t_f > r.duration for r in refs)  # "larger than the demonstration time"
     text = accuracy.protocol_text()
-    assert "t_f = 1.2 ×" in text and "within 1 mm" in text and "0.92" not in text
+    assert "t_f = 1.2 ×" in text and "within 1 mm" in text and "t_f = 0.92" not in text
+    assert "not what the authors" in text and "1:10:1000" in text  # the differences, stated
 
 
 def test_each_start_is_rolled_out_on_its_own():
