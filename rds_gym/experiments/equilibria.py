@@ -32,9 +32,9 @@ COMMAND = "rds-gym reproduce equilibria"
 SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
-METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS", "Linear+RDS, authors' GP")
+METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
 """Surveyed rows (registry methods or Table I rows on the registry's base, see accuracy.TABLE_ROWS)."""
-WORKSPACE_GRID = 21  # starts per axis over the whole workspace box
+WORKSPACE_GRID = 15  # starts per axis over the whole workspace box
 WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
 
 
