@@ -64,15 +64,15 @@ TABLE_I_AGENTS = TABLE_I  # the catalogue's one order
 QUICK = Grid(
     ds_agents=TABLE_I_AGENTS,
     ds_shapes=("Angle", "Sshape"),
-    ppo_variants=None,
+    ppo_variants=(*PPO_VARIANTS, "bc"),
     ppo_shapes=("Angle",),
     ppo_seeds=(0,),
     ppo_timesteps=40_000,
     protocol=QUICK_PROTOCOL,
 )
-"""Two test shapes, the Table I agents, short PPO (40 k steps: the wiring, not a result; bc-ppo spends
-20 k of them on its value warm-up), both environments, the offsets with 3 draws: the same tables and
-figures as the full bench in a few minutes."""
+"""Two test shapes, the Table I agents, the PPO variants and behaviour cloning with a short budget
+(40 k steps: the wiring, not a result; bc-ppo spends 20 k of them on its value warm-up), both
+environments, the offsets with 2 draws on Sshape: the same tables and figures as the full bench."""
 
 FULL = Grid(
     ds_agents=None,

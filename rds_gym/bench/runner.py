@@ -138,11 +138,12 @@ def _train_ds(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
 
 
 def _train_learned(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
-    from rds_gym.agents import ppo
+    from rds_gym.agents.loading import load_agent
     from rds_gym.agents.training import train
 
     result = train(job.agent, job.env_id, job.shape, job.timesteps, job.seed, out / "models" / job.job_id)
-    agent = ppo.load(Path(result.path))  # the final checkpoint (see the module notes)
+    # the final checkpoint (see the module notes), through the one loader (nothing unpickled)
+    agent = load_agent(Path(result.path), env_id=job.env_id, shape=job.shape)
     curve = result.curve
     if hasattr(curve, "to_dict"):
         curve = curve.to_dict("records")
