@@ -48,13 +48,17 @@ def fake_record(job: Job, out: str) -> dict:
 
 def test_grids():
     quick = bench.grid_jobs(bench.QUICK)
-    assert {j.agent for j in quick if j.kind == "learned"} == {"ppo", "bc-ppo", "residual-ppo"}
+    assert {j.agent for j in quick if j.kind == "learned"} == {"ppo", "bc-ppo", "residual-ppo", "bc"}
     assert any(j.env_id.endswith("JointReshape-v0") for j in quick)
     full = bench.grid_jobs(bench.FULL)
     ds = [j for j in full if j.kind == "ds" and j.env_id == LASA]
     assert len({j.shape for j in ds}) == 26
     ppo = [j for j in full if j.kind == "learned" and j.env_id == LASA]
-    assert len(ppo) == 3 * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
+    from rds_gym.agents.variant import variant_names
+
+    assert len(ppo) == len(variant_names()) * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
+    assert {j.agent for j in ppo} == set(variant_names())  # a newly registered learned agent runs too
+    assert "GP+CLFDM+RDS" not in {j.agent for j in ds}  # left out, with its reason
     assert {j.shape for j in ppo} == set(bench.TEST_SHAPES)
     assert len({j.job_id for j in full}) == len(full)
     assert {j.protocol for j in full} == {bench.FULL.protocol.name}
