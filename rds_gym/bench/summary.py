@@ -328,11 +328,19 @@ def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None
     return sorted(out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"]))
 
 
+def _common_shapes(rows: list[dict[str, Any]]) -> set[str]:
+    """The shapes every agent in ``rows`` ran (so a table compares agents on the same shapes)."""
+    by_agent: dict[str, set[str]] = defaultdict(set)
+    for r in rows:
+        by_agent[r["agent"]].add(r["shape"])
+    return set.intersection(*by_agent.values()) if by_agent else set()
+
+
 def _headline_shapes(env_rows: list[dict[str, Any]]) -> set[str]:
-    """The test shapes present (LASA), else every shape the rows have."""
+    """The test shapes every agent ran (LASA), else the test shapes present, else every shape."""
     present = {r["shape"] for r in env_rows}
     test = present & set(TEST_SHAPES)
-    return test or present
+    return (test & _common_shapes(env_rows)) or test or present
 
 
 def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_id: str) -> list[str]:
@@ -355,10 +363,16 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
             "",
         ]
         lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
-    offsets = offset_table(rows, env_id)
+    offset_rows = [r for r in env_rows if r["condition"] == "offset"]
+    common = _common_shapes(offset_rows) or {r["shape"] for r in offset_rows}
+    offsets = offset_table(rows, env_id, common)
     if offsets:
-        n = len({r["shape"] for r in env_rows if r["condition"] == "offset"})
-        lines += ["", f"## {env_id}: start offsets around the seen starts ({n} shapes)", ""]
+        names = ", ".join(sorted(common))
+        lines += [
+            "",
+            f"## {env_id}: start offsets around the seen starts (shapes every agent ran: {names})",
+            "",
+        ]
         lines += [
             "The same offset draws for every agent (rds_gym.bench.protocol); 0 mm = the clean seen starts.",
             "",
