@@ -67,12 +67,18 @@ def tetragon_area(a: Sequence[float], b: Sequence[float], c: Sequence[float], d:
     The same split along the diagonal ``a -- c`` and the same sum of squared 2x2 minors as
     :func:`segment_areas` (so it agrees with it to rounding), computed without numpy: the per-step
     reward of the environments calls it once per step, where numpy's call overhead would dominate.
-    Inputs are not validated (the caller owns finite, equal-length points).
+    The two task dimensions (2 and 7) are written out term by term (several times faster than loops;
+    the same operations in the same order, so the same bits). Inputs are not validated (the caller
+    owns finite, equal-length points).
     """
-    return _triangle_area(a, b, c) + _triangle_area(a, c, d)
+    n = len(a)
+    tri = _triangle_area_2 if n == 2 else _triangle_area_7 if n == 7 else _triangle_area
+    return tri(a, b, c) + tri(a, c, d)
 
 
 def _triangle_area(p: Sequence[float], q: Sequence[float], r: Sequence[float]) -> float:
+    """Half the norm of ``u ^ v`` (``u = q - p``, ``v = r - p``): the root of the summed squared minors
+    ``u_i v_j - u_j v_i`` over ``i < j`` in lexicographic order."""
     u = [qi - pi for qi, pi in zip(q, p, strict=True)]
     v = [ri - pi for ri, pi in zip(r, p, strict=True)]
     n = len(u)
@@ -81,9 +87,69 @@ def _triangle_area(p: Sequence[float], q: Sequence[float], r: Sequence[float]) -
     s = 0.0
     for i in range(n - 1):
         ui, vi = u[i], v[i]
-        for uj, vj in zip(u[i + 1 :], v[i + 1 :], strict=True):
-            m = ui * vj - uj * vi
+        for j in range(i + 1, n):
+            m = ui * v[j] - u[j] * vi
             s += m * m
+    return 0.5 * math.sqrt(s)
+
+
+def _triangle_area_2(p: Sequence[float], q: Sequence[float], r: Sequence[float]) -> float:
+    """:func:`_triangle_area` of 2-D points."""
+    p0, p1 = p
+    q0, q1 = q
+    r0, r1 = r
+    return 0.5 * abs((q0 - p0) * (r1 - p1) - (q1 - p1) * (r0 - p0))
+
+
+def _triangle_area_7(p: Sequence[float], q: Sequence[float], r: Sequence[float]) -> float:
+    """:func:`_triangle_area` of 7-D points, the 21 minors written out in the loop's order."""
+    p0, p1, p2, p3, p4, p5, p6 = p
+    q0, q1, q2, q3, q4, q5, q6 = q
+    r0, r1, r2, r3, r4, r5, r6 = r
+    u0, u1, u2, u3, u4, u5, u6 = q0 - p0, q1 - p1, q2 - p2, q3 - p3, q4 - p4, q5 - p5, q6 - p6
+    v0, v1, v2, v3, v4, v5, v6 = r0 - p0, r1 - p1, r2 - p2, r3 - p3, r4 - p4, r5 - p5, r6 - p6
+    m = u0 * v1 - u1 * v0
+    s = m * m
+    m = u0 * v2 - u2 * v0
+    s += m * m
+    m = u0 * v3 - u3 * v0
+    s += m * m
+    m = u0 * v4 - u4 * v0
+    s += m * m
+    m = u0 * v5 - u5 * v0
+    s += m * m
+    m = u0 * v6 - u6 * v0
+    s += m * m
+    m = u1 * v2 - u2 * v1
+    s += m * m
+    m = u1 * v3 - u3 * v1
+    s += m * m
+    m = u1 * v4 - u4 * v1
+    s += m * m
+    m = u1 * v5 - u5 * v1
+    s += m * m
+    m = u1 * v6 - u6 * v1
+    s += m * m
+    m = u2 * v3 - u3 * v2
+    s += m * m
+    m = u2 * v4 - u4 * v2
+    s += m * m
+    m = u2 * v5 - u5 * v2
+    s += m * m
+    m = u2 * v6 - u6 * v2
+    s += m * m
+    m = u3 * v4 - u4 * v3
+    s += m * m
+    m = u3 * v5 - u5 * v3
+    s += m * m
+    m = u3 * v6 - u6 * v3
+    s += m * m
+    m = u4 * v5 - u5 * v4
+    s += m * m
+    m = u4 * v6 - u6 * v4
+    s += m * m
+    m = u5 * v6 - u6 * v5
+    s += m * m
     return 0.5 * math.sqrt(s)
 
 

@@ -172,14 +172,20 @@ class VelocityController:
         v = [a * ms for a in action]
         if p is not None and p.velocity is not None and p.active(t):
             v = [vi + pi for vi, pi in zip(v, p.velocity.tolist(), strict=True)]
-        # Integrate, clamp into the bounds, then keep within the anti-windup lead of the arm.
-        self._setpoint = [
-            min(max(min(max(s + vi * dt, lo), hi), xi - li), xi + li)
-            for s, vi, lo, hi, xi, li in zip(
-                self._setpoint, v, self._low, self._high, x, self._lead, strict=True
-            )
-        ]
-        self._send(self._setpoint)
+        # Integrate, clamp into the bounds, then keep within the anti-windup lead of the arm: the
+        # clamps are min(max(y, lo), hi) written as comparisons (the same values, NaN included, without
+        # the cost of four builtin calls per axis).
+        setpoint = []
+        for s, vi, lo, hi, xi, li in zip(self._setpoint, v, self._low, self._high, x, self._lead, strict=True):
+            y = s + vi * dt
+            y = lo if lo > y else y
+            y = hi if hi < y else y
+            b = xi - li
+            y = b if b > y else y
+            b = xi + li
+            setpoint.append(b if b < y else y)
+        self._setpoint = setpoint
+        self._send(setpoint)
 
     def close(self) -> None:
         """Release what the controller holds beyond the arm (nothing here)."""

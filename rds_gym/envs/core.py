@@ -243,8 +243,11 @@ class ArmTaskEnv(gym.Env):
                     raise ValueError(f"action must have shape ({d},), got {a.shape}")
                 a = a.reshape(d)
             values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
-        if not all(map(math.isfinite, values)):
+        # a NaN or inf makes the sum non-finite; a finite sum may overflow, so then look at each value
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
+        if -1.0 <= min(values) and max(values) <= 1.0:  # already in the box (the common case)
+            return values
         return [min(max(v, -1.0), 1.0) for v in values]
 
     def _check_open(self) -> None:

@@ -128,9 +128,10 @@ class Arm:
         self._ik_index = np.array([movable.index(j) for j in self.joints])
         self.lower = np.array([infos[j][8] for j in self.joints])
         self.upper = np.array([infos[j][9] for j in self.joints])
-        self._ik_list: list[int] = self._ik_index.tolist()
-        self._lower_list: list[float] = self.lower.tolist()
-        self._upper_list: list[float] = self.upper.tolist()
+        self._ik_limits: list[tuple[int, float, float]] = list(
+            zip(self._ik_index.tolist(), self.lower.tolist(), self.upper.tolist(), strict=True)
+        )
+        """(index in the IK result, lower, upper) per arm joint, as plain numbers for the per-step clip."""
         self.max_velocity = np.array([infos[j][11] for j in self.joints])
         self.forces = [float(infos[j][10]) for j in self.joints]
         self.rest = np.clip(np.asarray(m.rest, dtype=float), self.lower, self.upper)
@@ -174,9 +175,7 @@ class Arm:
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions (rad) and velocities (rad/s), fresh arrays."""
         states = self.sim.getJointStates(self.body, self.joints)
-        q = np.fromiter((s[0] for s in states), dtype=float, count=len(states))
-        qd = np.fromiter((s[1] for s in states), dtype=float, count=len(states))
-        return q, qd
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def ee_state(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """World position (m) and linear velocity (m/s) of the end-effector frame."""
@@ -225,11 +224,16 @@ class Arm:
         return self._clip_ik(sol)
 
     def _clip_ik(self, sol: Sequence[float]) -> list[float]:
-        """The arm joints' entries of an IK solution, clipped into the joint limits."""
-        return [
-            min(max(sol[i], lo), hi)
-            for i, lo, hi in zip(self._ik_list, self._lower_list, self._upper_list, strict=True)
-        ]
+        """The arm joints' entries of an IK solution, clipped into the joint limits.
+
+        ``min(max(v, lo), hi)`` written as comparisons: the same values, without two builtin calls a joint.
+        """
+        out = []
+        for i, lo, hi in self._ik_limits:
+            v = sol[i]
+            v = lo if lo > v else v
+            out.append(hi if hi < v else v)
+        return out
 
     def solve_ik(
         self,

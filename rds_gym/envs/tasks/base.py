@@ -221,8 +221,12 @@ class ReferenceTask:
             ref, last = self._ahead, len(self._ahead) - 1
             for off in self.reference_offsets:
                 values.extend((ref[min(k + off, last)] - x).tolist())
-        # clip in plain floats (cheaper than numpy calls for <= 15 numbers), then one float32 array
+        # clip in plain floats (cheaper than numpy calls for <= 15 numbers), then one float32 array;
+        # min(max(v, lo), hi) written as comparisons: the same values, NaN included, without the calls
         return np.array(
-            [min(max(v, lo), hi) for v, lo, hi in zip(values, self._low_list, self._high_list, strict=True)],
+            [
+                hi if hi < (m := lo if lo > v else v) else m
+                for v, lo, hi in zip(values, self._low_list, self._high_list, strict=True)
+            ],
             dtype=np.float32,
         )

@@ -122,7 +122,7 @@ class ReferenceScore:
         ref = self._ref
         area = metrics.tetragon_area(self._last, p, ref[k], ref[k - 1])
         self._last = p
-        dist = math.sqrt(sum((pi - gi) * (pi - gi) for pi, gi in zip(p, self._goal, strict=True)))
+        dist = math.sqrt(sum([(pi - gi) * (pi - gi) for pi, gi in zip(p, self._goal, strict=True)]))
         return area, dist, dist <= self.config.goal_tolerance
 
     @property
