@@ -214,3 +214,7 @@ def test_the_per_step_tetragon_area_agrees_with_segment_areas(dim):
         expected = np.array([metrics.segment_areas(p, r)[0] for p, r in zip(path, ref, strict=True)])
         got = np.array([metrics.tetragon_area(*(q.tolist() for q in t)) for t in pts])
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15 * scale**2)
+        # the written-out 2-D and 7-D forms are the general loop's operations in its order: same bits
+        tri = metrics._triangle_area
+        loop = np.array([tri(a, b, c) + tri(a, c, d) for a, b, c, d in pts.tolist()])
+        np.testing.assert_array_equal(got, loop)

@@ -4,7 +4,8 @@ Scripted policies run in the environment itself (so the PyBullet arm's lag behin
 included): a tracker of the episode's reference, and two straight lines to the goal, one at full
 speed and one timed to arrive when the reference ends. On every LASA shape, from several starts,
 tracing must earn more, undiscounted and at gamma = 0.99; the same on JointReshape. The full sweep
-(all 7 starts of all 26 shapes) is marked slow; the default run checks 3 starts per shape.
+(all 7 starts of every LASA name) is marked slow; the default run checks one start per name, a
+different one from name to name (:func:`_fast_demo`), so that every start is checked on some shape.
 """
 
 from __future__ import annotations
@@ -94,14 +95,26 @@ def _check_tracing_wins(env: gym.Env, demos: tuple[int, ...], label: str) -> Non
                 )
 
 
-FAST_DEMOS = (0, 3, 6)
+N_STARTS = 7
+"""Demonstrations (starts) per LASA name."""
+
+
+def _fast_demo(shape: str) -> int:
+    """The one start the default run checks on ``shape``: the name's index in ``lasa.NAMES`` modulo 7
+    (consecutive names, consecutive starts: every start is checked, on 4 or 5 names)."""
+    return lasa.NAMES.index(shape) % N_STARTS
+
+
+def test_the_default_run_checks_every_start_on_some_shape():
+    assert {_fast_demo(s) for s in lasa.NAMES} == set(range(N_STARTS))
+    assert all(len(lasa.load(s).demos) == N_STARTS for s in (lasa.NAMES[0], lasa.NAMES[-1]))
 
 
 @pytest.mark.parametrize("shape", lasa.NAMES)
 def test_tracing_the_demonstration_beats_a_straight_line_to_the_goal(shape):
     env = gym.make(LASA, shape=shape)
     try:
-        _check_tracing_wins(env, FAST_DEMOS, shape)
+        _check_tracing_wins(env, (_fast_demo(shape),), shape)
     finally:
         env.close()
 
@@ -111,7 +124,7 @@ def test_tracing_the_demonstration_beats_a_straight_line_to_the_goal(shape):
 def test_tracing_beats_a_straight_line_from_every_start(shape):
     env = gym.make(LASA, shape=shape)
     try:
-        _check_tracing_wins(env, tuple(d for d in range(7) if d not in FAST_DEMOS), shape)
+        _check_tracing_wins(env, tuple(range(N_STARTS)), shape)
     finally:
         env.close()
 

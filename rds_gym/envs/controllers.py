@@ -176,7 +176,8 @@ class VelocityController:
         # clamps are min(max(y, lo), hi) written as comparisons (the same values, NaN included, without
         # the cost of four builtin calls per axis).
         setpoint = []
-        for s, vi, lo, hi, xi, li in zip(self._setpoint, v, self._low, self._high, x, self._lead, strict=True):
+        bounds = zip(self._setpoint, v, self._low, self._high, x, self._lead, strict=True)
+        for s, vi, lo, hi, xi, li in bounds:
             y = s + vi * dt
             y = lo if lo > y else y
             y = hi if hi < y else y
