@@ -60,7 +60,7 @@ class DSAgent:
 
     Parameters
     ----------
-    generator : the fitted :class:`~rds_gym.generators.MotionGenerator` (or DS); also the learner
+    generator : the fitted :class:`~rds_gym.generators.base.MotionGenerator` (or DS); also the learner
         when :meth:`add_demonstration` is used (it must then have ``partial_fit``).
     spec : the environment's :class:`~rds_gym.envs.spec.TaskSpec` (``rds_gym.envs.task_spec(env)``).
     method : the registry name the generator was built with (for records and saved files).

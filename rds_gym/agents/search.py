@@ -336,7 +336,7 @@ def run(
     stop = {"flag": False}
 
     def should_stop() -> bool:
-        return stop["flag"] or (deadline is not None and dt.datetime.now(dt.timezone.utc) >= deadline)
+        return stop["flag"] or (deadline is not None and dt.datetime.now(dt.UTC) >= deadline)
 
     def on_signal(signum: int, frame: Any) -> None:
         stop["flag"] = True
@@ -367,7 +367,7 @@ def _deadline(text: str | None) -> dt.datetime | None:
     if text is None:
         return None
     hh, mm = (int(p) for p in text.split(":"))
-    now = dt.datetime.now(dt.timezone.utc)
+    now = dt.datetime.now(dt.UTC)
     when = now.replace(hour=hh, minute=mm, second=0, microsecond=0)
     return when if when > now else when + dt.timedelta(days=1)
 

@@ -17,7 +17,7 @@ class DynamicalSystem(Protocol):
     ``__call__`` is vectorised: ``(N, d)`` positions give ``(N, d)`` velocities; a single ``(d,)``
     position gives a ``(d,)`` velocity. Systems may also offer ``jacobian(x)`` (``(d, d)`` or
     ``(N, d, d)``). Only systems that really are autonomous implement this protocol: what carries an
-    internal state (RDS's clock, a DMP's phase) is a :class:`rds_gym.generators.MotionGenerator`.
+    internal state (RDS's clock, a DMP's phase) is a :class:`rds_gym.generators.base.MotionGenerator`.
     """
 
     @property

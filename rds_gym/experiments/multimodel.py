@@ -5,8 +5,8 @@ two or three different motions; only the *first* demonstration of each motion is
 100 samples. The motions are told apart by where they start (:func:`distinct_motions`: starts closer
 than half the median start-to-goal distance are one motion; on LASA the gap is wide, within-motion
 starts are at most 5.7 mm apart and different motions at least 22.8 mm). The motions arrive in the
-order of their first demonstration. ``f_orig`` is a GP (:class:`~rds_gym.ds.clfdm.GPDS`, σ_k² = 1,
-σ_n² = 0.4, l = 3 mm²), the CLF a WSAQF with k = 3 (:func:`~rds_gym.ds.clfdm.learn_wsaqf`), and:
+order of their first demonstration. ``f_orig`` is a GP (:class:`~rds_gym.ds.gpds.GPDS`, σ_k² = 1,
+σ_n² = 0.4, l = 3 mm²), the CLF a WSAQF with k = 3 (:func:`~rds_gym.ds.wsaqf_learning.learn_wsaqf`), and:
 
 1. the CLF and ``f_orig`` are learned from the first motion; each later motion is added to the GP
    (every point), the CLF is not re-trained;

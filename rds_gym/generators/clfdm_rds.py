@@ -37,12 +37,12 @@ class CLFDMRDS:
     ``fit(demos)`` learns the base :class:`CLFDM` (GP and CLF) on ``demos`` and starts an empty RDS;
     ``partial_fit(demo)`` on a fitted model teaches RDS only (Eq. cost sparsity, fixed
     hyper-parameters), the GP and the CLF stay as they were; on an unfitted model it is ``fit``.
-    Fitted, it is a :class:`~rds_gym.generators.MotionGenerator` (the RDS clock is its state).
+    Fitted, it is a :class:`~rds_gym.generators.base.MotionGenerator` (the RDS clock is its state).
 
     Parameters
     ----------
     base_params : keyword arguments of :class:`CLFDM`.
-    rds_params : keyword arguments of :class:`~rds_gym.rds.RDS` among ``signal_variance``,
+    rds_params : keyword arguments of :class:`~rds_gym.generators.rds.RDS` among ``signal_variance``,
         ``squared_length_scale``, ``noise_variance``, ``c_bar``, ``alpha``, ``t_f``, ``s0``
         (default: the paper's Table II GP, ``t_f`` 10 s, RDS's own ``c_bar = 0``, i.e. every point;
         the paper's ``c_bar = 0.01 m/s`` is 10 in LASA's mm/s).

@@ -65,7 +65,7 @@ class GatedRDS(RDS):
 
     Parameters
     ----------
-    base_ds : the original system (as for :class:`~rds_gym.rds.RDS`).
+    base_ds : the original system (as for :class:`~rds_gym.generators.rds.RDS`).
     gate_radius : ``R``, radius of the ball around the goal with no equilibrium but the goal (units
         of ``x``). ``None`` (default): ``gate_lengths ×`` the fitted GP length ``sqrt(l)``.
     gate_lengths : ``R`` in GP lengths when ``gate_radius`` is ``None`` (default 2: ``u`` reaches
@@ -78,7 +78,7 @@ class GatedRDS(RDS):
         reproduces is reproduced identically (same ``V_rmse`` on the training points), and the gate
         acts only between the data and the goal. A demonstration that itself moves outward near the
         goal (the paper's Sec. V-D case) then keeps its equilibrium: it was demonstrated.
-    **rds : every other :class:`~rds_gym.rds.RDS` parameter.
+    **rds : every other :class:`~rds_gym.generators.rds.RDS` parameter.
     """
 
     def __init__(

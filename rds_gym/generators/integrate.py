@@ -103,7 +103,7 @@ def rollout(
     max_bytes: int = MAX_BYTES,
     divergence_factor: float = DIVERGENCE_FACTOR,
 ) -> Rollout:
-    """Integrate ``generator`` (a :class:`~rds_gym.generators.MotionGenerator` or a DS) from ``x0``.
+    """Integrate ``generator`` (a :class:`~rds_gym.generators.base.MotionGenerator` or a DS) from ``x0``.
 
     Parameters
     ----------

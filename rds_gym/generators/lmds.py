@@ -32,7 +32,7 @@ Choices the LMDS paper leaves open (documented where they act):
   before it (the first onto the branch whose median lies in [-pi, pi]); in 3-D the rotation vector is
   taken with ``|theta| <= pi`` (no unwrapping);
 * one GP for the rotation (1 or 3 outputs) and one for the speed, each with its own hyper-parameters
-  (ML-II as in :meth:`rds_gym.rds.RDS.fit`, length bounded relative to the data's extent); the
+  (ML-II as in :meth:`rds_gym.generators.rds.RDS.fit`, length bounded relative to the data's extent); the
   signal variance is bounded too, by the range the targets can meaningfully take: ``pi^2`` for the
   rotation (a prior standard deviation of half a turn) and ``ln(max ratio)^2`` for the log speed.
   Unbounded, on LASA's CShape the likelihood picks ``sigma_k = 33 rad`` at the shortest allowed
@@ -83,7 +83,7 @@ def _unwrap_demo(theta: np.ndarray, X: np.ndarray, X_ref: np.ndarray | None, the
 class LMDS(Reshaping):
     """A locally modulated DS ``xdot = exp(kappa'(x)) R(theta(x)) f(x)`` (see the module docs).
 
-    A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.MotionGenerator`:
+    A learner (:meth:`fit`, :meth:`partial_fit`) and a :class:`~rds_gym.generators.base.MotionGenerator`:
     the state of an instance is its base's state (``k = 0`` for a DS base), passed through.
 
     Parameters
@@ -100,7 +100,7 @@ class LMDS(Reshaping):
     optimize_hyperparameters : ML-II on the training data in :meth:`fit` (each GP on its own targets).
     n_restarts, random_state : for that optimisation.
     relative_length_bounds : bounds of the optimised length ``sqrt(l)`` as fractions of the diagonal
-        of the training inputs' bounding box (as :class:`rds_gym.rds.RDS`): keeps the GPs local.
+        of the training inputs' bounding box (as :class:`rds_gym.generators.rds.RDS`): keeps the GPs local.
     fit_base : :meth:`fit` first fits (a copy of) ``base_ds`` on the same demonstrations
         (SEDS+LMDS; ``base_ds`` is then the fitted copy); :meth:`partial_fit` fits it only if it
         is not fitted yet.

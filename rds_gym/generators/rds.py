@@ -2,7 +2,7 @@
 
 ``u`` is a Gaussian process trained on ``(x_d, xdot_d - f(x_d))`` (Eq. train_ds), either in batch
 (:meth:`RDS.fit`) or incrementally with the sparsity rule of Eq. (cost) (:meth:`RDS.partial_fit`).
-An RDS is a :class:`~rds_gym.generators.MotionGenerator` (its state is the clock time of each
+An RDS is a :class:`~rds_gym.generators.base.MotionGenerator` (its state is the clock time of each
 instance), not a :class:`~rds_gym.ds.DynamicalSystem`: it is not autonomous.
 """
 
@@ -31,14 +31,14 @@ class RDS(Reshaping):
     Parameters
     ----------
     base_ds : the original system ``f``: a :class:`~rds_gym.ds.DynamicalSystem`, or a
-        :class:`~rds_gym.generators.MotionGenerator` (e.g. another RDS: reshaping it again; its
+        :class:`~rds_gym.generators.base.MotionGenerator` (e.g. another RDS: reshaping it again; its
         training targets are then taken with the base at its initial state, ``s = 1``).
     signal_variance, squared_length_scale, noise_variance : the GP hyper-parameters σ_k², l, σ_n² of
         Eq. (se_rbf); the paper's ``l`` multiplies the squared distance, so it is a *squared* length
         (units of x²; scikit-learn's ``length_scale`` is ``sqrt(l)``).
     c_bar : sparsity threshold of Eq. (cost), in velocity units; ``partial_fit`` keeps a point only
         if the current prediction misses its target by more than ``c_bar``.
-    alpha, t_f, s0 : the clock (see :class:`rds_gym.clock.Clock`).
+    alpha, t_f, s0 : the clock (see :class:`rds_gym.generators.clock.Clock`).
     optimize_hyperparameters : if true, :meth:`fit` first maximises the GP's log marginal likelihood
         on the training data (paper Sec. V-A); ``partial_fit`` always keeps them fixed.
     n_restarts, random_state : for that optimisation.
