@@ -862,13 +862,10 @@ def _lasa_reshaping_data(factor: float):
 
 
 @pytest.mark.parametrize(
-    "factor, pinned",
-    [
-        (1e-8, {("signal_variance", "lower")}),  # the noise's floor is not warned about
-        (1e3, {("signal_variance", "upper"), ("noise_variance", "upper")}),
-    ],
+    "factor, side",
+    [(1e-8, "lower"), (1e3, "upper")],  # data in 1e-8 mm (the variances' lower bound) or in um
 )
-def test_a_hyperparameter_pinned_at_a_default_bound_is_named(factor, pinned):
+def test_a_hyperparameter_pinned_at_a_default_bound_is_named(factor, side):
     X, Y = _lasa_reshaping_data(factor)
     with pytest.warns(gp_module.HyperparameterBoundWarning) as record:
         model = GaussianProcess().optimize_hyperparameters(X, Y, n_restarts=1, random_state=0)
@@ -880,9 +877,12 @@ def test_a_hyperparameter_pinned_at_a_default_bound_is_named(factor, pinned):
             said.add((name, side))
             assert "Rescale the data" in text and "bounds (" in text
             assert w.filename == __file__  # points at the caller
-    assert said == pinned
+    # The signal variance must be named; the noise may be too (its upper bound at 1e3, depending on
+    # where L-BFGS-B stops: it does on Haswell kernels, not on Sandybridge); the length never is.
+    assert ("signal_variance", side) in said
+    assert said <= {("signal_variance", side), ("noise_variance", "upper")}
     params = model.get_params()
-    for name, side in said:  # the named bound is where the value really is
+    for name, side in said:  # each named bound is where the value really is
         low, high = gp_module.DEFAULT_BOUNDS[gp_module.HYPERPARAMETER_NAMES.index(name)]
         assert params[name] == pytest.approx(low if side == "lower" else high, rel=1e-3)
 
