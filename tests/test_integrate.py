@@ -5,14 +5,14 @@ import pytest
 
 from rds_gym.data import Demonstration
 from rds_gym.ds import LinearDS
-from rds_gym.integrate import (
+from rds_gym.generators.integrate import (
     MAX_BYTES,
     RK4_STABILITY_LIMIT,
     DivergenceError,
     StepSizeError,
     rollout,
 )
-from rds_gym.rds import RDS
+from rds_gym.generators.rds import RDS
 from rds_gym.validation import ResourceLimitError
 
 GP = {"signal_variance": 1.0, "squared_length_scale": 0.05, "noise_variance": 1e-3}

@@ -6,13 +6,10 @@ ones, held-out = the other 4), under each :data:`CONDITIONS` entry: clean starts
 push and a hold perturbation. Episodes run in the plain registered environment (never a training
 wrapper), with deterministic actions.
 
-Per episode: success at the env's goal tolerance and at :data:`LOOSE_TOLERANCE_FACTOR` × that
-tolerance, final distance, time to goal, the paper's SEA of the executed path against that start's
-reference (the env's ``references[i]``: LASA, the demonstration; JointReshape, the whole motion)
-sub-sampled to 100 points (Table I's protocol; path re-sampling), its floor (the SEA a perfect
-tracing scores: the full reference against its 100-sample version), the floor-free
-:func:`rds_gym.metrics.shape_error`, and whether it stalled away from the goal
-(:func:`rds_gym.bench.protocol.stalled`).
+Each episode is one run of the code base's one episode loop, :func:`rds_gym.agents.episodes.run_episode`
+(success, loose success, final distance, time to goal, the paper's SEA against that start's reference,
+its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
+(:func:`rds_gym.bench.protocol.stalled`, on the full executed path).
 
 On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
@@ -23,57 +20,45 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rds_gym import metrics
 from rds_gym.bench.protocol import Protocol, offset_starts, stalled
+from rds_gym.catalogue import TRAIN_DEMOS
 
-__all__ = ["Condition", "CONDITIONS", "LOOSE_TOLERANCE_FACTOR", "evaluate_agent", "run_episode"]
-
-LOOSE_TOLERANCE_FACTOR = 5.0
-"""The looser success radius, in multiples of the env's goal tolerance (LASA: 5 mm)."""
-
-N_REFERENCE = 100
-PATH_POINTS = 120
-"""Executed paths of clean-start episodes are kept with at most this many points (for figures)."""
+__all__ = ["Condition", "CONDITIONS", "evaluate_agent", "run_episode"]
 
 
 @dataclass(frozen=True)
 class Condition:
-    """An evaluation condition: extra keyword arguments of ``gym.make``, in task units per env kind."""
+    """An evaluation condition: ``clean`` or one of the perturbations the task declares
+    (:func:`rds_gym.envs.perturbations`, in the task's own units)."""
 
     name: str
-    lasa: dict[str, Any] = field(default_factory=dict)
-    joint: dict[str, Any] = field(default_factory=dict)
 
     def kwargs(self, env_id: str) -> dict[str, Any]:
-        return dict(self.joint if "JointReshape" in env_id else self.lasa)
+        """``gymnasium.make`` keyword arguments of this condition for ``env_id``."""
+        if self.name == "clean":
+            return {}
+        from rds_gym.envs import perturbations
+
+        table = perturbations(env_id)
+        if self.name not in table:
+            raise ValueError(f"{env_id} declares no {self.name!r} perturbation (it has {', '.join(table)})")
+        return table[self.name]
 
 
 CONDITIONS: tuple[Condition, ...] = (
     Condition("clean"),
-    Condition("noise", {"start_noise": 3.0}, {"start_noise": 0.05}),
-    Condition(
-        "push",
-        {"perturbation": {"kind": "push", "start": 1.0, "duration": 0.5, "velocity": (40.0, -40.0)}},
-        {"perturbation": {"kind": "push", "start": 0.5, "duration": 0.3, "velocity": (0.8,) * 7}},
-    ),
-    Condition(
-        "hold",
-        {"perturbation": {"kind": "hold", "start": 1.0, "duration": 1.0}},
-        {"perturbation": {"kind": "hold", "start": 0.5, "duration": 0.5}},
-    ),
+    Condition("noise"),
+    Condition("push"),
+    Condition("hold"),
 )
-"""Clean starts; uniform start noise (3 mm / 0.05 rad per axis); a 0.5 s push of 40 mm/s per axis at
-1 s (0.3 s of 0.8 rad/s per joint at 0.5 s); the arm held for 1 s from 1 s (0.5 s from 0.5 s)."""
-
-
-def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
-    idx = np.unique(np.linspace(0, len(path) - 1, min(n, len(path))).round().astype(int))
-    return np.asarray(path)[idx].round(3).tolist()
+"""Clean starts, then the task's perturbations: uniform start noise, a push, the arm held (LasaDraw:
+3 mm per axis; 40 mm/s per axis for 0.5 s from 1 s; held for 1 s from 1 s — see the task's
+``PERTURBATIONS``)."""
 
 
 @contextlib.contextmanager
@@ -103,47 +88,23 @@ def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
 def run_episode(
     env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
 ) -> dict[str, Any]:
-    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``); returns its record."""
+    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``): the record of
+    the one episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None``
+    unless ``score_stall``)."""
+    from rds_gym.agents.episodes import run_episode as one_episode
     from rds_gym.envs import task_spec
 
     spec = task_spec(env)
     with _start_offset(env, offset):
-        obs, info = env.reset(seed=seed, options={"demo": demo})
-    state = None
-    start = np.ones(1, dtype=bool)
-    ret, steps = 0.0, 0
-    dists = [float(info["distance_to_goal"])]
-    while True:
-        action, state = agent.predict(obs[None], state=state, episode_start=start, deterministic=True)
-        start = np.zeros(1, dtype=bool)
-        obs, reward, terminated, truncated, info = env.step(action[0])
-        ret += float(reward)
-        steps += 1
-        dists.append(float(info["distance_to_goal"]))
-        if terminated or truncated:
-            break
-    path = np.asarray(info["path"], dtype=float)
-    reference = spec.references[demo]
-    ref100 = reference.subsample(min(N_REFERENCE, reference.n_samples))
-    loose = LOOSE_TOLERANCE_FACTOR * spec.goal_tolerance
-    d = np.asarray(dists)
-    inside = np.nonzero(d <= spec.goal_tolerance)[0]
-    ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
-    stall = stalled(path, spec.goal, spec.control_dt, ref_speed, spec.goal_tolerance) if score_stall else None
-    return {
-        "demo": int(demo),
-        "steps": steps,
-        "return": ret,
-        "success": bool(info["is_success"]),
-        "success_loose": bool(d.min() <= loose and d[-1] <= loose),
-        "final_distance": float(d[-1]),
-        "time_to_goal": float(inside[0] * spec.control_dt) if inside.size else float("nan"),
-        "sea": metrics.swept_error_area(path, ref100),
-        "sea_floor": metrics.swept_error_area(reference.pos, ref100),
-        "shape_error": metrics.shape_error(path, ref100),
-        "stalled": stall,
-        "path": _thin(path),
-    }
+        rec = one_episode(env, agent, demo, seed, keep_path=True)
+    stall = None
+    if score_stall:
+        path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
+        reference = spec.references[demo]
+        ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
+        stall = stalled(path, spec.goal, spec.control_dt, ref_speed, spec.goal_tolerance)
+    rec["stalled"] = stall
+    return rec
 
 
 def evaluate_agent(
@@ -152,7 +113,7 @@ def evaluate_agent(
     shape: str | None,
     conditions: tuple[Condition, ...] = CONDITIONS,
     demos: tuple[int, ...] | None = None,
-    seen: tuple[int, ...] = (0, 1, 2),
+    seen: tuple[int, ...] = TRAIN_DEMOS,
     seed: int = 0,
     protocol: Protocol | None = None,
 ) -> list[dict[str, Any]]:
@@ -165,6 +126,8 @@ def evaluate_agent(
     from rds_gym.envs import task_spec
 
     rows = []
+    if protocol is not None and not protocol.runs_perturbations(shape):
+        conditions = tuple(c for c in conditions if c.name == "clean")
     for cond in conditions:
         kwargs = cond.kwargs(env_id)
         if shape is not None:

@@ -8,7 +8,7 @@ extrapolates ``u ≈ -f`` beside the data (Sshape: a trap 14.8 mm from the data)
 every equilibrium of ``f + u`` (clock on) within :data:`SEARCH_RADIUS` of the goal and in the whole
 workspace (:func:`workspace_box`), for each shape, by Newton-type root finding (``scipy.optimize.root``)
 from grids of starts, classifies each by the eigenvalues of the field's Jacobian, and does the same
-for rds-gym's variant :class:`~rds_gym.rds_variants.GatedRDS`, which has none but the goal within its
+for rds-gym's variant :class:`~rds_gym.generators.gated.GatedRDS`, which has none but the goal within its
 radius ``R`` (and may keep stable ones outside it). Their distances scale with the GP's length.
 """
 
@@ -32,9 +32,9 @@ COMMAND = "rds-gym reproduce equilibria"
 SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
-METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS", "Linear+RDS, authors' GP")
+METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
 """Surveyed rows (registry methods or Table I rows on the registry's base, see accuracy.TABLE_ROWS)."""
-WORKSPACE_GRID = 21  # starts per axis over the whole workspace box
+WORKSPACE_GRID = 15  # starts per axis over the whole workspace box
 WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
 
 
@@ -180,10 +180,15 @@ def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GR
     return accuracy.field_velocity(generator, np.c_[gx.ravel(), gy.ravel()]).reshape(n, n, 2)
 
 
+def _spec(method: str) -> accuracy.Row:
+    """A registry method as registered (SEDS+RDS fits its own SEDS), else a Table I row by its name."""
+    return accuracy.Row(method, method) if accuracy.resolve_method(method) else accuracy.row_spec(method)
+
+
 def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:
     """Fit ``method`` on one shape (Table I protocol) and find its equilibria near the goal."""
     demos = accuracy.training_demos(shape)
-    model = accuracy.fit_row(method, shape, demos)
+    model = accuracy.fit_row(_spec(method), shape, demos)
     goal = np.zeros(2)
     field = clock_on_field(model)
     eqs = find_equilibria(field, goal, SEARCH_RADIUS)
@@ -240,7 +245,7 @@ def run(
     workers: int | None = None,
 ) -> list[dict]:
     """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
-    specs = [accuracy.row_spec(m) for m in methods_]
+    specs = [_spec(m) for m in methods_]
     have = tuple(r.name for r in specs if r.base == "registry" and accuracy.row_available(r))
     missing = tuple(r.name for r in specs if r.name not in have)
     jobs = [(s, m) for m in have for s in shapes]
@@ -316,7 +321,7 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
         "the SEA up to the first arrival does not (accuracy.md, sensitivity.md, tf_sweep.md). The "
         "paper (Sec. V-E) calls u = −f away from the goal improbable in realistic cases; under its own "
         "Table I protocol it is the rule.\n\n"
-        "**The gated variant** (rds_gym.rds_variants.GatedRDS, row Linear+RDS-gated) removes, within "
+        "**The gated variant** (rds_gym.generators.gated.GatedRDS, row Linear+RDS-gated) removes, within "
         "R of the goal, the part of u that pushes outward against f, so that f + s u has an inward "
         "radial component for every s: no equilibrium but the goal in the ball, which is forward "
         "invariant, and Theorem 1 still holds (u stays bounded, the clock still switches it off). R is "
