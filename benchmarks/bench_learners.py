@@ -2,8 +2,7 @@
 
 For each agent and setting the script builds the training vector env the way that agent's ``train``
 does from its config (PPO: ``make_vec_env`` with the config's wrappers, then ``VecNormalize``;
-SAC / TQC: the config's wrappers, then the bounds scaler :class:`rds_gym.agents.offpolicy_io.
-ScaleObservation`) and measures, in interleaved rounds, in this one process:
+SAC / TQC: the same, observations only normalised) and measures, in interleaved rounds, in this one process:
 
 1. the vector env stepped with uniformly random actions, steps/s;
 2. ``model.learn`` on that same vector env (rollouts *and* gradient updates), env steps/s.
@@ -41,7 +40,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import rds_gym  # noqa: F401
-from rds_gym.agents import ppo, sac
+from rds_gym.agents.config import apply_wrappers
+from rds_gym.agents.variant import get_variant
 
 ENV_ID = "rds_gym/LasaDraw-v0"
 TARGETS: dict[str, float] = {"ppo": 0.5, "sac": 0.25, "tqc": 0.2}
@@ -67,9 +67,7 @@ class Setting:
 
 
 def _config(agent: str) -> dict[str, Any]:
-    if agent == "ppo":
-        return ppo.load_config("ppo", ENV_ID)
-    return sac.load_config(agent, ENV_ID)
+    return get_variant(agent).load_config(ENV_ID)
 
 
 def sweep(agents: list[str]) -> list[Setting]:
@@ -102,10 +100,6 @@ def sweep(agents: list[str]) -> list[Setting]:
                         "batch_size": 128,
                     },
                 ),
-                Setting(
-                    "sac",
-                    {"n_envs": 4, "policy_kwargs": net.format(256), "train_freq": 1, "gradient_steps": 2},
-                ),
             ]
         elif agent == "tqc":
             out += [
@@ -115,23 +109,17 @@ def sweep(agents: list[str]) -> list[Setting]:
 
 
 def make_venv(setting: Setting, shape: str, seed: int) -> tuple[VecEnv, dict[str, Any]]:
-    """The training vector env of ``setting``'s agent and config, and the model's constructor kwargs."""
-    cfg = {**_config(setting.agent), **setting.overrides}
+    """The training vector env of ``setting``'s agent and config (as ``training.train`` builds it), and
+    the model's constructor arguments."""
+    plan = get_variant(setting.agent).plan({**_config(setting.agent), **setting.overrides})
     cls = SubprocVecEnv if setting.vec == "subproc" else DummyVecEnv
-    if setting.agent == "ppo":
-        plan = ppo._resolve("ppo", cfg)
-        venv: VecEnv = make_vec_env(
-            ENV_ID, n_envs=plan.n_envs, seed=seed, env_kwargs={**plan.env_kwargs, "shape": shape},
-            wrapper_class=ppo._wrap(plan.wrappers), vec_env_cls=cls,
-        )  # fmt: skip
-        venv = VecNormalize(venv, **(plan.normalize or {"norm_obs": False, "norm_reward": False}))
-        return venv, plan.ppo_kwargs
-    splan = sac.resolve(setting.agent, cfg)
-    venv = make_vec_env(
-        ENV_ID, n_envs=splan.n_envs, seed=seed, env_kwargs={**splan.env_kwargs, "shape": shape},
-        wrapper_class=sac._wrap(splan.wrappers, True), vec_env_cls=cls,
+    venv: VecEnv = make_vec_env(
+        ENV_ID, n_envs=plan.n_envs, seed=seed, env_kwargs={**plan.env_kwargs, "shape": shape},
+        wrapper_class=apply_wrappers(plan.wrappers), vec_env_cls=cls,
     )  # fmt: skip
-    return venv, splan.algo_kwargs
+    if plan.normalize is not None:
+        venv = VecNormalize(venv, **plan.normalize)
+    return venv, plan.algo_kwargs
 
 
 def random_steps_per_s(venv: VecEnv, steps: int, rng: np.random.Generator) -> float:
@@ -162,11 +150,11 @@ def measure(setting: Setting, shape: str, steps: int, rounds: int) -> tuple[floa
     """``(random steps/s, training steps/s, median ratio)`` over ``rounds`` interleaved rounds."""
     venv, kwargs = make_venv(setting, shape, seed=0)
     try:
+        algo = get_variant(setting.agent).algo
         if setting.agent == "ppo":
-            model: BaseAlgorithm = PPO("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **kwargs)
+            model: BaseAlgorithm = algo("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **kwargs)
             model.learn(model.n_steps * model.n_envs)  # warm-up: first passes, allocations
         else:
-            algo = sac._algorithm(setting.agent)
             model = algo(
                 "MlpPolicy", venv, seed=0, device="cpu", verbose=0, **{**kwargs, "learning_starts": 256}
             )

@@ -38,13 +38,16 @@ TINY = {
 }
 """A small SAC so that a few hundred steps include gradient updates."""
 VARIANTS = ("bc", "sac", "tqc", "sac-demo", "residual-sac")
+BC_FAST = "dict(log_std_init=-2.0, activation_fn=nn.ReLU, net_arch=dict(pi=[256, 256], vf=[64, 64]))"
+"""A BC network that fits in 60 epochs (measured: 7/7 starts reach the goal on Sshape; the config's tanh
+network needs its 200)."""
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, TrainResult]:
     out = tmp_path_factory.mktemp("baselines")
     runs: dict[str, tuple[int, dict]] = {
-        "bc": (1, {"bc": {"epochs": 60, "noisy_copies": 4}}),
+        "bc": (1, {"policy_kwargs": BC_FAST, "bc": {"epochs": 60, "noisy_copies": 4}}),
         "sac": (300, TINY),
         "tqc": (300, {**TINY, "policy_kwargs": "dict(net_arch=[32, 32], n_critics=2, n_quantiles=5)"}),
         "sac-demo": (900, {**TINY, "demo": {"rollouts_per_demo": 1}}),  # 3 teacher rollouts (~550 steps)
@@ -82,9 +85,9 @@ def test_train_save_load_predict(trained: dict[str, TrainResult], variant: str) 
 
 
 def test_bc_from_demonstrations_alone_reaches_the_goal(trained: dict[str, TrainResult]) -> None:
-    """The cloned policy (0 env steps) ends within the loose radius from the seen starts (measured: all)."""
+    """The cloned policy (0 env steps) reaches the goal from the seen starts (measured: all 3)."""
     assert trained["bc"].curve[0]["env_steps"] == 0
-    assert trained["bc"].curve[0]["train_loose_success"] >= 2 / 3
+    assert trained["bc"].curve[0]["train_success"] >= 2 / 3
 
 
 def test_residual_sac_acts_as_clipped_ds_plus_correction(trained: dict[str, TrainResult]) -> None:
@@ -121,7 +124,7 @@ def test_bc_observation_is_the_environments(offsets: tuple[int, ...] | None) -> 
         built = bc_demos.demo_observation(spec, 1, 0, spec.demonstrations[1].pos[0], np.zeros(2))
         np.testing.assert_allclose(built, obs, atol=1e-3)
         for _ in range(40):
-            obs, *_ = env.step(np.array([0.3, -0.2], np.float32))
+            obs, *_ = env.step(np.array([0.05, -0.05], np.float32))
         built = bc_demos.demo_observation(spec, 1, 40, obs[:2], obs[2:4])
         np.testing.assert_allclose(built, obs, atol=1e-3)
     finally:
@@ -184,15 +187,19 @@ def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:
         with pytest.raises(ValueError, match="test shape"):
             search.check_tuning_shapes((shape,))
     assert set(search.TUNING_SHAPES).isdisjoint(search.TEST_SHAPES)
-    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    ppo_study, sac_study = (optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)) for _ in "ab")
     ppo_v, sac_v = get_variant("ppo"), get_variant("sac")
     for _ in range(20):
-        trial = study.ask()
+        trial = ppo_study.ask()
         cfg = search.with_shaping_gamma(ppo_v.load_config(LASA), search.sample_ppo(trial))
         plan = ppo_v.plan({**ppo_v.load_config(LASA), **cfg})
         assert plan.algo_kwargs["batch_size"] <= plan.n_envs * plan.algo_kwargs["n_steps"]
+        shaping = [kw for cls, kw in plan.wrappers if cls.__name__ == "PotentialShaping"]
+        assert all(kw["gamma"] == plan.gamma for kw in shaping) and shaping
+        ppo_study.tell(trial, 0.0)
+        trial = sac_study.ask()
         sac_v.plan({**sac_v.load_config(LASA), **search.sample_sac(trial)})
-        study.tell(trial, 0.0)
+        sac_study.tell(trial, 0.0)
     assert search.episode_cost(100.0, True) == pytest.approx(2.0)
     assert search.episode_cost(100.0, False) == pytest.approx(2.0 + search.FAIL_COST)
 
@@ -208,5 +215,5 @@ def test_search_storage_resumes(tmp_path: Path) -> None:
     again = search.open_study("sac", tmp_path)
     assert [t.value for t in again.trials] == [2.5]
     csv_path, md_path = search.write_summary(again, "sac", tmp_path)
-    assert "| 0 | COMPLETE | 2.500 |" in md_path.read_text() and "123 / 1.00" in md_path.read_text()
+    assert "| 0 | COMPLETE | 2.500 |  |  | " in md_path.read_text() and "123 / 1.00" in md_path.read_text()
     assert csv_path.read_text().count("\n") == 2

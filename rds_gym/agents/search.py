@@ -224,12 +224,12 @@ def make_objective(
             trial.set_user_attr(f"{shape}_sea_median", float(np.median([s for s, _ in episodes])))
             trial.set_user_attr(f"{shape}_success", float(np.mean([ok for _, ok in episodes])))
             trial.set_user_attr(f"{shape}_cost", float(np.mean(shape_costs)))
+            trial.set_user_attr("env_steps", steps * (i + 1))
             trial.report(float(np.mean(costs)), i)
             if trial.should_prune():
                 trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
                 raise optuna.TrialPruned()
         trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
-        trial.set_user_attr("env_steps", steps * len(shapes))
         return float(np.mean(costs))
 
     return objective
@@ -287,10 +287,10 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         "",
         f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).",
         "",
-        "| trial | state | objective | "
+        "| trial | state | objective | env steps | wall-clock (s) | "
         + " | ".join(f"{s} SEA (median) / success" for s in TUNING_SHAPES)
         + " | parameters |",
-        "|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|",
+        "|---|---|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|",
     ]
     for t in done + [t for t in trials if t.value is None]:
         cells = []
@@ -299,7 +299,11 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
             cells.append("" if sea is None else f"{sea:.0f} / {ok:.2f}")
         params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted(t.params.items()))
         value = "" if t.value is None else f"{t.value:.3f}"
-        lines.append(f"| {t.number} | {t.state.name} | {value} | " + " | ".join(cells) + f" | {params} |")
+        steps, wall = t.user_attrs.get("env_steps", ""), t.user_attrs.get("wall_clock_s")
+        head = (
+            f"| {t.number} | {t.state.name} | {value} | {steps} | {'' if wall is None else f'{wall:.0f}'} | "
+        )
+        lines.append(head + " | ".join(cells) + f" | {params} |")
     md_path = results / f"{agent}_search.md"
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
