@@ -40,8 +40,8 @@ from rds_gym.agents.learned import LearnedAgent, PPOAgent  # noqa: E402
 from rds_gym.agents.training import LASA_ENV_ID, TrainResult, plain_env, train  # noqa: E402
 from rds_gym.agents.variant import REGISTRY, get_variant, variant_names  # noqa: E402
 
-VARIANTS: tuple[str, ...] = variant_names()
-"""The registered learned baselines."""
+VARIANTS: tuple[str, ...] = tuple(v for v in variant_names() if v in ("ppo", "bc-ppo", "residual-ppo"))
+"""The PPO variants (the other learned baselines: :func:`rds_gym.agents.variant.variant_names`)."""
 CONFIG_FILES: dict[str, str] = {name: get_variant(name).config_file for name in REGISTRY}
 teacher_action = _bc.teacher_action
 demonstration_pairs = _bc.demonstration_pairs
