@@ -35,6 +35,7 @@ from rds_gym.generators.dmp import DMP
 from rds_gym.generators.gated import GatedRDS
 from rds_gym.generators.lmds import LMDS, check_dim
 from rds_gym.generators.rds import RDS
+from rds_gym.generators.stall_switch import StallSwitchRDS
 from rds_gym.learner import Learner, as_demos
 from rds_gym.registry import DataRule, Method, Registry
 
@@ -102,6 +103,13 @@ GATE_DEFAULTS: dict[str, Any] = {
 }
 """The gate's own settings (see :class:`rds_gym.generators.gated.GatedRDS`)."""
 
+SWITCH_DEFAULTS: dict[str, Any] = {
+    k: v.default
+    for k, v in inspect.signature(StallSwitchRDS.__init__).parameters.items()
+    if k not in ("self", "base_ds", "rds")
+}
+"""The stall switch's own settings (see :class:`rds_gym.generators.stall_switch.StallSwitchRDS`)."""
+
 CLFDM_DEFAULTS: dict[str, Any] = {k: v for k, v in CLFDM().get_params().items() if k != "goal"}
 """CLF-DM's settings (the paper's Table II GP, ``k = 3``; see :class:`rds_gym.ds.clfdm.CLFDM`)."""
 
@@ -113,6 +121,14 @@ def _linear_rds(dim: int, goal: np.ndarray, gain: float, **rds: Any) -> RDS:
 
 def _linear_gated_rds(dim: int, goal: np.ndarray, gain: float, **params: Any) -> GatedRDS:
     return GatedRDS(LinearDS(gain, goal=goal), **params)
+
+
+def _linear_switch_rds(dim: int, goal: np.ndarray, gain: float, **params: Any) -> StallSwitchRDS:
+    return StallSwitchRDS(LinearDS(gain, goal=goal), **params)
+
+
+def _seds_switch_rds(dim: int, goal: np.ndarray, seds: Mapping[str, Any], **params: Any) -> StallSwitchRDS:
+    return StallSwitchRDS(SEDS(goal=goal, **dict(seds)), fit_base=True, **params)
 
 
 def _seds(dim: int, goal: np.ndarray, **params: Any) -> SEDS:
@@ -235,7 +251,32 @@ MULTIMODEL_ENTRIES: tuple[Method, ...] = (
 )
 """The multi-model experiment's methods (paper Table III)."""
 
-_REGISTRY = Registry((*TABLE_I_ENTRIES, *MULTIMODEL_ENTRIES))
+SWITCH_ENTRIES: tuple[Method, ...] = (
+    Method(
+        name="Linear+RDS-switch",
+        summary=(
+            "rds-gym's variant (not the paper's): Linear+RDS whose clock switches u off early, latched, once "
+            "the motion has stood still away from the goal (generators.stall_switch.StallSwitchRDS)"
+        ),
+        build=_linear_switch_rds,
+        defaults={"gain": 3.0, **RDS_DEFAULTS, **SWITCH_DEFAULTS},
+        incremental=True,
+    ),
+    Method(
+        name="SEDS+RDS-switch",
+        summary=(
+            "rds-gym's variant (not the paper's): SEDS+RDS with the same state-based switch-off "
+            "(generators.stall_switch.StallSwitchRDS)"
+        ),
+        build=_seds_switch_rds,
+        defaults={"seds": SEDS_DEFAULTS, **RDS_DEFAULTS, **SWITCH_DEFAULTS},
+        incremental=True,
+    ),
+)
+"""rds-gym's answer to RDS's stalls (``rds-gym reproduce stall``): registered after the tables' methods,
+so Table I keeps its rows and the full bench runs them as DS agents of their own."""
+
+_REGISTRY = Registry((*TABLE_I_ENTRIES, *MULTIMODEL_ENTRIES, *SWITCH_ENTRIES))
 
 
 def register_method(method: Method) -> Method:

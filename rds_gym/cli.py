@@ -32,6 +32,7 @@ EXPERIMENTS = (
     "sparsity",
     "highdim",
     "spurious",
+    "stall",
     "multimodel",
     "retrain",
 )

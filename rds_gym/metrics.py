@@ -250,3 +250,81 @@ def stall_intervals(
         for a, b in zip(starts, ends, strict=True)
         if t[b] - t[a] >= min_duration
     ]
+
+
+STALL_SECONDS = 1.0
+"""A stall lasts at least this long (40 control steps of the environments: far beyond a controller's lag
+of a few steps, well short of the clock's switch-off time ``t_f`` that ends RDS's stalls)."""
+
+STALL_SPEED_FRACTION = 0.05
+"""Moving slower than this fraction of the reference's mean path speed is standing still (LASA: ~2 mm/s)."""
+
+STALL_RADIUS_FACTOR = 5.0
+"""A stall counts only farther than this many goal tolerances from the goal (a DS slows down to the goal)."""
+
+
+def path_speed(path: Any, t: np.ndarray | None = None) -> float:
+    """Mean path speed of a path: its length over its duration (``t``, or ``path.t`` of a demonstration)."""
+    times = np.asarray(getattr(path, "t", None) if t is None else t, dtype=float)
+    x = _path("path", path, 2)
+    if times.shape != (x.shape[0],):
+        raise ValueError(f"path_speed needs one time per sample ({x.shape[0]}), got shape {times.shape}")
+    duration = float(times[-1] - times[0])
+    if not duration > 0:
+        raise ValueError(f"the path must last a positive time, got {duration}")
+    return float(np.linalg.norm(np.diff(x, axis=0), axis=1).sum()) / duration
+
+
+def stalls(
+    t: np.ndarray,
+    path: np.ndarray,
+    goal: np.ndarray,
+    reference_speed: float,
+    goal_tolerance: float,
+    vel: np.ndarray | None = None,
+    seconds: float = STALL_SECONDS,
+    fraction: float = STALL_SPEED_FRACTION,
+    radius_factor: float = STALL_RADIUS_FACTOR,
+) -> list[tuple[float, float, np.ndarray]]:
+    """The stalls of a motion: the one definition rds-gym scores (experiments and bench alike).
+
+    A stall is a stretch of at least ``seconds`` during which the motion moves slower than
+    ``fraction × reference_speed`` (the reference's mean path speed, :func:`path_speed`) while farther than
+    ``radius_factor × goal_tolerance`` from the goal: it has stopped short of the goal -- RDS waiting in a
+    spurious equilibrium of ``f + u`` until its clock switches ``u`` off. ``vel`` are the velocities at
+    the samples (default: ``np.gradient`` of ``path`` in ``t``, for a path recorded without them).
+    Returns :func:`stall_intervals`' ``(t_start, t_end, mean position)`` for each stall.
+    """
+    t = np.asarray(t, dtype=float)
+    x = _path("path", path, 2)
+    if t.shape != (x.shape[0],):
+        raise ValueError(f"t must have one time per sample ({x.shape[0]}), got shape {t.shape}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t must increase strictly")
+    v = np.gradient(x, t, axis=0) if vel is None else vel
+    return stall_intervals(
+        t,
+        x,
+        v,
+        goal,
+        speed_tol=validation.positive("fraction", fraction)
+        * validation.positive("reference_speed", reference_speed),
+        distance_tol=validation.positive("radius_factor", radius_factor)
+        * validation.positive("goal_tolerance", goal_tolerance),
+        min_duration=validation.positive("seconds", seconds),
+    )
+
+
+def stalled(
+    t: np.ndarray,
+    path: np.ndarray,
+    goal: np.ndarray,
+    reference_speed: float,
+    goal_tolerance: float,
+    vel: np.ndarray | None = None,
+    seconds: float = STALL_SECONDS,
+    fraction: float = STALL_SPEED_FRACTION,
+    radius_factor: float = STALL_RADIUS_FACTOR,
+) -> bool:
+    """Whether the motion has a stall (:func:`stalls`, same arguments)."""
+    return bool(stalls(t, path, goal, reference_speed, goal_tolerance, vel, seconds, fraction, radius_factor))

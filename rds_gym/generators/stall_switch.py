@@ -98,7 +98,7 @@ _N_OWN = 3
 
 
 def switched_clock_value(clock: Clock, t: np.ndarray, switch: np.ndarray) -> np.ndarray:
-    """``s(t)`` of ``clock`` with its ``t_f`` replaced per instance by the switch time ``switch`` (``<= t_f``)."""
+    """``s(t)`` of ``clock`` with its ``t_f`` replaced, per instance, by the switch time ``switch <= t_f``."""
     t = np.asarray(t, dtype=float)
     switch = np.asarray(switch, dtype=float)
     if np.any(t < 0):
@@ -180,7 +180,8 @@ class StallSwitchRDS(RDS):
 
     @property
     def arrival_radius_(self) -> float | None:
-        """``r_arrive`` in use: ``arrival_radius`` if given, else ``arrival_fraction ×`` the mean start distance."""
+        """``r_arrive`` in use: ``arrival_radius`` if given, else ``arrival_fraction ×`` the mean start
+        distance from the goal."""
         if self.arrival_radius is not None:
             return self.arrival_radius
         return None if self._n_demos == 0 else self.arrival_fraction * self._distance_sum / self._n_demos
@@ -297,7 +298,9 @@ class StallSwitchRDS(RDS):
         try:
             n, speed, dist = config["demo_sums"]
         except (KeyError, TypeError, ValueError):
-            raise ValueError("malformed StallSwitchRDS file: demo_sums must be [n, speed, distance]") from None
+            raise ValueError(
+                "malformed StallSwitchRDS file: demo_sums must be [n, speed, distance]"
+            ) from None
         model._n_demos = validation.non_negative_int("demo_sums[0]", n)
         model._speed_sum = validation.non_negative("demo_sums[1]", speed)
         model._distance_sum = validation.non_negative("demo_sums[2]", dist)

@@ -1,0 +1,272 @@
+"""StallSwitchRDS (rds_gym.generators.stall_switch), the stall metric and the stall experiment."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rds_gym import checks, metrics, persistence
+from rds_gym.catalogue import fit_method, get_method, make_learner
+from rds_gym.data import lasa, synthetic
+from rds_gym.ds import LinearDS
+from rds_gym.generators.integrate import rollout
+from rds_gym.generators.rds import RDS
+from rds_gym.generators.stall_switch import StallSwitchRDS, switched_clock_value
+
+# The paper's Sec. V-D case (rds_gym.experiments.spurious): xdot = -3 x from [2, 2], a demonstration
+# from the goal out to [0.6, 0.6]; the GP of the paper's figure.
+SPURIOUS_GP = {"signal_variance": 1.0, "squared_length_scale": 0.01, "noise_variance": 0.01}
+START = np.array([2.0, 2.0])
+T_F = 2.0
+
+
+def spurious(cls: type = StallSwitchRDS, **kw) -> RDS:
+    return cls(LinearDS(3.0, dim=2), t_f=T_F, **SPURIOUS_GP, **kw).fit(synthetic.spurious_demonstration())
+
+
+def _stalls(model: RDS, roll) -> list:
+    # the paper's detection: the velocity vanishes (< 0.01 m/s) away from the goal (> 0.05 m)
+    return metrics.stall_intervals(roll.t, roll.x[0], roll.xdot[0], model.goal, 1e-2, 0.05)
+
+
+# -- the analytic case ----------------------------------------------------------------------------
+def test_spurious_case_rds_waits_until_t_f_the_variant_leaves_after_the_dwell():
+    paper, variant = spurious(RDS), spurious()
+    r_paper = paper.rollout(START, dt=0.005, duration=T_F + 3.0, tol=1e-3)
+    r_var = variant.rollout(START, dt=0.005, duration=T_F + 3.0, tol=1e-3)
+    (a0, b0, p0), *_ = _stalls(paper, r_paper)
+    (a1, b1, p1), *_ = _stalls(variant, r_var)
+    # the same spurious equilibrium near the demonstration's end [0.6, 0.6] (measured: [0.65, 0.65])
+    np.testing.assert_allclose(p0, [0.65, 0.65], atol=0.03)
+    np.testing.assert_allclose(p1, p0, atol=0.03)
+    assert a1 == pytest.approx(a0, abs=0.02)  # the motion is the paper's until it stands
+    assert b0 == pytest.approx(T_F, abs=0.05)  # the paper's RDS stands until t_f (measured 2.00 s)
+    # the variant: about tau (0.5 s) of standing below its v_stall, then s decays (measured end 1.04 s)
+    assert b1 - a1 < variant.stall_dwell + 0.2
+    t_paper = metrics.convergence_time(r_paper.t, r_paper.x[0], paper.goal, 1e-2)  # measured 3.64 s
+    t_var = metrics.convergence_time(r_var.t, r_var.x[0], variant.goal, 1e-2)  # measured 2.68 s
+    assert t_paper > 3.4 and t_var < 3.0 and t_paper - t_var > 0.7
+    assert r_var.converged[0] and r_paper.converged[0]
+
+
+def test_thresholds_from_the_demonstrations_and_fixed_ones():
+    demo = synthetic.spurious_demonstration()
+    model = spurious()
+    speed = np.linalg.norm([0.6, 0.6]) / 1.0  # the demonstration's path speed (m/s)
+    assert model.demo_speed_ == pytest.approx(speed)
+    assert model.stall_speed_ == pytest.approx(0.05 * speed)
+    assert model.arrival_radius_ == pytest.approx(0.0)  # it starts at the goal
+    model.partial_fit(synthetic.spurious_demonstration(end=(1.2, 0.0), duration=2.0))
+    assert model.demo_speed_ == pytest.approx((speed + 0.6) / 2)
+    assert model.arrival_radius_ == pytest.approx(0.0)
+    fixed = StallSwitchRDS(LinearDS(3.0, dim=2), stall_speed=0.3, arrival_radius=0.2).fit(demo)
+    assert (fixed.stall_speed_, fixed.arrival_radius_) == (0.3, 0.2)
+    assert StallSwitchRDS(LinearDS(3.0, dim=2)).stall_speed_ is None  # before any demonstration
+
+
+def test_bad_settings_and_calls_raise_named_errors():
+    with pytest.raises(ValueError, match="stall_dwell"):
+        StallSwitchRDS(LinearDS(3.0, dim=2), stall_dwell=0.0)
+    with pytest.raises(ValueError, match="stall_fraction"):
+        StallSwitchRDS(LinearDS(3.0, dim=2), stall_fraction=-1.0)
+    with pytest.raises(TypeError, match="unexpected"):
+        StallSwitchRDS(LinearDS(3.0, dim=2), stall_seconds=1.0)
+    model = spurious()
+    state = model.initial_state(START)
+    with pytest.raises(ValueError, match="needs the positions"):
+        model.advance(state, 0.01)
+    with pytest.raises(ValueError, match="one row per point"):
+        model.velocity(np.zeros((2, 2)), state)
+    still = StallSwitchRDS(LinearDS(3.0, dim=2))
+    demo = synthetic.spurious_demonstration()
+    bad = type(demo)(np.ones((5, 3)), np.ones((5, 3)), np.arange(5.0))  # the wrong dimension
+    with pytest.raises(ValueError):
+        still.fit(bad)
+    assert still.gp_ is None and still.demo_speed_ is None  # nothing changed
+
+
+def test_state_is_explicit_per_instance_and_latched():
+    model = spurious()
+    x = np.array([[0.65, 0.65], [2.0, 2.0]])  # at the spurious equilibrium / moving fast
+    state = model.initial_state(x)
+    np.testing.assert_array_equal(state[:, 1], [T_F, T_F])
+    dt = 0.01
+    for _ in range(int(round(model.stall_dwell / dt)) + 1):
+        before = state.copy()
+        state = model.advance(state, dt, x)
+        np.testing.assert_array_equal(before, before.copy())  # pure
+    assert model.switched(state).tolist() == [True, False]
+    t_switch = state[0, 1]
+    assert t_switch == pytest.approx(model.stall_dwell, abs=2 * dt)
+    # latched: moving again never raises the switch time, the dwell no longer counts
+    state = model.advance(state, dt, np.array([[2.0, 2.0], [2.0, 2.0]]))
+    assert state[0, 1] == t_switch
+    s = model.phase(state)
+    assert s[0] < s[1] == pytest.approx(1.0)
+
+
+def test_agent_loop_drives_a_batch_unchanged():
+    from rds_gym.agents.ds_agent import DSAgent
+
+    spec = SimpleNamespace(
+        dim=2, position_slice=slice(0, 2), max_speed=100.0, control_dt=0.025, env_id="test", shape=None
+    )
+    agent = DSAgent(spurious(), spec, "spurious")
+    x = np.array([[0.65, 0.65], [2.0, 2.0]])
+    obs = np.hstack([x, np.zeros((2, 3))])
+    _, state = agent.predict(obs)
+    for _ in range(30):
+        _, state = agent.predict(obs, state)
+    assert agent.generator.switched(state).tolist() == [True, False]
+    _, state = agent.predict(obs, state, episode_start=np.array([True, False]))
+    assert agent.generator.switched(state).tolist() == [False, False]  # a reset row starts over
+
+
+# -- Theorem 1 ----------------------------------------------------------------------------------------
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    x0=st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+    stall_speed=st.floats(1e-3, 20.0),
+    dwell=st.floats(1e-3, 1.0),
+    arrival=st.floats(1e-3, 1.0),
+)
+def test_theorem_1_the_switch_latches_by_t_f_and_every_motion_converges(x0, stall_speed, dwell, arrival):
+    model = spurious(stall_speed=stall_speed, stall_dwell=dwell, arrival_radius=arrival)
+    x = np.asarray(x0, dtype=float)
+    state = model.initial_state(x)
+    dt = 0.02
+    previous = state[0, 1]
+    for _ in range(int((T_F + 0.5) / dt)):
+        state = model.advance(state, dt, x)
+        assert state[0, 1] <= min(previous, T_F)  # T only decreases and never exceeds t_f
+        previous = state[0, 1]
+        x = x + dt * model.velocity(x[None], state)[0]
+    roll = model.rollout(np.asarray(x0, dtype=float), dt=0.01, duration=T_F + 4.0, tol=1e-3)
+    after = roll.t > T_F
+    # s after t_f is below the paper's envelope exp(-alpha (t - t_f))
+    assert np.all(roll.s[after] <= np.exp(-model.alpha * (roll.t[after] - T_F)) + 1e-12)
+    assert roll.converged[0]
+
+
+def test_switched_clock_is_the_papers_clock_when_never_switched():
+    model = spurious()
+    t = np.linspace(0.0, 4.0, 41)
+    np.testing.assert_allclose(
+        switched_clock_value(model.clock, t, np.full_like(t, T_F)), model.clock.value(t)
+    )
+    s = switched_clock_value(model.clock, t, np.full_like(t, 1.0))
+    np.testing.assert_allclose(s[t > 1.0], np.exp(-model.alpha * (t[t > 1.0] - 1.0)))
+
+
+# -- no change where nothing stalls ------------------------------------------------------------------
+def test_identical_to_linear_rds_where_nothing_stalls():
+    # GShape: measured, the switch never latches from its training starts (on Angle it does, at a
+    # near-goal spurious equilibrium 1.7 mm from the goal; paths then differ by up to 1.1 mm).
+    demos = [d.subsample(100).drop_last(10) for d in lasa.load("GShape").demos[:3]]
+    paper = fit_method("Linear+RDS", demos)
+    variant = fit_method("Linear+RDS-switch", demos)
+    starts = np.stack([d.pos[0] for d in demos])
+    r0 = rollout(paper, starts, dt=0.01, duration=paper.off_time + 3.0)
+    r1 = rollout(variant, starts, dt=0.01, duration=variant.off_time + 3.0)
+    # Measured: the paths agree to rounding (max difference 0).
+    np.testing.assert_allclose(r1.x, r0.x, rtol=0, atol=1e-6)
+    for i, demo in enumerate(demos):
+        assert metrics.swept_error_area(r1.x[i], demo.pos) == pytest.approx(
+            metrics.swept_error_area(r0.x[i], demo.pos), abs=1e-3
+        )
+
+
+# -- conformance and persistence ------------------------------------------------------------------------
+def test_conformance_and_round_trip(tmp_path):
+    model = spurious()
+    checks.check_motion_generator(model, starts=np.array([[2.0, 2.0], [-1.0, 0.5], [0.65, 0.65]]), scale=2.0)
+    path = persistence.save(model, tmp_path / "switch.npz")
+    back = persistence.load(path, StallSwitchRDS)
+    assert back.get_params().keys() == model.get_params().keys()
+    assert (back.stall_speed_, back.arrival_radius_, back.demo_speed_) == (
+        model.stall_speed_,
+        model.arrival_radius_,
+        model.demo_speed_,
+    )
+    r0 = model.rollout(START, dt=0.01, duration=4.0)
+    r1 = back.rollout(START, dt=0.01, duration=4.0)
+    np.testing.assert_allclose(r1.x, r0.x, rtol=0, atol=1e-9)
+
+
+def test_registered_methods_build_the_variant():
+    for name in ("Linear+RDS-switch", "SEDS+RDS-switch"):
+        method = get_method(name)
+        assert method.incremental
+        learner = make_learner(name, 2, demos=[synthetic.spurious_demonstration()])
+        assert isinstance(learner, StallSwitchRDS)
+        assert learner.stall_dwell == 0.5 and learner.stall_fraction == 0.05
+
+
+# -- the stall metric ---------------------------------------------------------------------------------
+def _stop_and_go(pause: float, at: tuple[float, float] = (50.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """A path from (100, 0) to the goal at 50 mm/s that stands still for ``pause`` s at ``at``."""
+    dt = 0.01
+    leg1 = np.linspace([100.0, 0.0], at, int(round(np.linalg.norm(np.subtract(at, (100, 0))) / 0.5)) + 1)
+    wait = np.repeat(np.asarray(at, dtype=float)[None], int(round(pause / dt)), axis=0)
+    leg2 = np.linspace(at, [0.0, 0.0], int(round(np.linalg.norm(at) / 0.5)) + 1)
+    path = np.concatenate([leg1, wait, leg2])
+    return dt * np.arange(len(path)), path
+
+
+def test_stalled_counts_a_pause_away_from_the_goal_only():
+    t, path = _stop_and_go(1.5)
+    found = metrics.stalls(t, path, np.zeros(2), reference_speed=50.0, goal_tolerance=1.0)
+    assert len(found) == 1
+    a, b, p = found[0]
+    assert b - a == pytest.approx(1.5, abs=0.03)
+    np.testing.assert_allclose(p, [50.0, 0.0], atol=1e-9)
+    assert not metrics.stalled(*_stop_and_go(0.5), np.zeros(2), 50.0, 1.0)  # shorter than 1 s
+    assert not metrics.stalled(*_stop_and_go(3.0, at=(3.0, 0.0)), np.zeros(2), 50.0, 1.0)  # at the goal
+    # the same with the velocities given
+    vel = np.gradient(path, t, axis=0)
+    assert metrics.stalled(t, path, np.zeros(2), 50.0, 1.0, vel=vel)
+    assert metrics.path_speed(path, t) == pytest.approx(100.0 / t[-1])
+
+
+def test_stall_metric_refuses_bad_input():
+    t, path = _stop_and_go(1.5)
+    with pytest.raises(ValueError, match="reference_speed"):
+        metrics.stalled(t, path, np.zeros(2), 0.0, 1.0)
+    with pytest.raises(ValueError, match="increase"):
+        metrics.stalled(t[::-1], path, np.zeros(2), 50.0, 1.0)
+    with pytest.raises(ValueError, match="one time per sample"):
+        metrics.stalled(t[:-1], path, np.zeros(2), 50.0, 1.0)
+
+
+def test_no_lasa_demonstration_stalls():
+    # The stall definition must not fire on what was demonstrated (all 26 shapes, all 7 demonstrations).
+    for name in lasa.SINGLE_NAMES:
+        for demo in lasa.load(name).demos:
+            d = demo.subsample(100)
+            assert not metrics.stalled(d.t, d.pos, np.zeros(2), metrics.path_speed(d), 1.0, vel=d.vel), name
+
+
+# -- the experiment ---------------------------------------------------------------------------------
+def test_stall_experiment_writes_its_outputs(tmp_path):
+    from rds_gym.experiments import stall
+
+    rows = stall.run(
+        tmp_path,
+        figures=True,
+        shapes=("Angle",),
+        agents=("Linear+RDS", "Linear+RDS-switch"),
+        offsets=(0.0, 5.0),
+        draws=2,
+        workers=1,
+    )
+    assert len(rows) == 2 * 3 * (1 + 2)
+    assert {r["agent"] for r in rows} == {"Linear+RDS", "Linear+RDS-switch"}
+    assert all(r["arrived"] for r in rows)
+    md = (tmp_path / "stall.md").read_text()
+    assert "rds-gym reproduce stall" in md and "Stall rate" in md
+    assert (tmp_path / "stall.png").stat().st_size > 0
+    assert (tmp_path / "stall.csv").read_text().count("\n") == len(rows) + 1
