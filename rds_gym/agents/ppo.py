@@ -59,9 +59,10 @@ from rds_gym.agents.learned import LearnedAgent, PPOAgent  # noqa: E402
 from rds_gym.agents.training import LASA_ENV_ID, TrainResult, plain_env, train  # noqa: E402
 from rds_gym.agents.variant import REGISTRY, get_variant, variant_names  # noqa: E402
 
-VARIANTS: tuple[str, ...] = variant_names()
-"""The registered learned baselines."""
-CONFIG_FILES: dict[str, str] = {name: get_variant(name).config_file for name in REGISTRY}
+PPO_FILES = ("rds_gym.agents.ppo", "rds_gym.agents.bc_ppo", "rds_gym.agents.residual_ppo")
+VARIANTS: tuple[str, ...] = tuple(n for n in variant_names() if REGISTRY[n].split(":")[0] in PPO_FILES)
+"""The PPO baselines (this file's and its two siblings'); every learned agent: :func:`variant_names`."""
+CONFIG_FILES: dict[str, str] = {name: get_variant(name).config_file for name in VARIANTS}
 teacher_action = _bc.teacher_action
 demonstration_pairs = _bc.demonstration_pairs
 behaviour_clone = _bc.behaviour_clone
