@@ -39,8 +39,14 @@ from rds_gym.envs import task_spec
 from rds_gym.envs.tasks import aligned_reference
 
 STEP_BUDGET = 1.2
-"""Largest allowed ratio of ``env.step`` to the bare physics sub-steps (issue 11's target; measured on a
-quiet machine: on a loaded one the Python side of a step slows down more than the physics)."""
+"""Largest allowed ratio of ``env.step`` to the bare physics sub-steps (issue 11's target).
+
+Where the rest goes (per-step medians while following a demonstration, Dec 2026, 2-core machine): the
+six sub-steps cost about 300 us; the rest of LasaDraw's step about 60-65 us, of which PyBullet's own
+calls are about 35 (IK ~28 with the arm moving, ``getLinkState`` ~5, ``setJointMotorControlArray`` ~3);
+the rest of JointReshape's about 45 us (PyBullet's calls ~6). Timed alone, in a loop without physics,
+the Python side is cheaper (LasaDraw 41 us in all, JointReshape 25 us): after the physics the caches are
+cold. LasaDraw's ratio cannot go much below 1.12 while it makes those PyBullet calls."""
 PANDA_GYM_FACTOR = 2.0
 """Smallest allowed ratio of our steps per second to PandaReach-v3's."""
 
