@@ -217,3 +217,49 @@ def test_search_storage_resumes(tmp_path: Path) -> None:
     csv_path, md_path = search.write_summary(again, "sac", tmp_path)
     assert "| 0 | COMPLETE | 2.500 |  |  | " in md_path.read_text() and "123 / 1.00" in md_path.read_text()
     assert csv_path.read_text().count("\n") == 2
+
+
+class _Payload:
+    def __init__(self, target: Path) -> None:
+        self.target = target
+
+    def __reduce__(self) -> tuple:
+        return (Path.touch, (self.target,))
+
+
+@pytest.mark.parametrize("key", ["train_freq", "replay_buffer_class", "target_entropy", "evil"])
+def test_pickled_payload_in_an_offpolicy_archive_never_runs(
+    trained: dict[str, TrainResult], tmp_path: Path, key: str
+) -> None:
+    """The off-policy entries are rebuilt from the config; anything else is refused, never unpickled."""
+    import base64
+    import pickle
+    import shutil
+    import zipfile
+
+    from rds_gym.agents.files import UnsafeAgentError
+
+    agent_dir = tmp_path / "a"
+    shutil.copytree(trained["sac-demo"].path, agent_dir)
+    target = tmp_path / "pwned"
+    with zipfile.ZipFile(agent_dir / "model.zip") as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    data = json.loads(members["data"])
+    data[key] = {
+        ":type:": "<class 'x'>",
+        ":serialized:": base64.b64encode(pickle.dumps(_Payload(target))).decode(),
+    }
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(agent_dir / "model.zip", "w") as zf:
+        for name, blob in members.items():
+            zf.writestr(name, blob)
+    if key in ("target_entropy", "evil"):  # saved as plain JSON, so a pickled one is foreign
+        with pytest.raises(UnsafeAgentError, match=key):
+            LearnedAgent.load(agent_dir)
+    else:
+        agent = LearnedAgent.load(agent_dir)
+        obs = np.zeros((1, 5), np.float32)
+        np.testing.assert_array_equal(
+            agent.predict(obs)[0], LearnedAgent.load(trained["sac-demo"].path).predict(obs)[0]
+        )
+    assert not target.exists()

@@ -80,11 +80,8 @@ class SACVariant(Variant):
 
     def rebuilt_entries(self, plan: Plan) -> dict[str, Any]:
         """What SB3 pickles for an off-policy model, rebuilt from the config on a safe load."""
-        return {
-            "replay_buffer_class": None,
-            "train_freq": plan.algo_kwargs.get("train_freq", 1),
-            "target_entropy": plan.algo_kwargs.get("target_entropy", "auto"),
-        }
+        # (target_entropy is saved as a float, never pickled: see TQCVariant.make_model.)
+        return {"replay_buffer_class": None, "train_freq": plan.algo_kwargs.get("train_freq", 1)}
 
 
 class TQCVariant(SACVariant):
