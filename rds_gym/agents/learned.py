@@ -25,7 +25,6 @@ from rds_gym.agents.files import (
     ObsNormalization,
     box_from_json,
     box_to_json,
-    check_regular_file,
     load_sb3_model,
     read_vecnormalize_pickle,
     write_files,
@@ -146,10 +145,30 @@ class LearnedAgent:
         if not isinstance(deterministic, (bool, np.bool_)):
             raise TypeError(f"deterministic must be a bool, got {deterministic!r}")
         net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
-        action, _ = self.model.predict(net_obs, deterministic=bool(deterministic))
+        action = self._policy_action(net_obs, bool(deterministic))
         if self.residual is not None:
             action = self.residual(obs, action)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), None
+
+    def _policy_action(self, net_obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """SB3's ``policy.predict`` for a Box action space, without its per-call overheads (the mode
+        switch only when needed): the same network, the same clipping / unscaling."""
+        import torch
+
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        batch = net_obs.reshape(-1, self.n_obs)
+        with torch.no_grad():
+            out = policy._predict(torch.as_tensor(batch, device=policy.device), deterministic=deterministic)
+        actions = out.cpu().numpy().reshape((-1, *self.model.action_space.shape))
+        space = self.model.action_space
+        actions = (
+            policy.unscale_action(actions)
+            if policy.squash_output
+            else np.clip(actions, space.low, space.high)
+        )
+        return actions[0] if net_obs.ndim == 1 else actions
 
     # -- files ---------------------------------------------------------------------------------------
     def save(self, directory: str | os.PathLike) -> Path:
@@ -194,13 +213,7 @@ class LearnedAgent:
             )
         if not meta_file.exists():
             raise FileNotFoundError(f"no saved learned agent at {path} (missing {meta_file})")
-        check_regular_file(meta_file, AGENT_FILE)
-        if os.stat(meta_file).st_size > _MAX_META_BYTES:
-            raise AgentFileError(f"{meta_file} is larger than {_MAX_META_BYTES} bytes")
-        try:
-            meta = json.loads(meta_file.read_text())
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise AgentFileError(f"{meta_file} is not JSON: {exc}") from None
+        meta = validation.read_json_file(meta_file, AGENT_FILE, max_bytes=_MAX_META_BYTES)
         if not isinstance(meta, dict):
             raise AgentFileError(f"{meta_file} must hold a JSON object")
         version = meta.get("format_version")
@@ -219,7 +232,7 @@ class LearnedAgent:
         variant = get_variant(meta["variant"])
         config = meta.get("config")
         if config is None and (directory / "config.json").is_file():
-            config = json.loads(check_regular_file(directory / "config.json").read_text())
+            config = validation.read_json_file(directory / "config.json", "agent's config.json")
         if not isinstance(config, dict):
             raise AgentFileError(f"{meta_file}: no config recorded (neither in agent.json nor config.json)")
         plan = variant.plan(config)

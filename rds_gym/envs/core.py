@@ -233,15 +233,21 @@ class ArmTaskEnv(gym.Env):
     # -- helpers -----------------------------------------------------------------------------------
     def _clip(self, action: Any) -> list[float]:
         """The action as floats clipped into ``[-1, 1]``; wrong size or non-finite values raise."""
-        a = np.array(action, dtype=np.float64)
         d = self.task.dim
-        if a.shape != (d,):
-            if a.size != d:
-                raise ValueError(f"action must have shape ({d},), got {a.shape}")
-            a = a.reshape(d)
-        values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
-        if not all(map(math.isfinite, values)):
+        if isinstance(action, np.ndarray) and action.shape == (d,) and action.dtype.kind == "f":
+            values = action.tolist()  # the common case: exact floats without a copy through float64
+        else:
+            a = np.array(action, dtype=np.float64)
+            if a.shape != (d,):
+                if a.size != d:
+                    raise ValueError(f"action must have shape ({d},), got {a.shape}")
+                a = a.reshape(d)
+            values = a.tolist()  # plain floats: cheaper than numpy calls on d <= 7 numbers
+        # a NaN or inf makes the sum non-finite; a finite sum may overflow, so then look at each value
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
+        if -1.0 <= min(values) and max(values) <= 1.0:  # already in the box (the common case)
+            return values
         return [min(max(v, -1.0), 1.0) for v in values]
 
     def _check_open(self) -> None:

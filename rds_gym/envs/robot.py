@@ -128,6 +128,10 @@ class Arm:
         self._ik_index = np.array([movable.index(j) for j in self.joints])
         self.lower = np.array([infos[j][8] for j in self.joints])
         self.upper = np.array([infos[j][9] for j in self.joints])
+        self._ik_limits: list[tuple[int, float, float]] = list(
+            zip(self._ik_index.tolist(), self.lower.tolist(), self.upper.tolist(), strict=True)
+        )
+        """(index in the IK result, lower, upper) per arm joint, as plain numbers for the per-step clip."""
         self.max_velocity = np.array([infos[j][11] for j in self.joints])
         self.forces = [float(infos[j][10]) for j in self.joints]
         self.rest = np.clip(np.asarray(m.rest, dtype=float), self.lower, self.upper)
@@ -171,9 +175,7 @@ class Arm:
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions (rad) and velocities (rad/s), fresh arrays."""
         states = self.sim.getJointStates(self.body, self.joints)
-        q = np.fromiter((s[0] for s in states), dtype=float, count=len(states))
-        qd = np.fromiter((s[1] for s in states), dtype=float, count=len(states))
-        return q, qd
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def ee_state(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """World position (m) and linear velocity (m/s) of the end-effector frame."""
@@ -205,8 +207,33 @@ class Arm:
         )
         if not math.isfinite(sum(sol)):  # a NaN or inf anywhere makes the sum non-finite
             return self.joint_state()[0]
-        q = np.array(sol)[self._ik_index]
-        return np.minimum(np.maximum(q, self.lower, out=q), self.upper, out=q)
+        return np.array(self._clip_ik(sol))
+
+    def ik_targets(self, position: Sequence[float]) -> list[float]:
+        """:meth:`ik` as plain floats (the same numbers): the per-step path of Cartesian control."""
+        sol = self.sim.calculateInverseKinematics(
+            self.body,
+            self.model.ee_link,
+            position,
+            self.orientation,
+            jointDamping=self._damping,
+            maxNumIterations=IK_ITERATIONS,
+        )
+        if not math.isfinite(sum(sol)):
+            return self.joint_state()[0].tolist()
+        return self._clip_ik(sol)
+
+    def _clip_ik(self, sol: Sequence[float]) -> list[float]:
+        """The arm joints' entries of an IK solution, clipped into the joint limits.
+
+        ``min(max(v, lo), hi)`` written as comparisons: the same values, without two builtin calls a joint.
+        """
+        out = []
+        for i, lo, hi in self._ik_limits:
+            v = sol[i]
+            v = lo if lo > v else v
+            out.append(hi if hi < v else v)
+        return out
 
     def solve_ik(
         self,
