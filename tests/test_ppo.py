@@ -264,7 +264,7 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"variant": "sac"}, ValueError, "unknown variant 'sac'"),
+        ({"variant": "a2c"}, ValueError, "unknown variant 'a2c'"),
         ({"env_id": "CartPole-v1"}, ValueError, "unknown env_id"),
         ({"timesteps": 0}, ValueError, "timesteps must be an integer >= 1"),
         ({"timesteps": -5}, ValueError, "timesteps"),
