@@ -187,12 +187,10 @@ class StallSwitchRDS(RDS):
         return None if self._n_demos == 0 else self.arrival_fraction * self._distance_sum / self._n_demos
 
     def _demo_sums(self, demos: Any) -> tuple[int, float, float]:
-        # Before a fit_base learner is fitted, its goal and dimension are the learner's own.
-        owner = self.base if self._base is not None else self.base_ds
-        goal = np.asarray(owner.goal, dtype=float)
+        goal = self.goal
         n, speed, dist = 0, 0.0, 0.0
         for demo in as_demos(demos):
-            pos, _ = demo_arrays(demo, goal.size)
+            pos, _ = demo_arrays(demo, self.dim)
             t = np.asarray(demo.t, dtype=float)
             duration = float(t[-1] - t[0])
             if not duration > 0:
@@ -205,15 +203,18 @@ class StallSwitchRDS(RDS):
     # -- learning: the paper's, plus the demonstrations' speed and size ---------------------------
     def fit(self, demos: Any) -> StallSwitchRDS:
         """As :meth:`RDS.fit`; also sets ``v_stall`` and ``r_arrive`` from ``demos`` (atomic)."""
-        sums = self._demo_sums(demos)  # checked before anything changes
+        # Checked before anything changes; a fit_base learner has its goal only once fitted (by super().fit,
+        # which has validated the demonstrations by then).
+        sums = self._demo_sums(demos) if self._base is not None else None
         super().fit(demos)
-        self._n_demos, self._speed_sum, self._distance_sum = sums
+        self._n_demos, self._speed_sum, self._distance_sum = self._demo_sums(demos) if sums is None else sums
         return self
 
     def partial_fit(self, demos: Any) -> StallSwitchRDS:
         """As :meth:`RDS.partial_fit`; ``v_stall`` and ``r_arrive`` then cover every demonstration offered."""
-        n, speed, dist = self._demo_sums(demos)  # checked before anything changes
+        sums = self._demo_sums(demos) if self._base is not None else None  # as in fit
         super().partial_fit(demos)
+        n, speed, dist = self._demo_sums(demos) if sums is None else sums
         self._n_demos += n
         self._speed_sum += speed
         self._distance_sum += dist
