@@ -270,3 +270,23 @@ def test_stall_experiment_writes_its_outputs(tmp_path):
     assert "rds-gym reproduce stall" in md and "Stall rate" in md
     assert (tmp_path / "stall.png").stat().st_size > 0
     assert (tmp_path / "stall.csv").read_text().count("\n") == len(rows) + 1
+
+
+def test_a_start_rk4_refuses_is_left_out_and_the_rest_kept():
+    from rds_gym import validation
+    from rds_gym.experiments import stall
+
+    class StiffAcross:
+        """xdot = -diag(1, 300) x: RK4 at dt = 0.01 s is unstable for the second coordinate's mode."""
+
+        goal = np.zeros(2)
+        dim = 2
+
+        def __call__(self, x):
+            pts, single = validation.points(x, 2)
+            v = -pts * np.array([1.0, 300.0])
+            return v[0] if single else v
+
+    x0 = np.array([[1.0, 0.0], [1.0, 1.0], [2.0, 0.0]])  # only the second start excites the stiff mode
+    roll, kept = stall._integrate(StiffAcross(), x0, dt=0.01, duration=2.0)
+    assert kept.tolist() == [0, 2] and roll.x.shape[0] == 2

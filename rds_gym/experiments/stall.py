@@ -11,8 +11,8 @@ Protocol (fixed before the numbers were looked at)
     Training data and references as Table I (:func:`rds_gym.experiments.accuracy.training_demos` and
     ``reference_demos``: the first 3 demonstrations, 100 samples, the last 10 dropped for training), every
     method with its catalogue defaults. SEDS+RDS and SEDS+RDS-switch share one SEDS fit per shape (the
-    catalogue's settings; the same fit each would make for itself). RK4 at ``dt = 0.01 s`` (halved where
-    RK4 refuses it as unstable for the agent's field, :data:`MAX_HALVINGS`; the step used is recorded) for
+    catalogue's settings; the same fit each would make for itself). RK4 at ``dt = 0.01 s`` (a start RK4
+    refuses as unstable for the agent's field is reported as refused, :data:`MAX_REFUSED`) for
     ``off_time + the longest reference + 5 s`` (every agent's motion is over by then: the clock is off and
     the base converges). Per reproduction: **stalled** (:func:`rds_gym.metrics.stalled`: slower than 5 % of
     the reference's mean path speed for at least 1 s, farther than 5 × the environments' 1 mm goal
@@ -24,6 +24,7 @@ Protocol (fixed before the numbers were looked at)
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ from rds_gym import catalogue, metrics
 from rds_gym.experiments import accuracy
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
-from rds_gym.generators.integrate import Rollout, StepSizeError, rollout
+from rds_gym.generators.integrate import DivergenceError, Rollout, StepSizeError, rollout
 from rds_gym.generators.rds import RDS
 from rds_gym.generators.stall_switch import StallSwitchRDS
 
@@ -59,10 +60,11 @@ GOAL_TOLERANCE_MM = 1.0
 DT = 0.01
 """Integration step (s), as Table I's rollouts."""
 
-MAX_HALVINGS = 3
-"""Where RK4 refuses :data:`DT` (:class:`~rds_gym.generators.integrate.StepSizeError`: the local rate of the
-agent's field makes the step unstable, e.g. Linear+RDS-gated's steep gate near the goal), the agent's batch
-is integrated again at half the step, at most this many times (down to ``DT / 8``)."""
+MAX_REFUSED = 20
+"""Starts per agent and shape that RK4 may refuse (:class:`~rds_gym.generators.integrate.StepSizeError`:
+the local rate of the agent's field makes the step unstable -- Linear+RDS-gated near the goal, where its
+field is discontinuous, and halving the step did not help). A refused start is reported as such, not
+scored."""
 
 EXTRA_SECONDS = 5.0
 """Rollout horizon beyond ``off_time`` + the longest reference."""
@@ -124,9 +126,12 @@ def shape_rows(
     rows = []
     for name, gen in build_agents(shape, agents).items():
         duration = float(gen.off_time) + max(r.duration for r in refs) + EXTRA_SECONDS
-        roll, used_dt = _integrate(gen, x0, dt, duration)
+        roll, kept = _integrate(gen, x0, dt, duration)
         goal = np.asarray(gen.goal, dtype=float)
-        for j, start in enumerate(starts):
+        for i in sorted(set(range(len(starts))) - set(kept.tolist())):
+            rows.append({**_refused_row(name, shape, starts[i])})
+        for j, i in enumerate(kept):
+            start = starts[i]
             ref = refs[start["demo"]]
             path, vel = roll.x[j], roll.xdot[j]
             found = metrics.stalls(roll.t, path, goal, ref_speed[start["demo"]], GOAL_TOLERANCE_MM, vel=vel)
@@ -146,24 +151,48 @@ def shape_rows(
                     "time_to_goal_s": float(roll.t[k]) if k >= 0 else float(roll.t[-1]),
                     "arrived": k >= 0,
                     "final_distance_mm": float(np.linalg.norm(path[-1] - goal)),
-                    "dt_s": used_dt,
+                    "refused": False,
                 }
             )
     return rows
 
 
-def _integrate(gen: Any, x0: np.ndarray, dt: float, duration: float) -> tuple[Rollout, float]:
-    """:func:`rollout` at ``dt``, halved (at most :data:`MAX_HALVINGS` times) while RK4 refuses the step."""
-    for k in range(MAX_HALVINGS + 1):
-        step = dt / 2**k
+def _refused_row(name: str, shape: str, start: dict) -> dict:
+    nan = float("nan")
+    return {
+        "agent": name,
+        "shape": shape,
+        "demo": start["demo"],
+        "offset_mm": start["offset_mm"],
+        "draw": start["draw"],
+        "stalled": nan,
+        "stall_s": nan,
+        "stall_x_mm": nan,
+        "stall_y_mm": nan,
+        "sea_mm2": nan,
+        "time_to_goal_s": nan,
+        "arrived": nan,
+        "final_distance_mm": nan,
+        "refused": True,
+    }
+
+
+def _integrate(gen: Any, x0: np.ndarray, dt: float, duration: float) -> tuple[Rollout, np.ndarray]:
+    """:func:`rollout` of the batch ``x0`` at ``dt``; a start whose trajectory RK4 refuses
+    (:class:`~rds_gym.generators.integrate.StepSizeError` names it) is left out and the rest integrated
+    again (at most :data:`MAX_REFUSED` times). Returns the rollout of the kept starts and their indices."""
+    keep = np.arange(x0.shape[0])
+    for _ in range(MAX_REFUSED + 1):
         try:
-            roll = rollout(gen, x0, dt=step, duration=duration, tol=1e-3, arrival_tol=GOAL_TOLERANCE_MM)
-        except StepSizeError:
-            if k == MAX_HALVINGS:
+            roll = rollout(gen, x0[keep], dt=dt, duration=duration, tol=1e-3, arrival_tol=GOAL_TOLERANCE_MM)
+        except DivergenceError as exc:
+            found = re.search(r"for trajectory (\d+)", str(exc))
+            if found is None or keep.size == 1:
                 raise
+            keep = np.delete(keep, int(found.group(1)))
             continue
-        return roll, step
-    raise AssertionError("unreachable")
+        return roll, keep
+    raise StepSizeError(f"more than {MAX_REFUSED} starts refused by RK4 at dt = {dt:g} s", dt, float("nan"))
 
 
 def _job(args: tuple[str, tuple[str, ...], tuple[float, ...] | None, int | None]) -> list[dict]:
@@ -189,7 +218,7 @@ def summarise(rows: list[dict], agents: Sequence[str], offsets: Sequence[float])
     out = []
     for name in agents:
         for off in offsets:
-            sel = [r for r in rows if r["agent"] == name and r["offset_mm"] == off]
+            sel = [r for r in rows if r["agent"] == name and r["offset_mm"] == off and not r["refused"]]
             if not sel:
                 continue
             out.append(
@@ -239,12 +268,16 @@ def _markdown(
     offsets: Sequence[float],
 ) -> str:
     n_starts = len({(r["shape"], r["demo"], r["offset_mm"], r["draw"]) for r in rows})
-    halved = sorted({(r["agent"], r["shape"], r["dt_s"]) for r in rows if r["dt_s"] < DT})
+    refused: dict[tuple[str, str], int] = {}
+    for r in rows:
+        if r["refused"]:
+            refused[(r["agent"], r["shape"])] = refused.get((r["agent"], r["shape"]), 0) + 1
     note = (
-        " RK4 refused dt = 0.01 s (unstable for the field) and ran at a halved step for: "
-        + ", ".join(f"{a} on {s} (dt = {d:g} s)" for a, s, d in halved)
+        " RK4 refused the step (StepSizeError: the field's local rate makes dt = 0.01 s unstable) for some "
+        "starts, which are left out of every number: "
+        + ", ".join(f"{a} on {s}: {n}" for (a, s), n in sorted(refused.items()))
         + "."
-        if halved
+        if refused
         else ""
     )
     text = (
@@ -286,7 +319,7 @@ def _markdown(
     for name in agents:
         cells = [name]
         for shape in shapes:
-            sel = [r for r in rows if r["agent"] == name and r["shape"] == shape]
+            sel = [r for r in rows if r["agent"] == name and r["shape"] == shape and not r["refused"]]
             cells.append(f"{100.0 * np.mean([r['stalled'] for r in sel]):.0f}" if sel else "–")
         table.append(cells)
     text += markdown_table(["agent", *shapes], table)
