@@ -62,9 +62,9 @@ DT = 0.01
 
 MAX_REFUSED = 20
 """Starts per agent and shape that RK4 may refuse (:class:`~rds_gym.generators.integrate.StepSizeError`:
-the local rate of the agent's field makes the step unstable -- Linear+RDS-gated near the goal, where its
-field is discontinuous, and halving the step did not help). A refused start is reported as such, not
-scored."""
+or a :class:`~rds_gym.generators.integrate.DivergenceError`: the local rate of the agent's field makes the
+step unstable -- seen for Linear+RDS-gated on GShape and Sshape, about 270 /s, where halving the step down
+to 1.25 ms did not help either). A refused start is reported as such, not scored."""
 
 EXTRA_SECONDS = 5.0
 """Rollout horizon beyond ``off_time`` + the longest reference."""
