@@ -35,7 +35,7 @@ from rds_gym import catalogue, metrics
 from rds_gym.experiments import accuracy
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
-from rds_gym.generators.integrate import DivergenceError, Rollout, StepSizeError, rollout
+from rds_gym.generators.integrate import DivergenceError, Rollout, rollout
 from rds_gym.generators.rds import RDS
 from rds_gym.generators.stall_switch import StallSwitchRDS
 
@@ -64,7 +64,8 @@ MAX_REFUSED = 20
 """Starts per agent and shape that RK4 may refuse (:class:`~rds_gym.generators.integrate.StepSizeError`:
 or a :class:`~rds_gym.generators.integrate.DivergenceError`: the local rate of the agent's field makes the
 step unstable -- seen for Linear+RDS-gated on GShape and Sshape, about 270 /s, where halving the step down
-to 1.25 ms did not help either). A refused start is reported as such, not scored."""
+to 1.25 ms did not help either). A refused start is reported as such, not scored; beyond this many, all
+of the agent's starts on the shape are."""
 
 EXTRA_SECONDS = 5.0
 """Rollout horizon beyond ``off_time`` + the longest reference."""
@@ -131,6 +132,7 @@ def shape_rows(
         for i in sorted(set(range(len(starts))) - set(kept.tolist())):
             rows.append({**_refused_row(name, shape, starts[i])})
         for j, i in enumerate(kept):
+            assert roll is not None
             start = starts[i]
             ref = refs[start["demo"]]
             path, vel = roll.x[j], roll.xdot[j]
@@ -177,10 +179,11 @@ def _refused_row(name: str, shape: str, start: dict) -> dict:
     }
 
 
-def _integrate(gen: Any, x0: np.ndarray, dt: float, duration: float) -> tuple[Rollout, np.ndarray]:
+def _integrate(gen: Any, x0: np.ndarray, dt: float, duration: float) -> tuple[Rollout | None, np.ndarray]:
     """:func:`rollout` of the batch ``x0`` at ``dt``; a start whose trajectory RK4 refuses
     (:class:`~rds_gym.generators.integrate.StepSizeError` names it) is left out and the rest integrated
-    again (at most :data:`MAX_REFUSED` times). Returns the rollout of the kept starts and their indices."""
+    again (at most :data:`MAX_REFUSED` times, then every start counts as refused: ``(None, [])``).
+    Returns the rollout of the kept starts and their indices."""
     keep = np.arange(x0.shape[0])
     for _ in range(MAX_REFUSED + 1):
         try:
@@ -192,7 +195,7 @@ def _integrate(gen: Any, x0: np.ndarray, dt: float, duration: float) -> tuple[Ro
             keep = np.delete(keep, int(found.group(1)))
             continue
         return roll, keep
-    raise StepSizeError(f"more than {MAX_REFUSED} starts refused by RK4 at dt = {dt:g} s", dt, float("nan"))
+    return None, np.arange(0)  # more than MAX_REFUSED refused: the agent's batch is reported as refused
 
 
 def _job(args: tuple[str, tuple[str, ...], tuple[float, ...] | None, int | None]) -> list[dict]:
