@@ -134,3 +134,13 @@ def test_a_learned_rds_at_ordinary_steps_is_not_flagged():
     for dt in (0.005, 0.02, 0.05):
         roll = model.rollout(starts, dt=dt, duration=6.0, tol=1e-2)
         assert roll.converged.all()
+
+
+def test_step_size_error_survives_pickling_so_a_worker_pool_reports_it():
+    import pickle
+
+    err = StepSizeError("dt too large", dt=1.0, rate=3.0)
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is StepSizeError
+    assert str(back) == "dt too large"
+    assert (back.dt, back.rate, back.max_stable_dt) == (err.dt, err.rate, err.max_stable_dt)

@@ -65,6 +65,10 @@ class StepSizeError(DivergenceError):
         self.rate = rate
         self.max_stable_dt = RK4_STABILITY_LIMIT / rate
 
+    def __reduce__(self) -> tuple[type[StepSizeError], tuple[str, float, float]]:
+        # Rebuilt from all three arguments, so the error crosses a process pool intact.
+        return (type(self), (str(self), self.dt, self.rate))
+
 
 @dataclass(frozen=True)
 class Rollout:
