@@ -202,8 +202,12 @@ def test_jacobian_is_the_derivative_of_the_field(lasa_fits):
 # -- LASA ---------------------------------------------------------------------------------------------
 
 # Measured with the defaults (mean SEA of the 3 reproductions from the training starts [mm^2], V_rmse on
-# the 270 training points [mm/s]); the band allows for BLAS/platform differences in the optimiser's path.
-MEASURED = {"Sshape": (779.0, 12.1), "GShape": (936.0, 5.8), "Angle": (358.0, 11.4)}
+# the 270 training points [mm/s]), as the range over the OpenBLAS kernels and thread counts tried on one
+# AMD EPYC (default threads; OMP_NUM_THREADS=1 under OPENBLAS_CORETYPE=Haswell and Sandybridge). The
+# non-convex fit ends in a different local optimum when the last bits differ: Angle's SEA spans 358-501,
+# while V_rmse stays within 4 %. The test allows 20 % around that measured range, not around one machine.
+MEASURED_SEA = {"Sshape": (778.0, 821.0), "GShape": (862.0, 936.0), "Angle": (358.0, 501.0)}
+MEASURED_VRMSE = {"Sshape": (12.1, 12.2), "GShape": (5.75, 5.8), "Angle": (11.3, 11.8)}
 
 
 @pytest.mark.parametrize("shape", LASA_SHAPES)
@@ -218,9 +222,9 @@ def test_lasa_fit_improves_on_its_start_and_reproduces_the_shape(lasa_fits, shap
     roll = rollout(m, np.stack([d.pos[0] for d in demos]), dt=0.01, duration=60.0, tol=0.1)
     assert roll.converged.all()
     sea = np.mean([metrics.swept_error_area(roll.x[i], refs[i].pos) for i in range(3)])
-    sea_ref, err_ref = MEASURED[shape]
-    assert 0.7 * sea_ref < sea < 1.3 * sea_ref, sea
-    assert 0.85 * err_ref < err < 1.15 * err_ref, err
+    (sea_lo, sea_hi), (err_lo, err_hi) = MEASURED_SEA[shape], MEASURED_VRMSE[shape]
+    assert 0.8 * sea_lo < sea < 1.2 * sea_hi, sea
+    assert 0.9 * err_lo < err < 1.1 * err_hi, err
 
 
 def test_likelihood_objective_learns_a_stable_lasa_model(lasa_fits):
