@@ -366,8 +366,9 @@ def _bench(args: argparse.Namespace) -> int:
     import signal
 
     from rds_gym import bench
+    from rds_gym.bench import figures
     from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import write_summary
+    from rds_gym.bench.summary import episode_rows, write_summary
 
     jobs, out, command = _bench_jobs(args)
     grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
@@ -424,7 +425,10 @@ def _bench(args: argparse.Namespace) -> int:
     if args.summary_only:
         for b in still_bad:
             print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
-    md = write_summary(records, out, command, figures=not args.no_figures, bad=still_bad)
+    md = write_summary(records, out, command, bad=still_bad)
+    rows = episode_rows(records)
+    if not args.no_figures and rows:
+        figures.write_all(records, rows, out)
     failed = [r for r in records if r.get("status") != "ok"]
     print(md.read_text())
     print(

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from rds_gym import bench, cli
-from rds_gym.bench import runner
+from rds_gym.bench import figures, runner
 from rds_gym.bench.protocol import Protocol
 from rds_gym.bench.runner import (
     Job,
@@ -87,7 +87,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     assert table[0]["agent"] == "Linear+RDS" and table[0]["success"] == 1.0
     est, lo, hi = table[0]["sea_seen_ci"]
     assert lo <= est <= hi
-    md = write_summary(load_records(tmp_path), tmp_path, "test", figures=True)
+    md = write_summary(load_records(tmp_path), tmp_path, "test")
+    figures.write_all(load_records(tmp_path), rows, tmp_path)
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
     assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 + 1

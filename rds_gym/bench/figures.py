@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 
 from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
 from rds_gym.bench.summary import REFERENCE_AGENT, agent_table, aligned_curves  # noqa: E402
-from rds_gym.experiments.plots import save  # noqa: E402
+from rds_gym.plotting import save  # noqa: E402
 
 __all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
 

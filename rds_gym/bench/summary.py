@@ -402,10 +402,10 @@ def write_summary(
     records: list[dict[str, Any]],
     out: str | Path,
     command: str,
-    figures: bool = True,
     bad: list[dict[str, Any]] | None = None,
 ) -> Path:
-    """Write ``episodes.csv``, ``curves.csv``, ``summary.md`` (and figures); returns the Markdown path."""
+    """Write ``episodes.csv``, ``curves.csv``, ``summary.md``; returns the Markdown path (the figures:
+    :func:`rds_gym.bench.figures.write_all`, which reads these tables)."""
     out = Path(out)
     rows = episode_rows(records)
     curves = curve_rows(records)
@@ -436,8 +436,4 @@ def write_summary(
         lines += [f"- `{Path(b['file']).name}`: {b['error']}" for b in bad]
     md = out / "summary.md"
     atomic_write_bytes(md, ("\n".join(lines) + "\n").encode())
-    if figures and rows:
-        from rds_gym.bench import figures as figs
-
-        figs.write_all(records, rows, out, curves)
     return md

@@ -2,30 +2,17 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-from rds_gym.persistence import atomic_write_bytes
+from rds_gym.plotting import plt, save
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+__all__ = ["DEMO_STYLE", "REPRO_STYLE", "plt", "save", "reproductions_grid"]
 
 DEMO_STYLE = {"color": "0.55", "lw": 1.2, "ls": "--"}
 REPRO_STYLE = {"color": "tab:blue", "lw": 1.5}
-
-
-def save(fig: plt.Figure, path: Path) -> Path:
-    """Write ``fig`` as a PNG atomically (a failed run never leaves half a figure) and close it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-    return path
 
 
 def reproductions_grid(results: Sequence, path: Path, title: str) -> Path:
