@@ -24,6 +24,7 @@ import rds_gym  # noqa: F401
 from rds_gym.agents import ppo
 from rds_gym.agents.config import algo_parameters
 from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
+from rds_gym.agents.variant import variant_names
 from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs import task_spec
@@ -342,6 +343,53 @@ def test_configs_resolve_and_are_zoo_format(variant: str) -> None:
             assert isinstance(entry["policy_kwargs"], str)  # the zoo reads it as a Python expression
 
 
+@pytest.mark.parametrize("variant", variant_names())
+def test_every_config_file_keeps_rds_gym_sections_out_of_the_zoo_entries(variant: str) -> None:
+    from rds_gym.agents.config import ZOO_KEYS, section_table
+    from rds_gym.agents.variant import get_variant
+
+    v = get_variant(variant)
+    if v.algo_name == "TQC":
+        pytest.importorskip("sb3_contrib")
+    table = yaml.safe_load((ppo.CONFIG_DIR / v.config_file).read_text())
+    allowed = set(ZOO_KEYS) | set(algo_parameters(v.algo))
+    tables = {section_table(name) for name in v.sections}
+    for key, entry in table.items():
+        if key in tables:
+            continue
+        assert key.startswith("rds_gym/") or key == "default", key
+        assert set(entry) <= allowed, (key, sorted(set(entry) - allowed))
+    assert set(table) >= tables
+    # ...and rds-gym's loading puts them back: the section is the table's, for every env the file has
+    for env_id in (e for e in (LASA, JOINT) if e in table):
+        cfg = v.load_config(env_id)
+        for name in v.sections:
+            own = table[section_table(name)]
+            assert cfg[name] == own.get(env_id, own.get("default"))
+        v.plan(cfg)
+
+
+def test_an_entrys_own_section_overrides_the_table(tmp_path: Path) -> None:
+    from rds_gym.agents.config import load_entry
+
+    file = tmp_path / "c.yml"
+    file.write_text(
+        "default: {n_envs: 1, bc: {epochs: 3}}\n"
+        "rds_gym_bc: {default: {epochs: 1, batch_size: 8}, rds_gym/LasaDraw-v0: {epochs: 2}}\n"
+    )
+    assert load_entry(file, LASA, ("bc",))["bc"] == {"epochs": 3}  # the env's table item, then the entry
+    assert load_entry(file, JOINT, ("bc",))["bc"] == {"epochs": 3, "batch_size": 8}
+    assert "rds_gym_bc" not in load_entry(file, LASA, ("bc",)) and load_entry(file, LASA)["bc"] == {
+        "epochs": 3
+    }
+    file.write_text("default: {n_envs: 1}\nrds_gym_bc: [1, 2]\n")
+    with pytest.raises(ValueError, match="rds_gym_bc must map environment ids"):
+        load_entry(file, LASA, ("bc",))
+    file.write_text("default: {n_envs: 1}\nrds_gym_bc: {default: 3}\n")
+    with pytest.raises(ValueError, match="must be a mapping"):
+        load_entry(file, LASA, ("bc",))
+
+
 # -- saved agents: nothing executed, nothing lost, strict predict ------------------------------------
 TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
@@ -596,7 +644,12 @@ def test_train_records_what_ran_and_resumes(tiny: Path, tmp_path: Path) -> None:
 
 
 # -- rl-baselines3-zoo as a client ---------------------------------------------------------------------
-ZOO_FAST = ["n_envs:1", "n_steps:128", "batch_size:64", "n_epochs:1"]
+ZOO_FAST = {
+    "ppo": ["n_envs:1", "n_steps:128", "batch_size:64", "n_epochs:1"],
+    # off-policy: gradient steps from step 64 on, a small buffer
+    "sac": ["n_envs:1", "batch_size:64", "learning_starts:64", "buffer_size:1000"],
+    "tqc": ["n_envs:1", "batch_size:64", "learning_starts:64", "buffer_size:1000"],
+}
 
 
 def _zoo_train(
@@ -616,7 +669,7 @@ def _zoo_train(
     pytest.importorskip("rl_zoo3")
     args = [
         "--algo", algo, "--env", env_id, "--gym-packages", "rds_gym", "--conf-file", str(conf), "-n", "256",
-        "--hyperparams", *ZOO_FAST, "-f", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
+        "--hyperparams", *ZOO_FAST[algo], "-f", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
         "--log-interval", "-1", "--vec-env", "dummy", "--device", "cpu",
     ]  # fmt: skip
     if env_kwargs:
@@ -641,6 +694,19 @@ def _zoo_train(
     return tmp_path / "logs" / algo / f"{env_id.replace('/', '-')}_1"
 
 
+def test_a_zoo_off_policy_run_has_its_pickled_entries_rebuilt_from_its_config() -> None:
+    from stable_baselines3 import SAC
+
+    from rds_gym.agents.loading import _off_policy_entries
+
+    box = gym.spaces.Box(-1.0, 1.0, (3,))
+    assert _off_policy_entries(PPO, {"gamma": 0.99}, box) == {}
+    expected = {"replay_buffer_class": None, "target_entropy": -3.0}  # "auto": -dim(A)
+    assert _off_policy_entries(SAC, {"train_freq": 4}, box) == expected
+    given = {"target_entropy": -1.5, "replay_buffer_class": "HerReplayBuffer"}
+    assert _off_policy_entries(SAC, given, box) == {"target_entropy": -1.5}
+
+
 def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool = True) -> None:
     """rds-gym loads the zoo's run safely and acts as the zoo's own (trusting) load does."""
     import pickle
@@ -649,7 +715,16 @@ def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool
 
     agent = load_agent(folder, env_id=env_id, shape=shape)
     name = folder.name.rsplit("_", 1)[0]
-    model = PPO.load(folder / f"{name}.zip", device="cpu")  # the oracle: SB3 unpickling the zoo's files
+    algo = folder.parent.name  # logs/<algo>/<env>_<n>
+    if algo == "tqc":
+        from sb3_contrib import TQC  # type: ignore[import-not-found]
+
+        cls: type = TQC
+    else:
+        from stable_baselines3 import SAC
+
+        cls = {"ppo": PPO, "sac": SAC}[algo]
+    model = cls.load(folder / f"{name}.zip", device="cpu")  # the oracle: SB3 unpickling the zoo's files
     with open(folder / name / "vecnormalize.pkl", "rb") as fh:
         vn = pickle.load(fh)
     rng = np.random.default_rng(0)
@@ -683,12 +758,51 @@ def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
     assert "Angle" in capsys.readouterr().out
 
 
+NOT_TRAINED_FROM = ("tuning_base.yml", "tuning_trials.yml")
+"""Config files no one trains from: the tuning log's frozen base (keyed by variant) and its trials."""
+
+ZOO_RUNS = [
+    *[
+        (file, "ppo", env_id)
+        for file in ("ppo.yml", "bc_ppo.yml", "residual_ppo.yml")
+        for env_id in (LASA, JOINT)
+    ],
+    ("sac.yml", "sac", LASA),
+    ("sac_demo.yml", "sac", LASA),
+    ("residual_sac.yml", "sac", LASA),
+    ("tqc.yml", "tqc", LASA),
+    ("bc.yml", "ppo", LASA),
+]
+"""(config file, the zoo's algorithm, environment) of :func:`test_zoo_trains_from_every_config_file`."""
+
+
+def test_the_zoo_test_covers_every_config_file_a_user_trains_from() -> None:
+    from rds_gym.agents.variant import get_variant
+
+    files = {p.name for p in ppo.CONFIG_DIR.glob("*.yml")}
+    assert set(NOT_TRAINED_FROM) <= files
+    assert {file for file, _, _ in ZOO_RUNS} == files - set(NOT_TRAINED_FROM)
+    assert {get_variant(n).config_file for n in variant_names()} == files - set(NOT_TRAINED_FROM)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("file", ["ppo.yml", "bc_ppo.yml", "residual_ppo.yml"])
-@pytest.mark.parametrize("env_id", [LASA, JOINT])
-def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, env_id: str) -> None:
+@pytest.mark.parametrize(
+    ("file", "algo", "env_id"), [pytest.param(*run, id="-".join(run)) for run in ZOO_RUNS]
+)
+def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, algo: str, env_id: str) -> None:
+    """rl-baselines3-zoo trains from every config file in the package, as it is (256 steps), and
+    rds-gym loads and runs what it wrote. The zoo trains its own plain algorithm from a file's entries:
+    PPO from the PPO files and bc.yml, SAC from sac.yml, sac_demo.yml and residual_sac.yml (rds-gym's
+    own sections sit in top-level ``rds_gym_<section>`` tables the zoo never reads; the residual is an
+    ``env_wrapper`` the zoo applies), TQC from tqc.yml. ``tuning_base.yml`` and ``tuning_trials.yml``
+    are not trained from (:data:`NOT_TRAINED_FROM`): the tuning log's frozen base, keyed by variant
+    name, and its list of trials."""
+    if algo == "tqc":
+        pytest.importorskip("sb3_contrib")
     shape = "Sshape" if env_id == LASA else None
-    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [])
+    folder = _zoo_train(
+        tmp_path, ppo.CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [], algo=algo
+    )
     _check_zoo_agent(folder, env_id, shape)
 
 

@@ -16,8 +16,9 @@ perturb position and velocity with Gaussian noise, labelled by the teacher at th
 The policy is SB3 PPO's ``MlpPolicy`` (so the agent saves, loads and evaluates like every learned
 agent), its Gaussian mean fitted by :func:`rds_gym.agents.bc.behaviour_clone` on observations
 normalised by statistics of the BC data, frozen. No PPO step is taken: the budget passed to
-``train`` is unused and the agent records ``env_steps = 0``. Config ``configs/bc.yml`` (zoo format
-plus its ``bc:`` section). LasaDraw only: its demonstrations are its references.
+``train`` is unused and the agent records ``env_steps = 0``. Config ``configs/bc.yml`` (zoo format;
+its ``bc`` section in the file's top-level ``rds_gym_bc`` table, which the zoo never reads). LasaDraw
+only: its demonstrations are its references.
 """
 
 from __future__ import annotations

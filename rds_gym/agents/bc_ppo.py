@@ -8,18 +8,17 @@ catches up, then plain PPO. The observation normalisation is fitted to the BC da
 
 Its config ``configs/bc_ppo.yml`` is zoo format: rl-baselines3-zoo reads it as it is (and trains
 plain PPO from it). The behaviour-cloning settings live in the file's top-level ``rds_gym_bc`` table,
-keyed by environment id like the entries, which the zoo never reads; :meth:`BCPPOVariant.load_config`
-puts them into the entry as its ``bc`` section (keys and defaults :data:`~rds_gym.agents.bc.BC_DEFAULTS`),
-which is also where a config override (``config={"bc": {...}}``) sets them.
+keyed by environment id like the entries, which the zoo never reads; the shared
+:meth:`~rds_gym.agents.variant.Variant.load_config` puts them into the entry as its ``bc`` section
+(keys and defaults :data:`~rds_gym.agents.bc.BC_DEFAULTS`), which is also where a config override
+(``config={"bc": {...}}``) sets them.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml  # type: ignore[import-untyped]
 
 from rds_gym import validation
 from rds_gym.agents.bc import (
@@ -29,12 +28,12 @@ from rds_gym.agents.bc import (
     behaviour_clone,
     demonstration_pairs,
 )
-from rds_gym.agents.config import CONFIG_DIR, Plan
+from rds_gym.agents.config import Plan, section_table
 from rds_gym.agents.variant import TrainContext, Variant
 
 __all__ = ["BC_TABLE", "BCPPOVariant"]
 
-BC_TABLE = "rds_gym_bc"
+BC_TABLE = section_table("bc")
 """The top-level table of ``bc_ppo.yml`` holding the behaviour-cloning settings per environment id."""
 
 
@@ -45,22 +44,6 @@ class BCPPOVariant(Variant):
     algo_name = "PPO"
     config_file = "bc_ppo.yml"
     sections = {"bc": BC_DEFAULTS}
-
-    def load_config(self, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-        """The zoo entry of ``env_id`` plus its ``bc`` section from the file's ``rds_gym_bc`` table."""
-        entry = super().load_config(env_id, path)
-        file = CONFIG_DIR / self.config_file if path is None else Path(path)
-        with open(file) as fh:
-            table = yaml.safe_load(fh)
-        settings = table.get(BC_TABLE) or {}
-        if not isinstance(settings, dict):
-            raise ValueError(f"{file}: {BC_TABLE} must map environment ids to BC settings")
-        given = settings.get(env_id, settings.get("default"))
-        if given is not None:
-            if not isinstance(given, dict):
-                raise ValueError(f"{file}: {BC_TABLE}[{env_id!r}] must be a mapping")
-            entry["bc"] = {**given, **(entry.get("bc") or {})}
-        return entry
 
     def reserved_steps(self, plan: Plan) -> int:
         return validation.non_negative_int("value_warmup_steps", plan.sections["bc"]["value_warmup_steps"])

@@ -15,9 +15,14 @@ plus the algorithm's constructor arguments, with the zoo's semantics:
 - ``normalize: true`` (or ``"dict(norm_obs=..., norm_reward=...)"``) wraps the vector env in SB3's
   ``VecNormalize`` with the algorithm's ``gamma``.
 
-Sections that are not zoo keys belong to a variant and are declared by it (bc-ppo's ``bc:``); the
-zoo ignores none of them, so a zoo run must drop them first: :func:`zoo_entry` gives an entry as the
-zoo accepts it and :func:`zoo_config_file` writes such a file.
+Sections that are not zoo keys belong to a variant and are declared by it (bc-ppo's and bc's ``bc``,
+sac-demo's ``demo``). The zoo would pass any key of an entry to the algorithm, so the files keep them
+out of the entries: section ``<name>`` lives in the file's top-level table ``rds_gym_<name>``
+(:func:`section_table`), keyed by environment id (else ``default``) like the entries, which the zoo
+never reads (it reads only the entry of the environment it trains). :func:`load_entry` with
+``sections`` puts them back into the entry, where a config override (``config={"bc": {...}}``) also
+sets them. For an entry that carries a section itself, :func:`zoo_entry` gives it as the zoo accepts
+it and :func:`zoo_config_file` writes such a file.
 
 Command-line overrides follow the zoo's ``--hyperparams key:value`` (:func:`parse_overrides`; values
 are YAML scalars or the zoo's string expressions).
@@ -40,6 +45,7 @@ from rds_gym import validation
 
 __all__ = [
     "CONFIG_DIR",
+    "SECTION_TABLE_PREFIX",
     "ZOO_KEYS",
     "LinearSchedule",
     "Plan",
@@ -50,6 +56,7 @@ __all__ = [
     "parse_wrappers",
     "resolve",
     "schedule",
+    "section_table",
     "zoo_config_file",
     "zoo_entry",
 ]
@@ -205,8 +212,21 @@ def apply_wrappers(wrappers: Wrappers) -> Callable[[gym.Env], gym.Env]:
 
 
 # -- files -----------------------------------------------------------------------------------------
-def load_entry(file: str | Path, env_id: str) -> dict[str, Any]:
-    """The entry of ``env_id`` (else ``default``) in a zoo-format YAML file, as a fresh dict."""
+SECTION_TABLE_PREFIX = "rds_gym_"
+"""Section ``<name>`` of a variant lives in its config file's top-level table ``rds_gym_<name>``."""
+
+
+def section_table(section: str) -> str:
+    """The top-level table of a config file holding a variant's ``section`` (``"bc"`` → ``"rds_gym_bc"``)."""
+    return SECTION_TABLE_PREFIX + section
+
+
+def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> dict[str, Any]:
+    """The entry of ``env_id`` (else ``default``) in a zoo-format YAML file, as a fresh dict.
+
+    Each of ``sections`` is filled from the file's top-level table :func:`section_table` (its
+    ``env_id`` item, else ``default``); a section the entry carries itself overrides those keys.
+    """
     file = Path(file)
     _check_regular(file)
     with open(file) as fh:
@@ -218,7 +238,22 @@ def load_entry(file: str | Path, env_id: str) -> dict[str, Any]:
         raise ValueError(f"no hyper-parameters for {env_id!r} (nor 'default') in {file}")
     if not isinstance(entry, dict):
         raise ValueError(f"{file}: the entry for {env_id!r} must be a mapping, got {entry!r}")
-    return copy.deepcopy(dict(entry))
+    entry = copy.deepcopy(dict(entry))
+    for section in sections:
+        name = section_table(section)
+        settings = table.get(name) or {}
+        if not isinstance(settings, dict):
+            raise ValueError(f"{file}: {name} must map environment ids to {section} settings")
+        given = settings.get(env_id, settings.get("default"))
+        if given is None:
+            continue
+        if not isinstance(given, dict):
+            raise ValueError(f"{file}: {name}[{env_id!r}] must be a mapping, got {given!r}")
+        own = entry.get(section) or {}
+        if not isinstance(own, dict):
+            raise ValueError(f"{file}: the {section} section of {env_id!r} must be a mapping, got {own!r}")
+        entry[section] = {**copy.deepcopy(given), **own}
+    return entry
 
 
 def _check_regular(file: Path) -> None:

@@ -276,7 +276,14 @@ def load_zoo_agent(
         final = folder / f"{params_dir.name}.zip"
         model = final if final.exists() else folder / "best_model.zip"
     obs_space, act_space = _env_spaces(env_id, env_kwargs)
-    sb3_model = load_sb3_model(model, algo, obs_space, act_space, algo_kwargs, trust=trust)
+    sb3_model = load_sb3_model(
+        model,
+        algo,
+        obs_space,
+        act_space,
+        {**algo_kwargs, **_off_policy_entries(algo, config, act_space)},
+        trust=trust,
+    )
     normalizer = None
     if literal("normalize", config.get("normalize", False)) not in (False, None):
         normalizer = read_vecnormalize_pickle(params_dir / "vecnormalize.pkl", trust=trust)
@@ -305,6 +312,31 @@ def load_zoo_agent(
     if normalizer is not None and normalizer.n_obs != int(np.prod(obs_space.shape)):
         raise AgentFileError(f"{folder}: vecnormalize.pkl does not match the model's observations")
     return agent
+
+
+def _off_policy_entries(algo: type, config: dict[str, Any], action_space: Any) -> dict[str, Any]:
+    """What SB3 pickles for an off-policy model the zoo trained, rebuilt from its ``config.yml``.
+
+    The replay-buffer class (SB3's own when the config names none: ``None`` lets SB3 choose it again,
+    as it did when training) and, for SAC / TQC, ``target_entropy``: the config's, else the automatic
+    ``-dim(action_space)`` (TQC keeps that as a numpy scalar, which SB3 pickles; a loaded model has no
+    env to derive it from again, so it is given as the float).
+    ``train_freq`` is rebuilt from the config's own entry, as is the replay buffer of a config that
+    names one.
+    """
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    from rds_gym.agents.config import algo_parameters
+
+    if not issubclass(algo, OffPolicyAlgorithm):
+        return {}
+    out: dict[str, Any] = {}
+    if "replay_buffer_class" not in config:
+        out["replay_buffer_class"] = None
+    if "target_entropy" in algo_parameters(algo):
+        target = config.get("target_entropy", "auto")
+        out["target_entropy"] = -float(np.prod(action_space.shape)) if target == "auto" else target
+    return out
 
 
 def _default_shape(env_id: str) -> str | None:

@@ -58,7 +58,8 @@ DEMO_DEFAULTS: dict[str, Any] = {
     "tracking_gain": 5.0,
     "demo_fraction": 0.5,
 }
-"""The ``demo`` section of ``sac_demo.yml``: teacher rollouts and the share of each batch they fill."""
+"""The ``demo`` section (``sac_demo.yml``'s top-level ``rds_gym_demo`` table): teacher rollouts and the
+share of each batch they fill."""
 
 
 class SACVariant(Variant):

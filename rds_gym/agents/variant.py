@@ -6,7 +6,8 @@ baselines is a strategy object with a few hooks, each with a default:
 ============================  ==============================================================
 ``name``, ``algo_name``       the registry name (``"bc-ppo"``) and the SB3 algorithm (``"PPO"``)
 ``config_file``               its zoo-format YAML in ``rds_gym/agents/configs``
-``sections``                  its own config sections and their defaults (bc-ppo: ``bc``)
+``sections``                  its own config sections and their defaults (bc-ppo: ``bc``), kept in
+                              the file's top-level ``rds_gym_<section>`` tables, out of the zoo's way
 ``residual``                  whether it trains through a ``ResidualDSAction`` wrapper (exactly one)
 ``check(plan)``               refuse a config that cannot be right for it
 ``before_model(ctx)``         work before the model exists; returns the env steps it used (BC's data)
@@ -124,8 +125,11 @@ class Variant:
 
     # -- configuration --------------------------------------------------------------------------------
     def load_config(self, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-        """The entry of ``env_id`` (else ``default``) in this variant's YAML file (or ``path``)."""
-        return load_entry(CONFIG_DIR / self.config_file if path is None else Path(path), env_id)
+        """The entry of ``env_id`` (else ``default``) in this variant's YAML file (or ``path``), with its
+        own :attr:`sections` from the file's top-level ``rds_gym_<section>`` tables
+        (:func:`~rds_gym.agents.config.load_entry`)."""
+        file = CONFIG_DIR / self.config_file if path is None else Path(path)
+        return load_entry(file, env_id, tuple(self.sections))
 
     def plan(self, config: dict[str, Any]) -> Plan:
         """``config`` resolved for this variant's algorithm and checked by :meth:`check`."""

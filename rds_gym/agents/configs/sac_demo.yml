@@ -2,6 +2,9 @@
 # from the teacher's demonstration transitions, half online). The teacher rollouts (3 demos x 8, DART
 # noise 0.2 on all but the first) are environment steps and count in the budget. As sac.yml otherwise;
 # learning_starts is lower because the demonstration half of each batch is there from step 0.
+# The entries are rl-baselines3-zoo format (the zoo reads this file as it is and trains plain SAC from
+# them); the demonstration settings are rds-gym's own and live in the top-level `rds_gym_demo` table
+# (keyed the same way), which the zoo never reads.
 default: &sacdemo
   n_envs: 1
   n_timesteps: !!float 3e5
@@ -17,11 +20,6 @@ default: &sacdemo
   gradient_steps: 2
   ent_coef: 'auto'
   policy_kwargs: "dict(net_arch=[256, 256])"
-  demo:
-    rollouts_per_demo: 8
-    action_noise: 0.2
-    tracking_gain: 5.0
-    demo_fraction: 0.5
 
 rds_gym/LasaDraw-v0:
   <<: *sacdemo
@@ -31,3 +29,11 @@ rds_gym/LasaDraw-v0:
 
 rds_gym/JointReshape-v0:
   <<: *sacdemo
+
+# rds-gym's demonstration transitions (rds_gym.agents.sac.DEMO_DEFAULTS fills what is not given).
+rds_gym_demo:
+  default:
+    rollouts_per_demo: 8
+    action_noise: 0.2
+    tracking_gain: 5.0
+    demo_fraction: 0.5

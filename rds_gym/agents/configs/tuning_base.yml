@@ -1,6 +1,8 @@
 # The base each tuning trial's `config` overrides (top-level keys): the provisional LasaDraw configs
 # of rds_gym/agents/configs/<variant>.yml as they were when round 1 ran (commit 5025854). Frozen, so
 # that the tuning log stays reproducible when the recommended configs change.
+# Not a config file to train from (neither rl-baselines3-zoo nor `rds-gym train` reads it): its
+# entries are keyed by variant name, not environment id, and bc-ppo's `bc` section sits inside its entry.
 
 ppo:
   n_envs: 4

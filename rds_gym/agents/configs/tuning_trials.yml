@@ -1,6 +1,8 @@
 # Tuning trials of the PPO baselines, run by `python -m rds_gym.agents.tuning run` (in this order).
 # `config` overrides top-level keys of rds_gym/agents/configs/<variant>.yml (as it was when the trial ran:
 # the resolved hyper-parameters are also saved in runs/tuning/<name>/config.json).
+# Not a config file to train from (neither rl-baselines3-zoo nor `rds-gym train` reads it): a list of
+# trials, each naming a variant whose config file it overrides.
 
 # --- round 1: Sshape, plain PPO from scratch -------------------------------------------------------
 - name: ppo-zoo-sshape
