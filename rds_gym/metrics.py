@@ -352,7 +352,8 @@ def stalls(
     fraction: float = STALL_SPEED_FRACTION,
     radius_factor: float = STALL_RADIUS_FACTOR,
 ) -> list[tuple[float, float, np.ndarray]]:
-    """The stalls of a motion: the one definition rds-gym scores (experiments and bench alike).
+    """The stalls of a motion, as ``rds-gym reproduce stall`` scores them (the bench scores a stall with
+    :func:`rds_gym.bench.protocol.stalled`: the same constants, on displacement over a window).
 
     A stall is a stretch of at least ``seconds`` during which the motion moves slower than
     ``fraction × reference_speed`` (the reference's mean path speed, :func:`path_speed`) while farther than
