@@ -84,6 +84,7 @@ __all__ = [
     "save",
     "load",
     "atomic_write_bytes",
+    "fsync_dir",
     "Saveable",
 ]
 
@@ -237,6 +238,16 @@ def _digest(header: dict, arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
+def fsync_dir(directory: str | os.PathLike) -> None:
+    """Flush ``directory``'s entries (a rename is durable only once its directory is synced); best effort."""
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` so that ``path`` holds either its old content or all of ``data``.
 
@@ -267,12 +278,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
-    with contextlib.suppress(OSError):
-        dfd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
+    fsync_dir(directory)
     return Path(path)
 
 

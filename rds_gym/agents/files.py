@@ -90,15 +90,6 @@ def check_regular_file(path: str | os.PathLike, what: str = "file") -> Path:
 
 
 # -- writing -----------------------------------------------------------------------------------------
-def _fsync_dir(directory: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
 def write_files(
     directory: str | os.PathLike, files: Mapping[str, bytes], remove: tuple[str, ...] = ()
 ) -> Path:
@@ -139,7 +130,7 @@ def write_files(
     for name in remove:
         with contextlib.suppress(FileNotFoundError):
             (directory / name).unlink()
-    _fsync_dir(directory)
+    persistence.fsync_dir(directory)
     return directory
 
 
