@@ -261,7 +261,10 @@ def _record(args: argparse.Namespace) -> int:
     if suffix not in (".gif", ".png"):
         raise UsageError(f"--out must end in .gif (the episode) or .png (its last frame), got {out.name!r}")
     agent, env_id, shape = _load_cli_agent(args)
-    env = _make_env(env_id, shape, render_mode="rgb_array", render_size=(args.size, args.size))
+    env = _make_env(
+        env_id, shape, render_mode="rgb_array", render_size=(args.size, args.size),
+        **getattr(agent, "observation_kwargs", {}),
+    )  # fmt: skip
     frames: list[Any] = []
 
     class _Filming:
@@ -349,16 +352,20 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     if not jobs:
         raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
     subset = bool(args.agents or args.shapes)
+    # With --part, a subset is still jobs of the grid itself (same budget, same ids): it adds its records
+    # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
+    # with another budget, a subset never writes into the committed full results (as `reproduce`).
+    into_full = bool(args.part) and args.timesteps is None
     full = QUICK_BENCH if args.quick else FULL_BENCH
     if args.out:
         out = Path(args.out)
-        if subset and out.resolve() == full.resolve():
+        if subset and not into_full and out.resolve() == full.resolve():
             raise UsageError(
-                f"a run on a subset (--agents / --shapes) must not write over {full}; use another --out"
+                f"a run on a subset (--agents / --shapes) must not write over {full} unless it is a --part "
+                "at the grid's budget; use another --out"
             )
     else:
-        # A run on some agents or shapes never overwrites the committed full results (as `reproduce`).
-        out = PARTIAL_RESULTS / full.name if subset else full
+        out = PARTIAL_RESULTS / full.name if subset and not into_full else full
     return jobs, out, command
 
 

@@ -154,6 +154,27 @@ def test_a_subset_writes_elsewhere(tmp_path, monkeypatch):
         cli._bench_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
 
 
+def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    parser = cli.build_parser()
+    jobs, out, command = cli._bench_jobs(parser.parse_args(["bench", "--part", "learned", "--agents", "bc"]))
+    assert out == Path("results/bench") and command.endswith("--part learned --agents bc")
+    assert {j.agent for j in jobs} == {"bc"} and len(jobs) == 20  # 4 test shapes x 5 seeds
+    full_ids = {j.job_id for j in bench.grid_jobs(bench.FULL)}
+    assert {j.job_id for j in jobs} <= full_ids
+    # another budget is not the grid's: it stays out of the full results
+    _, out, _ = cli._bench_jobs(
+        parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5"])
+    )
+    assert out == Path("results/partial/bench")
+    with pytest.raises(cli.UsageError, match="must not write over"):
+        cli._bench_jobs(
+            parser.parse_args(
+                ["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5", "--out", "results/bench"]
+            )
+        )
+
+
 # -- item 5: a full disk keeps every finished run and names the file ----------------------------------
 def test_a_full_disk_keeps_finished_runs_and_names_the_file(tmp_path, monkeypatch):
     real = runner.atomic_write_bytes

@@ -100,6 +100,14 @@ class LearnedAgent:
         return str(self.meta["variant"])
 
     @property
+    def observation_kwargs(self) -> dict[str, Any]:
+        """The environment arguments this agent's observations need (``reference_offsets``, ...):
+        every evaluation environment is made with them (:data:`rds_gym.envs.OBSERVATION_KWARGS`)."""
+        from rds_gym.envs import observation_kwargs
+
+        return observation_kwargs(self.meta.get("env_kwargs"))
+
+    @property
     def seed(self) -> int:
         return int(self.meta.get("seed", 0))
 

@@ -50,7 +50,7 @@ from rds_gym.agents.variant import get_variant
 from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
 from rds_gym.data import lasa
 
-SEARCH_VERSION = 1
+SEARCH_VERSION = 2
 """Bumped whenever the protocol (space, budget, objective) changes: a new study, never a mixed one."""
 TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
 TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
@@ -175,7 +175,8 @@ def validation_episodes(agent: Any, shape: str) -> list[tuple[float, bool]]:
     The plain environment with only the start offset set; episodes by
     :func:`rds_gym.agents.episodes.run_episode` (the paper's path SEA against that start's demonstration).
     """
-    env = gym.make(LASA_ENV_ID, shape=shape, start_noise=VALIDATION_OFFSET_MM)
+    observe = getattr(agent, "observation_kwargs", {})
+    env = gym.make(LASA_ENV_ID, shape=shape, start_noise=VALIDATION_OFFSET_MM, **observe)
     out = []
     try:
         for demo in VALIDATION_DEMOS:

@@ -40,7 +40,7 @@ from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summariz
 from rds_gym.agents.learned import LearnedAgent, json_default
 from rds_gym.agents.variant import TrainContext, get_variant
 from rds_gym.data import lasa
-from rds_gym.envs import ENV_IDS, task_spec
+from rds_gym.envs import ENV_IDS, OBSERVATION_KWARGS, observation_kwargs, task_spec
 
 __all__ = [
     "EVAL_INTERVAL_FACTOR",
@@ -82,9 +82,15 @@ def env_kwargs_for(env_id: str, shape: str | None) -> dict[str, Any]:
     return {}
 
 
-def plain_env(env_id: str, shape: str | None) -> gym.Env:
-    """The environment every agent is evaluated in: registered defaults, only the shape chosen."""
-    return gym.make(env_id, **env_kwargs_for(env_id, shape))
+def plain_env(env_id: str, shape: str | None, observation: dict[str, Any] | None = None) -> gym.Env:
+    """The environment every agent is evaluated in: registered defaults, only the shape chosen and
+    the agent's observation arguments (:data:`rds_gym.envs.OBSERVATION_KWARGS`; others are refused)."""
+    extra = dict(observation or {})
+    if set(extra) - set(OBSERVATION_KWARGS):
+        raise ValueError(
+            f"plain_env takes only observation arguments {OBSERVATION_KWARGS}, got {sorted(extra)}"
+        )
+    return gym.make(env_id, **env_kwargs_for(env_id, shape), **extra)
 
 
 @dataclass
@@ -325,7 +331,7 @@ def train(
         env_id, n_envs=plan.n_envs, seed=seed, env_kwargs=env_kwargs,
         wrapper_class=apply_wrappers(plan.wrappers), vec_env_cls=vec_cls,
     )  # fmt: skip
-    eval_env = plain_env(env_id, shape)
+    eval_env = plain_env(env_id, shape, observation_kwargs(env_kwargs))
     try:
         if plan.normalize is not None:
             venv = VecNormalize(venv, **plan.normalize)

@@ -128,8 +128,9 @@ def evaluate_agent(
     rows = []
     if protocol is not None and not protocol.runs_perturbations(shape):
         conditions = tuple(c for c in conditions if c.name == "clean")
+    observe = getattr(agent, "observation_kwargs", {})  # what the agent's observations need
     for cond in conditions:
-        kwargs = cond.kwargs(env_id)
+        kwargs = {**cond.kwargs(env_id), **observe}
         if shape is not None:
             kwargs["shape"] = shape
         env = gym.make(env_id, **kwargs)
@@ -162,7 +163,7 @@ def _offset_episodes(
 
     clean = {r["demo"]: r for r in clean_rows if r["condition"] == "clean"}
     rows = []
-    env = gym.make(env_id, shape=shape)
+    env = gym.make(env_id, shape=shape, **getattr(agent, "observation_kwargs", {}))
     try:
         for demo in seen:
             for offset in protocol.offsets_mm:

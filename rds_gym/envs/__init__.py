@@ -46,6 +46,17 @@ for _env_id in ENV_IDS:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_limit)
 
 
+OBSERVATION_KWARGS: tuple[str, ...] = ("reference_offsets",)
+"""Environment arguments that change only what an agent observes, never the task, its reward or its
+metrics. An agent trained with them acts only in an environment made with the same values, so every
+evaluation environment takes them from the agent (:func:`observation_kwargs`)."""
+
+
+def observation_kwargs(env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
+    """The :data:`OBSERVATION_KWARGS` entries of ``env_kwargs`` (``{}`` for ``None``)."""
+    return {k: v for k, v in (env_kwargs or {}).items() if k in OBSERVATION_KWARGS}
+
+
 def registered_id(cls: type) -> str:
     """The id an environment class is registered under (its class name if it is not registered)."""
     entry = f"{cls.__module__}:{cls.__qualname__}"
@@ -96,4 +107,13 @@ def task_spec(env: Any) -> TaskSpec:
     return spec
 
 
-__all__ = ["ENV_IDS", "TaskSpec", "make", "perturbations", "registered_id", "task_spec"]
+__all__ = [
+    "ENV_IDS",
+    "OBSERVATION_KWARGS",
+    "TaskSpec",
+    "make",
+    "observation_kwargs",
+    "perturbations",
+    "registered_id",
+    "task_spec",
+]

@@ -2,16 +2,18 @@
 # Train with rds_gym.agents.ppo.train("ppo", ...) or
 #   python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \
 #       --conf-file rds_gym/agents/configs/ppo.yml --env-kwargs shape:"'Sshape'" demos:"[0, 1, 2]"
-# (zoo's --env-kwargs replaces the env_kwargs below). Tuned as recorded in results/bench/ppo_tuning.md.
+# (zoo's --env-kwargs replaces the env_kwargs below). The LasaDraw entry is the base of the search
+# `python -m rds_gym.agents.search run --agent ppo` (results/bench/tuning/ppo_search.md); the
+# hyper-parameters below are replaced by its best trial once it has one.
 rds_gym/LasaDraw-v0:
   n_envs: 4
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
   normalize: true
   n_steps: 256
   batch_size: 256
   n_epochs: 5
-  gamma: 0.995
+  gamma: 0.99
   gae_lambda: 0.95
   ent_coef: 0.0
   learning_rate: !!float 3e-4
@@ -20,11 +22,16 @@ rds_gym/LasaDraw-v0:
   env_kwargs:
     demos: [0, 1, 2]
     start_noise: 0.0
-  # Training-only wrappers (evaluation always uses the plain env), chosen in results/bench/ppo_tuning.md
-  # (trial ppo-c-g995-pot1-sshape): without them PPO from scratch never reached the goal.
+    # What the DS agents are given, as an observation: the time-aligned reference now and 5, 10, 20
+    # control steps ahead, relative to the position (rds_gym.envs.OBSERVATION_KWARGS; every
+    # evaluation environment is made with it too).
+    reference_offsets: [0, 5, 10, 20]
+  # Training only (evaluation uses the plain env): potential-based shaping on the goal distance
+  # (Ng et al. 1999: the optimal policies are unchanged; the search keeps its gamma = the learner's).
+  # The environment's reward charges the whole reference since the reward fix, so the former
+  # ReferenceCompletion wrapper adds nothing and is gone.
   env_wrapper:
-    - rds_gym.agents.wrappers.ReferenceCompletion
-    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 10.0}
+    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.99, weight: 1.0, distance_scale: 10.0}
 
 rds_gym/JointReshape-v0:
   n_envs: 4
@@ -34,12 +41,11 @@ rds_gym/JointReshape-v0:
   n_steps: 256
   batch_size: 256
   n_epochs: 5
-  gamma: 0.995
+  gamma: 0.99
   gae_lambda: 0.95
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
-  # The LASA choice carried over, its distance scale as 10 goal tolerances (10 x 0.01 rad); not tuned here.
+  # The LASA base carried over, its distance scale as 10 goal tolerances (10 x 0.01 rad); not tuned here.
   env_wrapper:
-    - rds_gym.agents.wrappers.ReferenceCompletion
-    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.995, weight: 1.0, distance_scale: 0.1}
+    - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.99, weight: 1.0, distance_scale: 0.1}

@@ -23,6 +23,10 @@ rds_gym/LasaDraw-v0:
   env_kwargs:
     demos: [0, 1, 2]
     start_noise: 0.0
+    # What the DS agents are given, as an observation: the time-aligned reference now and 5, 10, 20
+    # control steps ahead, relative to the position (rds_gym.envs.OBSERVATION_KWARGS; every
+    # evaluation environment is made with it too).
+    reference_offsets: [0, 5, 10, 20]
 
 rds_gym/JointReshape-v0:
   <<: *tqc
