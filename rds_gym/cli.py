@@ -349,9 +349,12 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     if args.shapes:
         jobs = [j for j in jobs if j.shape in args.shapes or j.shape is None]
         command += " --shapes " + " ".join(args.shapes)
+    if args.seeds:
+        jobs = [j for j in jobs if j.kind == "ds" or j.seed in args.seeds]
+        command += " --seeds " + " ".join(str(s) for s in args.seeds)
     if not jobs:
         raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
-    subset = bool(args.agents or args.shapes)
+    subset = bool(args.agents or args.shapes or args.seeds)
     # With --part, a subset is still jobs of the grid itself (same budget, same ids): it adds its records
     # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
     # with another budget, a subset never writes into the committed full results (as `reproduce`).
@@ -468,6 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
     )
     b.add_argument("--shapes", nargs="+", metavar="SHAPE", help="only these shapes")
+    b.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="only these seeds (learned agents)")
     b.add_argument(
         "--part",
         choices=("ds", "learned"),

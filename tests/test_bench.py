@@ -162,6 +162,10 @@ def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, mo
     assert {j.agent for j in jobs} == {"bc"} and len(jobs) == 20  # 4 test shapes x 5 seeds
     full_ids = {j.job_id for j in bench.grid_jobs(bench.FULL)}
     assert {j.job_id for j in jobs} <= full_ids
+    jobs, out, command = cli._bench_jobs(
+        parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--seeds", "0", "1"])
+    )
+    assert out == Path("results/bench") and len(jobs) == 8 and {j.seed for j in jobs} == {0, 1}
     # another budget is not the grid's: it stays out of the full results
     _, out, _ = cli._bench_jobs(
         parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5"])

@@ -25,7 +25,7 @@ from rds_gym.agents import ppo
 from rds_gym.agents.config import algo_parameters
 from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
 from rds_gym.agents.variant import variant_names
-from rds_gym.agents.wrappers import PotentialShaping, ReferenceCompletion, ResidualDSAction
+from rds_gym.agents.wrappers import PotentialShaping, ResidualDSAction
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs import task_spec
 
@@ -193,33 +193,6 @@ def test_potential_shaping_at_the_goal(terminal: str) -> None:
         assert end == 0.0 or -0.3 <= end < 0.0
     finally:
         env.close()
-
-
-def test_reference_completion_adds_nothing_to_the_fixed_reward() -> None:
-    # The environment now ends an episode only once the reference has ended (step K) and charges the
-    # skipped reference itself, so the training-only ReferenceCompletion finds nothing left to charge:
-    # the wrapped and the plain env give the same rewards, and the episode ends at K or later.
-    def ds_action(obs: np.ndarray) -> np.ndarray:
-        return np.clip(-3.0 * obs[:2].astype(float) / 100.0, -1, 1)
-
-    env = ReferenceCompletion(gym.make(LASA, shape="Sshape"))
-    plain = gym.make(LASA, shape="Sshape")
-    try:
-        obs, _ = env.reset(seed=0, options={"demo": 1})
-        obs_p, _ = plain.reset(seed=0, options={"demo": 1})
-        k = 0
-        while True:
-            obs, r, terminated, truncated, info = env.step(ds_action(obs))
-            obs_p, r_p, _, _, _ = plain.step(ds_action(obs_p))
-            k += 1
-            assert info["completion_charge"] == 0.0 and r == r_p
-            if terminated or truncated:
-                break
-        n_ref = int(np.ceil(task_spec(env).references[1].duration / 0.025 - 1e-9))
-        assert terminated and k >= n_ref
-    finally:
-        env.close()
-        plain.close()
 
 
 def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
@@ -758,9 +731,6 @@ def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
     assert "Angle" in capsys.readouterr().out
 
 
-NOT_TRAINED_FROM = ("tuning_base.yml", "tuning_trials.yml")
-"""Config files no one trains from: the tuning log's frozen base (keyed by variant) and its trials."""
-
 ZOO_RUNS = [
     *[
         (file, "ppo", env_id)
@@ -780,9 +750,8 @@ def test_the_zoo_test_covers_every_config_file_a_user_trains_from() -> None:
     from rds_gym.agents.variant import get_variant
 
     files = {p.name for p in ppo.CONFIG_DIR.glob("*.yml")}
-    assert set(NOT_TRAINED_FROM) <= files
-    assert {file for file, _, _ in ZOO_RUNS} == files - set(NOT_TRAINED_FROM)
-    assert {get_variant(n).config_file for n in variant_names()} == files - set(NOT_TRAINED_FROM)
+    assert {file for file, _, _ in ZOO_RUNS} == files
+    assert {get_variant(n).config_file for n in variant_names()} == files
 
 
 @pytest.mark.slow
@@ -794,9 +763,7 @@ def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, algo: str,
     rds-gym loads and runs what it wrote. The zoo trains its own plain algorithm from a file's entries:
     PPO from the PPO files and bc.yml, SAC from sac.yml, sac_demo.yml and residual_sac.yml (rds-gym's
     own sections sit in top-level ``rds_gym_<section>`` tables the zoo never reads; the residual is an
-    ``env_wrapper`` the zoo applies), TQC from tqc.yml. ``tuning_base.yml`` and ``tuning_trials.yml``
-    are not trained from (:data:`NOT_TRAINED_FROM`): the tuning log's frozen base, keyed by variant
-    name, and its list of trials."""
+    ``env_wrapper`` the zoo applies), TQC from tqc.yml."""
     if algo == "tqc":
         pytest.importorskip("sb3_contrib")
     shape = "Sshape" if env_id == LASA else None

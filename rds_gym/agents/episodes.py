@@ -4,7 +4,7 @@
 ``predict(obs, state, episode_start, deterministic)`` in an environment (the plain registered one to
 evaluate; never a training wrapper) and returns its record (:data:`RECORD_KEYS`). The bench
 (:mod:`rds_gym.bench.evaluate`), training's learning curve (:mod:`rds_gym.agents.training`), the
-tuning log and ``rds-gym evaluate`` all call it.
+hyper-parameter search (:mod:`rds_gym.agents.search`) and ``rds-gym evaluate`` all call it.
 
 Per episode: success is the environment's own (``info["is_success"]`` at the end); loose success is
 ending within :data:`LOOSE_FACTOR` times the goal tolerance of the goal; final distance; time to goal

@@ -257,8 +257,8 @@ def train(
     progress_bar : show SB3's progress bar (needs ``tqdm`` and ``rich``).
     tensorboard : write tensorboard logs to ``out / "tb"`` (needs the ``tensorboard`` extra).
     eval_freq : evaluate every this many env steps (default :func:`default_eval_freq`).
-    base_config : what ``config`` overrides instead of the variant's YAML entry (the tuning log uses
-        a frozen base, so that its trials stay reproducible when the recommended YAML changes).
+    base_config : what ``config`` overrides instead of the variant's YAML entry (a frozen base keeps a
+        set of trials reproducible when the recommended YAML changes).
     eval_starts : ``"seen"`` (default: the training starts), ``"all"`` (also the held-out ones) or
         ``"none"`` (no evaluation during training: no curve, no ``best/``).
     save_freq : save a checkpoint every this many env steps (default: none).

@@ -16,10 +16,6 @@
   ``F = gamma * Phi(s') - Phi(s)`` of Ng, Harada & Russell (ICML 1999) with ``Phi(s) = -weight *
   |x - goal| / distance_scale``, and ``Phi = 0`` at a terminal (goal-reached) state, so the optimal
   policies of the shaped and the plain task coincide.
-- :class:`ReferenceCompletion` (training only): on reaching the goal, charges the area of the part
-  of the reference the episode ended before. The environments' reward now does this itself (an
-  episode ends only once the reference has ended), so under it the wrapper adds nothing; it stays
-  for the configs and tuning trials that name it.
 
 What a wrapper needs of the task (goal, units, slices of the observation, references) is read from
 its :class:`~rds_gym.envs.spec.TaskSpec` (:func:`rds_gym.envs.task_spec`), the one view of it.
@@ -33,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rds_gym import metrics, validation
+from rds_gym import validation
 from rds_gym.ds import LinearDS
 from rds_gym.envs import task_spec
 from rds_gym.envs.tasks.scoring import aligned_reference
@@ -152,7 +148,7 @@ class PotentialShaping(gym.Wrapper):
     point gets it back at once (about +10 for a dash to the Sshape goal at ``tracking_weight=2``).
     ``terminal="state"`` keeps the terminal state's own potential, so reaching the goal ahead of
     the reference costs ``tracking_weight * |x - r_k| / distance_scale`` (no longer invariant, on
-    purpose, like :class:`ReferenceCompletion`).
+    purpose).
     ``info["env_reward"]`` keeps the plain reward, ``info["shaping"]`` the added term.
 
     Parameters
@@ -218,55 +214,8 @@ class PotentialShaping(gym.Wrapper):
         return obs, float(reward) + shaping, terminated, truncated, info
 
 
-class ReferenceCompletion(gym.Wrapper):
-    """Training-only: on reaching the goal, charge the part of the reference the episode never scored.
-
-    The environment scores step ``k`` against the time-aligned reference point ``r_k`` and stops when
-    the goal tolerance is reached, so the rest of the reference is never compared with anything: an
-    agent that dashes straight to the goal in 17 steps (Sshape) collects a return of about +8.6, close
-    to the +9.6 of tracking the demonstration in 175 steps, and with any discount below about 0.999
-    dashing is the better policy, although its SEA is ten times larger. This wrapper adds, on the
-    terminating step ``k``, the reward the environment would still have given had the arm rested
-    where it reached the goal while the reference ran on::
-
-        -sum_{j >= k} A(x_k, x_k, r_{j+1}, r_j) / area_scale
-
-    (:func:`rds_gym.metrics.segment_areas` with a resting path), so the training return becomes the
-    swept area of the *whole* reference plus the bonus. This changes the task being optimised (it is
-    not potential-based, and meant not to be): it makes the reward agree with the evaluation's SEA.
-    ``info["completion_charge"]`` holds the added (negative) term.
-    """
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self._spec = task_spec(env)
-        self._aligned = np.zeros((1, self._spec.dim))
-        self._k = 0
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        f = self._spec
-        ref = f.references[int(info.get("demo", 0))]
-        n = int(np.ceil((ref.t[-1] - ref.t[0]) / f.control_dt - 1e-9))
-        self._aligned = aligned_positions(ref, f.control_dt, max(n, 0))
-        self._k = 0
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self._k += 1
-        charge = 0.0
-        if terminated and self._k < len(self._aligned) - 1:
-            rest = self._aligned[self._k :]
-            x = np.broadcast_to(np.asarray(obs, dtype=float)[self._spec.position_slice], rest.shape)
-            charge = -float(np.sum(metrics.segment_areas(x, rest))) / self._spec.reward.area_scale
-        info["completion_charge"] = charge
-        return obs, float(reward) + charge, terminated, truncated, info
-
-
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "rds_gym.agents.wrappers.ResidualDSAction": ResidualDSAction,
     "rds_gym.agents.wrappers.PotentialShaping": PotentialShaping,
-    "rds_gym.agents.wrappers.ReferenceCompletion": ReferenceCompletion,
 }
 """The wrappers a config's ``env_wrapper`` may name (dotted paths, as rl-baselines3-zoo writes them)."""
