@@ -65,7 +65,7 @@ def test_train_save_load_predict(trained: dict[str, TrainResult], variant: str) 
     assert not (result.path / "vecnormalize.pkl").exists()
     agent = LearnedAgent.load(result.path)  # refuses any pickled entry it cannot rebuild
     assert (agent.env_id, agent.shape, agent.variant, agent.seed) == (LASA, "Sshape", variant, 0)
-    env = plain_env(LASA, "Sshape")
+    env = plain_env(LASA, "Sshape", agent.observation_kwargs)
     try:
         obs, _ = env.reset(seed=0, options={"demo": 0})
         action, _ = agent.predict(obs[None])
@@ -92,7 +92,10 @@ def test_bc_from_demonstrations_alone_reaches_the_goal(trained: dict[str, TrainR
 
 def test_residual_sac_acts_as_clipped_ds_plus_correction(trained: dict[str, TrainResult]) -> None:
     agent = LearnedAgent.load(trained["residual-sac"].path)
-    obs = np.array([[30.0, -20.0, 0.0, 0.0, 0.1]], dtype=np.float32)
+    # position, velocity, phase, then the observed reference points (relative to the position)
+    obs = np.zeros((1, agent.n_obs), dtype=np.float32)
+    obs[0, :5] = [30.0, -20.0, 0.0, 0.0, 0.1]
+    obs[0, 5:] = np.linspace(-10.0, 10.0, agent.n_obs - 5)
     net_obs = agent.normalizer.normalize_obs(obs) if agent.normalizer is not None else obs
     correction, _ = agent.model.predict(net_obs.astype(np.float32), deterministic=True)
     base = np.clip(-3.0 * obs[:, :2] / 100.0, -1.0, 1.0)  # f(x) = -3 (x - 0), max_speed 100 mm/s
@@ -258,7 +261,7 @@ def test_pickled_payload_in_an_offpolicy_archive_never_runs(
             LearnedAgent.load(agent_dir)
     else:
         agent = LearnedAgent.load(agent_dir)
-        obs = np.zeros((1, 5), np.float32)
+        obs = np.zeros((1, agent.n_obs), np.float32)
         np.testing.assert_array_equal(
             agent.predict(obs)[0], LearnedAgent.load(trained["sac-demo"].path).predict(obs)[0]
         )

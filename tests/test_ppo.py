@@ -62,7 +62,7 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
     agent = ppo.load(result.path)
     assert (agent.env_id, agent.shape, agent.variant, agent.seed) == (LASA, "Sshape", variant, 0)
     assert agent.obs_normalizer is not None
-    env = ppo.plain_env(LASA, "Sshape")
+    env = ppo.plain_env(LASA, "Sshape", agent.observation_kwargs)  # the reference it observes
     try:
         # A reloaded agent scores exactly what the live one scored at the end of training.
         outcomes = evaluate_starts(agent, env, evaluation_starts(task_spec(env)))
@@ -89,19 +89,26 @@ def test_saved_agent_refuses_other_tasks(trained: dict[str, ppo.TrainResult]) ->
     with pytest.raises(ValueError, match="observation must have shape"):
         agent.predict(np.zeros(7))
     with pytest.raises(ValueError, match="NaN"):
-        agent.predict(np.full(5, np.nan))
+        agent.predict(np.full(agent.n_obs, np.nan))
 
 
 def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, ppo.TrainResult]) -> None:
     agent = ppo.load(trained["residual-ppo"].path)
     rng = np.random.default_rng(1)
+    n_ref = agent.n_obs - 5  # the observed reference points after position, velocity and phase
     obs = np.concatenate(
-        [rng.uniform(-50, 50, (20, 2)), rng.uniform(-30, 30, (20, 2)), rng.uniform(0, 1, (20, 1))], 1
-    )
+        [
+            rng.uniform(-50, 50, (20, 2)), rng.uniform(-30, 30, (20, 2)), rng.uniform(0, 1, (20, 1)),
+            rng.uniform(-20, 20, (20, n_ref)),
+        ],
+        1,
+    )  # fmt: skip
     assert agent.obs_normalizer is not None
     net_obs = np.asarray(agent.obs_normalizer.normalize_obs(obs), dtype=np.float32)
     correction, _ = agent.model.predict(net_obs, deterministic=True)
-    expected = np.clip(-3.0 * obs[:, :2] / 100.0 + 0.5 * np.clip(correction, -1, 1), -1, 1)
+    # the configured residual: the base command clipped first, correction scale 1
+    base = np.clip(-3.0 * obs[:, :2] / 100.0, -1, 1)
+    expected = np.clip(base + 1.0 * np.clip(correction, -1, 1), -1, 1)
     actions, _ = agent.predict(obs)
     np.testing.assert_allclose(actions, expected, atol=1e-6)
 
@@ -423,7 +430,7 @@ def test_pickled_payload_in_a_rebuilt_entry_never_runs(tiny: Path, tmp_path: Pat
     _inject(agent_dir / "model.zip", key, _Payload(target))
     agent = ppo.load(agent_dir)  # the entry is rebuilt from the config, never unpickled
     assert not target.exists()
-    obs = np.zeros(5)
+    obs = np.zeros(agent.n_obs)
     np.testing.assert_array_equal(agent.predict(obs)[0], ppo.load(tiny).predict(obs)[0])
 
 
@@ -450,7 +457,7 @@ def test_vecnormalize_pickle_is_read_without_running_it(tiny: Path, tmp_path: Pa
     # A real SB3 pickle (what rl-baselines3-zoo writes) gives the same statistics as the npz file.
     agent = ppo.load(tiny)
     assert agent.normalizer is not None
-    venv = make_vec_env(LASA, n_envs=1, env_kwargs={"shape": "Angle"})
+    venv = make_vec_env(LASA, n_envs=1, env_kwargs={"shape": "Angle", **agent.observation_kwargs})
     try:
         vn = agent.normalizer.to_vecnormalize(venv)
         vn.save(str(tmp_path / "vecnormalize.pkl"))
@@ -520,16 +527,17 @@ def test_save_over_an_agent_on_a_full_disk_keeps_the_old_one(tiny: Path, tmp_pat
 
 def test_predict_rejects_other_environments_and_misuse(tiny: Path) -> None:
     agent = ppo.load(tiny)
-    for bad in (np.zeros(15), np.zeros(2), np.zeros((3, 15)), np.zeros((2, 2, 5))):
-        with pytest.raises(ValueError, match=r"observation must have shape \(5,\) or \(N, 5\)"):
+    n = agent.n_obs
+    for bad in (np.zeros(n + 2), np.zeros(2), np.zeros((3, n + 2)), np.zeros((2, 2, n))):
+        with pytest.raises(ValueError, match=rf"observation must have shape \({n},\) or \(N, {n}\)"):
             agent.predict(bad)
     with pytest.raises(TypeError, match="episode_start"):
-        agent.predict(np.zeros(5), episode_start="yes")  # type: ignore[arg-type]
+        agent.predict(np.zeros(n), episode_start="yes")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="episode_start"):
-        agent.predict(np.zeros((2, 5)), episode_start=np.ones(3, bool))
+        agent.predict(np.zeros((2, n)), episode_start=np.ones(3, bool))
     with pytest.raises(ValueError, match="state must be None"):
-        agent.predict(np.zeros(5), state=np.zeros(2))
-    actions, state = agent.predict(np.zeros((2, 5)), episode_start=np.array([True, False]))
+        agent.predict(np.zeros(n), state=np.zeros(2))
+    actions, state = agent.predict(np.zeros((2, n)), episode_start=np.array([True, False]))
     assert actions.shape == (2, 2) and state is None
 
 
@@ -710,7 +718,7 @@ def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool
     np.testing.assert_allclose(agent.predict(obs)[0], expected, atol=1e-6)
     if not episode:
         return
-    env = ppo.plain_env(env_id, shape)
+    env = ppo.plain_env(env_id, shape, agent.observation_kwargs)
     try:
         from rds_gym.agents.episodes import run_episode
 

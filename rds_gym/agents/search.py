@@ -24,6 +24,8 @@ Protocol, fixed before any trial ran:
   episode costs as much as a ten times larger area.
 - The training-only reward terms are the agent's configured ones (``configs/<agent>.yml``'s
   ``env_wrapper``); a :class:`~rds_gym.agents.wrappers.PotentialShaping` follows the sampled gamma.
+- **First trial**: the configured base itself (:func:`base_params`), so the best trial is never worse
+  on the objective than running the agent untuned.
 """
 
 from __future__ import annotations
@@ -149,6 +151,51 @@ def sample_sac(trial: Any) -> dict[str, Any]:
 
 
 SAMPLERS: dict[str, Callable[[Any], dict[str, Any]]] = {"ppo": sample_ppo, "sac": sample_sac}
+
+
+def base_params(agent: str, base: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The agent's configured base (``configs/<agent>.yml``) as a point of its search space.
+
+    The first trial of every study is this point (enqueued by :func:`run`), so the search starts at what
+    the agent would run untuned and can only improve on it. Values the space does not hold are mapped
+    to the nearest it does: ``ent_coef`` 0 to the range's floor 1e-8; SB3's defaults fill keys the YAML
+    leaves out (``max_grad_norm`` 0.5, ``vf_coef`` 0.5, ``use_sde`` False; SAC ``log_std_init`` -3).
+    ``ValueError`` if the base's network is not one of :data:`NET_ARCH`.
+    """
+    from rds_gym.agents.config import literal
+
+    validation.choice("agent", agent, AGENTS)
+    cfg = _base_config(agent) if base is None else base
+    kwargs = literal("policy_kwargs", cfg.get("policy_kwargs") or "dict()")
+    arch = kwargs.get("net_arch", [64, 64] if agent == "ppo" else [256, 256])
+    if isinstance(arch, dict):
+        arch = arch.get("pi")
+    names = [name for name, layers in NET_ARCH.items() if list(layers) == list(arch)]
+    if not names:
+        raise ValueError(f"the base network {arch} of {agent} is not in the search space {NET_ARCH}")
+    if agent == "ppo":
+        return {
+            "n_steps": int(cfg["n_steps"]),
+            "batch_size": int(cfg["batch_size"]),
+            "gamma": float(cfg["gamma"]),
+            "learning_rate": float(cfg["learning_rate"]),
+            "ent_coef": max(float(cfg.get("ent_coef", 0.0)), 1e-8),
+            "clip_range": float(cfg.get("clip_range", 0.2)),
+            "n_epochs": int(cfg["n_epochs"]),
+            "gae_lambda": float(cfg.get("gae_lambda", 0.95)),
+            "max_grad_norm": float(cfg.get("max_grad_norm", 0.5)),
+            "vf_coef": float(cfg.get("vf_coef", 0.5)),
+            "net_arch": names[0],
+            "log_std_init": float(kwargs.get("log_std_init", 0.0)),
+            "use_sde": bool(cfg.get("use_sde", False)),
+        }
+    return {
+        "train_freq": int(cfg["train_freq"]), "net_arch": names[0],
+        "log_std_init": float(kwargs.get("log_std_init", -3.0)), "use_sde": bool(cfg.get("use_sde", False)),
+        "gamma": float(cfg["gamma"]), "learning_rate": float(cfg["learning_rate"]),
+        "batch_size": int(cfg["batch_size"]), "learning_starts": int(cfg["learning_starts"]),
+        "tau": float(cfg["tau"]),
+    }  # fmt: skip
 
 
 def with_shaping_gamma(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -338,6 +385,8 @@ def run(
     n_trials = validation.positive_int("n_trials", n_trials)
     steps = TRIAL_STEPS[agent] if steps is None else validation.positive_int("steps", steps)
     study = open_study(agent, results)
+    if not any(t.user_attrs.get("base") for t in study.get_trials(deepcopy=False)):
+        study.enqueue_trial(base_params(agent), user_attrs={"base": True})  # the untuned config first
     stop = {"flag": False}
 
     def should_stop() -> bool:
