@@ -222,6 +222,32 @@ def test_search_storage_resumes(tmp_path: Path) -> None:
     assert csv_path.read_text().count("\n") == 2
 
 
+def test_a_resumed_search_draws_new_points_and_starts_from_the_base(tmp_path: Path) -> None:
+    pytest.importorskip("optuna")
+    study = search.open_study("ppo", tmp_path)
+    first = study.ask()
+    search.sample_ppo(first)
+    study.tell(first, 1.0)
+    again = search.open_study("ppo", tmp_path)  # a new process resuming the study
+    second = again.ask()
+    search.sample_ppo(second)
+    assert second.params != first.params  # a fixed sampler seed would repeat trial 0 exactly
+    # the base as a point of the space resolves to the configured base itself
+    base = get_variant("ppo").load_config(LASA)
+    point = search.base_params("ppo")
+    cfg = search.sample_ppo(optuna_fixed(point))
+    assert cfg["policy_kwargs"] == base["policy_kwargs"]
+    assert {k: cfg[k] for k in ("n_steps", "batch_size", "gamma", "learning_rate", "n_epochs")} == {
+        k: base[k] for k in ("n_steps", "batch_size", "gamma", "learning_rate", "n_epochs")
+    }
+
+
+def optuna_fixed(params: dict) -> object:
+    import optuna
+
+    return optuna.trial.FixedTrial(params)
+
+
 class _Payload:
     def __init__(self, target: Path) -> None:
         self.target = target

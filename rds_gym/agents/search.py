@@ -299,9 +299,14 @@ def open_study(agent: str, results: Path) -> Any:
     results.mkdir(parents=True, exist_ok=True)
     # A trial whose process died (no heartbeat for grace_period s) is marked failed on the next run.
     storage = optuna.storages.RDBStorage(storage_url(agent, results), heartbeat_interval=60, grace_period=180)
+    # The sampler's seed includes the number of trials already stored: a resumed study must not draw
+    # the same random start-up points again (a fixed seed made a resumed run repeat trial 0 exactly).
+    n_stored = 0
+    if study_name(agent) in {s.study_name for s in optuna.get_all_study_summaries(storage)}:
+        n_stored = len(optuna.load_study(study_name=study_name(agent), storage=storage).trials)
     return optuna.create_study(
         study_name=study_name(agent), storage=storage, direction="minimize", load_if_exists=True,
-        sampler=optuna.samplers.TPESampler(seed=SEARCH_VERSION, n_startup_trials=5),
+        sampler=optuna.samplers.TPESampler(seed=1000 * SEARCH_VERSION + n_stored, n_startup_trials=5),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=0),
     )  # fmt: skip
 
