@@ -2,6 +2,8 @@
 
 This module is the single home of the swept error area (SEA): environments build their rewards from
 :func:`segment_areas`, so an episode's summed area reward equals :func:`swept_error_area` of its path.
+It is also the single home of the **stall** (:func:`stalls`, :func:`stalled` and the ``STALL_*``
+constants): the bench (:mod:`rds_gym.bench.evaluate`) and ``rds-gym reproduce stall`` both call it.
 """
 
 from __future__ import annotations
@@ -296,7 +298,13 @@ def stall_intervals(
     distance_tol: float,
     min_duration: float = 0.1,
 ) -> list[tuple[float, float, np.ndarray]]:
-    """Intervals where the motion is at rest away from the goal: a spurious attractor (paper Sec. V-D).
+    """Intervals where the velocity vanishes away from the goal: the paper's detection of a spurious
+    attractor (Sec. V-D), the instrument of ``rds-gym reproduce spurious``
+    (:mod:`rds_gym.experiments.spurious`) and of the tests of that analytic case.
+
+    This is **not** rds-gym's stall measure (that is :func:`stalls` / :func:`stalled`, used by the bench
+    and by ``rds-gym reproduce stall``): it takes an explicit speed tolerance in the model's own units
+    and the velocities at the samples, so it times the rest at the attractor to the sample.
 
     Returns ``(t_start, t_end, mean position)`` for every run of samples with ``|xdot| < speed_tol``
     and distance to the goal ``> distance_tol`` lasting at least ``min_duration`` seconds.
@@ -323,7 +331,8 @@ STALL_SECONDS = 1.0
 of a few steps, well short of the clock's switch-off time ``t_f`` that ends RDS's stalls)."""
 
 STALL_SPEED_FRACTION = 0.05
-"""Moving slower than this fraction of the reference's mean path speed is standing still (LASA: ~2 mm/s)."""
+"""Moving less than this fraction of the reference's mean path speed (over :data:`STALL_SECONDS`) is
+standing still (LASA: about 2 mm/s, so less than about 2 mm in the second)."""
 
 STALL_RADIUS_FACTOR = 5.0
 """A stall counts only farther than this many goal tolerances from the goal (a DS slows down to the goal)."""
@@ -341,45 +350,84 @@ def path_speed(path: Any, t: np.ndarray | None = None) -> float:
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).sum()) / duration
 
 
+def _stall_windows(
+    t: np.ndarray,
+    path: np.ndarray,
+    goal: np.ndarray,
+    reference_speed: float,
+    goal_tolerance: float,
+    seconds: float,
+    fraction: float,
+    radius_factor: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The positions and the first and last sample index of every stalled window (see :func:`stalls`)."""
+    x = _path("path", path)
+    t = validation.finite_array("t", t)
+    if t.shape != (x.shape[0],):
+        raise ValueError(f"t must have one time per sample ({x.shape[0]}), got shape {t.shape}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t must increase strictly")
+    window = validation.positive("seconds", seconds)
+    speed = validation.positive("reference_speed", reference_speed)
+    max_moved = validation.positive("fraction", fraction) * speed * window
+    tolerance = validation.positive("goal_tolerance", goal_tolerance)
+    radius = validation.positive("radius_factor", radius_factor) * tolerance
+    far = distance_to_goal(x, goal) > radius
+    n = x.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=int)
+        return x, empty, empty
+    # Each sample stands for the times nearer to it than to its neighbours (the last one for half its
+    # last step beyond it); a window from sample i ends at the sample standing for t_i + seconds, at
+    # least one step later. Uniform t = k dt: the window is max(1, round(seconds / dt)) steps.
+    upper = np.append(0.5 * (t[1:] + t[:-1]), t[-1] + 0.5 * (t[-1] - t[-2]))
+    first = np.arange(n)
+    last = np.maximum(np.searchsorted(upper, t + window, side="right"), first + 1)
+    fits = last < n  # the window ends within the path
+    first, last = first[fits], last[fits]
+    near = np.concatenate([[0], np.cumsum(~far)])  # a running count of samples near the goal
+    wholly_far = near[last + 1] - near[first] == 0
+    moved = np.linalg.norm(x[last] - x[first], axis=1)
+    stalled = wholly_far & (moved < max_moved)
+    return x, first[stalled], last[stalled]
+
+
 def stalls(
     t: np.ndarray,
     path: np.ndarray,
     goal: np.ndarray,
     reference_speed: float,
     goal_tolerance: float,
-    vel: np.ndarray | None = None,
     seconds: float = STALL_SECONDS,
     fraction: float = STALL_SPEED_FRACTION,
     radius_factor: float = STALL_RADIUS_FACTOR,
 ) -> list[tuple[float, float, np.ndarray]]:
-    """The stalls of a motion, as ``rds-gym reproduce stall`` scores them (the bench scores a stall with
-    :func:`rds_gym.bench.protocol.stalled`: the same constants, on displacement over a window).
+    """The stalls of a motion: rds-gym's one stall measure (the bench, :mod:`rds_gym.bench.evaluate`, and
+    ``rds-gym reproduce stall``).
 
-    A stall is a stretch of at least ``seconds`` during which the motion moves slower than
-    ``fraction × reference_speed`` (the reference's mean path speed, :func:`path_speed`) while farther than
-    ``radius_factor × goal_tolerance`` from the goal: it has stopped short of the goal -- RDS waiting in a
-    spurious equilibrium of ``f + u`` until its clock switches ``u`` off. ``vel`` are the velocities at
-    the samples (default: ``np.gradient`` of ``path`` in ``t``, for a path recorded without them).
-    Returns :func:`stall_intervals`' ``(t_start, t_end, mean position)`` for each stall.
+    A window of ``seconds`` **stalls** if it lies wholly farther than ``radius_factor × goal_tolerance``
+    from the goal and the motion's displacement over it is below ``fraction × reference_speed ×
+    seconds`` (``reference_speed``: the reference's mean path speed, :func:`path_speed`): the motion has
+    stopped short of the goal -- RDS waiting in a spurious equilibrium of ``f + u`` until its clock
+    switches ``u`` off. ``t`` are the sample times (strictly increasing, not necessarily uniform): a
+    window runs from a sample to the sample nearest to ``seconds`` later (found by ``searchsorted`` on
+    the midpoints between samples; at least one step; uniform ``t = k dt``: ``max(1, round(seconds /
+    dt))`` steps), and only windows that end within the path count.
+
+    Returns ``(t_start, t_end, mean position)`` for each maximal time interval covered by stalled
+    windows (overlapping or touching windows are one stall), in time order.
     """
-    t = np.asarray(t, dtype=float)
-    x = _path("path", path, 2)
-    if t.shape != (x.shape[0],):
-        raise ValueError(f"t must have one time per sample ({x.shape[0]}), got shape {t.shape}")
-    if not np.all(np.diff(t) > 0):
-        raise ValueError("t must increase strictly")
-    v = np.gradient(x, t, axis=0) if vel is None else vel
-    return stall_intervals(
-        t,
-        x,
-        v,
-        goal,
-        speed_tol=validation.positive("fraction", fraction)
-        * validation.positive("reference_speed", reference_speed),
-        distance_tol=validation.positive("radius_factor", radius_factor)
-        * validation.positive("goal_tolerance", goal_tolerance),
-        min_duration=validation.positive("seconds", seconds),
+    x, first, last = _stall_windows(
+        t, path, goal, reference_speed, goal_tolerance, seconds, fraction, radius_factor
     )
+    if first.size == 0:
+        return []
+    t = np.asarray(t, dtype=float)
+    # ``last`` never decreases with ``first``: a new stall starts where a window starts after the last ended
+    new = np.concatenate([[True], first[1:] > last[:-1]])
+    starts = first[new]
+    ends = last[np.append(np.nonzero(new)[0][1:] - 1, first.size - 1)]
+    return [(float(t[a]), float(t[b]), x[a : b + 1].mean(axis=0)) for a, b in zip(starts, ends, strict=True)]
 
 
 def stalled(
@@ -388,10 +436,12 @@ def stalled(
     goal: np.ndarray,
     reference_speed: float,
     goal_tolerance: float,
-    vel: np.ndarray | None = None,
     seconds: float = STALL_SECONDS,
     fraction: float = STALL_SPEED_FRACTION,
     radius_factor: float = STALL_RADIUS_FACTOR,
 ) -> bool:
-    """Whether the motion has a stall (:func:`stalls`, same arguments)."""
-    return bool(stalls(t, path, goal, reference_speed, goal_tolerance, vel, seconds, fraction, radius_factor))
+    """Whether the motion stalls anywhere away from the goal (:func:`stalls`, same arguments)."""
+    _, first, _ = _stall_windows(
+        t, path, goal, reference_speed, goal_tolerance, seconds, fraction, radius_factor
+    )
+    return bool(first.size)

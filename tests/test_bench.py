@@ -413,24 +413,32 @@ def test_offset_draws_are_the_same_for_everyone_and_of_the_right_length():
 
 
 def test_stall_definition_on_analytic_paths_and_on_every_demonstration():
-    from rds_gym.bench.protocol import stalled
+    # The bench scores the stall with rds_gym.metrics.stalled on the executed path at the control times.
     from rds_gym.data import lasa
     from rds_gym.envs.tasks.scoring import aligned_reference
+    from rds_gym.metrics import stalled
 
-    dt, goal = 0.025, np.zeros(2)
+    dt = 0.025
+
+    def stalls_at_control_rate(path, speed, tol=1.0, goal=(0.0, 0.0)):
+        return stalled(
+            dt * np.arange(len(path)), path, np.asarray(goal), reference_speed=speed, goal_tolerance=tol
+        )
+
     move = np.linspace([60.0, 0.0], [30.0, 0.0], 40)
     stand = np.repeat([[30.0, 0.0]], 41, axis=0)  # 1 s standing, 30 mm from the goal
     path = np.concatenate([move, stand, np.linspace([30.0, 0.0], [0.0, 0.0], 40)])
-    assert stalled(path, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    assert stalls_at_control_rate(path, 30.0)
+    assert not stalls_at_control_rate(path, 30.0, tol=7.0)  # 30 mm is within 5 goal tolerances of 7 mm
     short = np.concatenate([move, stand[:20], np.linspace([30.0, 0.0], [0.0, 0.0], 40)])
-    assert not stalled(short, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    assert not stalls_at_control_rate(short, 30.0)
     at_goal = np.concatenate([np.linspace([60.0, 0.0], [2.0, 0.0], 40), np.repeat([[2.0, 0.0]], 80, axis=0)])
-    assert not stalled(at_goal, goal, dt, reference_speed=30.0, goal_tolerance=1.0)
+    assert not stalls_at_control_rate(at_goal, 30.0)
     for name in lasa.SINGLE_NAMES:
         for demo in lasa.load(name).demos:
             speed = np.linalg.norm(np.diff(demo.pos, axis=0), axis=1).sum() / demo.duration
             ref = aligned_reference(demo, dt, int(demo.duration / dt))
-            assert not stalled(ref, demo.pos[-1], dt, speed, 1.0), name
+            assert not stalls_at_control_rate(ref, speed, goal=demo.pos[-1]), name
 
 
 def test_bootstrap_intervals_against_scipy():

@@ -29,7 +29,8 @@ def spurious(cls: type = StallSwitchRDS, **kw) -> RDS:
 
 
 def _stalls(model: RDS, roll) -> list:
-    # the paper's detection: the velocity vanishes (< 0.01 m/s) away from the goal (> 0.05 m)
+    # the paper's detection (metrics.stall_intervals, rds-gym reproduce spurious's instrument, not the
+    # stall measure of the bench): the velocity vanishes (< 0.01 m/s) away from the goal (> 0.05 m)
     return metrics.stall_intervals(roll.t, roll.x[0], roll.xdot[0], model.goal, 1e-2, 0.05)
 
 
@@ -207,47 +208,167 @@ def test_registered_methods_build_the_variant():
 
 
 # -- the stall metric ---------------------------------------------------------------------------------
-def _stop_and_go(pause: float, at: tuple[float, float] = (50.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
-    """A path from (100, 0) to the goal at 50 mm/s that stands still for ``pause`` s at ``at``."""
-    dt = 0.01
-    leg1 = np.linspace([100.0, 0.0], at, int(round(np.linalg.norm(np.subtract(at, (100, 0))) / 0.5)) + 1)
-    wait = np.repeat(np.asarray(at, dtype=float)[None], int(round(pause / dt)), axis=0)
-    leg2 = np.linspace(at, [0.0, 0.0], int(round(np.linalg.norm(at) / 0.5)) + 1)
-    path = np.concatenate([leg1, wait, leg2])
-    return dt * np.arange(len(path)), path
+def _stop_and_go(pause: float, at: tuple[float, float] = (50.0, 0.0), t: np.ndarray | None = None):
+    """An analytic path from (100, 0) to the goal (0, 0) at 50 mm/s that stands still for ``pause`` s at
+    ``at``, sampled at the times ``t`` (default every 0.01 s). Returns ``(t, path, (t_arrive, t_leave))``."""
+    start, at_ = np.array([100.0, 0.0]), np.asarray(at, dtype=float)
+    t_arrive = np.linalg.norm(at_ - start) / 50.0
+    t_leave = t_arrive + pause
+    t_end = t_leave + np.linalg.norm(at_) / 50.0
+    if t is None:
+        t = 0.01 * np.arange(int(round(t_end / 0.01)) + 1)
+    knots, points = [0.0, t_arrive, t_leave, t_end], np.array([start, at_, at_, np.zeros(2)])
+    path = np.stack([np.interp(t, knots, points[:, k]) for k in range(2)], axis=1)
+    return t, path, (t_arrive, t_leave)
 
 
-def test_stalled_counts_a_pause_away_from_the_goal_only():
-    t, path = _stop_and_go(1.5)
-    found = metrics.stalls(t, path, np.zeros(2), reference_speed=50.0, goal_tolerance=1.0)
-    assert len(found) == 1
-    a, b, p = found[0]
-    assert b - a == pytest.approx(1.5, abs=0.03)
-    np.testing.assert_allclose(p, [50.0, 0.0], atol=1e-9)
-    assert not metrics.stalled(*_stop_and_go(0.5), np.zeros(2), 50.0, 1.0)  # shorter than 1 s
-    assert not metrics.stalled(*_stop_and_go(3.0, at=(3.0, 0.0)), np.zeros(2), 50.0, 1.0)  # at the goal
-    # the same with the velocities given
-    vel = np.gradient(path, t, axis=0)
-    assert metrics.stalled(t, path, np.zeros(2), 50.0, 1.0, vel=vel)
-    assert metrics.path_speed(path, t) == pytest.approx(100.0 / t[-1])
+def test_a_pause_away_from_the_goal_is_one_stall_of_the_analytic_length():
+    # Reference speed 50 mm/s: a 1 s window stalls if it moves less than 0.05 * 50 * 1 = 2.5 mm, so the
+    # windows starting from 0.05 s before the pause to 0.05 s before its end stall, and the covered
+    # interval runs from 0.05 s before the pause to 0.05 s after it.
+    for pause in (1.0, 1.5, 4.0):
+        t, path, (arrive, leave) = _stop_and_go(pause)
+        found = metrics.stalls(t, path, np.zeros(2), reference_speed=50.0, goal_tolerance=1.0)
+        assert len(found) == 1
+        a, b, p = found[0]
+        assert a == pytest.approx(arrive - 0.05, abs=0.011) and b == pytest.approx(leave + 0.05, abs=0.011)
+        np.testing.assert_allclose(p, [50.0, 0.0], atol=0.2)
+        assert metrics.stalled(t, path, np.zeros(2), 50.0, 1.0)
+    # two pauses are two stalls
+    t1, p1, _ = _stop_and_go(1.5)
+    t2, p2, _ = _stop_and_go(2.0, at=(20.0, 0.0))
+    path = np.concatenate([p1[: int(np.argmax(p1[:, 0] < 30.0))], p2[int(np.argmax(p2[:, 0] < 30.0)) :]])
+    found = metrics.stalls(0.01 * np.arange(len(path)), path, np.zeros(2), 50.0, 1.0)
+    assert len(found) == 2
+    np.testing.assert_allclose([found[0][2], found[1][2]], [[50.0, 0.0], [20.0, 0.0]], atol=0.2)
+    assert [round(b - a, 1) for a, b, _ in found] == [1.6, 2.1]
+
+
+def test_no_stall_when_the_pause_is_short_or_at_the_goal():
+    assert not metrics.stalled(*_stop_and_go(0.5)[:2], np.zeros(2), 50.0, 1.0)  # shorter than 1 s
+    assert not metrics.stalled(*_stop_and_go(0.9)[:2], np.zeros(2), 50.0, 1.0)
+    assert not metrics.stalled(*_stop_and_go(3.0, at=(3.0, 0.0))[:2], np.zeros(2), 50.0, 1.0)  # within 5 mm
+    assert metrics.stalled(*_stop_and_go(3.0, at=(6.0, 0.0))[:2], np.zeros(2), 50.0, 1.0)  # beyond 5 mm
+    # a path that ends before a whole window away from the goal has passed has no stall
+    t, path, _ = _stop_and_go(0.0)
+    assert metrics.stalls(t[:50], path[:50] * 0 + 50.0, np.zeros(2), 50.0, 1.0) == []
+    assert metrics.stalls(t[:1], path[:1], np.zeros(2), 50.0, 1.0) == []
+
+
+def test_stalls_on_non_uniform_sample_times():
+    rng = np.random.default_rng(3)
+    _, _, (arrive, leave) = _stop_and_go(1.5)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.002, 0.02, 400))])
+    t = t[t <= leave + 1.0]
+    t, path, _ = _stop_and_go(1.5, t=t)
+    (a, b, p), *rest = metrics.stalls(t, path, np.zeros(2), 50.0, 1.0)
+    assert rest == []
+    # a window ends at the sample nearest to 1 s later: within half a step (<= 0.01 s) of 1 s
+    assert a == pytest.approx(arrive - 0.05, abs=0.03) and b == pytest.approx(leave + 0.05, abs=0.03)
+    np.testing.assert_allclose(p, [50.0, 0.0], atol=0.5)
+    t, path, _ = _stop_and_go(0.5, t=t)
+    assert not metrics.stalled(t, path, np.zeros(2), 50.0, 1.0)
+
+
+def _old_protocol_stalled(
+    path, goal, control_dt, reference_speed, goal_tolerance, seconds, fraction, radius_factor
+):
+    """The bench's stall as it scored every committed bench record (``rds_gym.bench.protocol.stalled``
+    before the stall had one home), copied verbatim as the oracle."""
+    path = np.asarray(path, dtype=float)
+    w = max(1, int(round(seconds / control_dt)))
+    if len(path) <= w:
+        return False
+    far = np.linalg.norm(path - np.asarray(goal, dtype=float), axis=1) > radius_factor * goal_tolerance
+    moved = np.linalg.norm(path[w:] - path[:-w], axis=1)
+    # every point of the window [i, i + w] far from the goal: a running count of near points
+    near = np.concatenate([[0], np.cumsum(~far)])
+    window_far = (near[w + 1 :] - near[: len(path) - w]) == 0
+    return bool(np.any(window_far & (moved < fraction * reference_speed * seconds)))
+
+
+def _random_stop_and_go(seed: int, n: int, dt: float, seconds: float, speed: float, radius: float):
+    """Runs of standing (tiny jitter) and moving (random velocity up to 2 ``speed``), each up to 2
+    windows long, and a goal placed near a random sample (0-3 ``radius`` away)."""
+    rng = np.random.default_rng(seed)
+    steps, longest = [], max(2, int(2 * seconds / dt))
+    while len(steps) < n:
+        k = int(rng.integers(1, longest + 1))
+        if rng.random() < 0.5:
+            steps.extend(rng.normal(0.0, 1e-3 * speed * dt, (k, 2)))
+        else:
+            steps.extend(np.repeat(rng.normal(0.0, speed, (1, 2)) * dt, k, axis=0))
+    path = np.cumsum(np.array(steps[:n]), axis=0)
+    goal = path[rng.integers(n)] + rng.normal(0.0, radius, 2)
+    return path, goal
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 300),
+    dt=st.floats(0.002, 0.4),
+    seconds=st.floats(0.01, 2.0),
+    fraction=st.floats(0.01, 0.5),
+    radius_factor=st.floats(0.5, 10.0),
+    speed=st.floats(0.5, 100.0),
+    tol=st.floats(0.1, 5.0),
+)
+def test_stalled_on_uniform_times_is_the_old_bench_definition(
+    seed, n, dt, seconds, fraction, radius_factor, speed, tol
+):
+    from hypothesis import assume, event
+
+    steps = seconds / dt
+    assume(abs(steps - np.floor(steps) - 0.5) > 1e-6)  # round() of an exact half step is a tie either way
+    path, goal = _random_stop_and_go(seed, n, dt, seconds, speed, radius_factor * tol)
+    t = dt * np.arange(n)
+    old = _old_protocol_stalled(path, goal, dt, speed, tol, seconds, fraction, radius_factor)
+    event(f"stalled: {old}")
+    assert metrics.stalled(t, path, goal, speed, tol, seconds, fraction, radius_factor) == old
+    found = metrics.stalls(t, path, goal, speed, tol, seconds, fraction, radius_factor)
+    assert bool(found) == old
+    w = max(1, int(round(steps)))
+    far = np.linalg.norm(path - goal, axis=1) > radius_factor * tol
+    for a, b, p in found:
+        assert b - a >= w * dt - 1e-9  # each stall covers at least one window ...
+        assert np.all(far[(t >= a) & (t <= b)])  # ... lying wholly away from the goal
+        assert p.shape == (2,)
+    assert all(nxt[0] > prev[1] for prev, nxt in zip(found, found[1:], strict=False))  # disjoint, in order
 
 
 def test_stall_metric_refuses_bad_input():
-    t, path = _stop_and_go(1.5)
+    t, path, _ = _stop_and_go(1.5)
     with pytest.raises(ValueError, match="reference_speed"):
         metrics.stalled(t, path, np.zeros(2), 0.0, 1.0)
+    with pytest.raises(ValueError, match="goal_tolerance"):
+        metrics.stalls(t, path, np.zeros(2), 50.0, -1.0)
+    with pytest.raises(ValueError, match="seconds"):
+        metrics.stalled(t, path, np.zeros(2), 50.0, 1.0, seconds=0.0)
     with pytest.raises(ValueError, match="increase"):
         metrics.stalled(t[::-1], path, np.zeros(2), 50.0, 1.0)
     with pytest.raises(ValueError, match="one time per sample"):
         metrics.stalled(t[:-1], path, np.zeros(2), 50.0, 1.0)
+    with pytest.raises(ValueError, match="NaN"):
+        metrics.stalled(np.where(t > 1.0, np.nan, t), path, np.zeros(2), 50.0, 1.0)
+    with pytest.raises(ValueError, match="dimension"):
+        metrics.stalled(t, path, np.zeros(3), 50.0, 1.0)
+    with pytest.raises(ValueError, match=r"\(T, d\)"):
+        metrics.stalled(t, path[:, 0], np.zeros(2), 50.0, 1.0)
 
 
 def test_no_lasa_demonstration_stalls():
-    # The stall definition must not fire on what was demonstrated (all 26 shapes, all 7 demonstrations).
+    # The stall definition must not fire on what was demonstrated (all 26 shapes, all 7 demonstrations),
+    # at the recorded sampling and sub-sampled to 100 points.
     for name in lasa.SINGLE_NAMES:
         for demo in lasa.load(name).demos:
-            d = demo.subsample(100)
-            assert not metrics.stalled(d.t, d.pos, np.zeros(2), metrics.path_speed(d), 1.0, vel=d.vel), name
+            for d in (demo, demo.subsample(100)):
+                assert not metrics.stalled(d.t, d.pos, d.pos[-1], metrics.path_speed(d), 1.0), name
+
+
+def test_path_speed():
+    t, path, _ = _stop_and_go(1.5)
+    assert metrics.path_speed(path, t) == pytest.approx(100.0 / t[-1])
 
 
 # -- the experiment ---------------------------------------------------------------------------------

@@ -81,6 +81,8 @@ def test_gated_motion_from_the_spurious_case_does_not_stall(pair):
     start = np.array([2.0, 2.0])
     rp = paper.rollout(start, dt=0.005, tol=1e-3)
     rg = gated.rollout(start, dt=0.005, tol=1e-3)
+    # the paper's detection of the spurious attractor (rds-gym reproduce spurious's instrument, not the
+    # bench's stall measure): the velocity vanishes (< 0.01) away from the goal (> 0.05)
     stalls = lambda r: metrics.stall_intervals(r.t, r.x[0], r.xdot[0], np.zeros(2), 1e-2, 0.05)  # noqa: E731
     # The paper's RDS rests at about [0.65, 0.65] until t_f (Fig. 6); the gated one keeps moving in.
     (t0, t1, x_stall), *_ = stalls(rp)

@@ -9,7 +9,7 @@ wrapper), with deterministic actions.
 Each episode is one run of the code base's one episode loop, :func:`rds_gym.agents.episodes.run_episode`
 (success, loose success, final distance, time to goal, the paper's SEA against that start's reference,
 its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
-(:func:`rds_gym.bench.protocol.stalled`, on the full executed path).
+(:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times).
 
 On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym.bench.protocol import Protocol, offset_starts, stalled
+from rds_gym import metrics
+from rds_gym.bench.protocol import Protocol, offset_starts
 from rds_gym.catalogue import TRAIN_DEMOS
 
 __all__ = ["Condition", "CONDITIONS", "evaluate_agent", "run_episode"]
@@ -102,7 +103,8 @@ def run_episode(
         path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
         reference = spec.references[demo]
         ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
-        stall = stalled(path, spec.goal, spec.control_dt, ref_speed, spec.goal_tolerance)
+        times = spec.control_dt * np.arange(len(path))
+        stall = metrics.stalled(times, path, spec.goal, ref_speed, spec.goal_tolerance)
     rec["stalled"] = stall
     return rec
 

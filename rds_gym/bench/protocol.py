@@ -25,11 +25,13 @@ Starts
     perturbation conditions (noisy starts, push, hold) run on the test shapes; the other shapes run
     the 7 clean starts (that keeps the DS part of the full bench near an hour on 2 workers).
 
-Measures (per episode; :func:`stalled` and :mod:`rds_gym.bench.evaluate`)
+Measures (per episode; :mod:`rds_gym.bench.evaluate`)
     SEA and shape error against the reference, success (within the goal tolerance at the end),
-    final distance, time to goal, and the **stall**: an episode stalls if, for at least
-    :data:`STALL_SECONDS` while farther than :data:`STALL_RADIUS_FACTOR` × the goal tolerance from
-    the goal, it moves less than :data:`STALL_SPEED_FRACTION` of its reference's mean speed — it has
+    final distance, time to goal, and the **stall** (:func:`rds_gym.metrics.stalled`, the one
+    definition; the constants live there and are re-exported here): an episode stalls if, over some
+    window of :data:`STALL_SECONDS` lying wholly farther than :data:`STALL_RADIUS_FACTOR` × the goal
+    tolerance from the goal, it moves less than :data:`STALL_SPEED_FRACTION` of its reference's mean
+    speed × the window (its displacement over the window, on the executed path) — it has
     stopped short of the goal (the spurious equilibria of ``f + u`` away from the data, until the
     clock switches ``u`` off). A demonstration never does that: its slowest second away from the goal
     moves far more (checked by the tests on all 26 shapes). Under the ``hold`` perturbation the arm is
@@ -51,6 +53,8 @@ from typing import Any
 
 import numpy as np
 
+from rds_gym.metrics import STALL_RADIUS_FACTOR, STALL_SECONDS, STALL_SPEED_FRACTION
+
 __all__ = [
     "TEST_SHAPES",
     "TUNING_SHAPES",
@@ -69,7 +73,6 @@ __all__ = [
     "turning_angle",
     "offset_starts",
     "validation_starts",
-    "stalled",
     "bootstrap_ci",
     "bootstrap_ratio_ci",
 ]
@@ -112,16 +115,6 @@ N_VALIDATION_DRAWS = 5
 """Draws per validation offset (checkpoint selection only, never reported)."""
 
 VALIDATION_OFFSETS_MM: tuple[float, ...] = (1.0, 3.0, 7.0)
-
-STALL_SECONDS = 1.0
-"""A stall lasts at least this long (40 control steps: far beyond the controller's lag of a few steps,
-well short of the clock's switch-off time ``t_f`` that ends RDS's stalls)."""
-
-STALL_SPEED_FRACTION = 0.05
-"""Moving less than this fraction of the reference's mean speed (over :data:`STALL_SECONDS`) is standing."""
-
-STALL_RADIUS_FACTOR = 5.0
-"""A stall counts only farther than this many goal tolerances from the goal (a DS slows to the goal)."""
 
 N_BOOTSTRAP = 2000
 """Bootstrap resamples per interval."""
@@ -207,33 +200,6 @@ def validation_starts(shape: str, demo: int, draws: int = N_VALIDATION_DRAWS) ->
     return np.concatenate(
         [r * _directions("validation", shape, demo, r, draws) for r in VALIDATION_OFFSETS_MM]
     )
-
-
-def stalled(
-    path: np.ndarray,
-    goal: np.ndarray,
-    control_dt: float,
-    reference_speed: float,
-    goal_tolerance: float,
-    seconds: float = STALL_SECONDS,
-    fraction: float = STALL_SPEED_FRACTION,
-    radius_factor: float = STALL_RADIUS_FACTOR,
-) -> bool:
-    """Whether ``path`` (one row per control step) stalls away from ``goal`` (see the module notes).
-
-    True if some window of ``seconds`` lies wholly farther than ``radius_factor * goal_tolerance``
-    from the goal and the path's displacement over it is below ``fraction * reference_speed * seconds``.
-    """
-    path = np.asarray(path, dtype=float)
-    w = max(1, int(round(seconds / control_dt)))
-    if len(path) <= w:
-        return False
-    far = np.linalg.norm(path - np.asarray(goal, dtype=float), axis=1) > radius_factor * goal_tolerance
-    moved = np.linalg.norm(path[w:] - path[:-w], axis=1)
-    # every point of the window [i, i + w] far from the goal: a running count of near points
-    near = np.concatenate([[0], np.cumsum(~far)])
-    window_far = (near[w + 1 :] - near[: len(path) - w]) == 0
-    return bool(np.any(window_far & (moved < fraction * reference_speed * seconds)))
 
 
 _NAN_STATS: dict[Callable[..., Any], Callable[..., Any]] = {

@@ -14,9 +14,10 @@ Protocol (fixed before the numbers were looked at)
     catalogue's settings; the same fit each would make for itself). RK4 at ``dt = 0.01 s`` (a start RK4
     refuses as unstable for the agent's field is reported as refused, :data:`MAX_REFUSED`) for
     ``off_time + the longest reference + 5 s`` (every agent's motion is over by then: the clock is off and
-    the base converges). Per reproduction: **stalled** (:func:`rds_gym.metrics.stalled`: slower than 5 % of
-    the reference's mean path speed for at least 1 s, farther than 5 × the environments' 1 mm goal
-    tolerance from the goal), the total time stalled, the SEA against the reference (paper's: the path
+    the base converges). Per reproduction: **stalled** (:func:`rds_gym.metrics.stalls`, the bench's
+    definition: over some 1 s window lying wholly farther than 5 × the environments' 1 mm goal tolerance
+    from the goal, the motion moves less than 5 % of the reference's mean path speed × 1 s), the total
+    time stalled (the time covered by stalled windows), the SEA against the reference (paper's: the path
     re-sampled along its arc length), the time to the goal (first arrival within 1 mm; the horizon if
     never) and the final distance. Intervals: percentile bootstrap 95 % (2000 resamples) over the
     reproductions, stratified by shape (:func:`rds_gym.bench.protocol.bootstrap_ci`).
@@ -135,8 +136,8 @@ def shape_rows(
             assert roll is not None
             start = starts[i]
             ref = refs[start["demo"]]
-            path, vel = roll.x[j], roll.xdot[j]
-            found = metrics.stalls(roll.t, path, goal, ref_speed[start["demo"]], GOAL_TOLERANCE_MM, vel=vel)
+            path = roll.x[j]
+            found = metrics.stalls(roll.t, path, goal, ref_speed[start["demo"]], GOAL_TOLERANCE_MM)
             k = int(roll.arrival_index[j])
             rows.append(
                 {
@@ -287,10 +288,12 @@ def _markdown(
         "# Stalls of the DS agents under start offsets\n\n"
         f"Pure rollouts (RK4, dt = {DT:g} s), {n_starts} starts on {', '.join(shapes)}: the bench's offset "
         "starts (0 mm: the training start; otherwise 20 seeded directions per offset around each of the 3 "
-        "training starts), scored against the demonstration they start from. **Stalled**: slower than "
-        f"{metrics.STALL_SPEED_FRACTION:g} × the reference's mean path speed for at least "
-        f"{metrics.STALL_SECONDS:g} s while farther than {metrics.STALL_RADIUS_FACTOR:g} × "
-        f"{GOAL_TOLERANCE_MM:g} mm from the goal (`rds_gym.metrics.stalled`). Brackets: bootstrap 95 % "
+        "training starts), scored against the demonstration they start from. **Stalled** (the bench's "
+        f"definition): over some {metrics.STALL_SECONDS:g} s window lying wholly farther than "
+        f"{metrics.STALL_RADIUS_FACTOR:g} × {GOAL_TOLERANCE_MM:g} mm from the goal, the motion moves less "
+        f"than {metrics.STALL_SPEED_FRACTION:g} × the reference's mean path speed × "
+        f"{metrics.STALL_SECONDS:g} s "
+        "(`rds_gym.metrics.stalled`). Brackets: bootstrap 95 % "
         "intervals over the reproductions, stratified by shape. Protocol: `rds_gym/experiments/stall.py`."
         f"{note}\n\n"
     )
