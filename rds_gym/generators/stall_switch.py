@@ -33,7 +33,10 @@ The parameters, from the units of the problem, not from any result:
   the environments (25 ms), 5 time constants ``1/alpha`` of the paper's clock (``alpha = 10``) -- so a
   motion that merely turns or starts slowly is not cut, and short against what a stall costs: a LASA
   demonstration lasts 2-6 s and ``t_f`` is 1.2 × the longest of them. Half the bench's 1 s stall window,
-  so a stall the variant escapes is escaped before the bench would count it, as designed.
+  so a stall the variant escapes is escaped before the bench would count it, as designed. (Measured
+  afterwards, ``rds-gym reproduce stall``: the stall measure, :func:`rds_gym.metrics.stalled`, is the
+  displacement over a 1 s window, so the slow approach into the equilibrium and the slow start out of it
+  around the 0.5 s of standing still count as a stall in part of the variant's reproductions.)
 * ``r_arrive = arrival_fraction × d_demo``, ``arrival_fraction = 0.01``; ``d_demo`` is the mean distance of
   the demonstrations' starts from the goal. Near the goal every converging DS slows below any fixed
   speed (the linear base: ``|f| = k ρ``), which is arrival, not a stall; 1 % of the motion's size is
