@@ -125,9 +125,19 @@ def headline(
             bands = [_band([runs[r][i] for r in keys], [r[0] for r in keys]) for i in range(len(grid))]
             est, lo, hi = (np.array(v) for v in zip(*bands, strict=True))
             color = f"C{j}"
+            if len(grid) and float(np.max(grid)) == 0.0:
+                # a learned agent that costs no env sample (behaviour cloning): a coloured line, as the
+                # DS agents, with its interval as a band across the axis
+                label = f"{agent} (0 samples, {len(keys)} runs)" if key == "sea" else None
+                ax.axhline(est[0], color=color, lw=1.8, label=label)
+                ax.axhspan(lo[0], hi[0], color=color, alpha=0.15)
+                continue
             label = f"{agent} ({len(keys)} runs)" if key == "sea" else None
             ax.plot(grid, est, color=color, lw=1.6, label=label)
             ax.fill_between(grid, lo, hi, color=color, alpha=0.2)
+    if not any(float(c["env_steps"]) > 0 for c in cs):
+        for ax in (a1, a2):
+            ax.set_xlim(0, 1)  # no learning curve yet: lines only
     a1.set_yscale("log")
     a1.set_ylabel("SEA, seen starts (median over runs)")
     a2.set_ylabel("success, seen starts")
