@@ -114,6 +114,13 @@ def test_offset_starts_are_where_the_protocol_says(tmp_path):
     clean0 = next(r for r in rows if r["condition"] == "clean" and r["demo"] == 0)
     zero0 = next(r for r in offs if r["demo"] == 0 and r["offset_mm"] == 0.0)
     assert zero0["sea"] == clean0["sea"]
+    # the offsets figure draws them (SEA and stall rate against the offset)
+    table_rows = [
+        {**r, "agent": "Linear+RDS", "kind": "ds", "env_id": LASA, "shape": "Angle", "seed": 0} for r in offs
+    ]
+    assert figures.offsets_figure(table_rows, LASA, tmp_path / "offsets.png") is not None
+    assert (tmp_path / "offsets.png").stat().st_size > 10_000
+    assert figures.offsets_figure([], LASA, tmp_path / "none.png") is None
     # the executed path starts at the demonstration's start plus the drawn offset (the arm is set exactly)
     env = make(LASA, shape="Angle")
     try:

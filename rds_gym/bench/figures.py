@@ -189,6 +189,43 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     return save(fig, path)
 
 
+def offsets_figure(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
+    """Generalisation: SEA and stall rate against the start offset (0-20 mm around the seen starts),
+    per agent: medians / rates with their bootstrap 95 % intervals (``summary.offset_table``)."""
+    from rds_gym.bench.summary import offset_table
+
+    table = offset_table(rows, env_id)
+    if not table:
+        return None
+    agents = list(dict.fromkeys(t["agent"] for t in table))
+    kinds = {r["agent"]: r["kind"] for r in rows if r["env_id"] == env_id}
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(14, 4.8))
+    markers = "osD^v<>ph*X"
+    palette = plt.get_cmap("tab20")  # more agents than tab10 has colours
+    for i, agent in enumerate(agents):
+        ts = sorted((t for t in table if t["agent"] == agent), key=lambda t: t["offset_mm"])
+        x = np.array([t["offset_mm"] for t in ts]) + 0.12 * (i - len(agents) / 2)  # dodge the error bars
+        learned = kinds.get(agent) != "ds"
+        kw = {"marker": markers[i % len(markers)], "ms": 4, "lw": 2.0 if learned else 1.0, "capsize": 2,
+              "ls": "-" if learned else "--", "color": palette(i % 20), "label": agent}  # fmt: skip
+        for ax, key in ((a1, "sea_ci"), (a2, "stall_rate_ci")):
+            est, lo, hi = (np.array([t[key][j] for t in ts], dtype=float) for j in range(3))
+            ax.errorbar(x, est, yerr=[est - lo, hi - est], **kw)
+    a1.set_yscale("log")
+    a1.set_ylabel("SEA [mm²], median over episodes")
+    a2.set_ylabel("stall rate")
+    a2.set_ylim(-0.02, 1.0)
+    for ax in (a1, a2):
+        ax.set_xlabel("start offset from a seen demonstration's start [mm]")
+    fig.legend(*a1.get_legend_handles_labels(), loc="center right", fontsize=7)
+    shapes = ", ".join(
+        sorted({r["shape"] for r in rows if r["env_id"] == env_id and r["condition"] == "offset"})
+    )
+    fig.suptitle(f"{env_id} ({shapes}): start offsets, 20 seeded draws each (learned agents solid)")
+    fig.tight_layout(rect=(0, 0, 0.85, 1))
+    return save(fig, path)
+
+
 def write_all(
     records: list[dict[str, Any]],
     rows: list[dict[str, Any]],
@@ -196,7 +233,7 @@ def write_all(
     curves: list[dict[str, Any]] | None = None,
 ) -> list[Path]:
     """Every figure of the bench into ``out``: paths on the test shapes, the headline (SEA and success
-    against samples), learning curves, bars."""
+    against samples), learning curves, bars, SEA and stall rate against the start offset."""
     from rds_gym.bench.summary import curve_rows
 
     curves = curve_rows(records) if curves is None else curves
@@ -211,4 +248,5 @@ def write_all(
         name = env_id.split("/")[-1]
         written.append(headline(rows, curves, env_id, out / f"headline_{name}.png"))
         written.append(bars(rows, env_id, out / f"bars_{name}.png"))
+        written.append(offsets_figure(rows, env_id, out / f"offsets_{name}.png"))
     return [p for p in written if p is not None]
