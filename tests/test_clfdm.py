@@ -207,6 +207,62 @@ def test_a_line_search_stop_with_descent_left_is_not(monkeypatch):
         learn_wsaqf(demos, 3, n_restarts=2)
 
 
+def _restarts_ending_at(monkeypatch, objectives: list[float]) -> None:
+    """Make every restart stop, converged, at its own initial guess with the given objective."""
+    it = iter(objectives)
+
+    def fake(fun, x0, **kw):
+        return OptimizeResult(
+            x=np.array(x0, float), fun=next(it), success=True, status=0, nit=1, message="ok"
+        )
+
+    monkeypatch.setattr(wsaqf_learning, "minimize", fake)
+
+
+@pytest.mark.parametrize("a", [-1.2e-4, 3.7e-3, 0.25])
+def test_restarts_one_ulp_apart_keep_the_lower_index_whichever_is_lower(monkeypatch, a):
+    # Two restarts at the same optimum whose objectives differ by rounding (1 ulp), in either order:
+    # the kept restart must not hinge on that last bit (the plain minimum keeps restart 1, then 0).
+    demos = _mm()
+    up = float(np.nextafter(a, np.inf))
+    kept = []
+    for pair in ([a, up], [up, a]):
+        _restarts_ending_at(monkeypatch, pair)
+        clf = learn_wsaqf(demos, 3, n_restarts=2)
+        kept.append((clf.fit_report_.chosen, clf.P0.tolist()))
+    assert kept[0] == kept[1]
+    assert kept[0][0] == 0
+
+
+def test_choose_restart_takes_the_clearly_lower_objective_and_skips_unusable_ones():
+    from rds_gym.ds.wsaqf_learning import RESTART_TIE, choose_restart
+
+    assert choose_restart([1.0, 0.5, 0.9], [True] * 3) == 1
+    assert choose_restart([1.0, 0.5, 0.9], [True, False, True]) == 2
+    assert choose_restart([0.5, 0.5 * (1 - 0.5 * RESTART_TIE)], [True, True]) == 0  # a tie: first
+    assert choose_restart([0.5, 0.5 * (1 - 3 * RESTART_TIE)], [True, True]) == 1  # beyond it: lower
+    assert choose_restart([float("nan"), 2.0], [True, True]) == 1
+    assert choose_restart([1.0, 2.0], [False, False]) is None
+    with pytest.raises(ValueError, match="usable flags"):
+        choose_restart([1.0], [True, True])
+
+
+def test_the_objective_uses_no_blas():
+    # numpy's matmul goes to BLAS, whose kernels round differently per CPU; the objective must not.
+    Z, V, _, _ = wsaqf_learning.clf_training_data(_mm())
+    theta = _theta(2, 3, 1)
+    expected = wsaqf_objective(theta, Z, V, 3)
+
+    class NoMatmul(np.ndarray):
+        def __matmul__(self, other):
+            raise AssertionError("BLAS matmul in the objective")
+
+        __rmatmul__ = __matmul__
+
+    J, g = wsaqf_objective(theta, Z.view(NoMatmul), V.view(NoMatmul), 3)
+    assert J == expected[0] and np.array_equal(np.asarray(g), expected[1])
+
+
 # ------------------------------------------------------------------------------------ stabilised DS
 def test_stabilised_ds_closed_form_for_a_quadratic_clf():
     rho0, kappa0 = 1.5, 0.7

@@ -359,3 +359,33 @@ def test_retrain_summary_bands_and_moved_shapes(tmp_path):
     assert "| SEDS | Haswell | 200 / 100 / 300 | 5.00 / 5.00 / 5.00 | 1 / 2 |" in text  # Worm moved 50 %
     assert "| SEDS | Sandybridge |" in text and "| 0 / 2 |" in text  # 0.1 %: not moved
     assert "| SEDS | 150–200 |" in text  # the median's band over the three runs
+    assert "## Table III" in text and "No run found." in text  # no multimodel run in this directory
+
+
+def test_retrain_summary_of_table_iii(tmp_path):
+    from rds_gym.experiments import retrain
+    from rds_gym.experiments.io import write_csv
+
+    def rows(scale, extra=False):
+        out = []
+        for case in (1, 2, 3):
+            for motion, sea in ((0, 10.0), (1, 20.0 * (scale if case == 2 else 1.0))):
+                out.append({"record": "reproduction", "case": case, "primary": True, "motion_set": "M",
+                            "motion": motion, "sea_mm2": sea})  # fmt: skip
+        if extra:  # committed multimodel.csv also holds update rows and c̄ variants: not reproductions
+            out.append({"record": "update", "case": 2, "primary": True, "motion_set": "M", "motion": 1,
+                        "sea_mm2": ""})  # fmt: skip
+            out.append({"record": "reproduction", "case": 3, "primary": False, "motion_set": "M",
+                        "motion": 0, "sea_mm2": 999.0})  # fmt: skip
+        return out
+
+    write_csv(rows(1.0, extra=True), tmp_path / "multimodel.csv")
+    write_csv(rows(2.0), tmp_path / "retrain" / "table3" / "Sandybridge.csv")
+    write_csv(rows(1.0), tmp_path / "retrain" / "table3" / "Sandybridge-rescored.csv")
+    text = retrain.table3_markdown(tmp_path)
+    case2 = f"2: {retrain.multimodel.CASE_NAMES[2]}"
+    assert f"| {case2} | Sandybridge | 25.0 / 13.0 / 37.0 | 1 / 2 |" in text  # motion 1 doubled
+    assert f"| {case2} | Sandybridge-rescored | 15.0 / 11.0 / 19.0 | 0 / 2 |" in text
+    assert f"| {case2} | 15.0–25.0 |" in text
+    case3 = f"3: {retrain.multimodel.CASE_NAMES[3]}"
+    assert f"| {case3} | 15.0–15.0 |" in text  # the c̄ variant's 999 is not Table III

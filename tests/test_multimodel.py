@@ -70,6 +70,40 @@ def test_run_on_one_set_writes_its_files(tmp_path):
     assert (tmp_path / "multimodel.png").stat().st_size > 20_000
 
 
+def test_the_learned_clfs_are_saved_and_rescoring_from_them_needs_no_training(tmp_path, monkeypatch):
+    from rds_gym import persistence
+    from rds_gym.ds import wsaqf_learning
+    from rds_gym.ds.wsaqf import WSAQF
+
+    trained = tmp_path / "trained"
+    rows = multimodel.run(
+        trained, figures=False, names=("Multi_Models_2",), c_bar_sensitivity=(), n_restarts=1
+    )
+    files = sorted(p.name for p in (trained / "models" / "clf" / "Multi_Models_2").iterdir())
+    assert files == ["motions_1.npz", "motions_2.npz"]  # the initial CLF and case 2's re-training
+    meta = persistence.read_header(multimodel.clf_model_path(trained / "models", "Multi_Models_2", 2))
+    assert meta["metadata"]["motions"] == 2 and meta["metadata"]["set"] == "Multi_Models_2"
+    loaded = persistence.load(multimodel.clf_model_path(trained / "models", "Multi_Models_2", 1), WSAQF)
+    assert loaded.fit_report_ is not None and loaded.fit_report_.converged
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a CLF was learned while re-scoring")
+
+    monkeypatch.setattr("rds_gym.ds.clfdm.learn_wsaqf", no_training)
+    monkeypatch.setattr(wsaqf_learning, "minimize", no_training)
+    again = multimodel.run(
+        tmp_path / "rescored", figures=False, names=("Multi_Models_2",), c_bar_sensitivity=(),
+        models=trained / "models",
+    )  # fmt: skip
+    sea = [r["sea_mm2"] for r in rows if r["record"] == "reproduction"]
+    assert sea == [r["sea_mm2"] for r in again if r["record"] == "reproduction"]  # same machine: same bits
+    md = (tmp_path / "rescored" / "multimodel.md").read_text()
+    assert "--models" in md and "Re-scored" in md
+    assert not (tmp_path / "rescored" / "models").exists()
+    with pytest.raises(FileNotFoundError, match="motions_1.npz"):
+        multimodel.run(tmp_path / "x", figures=False, names=("Multi_Models_1",), models=trained / "models")
+
+
 def test_units_check_rejects_metres():
     demos, _ = multimodel.first_demonstrations("Multi_Models_4")
     res = multimodel.SetResult("Multi_Models_4", demos, [0, 4], [], {}, [], [])

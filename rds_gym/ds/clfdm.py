@@ -63,7 +63,7 @@ class CLFDM:
         w: float = DEFAULT_W,
         n_restarts: int = 3,
         random_state: int | None = 0,
-        max_iter: int = 500,
+        max_iter: int = 1000,
         strict: bool = True,
     ) -> None:
         self.gp_params = check_gp_params(signal_variance, squared_length_scale, noise_variance)
@@ -124,22 +124,34 @@ class CLFDM:
     def clf_(self) -> WSAQF:
         return self._fitted().clf
 
-    def fit(self, demos: Any) -> CLFDM:
-        """Learn ``f_orig`` and the CLF on all points of ``demos`` (replacing any earlier model)."""
+    def fit(self, demos: Any, clf: WSAQF | None = None) -> CLFDM:
+        """Learn ``f_orig`` and the CLF on all points of ``demos`` (replacing any earlier model).
+
+        ``clf``: a CLF learned before (e.g. loaded from a committed model file) to use instead of
+        learning one; only the GP is then fitted. It must have this model's ``n_components``, the
+        demonstrations' dimension and the goal.
+        """
         demo_list = as_demos(demos)
         t0 = time.perf_counter()
         gpds = GPDS(**self.gp_params, goal=self._goal, c_bar=self.c_bar).fit(demo_list)
         t1 = time.perf_counter()
-        clf = learn_wsaqf(
-            demo_list,
-            self.n_components,
-            gpds.goal,
-            w=self.w,
-            n_restarts=self.n_restarts,
-            random_state=self.random_state,
-            max_iter=self.max_iter,
-            strict=self.strict,
-        )
+        if clf is not None:
+            if not isinstance(clf, WSAQF):
+                raise TypeError(f"clf must be a WSAQF, got {type(clf).__name__}")
+            if clf.n_components != self.n_components:
+                raise ValueError(f"clf has k={clf.n_components}, this model k={self.n_components}")
+            # StabilizedDS checks the dimension and the goal against the GP's
+        else:
+            clf = learn_wsaqf(
+                demo_list,
+                self.n_components,
+                gpds.goal,
+                w=self.w,
+                n_restarts=self.n_restarts,
+                random_state=self.random_state,
+                max_iter=self.max_iter,
+                strict=self.strict,
+            )
         t2 = time.perf_counter()
         self.ds_ = StabilizedDS(gpds, clf, self.rho0, self.kappa0)
         self.gp_time_s_, self.clf_time_s_ = t1 - t0, t2 - t1

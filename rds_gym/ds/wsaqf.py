@@ -40,6 +40,8 @@ class CLFFitReport:
     elapsed_s: float
     restarts: list[dict] = field(default_factory=list)
     converged: bool = True
+    chosen: int = 0
+    """Index of the restart kept (into ``restarts``)."""
 
     def as_dict(self) -> dict:
         return {
@@ -49,11 +51,22 @@ class CLFFitReport:
             "elapsed_s": self.elapsed_s,
             "restarts": self.restarts,
             "converged": self.converged,
+            "chosen": self.chosen,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> CLFFitReport:
         return cls(**d)
+
+
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` by numpy's own loops (``np.einsum``, which calls no BLAS without ``optimize``).
+
+    The CLF's matrices are ``(N, d) x (d, d)``; BLAS' kernels for them round differently from one CPU
+    (``OPENBLAS_CORETYPE``) to another, and L-BFGS-B turns a last-bit difference in the objective into
+    another local optimum. numpy's loops sum in one fixed order on every machine.
+    """
+    return np.einsum("ij,jk->ik", a, b)
 
 
 def _check_pd(name: str, P: np.ndarray) -> None:
@@ -145,13 +158,13 @@ class WSAQF:
 
     def _value_grad_z(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         V = np.einsum("ni,ij,nj->n", z, self._P0, z)
-        g = 2.0 * z @ self._P0
+        g = 2.0 * _mm(z, self._P0)
         for Pl, mul in zip(self._P, self._mu, strict=True):
-            Pz = z @ Pl
-            h = np.einsum("ni,ni->n", z, Pz) - Pz @ mul
+            Pz = _mm(z, Pl)
+            h = np.einsum("ni,ni->n", z, Pz) - np.einsum("ni,i->n", Pz, mul)
             on = h >= 0.0
             V += np.where(on, h * h, 0.0)
-            g += np.where(on, 2.0 * h, 0.0)[:, None] * (2.0 * Pz - Pl @ mul)
+            g += np.where(on, 2.0 * h, 0.0)[:, None] * (2.0 * Pz - np.einsum("ij,j->i", Pl, mul))
         return V, g
 
     def value(self, x: np.ndarray) -> np.ndarray:
@@ -236,5 +249,5 @@ def wsaqf_from_parameters(
         raise ValueError(f"theta must have {n} entries for dim={dim}, k={n_components}, got {theta.size}")
     L0, Ls, mu = split_parameters(theta, dim, n_components)
     eye = EPS_PD * np.eye(dim)
-    P = np.stack([L @ L.T + eye for L in Ls]) if Ls else np.zeros((0, dim, dim))
-    return WSAQF(L0 @ L0.T + eye, P, mu, goal, scale)
+    P = np.stack([_mm(L, L.T) + eye for L in Ls]) if Ls else np.zeros((0, dim, dim))
+    return WSAQF(_mm(L0, L0.T) + eye, P, mu, goal, scale)

@@ -16,6 +16,16 @@ several initial guesses; one that reports no convergence is not used, and if non
 :class:`CLFConvergenceError` lists what each one did. ``J`` is only piecewise smooth (its gradient jumps
 where a point crosses a switching surface of ``beta^l``), so a line-search stop at which no
 steepest-descent step lowers ``J`` by more than :data:`LINE_SEARCH_ACCEPT` counts as converged.
+
+Repeatability. The initial guesses are seeded (``random_state``), the restart kept is chosen with a
+relative tie tolerance and then by restart index (:func:`choose_restart`), and the objective and the
+parameters' matrices are computed by numpy's own loops, not BLAS (``wsaqf._mm``), so the objective is
+the same to the bit under every OpenBLAS kernel. scipy's L-BFGS-B itself calls BLAS (``ddot``,
+``daxpy`` on the parameter vector), whose kernels round differently (``OPENBLAS_CORETYPE=Haswell`` vs
+``Sandybridge``): its path, and with it the optimum a restart reaches, can still fork from one CPU to
+another. One machine repeats itself bit for bit (the vectors are far below OpenBLAS' threading
+threshold, so the thread count plays no part); the band a re-train moves Table III within is measured by
+``rds-gym reproduce retrain`` (retrain.md).
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from rds_gym import validation
-from rds_gym.ds.wsaqf import EPS_PD, WSAQF, CLFFitReport, split_parameters, tril, wsaqf_from_parameters
+from rds_gym.ds.wsaqf import EPS_PD, WSAQF, CLFFitReport, _mm, split_parameters, tril, wsaqf_from_parameters
 from rds_gym.learner import stack_demos
 
 __all__ = [
@@ -40,6 +50,8 @@ __all__ = [
     "learn_wsaqf",
     "wsaqf_objective",
     "clf_training_data",
+    "choose_restart",
+    "RESTART_TIE",
 ]
 
 PAPER_N_COMPONENTS = 3
@@ -69,14 +81,14 @@ def wsaqf_objective(
     k = n_components
     L0, Ls, mu = split_parameters(theta, d, k)
     eye = EPS_PD * np.eye(d)
-    P0 = L0 @ L0.T + eye
-    g = 2.0 * Z @ P0
+    P0 = _mm(L0, L0.T) + eye
+    g = 2.0 * _mm(Z, P0)
     terms = []
     for L, mul in zip(Ls, mu, strict=True):
-        P = L @ L.T + eye
-        Pz = Z @ P
-        h = np.einsum("ni,ni->n", Z, Pz) - Pz @ mul
-        q = 2.0 * Pz - P @ mul  # grad_z of h = P (2 z - mu)
+        P = _mm(L, L.T) + eye
+        Pz = _mm(Z, P)
+        h = np.einsum("ni,ni->n", Z, Pz) - np.einsum("ni,i->n", Pz, mul)
+        q = 2.0 * Pz - np.einsum("ij,j->i", P, mul)  # grad_z of h = P (2 z - mu)
         on = h >= 0.0
         c2 = np.where(on, 2.0 * h, 0.0)
         g += c2[:, None] * q
@@ -88,17 +100,17 @@ def wsaqf_objective(
     dc = np.where(pos, 2.0 * psi, -2.0 * w * psi) / N
     # dpsi/dg = v/|g| - psi g/|g|^2; e_n = dJ/dg_n
     E = dc[:, None] * (V_dir / gn[:, None] - psi[:, None] * g / (gn * gn)[:, None])
-    G0 = 2.0 * E.T @ Z  # d/dP0 of sum_n e_n . (2 P0 z_n)
-    dL0 = (G0 + G0.T) @ L0
+    G0 = 2.0 * _mm(E.T, Z)  # d/dP0 of sum_n e_n . (2 P0 z_n)
+    dL0 = _mm(G0 + G0.T, L0)
     grads = [_lower_grad(dL0, L0)[1:]]
     dmus = []
     for L, P, mul, q, on, c2, _h in terms:
         eq = np.einsum("ni,ni->n", E, q)
         c1 = np.where(on, 2.0 * eq, 0.0)  # d/dh of sum 2 beta h (e.q)
         # d/dP (as a free matrix) of sum_n 2 beta h (e . P (2z - mu)), h = z^T P (z - mu)
-        G = (Z * c1[:, None]).T @ (Z - mul) + (E * c2[:, None]).T @ (2.0 * Z - mul)
-        grads.append(_lower_grad((G + G.T) @ L, L))
-        dmus.append(-P @ (c1 @ Z + c2 @ E))
+        G = _mm((Z * c1[:, None]).T, Z - mul) + _mm((E * c2[:, None]).T, 2.0 * Z - mul)
+        grads.append(_lower_grad(_mm(G + G.T, L), L))
+        dmus.append(-np.einsum("ij,j->i", P, np.einsum("n,ni->i", c1, Z) + np.einsum("n,ni->i", c2, E)))
     return J, np.concatenate([*grads, *dmus]) if dmus else grads[0]
 
 
@@ -140,7 +152,7 @@ def _initial_guesses(Z: np.ndarray, k: int, n: int, rng: np.random.Generator) ->
     d = Z.shape[1]
     m = d * (d + 1) // 2
     radius = np.linalg.norm(Z, axis=1)
-    order = np.argsort(radius)
+    order = np.argsort(radius, kind="stable")
     guesses = []
     for r in range(n):
         if r == 0:
@@ -208,6 +220,31 @@ def _steepest_descent_gain(theta: np.ndarray, bounds: list[tuple[float, float]],
     return float(max(0.0, J - best) / max(abs(J), w, 1e-300))
 
 
+RESTART_TIE = 1e-6
+"""Restarts whose objectives lie within this fraction of ``max(|J_min|, w)`` of the lowest are tied, and
+the first of them (lowest restart index) is kept (:func:`choose_restart`)."""
+
+
+def choose_restart(objectives: list[float], usable: list[bool], w: float = DEFAULT_W) -> int | None:
+    """The restart :func:`learn_wsaqf` keeps: the first usable one whose objective is within
+    :data:`RESTART_TIE` × ``max(|J_min|, w)`` of the lowest usable objective ``J_min``.
+
+    Picking the plain minimum would let the last bits of ``J`` decide between restarts that reach the
+    same optimum (their values differ by rounding, and the rounding differs from one BLAS kernel to
+    another); with the tolerance, such ties go to the lower restart index on every machine. ``None``
+    when no restart is usable (not finite, or not flagged usable).
+    """
+    w = validation.non_negative("w", w)
+    if len(objectives) != len(usable):
+        raise ValueError(f"{len(objectives)} objectives but {len(usable)} usable flags")
+    ok = [i for i, (J, u) in enumerate(zip(objectives, usable, strict=True)) if u and math.isfinite(J)]
+    if not ok:
+        return None
+    low = min(objectives[i] for i in ok)
+    tie = RESTART_TIE * max(abs(low), w, 1e-300)
+    return next(i for i in ok if objectives[i] <= low + tie)
+
+
 def learn_wsaqf(
     demos: Any,
     n_components: int = PAPER_N_COMPONENTS,
@@ -216,7 +253,7 @@ def learn_wsaqf(
     w: float = DEFAULT_W,
     n_restarts: int = 3,
     random_state: int | None = 0,
-    max_iter: int = 500,
+    max_iter: int = 1000,
     strict: bool = True,
 ) -> WSAQF:
     """Learn a WSAQF CLF from demonstrations (CLF-DM's objective, L-BFGS-B, analytic gradient).
@@ -228,9 +265,12 @@ def learn_wsaqf(
     goal : the target (default the origin).
     w : the small reward weight of the objective (CLF-DM: 1e-4).
     n_restarts : optimisations from different initial guesses (the first deterministic); the lowest
-        objective among those that converged is kept.
-    random_state : seed of the random initial guesses.
-    max_iter : L-BFGS-B iteration limit per restart.
+        objective among those that converged is kept, near-ties (:data:`RESTART_TIE`) going to the
+        lower restart index (:func:`choose_restart`).
+    random_state : seed of the random initial guesses (``None``: fresh entropy, not repeatable).
+    max_iter : L-BFGS-B iteration limit per restart (1000: on Multi_Models_2 a restart converges after
+        504 iterations under the BLAS-free objective; a limit that close would make a restart's
+        success hinge on rounding).
     strict : if no restart converges, raise :class:`CLFConvergenceError` (default); if false, warn
         and keep the best one (its ``fit_report_.converged`` is then false).
 
@@ -250,9 +290,8 @@ def learn_wsaqf(
     d = Z.shape[1]
     t0 = time.perf_counter()
     rng = np.random.default_rng(random_state)
-    runs = []
-    best: tuple[float, np.ndarray] | None = None
-    best_any: tuple[float, np.ndarray] | None = None
+    runs: list[dict] = []
+    thetas: list[np.ndarray] = []
     bounds = _bounds(d, k)
     for r, theta0 in enumerate(_initial_guesses(Z, k, n_restarts, rng)):
         res = minimize(
@@ -280,11 +319,9 @@ def learn_wsaqf(
                 "message": message,
             }
         )
-        if math.isfinite(res.fun) and (best_any is None or res.fun < best_any[0]):
-            best_any = (float(res.fun), res.x)
-        if ok and (best is None or res.fun < best[0]):
-            best = (float(res.fun), res.x)
-    converged = best is not None
+        thetas.append(np.asarray(res.x, dtype=float))
+    chosen = choose_restart([r["objective"] for r in runs], [r["converged"] for r in runs], w)
+    converged = chosen is not None
     if not converged:
         tried = "; ".join(
             f"restart {r['restart']}: J={r['objective']:.4g} after {r['iterations']} iterations "
@@ -295,20 +332,21 @@ def learn_wsaqf(
             f"the CLF optimisation (k={k}, {len(Z)} points, L-BFGS-B, max_iter={max_iter}) did not "
             f"converge in any of {n_restarts} restarts: {tried}"
         )
-        if strict or best_any is None:
+        chosen = choose_restart([r["objective"] for r in runs], [True] * len(runs), w)
+        if strict or chosen is None:
             raise CLFConvergenceError(text + "; try more restarts, a larger max_iter or another k")
         warnings.warn(text + "; keeping the best iterate", RuntimeWarning, stacklevel=2)
-        best = best_any
-    assert best is not None
-    clf = wsaqf_from_parameters(best[1], d, k, goal_arr, scale)
+    assert chosen is not None
+    clf = wsaqf_from_parameters(thetas[chosen], d, k, goal_arr, scale)
     g = clf._gradient(Z * scale + goal_arr)
     violation = float(np.mean(np.einsum("ni,ni->n", g, V_dir) > 0))
     clf.fit_report_ = CLFFitReport(
-        objective=best[0],
+        objective=runs[chosen]["objective"],
         violation_fraction=violation,
         n_points=int(len(Z)),
         elapsed_s=time.perf_counter() - t0,
         restarts=runs,
         converged=converged,
+        chosen=chosen,
     )
     return clf

@@ -19,6 +19,12 @@ Each case reproduces every motion from its demonstration's start after the last 
 reproductions; the training time is that of each update when a motion arrives (GP add / GP + CLF
 re-training / RDS ``partial_fit``), mean ± std over the 5 increments.
 
+Fitted models. Every CLF the run learns is saved in rds-gym's safe format (npz + JSON header) to
+``models/clf/<set>/motions_<n>.npz`` (:func:`clf_model_path`; the CLF learned on the set's first ``n``
+motions: ``n = 1`` is the initial CLF of cases 1 and 3, ``n >= 2`` case 2's re-trainings); with
+``models`` (``rds-gym reproduce multimodel --models results/paper/models``) they are loaded instead of
+learned, so Table III is re-scored without CLF training (case 2's update time is then the GP's only).
+
 Units. Everything is in the dataset's mm and mm/s: the paper gives no unit for the GP parameters,
 and read in metres (l = 3 m², a length of 1.7 m over motions 0.03 m across) the GP is nearly
 constant over the data and cannot represent the motions; the authors' released RDS code runs LASA
@@ -31,7 +37,7 @@ from __future__ import annotations
 import copy
 import gc
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -39,11 +45,12 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import metrics, validation
+from rds_gym import metrics, persistence, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.ds.clfdm import CLFDM
 from rds_gym.ds.gpds import GPDS, PAPER_GP
+from rds_gym.ds.wsaqf import WSAQF
 from rds_gym.ds.wsaqf_learning import PAPER_N_COMPONENTS
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.generators.clfdm_rds import CLFDMRDS
@@ -140,6 +147,8 @@ class SetResult:
     cases: dict[Any, CaseResult]
     initial_violation: list[float]
     rows: list[dict]
+    clfs: dict[int, WSAQF] = field(default_factory=dict)
+    """The CLFs used, by the number of motions each was learned on (1: the initial one)."""
 
 
 def _timed(fn: Callable[[], Any]) -> tuple[Any, float]:
@@ -172,13 +181,28 @@ def run_set(
     c_bar: float = C_BAR,
     c_bar_sensitivity: Sequence[float] = C_BAR_SENSITIVITY,
     n_restarts: int = 3,
+    clfs: Mapping[int, WSAQF] | None = None,
 ) -> SetResult:
-    """The three cases (and case 3 at the extra thresholds) on one LASA multi-model set."""
+    """The three cases (and case 3 at the extra thresholds) on one LASA multi-model set.
+
+    ``clfs``: CLFs to use instead of learning them, by the number of motions each was learned on
+    (:func:`load_clfs`); without, every CLF is learned.
+    """
     demos, indices = first_demonstrations(name)
     motion = lasa.load(name)
     full = [motion.demos[i] for i in indices]
     clf_params: dict[str, Any] = {**GP_PARAMS, "n_components": N_COMPONENTS, "n_restarts": n_restarts}
-    initial = CLFDM(**clf_params).fit(demos[0])
+    if clfs is not None:
+        absent = [n for n in range(1, len(demos) + 1) if n not in clfs]
+        if absent:
+            raise ValueError(f"{name}: no CLF given for the first {absent} motion(s)")
+
+    def clfdm(n: int) -> CLFDM:
+        given = None if clfs is None else clfs[n]
+        return CLFDM(**clf_params).fit(demos[0] if n == 1 else demos[:n], clf=given)
+
+    initial = clfdm(1)
+    learned = {1: initial.clf_}
     rds_params = {**GP_PARAMS, "t_f": T_F}
     case1 = CaseResult(1, CASE_NAMES[1], copy.deepcopy(initial), [], np.zeros(0, bool))
     case2 = CaseResult(2, CASE_NAMES[2], initial, [], np.zeros(0, bool))
@@ -192,8 +216,9 @@ def run_set(
     for i, demo in enumerate(demos[1:], start=1):
         _, t1 = _timed(partial(case1.model.partial_fit, demo))
         case1.update_times.append(t1)
-        case2.model, t2 = _timed(partial(CLFDM(**clf_params).fit, demos[: i + 1]))
+        case2.model, t2 = _timed(partial(clfdm, i + 1))
         case2.update_times.append(t2)
+        learned[i + 1] = case2.model.clf_
         for res in variants.values():
             _, t3 = _timed(partial(res.model.partial_fit, demo))
             res.update_times.append(t3)
@@ -203,7 +228,47 @@ def run_set(
         res.paths, res.converged = _reproduce(res.model, demos)
     violation = [_violation(initial, d) for d in demos]
     rows = _rows(name, demos, indices, full, cases)
-    return SetResult(name, demos, indices, full, cases, violation, rows)
+    return SetResult(name, demos, indices, full, cases, violation, rows, learned)
+
+
+def clf_model_path(models: Path, name: str, n_motions: int) -> Path:
+    """The file of set ``name``'s CLF learned on its first ``n_motions`` motions:
+    ``<models>/clf/<name>/motions_<n>.npz``."""
+    name = validation.choice("name", name, list(lasa.MULTI_NAMES))
+    n_motions = validation.positive_int("n_motions", n_motions)
+    return Path(models) / "clf" / name / f"motions_{n_motions}.npz"
+
+
+def save_clfs(models: Path, res: SetResult, n_restarts: int) -> list[Path]:
+    """Write ``res``'s CLFs (:func:`clf_model_path`), with the kernel and protocol in their metadata."""
+    from rds_gym.experiments.accuracy import _blas_kernel
+
+    paths = []
+    for n, clf in sorted(res.clfs.items()):
+        path = clf_model_path(models, res.name, n)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = {
+            "set": res.name,
+            "motions": n,
+            "demo_indices": res.demo_indices[:n],
+            "n_samples": N_SAMPLES,
+            "n_components": N_COMPONENTS,
+            "n_restarts": n_restarts,
+            "command": COMMAND,
+            "blas_kernel": _blas_kernel(),
+        }
+        paths.append(persistence.save(clf, path, metadata=meta))
+    return paths
+
+
+def load_clfs(models: Path, name: str) -> dict[int, WSAQF]:
+    """Set ``name``'s committed CLFs (every ``n`` from 1 to its number of motions) from ``models``."""
+    n = len(first_demonstrations(name)[0])
+    paths = {i: clf_model_path(models, name, i) for i in range(1, n + 1)}
+    absent = [str(p) for p in paths.values() if not p.is_file()]
+    if absent:
+        raise FileNotFoundError(f"no CLF model file {', '.join(absent)} (written by `{COMMAND}`)")
+    return {i: persistence.load(p, WSAQF) for i, p in paths.items()}
 
 
 def _c_bar_of(key: Any) -> float | None:
@@ -287,21 +352,32 @@ def run(
     names: Sequence[str] = lasa.MULTI_NAMES,
     c_bar_sensitivity: Sequence[float] = C_BAR_SENSITIVITY,
     n_restarts: int = 3,
+    models: Path | None = None,
 ) -> list[dict]:
-    """Run the experiment on ``names``; write ``multimodel.csv``, ``.md`` (and ``.png``) to ``out``."""
+    """Run the experiment on ``names``; write ``multimodel.csv``, ``.md`` (and ``.png``) to ``out``.
+
+    The CLFs learned are saved to ``out/models/clf/`` (:func:`save_clfs`); with ``models`` (a directory
+    such a run wrote, e.g. ``results/paper/models``) they are loaded from there instead (re-scoring).
+    """
     names = tuple(names)
     if not names:
         raise ValueError("names must list at least one Multi_Models set")
     for n in names:
         validation.choice("names", n, list(lasa.MULTI_NAMES))
     sens = tuple(validation.positive("c_bar_sensitivity", c) for c in c_bar_sensitivity)
+    models = None if models is None else Path(models)
+    given = {n: load_clfs(models, n) for n in names} if models is not None else {}
     t0 = time.perf_counter()
-    results = [run_set(n, c_bar_sensitivity=sens, n_restarts=n_restarts) for n in names]
+    results = [run_set(n, c_bar_sensitivity=sens, n_restarts=n_restarts, clfs=given.get(n)) for n in names]
     elapsed = time.perf_counter() - t0
     rows = [r for res in results for r in res.rows]
     out = Path(out)
+    if models is None:
+        for res in results:
+            save_clfs(out / "models", res, n_restarts)
     write_csv(rows, out / "multimodel.csv")
-    write_markdown(summary_markdown(results, elapsed), out / "multimodel.md", COMMAND)
+    text = summary_markdown(results, elapsed, models)
+    write_markdown(text, out / "multimodel.md", COMMAND + (f" --models {models}" if models else ""))
     if figures:
         figure(results, out / "multimodel.png")
     return rows
@@ -344,7 +420,7 @@ def _fmt3(v: tuple[float, float, float], digits: int = 2) -> str:
     return " / ".join(f"{x:.{digits}f}" for x in v)
 
 
-def summary_markdown(results: Sequence[SetResult], elapsed: float) -> str:
+def summary_markdown(results: Sequence[SetResult], elapsed: float, models: Path | None = None) -> str:
     """Table III beside the paper's, the issue's targets, the units and the normalisation."""
     s = {c: case_summary(results, c) for c in (1, 2, 3)}
     table = []
@@ -373,7 +449,13 @@ def summary_markdown(results: Sequence[SetResult], elapsed: float) -> str:
         "100-sample demonstration, the reproduction re-sampled along its path; update time: what each "
         "case does when a new motion arrives (case 1: add it to the GP; case 2: re-train GP and CLF on "
         "all motions so far; case 3: RDS `partial_fit`), one measurement per increment on this machine. "
-        f"Converged: final point within {TOL} mm of the goal after at most {DURATION:g} s.\n"
+        f"Converged: final point within {TOL} mm of the goal after at most {DURATION:g} s. "
+        + (
+            f"**Re-scored**: every CLF loaded from {models}/clf (no CLF training), so case 2's update "
+            "time is the GP's alone, not a training time.\n"
+            if models is not None
+            else "Every CLF learned is saved to models/clf/<set>/motions_<n>.npz (re-score: `--models`).\n"
+        )
     )
     # the issue's targets
     t2, t3 = s[2]["time"][0], s[3]["time"][0]

@@ -1,4 +1,4 @@
-"""How far a re-train moves Table I: the trained rows re-fitted under another BLAS kernel.
+"""How far a re-train moves Tables I and III: the trained rows re-fitted under another BLAS kernel.
 
 SEDS (L-BFGS-B over a non-convex objective, 3 restarts, the best kept) and the GP's likelihood
 optimisation are seeded, single-threaded in the experiments and stop on fixed tolerances, so one
@@ -11,9 +11,13 @@ guessing it: run it once per OpenBLAS kernel (numpy's OpenBLAS picks it from ``O
 
 Each run re-trains the rows of :data:`ROWS` on the 26 shapes (``retrain/<kernel>.csv``), and re-scores
 them from the committed SEDS models (``models/seds``, written by ``rds-gym reproduce accuracy``) without
-training (``retrain/<kernel>-rescored.csv``). ``retrain.md`` compares every run found with the committed
-``accuracy.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the committed
-one included) and how many shapes moved by more than 1 %.
+training (``retrain/<kernel>-rescored.csv``). Table III's three cases (:mod:`multimodel`, the CLF of
+CLF-DM learned by L-BFGS-B with restarts) are re-run the same way: re-trained
+(``retrain/table3/<kernel>.csv``) and re-scored from the committed CLFs (``models/clf``, written by
+``rds-gym reproduce multimodel``; ``retrain/table3/<kernel>-rescored.csv``), without the c̄ sensitivity
+variants. ``retrain.md`` compares every run found with the committed ``accuracy.csv`` and
+``multimodel.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the
+committed one included) and how many shapes (Table III: reproductions) moved by more than 1 %.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 
 from rds_gym import metrics
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy
+from rds_gym.experiments import accuracy, multimodel
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
@@ -36,6 +40,8 @@ ROWS = ("SEDS", "SEDS+RDS")
 """The rows re-trained: SEDS (the optimiser whose re-runs the issue found to differ on every shape)
 and SEDS+RDS on that SEDS (GP hyper-parameters re-fitted too). The other rows are left out to keep a
 run short (the LMDS and ML rows reshape the same SEDS; Linear+RDS only re-fits its GP)."""
+TABLE_III_CASES = (1, 2, 3)
+"""Table III's rows (multimodel.CASE_NAMES): every one rests on a learned CLF."""
 KEYS = ("sea_mm2", "vrmse_mm_s")
 MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions changed by more than 1 %
 
@@ -57,10 +63,21 @@ def _slim(rows: list[dict]) -> list[dict]:
     return [{k: r[k] for k in keep} for r in rows]
 
 
+def table3_rows(args: tuple[str, Path | None]) -> list[dict]:
+    """Table III's reproductions on one set (cases 1–3, primary c̄), CLFs learned, or loaded from the
+    models directory when one is given."""
+    name, models = args
+    clfs = None if models is None else multimodel.load_clfs(models, name)
+    res = multimodel.run_set(name, c_bar_sensitivity=(), clfs=clfs)
+    keep = ("case", "motion_set", "motion", "demo_index", "sea_mm2", "converged")
+    return [{k: r[k] for k in keep} for r in res.rows if r["record"] == "reproduction" and r["primary"]]
+
+
 def run(
     out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, figures: bool = True, workers: int | None = None
 ) -> list[dict]:
-    """Re-train and re-score :data:`ROWS` under this process's kernel; write ``retrain.md`` from all runs."""
+    """Re-train and re-score :data:`ROWS` and Table III under this process's kernel; write ``retrain.md``
+    from all runs."""
     label = kernel_label()
     rows_spec = tuple(accuracy.row_spec(r) for r in ROWS)
     t0 = time.perf_counter()
@@ -77,6 +94,12 @@ def run(
             _slim([r for res, _ in rescored for sr in res for r in sr.rows]),
             out / "retrain" / f"{label}-rescored.csv",
         )
+    sets = tuple(lasa.MULTI_NAMES)
+    t3 = parallel_map(table3_rows, [(n, None) for n in sets], workers, "retrain table3")
+    write_csv([r for rs in t3 for r in rs], out / "retrain" / "table3" / f"{label}.csv")
+    if all(multimodel.clf_model_path(models, n, 1).is_file() for n in sets):
+        t3 = parallel_map(table3_rows, [(n, models) for n in sets], workers, "rescore table3")
+        write_csv([r for rs in t3 for r in rs], out / "retrain" / "table3" / f"{label}-rescored.csv")
     elapsed = time.perf_counter() - t0
     write_markdown(summary_markdown(out, elapsed), out / "retrain.md", COMMAND)
     return rows
@@ -95,11 +118,11 @@ def _per_shape(rows: list[dict], name: str) -> dict[str, float]:
     return {s: float(np.mean(v)) for s, v in by.items()}
 
 
-def _committed_kernel(out: Path) -> str:
-    """The kernel the committed SEDS models were trained under (their files' metadata), if recorded."""
+def _committed_kernel(out: Path, kind: str = "seds") -> str:
+    """The kernel the committed models (``models/<kind>``) were trained under (metadata), if recorded."""
     from rds_gym import persistence
 
-    for path in sorted((out / "models" / "seds").glob("*.npz"))[:1]:
+    for path in sorted((out / "models" / kind).rglob("*.npz"))[:1]:
         meta = persistence.read_header(path).get("metadata", {})
         return str(meta.get("blas_kernel", "kernel not recorded"))
     return "kernel not recorded"
@@ -161,7 +184,75 @@ def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
     text += (
         "\nRuns: `<kernel>` re-trains SEDS and the GP hyper-parameters under that OpenBLAS kernel; "
         "`<kernel>-rescored` loads the committed SEDS models (models/seds) and re-fits only the GP. "
-        "Everything else is the protocol of accuracy.md. "
-        + (f"Last run: {elapsed:.0f} s.\n" if np.isfinite(elapsed) else "\n")
+        "Everything else is the protocol of accuracy.md.\n"
+    )
+    text += table3_markdown(out)
+    if np.isfinite(elapsed):
+        text += f"\nLast run (both tables, re-trained and re-scored): {elapsed:.0f} s.\n"
+    return text
+
+
+def _per_reproduction(rows: list[dict], case: int) -> dict[tuple[str, str], float]:
+    return {
+        (str(r["motion_set"]), str(r["motion"])): float(r["sea_mm2"])
+        for r in rows
+        if int(r["case"]) == case
+        and str(r.get("record", "reproduction")) == "reproduction"
+        and str(r.get("primary", "True")) == "True"
+    }
+
+
+def table3_markdown(out: Path) -> str:
+    """The Table III part of ``retrain.md``: committed ``multimodel.csv`` against ``retrain/table3/*.csv``."""
+    runs: dict[str, dict[int, dict[tuple[str, str], float]]] = {}
+    ref_path = out / "multimodel.csv"
+    if ref_path.is_file():
+        rows = _read(ref_path)
+        runs[f"committed (multimodel.csv, {_committed_kernel(out, 'clf')})"] = {
+            c: _per_reproduction(rows, c) for c in TABLE_III_CASES
+        }
+    for path in sorted((out / "retrain" / "table3").glob("*.csv")):
+        rows = _read(path)
+        runs[path.stem] = {c: _per_reproduction(rows, c) for c in TABLE_III_CASES}
+    text = "\n## Table III (CLF-DM's CLF re-learned)\n\n"
+    if not runs:
+        return text + "No run found.\n"
+    ref_label = next((k for k in runs if k.startswith("committed")), "")
+    table, bands = [], []
+    for case in TABLE_III_CASES:
+        name = f"{case}: {multimodel.CASE_NAMES[case]}"
+        stats = {}
+        for label, by_case in runs.items():
+            vals = by_case[case]
+            if not vals:
+                continue
+            stats[label] = metrics.summary(list(vals.values()))
+            moved = ""
+            if ref_label in runs and label != ref_label:
+                a, b = runs[ref_label][case], vals
+                common = sorted(set(a) & set(b))
+                n = sum(abs(b[k] - a[k]) > MOVED * max(abs(a[k]), 1e-12) for k in common)
+                moved = f"{n} / {len(common)}"
+            table.append([name, label, " / ".join(f"{v:.1f}" for v in stats[label]), moved])
+        if len(stats) > 1:
+            bands.append(
+                [name]
+                + [
+                    f"{min(st[q] for st in stats.values()):.1f}–{max(st[q] for st in stats.values()):.1f}"
+                    for q in range(3)
+                ]  # fmt: skip
+            )
+    text += markdown_table(
+        ["case", "run", "SEA [mm²] Me / Q10 / Q90", f"reproductions whose SEA moved > {100 * MOVED:g} %"],
+        table,
+    )
+    if bands:
+        text += "\n**The band** (min–max over the runs above, the committed one included):\n\n"
+        text += markdown_table(["case", "SEA Me", "SEA Q10", "SEA Q90"], bands)
+    text += (
+        "\nRuns: `<kernel>` re-learns every CLF (4 sets: the initial one and case 2's re-trainings) under "
+        "that OpenBLAS kernel; `<kernel>-rescored` loads the committed CLFs (models/clf) and re-fits only "
+        "the GPs (fixed hyper-parameters) and case 3's RDS. Protocol of multimodel.md, c̄ = "
+        f"{multimodel.C_BAR:g} mm/s only.\n"
     )
     return text
