@@ -1,11 +1,14 @@
 """Variants of RDS of our own (not in the paper), each measured beside the paper's method.
 
-:class:`GatedRDS` removes the near-goal spurious equilibria that the paper's RDS has on LASA
-(``rds-gym reproduce equilibria``): with ``s = 1`` the reshaped field ``f + u`` of Linear+RDS
-vanishes a few millimetres from the goal in 25 of the 26 shapes. The demonstrations slow down as
-they approach the goal, so ``u ≈ -f`` at the last kept points, and the GP carries that on into the
-data-free ball around the goal (``u(goal) != 0``): a reproduction that reaches the goal before
-``t_f`` is pulled back to such a point and waits there until the clock switches ``u`` off.
+:class:`GatedRDS` removes the spurious equilibria that the paper's RDS has on LASA within a radius
+``R`` of the goal (``rds-gym reproduce equilibria``): with ``s = 1`` the reshaped field ``f + u`` of
+Linear+RDS has a stable zero within 30 mm of the goal in all 26 shapes (the nearest 0.27–25 mm away),
+and 13 of them also have one farther than 30 mm, beside the data. The gated field has none inside
+``R``, but 21 of 26 shapes keep a stable spurious equilibrium outside it (``equilibria.md``). The
+demonstrations slow down as they approach the goal, so ``u ≈ -f`` at the last kept points, and the
+GP carries that on into the data-free ball around the goal (``u(goal) != 0``): a reproduction that
+reaches the goal before ``t_f`` is pulled back to such a point and waits there until the clock
+switches ``u`` off.
 
 The variant removes, near the goal, only the part of ``u`` that pushes the motion outward against
 ``f``. With ``ρ = |x - goal|``, ``e = (x - goal) / ρ``, ``a = e·f(x)`` (the base's radial speed,
