@@ -94,6 +94,10 @@ def _run_experiments(args: argparse.Namespace) -> int:
             if "models" not in module.run.__code__.co_varnames:
                 raise UsageError(f"--models is for experiments that re-score committed models, not {name}")
             kwargs["models"] = Path(args.models)
+        if getattr(args, "tables", None):
+            if "tables" not in module.run.__code__.co_varnames:
+                raise UsageError(f"--tables is for `reproduce retrain`, not {name}")
+            kwargs["tables"] = tuple(args.tables)
         module.run(out, **kwargs)
         md = out / f"{name.replace('-', '_')}.md"
         if md.exists():
@@ -556,6 +560,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--models",
         metavar="DIR",
         help="re-score with the fitted models a run committed (e.g. results/paper/models), no re-training",
+    )
+    rep.add_argument(
+        "--tables",
+        nargs="+",
+        choices=("I", "III"),
+        help="retrain: only these tables' rows (default I and III; the others' runs are kept as they are)",
     )
     rep.set_defaults(func=_reproduce)
 

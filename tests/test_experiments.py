@@ -389,3 +389,12 @@ def test_retrain_summary_of_table_iii(tmp_path):
     assert f"| {case2} | 15.0–25.0 |" in text
     case3 = f"3: {retrain.multimodel.CASE_NAMES[3]}"
     assert f"| {case3} | 15.0–15.0 |" in text  # the c̄ variant's 999 is not Table III
+
+
+def test_cli_tables_is_for_retrain_only(tmp_path, capsys):
+    assert cli.main(["reproduce", "spurious", "--out", str(tmp_path), "--tables", "III"]) == 2
+    assert "--tables is for `reproduce retrain`" in capsys.readouterr().err
+    from rds_gym.experiments import retrain
+
+    with pytest.raises(ValueError, match="tables"):
+        retrain.run(tmp_path, tables=("II",))

@@ -18,6 +18,7 @@ CLF-DM learned by L-BFGS-B with restarts) are re-run the same way: re-trained
 variants. ``retrain.md`` compares every run found with the committed ``accuracy.csv`` and
 ``multimodel.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the
 committed one included) and how many shapes (Table III: reproductions) moved by more than 1 %.
+``--tables I`` or ``--tables III`` re-runs one table only (the other's files stay as they are).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rds_gym import metrics
+from rds_gym import metrics, validation
 from rds_gym.data import lasa
 from rds_gym.experiments import accuracy, multimodel
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
@@ -73,20 +74,43 @@ def table3_rows(args: tuple[str, Path | None]) -> list[dict]:
     return [{k: r[k] for k in keep} for r in res.rows if r["record"] == "reproduction" and r["primary"]]
 
 
+TABLES = ("I", "III")
+
+
 def run(
-    out: Path, shapes: tuple[str, ...] = lasa.SINGLE_NAMES, figures: bool = True, workers: int | None = None
+    out: Path,
+    shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
+    figures: bool = True,
+    workers: int | None = None,
+    tables: tuple[str, ...] = TABLES,
 ) -> list[dict]:
-    """Re-train and re-score :data:`ROWS` and Table III under this process's kernel; write ``retrain.md``
-    from all runs."""
+    """Re-train and re-score :data:`ROWS` (Table I) and Table III's cases under this process's kernel
+    (``tables``: only those; the files of the others are left as they are); write ``retrain.md`` from
+    all runs found."""
+    for t in tables:
+        validation.choice("tables", t, list(TABLES))
     label = kernel_label()
     rows_spec = tuple(accuracy.row_spec(r) for r in ROWS)
     t0 = time.perf_counter()
+    models = out / "models"
+    rows: list[dict] = []
+    if "I" in tables:
+        rows = _table1(out, shapes, rows_spec, models, label, workers)
+    if "III" in tables:
+        rows += _table3(out, models, label, workers)
+    elapsed = time.perf_counter() - t0
+    write_markdown(summary_markdown(out, elapsed, tables, label), out / "retrain.md", COMMAND)
+    return rows
+
+
+def _table1(
+    out: Path, shapes: tuple[str, ...], rows_spec: tuple, models: Path, label: str, workers: int | None
+) -> list[dict]:
     trained = parallel_map(
         accuracy._shape_job, [(s, rows_spec, accuracy.PROTOCOL, None) for s in shapes], workers, "retrain"
     )
     rows = [r for res, _ in trained for sr in res for r in sr.rows]
     write_csv(_slim(rows), out / "retrain" / f"{label}.csv")
-    models = out / "models"
     if all(accuracy.seds_model_path(models, s).is_file() for s in shapes):
         jobs = [(s, rows_spec, accuracy.PROTOCOL, models) for s in shapes]
         rescored = parallel_map(accuracy._shape_job, jobs, workers, "rescore")
@@ -94,14 +118,17 @@ def run(
             _slim([r for res, _ in rescored for sr in res for r in sr.rows]),
             out / "retrain" / f"{label}-rescored.csv",
         )
+    return rows
+
+
+def _table3(out: Path, models: Path, label: str, workers: int | None) -> list[dict]:
     sets = tuple(lasa.MULTI_NAMES)
     t3 = parallel_map(table3_rows, [(n, None) for n in sets], workers, "retrain table3")
-    write_csv([r for rs in t3 for r in rs], out / "retrain" / "table3" / f"{label}.csv")
+    rows = [r for rs in t3 for r in rs]
+    write_csv(rows, out / "retrain" / "table3" / f"{label}.csv")
     if all(multimodel.clf_model_path(models, n, 1).is_file() for n in sets):
         t3 = parallel_map(table3_rows, [(n, models) for n in sets], workers, "rescore table3")
         write_csv([r for rs in t3 for r in rs], out / "retrain" / "table3" / f"{label}-rescored.csv")
-    elapsed = time.perf_counter() - t0
-    write_markdown(summary_markdown(out, elapsed), out / "retrain.md", COMMAND)
     return rows
 
 
@@ -128,15 +155,29 @@ def _committed_kernel(out: Path, kind: str = "seds") -> str:
     return "kernel not recorded"
 
 
-def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
-    """``retrain.md`` from ``accuracy.csv`` (the committed run) and every ``retrain/*.csv`` in ``out``."""
+def summary_markdown(
+    out: Path, elapsed: float = float("nan"), tables: tuple[str, ...] = TABLES, label: str = ""
+) -> str:
+    """``retrain.md``: :func:`table1_markdown` and :func:`table3_markdown`, and the last run's time."""
+    text = "# Tables I and III under a re-train: the band across BLAS kernels\n"
+    text += table1_markdown(out) + table3_markdown(out)
+    if np.isfinite(elapsed):
+        which = " and ".join(f"Table {t}" for t in tables)
+        text += (
+            f"\nLast run ({label or 'this kernel'}: {which}, re-trained and re-scored): {elapsed:.0f} s.\n"
+        )
+    return text
+
+
+def table1_markdown(out: Path) -> str:
+    """The Table I part: ``accuracy.csv`` (the committed run) against every ``retrain/*.csv`` in ``out``."""
     runs: dict[str, list[dict]] = {}
     ref_path = out / "accuracy.csv"
     if ref_path.is_file():
         runs[f"committed (accuracy.csv, {_committed_kernel(out)})"] = _read(ref_path)
     for path in sorted((out / "retrain").glob("*.csv")):
         runs[path.stem] = _read(path)
-    text = "# Table I under a re-train: the band across BLAS kernels\n\n"
+    text = "\n## Table I (SEDS re-fitted)\n\n"
     if not runs:
         return text + "No run found.\n"
     ref_label = next((k for k in runs if k.startswith("committed")), "")
@@ -186,9 +227,6 @@ def summary_markdown(out: Path, elapsed: float = float("nan")) -> str:
         "`<kernel>-rescored` loads the committed SEDS models (models/seds) and re-fits only the GP. "
         "Everything else is the protocol of accuracy.md.\n"
     )
-    text += table3_markdown(out)
-    if np.isfinite(elapsed):
-        text += f"\nLast run (both tables, re-trained and re-scored): {elapsed:.0f} s.\n"
     return text
 
 
