@@ -129,7 +129,8 @@ def test_table_III(tmp_path):
     rows = multimodel.run(tmp_path, figures=False)
     s = {c: multimodel.case_summary([_Rows(rows)], c) for c in (1, 2, 3)}
     assert all(s[c]["n"] == 9 and s[c]["converged"] == 9 for c in (1, 2, 3))
-    # measured (results/paper/multimodel.md): medians 8.6 / 8.6 / 13.1 mm², Q90 42 / 31 / 24 mm²
+    # measured (results/paper/multimodel.md): medians 8.6 / 8.5 / 15.0 mm², Q90 72 / 38 / 24 mm²
+    # (a Sandybridge re-training: case 3 median 13.1 mm², retrain.md)
     assert 4 < s[2]["sea"][0] < 17 and 4 < s[1]["sea"][0] < 17 and 6 < s[3]["sea"][0] < 26
     assert s[1]["sea"][2] > s[2]["sea"][2]  # the initial CLF distorts the later motions (paper too)
     # measured ~400x; the target is 100x
