@@ -337,7 +337,7 @@ def slow(job, out):
 
 
 if __name__ == "__main__":
-    jobs = [Job("DMP", "rds_gym/LasaDraw-v0", "Angle", seed=i) for i in range(40)]
+    jobs = [Job("DMP", "rds_gym/LasaDraw-v0", "Angle", seed=i) for i in range(400)]  # 200 s to finish
     try:
         run_jobs(jobs, {out!r}, workers=2, compute=slow)
     except KeyboardInterrupt:
@@ -374,10 +374,13 @@ def test_ctrl_c_stops_within_seconds_and_keeps_finished_runs(tmp_path):
     proc, out, pids = _start_bench(tmp_path)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     t0 = time.monotonic()
-    assert proc.wait(timeout=15) == 130
-    assert time.monotonic() - t0 < 10
+    # Seconds on an idle machine (under 8 s measured); the bound leaves room for a loaded 2-core CI
+    # machine (a run beside two training workers took over 15 s) and still separates "stops" from
+    # "finishes the grid" (400 fake runs of 1 s on 2 workers: 200 s).
+    assert proc.wait(timeout=90) == 130
+    assert time.monotonic() - t0 < 60
     n = len(list((out / "runs").glob("*.json")))
-    assert 1 <= n < 40
+    assert 1 <= n < 200
     time.sleep(1.5)
     assert len(list((out / "runs").glob("*.json"))) == n  # nothing ran on after the stop
     assert not [p for p in pids if _alive(p)]
