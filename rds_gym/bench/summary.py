@@ -63,8 +63,13 @@ def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _curve_value(point: dict[str, Any], key: str) -> float:
-    """A curve point's ``key`` (``sea``, ``success``; PPO's curves store them as ``train_<key>``)."""
-    for k in (key, f"train_{key}"):
+    """A curve point's ``key`` (``sea``, ``success``; training's curves store them as ``train_<key>``).
+
+    ``sea`` is the paper's path SEA (``train_path_sea``), the measure every bench table and the DS
+    agents' lines use; the environment's time-aligned area (``train_sea``) only where a curve has no
+    path SEA (records written before training's curve kept it)."""
+    keys = (key, "train_path_sea", f"train_{key}") if key == "sea" else (key, f"train_{key}")
+    for k in keys:
         v = point.get(k)
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             return float(v)
