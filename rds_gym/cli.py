@@ -264,10 +264,12 @@ def _record(args: argparse.Namespace) -> int:
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".png"):
         raise UsageError(f"--out must end in .gif (the episode) or .png (its last frame), got {out.name!r}")
+    from rds_gym.envs import agent_observation_kwargs
+
     agent, env_id, shape = _load_cli_agent(args)
     env = _make_env(
         env_id, shape, render_mode="rgb_array", render_size=(args.size, args.size),
-        **getattr(agent, "observation_kwargs", {}),
+        **agent_observation_kwargs(agent),
     )  # fmt: skip
     frames: list[Any] = []
 

@@ -51,6 +51,7 @@ from rds_gym.agents.training import LASA_ENV_ID, train
 from rds_gym.agents.variant import get_variant
 from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
 from rds_gym.data import lasa
+from rds_gym.envs import agent_observation_kwargs
 
 SEARCH_VERSION = 2
 """Bumped whenever the protocol (space, budget, objective) changes: a new study, never a mixed one."""
@@ -222,7 +223,7 @@ def validation_episodes(agent: Any, shape: str) -> list[tuple[float, bool]]:
     The plain environment with only the start offset set; episodes by
     :func:`rds_gym.agents.episodes.run_episode` (the paper's path SEA against that start's demonstration).
     """
-    observe = getattr(agent, "observation_kwargs", {})
+    observe = agent_observation_kwargs(agent)
     env = gym.make(LASA_ENV_ID, shape=shape, start_noise=VALIDATION_OFFSET_MM, **observe)
     out = []
     try:

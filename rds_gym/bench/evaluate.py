@@ -125,12 +125,12 @@ def evaluate_agent(
     import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
-    from rds_gym.envs import task_spec
+    from rds_gym.envs import agent_observation_kwargs, task_spec
 
     rows = []
     if protocol is not None and not protocol.runs_perturbations(shape):
         conditions = tuple(c for c in conditions if c.name == "clean")
-    observe = getattr(agent, "observation_kwargs", {})  # what the agent's observations need
+    observe = agent_observation_kwargs(agent)  # what the agent's observations need
     for cond in conditions:
         kwargs = {**cond.kwargs(env_id), **observe}
         if shape is not None:
@@ -163,9 +163,11 @@ def _offset_episodes(
 ) -> list[dict[str, Any]]:
     import gymnasium as gym
 
+    from rds_gym.envs import agent_observation_kwargs
+
     clean = {r["demo"]: r for r in clean_rows if r["condition"] == "clean"}
     rows = []
-    env = gym.make(env_id, shape=shape, **getattr(agent, "observation_kwargs", {}))
+    env = gym.make(env_id, shape=shape, **agent_observation_kwargs(agent))
     try:
         for demo in seen:
             for offset in protocol.offsets_mm:

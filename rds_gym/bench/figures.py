@@ -93,6 +93,19 @@ def _band(values: list[float], strata: list[str]) -> tuple[float, float, float]:
     return bootstrap_ci([[v] for v in values], np.median, strata, n=500)
 
 
+def _finish_pair(a1: Any, a2: Any, sea_label: str, rate_label: str, rate_lim: tuple[float, float],
+                 xlabel: str) -> None:  # fmt: skip
+    """The two-panel layout of the headline and offsets figures: SEA (log) left, a rate right, the
+    legend of the left panel at the figure's right edge."""
+    a1.set_yscale("log")
+    a1.set_ylabel(sea_label)
+    a2.set_ylabel(rate_label)
+    a2.set_ylim(*rate_lim)
+    for ax in (a1, a2):
+        ax.set_xlabel(xlabel)
+    a1.figure.legend(*a1.get_legend_handles_labels(), loc="center right", fontsize=7)
+
+
 def headline(
     rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_id: str, path: Path
 ) -> Path | None:
@@ -138,13 +151,8 @@ def headline(
     if not any(float(c["env_steps"]) > 0 for c in cs):
         for ax in (a1, a2):
             ax.set_xlim(0, 1)  # no learning curve yet: lines only
-    a1.set_yscale("log")
-    a1.set_ylabel("SEA, seen starts (median over runs)")
-    a2.set_ylabel("success, seen starts")
-    a2.set_ylim(-0.05, 1.05)
-    for ax in (a1, a2):
-        ax.set_xlabel("environment samples")
-    fig.legend(*a1.get_legend_handles_labels(), loc="center right", fontsize=7)
+    _finish_pair(a1, a2, "SEA, seen starts (median over runs)", "success, seen starts", (-0.05, 1.05),
+                 "environment samples")  # fmt: skip
     names = ", ".join(sorted(shapes))
     fig.suptitle(f"{env_id} ({names}): learned agents (median, 95 % band) against the DS agents (lines)")
     fig.tight_layout(rect=(0, 0, 0.86, 1))
@@ -211,13 +219,8 @@ def offsets_figure(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path 
         for ax, key in ((a1, "sea_ci"), (a2, "stall_rate_ci")):
             est, lo, hi = (np.array([t[key][j] for t in ts], dtype=float) for j in range(3))
             ax.errorbar(x, est, yerr=[est - lo, hi - est], **kw)
-    a1.set_yscale("log")
-    a1.set_ylabel("SEA [mm²], median over episodes")
-    a2.set_ylabel("stall rate")
-    a2.set_ylim(-0.02, 1.0)
-    for ax in (a1, a2):
-        ax.set_xlabel("start offset from a seen demonstration's start [mm]")
-    fig.legend(*a1.get_legend_handles_labels(), loc="center right", fontsize=7)
+    _finish_pair(a1, a2, "SEA [mm²], median over episodes", "stall rate", (-0.02, 1.0),
+                 "start offset from a seen demonstration's start [mm]")  # fmt: skip
     shapes = ", ".join(
         sorted({r["shape"] for r in rows if r["env_id"] == env_id and r["condition"] == "offset"})
     )

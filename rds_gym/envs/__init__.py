@@ -57,6 +57,12 @@ def observation_kwargs(env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
     return {k: v for k, v in (env_kwargs or {}).items() if k in OBSERVATION_KWARGS}
 
 
+def agent_observation_kwargs(agent: Any) -> dict[str, Any]:
+    """The observation arguments an agent needs its environment made with (``{}`` for agents, such as
+    the DS agents, that declare none): the one place evaluations read them from."""
+    return dict(getattr(agent, "observation_kwargs", None) or {})
+
+
 def registered_id(cls: type) -> str:
     """The id an environment class is registered under (its class name if it is not registered)."""
     entry = f"{cls.__module__}:{cls.__qualname__}"
@@ -111,6 +117,7 @@ __all__ = [
     "ENV_IDS",
     "OBSERVATION_KWARGS",
     "TaskSpec",
+    "agent_observation_kwargs",
     "make",
     "observation_kwargs",
     "perturbations",
