@@ -10,9 +10,9 @@ guessing it: run it once per OpenBLAS kernel (numpy's OpenBLAS picks it from ``O
     OPENBLAS_CORETYPE=Sandybridge rds-gym reproduce retrain
 
 Each run re-trains the rows of :data:`ROWS` on the 26 shapes (``retrain/<kernel>.csv``), and re-scores
-them from the committed SEDS models (``models/seds``, written by ``rds-gym reproduce accuracy``) without
-training (``retrain/<kernel>-rescored.csv``). Table III's three cases (:mod:`multimodel`, the CLF of
-CLF-DM learned by L-BFGS-B with restarts) are re-run the same way: re-trained
+the rows on the shape's SEDS from the committed models (``models/seds``, written by ``rds-gym reproduce
+accuracy``) without training (``retrain/<kernel>-rescored.csv``). Table III's three cases
+(:mod:`multimodel`, the CLF of CLF-DM learned by L-BFGS-B with restarts) are re-run the same way: re-trained
 (``retrain/table3/<kernel>.csv``) and re-scored from the committed CLFs (``models/clf``, written by
 ``rds-gym reproduce multimodel``; ``retrain/table3/<kernel>-rescored.csv``), without the c̄ sensitivity
 variants. ``retrain.md`` compares every run found with the committed ``accuracy.csv`` and
@@ -37,10 +37,14 @@ from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
-ROWS = ("SEDS", "SEDS+RDS")
-"""The rows re-trained: SEDS (the optimiser whose re-runs the issue found to differ on every shape)
-and SEDS+RDS on that SEDS (GP hyper-parameters re-fitted too). The other rows are left out to keep a
-run short (the LMDS and ML rows reshape the same SEDS; Linear+RDS only re-fits its GP)."""
+ROWS = tuple(r.name for r in accuracy.TABLE_ROWS)
+"""The rows re-trained: every row of Table I (those that cannot run here, the authors' rows without
+``RDS_GYM_AUTHORS_DIR``, are left out). A row whose training has no optimiser (the authors' fixed GP,
+the authors' shipped SEDS alone) is re-run too: that it does not move is a measurement, not an
+assumption."""
+RESCORED_BASE = "seds"
+"""The rows re-scored from the committed models: those on the shape's shared SEDS (``models/seds``);
+the other rows read no model, so a re-score would be their re-train again."""
 TABLE_III_CASES = (1, 2, 3)
 """Table III's rows (multimodel.CASE_NAMES): every one rests on a learned CLF."""
 KEYS = ("sea_mm2", "vrmse_mm_s")
@@ -90,7 +94,7 @@ def run(
     for t in tables:
         validation.choice("tables", t, list(TABLES))
     label = kernel_label()
-    rows_spec = tuple(accuracy.row_spec(r) for r in ROWS)
+    rows_spec = tuple(r for r in (accuracy.row_spec(n) for n in ROWS) if accuracy.row_available(r))
     t0 = time.perf_counter()
     models = out / "models"
     rows: list[dict] = []
@@ -112,7 +116,8 @@ def _table1(
     rows = [r for res, _ in trained for sr in res for r in sr.rows]
     write_csv(_slim(rows), out / "retrain" / f"{label}.csv")
     if all(accuracy.seds_model_path(models, s).is_file() for s in shapes):
-        jobs = [(s, rows_spec, accuracy.PROTOCOL, models) for s in shapes]
+        on_seds = tuple(r for r in rows_spec if r.base == RESCORED_BASE)
+        jobs = [(s, on_seds, accuracy.PROTOCOL, models) for s in shapes]
         rescored = parallel_map(accuracy._shape_job, jobs, workers, "rescore")
         write_csv(
             _slim([r for res, _ in rescored for sr in res for r in sr.rows]),
@@ -177,7 +182,7 @@ def table1_markdown(out: Path) -> str:
         runs[f"committed (accuracy.csv, {_committed_kernel(out)})"] = _read(ref_path)
     for path in sorted((out / "retrain").glob("*.csv")):
         runs[path.stem] = _read(path)
-    text = "\n## Table I (SEDS re-fitted)\n\n"
+    text = "\n## Table I (every row re-fitted)\n\n"
     if not runs:
         return text + "No run found.\n"
     ref_label = next((k for k in runs if k.startswith("committed")), "")
@@ -223,8 +228,9 @@ def table1_markdown(out: Path) -> str:
             ["row", "SEA Me", "SEA Q10", "SEA Q90", "V_rmse Me", "V_rmse Q10", "V_rmse Q90"], bands
         )
     text += (
-        "\nRuns: `<kernel>` re-trains SEDS and the GP hyper-parameters under that OpenBLAS kernel; "
-        "`<kernel>-rescored` loads the committed SEDS models (models/seds) and re-fits only the GP. "
+        "\nRuns: `<kernel>` re-trains every row (SEDS, the GP hyper-parameters, the DMP's weights) under "
+        "that OpenBLAS kernel; `<kernel>-rescored` loads the committed SEDS models (models/seds) and "
+        "re-fits only the GP, for the rows on that SEDS. "
         "Everything else is the protocol of accuracy.md.\n"
     )
     return text
