@@ -488,3 +488,25 @@ def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsy
     text = (tmp_path / "summary.md").read_text()
     assert "| DMP | 1 | 1 |" in text and "stored as backup.json" in text
     assert (tmp_path / "episodes.csv").read_text().count("\n") == 2 + 1  # the copy is not counted
+
+
+# -- the local backend's workers (stdlib functions as jobs: a spawned worker imports them as they are) --
+def test_workers_report_every_result_and_reraise_a_jobs_exception():
+    import math
+
+    from rds_gym.bench.workers import run_in_workers
+
+    got = []
+    run_in_workers([-1, -2, -3, -4, -5], abs, workers=2, report=got.append)
+    assert sorted(got) == [1, 2, 3, 4, 5]
+    with pytest.raises(ValueError, match="math domain error"):
+        run_in_workers([4.0, -1.0, 9.0], math.sqrt, workers=2)
+
+
+def test_a_worker_that_dies_mid_job_is_an_error_naming_the_job():
+    from rds_gym.bench.workers import WorkerError, run_in_workers
+
+    t0 = time.monotonic()
+    with pytest.raises(WorkerError, match=r"exit code 7\) while computing 7"):
+        run_in_workers([7], os._exit, workers=2)
+    assert time.monotonic() - t0 < 30  # an error, not a hang

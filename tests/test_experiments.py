@@ -398,3 +398,18 @@ def test_cli_tables_is_for_retrain_only(tmp_path, capsys):
 
     with pytest.raises(ValueError, match="tables"):
         retrain.run(tmp_path, tables=("II",))
+
+
+def test_a_model_too_stiff_for_the_protocols_step_is_reproduced_with_a_finer_one():
+    from rds_gym.ds.linear import LinearDS
+    from rds_gym.generators.integrate import RK4_STABILITY_LIMIT
+
+    gain = 500.0  # 1/s: dt = 0.01 s is 5 / 2.6 beyond RK4's limit
+    start = np.array([3.0, -4.0])
+    path, _, roll = accuracy.reproduce(LinearDS(gain), start, accuracy.PROTOCOL, duration=0.5)
+    dt = float(roll.t[1] - roll.t[0])
+    assert dt <= RK4_STABILITY_LIMIT / gain / 2.0 and accuracy.PROTOCOL.dt / dt == pytest.approx(4.0)
+    # the finer solution is the ODE's (x(t) = x0 exp(-gain t), to RK4's 7 % at gain dt = 1.25), converged
+    assert path[1] == pytest.approx(start * np.exp(-gain * roll.t[1]), rel=0.1)
+    assert np.all(np.diff(np.linalg.norm(path, axis=1)) < 0)
+    assert np.linalg.norm(path[-1]) < accuracy.PROTOCOL.tol

@@ -26,21 +26,17 @@ from __future__ import annotations
 import errno
 import json
 import os
-import signal
 import socket
 import stat
-import sys
-import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from rds_gym import validation
+from rds_gym.bench.workers import run_in_workers
 from rds_gym.persistence import atomic_write_bytes
 
 __all__ = [
@@ -464,51 +460,6 @@ def _ray_init(address: str | None, workers: int) -> None:
         raise ConnectionError(f"cannot join the Ray cluster at {address}: {str(exc)[:200]}{hint}") from None
 
 
-# -- the local backend's workers -------------------------------------------------------------------
-_PR_SET_PDEATHSIG = 1
-
-
-def _worker_init(parent: int) -> None:
-    """Each local worker: ignore Ctrl-C (the coordinator handles it) and die with the coordinator.
-
-    The kernel kills the worker when its parent dies (``PR_SET_PDEATHSIG``, Linux); elsewhere, and
-    as a second line, a daemon thread exits the worker once its parent process is gone.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
-
-    def watch() -> None:
-        while True:
-            time.sleep(0.5)
-            if os.getppid() != parent:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="rds-gym-parent-watch", daemon=True).start()
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel the queue and end the workers now (the jobs under way are lost, finished ones are stored)."""
-    processes = list(getattr(pool, "_processes", {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        if p.is_alive():
-            p.terminate()
-    deadline = time.monotonic() + 3.0
-    for p in processes:
-        p.join(max(0.0, deadline - time.monotonic()))
-        if p.is_alive():
-            p.kill()
-
-
 # -- running -----------------------------------------------------------------------------------------
 def run_jobs(
     jobs: Iterable[Job],
@@ -557,22 +508,7 @@ def run_jobs(
             for job in todo:
                 report(compute(job, str(out)))
             return records
-        pool = ProcessPoolExecutor(
-            max_workers=min(workers, len(todo)),
-            mp_context=get_context("spawn"),
-            initializer=_worker_init,
-            initargs=(os.getpid(),),
-        )
-        try:
-            pending: set[Future] = {pool.submit(compute, job, str(out)) for job in todo}
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    report(fut.result())
-        except BaseException:
-            _stop_pool(pool)
-            raise
-        pool.shutdown(wait=True)
+        run_in_workers(todo, compute, (str(out),), workers, report)
         return records
     try:
         import ray

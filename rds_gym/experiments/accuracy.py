@@ -26,6 +26,7 @@ and only then the rule below (``1.2 ×``, from the paper's "larger than the demo
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -40,7 +41,7 @@ from rds_gym.ds.seds import SEDS
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 from rds_gym.generators.base import as_generator
-from rds_gym.generators.integrate import rollout
+from rds_gym.generators.integrate import RK4_STABILITY_LIMIT, StepSizeError, rollout
 from rds_gym.generators.lmds import LMDS
 from rds_gym.generators.rds import RDS
 from rds_gym.registry import Method
@@ -213,7 +214,7 @@ def protocol_text(protocol: Protocol = PROTOCOL) -> str:
         "came last: t_f was 10 s, then 0.9 and 0.92 × the demonstration (chosen from a t_f sweep "
         "whose Linear+RDS numbers had been looked at), before it was set to this rule. One reproduction "
         "from each training demonstration's start, each rolled out on its own (RK4, dt = "
-        f"{protocol.dt:g} s) until it converges (within {protocol.tol:g} mm with the input off); each "
+        f"{protocol.dt:g} s, divided where a model is too stiff for it: rollout_dt_s) until it converges (within {protocol.tol:g} mm with the input off); each "
         "reproduction is scored twice: the full rollout, and the rollout stopped at its first arrival "
         f"within {protocol.arrival_tol:g} mm of the goal (independent of t_f). This is not what the "
         "authors' MATLAB loop (main_LASA.m) does: it runs Multi_Models_4 with demonstrations 1, 3, 5, "
@@ -324,17 +325,39 @@ class ShapeResult:
     model: Any = field(default=None, repr=False)
 
 
+MAX_REFINEMENTS = 4
+"""How often :func:`reproduce` may refine a step that RK4 cannot take before it gives up."""
+
+
 def reproduce(generator: Any, start: np.ndarray, protocol: Protocol, duration: float):
-    """One reproduction from ``start``: ``(full path, path up to first arrival, Rollout)``."""
-    roll = rollout(
-        generator,
-        start[None, :],
-        dt=protocol.dt,
-        duration=duration,
-        tol=protocol.tol,
-        arrival_tol=protocol.arrival_tol,
+    """One reproduction from ``start``: ``(full path, path up to first arrival, Rollout)``.
+
+    RK4 at ``protocol.dt``; where a fitted model is so stiff that this step is beyond RK4's
+    stability limit (:class:`StepSizeError`: the numbers would be the integrator's, not the model's),
+    the step is divided by the smallest integer that brings it within half that limit and the
+    reproduction is that finer solution of the same ODE (the row's ``rollout_dt_s`` says so).
+    """
+    dt = protocol.dt
+    for _ in range(MAX_REFINEMENTS):
+        try:
+            roll = rollout(
+                generator,
+                start[None, :],
+                dt=dt,
+                duration=duration,
+                tol=protocol.tol,
+                arrival_tol=protocol.arrival_tol,
+            )
+        except StepSizeError as exc:
+            dt = dt / math.ceil(2.0 * dt / exc.max_stable_dt)
+            continue
+        return roll.x[0], roll.until_arrival(0), roll
+    raise StepSizeError(
+        f"the reproduction from {start} stays beyond RK4's stability limit after {MAX_REFINEMENTS} "
+        f"refinements of the step (last dt = {dt:.3g} s)",
+        dt,
+        RK4_STABILITY_LIMIT / (dt / 2.0),
     )
-    return roll.x[0], roll.until_arrival(0), roll
 
 
 SEDS_MODEL_DIR = Path("models") / "seds"
@@ -474,6 +497,7 @@ def reproduce_shape(
                 "converged": bool(roll.converged[0]),
                 "final_error_mm": float(np.linalg.norm(path[-1] - goal)),
                 "rollout_s": float(roll.t[-1]),
+                "rollout_dt_s": float(roll.t[1] - roll.t[0]),
                 "t_f_s": float(getattr(learner, "t_f", float("nan"))),
                 "demo_duration_s": ref.duration,
                 "n_train": int(getattr(learner, "n_train", 0)),
