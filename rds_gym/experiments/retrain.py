@@ -65,7 +65,7 @@ def kernel_label() -> str:
 
 def _slim(rows: list[dict]) -> list[dict]:
     keep = ("method", "shape", "demo", "sea_mm2", "sea_arrival_mm2", "vrmse_mm_s", "length_mm", "arrived")
-    return [{k: r[k] for k in keep} for r in rows]
+    return [{**{k: r[k] for k in keep}, "rollout_dt_s": r.get("rollout_dt_s", "")} for r in rows]
 
 
 def table3_rows(args: tuple[str, Path | None]) -> list[dict]:
