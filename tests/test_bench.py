@@ -494,17 +494,17 @@ def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsy
 def test_workers_report_every_result_and_reraise_a_jobs_exception():
     import math
 
-    from rds_gym.bench.workers import run_in_workers
+    from rds_gym.workers import run_in_workers
 
     got = []
-    run_in_workers([-1, -2, -3, -4, -5], abs, workers=2, report=got.append)
-    assert sorted(got) == [1, 2, 3, 4, 5]
+    run_in_workers([-1, -2, -3, -4, -5], abs, workers=2, report=lambda i, r: got.append((i, r)))
+    assert sorted(got) == [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)]
     with pytest.raises(ValueError, match="math domain error"):
         run_in_workers([4.0, -1.0, 9.0], math.sqrt, workers=2)
 
 
 def test_a_worker_that_dies_mid_job_is_an_error_naming_the_job():
-    from rds_gym.bench.workers import WorkerError, run_in_workers
+    from rds_gym.workers import WorkerError, run_in_workers
 
     t0 = time.monotonic()
     with pytest.raises(WorkerError, match=r"exit code 7\) while computing 7"):

@@ -36,8 +36,8 @@ from pathlib import Path
 from typing import Any
 
 from rds_gym import validation
-from rds_gym.bench.workers import run_in_workers
 from rds_gym.persistence import atomic_write_bytes
+from rds_gym.workers import run_in_workers
 
 __all__ = [
     "AGENT_KINDS",
@@ -508,7 +508,7 @@ def run_jobs(
             for job in todo:
                 report(compute(job, str(out)))
             return records
-        run_in_workers(todo, compute, (str(out),), workers, report)
+        run_in_workers(todo, compute, (str(out),), workers, lambda _, rec: report(rec))
         return records
     try:
         import ray

@@ -6,10 +6,10 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
 
 from rds_gym import validation
+from rds_gym.workers import run_in_workers
 
 __all__ = ["parallel_map", "default_workers"]
 
@@ -38,7 +38,8 @@ def parallel_map(
 ) -> list[R]:
     """``[fn(item) for item in items]``, in ``workers`` processes (in order), with a counter on stderr.
 
-    ``fn`` must be a module-level function (it is pickled). ``workers=1`` runs in this process.
+    ``fn`` must be a module-level function (it is pickled). ``workers=1`` runs in this process. Ctrl-C
+    stops the workers at once (:func:`rds_gym.workers.run_in_workers`).
     """
     workers = default_workers() if workers is None else validation.positive_int("workers", workers)
     n = len(items)
@@ -56,8 +57,11 @@ def parallel_map(
             out.append(fn(item))
             tick(i + 1)
         return out
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
-        for i, res in enumerate(pool.map(fn, items)):
-            out.append(res)
-            tick(i + 1)
-    return out
+    results: dict[int, R] = {}
+
+    def collect(i: int, res: R) -> None:
+        results[i] = res
+        tick(len(results))
+
+    run_in_workers(items, fn, workers=workers, report=collect, initializer=_init_worker)
+    return [results[i] for i in range(n)]

@@ -1,9 +1,10 @@
-"""The local backend's worker processes: one pipe per worker, and no thread in the coordinator.
+"""Worker processes for jobs (the bench's local backend, the experiments' shapes): one pipe per worker,
+and no thread in the coordinator.
 
 Why not :class:`concurrent.futures.ProcessPoolExecutor`: its manager and queue-feeder threads live
 in the coordinating process, a worker terminated in the middle of writing a result leaves them
 blocked on half a message, and the interpreter joins them at exit, so a Ctrl-C could hang the bench
-(a loaded CI machine saw it not exit within 90 s). Here the coordinator's main thread, where Ctrl-C
+(a loaded CI machine saw the bench not exit within 90 s). Here the coordinator's main thread, where Ctrl-C
 lands, waits on the pipes and the processes' sentinels itself; to stop, it terminates the workers
 and closes the pipes, and nothing is left to join.
 
@@ -58,10 +59,18 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, name="rds-gym-parent-watch", daemon=True).start()
 
 
-def _worker_main(conn: Connection, parent: int, compute: Callable[..., Any], args: tuple) -> None:
+def _worker_main(
+    conn: Connection,
+    parent: int,
+    compute: Callable[..., Any],
+    args: tuple,
+    initializer: Callable[[], None] | None,
+) -> None:
     """A worker's loop: receive a job, send ``("ok", result)`` or ``("error", exception, traceback)``;
     ``None`` (or a closed pipe) ends it."""
     _worker_init(parent)
+    if initializer is not None:
+        initializer()
     while True:
         try:
             job = conn.recv()
@@ -103,13 +112,16 @@ def run_in_workers(
     compute: Callable[..., Any],
     args: tuple = (),
     workers: int = 2,
-    report: Callable[[Any], None] = lambda result: None,
+    report: Callable[[int, Any], None] = lambda index, result: None,
+    initializer: Callable[[], None] | None = None,
 ) -> None:
-    """``report(compute(job, *args))`` for every job, in ``workers`` spawned processes, as each finishes.
+    """``report(i, compute(jobs[i], *args))`` for every job, in ``workers`` spawned processes, in the
+    order the jobs finish; each worker first calls ``initializer()``.
 
-    ``compute`` must be a module-level function (it is pickled). An exception raised by ``compute``,
-    by ``report`` or by Ctrl-C (``KeyboardInterrupt``) stops the workers (the jobs under way are lost)
-    and propagates; a worker that dies mid-job raises :class:`WorkerError` naming the job.
+    ``compute`` (and ``initializer``) must be module-level functions (they are pickled). An exception
+    raised by ``compute``, by ``report`` or by Ctrl-C (``KeyboardInterrupt``) stops the workers (the
+    jobs under way are lost) and propagates; a worker that dies mid-job
+    raises :class:`WorkerError` naming the job.
     """
     if not jobs:
         return
@@ -119,21 +131,19 @@ def run_in_workers(
     try:
         for _ in range(min(workers, len(jobs))):
             mine, theirs = ctx.Pipe()
-            proc = ctx.Process(target=_worker_main, args=(theirs, os.getpid(), compute, args))
+            proc = ctx.Process(target=_worker_main, args=(theirs, os.getpid(), compute, args, initializer))
             proc.start()
             theirs.close()
             procs.append(proc)
             conns.append(mine)
-        queue = iter(jobs)
-        busy: dict[int, Any] = {}  # worker index -> the job it computes
+        queue = iter(enumerate(jobs))
+        busy: dict[int, tuple[int, Any]] = {}  # worker -> (job index, job) it computes
 
         def feed(i: int) -> None:
-            job = next(queue, None)
-            if job is None:
-                conns[i].send(None)
-            else:
-                conns[i].send(job)
-                busy[i] = job
+            nxt = next(queue, None)
+            conns[i].send(None if nxt is None else nxt[1])
+            if nxt is not None:
+                busy[i] = nxt
 
         for i in range(len(procs)):
             feed(i)
@@ -145,14 +155,14 @@ def run_in_workers(
                     try:
                         msg = conns[i].recv()
                     except (EOFError, OSError):
-                        raise _died(procs[i], busy[i]) from None
-                    del busy[i]
+                        raise _died(procs[i], busy[i][1]) from None
+                    index, _ = busy.pop(i)
                     if msg[0] == "error":
                         raise msg[1]
-                    report(msg[1])
+                    report(index, msg[1])
                     feed(i)
                 elif procs[i].sentinel in ready:
-                    raise _died(procs[i], busy[i])
+                    raise _died(procs[i], busy[i][1])
         for p in procs:
             p.join(_STOP_GRACE_S)
     finally:
