@@ -374,9 +374,9 @@ def test_ctrl_c_stops_within_seconds_and_keeps_finished_runs(tmp_path):
     proc, out, pids = _start_bench(tmp_path)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     t0 = time.monotonic()
-    # Seconds on an idle machine (under 8 s measured); the bound leaves room for a loaded 2-core CI
-    # machine (a run beside two training workers took over 15 s) and still separates "stops" from
-    # "finishes the grid" (400 fake runs of 1 s on 2 workers: 200 s).
+    # 0.3-1 s measured (37 runs beside 2 busy loops; the former ProcessPoolExecutor pool once hung here
+    # at exit under load); the bound leaves room for a loaded 2-core CI machine and still separates
+    # "stops" from "finishes the grid" (400 fake runs of 1 s on 2 workers: 200 s).
     assert proc.wait(timeout=90) == 130
     assert time.monotonic() - t0 < 60
     n = len(list((out / "runs").glob("*.json")))
