@@ -86,6 +86,8 @@ def sweep(agents: list[str]) -> list[Setting]:
         elif agent == "sac":
             net = "dict(net_arch=[{0}, {0}])"
             out += [
+                Setting("sac", {"policy_kwargs": net.format(256)}),  # zoo's network, the config otherwise
+                Setting("sac", {"policy_kwargs": net.format(128)}),
                 Setting("sac", {"policy_kwargs": net.format(256), "train_freq": 1, "gradient_steps": 1}),
                 Setting("sac", {"policy_kwargs": net.format(256), "train_freq": 8, "gradient_steps": 8}),
                 Setting("sac", {"policy_kwargs": net.format(256), "train_freq": 4, "gradient_steps": 1}),
@@ -103,7 +105,8 @@ def sweep(agents: list[str]) -> list[Setting]:
             ]
         elif agent == "tqc":
             out += [
-                Setting("tqc", {"policy_kwargs": "dict(net_arch=[256, 256], n_critics=2, n_quantiles=25)"})
+                Setting("tqc", {"policy_kwargs": "dict(net_arch=[256, 256], n_critics=2, n_quantiles=25)"}),
+                Setting("tqc", {"policy_kwargs": "dict(net_arch=[256, 256], n_critics=5, n_quantiles=25)"}),
             ]
     return out
 

@@ -16,7 +16,7 @@ default: &ressac
   train_freq: 4
   gradient_steps: 2
   ent_coef: 'auto'
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
   env_wrapper:
     - rds_gym.agents.wrappers.ResidualDSAction: {gain: 3.0, scale: 1.0, clip_base: true}
 

@@ -1,9 +1,11 @@
 # SAC from scratch (stable-baselines3), rl-baselines3-zoo format: keyed by environment id, else `default`.
 # Train with rds_gym.agents.sac.train("sac", ...). Observations normalised (VecNormalize, obs only).
 # Sizing for a 2-core machine (torch 1 thread): benchmarks/bench_learners.py --agents sac --settings sweep;
-# the measured ratios are in results/bench/baselines_notes.md. zoo's PyBullet SAC defaults otherwise
-# (lr 7.3e-4, tau 0.02, batch 256, auto entropy), gamma 0.99 as for the other learned agents. No
-# training-only reward terms: since the reward fix the plain reward charges the whole reference.
+# the measured ratios are in results/bench/baselines_notes.md. Networks of 64 x 64, as PPO's here (the
+# same function class for the same observation; zoo's 256 x 256 costs 2.4-2.7x more per update on this
+# machine, measured by that sweep). zoo's PyBullet SAC defaults otherwise (lr 7.3e-4, tau 0.02, batch
+# 256, auto entropy), gamma 0.99 as for the other learned agents. No training-only reward terms: since
+# the reward fix the plain reward charges the whole reference.
 default: &sac
   n_envs: 1
   n_timesteps: !!float 3e5
@@ -18,7 +20,7 @@ default: &sac
   train_freq: 4
   gradient_steps: 2
   ent_coef: 'auto'
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 rds_gym/LasaDraw-v0:
   <<: *sac

@@ -19,7 +19,7 @@ default: &sacdemo
   train_freq: 4
   gradient_steps: 2
   ent_coef: 'auto'
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 rds_gym/LasaDraw-v0:
   <<: *sacdemo

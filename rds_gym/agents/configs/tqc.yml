@@ -1,6 +1,7 @@
 # TQC from scratch (sb3-contrib 2.9.2: pip install 'rds-gym[baselines]'), zoo format, `default` entry.
-# As sac.yml (same sizing: train_freq / gradient_steps / batch), with zoo's TQC critics cut to what the
-# budget allows on 2 cores: 2 critics x 25 quantiles, the top 2 per net dropped (zoo: 5 x 25, 2).
+# As sac.yml (same sizing: 64 x 64 networks, train_freq / gradient_steps / batch), with zoo's TQC critics
+# cut to what the budget allows on 2 cores: 2 critics x 25 quantiles, the top 2 per net dropped (zoo: 5 x
+# 25, 2).
 default: &tqc
   n_envs: 1
   n_timesteps: !!float 3e5
@@ -16,7 +17,7 @@ default: &tqc
   gradient_steps: 2
   ent_coef: 'auto'
   top_quantiles_to_drop_per_net: 2
-  policy_kwargs: "dict(net_arch=[256, 256], n_critics=2, n_quantiles=25)"
+  policy_kwargs: "dict(net_arch=[64, 64], n_critics=2, n_quantiles=25)"
 
 rds_gym/LasaDraw-v0:
   <<: *tqc
