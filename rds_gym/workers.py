@@ -158,6 +158,8 @@ def run_in_workers(
                         raise _died(procs[i], busy[i][1]) from None
                     index, _ = busy.pop(i)
                     if msg[0] == "error":
+                        if msg[2]:  # the worker's traceback, which pickling the exception drops
+                            msg[1].add_note(f"in the worker:\n{msg[2]}")
                         raise msg[1]
                     report(index, msg[1])
                     feed(i)

@@ -499,8 +499,9 @@ def test_workers_report_every_result_and_reraise_a_jobs_exception():
     got = []
     run_in_workers([-1, -2, -3, -4, -5], abs, workers=2, report=lambda i, r: got.append((i, r)))
     assert sorted(got) == [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)]
-    with pytest.raises(ValueError, match="math domain error"):
+    with pytest.raises(ValueError, match="math domain error") as info:
         run_in_workers([4.0, -1.0, 9.0], math.sqrt, workers=2)
+    assert "in the worker:" in info.value.__notes__[0]  # its traceback comes along
 
 
 def test_a_worker_that_dies_mid_job_is_an_error_naming_the_job():
