@@ -26,7 +26,6 @@ and only then the rule below (``1.2 ×``, from the paper's "larger than the demo
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -41,7 +40,7 @@ from rds_gym.ds.seds import SEDS
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 from rds_gym.generators.base import as_generator
-from rds_gym.generators.integrate import RK4_STABILITY_LIMIT, StepSizeError, rollout
+from rds_gym.generators.integrate import rollout, rollout_refined
 from rds_gym.generators.lmds import LMDS
 from rds_gym.generators.rds import RDS
 from rds_gym.registry import Method
@@ -326,39 +325,22 @@ class ShapeResult:
     model: Any = field(default=None, repr=False)
 
 
-MAX_REFINEMENTS = 4
-"""How often :func:`reproduce` may refine a step that RK4 cannot take before it gives up."""
-
-
 def reproduce(generator: Any, start: np.ndarray, protocol: Protocol, duration: float):
     """One reproduction from ``start``: ``(full path, path up to first arrival, Rollout)``.
 
     RK4 at ``protocol.dt``; where a fitted model is so stiff that this step is beyond RK4's
-    stability limit (:class:`StepSizeError`: the numbers would be the integrator's, not the model's),
-    the step is divided by the smallest integer that brings it within half that limit and the
-    reproduction is that finer solution of the same ODE (the row's ``rollout_dt_s`` says so).
+    stability limit (the numbers would be the integrator's, not the model's), the step is divided
+    (:func:`~rds_gym.generators.integrate.rollout_refined`; the row's ``rollout_dt_s`` says so).
     """
-    dt = protocol.dt
-    for _ in range(MAX_REFINEMENTS):
-        try:
-            roll = rollout(
-                generator,
-                start[None, :],
-                dt=dt,
-                duration=duration,
-                tol=protocol.tol,
-                arrival_tol=protocol.arrival_tol,
-            )
-        except StepSizeError as exc:
-            dt = dt / math.ceil(2.0 * dt / exc.max_stable_dt)
-            continue
-        return roll.x[0], roll.until_arrival(0), roll
-    raise StepSizeError(
-        f"the reproduction from {start} stays beyond RK4's stability limit after {MAX_REFINEMENTS} "
-        f"refinements of the step (last dt = {dt:.3g} s)",
-        dt,
-        RK4_STABILITY_LIMIT / (dt / 2.0),
+    roll = rollout_refined(
+        generator,
+        start[None, :],
+        dt=protocol.dt,
+        duration=duration,
+        tol=protocol.tol,
+        arrival_tol=protocol.arrival_tol,
     )
+    return roll.x[0], roll.until_arrival(0), roll
 
 
 SEDS_MODEL_DIR = Path("models") / "seds"

@@ -19,6 +19,7 @@ from rds_gym.validation import ResourceLimitError
 __all__ = [
     "Rollout",
     "rollout",
+    "rollout_refined",
     "RolloutMixin",
     "DivergenceError",
     "StepSizeError",
@@ -247,6 +248,24 @@ def rollout(
         converged=converged,
         arrival_index=arrival,
     )
+
+
+def rollout_refined(generator: Any, x0: np.ndarray, dt: float = 0.01, *, max_refinements: int = 4,
+                    **kwargs: Any) -> Rollout:  # fmt: skip
+    """:func:`rollout`, with ``dt`` divided where the model is too stiff for it.
+
+    On :class:`StepSizeError` the step is divided by the smallest integer that brings it within half
+    RK4's stability limit for the rate seen, and the same ODE is integrated again (``Rollout.t`` shows
+    the step used), at most ``max_refinements`` times; then the last error propagates.
+    """
+    for attempt in range(max_refinements + 1):
+        try:
+            return rollout(generator, x0, dt, **kwargs)
+        except StepSizeError as exc:
+            if attempt == max_refinements:
+                raise
+            dt = dt / math.ceil(2.0 * dt / exc.max_stable_dt)
+    raise AssertionError("unreachable")
 
 
 class RolloutMixin:
