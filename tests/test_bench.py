@@ -91,6 +91,7 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     figures.write_all(load_records(tmp_path), rows, tmp_path)
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
+    assert "from the 3 run records in `runs/`" in text  # the whole store, not only the last command
     assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 + 1
     assert (tmp_path / "curves.csv").read_text().startswith("agent,shape,seed,env_steps,sea,success")
     assert (tmp_path / "paths_Trapezoid.png").exists() and (tmp_path / "bars_LasaDraw-v0.png").exists()

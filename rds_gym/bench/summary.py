@@ -419,7 +419,9 @@ def write_summary(
     lines = [
         "# Bench: demonstration-reshaped DS agents against learned baselines",
         "",
-        f"Produced by `{command}` (every number below is computed from `episodes.csv`).",
+        # The summary covers every record stored beside it, not only the last command's runs.
+        f"Written by `{command}` from the {len(records)} run records in `runs/` (every number below is "
+        "computed from `episodes.csv`, which holds their episodes).",
         "",
         "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
         "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
