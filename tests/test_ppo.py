@@ -43,8 +43,9 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResu
         "ppo": FAST,
         "residual-ppo": FAST,
         "bc-ppo": {**FAST, "bc": {"value_warmup_steps": 512}},  # BC itself as configured (~4200 steps)
+        "bc-ppo-kl": {**FAST, "bc": {"value_warmup_steps": 512}},
     }
-    budget = {"ppo": 2048, "residual-ppo": 2048, "bc-ppo": 6000}
+    budget = {"ppo": 2048, "residual-ppo": 2048, "bc-ppo": 6000, "bc-ppo-kl": 6000}
     return {
         v: ppo.train(v, LASA, "Sshape", budget[v], 0, out / v, config=cfg[v], eval_freq=10**6)
         for v in ppo.VARIANTS
@@ -54,7 +55,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResu
 @pytest.mark.parametrize("variant", ppo.VARIANTS)
 def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], variant: str) -> None:
     result = trained[variant]
-    assert result.env_steps >= (6000 if variant == "bc-ppo" else 2048)
+    assert result.env_steps >= (6000 if variant.startswith("bc-ppo") else 2048)
     assert result.wall_clock_s > 0
     for name in ("agent.json", "model.zip", "normalization.npz", "curve.csv", "config.json"):
         assert (result.path / name).is_file(), name
@@ -122,6 +123,25 @@ def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, ppo.TrainResul
     assert 80.0 < first["train_sea"] < 500.0
     meta = json.loads((trained["bc-ppo"].path / "agent.json").read_text())
     assert meta["bc"]["pairs"] == meta["bc"]["demo_steps"] > 0
+
+
+def test_bc_ppo_kl_is_bc_ppo_plus_the_anchor(trained: dict[str, ppo.TrainResult]) -> None:
+    # Same seed, same config entries, same cloning: the two start from the same cloned policy.
+    assert trained["bc-ppo-kl"].curve[0]["train_sea"] == trained["bc-ppo"].curve[0]["train_sea"]
+    meta = json.loads((trained["bc-ppo-kl"].path / "agent.json").read_text())
+    assert meta["anchor"] == {"beta": 1.0} and "anchor" not in json.loads(
+        (trained["bc-ppo"].path / "agent.json").read_text()
+    )
+    with pytest.raises(ValueError, match="bc-ppo-kl cannot be resumed"):
+        ppo.train(
+            "bc-ppo-kl",
+            LASA,
+            "Sshape",
+            100,
+            0,
+            trained["bc-ppo-kl"].path,
+            resume_from=trained["bc-ppo-kl"].path,
+        )
 
 
 def test_residual_wrapper_with_zero_correction_is_the_linear_ds() -> None:
@@ -334,8 +354,10 @@ def test_every_config_file_keeps_rds_gym_sections_out_of_the_zoo_entries(variant
     table = yaml.safe_load((ppo.CONFIG_DIR / v.config_file).read_text())
     allowed = set(ZOO_KEYS) | set(algo_parameters(v.algo))
     tables = {section_table(name) for name in v.sections}
+    # a file read by several variants (bc-ppo and bc-ppo-kl) also holds the others' sections
+    sharing = [get_variant(n) for n in variant_names() if get_variant(n).config_file == v.config_file]
     for key, entry in table.items():
-        if key in tables:
+        if key in {section_table(name) for other in sharing for name in other.sections}:
             continue
         assert key.startswith("rds_gym/") or key == "default", key
         assert set(entry) <= allowed, (key, sorted(set(entry) - allowed))

@@ -31,7 +31,7 @@ from rds_gym.agents.bc import (
 from rds_gym.agents.config import Plan, section_table
 from rds_gym.agents.variant import TrainContext, Variant
 
-__all__ = ["BC_TABLE", "BCPPOVariant"]
+__all__ = ["ANCHOR_DEFAULTS", "BC_TABLE", "BCPPOKLVariant", "BCPPOVariant"]
 
 BC_TABLE = section_table("bc")
 """The top-level table of ``bc_ppo.yml`` holding the behaviour-cloning settings per environment id."""
@@ -94,3 +94,39 @@ class BCPPOVariant(Variant):
             steps - warmup, callback=callback, progress_bar=progress_bar,
             reset_num_timesteps=warmup == 0 and not resume, tb_log_name=self.name,
         )  # fmt: skip
+
+
+ANCHOR_DEFAULTS: dict[str, Any] = {"beta": 1.0}
+"""The ``anchor`` section of ``bc-ppo-kl`` (top-level table ``rds_gym_anchor`` of ``bc_ppo.yml``).
+
+``beta`` weights ``KL(pi || pi_BC)`` in nats against PPO's surrogate, whose advantages are normalised
+to unit standard deviation per minibatch: at 1 a nat of divergence from the clone costs what one
+standard deviation of advantage gains. Fixed from that scale before any run, not tuned."""
+
+
+class BCPPOKLVariant(BCPPOVariant):
+    """bc-ppo with a KL anchor to the cloned policy (:class:`~rds_gym.agents.kl_anchor.AnchoredPPO`).
+
+    Everything else is bc-ppo's: the same config entries (``bc_ppo.yml``), behaviour cloning, the
+    frozen-actor value warm-up and PPO's settings, so the two rows differ by the anchor alone. The
+    anchor is the policy right after cloning, with weight ``anchor.beta`` for the whole budget. It is
+    not saved with the agent, so a run cannot be resumed (it would continue as bc-ppo).
+    """
+
+    name = "bc-ppo-kl"
+    sections = {"bc": BC_DEFAULTS, "anchor": ANCHOR_DEFAULTS}
+    resumable = False
+
+    def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
+        from rds_gym.agents.kl_anchor import AnchoredPPO
+
+        return AnchoredPPO(
+            "MlpPolicy", ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
+            **ctx.plan.algo_kwargs,
+        )  # fmt: skip
+
+    def after_model(self, ctx: TrainContext) -> None:
+        super().after_model(ctx)
+        beta = validation.non_negative("anchor beta", ctx.plan.sections["anchor"]["beta"])
+        ctx.model.set_anchor(beta)
+        ctx.meta["anchor"] = {"beta": beta}

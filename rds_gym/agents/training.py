@@ -291,6 +291,8 @@ def train(
                 "tensorboard=True needs the tensorboard package (pip install 'rds-gym[tensorboard]')"
             ) from None
     previous: LearnedAgent | None = None
+    if resume_from is not None and not spec_variant.resumable:
+        raise ValueError(f"{variant} cannot be resumed: part of its training state is not saved with it")
     if resume_from is not None:
         previous = LearnedAgent.load(resume_from)
         previous.check_compatible(env_id, previous.shape if shape is None else shape)

@@ -46,6 +46,7 @@ __all__ = ["REGISTRY", "TrainContext", "Variant", "get_variant", "variant_names"
 REGISTRY: dict[str, str] = {
     "ppo": "rds_gym.agents.ppo:PPOVariant",
     "bc-ppo": "rds_gym.agents.bc_ppo:BCPPOVariant",
+    "bc-ppo-kl": "rds_gym.agents.bc_ppo:BCPPOKLVariant",
     "residual-ppo": "rds_gym.agents.residual_ppo:ResidualPPOVariant",
     "bc": "rds_gym.agents.bc_demos:BCVariant",
     "sac": "rds_gym.agents.sac:SACVariant",
@@ -110,6 +111,8 @@ class Variant:
     config_file: str = ""
     sections: dict[str, dict[str, Any]] = {}
     residual: bool = False
+    resumable: bool = True
+    """Whether a saved agent holds all its training state (``train(resume_from=...)`` refuses it if not)."""
 
     @property
     def algo(self) -> type:

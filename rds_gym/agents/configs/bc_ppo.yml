@@ -57,3 +57,11 @@ rds_gym_bc:
     tracking_gain: 5.0
     epochs: 200
     value_warmup_steps: 20000
+
+# The bc-ppo-kl variant reads this same file (its PPO settings and behaviour cloning are bc-ppo's) and
+# adds a KL anchor to the cloned policy: beta · KL(pi || pi_BC) in PPO's loss (rds_gym.agents.kl_anchor).
+# beta = 1 prices a nat of divergence like one standard deviation of (normalised) advantage; fixed
+# before any run (rds_gym.agents.bc_ppo.ANCHOR_DEFAULTS). bc-ppo itself never reads this table.
+rds_gym_anchor:
+  default:
+    beta: 1.0
