@@ -1,8 +1,8 @@
 """Command line of rds-gym.
 
-- ``rds-gym bench [--quick]``: DS agents against PPO baselines → ``results/bench/`` (the product's main job);
-- ``rds-gym train ppo|bc-ppo|residual-ppo``: train one learned baseline (``--hyperparams k:v``,
-  ``--eval-freq``, ``--save-freq``, ``--resume DIR``, ``--tensorboard``);
+- ``rds-gym bench [--quick]``: DS agents against learned baselines → ``results/bench/`` (the main job);
+- ``rds-gym train VARIANT`` (``ppo``, ``bc-ppo``, ``sac``, ...): train one learned baseline
+  (``--hyperparams k:v``, ``--eval-freq``, ``--save-freq``, ``--resume DIR``, ``--tensorboard``);
 - ``rds-gym evaluate --agent NAME|PATH``: evaluate an agent with the bench's protocol (a method by
   name with ``--params t_f:5``, a saved agent, a zoo run folder; ``--trust`` for pickled archives);
 - ``rds-gym record --agent NAME|PATH --out run.gif``: record one episode of an agent;
