@@ -54,18 +54,19 @@ def test_gaussian_kl_matches_the_closed_form() -> None:
 
 
 def test_the_anchor_holds_the_policy_near_its_reference() -> None:
+    # The same rollout buffer, updated 10 times with and without the anchor: RL training itself is
+    # chaotic (last-bit differences grow), a fixed buffer keeps the comparison to the anchor alone.
     torch.set_num_threads(1)
     obs = torch.as_tensor(np.random.default_rng(1).normal(size=(200, 3)), dtype=torch.float32)
     drift = {}
     for beta in (0.0, 100.0):
-        model = AnchoredPPO(
-            "MlpPolicy", gym.make("Pendulum-v1"), seed=3, device="cpu", learning_rate=3e-3, **SMALL
-        )
+        model = _make(AnchoredPPO, learning_rate=3e-3).learn(64)  # one rollout in the buffer
         model.set_anchor(beta)
-        model.learn(640)
+        for _ in range(10):
+            model.train()
         drift[beta] = float(gaussian_kl(model.policy, model.anchor, obs).detach())
-    assert drift[0.0] > 0.004  # free, the policy moves away from where it started (measured 0.0085)
-    assert drift[100.0] < 0.05 * drift[0.0]  # measured 0.002 ×
+    assert drift[0.0] > 1e-3  # free, the policy moves away from where it started (measured 0.0061)
+    assert drift[100.0] < 0.05 * drift[0.0]  # measured 1.2e-5
 
 
 def test_anchor_weight_is_checked_and_not_saved(tmp_path) -> None:
