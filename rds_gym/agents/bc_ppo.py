@@ -117,13 +117,11 @@ class BCPPOKLVariant(BCPPOVariant):
     sections = {"bc": BC_DEFAULTS, "anchor": ANCHOR_DEFAULTS}
     resumable = False
 
-    def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
+    @property
+    def model_class(self) -> type:
         from rds_gym.agents.kl_anchor import AnchoredPPO
 
-        return AnchoredPPO(
-            "MlpPolicy", ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
-            **ctx.plan.algo_kwargs,
-        )  # fmt: skip
+        return AnchoredPPO
 
     def after_model(self, ctx: TrainContext) -> None:
         super().after_model(ctx)

@@ -21,6 +21,8 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.utils import explained_variance
 
+from rds_gym import validation
+
 __all__ = ["AnchoredPPO", "gaussian_kl"]
 
 
@@ -48,8 +50,7 @@ class AnchoredPPO(PPO):
 
     def set_anchor(self, beta: float) -> None:
         """Freeze a copy of the current policy as ``pi_ref`` and weight the KL to it by ``beta``."""
-        if not np.isfinite(beta) or beta < 0:
-            raise ValueError(f"anchor beta must be finite and >= 0, got {beta!r}")
+        beta = validation.non_negative("anchor beta", beta)
         # A fresh policy with the current weights (a deepcopy would also copy the last forward pass's
         # cached distribution, whose tensors are not graph leaves after behaviour cloning).
         self.anchor = self.policy_class(  # type: ignore[operator]
@@ -59,7 +60,7 @@ class AnchoredPPO(PPO):
         self.anchor.set_training_mode(False)
         for p in self.anchor.parameters():
             p.requires_grad_(False)
-        self.anchor_beta = float(beta)
+        self.anchor_beta = beta
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "anchor", "anchor_beta"]

@@ -252,16 +252,12 @@ class SACDemoVariant(SACVariant):
         ctx.data["demo"] = (transitions, steps)
         return steps
 
-    def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
-        kwargs = {
+    def model_kwargs(self, ctx: TrainContext) -> dict[str, Any]:
+        return {
             **ctx.plan.algo_kwargs,
             "replay_buffer_class": DemoReplayBuffer,
             "replay_buffer_kwargs": {"demo_fraction": float(ctx.plan.sections["demo"]["demo_fraction"])},
         }
-        return self.algo(
-            "MlpPolicy", ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
-            **kwargs,
-        )  # fmt: skip
 
     def after_model(self, ctx: TrainContext) -> None:
         transitions, steps = ctx.data.pop("demo")

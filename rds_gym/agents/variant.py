@@ -11,6 +11,8 @@ baselines is a strategy object with a few hooks, each with a default:
 ``residual``                  whether it trains through a ``ResidualDSAction`` wrapper (exactly one)
 ``check(plan)``               refuse a config that cannot be right for it
 ``before_model(ctx)``         work before the model exists; returns the env steps it used (BC's data)
+``model_class``               the class built (default ``algo``; bc-ppo-kl: ``AnchoredPPO``)
+``model_kwargs(ctx)``         its arguments (default the config's; sac-demo adds its replay buffer)
 ``after_model(ctx)``          work on the fresh model (BC's fit)
 ``learn(ctx, steps, ...)``    spend the remaining budget (bc-ppo: a frozen-actor warm-up, then PPO)
 ``rebuilt_entries(plan)``     extra serialised SB3 entries a safe load must rebuild (off-policy algos)
@@ -167,11 +169,20 @@ class Variant:
         """Work before the model exists; returns the environment steps it used (counted in the budget)."""
         return 0
 
+    @property
+    def model_class(self) -> type:
+        """The class :meth:`make_model` builds: :attr:`algo`, or a subclass of it (bc-ppo-kl's)."""
+        return self.algo
+
+    def model_kwargs(self, ctx: TrainContext) -> dict[str, Any]:
+        """The algorithm's keyword arguments: the config's, plus what a variant adds (a replay buffer)."""
+        return dict(ctx.plan.algo_kwargs)
+
     def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
-        """The fresh SB3 model on ``ctx.venv``."""
-        return self.algo(
+        """The fresh SB3 model on ``ctx.venv``: :attr:`model_class` with :meth:`model_kwargs`."""
+        return self.model_class(
             "MlpPolicy", ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
-            **ctx.plan.algo_kwargs,
+            **self.model_kwargs(ctx),
         )  # fmt: skip
 
     def after_model(self, ctx: TrainContext) -> None:
