@@ -321,6 +321,7 @@ def _control_dt(env_id: str, shape: str | None) -> float:
 # -- bench -------------------------------------------------------------------------------------------
 FULL_BENCH = Path("results/bench")
 QUICK_BENCH = Path("results/bench-quick")
+JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
 
 
 def _bench_agent_names() -> list[str]:
@@ -353,7 +354,14 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
         jobs = [j for j in jobs if j.agent in args.agents]
         command += " --agents " + " ".join(args.agents)
     if args.shapes:
-        jobs = [j for j in jobs if j.shape in args.shapes or j.shape is None]
+        from rds_gym.data import lasa
+
+        known = (*lasa.SINGLE_NAMES, JOINT_SHAPE)
+        unknown = [s for s in args.shapes if s not in known]
+        if unknown:
+            raise UsageError(f"unknown shape(s) {', '.join(unknown)}; valid: {', '.join(known)}")
+        # A JointReshape job has no LASA shape: it is selected by that name, never by default.
+        jobs = [j for j in jobs if (JOINT_SHAPE if j.shape is None else j.shape) in args.shapes]
         command += " --shapes " + " ".join(args.shapes)
     if args.seeds:
         jobs = [j for j in jobs if j.kind == "ds" or j.seed in args.seeds]
@@ -476,7 +484,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
     )
-    b.add_argument("--shapes", nargs="+", metavar="SHAPE", help="only these shapes")
+    b.add_argument(
+        "--shapes", nargs="+", metavar="SHAPE",
+        help=f"only these LASA shapes ({JOINT_SHAPE} for the joint-space jobs)",
+    )  # fmt: skip
     b.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="only these seeds (learned agents)")
     b.add_argument(
         "--part",

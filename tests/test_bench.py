@@ -162,6 +162,18 @@ def test_a_subset_writes_elsewhere(tmp_path, monkeypatch):
         cli._bench_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
 
 
+def test_shapes_select_exactly_the_named_shapes():
+    parser = cli.build_parser()
+    jobs, _, _ = cli._bench_jobs(
+        parser.parse_args(["bench", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0"])
+    )
+    assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_200000"]  # not also ppo on JointReshape
+    jobs, _, _ = cli._bench_jobs(parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"]))
+    assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
+    with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
+        cli._bench_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
+
+
 def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     parser = cli.build_parser()
