@@ -489,6 +489,36 @@ def test_bootstrap_intervals_against_scipy():
     assert all(np.isnan(bootstrap_ci([[np.nan]])))
 
 
+def test_curve_table_on_hand_made_curves():
+    from rds_gym.bench.summary import curve_table
+
+    env = "rds_gym/LasaDraw-v0"
+
+    def run(agent, seed, seas, shape="Angle", step=100):
+        return [
+            {"agent": agent, "env_id": env, "shape": shape, "seed": seed, "env_steps": i * step, "sea": v}
+            for i, v in enumerate(seas)
+        ]
+
+    curves = [
+        *run("a", 0, [1000.0, 300.0, 200.0]),  # falls to the end: -33 %
+        *run("a", 1, [800.0, 100.0, 110.0]),  # flat at the end: +10 %
+        *run("a", 2, [50.0, 60.0, 70.0]),  # ends above its start
+        *run("b", 0, [90.0]),  # one evaluation: no last step
+        *run("a", 0, [5.0, 4.0], shape="Sshape"),
+        *[{**c, "env_id": "other"} for c in run("a", 3, [1.0, 2.0])],  # another env is not counted
+    ]
+    rows = {(r["agent"], r["shape"]): r for r in curve_table(curves, env)}
+    assert set(rows) == {("a", "Angle"), ("a", "Sshape"), ("b", "Angle")}
+    a = rows[("a", "Angle")]
+    assert a["runs"] == 3 and a["first_sea"] == "50–1000" and a["final_sea"] == "70–200"
+    assert a["final_below_first"] == "2 / 3" and a["last_fell"] == "1 / 3"
+    assert a["last_change"] == "+10 %"  # the median of -33 %, +10 %, +16.7 %
+    assert a["first_steps"] == 0 and a["final_steps"] == 200 and a["last_from"] == 100
+    b = rows[("b", "Angle")]
+    assert b["first_sea"] == b["final_sea"] == "90" and b["last_change"] == b["last_fell"] == "–"
+
+
 def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsys):
     job = Job("DMP", LASA, "Angle", protocol=bench.QUICK.protocol.name)
     run_jobs([job], tmp_path, workers=1, compute=fake_record)

@@ -26,6 +26,7 @@ __all__ = [
     "offset_table",
     "samples_to_match",
     "aligned_curves",
+    "curve_table",
     "write_summary",
     "REFERENCE_AGENT",
 ]
@@ -233,6 +234,12 @@ ROBUSTNESS = [
     ("success_loose", "success (5× tol.)"), ("stall_rate_ci", "stall rate"), ("sea", "SEA (all starts)"),
     ("final_distance", "final dist."),
 ]  # fmt: skip
+LEARNING = [
+    ("agent", "learned agent"), ("shape", "shape"), ("runs", "runs"), ("first_steps", "first eval. [steps]"),
+    ("first_sea", "SEA first"), ("final_steps", "final eval. [steps]"), ("final_sea", "SEA final"),
+    ("final_below_first", "final < first"), ("last_from", "last step from [steps]"),
+    ("last_change", "last step, median change"), ("last_fell", "last step fell"),
+]  # fmt: skip
 RATIOS = [
     ("agent", "learned agent"), ("shapes", "shapes"), ("ref_sea", f"{REFERENCE_AGENT} SEA seen"),
     ("agent_sea", "agent SEA seen"), ("sea_ratio", f"SEA ratio agent / {REFERENCE_AGENT}"),
@@ -318,6 +325,45 @@ def ratio_table(
     return out
 
 
+def _range(values: list[float]) -> str:
+    """``min–max`` of SEA values, to the mm² above 100 (a single value when they agree)."""
+    lo, hi = (f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}" for v in (min(values), max(values)))
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
+def curve_table(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
+    """Per learned agent and shape, what its learning curves (seen-start path SEA) did: the range over
+    runs of the first and the final evaluation, in how many runs the final one is below the first, and
+    the last step of each curve (previous evaluation to final, median relative change; in how many
+    runs it still fell), which says whether the curves had flattened at the end of the budget."""
+    runs: dict[tuple[str, str, int], list[tuple[int, float]]] = defaultdict(list)
+    for c in curves:
+        if c["env_id"] == env_id and math.isfinite(c["sea"]):
+            runs[(c["agent"], c["shape"], c["seed"])].append((c["env_steps"], c["sea"]))
+    by: dict[tuple[str, str], list[list[tuple[int, float]]]] = defaultdict(list)
+    for (agent, shape, _), pts in runs.items():
+        by[(agent, shape)].append(sorted(pts))
+    out = []
+    for (agent, shape), curves_ in sorted(by.items()):
+        first = [pts[0][1] for pts in curves_]
+        final = [pts[-1][1] for pts in curves_]
+        tails = [(pts[-2], pts[-1]) for pts in curves_ if len(pts) > 1]
+        change = [(b[1] - a[1]) / a[1] for a, b in tails if a[1] > 0]
+        n = len(curves_)
+        out.append({
+            "agent": agent, "shape": shape, "runs": n,
+            "first_steps": round(_median([pts[0][0] for pts in curves_])),
+            "first_sea": _range(first),
+            "final_steps": round(_median([pts[-1][0] for pts in curves_])),
+            "final_sea": _range(final),
+            "final_below_first": f"{sum(b < a for a, b in zip(first, final, strict=True))} / {n}",
+            "last_from": round(_median([a[0] for a, _ in tails])) if tails else "–",
+            "last_change": f"{round(100 * _median(change)):+d} %" if change else "–",
+            "last_fell": f"{sum(b[1] < a[1] for a, b in tails)} / {len(tails)}" if tails else "–",
+        })  # fmt: skip
+    return out
+
+
 def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None) -> list[dict[str, Any]]:
     """Per agent and perturbation condition: success and stall rates, median SEA and final distance."""
     out = []
@@ -392,6 +438,15 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
     if ratios:
         lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
         lines += [_md_table(ratios, RATIOS)]
+    learning = curve_table(curves, env_id)
+    if learning:
+        lines += ["", f"## {env_id}: learning curves (`curves.csv`: path SEA on the seen starts)", ""]
+        lines += [
+            "Ranges are over runs (seeds); the last step is each curve's previous evaluation to its final",
+            "one: a median change near 0 with as many runs rising as falling is a flat curve.",
+            "",
+        ]
+        lines += [_md_table(learning, LEARNING)]
     return lines
 
 
