@@ -356,10 +356,10 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     if args.shapes:
         from rds_gym.data import lasa
 
-        known = (*lasa.SINGLE_NAMES, JOINT_SHAPE)
-        unknown = [s for s in args.shapes if s not in known]
+        shapes = (*lasa.SINGLE_NAMES, JOINT_SHAPE)
+        unknown = [s for s in args.shapes if s not in shapes]
         if unknown:
-            raise UsageError(f"unknown shape(s) {', '.join(unknown)}; valid: {', '.join(known)}")
+            raise UsageError(f"unknown shape(s) {', '.join(unknown)}; valid: {', '.join(shapes)}")
         # A JointReshape job has no LASA shape: it is selected by that name, never by default.
         jobs = [j for j in jobs if (JOINT_SHAPE if j.shape is None else j.shape) in args.shapes]
         command += " --shapes " + " ".join(args.shapes)

@@ -37,7 +37,7 @@ from rds_gym import catalogue, metrics, persistence, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.ds.seds import SEDS
-from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
+from rds_gym.experiments.io import blas_kernel, markdown_table, triple, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 from rds_gym.generators.base import as_generator
 from rds_gym.generators.integrate import rollout, rollout_refined
@@ -606,7 +606,7 @@ def run(
                         "shape": shape,
                         "command": COMMAND,
                         "protocol": protocol_summary(),
-                        "blas_kernel": _blas_kernel(),
+                        "blas_kernel": blas_kernel(),
                     },
                 )
     order = {r.name: i for i, r in enumerate(have)}
@@ -619,14 +619,6 @@ def run(
     if figures:
         _figures(out, results, shapes)
     return rows
-
-
-def _blas_kernel() -> str:
-    from threadpoolctl import threadpool_info
-
-    return next(
-        (str(i.get("architecture") or "") for i in threadpool_info() if i.get("user_api") == "blas"), ""
-    )
 
 
 def protocol_summary(protocol: Protocol = PROTOCOL) -> dict[str, Any]:

@@ -52,3 +52,13 @@ def triple(values: Sequence[float], digits: int = 1) -> str:
 
     med, q10, q90 = summary(values)
     return f"{med:.{digits}f} / {q10:.{digits}f} / {q90:.{digits}f}"
+
+
+def blas_kernel() -> str:
+    """The BLAS kernel this process runs under, as OpenBLAS reports it (``""`` if it reports none):
+    recorded with fitted models, since their last bits depend on it."""
+    from threadpoolctl import threadpool_info
+
+    return next(
+        (str(i.get("architecture") or "") for i in threadpool_info() if i.get("user_api") == "blas"), ""
+    )

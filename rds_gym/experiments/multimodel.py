@@ -52,7 +52,7 @@ from rds_gym.ds.clfdm import CLFDM
 from rds_gym.ds.gpds import GPDS, PAPER_GP
 from rds_gym.ds.wsaqf import WSAQF
 from rds_gym.ds.wsaqf_learning import PAPER_N_COMPONENTS
-from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
+from rds_gym.experiments.io import blas_kernel, markdown_table, write_csv, write_markdown
 from rds_gym.generators.clfdm_rds import CLFDMRDS
 from rds_gym.generators.integrate import rollout
 
@@ -241,8 +241,6 @@ def clf_model_path(models: Path, name: str, n_motions: int) -> Path:
 
 def save_clfs(models: Path, res: SetResult, n_restarts: int) -> list[Path]:
     """Write ``res``'s CLFs (:func:`clf_model_path`), with the kernel and protocol in their metadata."""
-    from rds_gym.experiments.accuracy import _blas_kernel
-
     paths = []
     for n, clf in sorted(res.clfs.items()):
         path = clf_model_path(models, res.name, n)
@@ -255,7 +253,7 @@ def save_clfs(models: Path, res: SetResult, n_restarts: int) -> list[Path]:
             "n_components": N_COMPONENTS,
             "n_restarts": n_restarts,
             "command": COMMAND,
-            "blas_kernel": _blas_kernel(),
+            "blas_kernel": blas_kernel(),
         }
         paths.append(persistence.save(clf, path, metadata=meta))
     return paths

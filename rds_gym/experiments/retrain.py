@@ -54,12 +54,9 @@ MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions chang
 def kernel_label() -> str:
     """The BLAS kernel this process runs under, as OpenBLAS reports it (``OPENBLAS_CORETYPE`` if it
     reports nothing, else ``default``)."""
-    from threadpoolctl import threadpool_info
+    from rds_gym.experiments.io import blas_kernel
 
-    arch = next(
-        (str(i.get("architecture") or "") for i in threadpool_info() if i.get("user_api") == "blas"), ""
-    )
-    raw = arch or os.environ.get("OPENBLAS_CORETYPE", "").strip()
+    raw = blas_kernel() or os.environ.get("OPENBLAS_CORETYPE", "").strip()
     return "".join(c for c in raw if c.isalnum()) or "default"
 
 
