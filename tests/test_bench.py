@@ -519,6 +519,23 @@ def test_curve_table_on_hand_made_curves():
     assert b["first_sea"] == b["final_sea"] == "90" and b["last_change"] == b["last_fell"] == "–"
 
 
+def test_ratio_table_counts_the_runs_within_the_goal_factor_on_their_own_shape():
+    from rds_gym.bench.summary import ratio_table
+
+    env = "rds_gym/LasaDraw-v0"
+
+    def ep(agent, shape, seed, sea):
+        kind = "ds" if agent == "Linear+RDS" else "learned"
+        return {"agent": agent, "kind": kind, "env_id": env, "shape": shape, "seed": seed, "sea": sea,
+                "condition": "clean", "split": "seen", "success": 1.0, "env_samples": 0}  # fmt: skip
+
+    rows = [ep("Linear+RDS", "Angle", 0, 100.0), ep("Linear+RDS", "Snake", 0, 400.0)]
+    rows += [ep("x", "Angle", 0, 150.0), ep("x", "Angle", 1, 250.0)]  # 1.5x and 2.5x on Angle
+    rows += [ep("x", "Snake", 0, 700.0), ep("x", "Snake", 0, 900.0)]  # median 800: exactly 2x on Snake
+    (row,) = ratio_table(rows, env)
+    assert row["agent"] == "x" and row["within_goal"] == "2 / 3"
+
+
 def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsys):
     job = Job("DMP", LASA, "Angle", protocol=bench.QUICK.protocol.name)
     run_jobs([job], tmp_path, workers=1, compute=fake_record)

@@ -33,6 +33,9 @@ __all__ = [
 
 REFERENCE_AGENT = "Linear+RDS"
 """The DS agent learned agents are measured against (the paper's method on its simplest base)."""
+GOAL_FACTOR = 2.0
+"""The issue's goal for a learned agent: a run's seen-start SEA within this factor of the reference's
+on the same shape (the ratio table counts such runs)."""
 
 EPISODE_FIELDS = (
     "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
@@ -245,6 +248,7 @@ RATIOS = [
     ("agent_sea", "agent SEA seen"), ("sea_ratio", f"SEA ratio agent / {REFERENCE_AGENT}"),
     ("ref_success", f"{REFERENCE_AGENT} success"), ("agent_success", "agent success"),
     ("env_samples", "env samples"), ("samples_to_match", f"samples to match {REFERENCE_AGENT}"),
+    ("within_goal", f"runs within {GOAL_FACTOR:g}× of it (same shape)"),
 ]  # fmt: skip
 
 
@@ -314,6 +318,7 @@ def ratio_table(
         (num, num_strata), (den, den_strata) = _runs(mine, "sea"), _runs(ref, "sea")
         ref_sea = _median([r["sea"] for r in ref])
         match = samples_to_match([c for c in curves or [] if c["env_id"] == env_id], agent, ref_sea, shapes)
+        within = _runs_within(mine, ref, GOAL_FACTOR)
         out.append({
             "agent": agent, "shapes": len(shapes), "ref_sea": ref_sea,
             "agent_sea": _ci(mine, "sea", np.median),
@@ -321,8 +326,22 @@ def ratio_table(
             "ref_success": _ci(ref, "success", np.mean), "agent_success": _ci(mine, "success", np.mean),
             "env_samples": _mean([r["env_samples"] for r in mine]),
             "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
+            "within_goal": within,
         })  # fmt: skip
     return out
+
+
+def _runs_within(mine: list[dict[str, Any]], ref: list[dict[str, Any]], factor: float) -> str:
+    """``k / n``: the runs (shape, seed) whose median SEA is at most ``factor`` times the reference's
+    median SEA on the same shape."""
+    ref_by: dict[str, list[float]] = defaultdict(list)
+    for r in ref:
+        ref_by[r["shape"]].append(r["sea"])
+    runs: dict[tuple[str, int], list[float]] = defaultdict(list)
+    for r in mine:
+        runs[(r["shape"], r["seed"])].append(r["sea"])
+    ok = sum(_median(v) <= factor * _median(ref_by[shape]) for (shape, _), v in runs.items())
+    return f"{ok} / {len(runs)}"
 
 
 def _range(values: list[float]) -> str:
