@@ -536,6 +536,22 @@ def test_ratio_table_counts_the_runs_within_the_goal_factor_on_their_own_shape()
     assert row["agent"] == "x" and row["within_goal"] == "2 / 3"
 
 
+def test_an_agent_still_running_does_not_shrink_the_comparison():
+    from rds_gym.bench.summary import comparison_shapes, in_progress
+
+    def rows(agent, kind, shapes):
+        return [{"agent": agent, "kind": kind, "shape": s} for s in shapes]
+
+    full = [*rows("DS", "ds", "ABC"), *rows("a", "learned", "AB"), *rows("b", "learned", "B")]
+    assert comparison_shapes(full) == {"A", "B"} and in_progress(full) == {"b": 1}
+    # as in the quick bench: every learned agent on the same shape, the DS agents on more
+    quick = [*rows("DS", "ds", "AB"), *rows("a", "learned", "A"), *rows("b", "learned", "A")]
+    assert comparison_shapes(quick) == {"A"} and in_progress(quick) == {}
+    # two learned agents on different shapes: neither is a subset, the comparison is their overlap
+    split = [*rows("a", "learned", "AB"), *rows("b", "learned", "BC")]
+    assert comparison_shapes(split) == {"B"} and in_progress(split) == {}
+
+
 def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsys):
     job = Job("DMP", LASA, "Angle", protocol=bench.QUICK.protocol.name)
     run_jobs([job], tmp_path, workers=1, compute=fake_record)

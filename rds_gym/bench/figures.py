@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
-from rds_gym.bench.summary import REFERENCE_AGENT, agent_table, aligned_curves  # noqa: E402
+from rds_gym.bench.summary import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
 from rds_gym.plotting import save  # noqa: E402
 
 __all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
@@ -161,11 +161,7 @@ def headline(
 
 def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     """Bars per agent on the shapes every agent ran: SEA (seen / held-out), success, samples, time."""
-    shapes_by_agent: dict[str, set] = defaultdict(set)
-    for r in rows:
-        if r["env_id"] == env_id:
-            shapes_by_agent[r["agent"]].add(r["shape"])
-    common = set.intersection(*shapes_by_agent.values()) if shapes_by_agent else set()
+    common = comparison_shapes([r for r in rows if r["env_id"] == env_id])
     table = agent_table(rows, env_id, "clean", common or None, intervals=False)
     if not table:
         return None

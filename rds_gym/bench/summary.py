@@ -27,6 +27,8 @@ __all__ = [
     "samples_to_match",
     "aligned_curves",
     "curve_table",
+    "comparison_shapes",
+    "in_progress",
     "write_summary",
     "REFERENCE_AGENT",
 ]
@@ -398,19 +400,40 @@ def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None
     return sorted(out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"]))
 
 
-def _common_shapes(rows: list[dict[str, Any]]) -> set[str]:
-    """The shapes every agent in ``rows`` ran (so a table compares agents on the same shapes)."""
+def _shapes_by_agent(rows: list[dict[str, Any]]) -> tuple[dict[str, set[str]], dict[str, str]]:
     by_agent: dict[str, set[str]] = defaultdict(set)
+    kinds: dict[str, str] = {}
     for r in rows:
         by_agent[r["agent"]].add(r["shape"])
-    return set.intersection(*by_agent.values()) if by_agent else set()
+        kinds[r["agent"]] = str(r.get("kind", ""))
+    return by_agent, kinds
+
+
+def comparison_shapes(rows: list[dict[str, Any]]) -> set[str]:
+    """The shapes every agent in ``rows`` ran (so a table compares agents on the same shapes), leaving
+    out the agents still in progress (:func:`in_progress`): their grid is committed as it finishes, and
+    one unfinished agent must not shrink every other agent's comparison to its few shapes."""
+    by_agent, _ = _shapes_by_agent(rows)
+    unfinished = in_progress(rows)
+    complete = [shapes for agent, shapes in by_agent.items() if agent not in unfinished]
+    return set.intersection(*complete) if complete else set()
+
+
+def in_progress(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Agents whose shapes are a strict subset of another agent's of the same kind (a learned agent
+    whose runs have not all finished), with the number of shapes they have."""
+    by_agent, kinds = _shapes_by_agent(rows)
+    return {
+        agent: len(shapes) for agent, shapes in by_agent.items()
+        if any(shapes < other for b, other in by_agent.items() if kinds[b] == kinds[agent])
+    }  # fmt: skip
 
 
 def _headline_shapes(env_rows: list[dict[str, Any]]) -> set[str]:
     """The test shapes every agent ran (LASA), else the test shapes present, else every shape."""
     present = {r["shape"] for r in env_rows}
     test = present & set(TEST_SHAPES)
-    return (test & _common_shapes(env_rows)) or test or present
+    return (test & comparison_shapes(env_rows)) or test or present
 
 
 def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_id: str) -> list[str]:
@@ -425,6 +448,14 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
         f"SEA and shape error in {units}, medians over episodes; success and stall rates over episodes;"
     ]
     lines += ["`x [lo, hi]`: estimate and bootstrap 95 % interval.", ""]
+    unfinished = in_progress(env_rows)
+    if unfinished:
+        which = ", ".join(f"{a} ({n} shapes)" for a, n in sorted(unfinished.items()))
+        lines += [
+            f"Still running, so tabled on the shapes they have so far and left out when the tables pick "
+            f"the shapes every agent ran: {which}.",
+            "",
+        ]
     lines += [_md_table(agent_table(rows, env_id, "clean", head), COLUMNS)]
     if len(shapes) > len(head):
         lines += [
@@ -434,7 +465,7 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
         ]
         lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
     offset_rows = [r for r in env_rows if r["condition"] == "offset"]
-    common = _common_shapes(offset_rows) or {r["shape"] for r in offset_rows}
+    common = comparison_shapes(offset_rows) or {r["shape"] for r in offset_rows}
     offsets = offset_table(rows, env_id, common)
     if offsets:
         names = ", ".join(sorted(common))
