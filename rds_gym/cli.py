@@ -366,6 +366,8 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     if args.seeds:
         jobs = [j for j in jobs if j.kind == "ds" or j.seed in args.seeds]
         command += " --seeds " + " ".join(str(s) for s in args.seeds)
+    if args.timesteps is not None:
+        command += f" --timesteps {args.timesteps}"
     if not jobs:
         raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
     subset = bool(args.agents or args.shapes or args.seeds)
@@ -381,6 +383,7 @@ def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
                 f"a run on a subset (--agents / --shapes) must not write over {full} unless it is a --part "
                 "at the grid's budget; use another --out"
             )
+        command += f" --out {args.out}"  # the summary's command must rebuild this directory
     else:
         out = PARTIAL_RESULTS / full.name if subset and not into_full else full
     return jobs, out, command

@@ -172,6 +172,10 @@ def test_shapes_select_exactly_the_named_shapes():
     assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
         cli._bench_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
+    argv = ["bench", "--part", "learned", "--agents", "ppo", "--timesteps", "1000", "--out", "elsewhere"]
+    jobs, out, command = cli._bench_jobs(parser.parse_args(argv))
+    assert {j.timesteps for j in jobs} == {1000} and out == Path("elsewhere")
+    assert command.endswith("--agents ppo --timesteps 1000 --out elsewhere")  # what rebuilds that directory
 
 
 def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, monkeypatch):
