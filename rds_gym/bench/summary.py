@@ -450,7 +450,7 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
     lines += ["`x [lo, hi]`: estimate and bootstrap 95 % interval.", ""]
     unfinished = in_progress(env_rows)
     if unfinished:
-        which = ", ".join(f"{a} ({n} shapes)" for a, n in sorted(unfinished.items()))
+        which = ", ".join(f"{a} ({n} shape{'s' * (n != 1)})" for a, n in sorted(unfinished.items()))
         lines += [
             f"Still running, so tabled on the shapes they have so far and left out when the tables pick "
             f"the shapes every agent ran: {which}.",
