@@ -320,7 +320,6 @@ def ratio_table(
         (num, num_strata), (den, den_strata) = _runs(mine, "sea"), _runs(ref, "sea")
         ref_sea = _median([r["sea"] for r in ref])
         match = samples_to_match([c for c in curves or [] if c["env_id"] == env_id], agent, ref_sea, shapes)
-        within = _runs_within(mine, ref, GOAL_FACTOR)
         out.append({
             "agent": agent, "shapes": len(shapes), "ref_sea": ref_sea,
             "agent_sea": _ci(mine, "sea", np.median),
@@ -328,21 +327,18 @@ def ratio_table(
             "ref_success": _ci(ref, "success", np.mean), "agent_success": _ci(mine, "success", np.mean),
             "env_samples": _mean([r["env_samples"] for r in mine]),
             "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
-            "within_goal": within,
+            "within_goal": _runs_within(num, num_strata, ref, GOAL_FACTOR),
         })  # fmt: skip
     return out
 
 
-def _runs_within(mine: list[dict[str, Any]], ref: list[dict[str, Any]], factor: float) -> str:
-    """``k / n``: the runs (shape, seed) whose median SEA is at most ``factor`` times the reference's
-    median SEA on the same shape."""
+def _runs_within(runs: list[list[float]], shapes: list[str], ref: list[dict[str, Any]], factor: float) -> str:
+    """``k / n``: of the runs (:func:`_runs`: episode values and each run's shape), those whose median
+    SEA is at most ``factor`` times the reference's median SEA on the same shape."""
     ref_by: dict[str, list[float]] = defaultdict(list)
     for r in ref:
         ref_by[r["shape"]].append(r["sea"])
-    runs: dict[tuple[str, int], list[float]] = defaultdict(list)
-    for r in mine:
-        runs[(r["shape"], r["seed"])].append(r["sea"])
-    ok = sum(_median(v) <= factor * _median(ref_by[shape]) for (shape, _), v in runs.items())
+    ok = sum(_median(v) <= factor * _median(ref_by[s]) for v, s in zip(runs, shapes, strict=True))
     return f"{ok} / {len(runs)}"
 
 
@@ -413,8 +409,8 @@ def comparison_shapes(rows: list[dict[str, Any]]) -> set[str]:
     """The shapes every agent in ``rows`` ran (so a table compares agents on the same shapes), leaving
     out the agents still in progress (:func:`in_progress`): their grid is committed as it finishes, and
     one unfinished agent must not shrink every other agent's comparison to its few shapes."""
-    by_agent, _ = _shapes_by_agent(rows)
-    unfinished = in_progress(rows)
+    by_agent, kinds = _shapes_by_agent(rows)
+    unfinished = _unfinished(by_agent, kinds)
     complete = [shapes for agent, shapes in by_agent.items() if agent not in unfinished]
     return set.intersection(*complete) if complete else set()
 
@@ -423,10 +419,14 @@ def in_progress(rows: list[dict[str, Any]]) -> dict[str, int]:
     """Agents whose shapes are a strict subset of another agent's of the same kind (a learned agent
     whose runs have not all finished), with the number of shapes they have."""
     by_agent, kinds = _shapes_by_agent(rows)
-    return {
-        agent: len(shapes) for agent, shapes in by_agent.items()
+    return {agent: len(by_agent[agent]) for agent in _unfinished(by_agent, kinds)}
+
+
+def _unfinished(by_agent: dict[str, set[str]], kinds: dict[str, str]) -> list[str]:
+    return [
+        agent for agent, shapes in by_agent.items()
         if any(shapes < other for b, other in by_agent.items() if kinds[b] == kinds[agent])
-    }  # fmt: skip
+    ]  # fmt: skip
 
 
 def _headline_shapes(env_rows: list[dict[str, Any]]) -> set[str]:
