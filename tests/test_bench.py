@@ -57,6 +57,11 @@ def test_grids():
     from rds_gym.agents.variant import variant_names
 
     assert len(ppo) == len(variant_names()) * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
+    # per-agent budgets: PPO from scratch runs until its curves flatten (1 M), the others keep 200 k
+    budget = {j.agent: j.timesteps for j in ppo}
+    assert budget["ppo"] == 1_000_000 and budget["sac"] == budget["bc-ppo"] == 200_000
+    assert {j.timesteps for j in full if j.env_id == bench.JOINT and j.kind == "learned"} == {200_000}
+    assert {j.timesteps for j in bench.grid_jobs(bench.FULL, timesteps=7) if j.kind == "learned"} == {7}
     assert {j.agent for j in ppo} == set(variant_names())  # a newly registered learned agent runs too
     assert "GP+CLFDM+RDS" not in {j.agent for j in ds}  # left out, with its reason
     assert {j.shape for j in ppo} == set(bench.TEST_SHAPES)
@@ -167,7 +172,7 @@ def test_shapes_select_exactly_the_named_shapes():
     jobs, _, _ = cli._bench_jobs(
         parser.parse_args(["bench", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0"])
     )
-    assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_200000"]  # not also ppo on JointReshape
+    assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_1000000"]  # not also ppo on JointReshape
     jobs, _, _ = cli._bench_jobs(parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"]))
     assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):

@@ -46,11 +46,19 @@ class Grid:
     ppo_shapes: tuple[str, ...]
     ppo_seeds: tuple[int, ...]
     ppo_timesteps: int
+    """Every learned agent's budget (environment steps per run) unless :attr:`budgets` names it."""
     joint_ds_agents: tuple[str, ...] = ("Linear+RDS",)
     joint_ppo_variants: tuple[str, ...] = ()
     joint_ppo_timesteps: int = 0
     protocol: Protocol = field(default=FULL_PROTOCOL)
     """How every job of the grid is evaluated (offsets and draws)."""
+    budgets: tuple[tuple[str, int], ...] = ()
+    """(learned agent, budget) pairs on LASA that replace :attr:`ppo_timesteps`: each agent runs until
+    its own learning curves flatten (``results/bench/baselines_notes.md`` shows where they do)."""
+
+    def budget(self, agent: str) -> int:
+        """The environment steps one LASA run of learned ``agent`` gets."""
+        return dict(self.budgets).get(agent, self.ppo_timesteps)
 
 
 def _all_single() -> tuple[str, ...]:
@@ -84,10 +92,13 @@ FULL = Grid(
     joint_ppo_variants=("ppo",),
     joint_ppo_timesteps=200_000,
     protocol=FULL_PROTOCOL,
+    # PPO from scratch was still falling at 200 k (19 of 20 runs) and flattens at 400-600 k on the
+    # test shapes (the 1 M check in results/bench-budget/); SAC's curves are flat from ~84 k.
+    budgets=(("ppo", 1_000_000),),
 )
 """Every DS agent on all 26 shapes (offset starts on the 4 test shapes); the learned agents on the 4
-test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k environment steps each;
-PPO from scratch on JointReshape × 5 seeds."""
+test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k environment steps each
+except PPO from scratch (1 M, :attr:`Grid.budgets`); PPO from scratch on JointReshape × 5 seeds (200 k)."""
 
 
 EXCLUDED_DS_AGENTS: dict[str, str] = {
@@ -99,7 +110,8 @@ EXCLUDED_DS_AGENTS: dict[str, str] = {
 
 
 def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
-    """The jobs of ``grid`` (PPO first: they are the long ones); ``timesteps`` overrides PPO's budget."""
+    """The jobs of ``grid`` (PPO first: they are the long ones); ``timesteps`` overrides every learned
+    agent's budget (:meth:`Grid.budget`)."""
     from rds_gym.catalogue import method_names
 
     ds_agents = (
@@ -108,7 +120,10 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
         else grid.ds_agents
     )
     shapes = _all_single() if grid.ds_shapes == ("*",) else grid.ds_shapes
-    steps = grid.ppo_timesteps if timesteps is None else timesteps
+
+    def steps(agent: str) -> int:
+        return grid.budget(agent) if timesteps is None else timesteps
+
     joint_steps = grid.joint_ppo_timesteps if timesteps is None else timesteps
     # Shape-major: an interrupted run leaves whole shapes (every variant and seed) done.
     p = grid.protocol.name
@@ -119,7 +134,10 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     else:
         learned = grid.ppo_variants
     jobs = [
-        Job(v, LASA, s, seed, steps, p) for s in grid.ppo_shapes for seed in grid.ppo_seeds for v in learned
+        Job(v, LASA, s, seed, steps(v), p)
+        for s in grid.ppo_shapes
+        for seed in grid.ppo_seeds
+        for v in learned
     ]
     jobs += [
         Job(v, JOINT, None, seed, joint_steps, p) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
