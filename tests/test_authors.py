@@ -14,7 +14,7 @@ from scipy.io import savemat
 from scipy.stats import multivariate_normal
 
 from rds_gym.ds.seds import SEDS
-from rds_gym.experiments import accuracy, authors
+from rds_gym.experiments import accuracy, accuracy_report, authors, table_i
 
 
 def _gmm(b_offset: float = 0.0):
@@ -124,9 +124,9 @@ def test_bad_files_raise_named_errors(model_dir, tmp_path, monkeypatch):
 
 def test_authors_rows_are_listed_not_run_without_the_models(monkeypatch):
     monkeypatch.delenv(authors.ENV_VAR, raising=False)
-    row = accuracy.row_spec("SEDS (authors' models)")
+    row = table_i.row_spec("SEDS (authors' models)")
     assert row.base == "authors" and not accuracy.row_available(row)
-    text = accuracy.summary_markdown([], (), (row.name,), 0.0)
+    text = accuracy_report.summary_markdown([], (), (row.name,), accuracy.protocol_text(), 0.0)
     assert "SEDS (authors' models) | needs RDS_GYM_AUTHORS_DIR" in text
 
 

@@ -12,7 +12,17 @@ import pytest
 
 from rds_gym import catalogue, cli, metrics
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy, equilibria, highdim, sensitivity, sparsity, spurious, tf_sweep
+from rds_gym.experiments import (
+    accuracy,
+    accuracy_report,
+    equilibria,
+    highdim,
+    sensitivity,
+    sparsity,
+    spurious,
+    table_i,
+    tf_sweep,
+)
 from rds_gym.generators.integrate import rollout
 
 SUBSET = ("GShape", "Worm", "Leaf_2", "Line")
@@ -102,15 +112,15 @@ def test_rows_gp_regimes_and_bound_binding():
     (g,) = accuracy.gp_lengths(ml)
     assert g["binds"] == "none" and g["low_mm"] == pytest.approx(1e-3 * extent, rel=1e-6)
     with pytest.raises(ValueError, match="neither a Table I row"):
-        accuracy.row_spec("Linear+RDS, nonsense")
+        table_i.row_spec("Linear+RDS, nonsense")
     with pytest.raises(ValueError, match="gp"):
-        accuracy.Row("x", "Linear+RDS", gp="tight")
+        table_i.Row("x", "Linear+RDS", gp="tight")
     with pytest.raises(ValueError, match="needs its base"):
         accuracy.fit_row("SEDS+RDS", "Line", demos)
 
 
 def test_seds_rows_share_one_fit_and_rescore_from_saved_models(tmp_path):
-    rows = (accuracy.row_spec("SEDS"), accuracy.row_spec("SEDS+RDS, authors' GP"))
+    rows = (table_i.row_spec("SEDS"), table_i.row_spec("SEDS+RDS, authors' GP"))
     res, seds = accuracy.shape_rows("Line", rows)
     from rds_gym import persistence
     from rds_gym.ds.seds import SEDS
@@ -157,7 +167,7 @@ def test_subset_table_writes_every_file(subset_table):
 
 def test_subset_linear_rds_band(subset_table):
     _, rows = subset_table
-    st = accuracy.method_stats(rows, "Linear+RDS")
+    st = accuracy_report.method_stats(rows, "Linear+RDS")
     _band(st["sea_mm2"][0], 25, 50)  # measured 35 (full rollout median)
     _band(st["sea_mm2"][2], 450, 850)  # measured 636 (Q90: the tail after arrival)
     _band(st["sea_arrival_mm2"][2], 160, 300)  # measured 224 (to the first arrival)
@@ -167,7 +177,7 @@ def test_subset_linear_rds_band(subset_table):
 
 def test_subset_gated_variant_band(subset_table):
     _, rows = subset_table
-    paper, gated = (accuracy.method_stats(rows, m) for m in ("Linear+RDS", "Linear+RDS-gated"))
+    paper, gated = (accuracy_report.method_stats(rows, m) for m in ("Linear+RDS", "Linear+RDS-gated"))
     # the gate spares the training points: same in-sample V_rmse as the paper's RDS
     assert gated["vrmse_mm_s"] == pytest.approx(paper["vrmse_mm_s"], rel=1e-6)
     # without the near-goal equilibria the full rollout ends about where it first arrives: the
@@ -182,7 +192,7 @@ def test_subset_gated_variant_band(subset_table):
 @pytest.mark.slow
 def test_full_table_I_bands(tmp_path):
     rows = accuracy.run(tmp_path, figures=False)
-    n_rows = sum(accuracy.row_available(r) for r in accuracy.TABLE_ROWS)
+    n_rows = sum(accuracy.row_available(r) for r in table_i.TABLE_ROWS)
     assert len(rows) == 78 * n_rows
     have = accuracy.available_methods()[0]
     # measured (results/paper/accuracy.md): median / Q90 full, Q90 to first arrival, median V_rmse
@@ -196,7 +206,7 @@ def test_full_table_I_bands(tmp_path):
         "DMP": ((95, 135), (200, 290), (200, 300), (5.2, 7.0)),
     }
     for name in have:
-        st = accuracy.method_stats(rows, name)
+        st = accuracy_report.method_stats(rows, name)
         med, q90, q90_arr, vr = bands[name]
         _band(st["sea_mm2"][0], *med)
         _band(st["sea_mm2"][2], *q90)

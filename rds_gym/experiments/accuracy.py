@@ -1,5 +1,8 @@
 """Paper Table I / Fig. 3: accuracy of every registered method on the 26 LASA shapes.
 
+The experiment (protocol, fits, reproductions, scores); the rows are defined in
+:mod:`rds_gym.experiments.table_i`, the report ``accuracy.md`` in :mod:`rds_gym.experiments.accuracy_report`.
+
 One protocol for every row (:data:`PROTOCOL`, written into ``accuracy.md`` by :func:`protocol_text`).
 Its history, as the commits show it: ``t_f`` was 10 s at first, then ``0.9 ×`` and ``0.92 ×`` the
 longest demonstration ("chosen from rds-gym reproduce tf-sweep", with Linear+RDS numbers committed),
@@ -8,7 +11,8 @@ and only then the rule below (``1.2 ×``, from the paper's "larger than the demo
 
 * the paper's Sec. V-A data: first 3 demonstrations of each shape, sub-sampled to 100 samples, the
   last 10 removed, all 90 used for training (no sparsity), settings from the method registry
-  (RDS: GP hyper-parameters by maximum marginal likelihood, in the regimes of :data:`GP_REGIMES`);
+  (RDS: GP hyper-parameters by maximum marginal likelihood, in the regimes of
+  :data:`~rds_gym.experiments.table_i.GP_REGIMES`);
 * the clock's ``t_f`` by the paper's rule "larger than the demonstration time" (Sec. V-E): the
   registry's default, ``T_F_FACTOR = 1.2 ×`` the longest training demonstration, which is longer
   than every reproduced demonstration; the same rule for every method with a clock, never tuned;
@@ -37,8 +41,10 @@ from rds_gym import catalogue, metrics, persistence, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.ds.seds import SEDS
-from rds_gym.experiments.io import blas_kernel, markdown_table, triple, write_csv, write_markdown
+from rds_gym.experiments.accuracy_report import summary_markdown
+from rds_gym.experiments.io import blas_kernel, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
+from rds_gym.experiments.table_i import GP_REGIMES, TABLE_METHODS, TABLE_ROWS, TIME_INDEXED, Row, row_spec
 from rds_gym.generators.base import as_generator
 from rds_gym.generators.integrate import rollout, rollout_refined
 from rds_gym.generators.lmds import LMDS
@@ -47,110 +53,7 @@ from rds_gym.registry import Method
 
 COMMAND = "rds-gym reproduce accuracy"
 
-# Paper Table I (M_e / Q10 / Q90): SEA in mm², V_rmse in mm/s. The paper has no DMP row.
-PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "Linear+RDS": ((124, 25, 604), (5.2, 3.4, 9.0)),
-    "Linear+LMDS": ((233, 44, 842), (6.6, 3.2, 32.4)),
-    "SEDS": ((366, 73, 584), (11.5, 8.2, 30.9)),
-    "SEDS+RDS": ((81, 27, 251), (2.0, 1.0, 3.2)),
-    "SEDS+LMDS": ((195, 66, 437), (6.2, 2.4, 13.3)),
-}
-
-TABLE_METHODS = catalogue.TABLE_I
-"""Table I's registry methods in order (:data:`rds_gym.catalogue.TABLE_I`); the last is rds-gym's variant."""
-
-ML_RELATIVE_BOUNDS = (1e-3, 10.0)
-"""Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
-metres on LASA), so wide that it is reported, per row, whether it ever binds."""
-
-AUTHORS_GP: dict[str, Any] = {
-    "optimize_hyperparameters": False,
-    "signal_variance": 1.0,
-    "squared_length_scale": 2.0,
-    "noise_variance": 0.3,
-}
-"""The authors' fixed GP (their ``main_LASA.m``: ``logtheta = [log(2); log(sqrt(1)); log(sqrt(.3))]``
-with the kernel ``exp(-|d|²/(2 l))``): σ_k² = 1, l = 2 mm² (a 1.41 mm length), σ_n² = 0.3."""
-
-GP_REGIMES: dict[str, dict[str, Any]] = {
-    "bounded": {},
-    "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
-    "authors": AUTHORS_GP,
-}
-"""GP hyper-parameter regimes of the RDS / LMDS rows: the registry's maximum likelihood with the
-length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum likelihood as the
-paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
-
-BASES = ("registry", "seds", "authors")
-
-
-@dataclass(frozen=True)
-class Row:
-    """One row of Table I: a registry ``method`` in a GP ``gp`` regime (:data:`GP_REGIMES`) on a ``base``.
-
-    ``base``: ``"registry"`` the method as registered (it fits its own base); ``"seds"`` the shape's
-    SEDS fitted once and shared by the rows SEDS, SEDS+RDS and SEDS+LMDS (the same model the
-    registry's SEDS+RDS would fit, trained once; saved to ``models/``); ``"authors"`` the authors'
-    shipped SEDS model of the shape (:mod:`rds_gym.experiments.authors`; needs
-    ``RDS_GYM_AUTHORS_DIR``). With ``"seds"`` / ``"authors"`` the method is ``"SEDS"`` (the base
-    alone) or ``"SEDS+RDS"`` / ``"SEDS+LMDS"`` (its reshaper's settings).
-    """
-
-    name: str
-    method: str
-    gp: str = "bounded"
-    base: str = "registry"
-
-    def __post_init__(self) -> None:
-        validation.choice("gp", self.gp, list(GP_REGIMES))
-        validation.choice("base", self.base, list(BASES))
-        if self.base != "registry":
-            validation.choice("method", self.method, ["SEDS", "SEDS+RDS", "SEDS+LMDS"])
-
-
-TABLE_ROWS: tuple[Row, ...] = (
-    Row("Linear+RDS", "Linear+RDS"),
-    Row("Linear+RDS, ML", "Linear+RDS", "ml"),
-    Row("Linear+RDS, authors' GP", "Linear+RDS", "authors"),
-    Row("Linear+LMDS", "Linear+LMDS"),
-    Row("Linear+LMDS, ML", "Linear+LMDS", "ml"),
-    Row("Linear+LMDS, authors' GP", "Linear+LMDS", "authors"),
-    Row("SEDS", "SEDS", base="seds"),
-    Row("SEDS (authors' models)", "SEDS", base="authors"),
-    Row("SEDS+RDS", "SEDS+RDS", base="seds"),
-    Row("SEDS+RDS, ML", "SEDS+RDS", "ml", base="seds"),
-    Row("SEDS+RDS, authors' GP", "SEDS+RDS", "authors", base="seds"),
-    Row("authors' SEDS + RDS", "SEDS+RDS", base="authors"),
-    Row("authors' SEDS + RDS, ML", "SEDS+RDS", "ml", base="authors"),
-    Row("authors' SEDS + RDS, authors' GP", "SEDS+RDS", "authors", base="authors"),
-    Row("SEDS+LMDS", "SEDS+LMDS", base="seds"),
-    Row("SEDS+LMDS, ML", "SEDS+LMDS", "ml", base="seds"),
-    Row("DMP", "DMP"),
-    Row("Linear+RDS-gated", "Linear+RDS-gated"),
-    Row("Linear+RDS-gated, ML", "Linear+RDS-gated", "ml"),
-)
-"""The rows of ``accuracy.md``, in order: every RDS / LMDS row in the registry's bounded regime, with
-plain maximum likelihood (``, ML``) and with the authors' fixed GP (``, authors' GP``)."""
-
-_ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS}
-
-
-def row_spec(name: str | Row) -> Row:
-    """The :class:`Row` called ``name`` (a row of :data:`TABLE_ROWS`, or any registry method as is)."""
-    if isinstance(name, Row):
-        return name
-    if name in _ROWS_BY_NAME:
-        return _ROWS_BY_NAME[name]
-    if resolve_method(name) is None:
-        raise ValueError(f"{name!r} is neither a Table I row ({list(_ROWS_BY_NAME)}) nor a registered method")
-    return Row(name, name)
-
-
 N_HELDOUT = 4  # LASA has 7 demonstrations per shape; the paper trains on the first 3
-TIME_INDEXED = ("DMP",)
-"""Methods without a velocity field (their command depends on their own time, not only on ``x``):
-their ``V_rmse`` is taken along their own reproduction from the demonstration's start, at its time
-stamps (see :func:`trajectory_vrmse`)."""
 
 
 @dataclass(frozen=True)
@@ -576,8 +479,8 @@ def run(
 ) -> list[dict]:
     """Table I on ``shapes``: ``accuracy.csv``, ``accuracy.md`` and the figures in ``out``.
 
-    ``methods_``: rows (names of :data:`TABLE_ROWS` or registry methods), default every row of
-    :data:`TABLE_ROWS`. Each shape's SEDS is fitted once and saved to ``out/models/seds/<shape>.npz``;
+    ``methods_``: rows (names of :data:`~rds_gym.experiments.table_i.TABLE_ROWS` or registry methods),
+    default every row. Each shape's SEDS is fitted once and saved to ``out/models/seds/<shape>.npz``;
     with ``models`` (a directory such a run wrote, e.g. ``results/paper/models``) the committed SEDS
     models are loaded instead of re-trained, so the table is re-scored without SEDS training.
     """
@@ -613,8 +516,8 @@ def run(
     results.sort(key=lambda res: order[res.method])
     rows = [r for res in results for r in res.rows]
     write_csv(rows, out / "accuracy.csv")
-    text = summary_markdown(rows, tuple(r.name for r in have), tuple(r.name for r in missing), elapsed,
-                            workers_used(workers), models)  # fmt: skip
+    text = summary_markdown(rows, tuple(r.name for r in have), tuple(r.name for r in missing),
+                            protocol_text(), elapsed, workers_used(workers), models)  # fmt: skip
     write_markdown(text, out / "accuracy.md", COMMAND + (f" --models {models}" if models else ""))
     if figures:
         _figures(out, results, shapes)
@@ -649,156 +552,6 @@ def _figures(out: Path, results: list[ShapeResult], shapes: tuple[str, ...]) -> 
     if any(r.method == "Linear+RDS" for r in results):
         shape = "GShape" if "GShape" in shapes else shapes[0]
         plots.streamlines(reproduce_shape(shape, "Linear+RDS", keep_model=True), out / "streamlines.png")
-
-
-def _paper(name: str, which: int) -> str:
-    if name not in PAPER_TABLE_I:
-        return "–"
-    return " / ".join(f"{v:g}" for v in PAPER_TABLE_I[name][which])
-
-
-def method_stats(rows: list[dict], name: str) -> dict[str, tuple[float, float, float]]:
-    """Median / Q10 / Q90 of each reported quantity for one method."""
-    sel = [r for r in rows if r["method"] == name]
-    first = [r for r in sel if r["demo"] == 0]  # one held-out V_rmse per shape
-    keys = ("sea_mm2", "sea_arrival_mm2", "shape_error_mm2", "shape_error_arrival_mm2", "vrmse_mm_s")
-    out = {k: metrics.summary([r[k] for r in sel]) for k in keys}
-    out["vrmse_heldout_mm_s"] = metrics.summary([r["vrmse_heldout_mm_s"] for r in first])
-    return out
-
-
-def _binds(sel: list[dict]) -> str:
-    """``low / high``: fits (one per shape) whose length sits on a bound; ``fixed`` if not optimised."""
-    fits = [r for r in sel if r["demo"] == 0]
-    kinds = [str(r.get("length_bound_binds", "")) for r in fits]
-    if not any(kinds):
-        return ""
-    if all(k == "fixed" for k in kinds):
-        return "fixed"
-    return f"{kinds.count('low')} / {kinds.count('high')} of {len(fits)}"
-
-
-def _length_range(sel: list[dict]) -> str:
-    vals = [float(r["length_mm"]) for r in sel if r["demo"] == 0 and np.isfinite(float(r["length_mm"]))]
-    return f"{min(vals):.1f}–{max(vals):.1f}" if vals else ""
-
-
-def summary_markdown(
-    rows: list[dict],
-    have: tuple[str, ...],
-    missing: tuple[str, ...],
-    elapsed: float,
-    workers: int = 1,
-    models: Path | None = None,
-) -> str:
-    """``accuracy.md``: the table, the protocol, the paper's claims measured."""
-    table = []
-    names = list(have) + [m for m in missing if m not in have]
-    for name in names:
-        if name in have:
-            sel = [r for r in rows if r["method"] == name]
-            arrived = sum(bool(r["arrived"]) for r in sel)
-            kinds = {r.get("base_kind", "") for r in sel} - {""}
-            n_gmr = sum(r["base_kind"] == "gmr" for r in sel if r["demo"] == 0)
-            note = f" ¹ ({n_gmr} GMR)" if "gmr" in kinds else ""
-            table.append(
-                [
-                    f"{name}{note}",
-                    triple([r["sea_mm2"] for r in sel], 0),
-                    triple([r["sea_arrival_mm2"] for r in sel], 0),
-                    triple([r["shape_error_mm2"] for r in sel], 0),
-                    triple([r["vrmse_mm_s"] for r in sel], 1),
-                    triple([r["vrmse_heldout_mm_s"] for r in sel if r["demo"] == 0], 1),
-                    f"{arrived} / {len(sel)}",
-                    _length_range(sel),
-                    _binds(sel),
-                ]
-            )
-        else:
-            spec = row_spec(name) if name in _ROWS_BY_NAME else None
-            authors_row = spec is not None and spec.base == "authors"
-            why = "needs RDS_GYM_AUTHORS_DIR" if authors_row else "not registered"
-            table.append([name, why, "", "", "", "", "", "", ""])
-        if name in PAPER_TABLE_I:
-            table.append([f"{name} (paper)", _paper(name, 0), "", "", _paper(name, 1), "", "78", "", ""])
-    text = "# Accuracy on the LASA dataset (paper Table I)\n\n"
-    text += markdown_table(
-        [
-            "Row",
-            "SEA [mm²] full rollout",
-            "SEA [mm²] to 1st arrival (1 mm)",
-            "shape error [mm²] (floor-free)",
-            "V_rmse [mm/s] training points",
-            "V_rmse [mm/s] held-out demos",
-            "arrived within 1 mm",
-            "GP length [mm] (min–max)",
-            "length bound binds (low / high)",
-        ],
-        table,
-    )
-    text += (
-        "\nEvery cell: median / Q10 / Q90 over the reproductions (V_rmse held-out: over the shapes). "
-        f"{', '.join(TIME_INDEXED)}: no velocity field, its V_rmse is along its own reproduction from "
-        "each demonstration's start, at the demonstration's time stamps. GP length: sqrt(l) of the "
-        "first GP (LMDS: the rotation GP); a bound binds when the fitted length lies within 0.1 % of it "
-        "(LMDS: either GP), counted once per shape.\n\n"
-        "Row suffixes: none = the registry's GP (maximum likelihood, length bounded to 0.1–0.3 × the "
-        "data's extent); `, ML` = plain maximum likelihood as the paper's Sec. V-A says (length bounds "
-        f"{ML_RELATIVE_BOUNDS[0]:g}–{ML_RELATIVE_BOUNDS[1]:g} × the extent, which the last column shows "
-        "never bind); `, authors' GP` = the authors' fixed short GP of their main_LASA.m (σ_k² = 1, "
-        "l = 2 mm², σ_n² = 0.3, no optimisation). `SEDS (authors' models)` / `authors' SEDS + RDS`: the "
-        "SEDS models shipped in the authors' repository (matteosaveriano/RDS, read from "
-        "RDS_GYM_AUTHORS_DIR), trained on their sub-sampling 1:10:1000 plus the last point; ¹ where "
-        "SEDS.from_gmm refuses a model (a component without its equilibrium at the goal) it is used "
-        "as plain GMR, without the stability guarantee.\n\n"
-    )
-    text += protocol_text() + "\n\n"
-    text += _targets(rows, have)
-    if missing:
-        text += f"\nNot run here: {', '.join(missing)} (listed with the reason).\n"
-    n_shapes = len({r["shape"] for r in rows})
-    src = (
-        f"SEDS models loaded from {models} (re-scored, no SEDS training)"
-        if models is not None
-        else "training included; each shape's SEDS saved to models/seds/"
-    )
-    text += (
-        f"\n{len(rows)} reproductions over {n_shapes} shapes, {len(have)} rows; wall time "
-        f"{elapsed:.0f} s with {workers} worker process(es), {src}.\n"
-    )
-    return text
-
-
-def _targets(rows: list[dict], have: tuple[str, ...]) -> str:
-    """The paper's claims, checked against the measurement (text only; no number is adjusted)."""
-    lines = ["**The paper's claims, measured.**"]
-    stats = {m: method_stats(rows, m) for m in have}
-    for name in ("SEDS+RDS", "SEDS+RDS, ML", "authors' SEDS + RDS, ML"):
-        if name in stats:
-            sea, vr = stats[name]["sea_mm2"][0], stats[name]["vrmse_mm_s"][0]
-            lines.append(
-                f"- {name}: median SEA {sea:.0f} mm² "
-                f"(paper's SEDS+RDS 81: {'met' if sea <= 81 else 'not met'}), "
-                f"median V_rmse {vr:.1f} mm/s (paper 2.0: {'met' if vr <= 2.0 else 'not met'})."
-            )
-    for suffix in ("", ", ML", ", authors' GP"):
-        for base in ("Linear", "SEDS"):
-            r, lm = f"{base}+RDS{suffix}", f"{base}+LMDS{suffix}"
-            if r in stats and lm in stats:
-                for key, what in (("sea_mm2", "median SEA"), ("vrmse_mm_s", "median V_rmse")):
-                    a, b = stats[r][key][0], stats[lm][key][0]
-                    verdict = "RDS better, as the paper" if a < b else "LMDS better, unlike the paper"
-                    lines.append(f"- {r} vs {lm}, {what}: {a:.3g} vs {b:.3g} ({verdict}).")
-    if "Linear+RDS" in stats and "Linear+RDS-gated" in stats:
-        p, g = stats["Linear+RDS"], stats["Linear+RDS-gated"]
-        lines.append(
-            f"- Spurious equilibria (see equilibria.md): Linear+RDS full-rollout SEA Q90 "
-            f"{p['sea_mm2'][2]:.0f} mm² against {p['sea_arrival_mm2'][2]:.0f} mm² when stopped at the "
-            f"first arrival; the gated variant {g['sea_mm2'][2]:.0f} / {g['sea_arrival_mm2'][2]:.0f} mm²."
-        )
-    if len(lines) == 1:
-        lines.append("- (needs SEDS+RDS or an RDS/LMDS pair)")
-    return "\n".join(lines) + "\n"
 
 
 def with_protocol(**changes: Any) -> Protocol:

@@ -24,7 +24,7 @@ from scipy.optimize import root
 
 from rds_gym import validation
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy
+from rds_gym.experiments import accuracy, table_i
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
@@ -33,7 +33,7 @@ SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
 GRID = 13  # starts per axis over the search square
 GOAL_TOL = 1e-2  # mm: a zero this close to the goal is the goal (root finding on the gated field's kink)
 METHODS = ("Linear+RDS", "Linear+RDS-gated", "SEDS+RDS")
-"""Surveyed rows (registry methods or Table I rows on the registry's base, see accuracy.TABLE_ROWS)."""
+"""Surveyed rows (registry methods or Table I rows on the registry's base, see table_i.TABLE_ROWS)."""
 WORKSPACE_GRID = 15  # starts per axis over the whole workspace box
 WORKSPACE_MARGIN = 0.25  # the box: the training data's bounding box (and the goal) widened by this × its size
 
@@ -180,9 +180,9 @@ def field_grid(generator: Any, radius: float = SEARCH_RADIUS, n: int = FIGURE_GR
     return accuracy.field_velocity(generator, np.c_[gx.ravel(), gy.ravel()]).reshape(n, n, 2)
 
 
-def _spec(method: str) -> accuracy.Row:
+def _spec(method: str) -> table_i.Row:
     """A registry method as registered (SEDS+RDS fits its own SEDS), else a Table I row by its name."""
-    return accuracy.Row(method, method) if accuracy.resolve_method(method) else accuracy.row_spec(method)
+    return table_i.Row(method, method) if accuracy.resolve_method(method) else table_i.row_spec(method)
 
 
 def survey_shape(shape: str, method: str = "Linear+RDS") -> tuple[dict, list[Equilibrium], Any]:

@@ -32,12 +32,12 @@ import numpy as np
 
 from rds_gym import metrics, validation
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy, multimodel
+from rds_gym.experiments import accuracy, multimodel, table_i
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
-ROWS = tuple(r.name for r in accuracy.TABLE_ROWS)
+ROWS = tuple(r.name for r in table_i.TABLE_ROWS)
 """The rows re-trained: every row of Table I (those that cannot run here, the authors' rows without
 ``RDS_GYM_AUTHORS_DIR``, are left out). A row whose training has no optimiser (the authors' fixed GP,
 the authors' shipped SEDS alone) is re-run too: that it does not move is a measurement, not an
@@ -91,7 +91,7 @@ def run(
     for t in tables:
         validation.choice("tables", t, list(TABLES))
     label = kernel_label()
-    rows_spec = tuple(r for r in (accuracy.row_spec(n) for n in ROWS) if accuracy.row_available(r))
+    rows_spec = tuple(r for r in (table_i.row_spec(n) for n in ROWS) if accuracy.row_available(r))
     t0 = time.perf_counter()
     models = out / "models"
     rows: list[dict] = []

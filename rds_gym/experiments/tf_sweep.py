@@ -13,7 +13,7 @@ from pathlib import Path
 
 from rds_gym import metrics
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy
+from rds_gym.experiments import accuracy, table_i
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 
 COMMAND = "rds-gym reproduce tf-sweep"
@@ -59,7 +59,7 @@ def run(
         ],
         table,
     )
-    paper = " / ".join(map(str, accuracy.PAPER_TABLE_I["Linear+RDS"][0]))
+    paper = " / ".join(map(str, table_i.PAPER_TABLE_I["Linear+RDS"][0]))
     text += (
         f"\nPaper (Table I, Linear+RDS): {paper}. Everything but t_f is the protocol of accuracy.md. "
         "Below about 1 × the demonstration, u is switched off before some reproductions have covered "

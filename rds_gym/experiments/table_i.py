@@ -1,0 +1,116 @@
+"""Paper Table I's rows: the paper's numbers, the GP regimes and bases, and the rows of ``accuracy.md``.
+
+What each row is (:class:`Row`, :data:`TABLE_ROWS`); :mod:`rds_gym.experiments.accuracy` fits and
+scores them, :mod:`rds_gym.experiments.accuracy_report` writes the table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from rds_gym import catalogue, validation
+
+# Paper Table I (M_e / Q10 / Q90): SEA in mm², V_rmse in mm/s. The paper has no DMP row.
+PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "Linear+RDS": ((124, 25, 604), (5.2, 3.4, 9.0)),
+    "Linear+LMDS": ((233, 44, 842), (6.6, 3.2, 32.4)),
+    "SEDS": ((366, 73, 584), (11.5, 8.2, 30.9)),
+    "SEDS+RDS": ((81, 27, 251), (2.0, 1.0, 3.2)),
+    "SEDS+LMDS": ((195, 66, 437), (6.2, 2.4, 13.3)),
+}
+
+TABLE_METHODS = catalogue.TABLE_I
+"""Table I's registry methods in order (:data:`rds_gym.catalogue.TABLE_I`); the last is rds-gym's variant."""
+
+ML_RELATIVE_BOUNDS = (1e-3, 10.0)
+"""Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
+metres on LASA), so wide that it is reported, per row, whether it ever binds."""
+
+AUTHORS_GP: dict[str, Any] = {
+    "optimize_hyperparameters": False,
+    "signal_variance": 1.0,
+    "squared_length_scale": 2.0,
+    "noise_variance": 0.3,
+}
+"""The authors' fixed GP (their ``main_LASA.m``: ``logtheta = [log(2); log(sqrt(1)); log(sqrt(.3))]``
+with the kernel ``exp(-|d|²/(2 l))``): σ_k² = 1, l = 2 mm² (a 1.41 mm length), σ_n² = 0.3."""
+
+GP_REGIMES: dict[str, dict[str, Any]] = {
+    "bounded": {},
+    "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
+    "authors": AUTHORS_GP,
+}
+"""GP hyper-parameter regimes of the RDS / LMDS rows: the registry's maximum likelihood with the
+length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum likelihood as the
+paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
+
+BASES = ("registry", "seds", "authors")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of Table I: a registry ``method`` in a GP ``gp`` regime (:data:`GP_REGIMES`) on a ``base``.
+
+    ``base``: ``"registry"`` the method as registered (it fits its own base); ``"seds"`` the shape's
+    SEDS fitted once and shared by the rows SEDS, SEDS+RDS and SEDS+LMDS (the same model the
+    registry's SEDS+RDS would fit, trained once; saved to ``models/``); ``"authors"`` the authors'
+    shipped SEDS model of the shape (:mod:`rds_gym.experiments.authors`; needs
+    ``RDS_GYM_AUTHORS_DIR``). With ``"seds"`` / ``"authors"`` the method is ``"SEDS"`` (the base
+    alone) or ``"SEDS+RDS"`` / ``"SEDS+LMDS"`` (its reshaper's settings).
+    """
+
+    name: str
+    method: str
+    gp: str = "bounded"
+    base: str = "registry"
+
+    def __post_init__(self) -> None:
+        validation.choice("gp", self.gp, list(GP_REGIMES))
+        validation.choice("base", self.base, list(BASES))
+        if self.base != "registry":
+            validation.choice("method", self.method, ["SEDS", "SEDS+RDS", "SEDS+LMDS"])
+
+
+TABLE_ROWS: tuple[Row, ...] = (
+    Row("Linear+RDS", "Linear+RDS"),
+    Row("Linear+RDS, ML", "Linear+RDS", "ml"),
+    Row("Linear+RDS, authors' GP", "Linear+RDS", "authors"),
+    Row("Linear+LMDS", "Linear+LMDS"),
+    Row("Linear+LMDS, ML", "Linear+LMDS", "ml"),
+    Row("Linear+LMDS, authors' GP", "Linear+LMDS", "authors"),
+    Row("SEDS", "SEDS", base="seds"),
+    Row("SEDS (authors' models)", "SEDS", base="authors"),
+    Row("SEDS+RDS", "SEDS+RDS", base="seds"),
+    Row("SEDS+RDS, ML", "SEDS+RDS", "ml", base="seds"),
+    Row("SEDS+RDS, authors' GP", "SEDS+RDS", "authors", base="seds"),
+    Row("authors' SEDS + RDS", "SEDS+RDS", base="authors"),
+    Row("authors' SEDS + RDS, ML", "SEDS+RDS", "ml", base="authors"),
+    Row("authors' SEDS + RDS, authors' GP", "SEDS+RDS", "authors", base="authors"),
+    Row("SEDS+LMDS", "SEDS+LMDS", base="seds"),
+    Row("SEDS+LMDS, ML", "SEDS+LMDS", "ml", base="seds"),
+    Row("DMP", "DMP"),
+    Row("Linear+RDS-gated", "Linear+RDS-gated"),
+    Row("Linear+RDS-gated, ML", "Linear+RDS-gated", "ml"),
+)
+"""The rows of ``accuracy.md``, in order: every RDS / LMDS row in the registry's bounded regime, with
+plain maximum likelihood (``, ML``) and with the authors' fixed GP (``, authors' GP``)."""
+
+_ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS}
+
+
+def row_spec(name: str | Row) -> Row:
+    """The :class:`Row` called ``name`` (a row of :data:`TABLE_ROWS`, or any registry method as is)."""
+    if isinstance(name, Row):
+        return name
+    if name in _ROWS_BY_NAME:
+        return _ROWS_BY_NAME[name]
+    if name not in catalogue.method_names():
+        raise ValueError(f"{name!r} is neither a Table I row ({list(_ROWS_BY_NAME)}) nor a registered method")
+    return Row(name, name)
+
+
+TIME_INDEXED = ("DMP",)
+"""Methods without a velocity field (their command depends on their own time, not only on ``x``):
+their ``V_rmse`` is taken along their own reproduction from the demonstration's start, at its time
+stamps (see :func:`~rds_gym.experiments.accuracy.trajectory_velocities`)."""
