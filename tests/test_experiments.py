@@ -373,7 +373,7 @@ def test_retrain_summary_bands_and_moved_shapes(tmp_path):
 
 
 def test_retrain_summary_of_table_iii(tmp_path):
-    from rds_gym.experiments import retrain
+    from rds_gym.experiments import retrain, table_iii
     from rds_gym.experiments.io import write_csv
 
     def rows(scale, extra=False):
@@ -393,11 +393,11 @@ def test_retrain_summary_of_table_iii(tmp_path):
     write_csv(rows(2.0), tmp_path / "retrain" / "table3" / "Sandybridge.csv")
     write_csv(rows(1.0), tmp_path / "retrain" / "table3" / "Sandybridge-rescored.csv")
     text = retrain.table3_markdown(tmp_path)
-    case2 = f"2: {retrain.multimodel.CASE_NAMES[2]}"
+    case2 = f"2: {table_iii.CASE_NAMES[2]}"
     assert f"| {case2} | Sandybridge | 25.0 / 13.0 / 37.0 | 1 / 2 |" in text  # motion 1 doubled
     assert f"| {case2} | Sandybridge-rescored | 15.0 / 11.0 / 19.0 | 0 / 2 |" in text
     assert f"| {case2} | 15.0–25.0 |" in text
-    case3 = f"3: {retrain.multimodel.CASE_NAMES[3]}"
+    case3 = f"3: {table_iii.CASE_NAMES[3]}"
     assert f"| {case3} | 15.0–15.0 |" in text  # the c̄ variant's 999 is not Table III
 
 

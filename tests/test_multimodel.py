@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rds_gym.data import Demonstration, lasa
-from rds_gym.experiments import multimodel
+from rds_gym.experiments import multimodel, multimodel_report, table_iii
 
 
 def test_distinct_motions_of_the_lasa_sets():
@@ -50,7 +50,7 @@ def test_run_on_one_set_writes_its_files(tmp_path):
     upd = [r for r in rows if r["record"] == "update" and r["primary"]]
     assert sorted(r["case"] for r in reps) == [1, 1, 2, 2, 3, 3]
     assert sorted(r["case"] for r in upd) == [1, 2, 3]
-    assert all(r["converged"] and r["final_error_mm"] < multimodel.TOL for r in reps)
+    assert all(r["converged"] and r["final_error_mm"] < table_iii.TOL for r in reps)
     # measured on this set: SEA 5-10 mm² in all cases (floor 2.6 and 5.1 mm²), 20 mm² for case 3's
     # second motion; bands of about x2 around those
     sea = {(r["case"], r["motion"]): r["sea_mm2"] for r in reps}
@@ -106,7 +106,7 @@ def test_the_learned_clfs_are_saved_and_rescoring_from_them_needs_no_training(tm
 
 def test_units_check_rejects_metres():
     demos, _ = multimodel.first_demonstrations("Multi_Models_4")
-    res = multimodel.SetResult("Multi_Models_4", demos, [0, 4], [], {}, [], [])
+    res = table_iii.SetResult("Multi_Models_4", demos, [0, 4], [], {}, [], [])
     mm, m = multimodel.units_check([res])
     # Table II's GP fits the motion in mm (V_rmse well below the ~20 mm/s speeds), not in metres
     assert mm < 3.0 and m > 5.0
@@ -127,7 +127,7 @@ def test_run_rejects_bad_input(tmp_path):
 @pytest.mark.slow
 def test_table_III(tmp_path):
     rows = multimodel.run(tmp_path, figures=False)
-    s = {c: multimodel.case_summary([_Rows(rows)], c) for c in (1, 2, 3)}
+    s = {c: multimodel_report.case_summary([_Rows(rows)], c) for c in (1, 2, 3)}
     assert all(s[c]["n"] == 9 and s[c]["converged"] == 9 for c in (1, 2, 3))
     # measured (results/paper/multimodel.md): medians 8.6 / 8.5 / 15.0 mm², Q90 72 / 38 / 24 mm²
     # (a Sandybridge re-training: case 3 median 13.1 mm², retrain.md)

@@ -32,7 +32,7 @@ import numpy as np
 
 from rds_gym import metrics, validation
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy, multimodel, table_i
+from rds_gym.experiments import accuracy, multimodel, table_i, table_iii
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
 
@@ -46,7 +46,7 @@ RESCORED_BASE = "seds"
 """The rows re-scored from the committed models: those on the shape's shared SEDS (``models/seds``);
 the other rows read no model, so a re-score would be their re-train again."""
 TABLE_III_CASES = (1, 2, 3)
-"""Table III's rows (multimodel.CASE_NAMES): every one rests on a learned CLF."""
+"""Table III's rows (table_iii.CASE_NAMES): every one rests on a learned CLF."""
 KEYS = ("sea_mm2", "vrmse_mm_s")
 MOVED = 0.01  # a shape "moved" when its mean SEA over the 3 reproductions changed by more than 1 %
 
@@ -261,7 +261,7 @@ def table3_markdown(out: Path) -> str:
     ref_label = next((k for k in runs if k.startswith("committed")), "")
     table, bands = [], []
     for case in TABLE_III_CASES:
-        name = f"{case}: {multimodel.CASE_NAMES[case]}"
+        name = f"{case}: {table_iii.CASE_NAMES[case]}"
         stats = {}
         for label, by_case in runs.items():
             vals = by_case[case]
@@ -294,6 +294,6 @@ def table3_markdown(out: Path) -> str:
         "\nRuns: `<kernel>` re-learns every CLF (4 sets: the initial one and case 2's re-trainings) under "
         "that OpenBLAS kernel; `<kernel>-rescored` loads the committed CLFs (models/clf) and re-fits only "
         "the GPs (fixed hyper-parameters) and case 3's RDS. Protocol of multimodel.md, c̄ = "
-        f"{multimodel.C_BAR:g} mm/s only.\n"
+        f"{table_iii.C_BAR:g} mm/s only.\n"
     )
     return text
