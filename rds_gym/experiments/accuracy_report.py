@@ -8,7 +8,7 @@ import numpy as np
 
 from rds_gym import metrics
 from rds_gym.experiments.io import markdown_table, triple
-from rds_gym.experiments.table_i import ML_RELATIVE_BOUNDS, PAPER_TABLE_I, TABLE_ROWS, TIME_INDEXED
+from rds_gym.experiments.table_i import ML_RELATIVE_BOUNDS, PAPER_TABLE_I, TIME_INDEXED, table_row
 
 
 def _paper(name: str, which: int) -> str:
@@ -79,7 +79,8 @@ def summary_markdown(
                 ]
             )
         else:
-            authors_row = any(r.name == name and r.base == "authors" for r in TABLE_ROWS)
+            row = table_row(name)
+            authors_row = row is not None and row.base == "authors"
             why = "needs RDS_GYM_AUTHORS_DIR" if authors_row else "not registered"
             table.append([name, why, "", "", "", "", "", "", ""])
         if name in PAPER_TABLE_I:

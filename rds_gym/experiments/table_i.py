@@ -99,12 +99,18 @@ plain maximum likelihood (``, ML``) and with the authors' fixed GP (``, authors'
 _ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS}
 
 
+def table_row(name: str) -> Row | None:
+    """The row of :data:`TABLE_ROWS` called ``name``; ``None`` if there is none."""
+    return _ROWS_BY_NAME.get(name)
+
+
 def row_spec(name: str | Row) -> Row:
     """The :class:`Row` called ``name`` (a row of :data:`TABLE_ROWS`, or any registry method as is)."""
     if isinstance(name, Row):
         return name
-    if name in _ROWS_BY_NAME:
-        return _ROWS_BY_NAME[name]
+    row = table_row(name)
+    if row is not None:
+        return row
     if name not in catalogue.method_names():
         raise ValueError(f"{name!r} is neither a Table I row ({list(_ROWS_BY_NAME)}) nor a registered method")
     return Row(name, name)
