@@ -24,6 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rds_gym.validation import UsageError
+
 EXPERIMENTS = (
     "accuracy",
     "equilibria",
@@ -39,10 +41,6 @@ EXPERIMENTS = (
 NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)
 FULL_RESULTS = Path("results/paper")
 PARTIAL_RESULTS = Path("results/partial")
-
-
-class UsageError(ValueError):
-    """A command-line argument that cannot be honoured."""
 
 
 def _writable_file(path: str) -> Path:
@@ -318,153 +316,6 @@ def _control_dt(env_id: str, shape: str | None) -> float:
         env.close()
 
 
-# -- bench -------------------------------------------------------------------------------------------
-FULL_BENCH = Path("results/bench")
-QUICK_BENCH = Path("results/bench-quick")
-JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
-
-
-def _bench_agent_names() -> list[str]:
-    from rds_gym.bench.runner import AGENT_KINDS
-    from rds_gym.catalogue import method_names
-
-    names = list(method_names())
-    for kind in AGENT_KINDS.values():
-        names += [a for a in kind.names() or () if a not in names]
-    return names
-
-
-def _bench_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
-    """The jobs, output directory and command line of a bench run; ``UsageError`` for bad selections."""
-    from rds_gym import bench
-
-    grid = bench.QUICK if args.quick else bench.FULL
-    jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
-    command = "rds-gym bench" + (" --quick" if args.quick else "")
-    if args.part:
-        # One part of the grid (its DS or its learned agents) into the full directory: the summary
-        # covers every record of the grid stored there, so the parts add up to the full bench.
-        jobs = [j for j in jobs if (j.kind == "ds") == (args.part == "ds")]
-        command += f" --part {args.part}"
-    if args.agents:
-        known = _bench_agent_names()
-        unknown = [a for a in args.agents if a not in known]
-        if unknown:
-            raise UsageError(f"unknown agent(s) {', '.join(unknown)}; valid: {', '.join(known)}")
-        jobs = [j for j in jobs if j.agent in args.agents]
-        command += " --agents " + " ".join(args.agents)
-    if args.shapes:
-        from rds_gym.data import lasa
-
-        shapes = (*lasa.SINGLE_NAMES, JOINT_SHAPE)
-        unknown = [s for s in args.shapes if s not in shapes]
-        if unknown:
-            raise UsageError(f"unknown shape(s) {', '.join(unknown)}; valid: {', '.join(shapes)}")
-        # A JointReshape job has no LASA shape: it is selected by that name, never by default.
-        jobs = [j for j in jobs if (JOINT_SHAPE if j.shape is None else j.shape) in args.shapes]
-        command += " --shapes " + " ".join(args.shapes)
-    if args.seeds:
-        jobs = [j for j in jobs if j.kind == "ds" or j.seed in args.seeds]
-        command += " --seeds " + " ".join(str(s) for s in args.seeds)
-    if args.timesteps is not None:
-        command += f" --timesteps {args.timesteps}"
-    if not jobs:
-        raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
-    subset = bool(args.agents or args.shapes or args.seeds)
-    # With --part, a subset is still jobs of the grid itself (same budget, same ids): it adds its records
-    # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
-    # with another budget, a subset never writes into the committed full results (as `reproduce`).
-    into_full = bool(args.part) and args.timesteps is None
-    full = QUICK_BENCH if args.quick else FULL_BENCH
-    if args.out:
-        out = Path(args.out)
-        if subset and not into_full and out.resolve() == full.resolve():
-            raise UsageError(
-                f"a run on a subset (--agents / --shapes) must not write over {full} unless it is a --part "
-                "at the grid's budget; use another --out"
-            )
-        command += f" --out {args.out}"  # the summary's command must rebuild this directory
-    else:
-        out = PARTIAL_RESULTS / full.name if subset and not into_full else full
-    return jobs, out, command
-
-
-def _bench(args: argparse.Namespace) -> int:
-    import signal
-
-    from rds_gym import bench
-    from rds_gym.bench import figures
-    from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import episode_rows, write_summary
-
-    jobs, out, command = _bench_jobs(args)
-    grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
-    check_out_dir(out)
-    if args.backend == "ray" and args.address:
-        from rds_gym.bench.runner import check_ray_address
-
-        check_ray_address(args.address)
-    t0 = time.perf_counter()
-
-    def on_term(signum: int, frame: Any) -> None:  # SIGTERM stops like Ctrl-C: finished runs are kept
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, on_term)
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), desc="bench", unit="run")
-
-    def progress(i: int, n: int, rec: dict) -> None:
-        if bar is not None:
-            if bar.total != n:
-                bar.reset(total=n)
-            bar.update(1)
-            bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
-
-    bad: list[dict] = []
-    if args.summary_only:
-        jobs = []
-    try:
-        new = [] if args.summary_only else bench.run_jobs(
-            jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress,
-            bad=bad,
-        )  # fmt: skip
-    except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
-        print(
-            f"rds-gym: interrupted; the finished runs are kept in {out}/runs/ (rerun to resume)",
-            file=sys.stderr,
-        )
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    if bar is not None:
-        bar.close()
-    for b in bad:
-        print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
-    # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
-    ids = grid_ids | {j.job_id for j in jobs}
-    still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
-    records = [r for r in bench.load_records(out, still_bad) if r.get("job_id") in ids]
-    if args.summary_only:
-        for b in still_bad:
-            print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
-    md = write_summary(records, out, command, bad=still_bad)
-    rows = episode_rows(records)
-    if not args.no_figures and rows:
-        figures.write_all(records, rows, out)
-    failed = [r for r in records if r.get("status") != "ok"]
-    print(md.read_text())
-    print(
-        f"{len(new)} runs now, {len(records) - len(new)} reused, {len(failed)} failed; "
-        f"{time.perf_counter() - t0:.0f} s; written to {out}/"
-    )
-    return 1 if failed else 0
-
-
 # -- parser ------------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -472,40 +323,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    b = sub.add_parser("bench", help="DS agents against PPO baselines → results/bench/ (resumable)")
-    b.add_argument(
-        "--quick", action="store_true", help="a few shapes, short PPO (~4 min); → results/bench-quick/"
-    )
-    b.add_argument(
-        "--out",
-        help="output directory (default results/bench, or results/bench-quick; with --agents / --shapes "
-        "results/partial/bench[-quick], never the full one)",
-    )
-    b.add_argument("--backend", choices=("local", "ray"), default="local")
-    b.add_argument("--address", help="Ray cluster address host:port (backend ray; default: a local instance)")
-    b.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
-    b.add_argument(
-        "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
-    )
-    b.add_argument(
-        "--shapes", nargs="+", metavar="SHAPE",
-        help=f"only these LASA shapes ({JOINT_SHAPE} for the joint-space jobs)",
-    )  # fmt: skip
-    b.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="only these seeds (learned agents)")
-    b.add_argument(
-        "--part",
-        choices=("ds", "learned"),
-        help="only the grid's DS agents or its learned agents, into the full directory (the parts add up)",
-    )
-    b.add_argument("--timesteps", type=int, help="PPO budget per run (default: the grid's)")
-    b.add_argument(
-        "--summary-only",
-        action="store_true",
-        help="run nothing: rebuild summary.md, the CSVs and the figures from the records stored in --out",
-    )
-    b.add_argument("--no-figures", action="store_true")
-    b.add_argument("--no-progress", action="store_true")
-    b.set_defaults(func=_bench)
+    from rds_gym.bench import command as bench_command
+
+    bench_command.add_parser(sub, partial_root=PARTIAL_RESULTS)
 
     from rds_gym.agents.variant import REGISTRY
 

@@ -40,6 +40,7 @@ __all__ = [
     "FileFormatError",
     "NotRegularFileError",
     "EnvironmentVariableError",
+    "UsageError",
     "check_regular_file",
     "check_replaceable",
     "open_regular_file",
@@ -92,6 +93,10 @@ class NotRegularFileError(ValueError, OSError):
 
 class EnvironmentVariableError(ValueError):
     """An environment variable the project reads holds a value it cannot use."""
+
+
+class UsageError(ValueError):
+    """A command-line argument that cannot be honoured."""
 
 
 def real(name: str, value: Any) -> float:

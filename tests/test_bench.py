@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from rds_gym import bench, cli
+from rds_gym.bench import command as bench_command
 from rds_gym.bench import figures, runner
 from rds_gym.bench.protocol import Protocol
 from rds_gym.bench.runner import (
@@ -158,29 +159,33 @@ def test_unknown_agents_are_an_error_and_touch_nothing(tmp_path, monkeypatch, ca
 def test_a_subset_writes_elsewhere(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     parser = cli.build_parser()
-    jobs, out, command = cli._bench_jobs(parser.parse_args(["bench", "--agents", "DMP", "--shapes", "Angle"]))
+    jobs, out, command = bench_command.select_jobs(
+        parser.parse_args(["bench", "--agents", "DMP", "--shapes", "Angle"])
+    )
     assert [j.job_id for j in jobs] == ["DMP_LasaDraw-v0_Angle_s0"]
     assert out == Path("results/partial/bench") and "--agents DMP --shapes Angle" in command
-    _, out, _ = cli._bench_jobs(parser.parse_args(["bench"]))
+    _, out, _ = bench_command.select_jobs(parser.parse_args(["bench"]))
     assert out == Path("results/bench")
     with pytest.raises(cli.UsageError, match="must not write over"):
-        cli._bench_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "results/bench"]))
+        bench_command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "results/bench"]))
     with pytest.raises(cli.UsageError, match="no bench job"):
-        cli._bench_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
+        bench_command.select_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
 
 
 def test_shapes_select_exactly_the_named_shapes():
     parser = cli.build_parser()
-    jobs, _, _ = cli._bench_jobs(
+    jobs, _, _ = bench_command.select_jobs(
         parser.parse_args(["bench", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0"])
     )
     assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_1000000"]  # not also ppo on JointReshape
-    jobs, _, _ = cli._bench_jobs(parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"]))
+    jobs, _, _ = bench_command.select_jobs(
+        parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"])
+    )
     assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
-        cli._bench_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
+        bench_command.select_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
     argv = ["bench", "--part", "learned", "--agents", "ppo", "--timesteps", "1000", "--out", "elsewhere"]
-    jobs, out, command = cli._bench_jobs(parser.parse_args(argv))
+    jobs, out, command = bench_command.select_jobs(parser.parse_args(argv))
     assert {j.timesteps for j in jobs} == {1000} and out == Path("elsewhere")
     assert command.endswith("--agents ppo --timesteps 1000 --out elsewhere")  # what rebuilds that directory
 
@@ -188,22 +193,24 @@ def test_shapes_select_exactly_the_named_shapes():
 def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     parser = cli.build_parser()
-    jobs, out, command = cli._bench_jobs(parser.parse_args(["bench", "--part", "learned", "--agents", "bc"]))
+    jobs, out, command = bench_command.select_jobs(
+        parser.parse_args(["bench", "--part", "learned", "--agents", "bc"])
+    )
     assert out == Path("results/bench") and command.endswith("--part learned --agents bc")
     assert {j.agent for j in jobs} == {"bc"} and len(jobs) == 20  # 4 test shapes x 5 seeds
     full_ids = {j.job_id for j in bench.grid_jobs(bench.FULL)}
     assert {j.job_id for j in jobs} <= full_ids
-    jobs, out, command = cli._bench_jobs(
+    jobs, out, command = bench_command.select_jobs(
         parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--seeds", "0", "1"])
     )
     assert out == Path("results/bench") and len(jobs) == 8 and {j.seed for j in jobs} == {0, 1}
     # another budget is not the grid's: it stays out of the full results
-    _, out, _ = cli._bench_jobs(
+    _, out, _ = bench_command.select_jobs(
         parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5"])
     )
     assert out == Path("results/partial/bench")
     with pytest.raises(cli.UsageError, match="must not write over"):
-        cli._bench_jobs(
+        bench_command.select_jobs(
             parser.parse_args(
                 ["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5", "--out", "results/bench"]
             )

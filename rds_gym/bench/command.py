@@ -1,0 +1,211 @@
+"""The ``rds-gym bench`` command: which jobs a command line selects, where they write, running them.
+
+A subset of the grid (``--agents``, ``--shapes``, ``--seeds``) never writes over the committed full
+results unless it is a ``--part`` at the grid's budget: then its records add to the full directory,
+so a long grid can be run agent by agent and seed by seed. Errors in the selection are
+:class:`~rds_gym.validation.UsageError`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rds_gym.validation import UsageError
+
+FULL_BENCH = Path("results/bench")
+QUICK_BENCH = Path("results/bench-quick")
+JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
+
+
+def agent_names() -> list[str]:
+    from rds_gym.bench.runner import AGENT_KINDS
+    from rds_gym.catalogue import method_names
+
+    names = list(method_names())
+    for kind in AGENT_KINDS.values():
+        names += [a for a in kind.names() or () if a not in names]
+    return names
+
+
+def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
+    """The jobs, output directory and command line of a bench run; ``UsageError`` for bad selections."""
+    from rds_gym import bench
+
+    grid = bench.QUICK if args.quick else bench.FULL
+    jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
+    command = "rds-gym bench" + (" --quick" if args.quick else "")
+    if args.part:
+        # One part of the grid (its DS or its learned agents) into the full directory: the summary
+        # covers every record of the grid stored there, so the parts add up to the full bench.
+        jobs = [j for j in jobs if (j.kind == "ds") == (args.part == "ds")]
+        command += f" --part {args.part}"
+    if args.agents:
+        known = agent_names()
+        unknown = [a for a in args.agents if a not in known]
+        if unknown:
+            raise UsageError(f"unknown agent(s) {', '.join(unknown)}; valid: {', '.join(known)}")
+        jobs = [j for j in jobs if j.agent in args.agents]
+        command += " --agents " + " ".join(args.agents)
+    if args.shapes:
+        from rds_gym.data import lasa
+
+        shapes = (*lasa.SINGLE_NAMES, JOINT_SHAPE)
+        unknown = [s for s in args.shapes if s not in shapes]
+        if unknown:
+            raise UsageError(f"unknown shape(s) {', '.join(unknown)}; valid: {', '.join(shapes)}")
+        # A JointReshape job has no LASA shape: it is selected by that name, never by default.
+        jobs = [j for j in jobs if (JOINT_SHAPE if j.shape is None else j.shape) in args.shapes]
+        command += " --shapes " + " ".join(args.shapes)
+    if args.seeds:
+        jobs = [j for j in jobs if j.kind == "ds" or j.seed in args.seeds]
+        command += " --seeds " + " ".join(str(s) for s in args.seeds)
+    if args.timesteps is not None:
+        command += f" --timesteps {args.timesteps}"
+    if not jobs:
+        raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
+    subset = bool(args.agents or args.shapes or args.seeds)
+    # With --part, a subset is still jobs of the grid itself (same budget, same ids): it adds its records
+    # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
+    # with another budget, a subset never writes into the committed full results (as `reproduce`).
+    into_full = bool(args.part) and args.timesteps is None
+    full = QUICK_BENCH if args.quick else FULL_BENCH
+    if args.out:
+        out = Path(args.out)
+        if subset and not into_full and out.resolve() == full.resolve():
+            raise UsageError(
+                f"a run on a subset (--agents / --shapes) must not write over {full} unless it is a --part "
+                "at the grid's budget; use another --out"
+            )
+        command += f" --out {args.out}"  # the summary's command must rebuild this directory
+    else:
+        out = Path(args.partial_root) / full.name if subset and not into_full else full
+    return jobs, out, command
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) the selected jobs, then write the summary, CSVs and figures; the exit status."""
+    import signal
+
+    from rds_gym import bench
+    from rds_gym.bench import figures
+    from rds_gym.bench.runner import check_out_dir
+    from rds_gym.bench.summary import episode_rows, write_summary
+
+    jobs, out, command = select_jobs(args)
+    grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
+    check_out_dir(out)
+    if args.backend == "ray" and args.address:
+        from rds_gym.bench.runner import check_ray_address
+
+        check_ray_address(args.address)
+    t0 = time.perf_counter()
+
+    def on_term(signum: int, frame: Any) -> None:  # SIGTERM stops like Ctrl-C: finished runs are kept
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="bench", unit="run")
+
+    def progress(i: int, n: int, rec: dict) -> None:
+        if bar is not None:
+            if bar.total != n:
+                bar.reset(total=n)
+            bar.update(1)
+            bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
+
+    bad: list[dict] = []
+    if args.summary_only:
+        jobs = []
+    try:
+        new = [] if args.summary_only else bench.run_jobs(
+            jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress,
+            bad=bad,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print(
+            f"rds-gym: interrupted; the finished runs are kept in {out}/runs/ (rerun to resume)",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if bar is not None:
+        bar.close()
+    for b in bad:
+        print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
+    # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
+    ids = grid_ids | {j.job_id for j in jobs}
+    still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
+    records = [r for r in bench.load_records(out, still_bad) if r.get("job_id") in ids]
+    if args.summary_only:
+        for b in still_bad:
+            print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
+    md = write_summary(records, out, command, bad=still_bad)
+    rows = episode_rows(records)
+    if not args.no_figures and rows:
+        figures.write_all(records, rows, out)
+    failed = [r for r in records if r.get("status") != "ok"]
+    print(md.read_text())
+    print(
+        f"{len(new)} runs now, {len(records) - len(new)} reused, {len(failed)} failed; "
+        f"{time.perf_counter() - t0:.0f} s; written to {out}/"
+    )
+    return 1 if failed else 0
+
+
+def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
+    """Add the ``bench`` sub-command to ``subparsers``; a subset run outside the grid writes under
+    ``partial_root``."""
+    b = subparsers.add_parser(
+        "bench", help="DS agents against learned baselines → results/bench/ (resumable)"
+    )
+    b.add_argument(
+        "--quick",
+        action="store_true",
+        help="two shapes, short learned runs (a few minutes); → results/bench-quick/",
+    )
+    b.add_argument(
+        "--out",
+        help="output directory (default results/bench, or results/bench-quick; with --agents / --shapes "
+        "results/partial/bench[-quick], never the full one)",
+    )
+    b.add_argument("--backend", choices=("local", "ray"), default="local")
+    b.add_argument("--address", help="Ray cluster address host:port (backend ray; default: a local instance)")
+    b.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
+    b.add_argument(
+        "--agents", nargs="+", metavar="AGENT", help="only these agents (method names, PPO variants)"
+    )
+    b.add_argument(
+        "--shapes", nargs="+", metavar="SHAPE",
+        help=f"only these LASA shapes ({JOINT_SHAPE} for the joint-space jobs)",
+    )  # fmt: skip
+    b.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="only these seeds (learned agents)")
+    b.add_argument(
+        "--part",
+        choices=("ds", "learned"),
+        help="only the grid's DS agents or its learned agents, into the full directory (the parts add up)",
+    )
+    b.add_argument(
+        "--timesteps",
+        type=int,
+        help="every learned agent's budget per run (default: the grid's, per agent)",
+    )
+    b.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="run nothing: rebuild summary.md, the CSVs and the figures from the records stored in --out",
+    )
+    b.add_argument("--no-figures", action="store_true")
+    b.add_argument("--no-progress", action="store_true")
+    b.set_defaults(func=run, partial_root=partial_root)
+    return b
