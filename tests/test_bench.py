@@ -30,7 +30,7 @@ from rds_gym.bench.runner import (
     load_records,
     run_jobs,
 )
-from rds_gym.bench.summary import agent_table, episode_rows, write_summary
+from rds_gym.bench.summary import agent_table, episode_rows, glance_table, write_summary
 
 LASA = "rds_gym/LasaDraw-v0"
 
@@ -605,3 +605,40 @@ def test_a_worker_that_dies_mid_job_is_an_error_naming_the_job():
     with pytest.raises(WorkerError, match=r"exit code 7\) while computing 7"):
         run_in_workers([7], os._exit, workers=2)
     assert time.monotonic() - t0 < 30  # an error, not a hang
+
+
+def test_glance_joins_the_tables_at_the_largest_offset():
+    clean = [
+        {"agent": "Linear+RDS", "runs": 4, "env_samples": 0.0, "sea_seen_ci": (196.0, 170.0, 241.0)},
+        {"agent": "ppo", "runs": 20, "env_samples": 1_003_520.0, "sea_seen_ci": (132.0, 121.0, 157.0)},
+        {"agent": "bc-ppo", "runs": 3, "env_samples": 200_704.0, "sea_seen_ci": (1.0, 0.0, 2.0)},
+    ]
+    ratios = [{"agent": "ppo", "sea_ratio": (0.67, 0.5, 0.8), "within_goal": "19 / 20"}]
+    offsets = [
+        {"agent": a, "offset_mm": mm, "sea_ci": (mm, 0.0, 1.0), "stall_rate_ci": (mm / 100, 0.0, 1.0)}
+        for a in ("Linear+RDS", "ppo")
+        for mm in (0.0, 2.0, 20.0)
+    ]
+    rows = {r["agent"]: r for r in glance_table(clean, ratios, offsets)}
+    assert rows["Linear+RDS"]["sea_ratio"] == "1 (the reference)" and rows["Linear+RDS"]["within_goal"] == "–"
+    assert rows["ppo"]["sea_ratio"] == (0.67, 0.5, 0.8) and rows["ppo"]["within_goal"] == "19 / 20"
+    assert rows["ppo"]["far_sea_ci"][0] == 20.0 and rows["ppo"]["far_stall_ci"][0] == 0.2
+    assert (rows["Linear+RDS"]["env_samples"], rows["ppo"]["env_samples"]) == ("0", "1.0 M")
+    assert rows["bc-ppo"]["env_samples"] == "201 k" and rows["bc-ppo"]["far_sea_ci"] == "–"
+
+
+def test_the_readme_table_is_the_committed_summarys():
+    # The README's comparison table is a copy of summary.md's "at a glance" table: a rebuilt summary
+    # that changes a row fails here until the README is updated with it.
+    root = Path(__file__).resolve().parents[1]
+    summary = (root / "results/bench/summary.md").read_text().splitlines()
+    start = summary.index("## rds_gym/LasaDraw-v0: at a glance")
+    table = []
+    for line in summary[start + 1 :]:
+        if line.startswith("|"):
+            table.append(line)
+        elif table:
+            break
+    assert len(table) > 10
+    readme = (root / "README.md").read_text()
+    assert "\n".join(table) in readme

@@ -29,6 +29,7 @@ __all__ = [
     "curve_table",
     "comparison_shapes",
     "in_progress",
+    "glance_table",
     "write_summary",
     "REFERENCE_AGENT",
 ]
@@ -254,6 +255,16 @@ RATIOS = [
 ]  # fmt: skip
 
 
+def glance_columns(offset_mm: float, units: str) -> list[tuple[str, str]]:
+    """:func:`glance_table`'s columns (the README copies that table)."""
+    return [
+        ("agent", "agent"), ("runs", "runs"), ("env_samples", "env samples"),
+        ("sea_seen_ci", f"SEA seen [{units}]"), ("sea_ratio", f"ratio to {REFERENCE_AGENT}"),
+        ("within_goal", f"runs within {GOAL_FACTOR:g}×"), ("far_sea_ci", f"SEA at {offset_mm:g} mm offset"),
+        ("far_stall_ci", f"stall rate at {offset_mm:g} mm"),
+    ]  # fmt: skip
+
+
 def aligned_curves(
     curves: list[dict[str, Any]], agent: str, key: str, shapes: set | None = None, points: int = 21
 ) -> tuple[np.ndarray, dict[tuple[str, int], np.ndarray]]:
@@ -328,6 +339,37 @@ def ratio_table(
             "env_samples": _mean([r["env_samples"] for r in mine]),
             "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
             "within_goal": _runs_within(num, num_strata, ref, GOAL_FACTOR),
+        })  # fmt: skip
+    return out
+
+
+def _samples(v: float) -> str:
+    """Environment samples as a reader counts them: 0, 201 k, 1.0 M."""
+    if not math.isfinite(v):
+        return "–"
+    if v >= 1e6:
+        return f"{v / 1e6:.1f} M"
+    return f"{v / 1e3:.0f} k" if v >= 1e3 else f"{v:.0f}"
+
+
+def glance_table(
+    clean: list[dict[str, Any]], ratios: list[dict[str, Any]], offsets: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """One row per agent joining the tables already computed: the clean table's runs, samples and
+    seen-start SEA (:func:`agent_table`), the ratio table's ratio and runs within the goal
+    (:func:`ratio_table`), and SEA and stall rate at the largest start offset (:func:`offset_table`)."""
+    ratio_by = {r["agent"]: r for r in ratios}
+    largest = max((o["offset_mm"] for o in offsets), default=None)
+    far = {o["agent"]: o for o in offsets if o["offset_mm"] == largest}
+    out = []
+    for t in clean:
+        agent, rt, o = t["agent"], ratio_by.get(t["agent"], {}), far.get(t["agent"], {})
+        out.append({
+            "agent": agent, "runs": t["runs"], "env_samples": _samples(t["env_samples"]),
+            "sea_seen_ci": t["sea_seen_ci"],
+            "sea_ratio": "1 (the reference)" if agent == REFERENCE_AGENT else rt.get("sea_ratio", "–"),
+            "within_goal": rt.get("within_goal", "–"), "far_sea_ci": o.get("sea_ci", "–"),
+            "far_stall_ci": o.get("stall_rate_ci", "–"),
         })  # fmt: skip
     return out
 
@@ -456,7 +498,8 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
             f"the shapes every agent ran: {which}.",
             "",
         ]
-    lines += [_md_table(agent_table(rows, env_id, "clean", head), COLUMNS)]
+    clean = agent_table(rows, env_id, "clean", head)
+    lines += [_md_table(clean, COLUMNS)]
     if len(shapes) > len(head):
         lines += [
             "",
@@ -467,6 +510,17 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
     offset_rows = [r for r in env_rows if r["condition"] == "offset"]
     common = comparison_shapes(offset_rows) or {r["shape"] for r in offset_rows}
     offsets = offset_table(rows, env_id, common)
+    ratios = ratio_table(rows, env_id, curves)
+    if ratios and offsets:
+        largest = max(o["offset_mm"] for o in offsets)
+        lines += ["", f"## {env_id}: at a glance", ""]
+        lines += [
+            f"Rows of the tables below, joined: runs, env samples and SEA seen [{units}] from the clean",
+            f"table ({', '.join(sorted(head))}), the ratio and the runs within {GOAL_FACTOR:g}× from the",
+            f"ratio table, SEA and stall rate at the {largest:g} mm offset from the offset table.",
+            "",
+        ]
+        lines += [_md_table(glance_table(clean, ratios, offsets), glance_columns(largest, units))]
     if offsets:
         names = ", ".join(sorted(common))
         lines += [
@@ -484,7 +538,6 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
         lines += ["", f"## {env_id}: robustness on the test shapes (noisy starts, push, hold)", ""]
         lines += ["Stall rate is not scored under hold (the arm is held by force).", ""]
         lines += [_md_table(robust, ROBUSTNESS)]
-    ratios = ratio_table(rows, env_id, curves)
     if ratios:
         lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
         lines += [_md_table(ratios, RATIOS)]
