@@ -353,11 +353,15 @@ def test_two_jobs_on_a_local_ray_instance(tmp_path):
 
 # -- item 9: Ctrl-C and kill -9 -------------------------------------------------------------------
 SCRIPT = """
-import os, sys, time
+import os, signal, sys, time
 from dataclasses import asdict
 from pathlib import Path
 
 from rds_gym.bench.runner import Job, run_jobs
+
+# As started from a terminal: a test run launched in the background of a non-interactive shell
+# inherits SIGINT ignored, and Python then never raises KeyboardInterrupt (the Ctrl-C below is lost).
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def slow(job, out):
