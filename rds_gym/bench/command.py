@@ -22,6 +22,7 @@ JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs 
 
 
 def agent_names() -> list[str]:
+    """Every name ``--agents`` accepts: the registered methods, then each agent kind's own names."""
     from rds_gym.bench.runner import AGENT_KINDS
     from rds_gym.catalogue import method_names
 
