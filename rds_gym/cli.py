@@ -205,7 +205,7 @@ def _load_cli_agent(args: argparse.Namespace) -> tuple[Any, str, str | None]:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
-    from rds_gym.bench.summary import agent_table
+    from rds_gym.bench.tables import agent_table
     from rds_gym.envs import task_spec
 
     conditions = tuple(c for c in CONDITIONS if c.name in args.conditions)

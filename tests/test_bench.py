@@ -30,7 +30,8 @@ from rds_gym.bench.runner import (
     load_records,
     run_jobs,
 )
-from rds_gym.bench.summary import agent_table, episode_rows, glance_table, write_summary
+from rds_gym.bench.summary import write_summary
+from rds_gym.bench.tables import agent_table, episode_rows, glance_table
 
 LASA = "rds_gym/LasaDraw-v0"
 
@@ -512,7 +513,7 @@ def test_bootstrap_intervals_against_scipy():
 
 
 def test_curve_table_on_hand_made_curves():
-    from rds_gym.bench.summary import curve_table
+    from rds_gym.bench.tables import curve_table
 
     env = "rds_gym/LasaDraw-v0"
 
@@ -542,7 +543,7 @@ def test_curve_table_on_hand_made_curves():
 
 
 def test_ratio_table_counts_the_runs_within_the_goal_factor_on_their_own_shape():
-    from rds_gym.bench.summary import ratio_table
+    from rds_gym.bench.tables import ratio_table
 
     env = "rds_gym/LasaDraw-v0"
 
@@ -559,7 +560,7 @@ def test_ratio_table_counts_the_runs_within_the_goal_factor_on_their_own_shape()
 
 
 def test_an_agent_still_running_does_not_shrink_the_comparison():
-    from rds_gym.bench.summary import comparison_shapes, in_progress
+    from rds_gym.bench.tables import comparison_shapes, in_progress
 
     def rows(agent, kind, shapes):
         return [{"agent": agent, "kind": kind, "shape": s} for s in shapes]

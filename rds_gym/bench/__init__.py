@@ -3,8 +3,8 @@
 ``rds-gym bench`` runs the :data:`FULL` grid (resumable), ``rds-gym bench --quick`` the :data:`QUICK` one.
 See :mod:`rds_gym.bench.protocol` for the comparison protocol (shapes, starts, measures, intervals),
 :mod:`rds_gym.bench.evaluate` for the episodes every agent runs,
-:mod:`rds_gym.bench.runner` for jobs, the store and the backends, :mod:`rds_gym.bench.summary` for
-the tables.
+:mod:`rds_gym.bench.runner` for jobs, the store and the backends, :mod:`rds_gym.bench.tables` for
+the tables, :mod:`rds_gym.bench.summary` for writing them, :mod:`rds_gym.bench.command` for the command.
 """
 
 from __future__ import annotations

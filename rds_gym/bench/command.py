@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
     from rds_gym import bench
     from rds_gym.bench import figures
     from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import episode_rows, write_summary
+    from rds_gym.bench.summary import write_summary
+    from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
     grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
-from rds_gym.bench.summary import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
+from rds_gym.bench.tables import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
 from rds_gym.plotting import save  # noqa: E402
 
 __all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
@@ -195,8 +195,8 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
 
 def offsets_figure(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     """Generalisation: SEA and stall rate against the start offset (0-20 mm around the seen starts),
-    per agent: medians / rates with their bootstrap 95 % intervals (``summary.offset_table``)."""
-    from rds_gym.bench.summary import offset_table
+    per agent: medians / rates with their bootstrap 95 % intervals (``tables.offset_table``)."""
+    from rds_gym.bench.tables import offset_table
 
     table = offset_table(rows, env_id)
     if not table:
@@ -233,7 +233,7 @@ def write_all(
 ) -> list[Path]:
     """Every figure of the bench into ``out``: paths on the test shapes, the headline (SEA and success
     against samples), learning curves, bars, SEA and stall rate against the start offset."""
-    from rds_gym.bench.summary import curve_rows
+    from rds_gym.bench.tables import curve_rows
 
     curves = curve_rows(records) if curves is None else curves
     written: list[Path | None] = []

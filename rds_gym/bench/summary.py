@@ -1,7 +1,6 @@
-"""Summaries of a bench: every episode and every learning-curve point as CSV, the tables as Markdown.
-
-Every headline number comes with a bootstrap 95 % interval (:func:`rds_gym.bench.protocol.bootstrap_ci`,
-runs resampled within shapes, episodes within runs): ``median [low, high]``.
+"""The bench's summary: ``episodes.csv``, ``curves.csv`` and ``summary.md``, the tables of
+:mod:`rds_gym.bench.tables` written as Markdown (``median [low, high]`` for the headline numbers, each
+with its bootstrap 95 % interval).
 """
 
 from __future__ import annotations
@@ -9,197 +8,29 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections import defaultdict
-from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci, bootstrap_ratio_ci
+from rds_gym.bench.protocol import TEST_SHAPES
+from rds_gym.bench.tables import (
+    CURVE_FIELDS,
+    EPISODE_FIELDS,
+    GOAL_FACTOR,
+    REFERENCE_AGENT,
+    agent_table,
+    comparison_shapes,
+    curve_rows,
+    curve_table,
+    episode_rows,
+    glance_table,
+    in_progress,
+    offset_table,
+    ratio_table,
+    robustness_table,
+)
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = [
-    "episode_rows",
-    "curve_rows",
-    "agent_table",
-    "offset_table",
-    "samples_to_match",
-    "aligned_curves",
-    "curve_table",
-    "comparison_shapes",
-    "in_progress",
-    "glance_table",
-    "write_summary",
-    "REFERENCE_AGENT",
-]
-
-REFERENCE_AGENT = "Linear+RDS"
-"""The DS agent learned agents are measured against (the paper's method on its simplest base)."""
-GOAL_FACTOR = 2.0
-"""The issue's goal for a learned agent: a run's seen-start SEA within this factor of the reference's
-on the same shape (the ratio table counts such runs)."""
-
-EPISODE_FIELDS = (
-    "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
-    "success", "success_loose", "stalled", "final_distance", "time_to_goal", "sea", "sea_floor",
-    "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s",
-)  # fmt: skip
-CURVE_FIELDS = ("agent", "shape", "seed", "env_steps", "sea", "success")
-
-
-def _shape_label(shape: str | None) -> str:
-    return "-" if shape is None else str(shape)
-
-
-def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One flat row per evaluated episode of the successful records (shape ``"-"`` without shapes)."""
-    rows = []
-    for rec in records:
-        if rec.get("status") != "ok":
-            continue
-        job = rec["job"]
-        for ep in rec["episodes"]:
-            rows.append({
-                **{k: ep[k] for k in EPISODE_FIELDS if k in ep},
-                "agent": job["agent"], "kind": rec["kind"], "env_id": job["env_id"],
-                "shape": _shape_label(job["shape"]), "seed": job["seed"], "env_samples": rec["env_samples"],
-                "train_seconds": rec["train_seconds"], "wall_clock_s": rec.get("wall_clock_s", float("nan")),
-            })  # fmt: skip
-    return rows
-
-
-def _curve_value(point: dict[str, Any], key: str) -> float:
-    """A curve point's ``key`` (``sea``, ``success``; training's curves store them as ``train_<key>``).
-
-    ``sea`` is the paper's path SEA (``train_path_sea``), the measure every bench table and the DS
-    agents' lines use; the environment's time-aligned area (``train_sea``) only where a curve has no
-    path SEA (records written before training's curve kept it)."""
-    keys = (key, "train_path_sea", f"train_{key}") if key == "sea" else (key, f"train_{key}")
-    for k in keys:
-        v = point.get(k)
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            return float(v)
-    return float("nan")
-
-
-def curve_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Learning-curve points of every learned run: agent, shape, seed, env_steps, sea, success."""
-    rows = []
-    for rec in records:
-        if rec.get("status") != "ok" or not rec.get("curve"):
-            continue
-        job = rec["job"]
-        for point in rec["curve"]:
-            if not isinstance(point, dict):
-                continue
-            steps = point.get("env_steps", point.get("timesteps"))
-            if not isinstance(steps, (int, float)) or isinstance(steps, bool):
-                continue
-            rows.append({
-                "agent": job["agent"], "env_id": job["env_id"], "shape": _shape_label(job["shape"]),
-                "seed": job["seed"], "env_steps": int(steps), "sea": _curve_value(point, "sea"),
-                "success": _curve_value(point, "success"),
-            })  # fmt: skip
-    return rows
-
-
-def _num(v: Any) -> float:
-    if v is None or isinstance(v, str):
-        return float("nan")
-    return float(v)
-
-
-def _runs(rows: Iterable[dict[str, Any]], key: str) -> tuple[list[list[float]], list[str]]:
-    """Episode values of ``key`` grouped by run (shape, seed), and each run's shape (the stratum)."""
-    by: dict[tuple[str, int], list[float]] = defaultdict(list)
-    for r in rows:
-        by[(r["shape"], r["seed"])].append(_num(r.get(key)))
-    keys = sorted(by)
-    return [by[k] for k in keys], [k[0] for k in keys]
-
-
-def _ci(rows: list[dict[str, Any]], key: str, stat: Callable[[np.ndarray], float]) -> tuple[float, ...]:
-    runs, strata = _runs(rows, key)
-    return bootstrap_ci(runs, stat, strata)
-
-
-def _median(values: list[float]) -> float:
-    arr = np.asarray([_num(v) for v in values], dtype=float)
-    arr = arr[np.isfinite(arr)]
-    return float(np.median(arr)) if arr.size else float("nan")
-
-
-def _mean(values: list[Any]) -> float:
-    arr = np.asarray([_num(v) for v in values], dtype=float)
-    arr = arr[np.isfinite(arr)]
-    return float(np.mean(arr)) if arr.size else float("nan")
-
-
-def agent_table(
-    rows: list[dict[str, Any]],
-    env_id: str,
-    condition: str = "clean",
-    shapes: set | None = None,
-    intervals: bool = True,
-) -> list[dict[str, Any]]:
-    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): SEA and shape error
-    (seen / held-out, medians), success, stall rate, final distance, time to goal (means / medians),
-    env samples, training and wall-clock time; with ``intervals`` the headline numbers as
-    ``(estimate, low, high)`` in ``*_ci`` keys."""
-    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        if r["env_id"] == env_id and r["condition"] == condition and (shapes is None or r["shape"] in shapes):
-            groups[r["agent"]].append(r)
-    table = []
-    for agent, rs in groups.items():
-        seen = [r for r in rs if r["split"] == "seen"]
-        held = [r for r in rs if r["split"] == "held-out"]
-        runs = {(r["shape"], r["seed"]): r for r in rs}
-        row: dict[str, Any] = {
-            "agent": agent,
-            "kind": rs[0]["kind"],
-            "shapes": len({r["shape"] for r in rs}),
-            "runs": len(runs),
-            "episodes": len(rs),
-            "sea_seen": _median([r["sea"] for r in seen]),
-            "sea_held_out": _median([r["sea"] for r in held]),
-            "shape_error_seen": _median([r["shape_error"] for r in seen]),
-            "shape_error_held_out": _median([r["shape_error"] for r in held]),
-            "sea_floor": _median([r["sea_floor"] for r in rs]),
-            "success": _mean([r["success"] for r in rs]),
-            "success_loose": _mean([r["success_loose"] for r in rs]),
-            "stall_rate": _mean([r.get("stalled") for r in rs]),
-            "final_distance": _median([r["final_distance"] for r in rs]),
-            "time_to_goal": _median([r["time_to_goal"] for r in rs]),
-            "env_samples": _mean([r["env_samples"] for r in runs.values()]),
-            "train_seconds": _mean([r["train_seconds"] for r in runs.values()]),
-            "wall_clock_s": _mean([r.get("wall_clock_s") for r in runs.values()]),
-        }
-        if intervals:
-            row["sea_seen_ci"] = _ci(seen, "sea", np.median)
-            row["sea_held_out_ci"] = _ci(held, "sea", np.median)
-            row["success_ci"] = _ci(rs, "success", np.mean)
-            row["stall_rate_ci"] = _ci(rs, "stalled", np.mean)
-        table.append(row)
-    return sorted(table, key=lambda t: (t["kind"] != "ds", t["agent"]))
-
-
-def offset_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None = None) -> list[dict[str, Any]]:
-    """Per agent and start offset (condition ``offset``): SEA, shape error, success and stall rate."""
-    by: dict[tuple[str, float], list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        if r["env_id"] == env_id and r["condition"] == "offset" and (shapes is None or r["shape"] in shapes):
-            by[(r["agent"], float(r["offset_mm"]))].append(r)
-    out = []
-    for (agent, offset), rs in sorted(by.items(), key=lambda kv: (kv[1][0]["kind"] != "ds", kv[0])):
-        out.append({
-            "agent": agent, "offset_mm": offset, "episodes": len(rs), "shapes": len({r["shape"] for r in rs}),
-            "sea_ci": _ci(rs, "sea", np.median), "shape_error": _median([r["shape_error"] for r in rs]),
-            "success_ci": _ci(rs, "success", np.mean), "stall_rate_ci": _ci(rs, "stalled", np.mean),
-            "final_distance": _median([r["final_distance"] for r in rs]),
-        })  # fmt: skip
-    return out
+__all__ = ["write_summary", "COLUMNS", "glance_columns"]
 
 
 def _fmt(v: Any) -> str:
@@ -262,212 +93,6 @@ def glance_columns(offset_mm: float, units: str) -> list[tuple[str, str]]:
         ("sea_seen_ci", f"SEA seen [{units}]"), ("sea_ratio", f"ratio to {REFERENCE_AGENT}"),
         ("within_goal", f"runs within {GOAL_FACTOR:g}×"), ("far_sea_ci", f"SEA at {offset_mm:g} mm offset"),
         ("far_stall_ci", f"stall rate at {offset_mm:g} mm"),
-    ]  # fmt: skip
-
-
-def aligned_curves(
-    curves: list[dict[str, Any]], agent: str, key: str, shapes: set | None = None, points: int = 21
-) -> tuple[np.ndarray, dict[tuple[str, int], np.ndarray]]:
-    """``agent``'s learning curves on a common grid of environment steps, one array per run.
-
-    Runs evaluate at different steps (PPO's rollouts, BC's warm-up), so each run's value at a grid
-    point is its latest evaluation at or before it (NaN before its first). The grid runs from 0 to
-    the shortest run's last evaluation, in ``points`` steps.
-    """
-    runs: dict[tuple[str, int], list[tuple[int, float]]] = defaultdict(list)
-    for c in curves:
-        if c["agent"] == agent and (shapes is None or c["shape"] in shapes):
-            runs[(c["shape"], c["seed"])].append((c["env_steps"], c[key]))
-    if not runs:
-        return np.zeros(0), {}
-    end = min(max(s for s, _ in pts) for pts in runs.values())
-    grid = np.linspace(0, end, points).round()
-    out = {}
-    for run, pts in runs.items():
-        pts.sort()
-        steps = np.array([s for s, _ in pts], dtype=float)
-        vals = np.array([v for _, v in pts], dtype=float)
-        idx = np.searchsorted(steps, grid, side="right") - 1
-        out[run] = np.where(idx >= 0, vals[np.clip(idx, 0, None)], np.nan)
-    return grid, out
-
-
-def samples_to_match(
-    curves: list[dict[str, Any]], agent: str, target: float, shapes: set | None = None
-) -> float | None:
-    """The first ``env_steps`` of :func:`aligned_curves`' grid at which the median over ``agent``'s
-    runs of the evaluation SEA on the training starts is at or below ``target``; ``None``: not within
-    the budget."""
-    grid, runs = aligned_curves(curves, agent, "sea", shapes)
-    if not runs:
-        return None
-    stacked = np.stack(list(runs.values()))
-    ok = np.isfinite(stacked).any(axis=0)
-    med = np.full(len(grid), np.nan)
-    med[ok] = np.nanmedian(stacked[:, ok], axis=0)
-    hit = np.nonzero(med <= target)[0]
-    return float(grid[hit[0]]) if hit.size else None
-
-
-def ratio_table(
-    rows: list[dict[str, Any]],
-    env_id: str,
-    curves: list[dict[str, Any]] | None = None,
-    reference: str = REFERENCE_AGENT,
-) -> list[dict[str, Any]]:
-    """Per learned agent, on the shapes it shares with ``reference`` (clean seen starts): both median
-    SEAs, their ratio with a bootstrap interval, success, and the samples it needs to match."""
-    clean = [r for r in rows if r["env_id"] == env_id and r["condition"] == "clean" and r["split"] == "seen"]
-    learned = sorted({r["agent"] for r in clean if r["kind"] != "ds"})
-    out = []
-    for agent in learned:
-        mine = [r for r in clean if r["agent"] == agent]
-        shapes = {r["shape"] for r in mine}
-        ref = [r for r in clean if r["agent"] == reference and r["shape"] in shapes]
-        if not ref:
-            continue
-        shapes &= {r["shape"] for r in ref}
-        mine = [r for r in mine if r["shape"] in shapes]
-        (num, num_strata), (den, den_strata) = _runs(mine, "sea"), _runs(ref, "sea")
-        ref_sea = _median([r["sea"] for r in ref])
-        match = samples_to_match([c for c in curves or [] if c["env_id"] == env_id], agent, ref_sea, shapes)
-        out.append({
-            "agent": agent, "shapes": len(shapes), "ref_sea": ref_sea,
-            "agent_sea": _ci(mine, "sea", np.median),
-            "sea_ratio": bootstrap_ratio_ci(num, den, np.median, num_strata, den_strata),
-            "ref_success": _ci(ref, "success", np.mean), "agent_success": _ci(mine, "success", np.mean),
-            "env_samples": _mean([r["env_samples"] for r in mine]),
-            "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
-            "within_goal": _runs_within(num, num_strata, ref, GOAL_FACTOR),
-        })  # fmt: skip
-    return out
-
-
-def _samples(v: float) -> str:
-    """Environment samples as a reader counts them: 0, 201 k, 1.0 M."""
-    if not math.isfinite(v):
-        return "–"
-    if v >= 1e6:
-        return f"{v / 1e6:.1f} M"
-    return f"{v / 1e3:.0f} k" if v >= 1e3 else f"{v:.0f}"
-
-
-def glance_table(
-    clean: list[dict[str, Any]], ratios: list[dict[str, Any]], offsets: list[dict[str, Any]]
-) -> list[dict[str, Any]]:
-    """One row per agent joining the tables already computed: the clean table's runs, samples and
-    seen-start SEA (:func:`agent_table`), the ratio table's ratio and runs within the goal
-    (:func:`ratio_table`), and SEA and stall rate at the largest start offset (:func:`offset_table`)."""
-    ratio_by = {r["agent"]: r for r in ratios}
-    largest = max((o["offset_mm"] for o in offsets), default=None)
-    far = {o["agent"]: o for o in offsets if o["offset_mm"] == largest}
-    out = []
-    for t in clean:
-        agent, rt, o = t["agent"], ratio_by.get(t["agent"], {}), far.get(t["agent"], {})
-        out.append({
-            "agent": agent, "runs": t["runs"], "env_samples": _samples(t["env_samples"]),
-            "sea_seen_ci": t["sea_seen_ci"],
-            "sea_ratio": "1 (the reference)" if agent == REFERENCE_AGENT else rt.get("sea_ratio", "–"),
-            "within_goal": rt.get("within_goal", "–"), "far_sea_ci": o.get("sea_ci", "–"),
-            "far_stall_ci": o.get("stall_rate_ci", "–"),
-        })  # fmt: skip
-    return out
-
-
-def _runs_within(runs: list[list[float]], shapes: list[str], ref: list[dict[str, Any]], factor: float) -> str:
-    """``k / n``: of the runs (:func:`_runs`: episode values and each run's shape), those whose median
-    SEA is at most ``factor`` times the reference's median SEA on the same shape."""
-    ref_by: dict[str, list[float]] = defaultdict(list)
-    for r in ref:
-        ref_by[r["shape"]].append(r["sea"])
-    ok = sum(_median(v) <= factor * _median(ref_by[s]) for v, s in zip(runs, shapes, strict=True))
-    return f"{ok} / {len(runs)}"
-
-
-def _range(values: list[float]) -> str:
-    """``min–max`` of SEA values, to the mm² above 100 (a single value when they agree)."""
-    lo, hi = (f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}" for v in (min(values), max(values)))
-    return lo if lo == hi else f"{lo}–{hi}"
-
-
-def curve_table(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
-    """Per learned agent and shape, what its learning curves (seen-start path SEA) did: the range over
-    runs of the first and the final evaluation, in how many runs the final one is below the first, and
-    the last step of each curve (previous evaluation to final, median relative change; in how many
-    runs it still fell), which says whether the curves had flattened at the end of the budget."""
-    runs: dict[tuple[str, str, int], list[tuple[int, float]]] = defaultdict(list)
-    for c in curves:
-        if c["env_id"] == env_id and math.isfinite(c["sea"]):
-            runs[(c["agent"], c["shape"], c["seed"])].append((c["env_steps"], c["sea"]))
-    by: dict[tuple[str, str], list[list[tuple[int, float]]]] = defaultdict(list)
-    for (agent, shape, _), pts in runs.items():
-        by[(agent, shape)].append(sorted(pts))
-    out = []
-    for (agent, shape), curves_ in sorted(by.items()):
-        first = [pts[0][1] for pts in curves_]
-        final = [pts[-1][1] for pts in curves_]
-        tails = [(pts[-2], pts[-1]) for pts in curves_ if len(pts) > 1]
-        change = [(b[1] - a[1]) / a[1] for a, b in tails if a[1] > 0]
-        n = len(curves_)
-        out.append({
-            "agent": agent, "shape": shape, "runs": n,
-            "first_steps": round(_median([pts[0][0] for pts in curves_])),
-            "first_sea": _range(first),
-            "final_steps": round(_median([pts[-1][0] for pts in curves_])),
-            "final_sea": _range(final),
-            "final_below_first": f"{sum(b < a for a, b in zip(first, final, strict=True))} / {n}",
-            "last_from": round(_median([a[0] for a, _ in tails])) if tails else "–",
-            "last_change": f"{round(100 * _median(change)):+d} %" if change else "–",
-            "last_fell": f"{sum(b[1] < a[1] for a, b in tails)} / {len(tails)}" if tails else "–",
-        })  # fmt: skip
-    return out
-
-
-def robustness_table(rows: list[dict[str, Any]], env_id: str, shapes: set | None) -> list[dict[str, Any]]:
-    """Per agent and perturbation condition: success and stall rates, median SEA and final distance."""
-    out = []
-    conditions = {r["condition"] for r in rows if r["condition"] not in ("clean", "offset")}
-    for cond in sorted(conditions):
-        for t in agent_table(rows, env_id, cond, shapes):
-            rs = [
-                r for r in rows
-                if r["env_id"] == env_id and r["condition"] == cond and r["agent"] == t["agent"]
-                and (shapes is None or r["shape"] in shapes)
-            ]  # fmt: skip
-            out.append({**t, "condition": cond, "sea": _median([r["sea"] for r in rs])})
-    return sorted(out, key=lambda t: (t["kind"] != "ds", t["agent"], t["condition"]))
-
-
-def _shapes_by_agent(rows: list[dict[str, Any]]) -> tuple[dict[str, set[str]], dict[str, str]]:
-    by_agent: dict[str, set[str]] = defaultdict(set)
-    kinds: dict[str, str] = {}
-    for r in rows:
-        by_agent[r["agent"]].add(r["shape"])
-        kinds[r["agent"]] = str(r.get("kind", ""))
-    return by_agent, kinds
-
-
-def comparison_shapes(rows: list[dict[str, Any]]) -> set[str]:
-    """The shapes every agent in ``rows`` ran (so a table compares agents on the same shapes), leaving
-    out the agents still in progress (:func:`in_progress`): their grid is committed as it finishes, and
-    one unfinished agent must not shrink every other agent's comparison to its few shapes."""
-    by_agent, kinds = _shapes_by_agent(rows)
-    unfinished = _unfinished(by_agent, kinds)
-    complete = [shapes for agent, shapes in by_agent.items() if agent not in unfinished]
-    return set.intersection(*complete) if complete else set()
-
-
-def in_progress(rows: list[dict[str, Any]]) -> dict[str, int]:
-    """Agents whose shapes are a strict subset of another agent's of the same kind (a learned agent
-    whose runs have not all finished), with the number of shapes they have."""
-    by_agent, kinds = _shapes_by_agent(rows)
-    return {agent: len(by_agent[agent]) for agent in _unfinished(by_agent, kinds)}
-
-
-def _unfinished(by_agent: dict[str, set[str]], kinds: dict[str, str]) -> list[str]:
-    return [
-        agent for agent, shapes in by_agent.items()
-        if any(shapes < other for b, other in by_agent.items() if kinds[b] == kinds[agent])
     ]  # fmt: skip
 
 
