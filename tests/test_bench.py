@@ -59,11 +59,11 @@ def test_grids():
     from rds_gym.agents.variant import variant_names
 
     assert len(ppo) == len(variant_names()) * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
-    # per-agent budgets: PPO from scratch, bc-ppo and residual-ppo run until their curves flatten
-    # (1 M), the others keep 200 k
+    # per-agent budgets: the PPO family runs until its curves flatten (1 M), the SAC family keeps
+    # 200 k
     budget = {j.agent: j.timesteps for j in ppo}
-    assert budget["ppo"] == budget["bc-ppo"] == budget["residual-ppo"] == 1_000_000
-    assert budget["sac"] == budget["bc-ppo-kl"] == budget["residual-sac"] == 200_000
+    assert {budget[a] for a in ("ppo", "bc-ppo", "residual-ppo", "bc-ppo-kl")} == {1_000_000}
+    assert budget["sac"] == budget["sac-demo"] == budget["residual-sac"] == 200_000
     assert {j.timesteps for j in full if j.env_id == bench.JOINT and j.kind == "learned"} == {200_000}
     assert {j.timesteps for j in bench.grid_jobs(bench.FULL, timesteps=7) if j.kind == "learned"} == {7}
     assert {j.agent for j in ppo} == set(variant_names())  # a newly registered learned agent runs too

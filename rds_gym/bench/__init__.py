@@ -93,13 +93,18 @@ FULL = Grid(
     joint_ppo_timesteps=200_000,
     protocol=FULL_PROTOCOL,
     # PPO from scratch was still falling at 200 k (19 of 20 runs) and flattens at 400-600 k on the
-    # test shapes; bc-ppo and residual-ppo flatten at 700-800 k (the 1 M checks in
-    # results/bench-budget/); SAC's curves are flat from ~84 k.
-    budgets=(("ppo", 1_000_000), ("bc-ppo", 1_000_000), ("residual-ppo", 1_000_000)),
+    # test shapes; bc-ppo and residual-ppo flatten at 700-800 k, bc-ppo-kl's Sshape curve still
+    # falls at 1 M (the 1 M checks in results/bench-budget/); SAC's curves are flat from ~84 k.
+    budgets=(
+        ("ppo", 1_000_000),
+        ("bc-ppo", 1_000_000),
+        ("residual-ppo", 1_000_000),
+        ("bc-ppo-kl", 1_000_000),
+    ),
 )
 """Every DS agent on all 26 shapes (offset starts on the 4 test shapes); the learned agents on the 4
 test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k environment steps each
-except PPO from scratch, bc-ppo and residual-ppo (1 M, :attr:`Grid.budgets`); PPO from scratch on
+except PPO from scratch, bc-ppo, residual-ppo and bc-ppo-kl (1 M, :attr:`Grid.budgets`); PPO from scratch on
 JointReshape × 5 seeds (200 k)."""
 
 
