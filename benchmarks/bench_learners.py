@@ -48,7 +48,9 @@ TARGETS: dict[str, float] = {"ppo": 0.5, "sac": 0.25, "tqc": 0.2}
 """Minimum training / random-action steps-per-second ratio of each agent's configured setting.
 
 PPO's 0.5 is the project's budget from before; an off-policy agent does gradient work on every
-step, and the configured SAC (TQC: 5 critics of 25 quantiles) is sized to stay above these."""
+step. These targets were set before measuring and are not lowered: the configured SAC and TQC
+(64 x 64 networks; TQC 2 critics of 25 quantiles) measure below them on 2 cores, see
+results/bench/baselines_notes.md."""
 
 
 @dataclass(frozen=True)
