@@ -242,6 +242,31 @@ def test_a_resumed_search_draws_new_points_and_starts_from_the_base(tmp_path: Pa
     }
 
 
+def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path) -> None:
+    """``configs/ppo.yml`` holds the committed study's best complete trial, key for key (the protocol)."""
+    pytest.importorskip("optuna")
+    import shutil
+
+    # a copy: never write the committed study
+    shutil.copy(search.RESULTS_DIR / "ppo_search.db", tmp_path / "ppo_search.db")
+    number, value, cfg = search.best_config("ppo", tmp_path)
+    assert number == 12 and value == pytest.approx(2.0425, abs=1e-4)
+    configured = get_variant("ppo").load_config(LASA)
+    assert {k: configured.get(k) for k in cfg} == cfg
+    assert cfg["env_wrapper"][0]["rds_gym.agents.wrappers.PotentialShaping"]["gamma"] == cfg["gamma"] == 0.999
+
+
+def test_best_config_needs_a_study_with_a_complete_trial(tmp_path: Path) -> None:
+    optuna = pytest.importorskip("optuna")
+    with pytest.raises(FileNotFoundError, match="no ppo study"):
+        search.best_config("ppo", tmp_path)
+    assert not (tmp_path / "ppo_search.db").exists()
+    study = search.open_study("ppo", tmp_path)
+    study.tell(study.ask(), state=optuna.trial.TrialState.FAIL)
+    with pytest.raises(ValueError, match="no complete trial"):
+        search.best_config("ppo", tmp_path)
+
+
 def optuna_fixed(params: dict) -> object:
     import optuna
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rds_gym import bench, cli
+from rds_gym import bench, cli, validation
 from rds_gym.bench import command as bench_command
 from rds_gym.bench import figures, runner
 from rds_gym.bench.protocol import Protocol
@@ -647,3 +647,23 @@ def test_the_readme_table_is_the_committed_summarys():
     assert len(table) > 10
     readme = (root / "README.md").read_text()
     assert "\n".join(table) in readme
+
+
+def test_a_learned_record_carries_the_config_it_trained_with(tmp_path, monkeypatch):
+    """The resolved hyper-parameters go into the record, so a later change of the YAML is visible."""
+    from rds_gym.agents import loading, training
+
+    ran = {"learning_rate": 0.000146, "net_arch": [256, 256], "n_timesteps": 7}
+
+    def fake_train(agent, env_id, shape, timesteps, seed, out):
+        out.mkdir(parents=True)
+        (out / "config.json").write_text(json.dumps(ran))
+        return training.TrainResult(path=out, env_steps=timesteps, wall_clock_s=1.0, curve=[])
+
+    monkeypatch.setattr(training, "train", fake_train)
+    monkeypatch.setattr(loading, "load_agent", lambda path, env_id, shape: "agent")
+    agent, fields = runner._train_learned(Job("ppo", LASA, "Angle", 0, 7), tmp_path)
+    assert agent == "agent" and fields["config"] == ran and fields["env_samples"] == 7
+    ran = float("nan")  # json.dumps writes NaN, which the strict reader refuses, naming the file
+    with pytest.raises(validation.FileFormatError, match="config.json"):
+        runner._train_learned(Job("ppo", LASA, "Angle", 0, 7), tmp_path / "other")

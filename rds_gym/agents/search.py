@@ -3,7 +3,9 @@
 ``python -m rds_gym.agents.search run --agent ppo|sac [--trials N] [--deadline HH:MM]`` runs (or
 resumes) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the sqlite file
 ``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search.csv`` and
-``.md`` after every trial; ``summary`` rewrites them without running. A trial that is stopped (deadline,
+``.md`` after every trial; ``summary`` rewrites them without running; ``best`` prints the best complete
+trial's config overrides, which replace the entries of ``configs/<agent>.yml`` (adopted by hand, checked by
+the tests). A trial that is stopped (deadline,
 Ctrl-C, SIGTERM) is recorded as failed, so the storage stays consistent and the next ``run`` resumes.
 
 Protocol, fixed before any trial ran:
@@ -423,6 +425,32 @@ def run(
     return study
 
 
+def best_config(agent: str, results: Path = RESULTS_DIR) -> tuple[int, float, dict[str, Any]]:
+    """The study's best complete trial: ``(number, objective, config overrides)``.
+
+    The overrides are exactly what the trial trained with (its parameters through the agent's
+    sampler, the shaping gamma following its gamma), the entries ``configs/<agent>.yml`` takes when the
+    best trial is adopted. ``ValueError`` if the study has no complete trial.
+    """
+    import optuna
+
+    validation.choice("agent", agent, AGENTS)
+    db = results / f"{agent}_search.db"
+    if not db.is_file():  # optuna would create an empty database there
+        raise FileNotFoundError(f"no {agent} study: {db} does not exist")
+    study = optuna.load_study(study_name=study_name(agent), storage=storage_url(agent, results))
+    done = [
+        (float(t.value), t)
+        for t in study.get_trials(deepcopy=False)
+        if t.state.name == "COMPLETE" and t.value is not None
+    ]
+    if not done:
+        raise ValueError(f"the {agent} study in {results} has no complete trial")
+    value, best = min(done, key=lambda vt: vt[0])
+    cfg = with_shaping_gamma(_base_config(agent), SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
+    return best.number, value, cfg
+
+
 def _deadline(text: str | None) -> dt.datetime | None:
     if text is None:
         return None
@@ -446,9 +474,18 @@ def main(argv: list[str] | None = None) -> int:
     p_sum = sub.add_parser("summary", help="rewrite the CSV / Markdown summary of a study")
     p_sum.add_argument("--agent", choices=AGENTS, required=True)
     p_sum.add_argument("--results", type=Path, default=RESULTS_DIR)
+    p_best = sub.add_parser("best", help="print the best complete trial's config overrides (YAML)")
+    p_best.add_argument("--agent", choices=AGENTS, required=True)
+    p_best.add_argument("--results", type=Path, default=RESULTS_DIR)
     args = parser.parse_args(argv)
     if args.command == "run":
         run(args.agent, args.trials, _deadline(args.deadline), args.results, args.workdir)
+    elif args.command == "best":
+        import yaml
+
+        number, value, cfg = best_config(args.agent, args.results)
+        print(f"# {study_name(args.agent)}: best complete trial {number}, objective {value:.4f}")
+        print(yaml.safe_dump(cfg, sort_keys=False, width=1000), end="")
     else:
         write_summary(open_study(args.agent, args.results), args.agent, args.results)
     return 0

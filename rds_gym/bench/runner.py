@@ -14,7 +14,8 @@ How a job is computed depends on its agent's *kind*, looked up in :data:`AGENT_K
 unchanged); a new kind of agent adds one :func:`register_kind` call and touches nothing here.
 
 Learned agents are evaluated at their **final** checkpoint: the "best" one SB3's evaluation keeps is
-selected on the training starts, which the protocol reports as "seen", so it is never used.
+selected on the training starts, which the protocol reports as "seen", so it is never used. Their
+records carry the resolved hyper-parameters they trained with (``config``, the run's ``config.json``).
 
 Backends: ``"local"`` (worker processes on this machine, the default; they ignore Ctrl-C, which the
 coordinator handles, and die with it) and ``"ray"`` (a Ray cluster at ``address``, or a local Ray
@@ -148,6 +149,8 @@ def _train_learned(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
         "env_samples": int(result.env_steps),
         "curve": curve,
         "checkpoint": "final",
+        # the hyper-parameters it ran with, so a record outlives a change of its agent's config file
+        "config": validation.read_json_file(Path(result.path) / "config.json", "trained agent's config.json"),
     }
 
 
