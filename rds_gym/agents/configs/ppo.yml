@@ -51,6 +51,7 @@ rds_gym/JointReshape-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
-  # The LASA base carried over, its distance scale as 10 goal tolerances (10 x 0.01 rad); not tuned here.
+  # The former LASA base (before its search) carried over, its distance scale as 10 goal tolerances
+  # (10 x 0.01 rad); not tuned here.
   env_wrapper:
     - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.99, weight: 1.0, distance_scale: 0.1}
