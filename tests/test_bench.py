@@ -20,6 +20,7 @@ import pytest
 from rds_gym import bench, cli, validation
 from rds_gym.bench import command as bench_command
 from rds_gym.bench import figures, runner
+from rds_gym.bench import summary as summary_module
 from rds_gym.bench.protocol import Protocol
 from rds_gym.bench.runner import (
     Job,
@@ -667,3 +668,20 @@ def test_a_learned_record_carries_the_config_it_trained_with(tmp_path, monkeypat
     ran = float("nan")  # json.dumps writes NaN, which the strict reader refuses, naming the file
     with pytest.raises(validation.FileFormatError, match="config.json"):
         runner._train_learned(Job("ppo", LASA, "Angle", 0, 7), tmp_path / "other")
+
+
+def test_a_row_that_mixes_configurations_is_named_in_the_summary(tmp_path):
+    base, tuned = {"learning_rate": 3e-4, "gamma": 0.99}, {"learning_rate": 1.5e-4, "gamma": 0.999}
+    jobs = [Job("ppo", LASA, shape, seed, 1000) for shape in ("Angle", "Sshape") for seed in (0, 1)]
+    records = [fake_record(j, "") for j in jobs]
+    for r, cfg in zip(records, [base, dict(reversed(base.items())), tuned, None], strict=True):
+        if cfg is not None:  # the last predates the field: never compared
+            r["config"] = cfg
+    records.append({**fake_record(Job("bc", LASA, "Angle"), ""), "config": tuned})  # another row
+    mixed = summary_module.mixed_configs(records)
+    assert mixed == {("ppo", LASA): sorted([sorted([jobs[0].job_id, jobs[1].job_id]), [jobs[2].job_id]])}
+    md = write_summary(records, tmp_path, "test").read_text()
+    assert "## Rows that mix configurations" in md and f"`{jobs[2].job_id}`" in md
+    records[2]["config"] = dict(base)
+    assert summary_module.mixed_configs(records) == {}
+    assert "mix configurations" not in write_summary(records, tmp_path, "test").read_text()

@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from rds_gym import bench
     from rds_gym.bench import figures
     from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import write_summary
+    from rds_gym.bench.summary import mixed_configs, write_summary
     from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
@@ -153,6 +153,11 @@ def run(args: argparse.Namespace) -> int:
         for b in still_bad:
             print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
     md = write_summary(records, out, command, bad=still_bad)
+    for (agent, env_id), groups in mixed_configs(records).items():
+        print(
+            f"rds-gym: warning: {agent} on {env_id} pools runs of {len(groups)} configs (see summary.md)",
+            file=sys.stderr,
+        )
     rows = episode_rows(records)
     if not args.no_figures and rows:
         figures.write_all(records, rows, out)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,25 @@ from rds_gym.bench.tables import (
 )
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["write_summary", "COLUMNS", "glance_columns"]
+__all__ = ["write_summary", "COLUMNS", "glance_columns", "mixed_configs"]
+
+
+def mixed_configs(records: list[dict[str, Any]]) -> dict[tuple[str, str], list[list[str]]]:
+    """Rows (agent, env id) whose finished records were trained with different hyper-parameters.
+
+    A learned record carries the resolved config it ran with (``config``; records written before that
+    field have none and are not compared). One row of the tables must be one configuration, so a change
+    of a config file that left older records beside newer ones shows up here: ``{(agent, env_id):
+    [job ids of one config, job ids of another, ...]}``, only for the rows with more than one.
+    """
+    groups: dict[tuple[str, str], dict[str, list[str]]] = {}
+    for r in records:
+        if r.get("status") != "ok" or not isinstance(r.get("config"), dict):
+            continue
+        key = (r["job"]["agent"], r["job"]["env_id"])
+        canon = json.dumps(r["config"], sort_keys=True)
+        groups.setdefault(key, {}).setdefault(canon, []).append(r["job_id"])
+    return {k: sorted(map(sorted, g.values())) for k, g in sorted(groups.items()) if len(g) > 1}
 
 
 def _fmt(v: Any) -> str:
@@ -217,6 +236,12 @@ def write_summary(
     ]
     for env_id in sorted({r["env_id"] for r in rows}):
         lines += _env_sections(rows, curves, env_id)
+    mixed = mixed_configs(records)
+    if mixed:
+        lines += ["", "## Rows that mix configurations (their numbers pool different hyper-parameters)", ""]
+        for (agent, env_id), ids in mixed.items():
+            groups = "; ".join(", ".join(f"`{i}`" for i in g) for g in ids)
+            lines.append(f"- {agent} on {env_id}: {len(ids)} configs: {groups}")
     failed = [r for r in records if r.get("status") != "ok"]
     if failed:
         lines += ["", "## Failed runs", ""]
