@@ -254,6 +254,17 @@ def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path) -> None:
     configured = get_variant("ppo").load_config(LASA)
     assert {k: configured.get(k) for k in cfg} == cfg
     assert cfg["env_wrapper"][0]["rds_gym.agents.wrappers.PotentialShaping"]["gamma"] == cfg["gamma"] == 0.999
+    # the command prints the same overrides as YAML a config file takes
+    import contextlib
+    import io
+
+    import yaml
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert search.main(["best", "--agent", "ppo", "--results", str(tmp_path)]) == 0
+    assert buf.getvalue().startswith("# ppo-lasa-v2: best complete trial 12")
+    assert yaml.safe_load(buf.getvalue()) == cfg
 
 
 def test_best_config_needs_a_study_with_a_complete_trial(tmp_path: Path) -> None:

@@ -5,8 +5,8 @@ resumes) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the sqlite file
 ``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search.csv`` and
 ``.md`` after every trial; ``summary`` rewrites them without running; ``best`` prints the best complete
 trial's config overrides, which replace the entries of ``configs/<agent>.yml`` (adopted by hand, checked by
-the tests). A trial that is stopped (deadline,
-Ctrl-C, SIGTERM) is recorded as failed, so the storage stays consistent and the next ``run`` resumes.
+the tests). A trial that is stopped (deadline, Ctrl-C, SIGTERM) is recorded as failed, so the storage
+stays consistent and the next ``run`` resumes.
 
 Protocol, fixed before any trial ran:
 
