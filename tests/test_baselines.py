@@ -242,7 +242,7 @@ def test_a_resumed_search_draws_new_points_and_starts_from_the_base(tmp_path: Pa
     }
 
 
-def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path) -> None:
+def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """``configs/ppo.yml`` holds the committed study's best complete trial, key for key (the protocol)."""
     pytest.importorskip("optuna")
     import shutil
@@ -255,16 +255,12 @@ def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path) -> None:
     assert {k: configured.get(k) for k in cfg} == cfg
     assert cfg["env_wrapper"][0]["rds_gym.agents.wrappers.PotentialShaping"]["gamma"] == cfg["gamma"] == 0.999
     # the command prints the same overrides as YAML a config file takes
-    import contextlib
-    import io
-
     import yaml
 
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        assert search.main(["best", "--agent", "ppo", "--results", str(tmp_path)]) == 0
-    assert buf.getvalue().startswith("# ppo-lasa-v2: best complete trial 12")
-    assert yaml.safe_load(buf.getvalue()) == cfg
+    assert search.main(["best", "--agent", "ppo", "--results", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("# ppo-lasa-v2: best complete trial 12")
+    assert yaml.safe_load(printed) == cfg
 
 
 def test_best_config_needs_a_study_with_a_complete_trial(tmp_path: Path) -> None:

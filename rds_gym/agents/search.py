@@ -292,7 +292,12 @@ def study_name(agent: str) -> str:
 
 
 def storage_url(agent: str, results: Path) -> str:
-    return f"sqlite:///{(results / f'{agent}_search.db').resolve()}"
+    return f"sqlite:///{db_path(agent, results).resolve()}"
+
+
+def db_path(agent: str, results: Path) -> Path:
+    """The sqlite file holding the agent's study."""
+    return results / f"{agent}_search.db"
 
 
 def open_study(agent: str, results: Path) -> Any:
@@ -435,7 +440,7 @@ def best_config(agent: str, results: Path = RESULTS_DIR) -> tuple[int, float, di
     import optuna
 
     validation.choice("agent", agent, AGENTS)
-    db = results / f"{agent}_search.db"
+    db = db_path(agent, results)
     if not db.is_file():  # optuna would create an empty database there
         raise FileNotFoundError(f"no {agent} study: {db} does not exist")
     study = optuna.load_study(study_name=study_name(agent), storage=storage_url(agent, results))
