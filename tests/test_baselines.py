@@ -249,7 +249,8 @@ def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path, capsys: pytest.Cap
 
     # a copy: never write the committed study
     shutil.copy(search.RESULTS_DIR / "ppo_search.db", tmp_path / "ppo_search.db")
-    number, value, cfg = search.best_config("ppo", tmp_path)
+    version = search.ADOPTED["ppo"]
+    number, value, cfg = search.best_config("ppo", tmp_path, version)
     assert number == 12 and value == pytest.approx(2.0425, abs=1e-4)
     configured = get_variant("ppo").load_config(LASA)
     assert {k: configured.get(k) for k in cfg} == cfg
@@ -257,7 +258,7 @@ def test_ppo_config_is_the_searchs_best_trial(tmp_path: Path, capsys: pytest.Cap
     # the command prints the same overrides as YAML a config file takes
     import yaml
 
-    assert search.main(["best", "--agent", "ppo", "--results", str(tmp_path)]) == 0
+    assert search.main(["best", "--agent", "ppo", "--results", str(tmp_path), "--version", str(version)]) == 0
     printed = capsys.readouterr().out
     assert printed.startswith("# ppo-lasa-v2: best complete trial 12")
     assert yaml.safe_load(printed) == cfg
@@ -272,6 +273,43 @@ def test_best_config_needs_a_study_with_a_complete_trial(tmp_path: Path) -> None
     study.tell(study.ask(), state=optuna.trial.TrialState.FAIL)
     with pytest.raises(ValueError, match="no complete trial"):
         search.best_config("ppo", tmp_path)
+    # another version's study is never created by reading it
+    with pytest.raises(KeyError, match=f"no study ppo-lasa-v1 .* holds: ppo-lasa-v{search.SEARCH_VERSION}"):
+        search.best_config("ppo", tmp_path, version=1)
+    with pytest.raises(KeyError, match="no study ppo-lasa-v1"):
+        search.main(["summary", "--agent", "ppo", "--results", str(tmp_path), "--version", "1"])
+    assert [s.study_name for s in optuna.get_all_study_summaries(search.storage_url("ppo", tmp_path))] == [
+        search.study_name("ppo")
+    ]
+
+
+def test_every_trial_trains_the_same_seeds_on_every_shape(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Version 3's protocol: each trial runs TRIAL_SEEDS x TUNING_SHAPES, seed by seed (common random
+    numbers across trials); the objective is the mean episode cost over all of them."""
+    pytest.importorskip("optuna")
+    calls: list[tuple[str, int]] = []
+
+    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict) -> int:
+        calls.append((shape, seed))
+        return seed  # the "model" the fake validation below scores
+
+    # validation SEA 10 ** (1 + seed), all successes: run costs 1, 2, 3 by seed, objective their mean 2
+    monkeypatch.setattr(search, "_train", fake_train)
+    monkeypatch.setattr(search, "validation_episodes", lambda model, shape: [(10.0 ** (1 + model), True)] * 4)
+    study = search.run("ppo", 2, None, results=tmp_path, workdir=tmp_path / "work")
+    runs = [(seed, shape) for seed in search.TRIAL_SEEDS for shape in search.TUNING_SHAPES]
+    assert calls == [(shape, seed) for seed, shape in runs] * 2
+    for t in study.trials:
+        assert t.value == pytest.approx(1 + np.mean(search.TRIAL_SEEDS))
+        assert t.user_attrs["run_costs"] == pytest.approx([1.0 + seed for seed, _ in runs])
+        assert t.user_attrs["env_steps"] == search.TRIAL_STEPS["ppo"] * len(runs)
+    assert study.trials[0].user_attrs["base"]  # the configured base first
+    md = (tmp_path / f"ppo_search_v{search.SEARCH_VERSION}.md").read_text()
+    assert " | 1.00 1.00 1.00 2.00 2.00 2.00 3.00 3.00 3.00 | " in md
+    assert search.trial_seeds(2, 7) == (7,)
+    assert search.trial_seeds(search.SEARCH_VERSION, 7) == search.TRIAL_SEEDS
 
 
 def optuna_fixed(params: dict) -> object:

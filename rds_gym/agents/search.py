@@ -2,11 +2,13 @@
 
 ``python -m rds_gym.agents.search run --agent ppo|sac [--trials N] [--deadline HH:MM]`` runs (or
 resumes) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the sqlite file
-``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search.csv`` and
-``.md`` after every trial; ``summary`` rewrites them without running; ``best`` prints the best complete
-trial's config overrides, which replace the entries of ``configs/<agent>.yml`` (adopted by hand, checked by
-the tests). A trial that is stopped (deadline, Ctrl-C, SIGTERM) is recorded as failed, so the storage
-stays consistent and the next ``run`` resumes.
+``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search_v<N>.csv``
+and ``.md`` after every trial; ``summary [--version N]`` rewrites them without running; ``best [--version
+N]`` prints a study's best complete trial's config overrides, which replace the entries of
+``configs/<agent>.yml`` (adopted by hand; :data:`ADOPTED` names the study, and the tests check the two
+agree). Studies of earlier versions stay in the same file, read-only to these commands. A trial that is
+stopped (deadline, Ctrl-C, SIGTERM) is recorded as failed, so the storage stays consistent and the next
+``run`` resumes.
 
 Protocol, fixed before any trial ran:
 
@@ -14,10 +16,16 @@ Protocol, fixed before any trial ran:
   (:data:`TEST_SHAPES`: Angle, GShape, Sshape, Snake) are refused.
 - **Search space**: rl-baselines3-zoo's ``sample_ppo_params`` / ``sample_sac_params`` ranges
   (:func:`sample_ppo` / :func:`sample_sac`), narrowed only where a value cannot run here (see each).
-- **Budget**: each trial trains one seed per tuning shape for :data:`TRIAL_STEPS` env steps (PPO
-  150 k: the budget at which the issue's reference-observing PPO first traced Sshape; SAC 50 k, its
-  usual sample-efficiency advantage over PPO being ~3x and its steps ~4x dearer here) and reports
-  after each shape, so Optuna's median pruner can stop a poor trial after its first shape.
+- **Budget**: each trial trains :data:`TRIAL_SEEDS` seeds per tuning shape (:func:`trial_seeds`) for
+  :data:`TRIAL_STEPS` env steps each (PPO 150 k: the budget at which the issue's reference-observing PPO
+  first traced Sshape; SAC 50 k, its usual sample-efficiency advantage over PPO being ~3x and its steps
+  ~4x dearer here), seed by seed over the shapes, and reports after each run; Optuna's median pruner
+  judges a trial only once its first seed has run on every shape.
+- **Version 3** (this one) differs from version 2 only in the seeds: version 2 trained one seed per shape
+  (the trial's number), which cannot see a configuration's spread between seeds (its best trial, adopted
+  for PPO, later spread from 36 to 956 mm² over three seeds of one test shape), and pruned after one
+  shape. Every trial of version 3 trains the same seeds (common random numbers: two configurations are
+  compared on the same draws).
 - **Objective** (minimised): on *validation* starts, never reported anywhere else
   (:data:`VALIDATION_DEMOS` x :data:`VALIDATION_SEEDS`, start offset :data:`VALIDATION_OFFSET_MM`
   uniform per axis, reset seeds disjoint from the bench's), deterministic actions in the *plain*
@@ -55,8 +63,11 @@ from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
 from rds_gym.data import lasa
 from rds_gym.envs import agent_observation_kwargs
 
-SEARCH_VERSION = 2
-"""Bumped whenever the protocol (space, budget, objective) changes: a new study, never a mixed one."""
+SEARCH_VERSION = 3
+"""Bumped whenever the protocol (space, budget, objective, seeds) changes: a new study, never a mixed one."""
+ADOPTED: dict[str, int] = {"ppo": 2}
+"""The study whose best trial each searched agent's ``configs/<agent>.yml`` LasaDraw entry holds."""
+TRIAL_SEEDS: tuple[int, ...] = (0, 1, 2)
 TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
 TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
 AGENTS: tuple[str, ...] = ("ppo", "sac")
@@ -243,6 +254,12 @@ def episode_cost(sea: float, success: bool) -> float:
     return math.log10(max(sea, 1.0)) + (0.0 if success else FAIL_COST)
 
 
+def trial_seeds(version: int, number: int) -> tuple[int, ...]:
+    """The training seeds of trial ``number`` in a study of ``version``: one per shape, the trial's
+    number, up to version 2; :data:`TRIAL_SEEDS` for every trial from version 3."""
+    return (number,) if version <= 2 else TRIAL_SEEDS
+
+
 def _train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict[str, Any]) -> Any:
     # eval_freq = steps: the training curve gets only its first and last rows; the objective is ours.
     train(agent, LASA_ENV_ID, shape, steps, seed, out, config=cfg, eval_freq=steps)
@@ -256,7 +273,8 @@ def _base_config(agent: str) -> dict[str, Any]:
 def make_objective(
     agent: str, shapes: tuple[str, ...], steps: int, workdir: Path, should_stop: Callable[[], bool]
 ) -> Callable[[Any], float]:
-    """The Optuna objective: train on each tuning shape in turn, report the running mean cost."""
+    """The Optuna objective: train each seed on each tuning shape in turn (seed by seed), report the
+    running mean cost after every run; the objective is the mean over every validation episode."""
     import optuna
 
     base = _base_config(agent)
@@ -264,17 +282,25 @@ def make_objective(
     def objective(trial: Any) -> float:
         cfg = with_shaping_gamma(base, SAMPLERS[agent](trial))
         costs: list[float] = []
+        by_shape: dict[str, list[tuple[float, bool]]] = {s: [] for s in shapes}
+        run_costs: list[float] = []
         t0 = time.perf_counter()
-        for i, shape in enumerate(shapes):
+        runs = [(seed, shape) for seed in trial_seeds(SEARCH_VERSION, trial.number) for shape in shapes]
+        for i, (seed, shape) in enumerate(runs):
             if should_stop():
-                raise SearchStopped(f"stopped before shape {shape}")
-            model = _train(agent, shape, steps, trial.number, workdir / f"trial{trial.number}" / shape, cfg)
+                raise SearchStopped(f"stopped before shape {shape}, seed {seed}")
+            out = workdir / f"trial{trial.number}" / f"{shape}_s{seed}"
+            model = _train(agent, shape, steps, seed, out, cfg)
             episodes = validation_episodes(model, shape)
-            shape_costs = [episode_cost(s, ok) for s, ok in episodes]
-            costs += shape_costs
-            trial.set_user_attr(f"{shape}_sea_median", float(np.median([s for s, _ in episodes])))
-            trial.set_user_attr(f"{shape}_success", float(np.mean([ok for _, ok in episodes])))
-            trial.set_user_attr(f"{shape}_cost", float(np.mean(shape_costs)))
+            run_cost = [episode_cost(s, ok) for s, ok in episodes]
+            costs += run_cost
+            run_costs.append(float(np.mean(run_cost)))
+            by_shape[shape] += episodes
+            done = by_shape[shape]
+            trial.set_user_attr(f"{shape}_sea_median", float(np.median([s for s, _ in done])))
+            trial.set_user_attr(f"{shape}_success", float(np.mean([ok for _, ok in done])))
+            trial.set_user_attr(f"{shape}_cost", float(np.mean([episode_cost(s, ok) for s, ok in done])))
+            trial.set_user_attr("run_costs", run_costs)  # per (seed, shape) run, in order: the spread
             trial.set_user_attr("env_steps", steps * (i + 1))
             trial.report(float(np.mean(costs)), i)
             if trial.should_prune():
@@ -287,8 +313,8 @@ def make_objective(
 
 
 # -- storage and summaries -------------------------------------------------------------------------
-def study_name(agent: str) -> str:
-    return f"{agent}-lasa-v{SEARCH_VERSION}"
+def study_name(agent: str, version: int = SEARCH_VERSION) -> str:
+    return f"{agent}-lasa-v{version}"
 
 
 def storage_url(agent: str, results: Path) -> str:
@@ -301,7 +327,8 @@ def db_path(agent: str, results: Path) -> Path:
 
 
 def open_study(agent: str, results: Path) -> Any:
-    """Create or resume the agent's study (TPE seeded, median pruner after 3 complete trials)."""
+    """Create or resume the agent's study of this version (TPE seeded; median pruner after 3 complete
+    trials, judging a trial from its first pass over the shapes on)."""
     import optuna
 
     results.mkdir(parents=True, exist_ok=True)
@@ -315,12 +342,34 @@ def open_study(agent: str, results: Path) -> Any:
     return optuna.create_study(
         study_name=study_name(agent), storage=storage, direction="minimize", load_if_exists=True,
         sampler=optuna.samplers.TPESampler(seed=1000 * SEARCH_VERSION + n_stored, n_startup_trials=5),
-        pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=0),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=len(TUNING_SHAPES) - 1),
     )  # fmt: skip
 
 
+def load_study(agent: str, results: Path, version: int) -> Any:
+    """An existing study, read as it is: ``FileNotFoundError`` / ``KeyError`` naming what is missing
+    (optuna would create an empty database or study instead)."""
+    import optuna
+
+    validation.choice("agent", agent, AGENTS)
+    db = db_path(agent, results)
+    if not db.is_file():
+        raise FileNotFoundError(f"no {agent} study: {db} does not exist")
+    names = [s.study_name for s in optuna.get_all_study_summaries(storage_url(agent, results))]
+    if study_name(agent, version) not in names:
+        held = ", ".join(names) or "none"
+        raise KeyError(f"no study {study_name(agent, version)} in {db} (it holds: {held})")
+    return optuna.load_study(study_name=study_name(agent, version), storage=storage_url(agent, results))
+
+
+def study_version(study: Any) -> int:
+    """The protocol version in a study's name (``<agent>-lasa-v<N>``)."""
+    return int(study.study_name.rsplit("-v", 1)[1])
+
+
 def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
-    """``<agent>_search.csv`` (every trial) and ``.md`` (the protocol and the trials ranked)."""
+    """``<agent>_search_v<N>.csv`` (every trial) and ``.md`` (the protocol and the trials ranked)."""
+    version = study_version(study)
     trials = list(study.get_trials(deepcopy=False))
     param_keys = sorted({k for t in trials for k in t.params})
     attr_keys = sorted({k for t in trials for k in t.user_attrs})
@@ -330,7 +379,7 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         row.update({f"param_{k}": t.params.get(k) for k in param_keys})
         row.update({k: t.user_attrs.get(k) for k in attr_keys})
         rows.append(row)
-    csv_path = results / f"{agent}_search.csv"
+    csv_path = results / f"{agent}_search_v{version}.csv"
     with open(csv_path, "w", newline="") as fh:
         writer = csv.DictWriter(
             fh, fieldnames=["number", "state", "value", *[f"param_{k}" for k in param_keys], *attr_keys]
@@ -338,20 +387,22 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         writer.writeheader()
         writer.writerows(rows)
     done = sorted((t for t in trials if t.value is not None), key=lambda t: t.value)
+    seeds = "1, the trial's number" if version <= 2 else ", ".join(map(str, TRIAL_SEEDS))
     lines = [
-        f"# {agent.upper()} hyper-parameter search ({study_name(agent)})",
+        f"# {agent.upper()} hyper-parameter search ({study.study_name})",
         "",
-        f"Written by `python -m rds_gym.agents.search summary --agent {agent}` from the study in "
-        f"`{agent}_search.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. Tuning shapes "
-        f"{', '.join(TUNING_SHAPES)}; {TRIAL_STEPS[agent]} env steps per shape per trial; objective: mean "
-        f"over validation episodes of log10(SEA) + {FAIL_COST} per failure (lower is better).",
+        f"Written by `python -m rds_gym.agents.search summary --agent {agent} --version {version}` from the "
+        f"study in `{agent}_search.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. Tuning "
+        f"shapes {', '.join(TUNING_SHAPES)}; {TRIAL_STEPS[agent]} env steps per shape per seed; seeds per "
+        f"shape: {seeds}; objective: mean over validation episodes of log10(SEA) + {FAIL_COST} per failure "
+        "(lower is better); per run: each (seed, shape) run's mean cost, lowest to highest.",
         "",
         f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).",
         "",
         "| trial | state | objective | env steps | wall-clock (s) | "
         + " | ".join(f"{s} SEA (median) / success" for s in TUNING_SHAPES)
-        + " | parameters |",
-        "|---|---|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|",
+        + " | per run | parameters |",
+        "|---|---|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|---|",
     ]
     for t in done + [t for t in trials if t.value is None]:
         cells = []
@@ -364,8 +415,11 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         head = (
             f"| {t.number} | {t.state.name} | {value} | {steps} | {'' if wall is None else f'{wall:.0f}'} | "
         )
-        lines.append(head + " | ".join(cells) + f" | {params} |")
-    md_path = results / f"{agent}_search.md"
+        # up to version 2 a trial's runs are its shapes (one seed each)
+        runs = t.user_attrs.get("run_costs") or [t.user_attrs[k] for k in t.user_attrs if k.endswith("_cost")]
+        per_run = " ".join(f"{c:.2f}" for c in sorted(runs))
+        lines.append(head + " | ".join(cells) + f" | {per_run} | {params} |")
+    md_path = results / f"{agent}_search_v{version}.md"
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
 
@@ -430,27 +484,26 @@ def run(
     return study
 
 
-def best_config(agent: str, results: Path = RESULTS_DIR) -> tuple[int, float, dict[str, Any]]:
-    """The study's best complete trial: ``(number, objective, config overrides)``.
+def best_config(
+    agent: str, results: Path = RESULTS_DIR, version: int = SEARCH_VERSION
+) -> tuple[int, float, dict[str, Any]]:
+    """The best complete trial of the agent's study of ``version``: ``(number, objective, overrides)``.
 
     The overrides are exactly what the trial trained with (its parameters through the agent's
     sampler, the shaping gamma following its gamma), the entries ``configs/<agent>.yml`` takes when the
-    best trial is adopted. ``ValueError`` if the study has no complete trial.
+    best trial is adopted. :func:`load_study`'s errors if there is no such study, ``ValueError`` if it has
+    no complete trial.
     """
     import optuna
 
-    validation.choice("agent", agent, AGENTS)
-    db = db_path(agent, results)
-    if not db.is_file():  # optuna would create an empty database there
-        raise FileNotFoundError(f"no {agent} study: {db} does not exist")
-    study = optuna.load_study(study_name=study_name(agent), storage=storage_url(agent, results))
+    study = load_study(agent, results, version)
     done = [
         (float(t.value), t)
         for t in study.get_trials(deepcopy=False)
         if t.state.name == "COMPLETE" and t.value is not None
     ]
     if not done:
-        raise ValueError(f"the {agent} study in {results} has no complete trial")
+        raise ValueError(f"the study {study.study_name} in {results} has no complete trial")
     value, best = min(done, key=lambda vt: vt[0])
     cfg = with_shaping_gamma(_base_config(agent), SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
     return best.number, value, cfg
@@ -482,17 +535,20 @@ def main(argv: list[str] | None = None) -> int:
     p_best = sub.add_parser("best", help="print the best complete trial's config overrides (YAML)")
     p_best.add_argument("--agent", choices=AGENTS, required=True)
     p_best.add_argument("--results", type=Path, default=RESULTS_DIR)
+    for p in (p_sum, p_best):
+        p.add_argument("--version", type=int, default=SEARCH_VERSION, help="the study's protocol version")
     args = parser.parse_args(argv)
     if args.command == "run":
         run(args.agent, args.trials, _deadline(args.deadline), args.results, args.workdir)
     elif args.command == "best":
         import yaml
 
-        number, value, cfg = best_config(args.agent, args.results)
-        print(f"# {study_name(args.agent)}: best complete trial {number}, objective {value:.4f}")
+        number, value, cfg = best_config(args.agent, args.results, args.version)
+        name = study_name(args.agent, args.version)
+        print(f"# {name}: best complete trial {number}, objective {value:.4f}")
         print(yaml.safe_dump(cfg, sort_keys=False, width=1000), end="")
     else:
-        write_summary(open_study(args.agent, args.results), args.agent, args.results)
+        write_summary(load_study(args.agent, args.results, args.version), args.agent, args.results)
     return 0
 
 

@@ -3,9 +3,9 @@
 #   python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \
 #       --conf-file rds_gym/agents/configs/ppo.yml --env-kwargs shape:"'Sshape'" demos:"[0, 1, 2]"
 # (zoo's --env-kwargs replaces the env_kwargs below). The LasaDraw entry's hyper-parameters are the best
-# complete trial (12, objective 2.043 against the former base's 2.494) of the search
-# `python -m rds_gym.agents.search run --agent ppo` (results/bench/tuning/ppo_search.md), as printed by
-# `python -m rds_gym.agents.search best --agent ppo` (tests/test_baselines.py checks they agree); the former
+# complete trial (12, objective 2.043 against the former base's 2.494) of the search's study v2
+# (results/bench/tuning/ppo_search_v2.md), as printed by
+# `python -m rds_gym.agents.search best --agent ppo --version 2` (tests/test_baselines.py checks they agree); the former
 # base (64 x 64, lr 3e-4, clip 0.2, log_std_init -1) was the study's first trial and is its trial 2.
 rds_gym/LasaDraw-v0:
   n_envs: 4
