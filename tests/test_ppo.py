@@ -819,3 +819,40 @@ def test_cli_records_an_episode_of_a_saved_agent(
     assert "from start 0" in out and str(gif) in out
     assert cli.main(["record", "--agent", str(tiny), "--out", str(tmp_path / "x.txt")]) == 2
     assert ".gif" in capsys.readouterr().err
+
+
+def test_action_distribution_and_the_saturation_diagnostic(
+    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An analytic case: a policy whose Gaussian mean is set to 3 (beyond the bound 1) reports that mean
+    and its deviation, and acts at the bound at every step; with the mean set to 0 it never does."""
+    import torch
+
+    from rds_gym.agents import load_agent
+    from rds_gym.bench import diagnose
+
+    agent = load_agent(tiny)
+    policy = agent.model.policy
+    obs = np.zeros((5, agent.n_obs))
+    for mean, at_bound in ((3.0, 1.0), (0.0, 0.0)):
+        with torch.no_grad():
+            policy.action_net.weight.zero_()
+            policy.action_net.bias.fill_(mean)
+            policy.log_std.fill_(float(np.log(0.2)))
+        m, s = agent.action_distribution(obs)
+        assert m.shape == s.shape == (5, 2)
+        assert np.allclose(m, mean, atol=1e-6) and np.allclose(s, 0.2, atol=1e-6)
+        (ep,) = diagnose.saturation(agent, demos=(0,))
+        assert ep["at_bound"] == at_bound and not ep["success"]
+        assert np.allclose(ep["mean_abs"], mean, atol=1e-6) and np.allclose(ep["std"], 0.2, atol=1e-6)
+    with pytest.raises(ValueError, match="observation must have shape"):
+        agent.action_distribution(np.zeros(agent.n_obs + 1))
+    monkeypatch.setattr(policy, "_squash_output", True)  # as an off-policy (SAC) policy is
+    with pytest.raises(TypeError, match="squashed"):
+        agent.action_distribution(obs[0])
+    # the command: one row per run directory, written with the command that made it
+    out = tmp_path / "diag.md"
+    assert diagnose.main([str(tiny), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith(f"Written by `python -m rds_gym.bench.diagnose {tiny}`")
+    assert f"| {tiny.name} | 3 |" in text

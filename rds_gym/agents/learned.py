@@ -134,12 +134,7 @@ class LearnedAgent:
         ``TypeError`` naming the argument: a wrong observation shape (another environment's), NaN,
         an ``episode_start`` that is not one boolean per row, a non-``None`` ``state``.
         """
-        obs = validation.finite_array("observation", observation)
-        if obs.ndim not in (1, 2) or obs.shape[-1] != self.n_obs:
-            raise ValueError(
-                f"observation must have shape ({self.n_obs},) or (N, {self.n_obs}) for {self.env_id}, "
-                f"got {obs.shape}"
-            )
+        obs = self._checked_observation(observation)
         n = 1 if obs.ndim == 1 else obs.shape[0]
         if state is not None:
             raise ValueError(f"state must be None (the {self.variant} policy has no recurrent state)")
@@ -157,6 +152,45 @@ class LearnedAgent:
         if self.residual is not None:
             action = self.residual(obs, action)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), None
+
+    def action_distribution(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The mean and standard deviation of the policy's Gaussian over actions before clipping, for one
+        observation ``(n_obs,)`` or a batch ``(N, n_obs)``: :meth:`predict` acts with the mean clipped to
+        ``[-1, 1]``.
+
+        A mean outside the bounds with a deviation too small to reach back inside is a stuck policy:
+        every sampled action is clipped to the same bound, so no sample tells PPO's gradient which way to
+        move the mean. For on-policy (PPO-family) agents, whose Gaussian is not squashed (``TypeError``
+        otherwise); for residual agents it is the correction's distribution.
+        """
+        import torch
+
+        obs = self._checked_observation(observation)
+        policy = self.model.policy
+        if getattr(policy, "squash_output", False) or not hasattr(policy, "get_distribution"):
+            raise TypeError(
+                f"{self.variant}'s policy is squashed (off-policy): no unclipped Gaussian to report"
+            )
+        if policy.training:
+            policy.set_training_mode(False)
+        net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
+        batch = torch.as_tensor(
+            np.asarray(net_obs, dtype=np.float32).reshape(-1, self.n_obs), device=policy.device
+        )
+        with torch.no_grad():
+            dist = policy.get_distribution(batch).distribution
+        mean = dist.mean.cpu().numpy()
+        std = np.broadcast_to(dist.stddev.cpu().numpy(), mean.shape).copy()
+        return (mean[0], std[0]) if obs.ndim == 1 else (mean, std)
+
+    def _checked_observation(self, observation: np.ndarray) -> np.ndarray:
+        obs = validation.finite_array("observation", observation)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.n_obs:
+            raise ValueError(
+                f"observation must have shape ({self.n_obs},) or (N, {self.n_obs}) for {self.env_id}, "
+                f"got {obs.shape}"
+            )
+        return obs
 
     def _policy_action(self, net_obs: np.ndarray, deterministic: bool) -> np.ndarray:
         """SB3's ``policy.predict`` for a Box action space, without its per-call overheads (the mode
