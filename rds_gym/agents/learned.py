@@ -147,7 +147,7 @@ class LearnedAgent:
                 )
         if not isinstance(deterministic, (bool, np.bool_)):
             raise TypeError(f"deterministic must be a bool, got {deterministic!r}")
-        net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
+        net_obs = self._network_input(obs)
         action = self._policy_action(net_obs, bool(deterministic))
         if self.residual is not None:
             action = self.residual(obs, action)
@@ -173,15 +173,16 @@ class LearnedAgent:
             )
         if policy.training:
             policy.set_training_mode(False)
-        net_obs = obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
-        batch = torch.as_tensor(
-            np.asarray(net_obs, dtype=np.float32).reshape(-1, self.n_obs), device=policy.device
-        )
+        batch = np.asarray(self._network_input(obs), dtype=np.float32).reshape(-1, self.n_obs)
         with torch.no_grad():
-            dist = policy.get_distribution(batch).distribution
+            dist = policy.get_distribution(torch.as_tensor(batch, device=policy.device)).distribution
         mean = dist.mean.cpu().numpy()
         std = np.broadcast_to(dist.stddev.cpu().numpy(), mean.shape).copy()
         return (mean[0], std[0]) if obs.ndim == 1 else (mean, std)
+
+    def _network_input(self, obs: np.ndarray) -> np.ndarray:
+        """A checked observation as the policy network takes it: normalised if the agent trained so."""
+        return obs.astype(np.float32) if self.normalizer is None else self.normalizer.normalize_obs(obs)
 
     def _checked_observation(self, observation: np.ndarray) -> np.ndarray:
         obs = validation.finite_array("observation", observation)
