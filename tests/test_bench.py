@@ -560,6 +560,29 @@ def test_ratio_table_counts_the_runs_within_the_goal_factor_on_their_own_shape()
     assert row["agent"] == "x" and row["within_goal"] == "2 / 3"
 
 
+def test_run_table_lists_each_seed_of_each_shape_against_the_reference_on_that_shape():
+    from rds_gym.bench.tables import run_table
+
+    env = "rds_gym/LasaDraw-v0"
+
+    def ep(agent, shape, seed, sea, success=1.0, train=10.0, split="seen", condition="clean"):
+        kind = "ds" if agent == "Linear+RDS" else "learned"
+        return {"agent": agent, "kind": kind, "env_id": env, "shape": shape, "seed": seed,
+                "sea": sea, "condition": condition, "split": split, "success": success,
+                "train_seconds": train}  # fmt: skip
+
+    rows = [ep("Linear+RDS", "Angle", 0, 100.0), ep("Linear+RDS", "Angle", 0, 300.0)]  # median 200
+    # seed 2 before seed 0 in the rows: the table orders by seed; its median is over its seen starts
+    rows += [ep("x", "Angle", 2, 50.0, 0.0, 1234.4), ep("x", "Angle", 2, 70.0, 1.0, 1234.4)]
+    rows += [ep("x", "Angle", 0, 400.0, train=7.25), ep("x", "Angle", 0, 9e9, split="held_out")]
+    rows += [ep("x", "Angle", 0, 9e9, condition="offset"), ep("x", "Snake", 1, 123.0)]  # no reference
+    angle, snake = run_table(rows, env)
+    assert angle == {"agent": "x", "shape": "Angle", "seeds": "0 / 2", "sea_runs": "400 / 60",
+                     "ratio_runs": "2.00 / 0.30", "success_runs": "1 / 0.5",
+                     "train_runs": "7.25 / 1234"}  # fmt: skip
+    assert snake["seeds"] == "1" and snake["sea_runs"] == "123" and snake["ratio_runs"] == "–"
+
+
 def test_an_agent_still_running_does_not_shrink_the_comparison():
     from rds_gym.bench.tables import comparison_shapes, in_progress
 
@@ -633,12 +656,13 @@ def test_glance_joins_the_tables_at_the_largest_offset():
     assert rows["bc-ppo"]["env_samples"] == "201 k" and rows["bc-ppo"]["far_sea_ci"] == "–"
 
 
-def test_the_readme_table_is_the_committed_summarys():
-    # The README's comparison table is a copy of summary.md's "at a glance" table: a rebuilt summary
-    # that changes a row fails here until the README is updated with it.
+@pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
+def test_the_readme_table_is_the_committed_summarys(section):
+    # The README's comparison table and its per-run table are copies of summary.md's: a rebuilt
+    # summary that changes a row fails here until the README is updated with it.
     root = Path(__file__).resolve().parents[1]
     summary = (root / "results/bench/summary.md").read_text().splitlines()
-    start = summary.index("## rds_gym/LasaDraw-v0: at a glance")
+    start = summary.index(f"## rds_gym/LasaDraw-v0: {section}")
     table = []
     for line in summary[start + 1 :]:
         if line.startswith("|"):

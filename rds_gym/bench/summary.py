@@ -28,6 +28,7 @@ from rds_gym.bench.tables import (
     offset_table,
     ratio_table,
     robustness_table,
+    run_table,
 )
 from rds_gym.persistence import atomic_write_bytes
 
@@ -95,6 +96,11 @@ LEARNING = [
     ("first_sea", "SEA first"), ("final_steps", "final eval. [steps]"), ("final_sea", "SEA final"),
     ("final_below_first", "final < first"), ("last_from", "last step from [steps]"),
     ("last_change", "last step, median change"), ("last_fell", "last step fell"),
+]  # fmt: skip
+PER_RUN = [
+    ("agent", "learned agent"), ("shape", "shape"), ("seeds", "seeds"), ("sea_runs", "SEA seen per run"),
+    ("ratio_runs", f"ratio to {REFERENCE_AGENT} per run"), ("success_runs", "success per run"),
+    ("train_runs", "train [s] per run"),
 ]  # fmt: skip
 RATIOS = [
     ("agent", "learned agent"), ("shapes", "shapes"), ("ref_sea", f"{REFERENCE_AGENT} SEA seen"),
@@ -185,6 +191,14 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
     if ratios:
         lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
         lines += [_md_table(ratios, RATIOS)]
+        lines += ["", f"## {env_id}: learned agents per run (clean seen starts)", ""]
+        lines += [
+            f"One entry per run, in the order of its seeds: the median SEA [{units}] over its seen",
+            f"starts, that over {REFERENCE_AGENT}'s median on the same shape, the success rate, the",
+            "training seconds.",
+            "",
+        ]
+        lines += [_md_table(run_table(rows, env_id), PER_RUN)]
     learning = curve_table(curves, env_id)
     if learning:
         lines += ["", f"## {env_id}: learning curves (`curves.csv`: path SEA on the seen starts)", ""]

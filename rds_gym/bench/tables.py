@@ -26,6 +26,7 @@ __all__ = [
     "aligned_curves",
     "ratio_table",
     "curve_table",
+    "run_table",
     "robustness_table",
     "comparison_shapes",
     "in_progress",
@@ -358,6 +359,43 @@ def curve_table(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any
             "last_from": round(_median([a[0] for a, _ in tails])) if tails else "–",
             "last_change": f"{round(100 * _median(change)):+d} %" if change else "–",
             "last_fell": f"{sum(b[1] < a[1] for a, b in tails)} / {len(tails)}" if tails else "–",
+        })  # fmt: skip
+    return out
+
+
+def _value(v: float) -> str:
+    """One SEA (or seconds) value as the per-run table writes it: whole units from 100 up."""
+    if not math.isfinite(v):
+        return "–"
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
+
+
+def run_table(
+    rows: list[dict[str, Any]], env_id: str, reference: str = REFERENCE_AGENT
+) -> list[dict[str, Any]]:
+    """Per learned agent and shape, each run (seed, in order) on the clean seen starts: its median SEA,
+    that over the reference's median SEA on the same shape, its success rate, and its training seconds
+    (each list ``a / b / ...``, one entry per seed) -- the numbers prose about single runs quotes."""
+    clean = [r for r in rows if r["env_id"] == env_id and r["condition"] == "clean" and r["split"] == "seen"]
+    ref_by: dict[str, list[float]] = defaultdict(list)
+    runs: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for r in clean:
+        if r["agent"] == reference:
+            ref_by[r["shape"]].append(r["sea"])
+        if r["kind"] != "ds":
+            runs[(r["agent"], r["shape"])][int(r["seed"])].append(r)
+    out = []
+    for (agent, shape), by_seed in sorted(runs.items()):
+        seeds = sorted(by_seed)
+        sea = [_median([e["sea"] for e in by_seed[s]]) for s in seeds]
+        ref = _median(ref_by[shape]) if ref_by.get(shape) else float("nan")
+        has_ref = math.isfinite(ref) and ref > 0
+        out.append({
+            "agent": agent, "shape": shape, "seeds": " / ".join(map(str, seeds)),
+            "sea_runs": " / ".join(map(_value, sea)),
+            "ratio_runs": " / ".join(f"{v / ref:.2f}" if has_ref else "–" for v in sea),
+            "success_runs": " / ".join(f"{_mean([e['success'] for e in by_seed[s]]):.2g}" for s in seeds),
+            "train_runs": " / ".join(_value(_num(by_seed[s][0]["train_seconds"])) for s in seeds),
         })  # fmt: skip
     return out
 
