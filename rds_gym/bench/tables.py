@@ -314,19 +314,32 @@ def glance_table(
     return out
 
 
+def _median_sea_by_shape(rows: Iterable[dict[str, Any]]) -> dict[str, float]:
+    """Each shape's median SEA over the given episode rows."""
+    by: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        by[r["shape"]].append(r["sea"])
+    return {shape: _median(v) for shape, v in by.items()}
+
+
 def _runs_within(runs: list[list[float]], shapes: list[str], ref: list[dict[str, Any]], factor: float) -> str:
     """``k / n``: of the runs (:func:`_runs`: episode values and each run's shape), those whose median
     SEA is at most ``factor`` times the reference's median SEA on the same shape."""
-    ref_by: dict[str, list[float]] = defaultdict(list)
-    for r in ref:
-        ref_by[r["shape"]].append(r["sea"])
-    ok = sum(_median(v) <= factor * _median(ref_by[s]) for v, s in zip(runs, shapes, strict=True))
+    ref_sea = _median_sea_by_shape(ref)
+    ok = sum(_median(v) <= factor * ref_sea.get(s, math.nan) for v, s in zip(runs, shapes, strict=True))
     return f"{ok} / {len(runs)}"
+
+
+def _value(v: float) -> str:
+    """One SEA (or seconds) value as the tables write it: whole units from 100 up."""
+    if not math.isfinite(v):
+        return "–"
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
 
 
 def _range(values: list[float]) -> str:
     """``min–max`` of SEA values, to the mm² above 100 (a single value when they agree)."""
-    lo, hi = (f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}" for v in (min(values), max(values)))
+    lo, hi = (_value(v) for v in (min(values), max(values)))
     return lo if lo == hi else f"{lo}–{hi}"
 
 
@@ -363,13 +376,6 @@ def curve_table(curves: list[dict[str, Any]], env_id: str) -> list[dict[str, Any
     return out
 
 
-def _value(v: float) -> str:
-    """One SEA (or seconds) value as the per-run table writes it: whole units from 100 up."""
-    if not math.isfinite(v):
-        return "–"
-    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
-
-
 def run_table(
     rows: list[dict[str, Any]], env_id: str, reference: str = REFERENCE_AGENT
 ) -> list[dict[str, Any]]:
@@ -377,18 +383,16 @@ def run_table(
     that over the reference's median SEA on the same shape, its success rate, and its training seconds
     (each list ``a / b / ...``, one entry per seed) -- the numbers prose about single runs quotes."""
     clean = [r for r in rows if r["env_id"] == env_id and r["condition"] == "clean" and r["split"] == "seen"]
-    ref_by: dict[str, list[float]] = defaultdict(list)
+    ref_sea = _median_sea_by_shape(r for r in clean if r["agent"] == reference)
     runs: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for r in clean:
-        if r["agent"] == reference:
-            ref_by[r["shape"]].append(r["sea"])
         if r["kind"] != "ds":
             runs[(r["agent"], r["shape"])][int(r["seed"])].append(r)
     out = []
     for (agent, shape), by_seed in sorted(runs.items()):
         seeds = sorted(by_seed)
         sea = [_median([e["sea"] for e in by_seed[s]]) for s in seeds]
-        ref = _median(ref_by[shape]) if ref_by.get(shape) else float("nan")
+        ref = ref_sea.get(shape, math.nan)
         has_ref = math.isfinite(ref) and ref > 0
         out.append({
             "agent": agent, "shape": shape, "seeds": " / ".join(map(str, seeds)),
