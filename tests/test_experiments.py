@@ -6,6 +6,7 @@ says so. The default run takes a 4-shape subset; the full 26-shape table is ``@p
 """
 
 import csv
+import re
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from rds_gym.experiments import (
     accuracy_report,
     equilibria,
     highdim,
+    parallel,
     sensitivity,
     sparsity,
     spurious,
@@ -266,6 +268,9 @@ def test_equilibria_run_writes_table_and_figures(tmp_path):
     assert len(rows) == 4
     md = (tmp_path / "equilibria.md").read_text()
     assert "Why they exist" in md and "Linear+RDS-gated" in md
+    workers = parallel.default_workers()
+    timing = rf"\n4 surveys \(2 methods on 2 shapes\); wall time \d+ s with {workers} worker process"
+    assert re.search(timing, md)
     assert (tmp_path / "equilibria_linear_rds.png").stat().st_size > 10_000
     assert (tmp_path / "equilibria_distances.png").stat().st_size > 5_000
 

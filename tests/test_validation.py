@@ -144,3 +144,9 @@ def test_rds_gym_workers_is_read_through_the_named_check(monkeypatch):
     assert parallel.default_workers() == 3
     monkeypatch.delenv("RDS_GYM_WORKERS")
     assert parallel.default_workers() == max(1, min(2, os.cpu_count() or 1))
+
+
+def test_wall_time_names_the_workers_the_run_used(monkeypatch):
+    assert parallel.wall_time(528.6, 2) == "wall time 529 s with 2 worker process(es)"
+    monkeypatch.setenv("RDS_GYM_WORKERS", "3")
+    assert parallel.wall_time(0.4, None) == "wall time 0 s with 3 worker process(es)"

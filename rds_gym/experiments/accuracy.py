@@ -517,7 +517,7 @@ def run(
     rows = [r for res in results for r in res.rows]
     write_csv(rows, out / "accuracy.csv")
     text = summary_markdown(rows, tuple(r.name for r in have), tuple(r.name for r in missing),
-                            protocol_text(), elapsed, workers_used(workers), models)  # fmt: skip
+                            protocol_text(), elapsed, workers, models)  # fmt: skip
     write_markdown(text, out / "accuracy.md", COMMAND + (f" --models {models}" if models else ""))
     if figures:
         _figures(out, results, shapes)
@@ -527,12 +527,6 @@ def run(
 def protocol_summary(protocol: Protocol = PROTOCOL) -> dict[str, Any]:
     """The protocol's fields (JSON-able, for model files' metadata)."""
     return {k: getattr(protocol, k) for k in protocol.__dataclass_fields__}
-
-
-def workers_used(workers: int | None) -> int:
-    from rds_gym.experiments.parallel import default_workers
-
-    return default_workers() if workers is None else int(workers)
 
 
 FIGURES = {

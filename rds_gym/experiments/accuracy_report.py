@@ -8,6 +8,7 @@ import numpy as np
 
 from rds_gym import metrics
 from rds_gym.experiments.io import markdown_table, triple
+from rds_gym.experiments.parallel import wall_time
 from rds_gym.experiments.table_i import ML_RELATIVE_BOUNDS, PAPER_TABLE_I, TIME_INDEXED, table_row
 
 
@@ -49,7 +50,7 @@ def summary_markdown(
     missing: tuple[str, ...],
     protocol_text: str,
     elapsed: float,
-    workers: int = 1,
+    workers: int | None = 1,
     models: Path | None = None,
 ) -> str:
     """``accuracy.md``: the table, the protocol, the paper's claims measured.
@@ -127,8 +128,8 @@ def summary_markdown(
         else "training included; each shape's SEDS saved to models/seds/"
     )
     text += (
-        f"\n{len(rows)} reproductions over {n_shapes} shapes, {len(have)} rows; wall time "
-        f"{elapsed:.0f} s with {workers} worker process(es), {src}.\n"
+        f"\n{len(rows)} reproductions over {n_shapes} shapes, {len(have)} rows; "
+        f"{wall_time(elapsed, workers)}, {src}.\n"
     )
     return text
 

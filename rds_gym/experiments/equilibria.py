@@ -14,6 +14,7 @@ radius ``R`` (and may keep stable ones outside it). Their distances scale with t
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +27,7 @@ from rds_gym import validation
 from rds_gym.data import lasa
 from rds_gym.experiments import accuracy, table_i
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
-from rds_gym.experiments.parallel import parallel_map
+from rds_gym.experiments.parallel import parallel_map, wall_time
 
 COMMAND = "rds-gym reproduce equilibria"
 SEARCH_RADIUS = 30.0  # mm: a few GP lengths (5-14 mm) around the goal
@@ -245,6 +246,7 @@ def run(
     workers: int | None = None,
 ) -> list[dict]:
     """The survey for every available method in ``methods_``: ``equilibria.csv``, ``.md`` and figures."""
+    t0 = time.perf_counter()
     specs = [_spec(m) for m in methods_]
     have = tuple(r.name for r in specs if r.base == "registry" and accuracy.row_available(r))
     missing = tuple(r.name for r in specs if r.name not in have)
@@ -252,7 +254,8 @@ def run(
     res = parallel_map(_job, jobs, workers=workers, label="equilibria")
     rows = [r for r, _, _ in res]
     write_csv(rows, out / "equilibria.csv")
-    write_markdown(_markdown(rows, have, missing), out / "equilibria.md", COMMAND)
+    timing = wall_time(time.perf_counter() - t0, workers)
+    write_markdown(_markdown(rows, have, missing, timing), out / "equilibria.md", COMMAND)
     if figures:
         for m in have:
             sel = [(j[0], row, eqs, grid) for j, (row, eqs, grid) in zip(jobs, res, strict=True) if j[1] == m]
@@ -263,7 +266,8 @@ def run(
     return rows
 
 
-def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...]) -> str:
+def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...], timing: str) -> str:
+    """``equilibria.md``; ``timing``: the run's :func:`~rds_gym.experiments.parallel.wall_time`."""
     text = "# Spurious equilibria of the reshaped field (clock on, s = 1), in the whole workspace\n\n"
     summary = []
     for m in have:
@@ -364,6 +368,8 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...])
     )
     if missing:
         text += f"\nNot registered when this ran: {', '.join(missing)}.\n"
+    n_shapes = len({r["shape"] for r in rows})
+    text += f"\n{len(rows)} surveys ({len(have)} methods on {n_shapes} shapes); {timing}.\n"
     return text
 
 

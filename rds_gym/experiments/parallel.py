@@ -11,7 +11,7 @@ from typing import TypeVar
 from rds_gym import validation
 from rds_gym.workers import run_in_workers
 
-__all__ = ["parallel_map", "default_workers"]
+__all__ = ["parallel_map", "default_workers", "wall_time"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -20,6 +20,13 @@ R = TypeVar("R")
 def default_workers() -> int:
     """Worker processes for experiment jobs: ``RDS_GYM_WORKERS`` if set, else ``min(2, cpu count)``."""
     return validation.env_int("RDS_GYM_WORKERS", default=max(1, min(2, os.cpu_count() or 1)), minimum=1)
+
+
+def wall_time(elapsed: float, workers: int | None) -> str:
+    """How a report states what its run cost: ``"wall time 529 s with 2 worker process(es)"``
+    (``workers`` None: :func:`default_workers`, what :func:`parallel_map` used)."""
+    n = default_workers() if workers is None else int(workers)
+    return f"wall time {elapsed:.0f} s with {n} worker process(es)"
 
 
 def _init_worker() -> None:

@@ -26,6 +26,7 @@ Protocol (fixed before the numbers were looked at)
 from __future__ import annotations
 
 import re
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ import numpy as np
 from rds_gym import catalogue, metrics
 from rds_gym.experiments import accuracy
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
-from rds_gym.experiments.parallel import parallel_map
+from rds_gym.experiments.parallel import parallel_map, wall_time
 from rds_gym.generators.integrate import DivergenceError, Rollout, rollout
 from rds_gym.generators.rds import RDS
 from rds_gym.generators.stall_switch import StallSwitchRDS
@@ -252,13 +253,15 @@ def run(
     ``stall.csv`` (one row per reproduction), ``stall.md`` and ``stall.png`` into ``out``."""
     from rds_gym.bench.protocol import OFFSETS_MM
 
+    t0 = time.perf_counter()
     shapes = _default_shapes() if shapes is None else tuple(shapes)
     offsets_t = OFFSETS_MM if offsets is None else tuple(float(o) for o in offsets)
     jobs = [(s, tuple(agents), offsets_t, draws) for s in shapes]
     rows = [r for part in parallel_map(_job, jobs, workers=workers, label="stall") for r in part]
     write_csv(rows, out / "stall.csv")
     summary = summarise(rows, agents, offsets_t)
-    write_markdown(_markdown(rows, summary, shapes, agents, offsets_t), out / "stall.md", COMMAND)
+    timing = wall_time(time.perf_counter() - t0, workers)
+    write_markdown(_markdown(rows, summary, shapes, agents, offsets_t, timing), out / "stall.md", COMMAND)
     if figures:
         _figure(out / "stall.png", summary, agents, offsets_t)
     return rows
@@ -270,7 +273,9 @@ def _markdown(
     shapes: Sequence[str],
     agents: Sequence[str],
     offsets: Sequence[float],
+    timing: str,
 ) -> str:
+    """``stall.md``; ``timing``: the run's :func:`~rds_gym.experiments.parallel.wall_time`."""
     n_starts = len({(r["shape"], r["demo"], r["offset_mm"], r["draw"]) for r in rows})
     refused: dict[tuple[str, str], int] = {}
     for r in rows:
@@ -329,6 +334,7 @@ def _markdown(
             cells.append(f"{100.0 * np.mean([r['stalled'] for r in sel]):.0f}" if sel else "–")
         table.append(cells)
     text += markdown_table(["agent", *shapes], table)
+    text += f"\n{len(rows)} rollouts; {timing}.\n"
     return text
 
 
