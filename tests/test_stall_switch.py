@@ -390,7 +390,8 @@ def test_stall_experiment_writes_its_outputs(tmp_path):
     assert all(r["arrived"] for r in rows)
     md = (tmp_path / "stall.md").read_text()
     assert "rds-gym reproduce stall" in md and "Stall rate" in md
-    assert re.search(r"\n18 rollouts; wall time \d+ s with 1 worker process\(es\)\.\n", md)
+    timing = r"\n18 reproductions \(refused ones included\); wall time \d+ s with 1 worker process\(es\)\.\n"
+    assert re.search(timing, md)
     assert (tmp_path / "stall.png").stat().st_size > 0
     assert (tmp_path / "stall.csv").read_text().count("\n") == len(rows) + 1
 

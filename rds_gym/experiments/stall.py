@@ -334,7 +334,7 @@ def _markdown(
             cells.append(f"{100.0 * np.mean([r['stalled'] for r in sel]):.0f}" if sel else "–")
         table.append(cells)
     text += markdown_table(["agent", *shapes], table)
-    text += f"\n{len(rows)} rollouts; {timing}.\n"
+    text += f"\n{len(rows)} reproductions (refused ones included); {timing}.\n"
     return text
 
 
