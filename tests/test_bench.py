@@ -513,6 +513,13 @@ def test_bootstrap_intervals_against_scipy():
     assert all(np.isnan(bootstrap_ci([[np.nan]])))
 
 
+def test_step_axis_labels_are_short_and_exact():
+    assert [figures.steps_label(x) for x in (0, 500, 42_000, 200_000, 1_000_000, 1_250_000)] == [
+        "0", "500", "42k", "200k", "1M", "1.25M"
+    ]  # fmt: skip
+    assert figures.steps_label(0.5) == "0.5"  # the headline's 0-1 axis when no curve exists yet
+
+
 def test_curve_table_on_hand_made_curves():
     from rds_gym.bench.tables import curve_table
 

@@ -16,7 +16,22 @@ from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
 from rds_gym.bench.tables import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
 from rds_gym.plotting import save  # noqa: E402
 
-__all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all"]
+__all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all", "steps_label"]
+
+
+def steps_label(steps: float, _pos: object = None) -> str:
+    """A step count as a short tick label (0, 50k, 1.2M): raw counts overlap at 50 k ticks."""
+    for scale, suffix in ((1e6, "M"), (1e3, "k")):
+        if abs(steps) >= scale:
+            return f"{steps / scale:.4g}{suffix}"
+    return f"{steps:.4g}"
+
+
+def _steps_axis(*axes: Any) -> None:
+    from matplotlib.ticker import FuncFormatter
+
+    for ax in axes:
+        ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
 
 
 def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: int = 0) -> Path | None:
@@ -84,6 +99,7 @@ def learning_curves(curves: list[dict[str, Any]], path: Path) -> Path | None:
     a2.set_xlabel("environment steps")
     a2.set_ylabel("evaluation success rate")
     a2.set_ylim(-0.05, 1.05)
+    _steps_axis(a1, a2)
     a1.legend(fontsize=7)
     fig.suptitle("Learning curves of every learned run (evaluation on the training starts)")
     return save(fig, path)
@@ -153,6 +169,7 @@ def headline(
             ax.set_xlim(0, 1)  # no learning curve yet: lines only
     _finish_pair(a1, a2, "SEA, seen starts (median over runs)", "success, seen starts", (-0.05, 1.05),
                  "environment samples")  # fmt: skip
+    _steps_axis(a1, a2)
     names = ", ".join(sorted(shapes))
     fig.suptitle(f"{env_id} ({names}): learned agents (median, 95 % band) against the DS agents (lines)")
     fig.tight_layout(rect=(0, 0, 0.86, 1))
