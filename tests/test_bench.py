@@ -520,6 +520,20 @@ def test_step_axis_labels_are_short_and_exact():
     assert figures.steps_label(0.5) == "0.5"  # the headline's 0-1 axis when no curve exists yet
 
 
+def test_learning_curves_give_each_environment_its_own_panels(tmp_path):
+    import matplotlib.image as mpimg
+
+    def run(env_id, seed):
+        return [{"agent": "ppo", "env_id": env_id, "shape": "Angle", "seed": seed, "env_steps": k * 1000.0,
+                 "sea": 100.0 / (k + 1), "success": 1.0} for k in range(3)]  # fmt: skip
+
+    one = figures.learning_curves(run(LASA, 0) + run(LASA, 1), tmp_path / "one.png")
+    two = figures.learning_curves(run(LASA, 0) + run("rds_gym/JointReshape-v0", 0), tmp_path / "two.png")
+    h1, h2 = mpimg.imread(one).shape[0], mpimg.imread(two).shape[0]
+    assert h2 == pytest.approx(2 * h1, rel=0.05)  # mm² and rad² never share an axis
+    assert figures.learning_curves([], tmp_path / "none.png") is None
+
+
 def test_curve_table_on_hand_made_curves():
     from rds_gym.bench.tables import curve_table
 

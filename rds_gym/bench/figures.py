@@ -76,32 +76,37 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
 
 
 def learning_curves(curves: list[dict[str, Any]], path: Path) -> Path | None:
-    """Every learned run's evaluation SEA and success against environment steps, one line per run."""
+    """Every learned run's evaluation SEA and success against environment steps, one line per run and
+    one row of panels per environment (their SEAs are in different units: mm² against rad²)."""
     if not curves:
         return None
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    env_ids = sorted({c["env_id"] for c in curves})
+    fig, axes = plt.subplots(len(env_ids), 2, figsize=(11, 4 * len(env_ids)), squeeze=False)
     colors: dict[str, Any] = {}
-    runs: dict[tuple[str, str, str, int], list[dict[str, Any]]] = defaultdict(list)
-    for c in curves:
-        runs[(c["agent"], c["env_id"], c["shape"], c["seed"])].append(c)
-    for (agent, *_), pts in sorted(runs.items()):
-        pts = sorted(pts, key=lambda c: c["env_steps"])
-        color = colors.setdefault(agent, f"C{len(colors)}")
-        label = agent if sum(k[0] == agent for k in runs) == 1 else None
-        x = [c["env_steps"] for c in pts]
-        a1.plot(x, [c["sea"] for c in pts], color=color, lw=0.8, alpha=0.7)
-        a2.plot(x, [c["success"] for c in pts], color=color, lw=0.8, alpha=0.7, label=label)
-    for agent, color in colors.items():
-        a1.plot([], [], color=color, label=agent)
-    a1.set_yscale("log")
-    a1.set_xlabel("environment steps")
-    a1.set_ylabel("evaluation SEA (training starts)")
-    a2.set_xlabel("environment steps")
-    a2.set_ylabel("evaluation success rate")
-    a2.set_ylim(-0.05, 1.05)
-    _steps_axis(a1, a2)
-    a1.legend(fontsize=7)
+    for (a1, a2), env_id in zip(axes, env_ids, strict=True):
+        runs: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
+        for c in curves:
+            if c["env_id"] == env_id:
+                runs[(c["agent"], c["shape"], c["seed"])].append(c)
+        for (agent, *_), pts in sorted(runs.items()):
+            pts = sorted(pts, key=lambda c: c["env_steps"])
+            color = colors.setdefault(agent, f"C{len(colors) % 10}")
+            x = [c["env_steps"] for c in pts]
+            a1.plot(x, [c["sea"] for c in pts], color=color, lw=0.8, alpha=0.7)
+            a2.plot(x, [c["success"] for c in pts], color=color, lw=0.8, alpha=0.7)
+        for agent in sorted({k[0] for k in runs}):
+            a1.plot([], [], color=colors[agent], label=agent)
+        a1.set_yscale("log")
+        a1.set_title(env_id, fontsize=9)
+        a1.set_ylabel("evaluation SEA (training starts)")
+        a2.set_ylabel("evaluation success rate")
+        a2.set_ylim(-0.05, 1.05)
+        for ax in (a1, a2):
+            ax.set_xlabel("environment steps")
+        _steps_axis(a1, a2)
+        a1.legend(fontsize=7)
     fig.suptitle("Learning curves of every learned run (evaluation on the training starts)")
+    fig.tight_layout()
     return save(fig, path)
 
 
