@@ -11,7 +11,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL, TEST_SHAPES, TUNING_SHAPES, Protocol
+from rds_gym.bench.protocol import (
+    FULL_PROTOCOL,
+    QUICK_PROTOCOL,
+    QUICK_SKILL_PROTOCOL,
+    SKILL_PROTOCOL,
+    SKILL_TEST_SHAPES,
+    TEST_SHAPES,
+    TUNING_SHAPES,
+    Protocol,
+)
 from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
 from rds_gym.catalogue import TABLE_I
 
@@ -19,6 +28,8 @@ __all__ = [
     "Grid",
     "QUICK",
     "FULL",
+    "SKILL",
+    "QUICK_SKILL",
     "TABLE_I_AGENTS",
     "grid_jobs",
     "Job",
@@ -52,6 +63,9 @@ class Grid:
     joint_ppo_timesteps: int = 0
     protocol: Protocol = field(default=FULL_PROTOCOL)
     """How every job of the grid is evaluated (offsets and draws)."""
+    reference_agents: tuple[str, ...] = ()
+    """Reference agents (:data:`rds_gym.agents.references.REFERENCE_AGENTS`) on the grid's learned
+    shapes and on JointReshape: the floor and the ceiling of every normalised score."""
     budgets: tuple[tuple[str, int], ...] = ()
     """(learned agent, budget) pairs on LASA that replace :attr:`ppo_timesteps`: each agent runs until
     its own learning curves flatten (``results/bench/baselines_notes.md`` shows where they do)."""
@@ -108,6 +122,37 @@ except PPO from scratch, bc-ppo, residual-ppo and bc-ppo-kl (1 M, :attr:`Grid.bu
 JointReshape × 5 seeds (200 k)."""
 
 
+SKILL = Grid(
+    ds_agents=("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "SEDS", "DMP", "GP+CLFDM"),
+    ds_shapes=SKILL_TEST_SHAPES,
+    ppo_variants=("bc", "sac", "ppo"),
+    ppo_shapes=SKILL_TEST_SHAPES,
+    ppo_seeds=(0, 1, 2),
+    ppo_timesteps=200_000,
+    joint_ds_agents=("Linear+RDS",),
+    protocol=SKILL_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+    budgets=(("ppo", 1_000_000),),
+)
+"""The skill track: no agent observes the scored demonstration (:data:`SKILL_PROTOCOL`). The DS
+methods of Table I and GP+CLF-DM, the reference agents, and behaviour cloning, SAC and PPO from
+scratch (their registered configurations, budgets as the offsets grid's) on the 8
+:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds."""
+
+QUICK_SKILL = Grid(
+    ds_agents=("Linear+RDS",),
+    ds_shapes=("Sshape",),
+    ppo_variants=("bc",),
+    ppo_shapes=("Sshape",),
+    ppo_seeds=(0,),
+    ppo_timesteps=40_000,
+    joint_ds_agents=("Linear+RDS",),
+    protocol=QUICK_SKILL_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+)
+"""The skill track's wiring on one shape (a smoke test, not a result)."""
+
+
 EXCLUDED_DS_AGENTS: dict[str, str] = {
     "GP+CLFDM+RDS": "its RDS part learns only from demonstrations added after the base CLF-DM is fitted "
     "(partial_fit, the paper's case 3); fitted on the 3 training demonstrations at once it is GP+CLFDM "
@@ -149,6 +194,9 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     jobs += [
         Job(v, JOINT, None, seed, joint_steps, p) for v in grid.joint_ppo_variants for seed in grid.ppo_seeds
     ]
+    # Reference agents next: every normalised score needs their floor and ceiling first.
+    jobs += [Job(a, LASA, s, protocol=p) for s in grid.ppo_shapes for a in grid.reference_agents]
+    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.reference_agents]
     # DS jobs on the offset shapes first: they are the long ones of the DS part.
     ordered = sorted(shapes, key=lambda s: not grid.protocol.runs_offsets(s))
     jobs += [Job(a, LASA, s, protocol=p) for s in ordered for a in ds_agents]

@@ -18,6 +18,26 @@ from rds_gym.validation import UsageError
 
 FULL_BENCH = Path("results/bench")
 QUICK_BENCH = Path("results/bench-quick")
+SKILL_BENCH = Path("results/skill")
+QUICK_SKILL_BENCH = Path("results/skill-quick")
+
+
+def grid_of(args: argparse.Namespace) -> Any:
+    """The :class:`~rds_gym.bench.Grid` a command line selects (``--track``, ``--quick``)."""
+    from rds_gym import bench
+
+    if getattr(args, "track", None) == "skill":
+        return bench.QUICK_SKILL if args.quick else bench.SKILL
+    return bench.QUICK if args.quick else bench.FULL
+
+
+def full_dir(args: argparse.Namespace) -> Path:
+    """The grid's own results directory (what a run writes unless it is a subset)."""
+    if getattr(args, "track", None) == "skill":
+        return QUICK_SKILL_BENCH if args.quick else SKILL_BENCH
+    return QUICK_BENCH if args.quick else FULL_BENCH
+
+
 JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
 
 
@@ -35,14 +55,16 @@ def agent_names() -> list[str]:
 def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     """The jobs, output directory and command line of a bench run; ``UsageError`` for bad selections."""
     from rds_gym import bench
+    from rds_gym.bench.runner import AGENT_KINDS
 
-    grid = bench.QUICK if args.quick else bench.FULL
+    grid = grid_of(args)
     jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
-    command = "rds-gym bench" + (" --quick" if args.quick else "")
+    command = "rds-gym bench" + (" --track skill" if getattr(args, "track", None) == "skill" else "")
+    command += " --quick" if args.quick else ""
     if args.part:
-        # One part of the grid (its DS or its learned agents) into the full directory: the summary
-        # covers every record of the grid stored there, so the parts add up to the full bench.
-        jobs = [j for j in jobs if (j.kind == "ds") == (args.part == "ds")]
+        # One part of the grid (the agents that learn nothing from the environment, DS and reference
+        # agents, or the learned ones) into the full directory: the parts add up to the full bench.
+        jobs = [j for j in jobs if (not AGENT_KINDS[j.kind].learned) == (args.part == "ds")]
         command += f" --part {args.part}"
     if args.agents:
         known = agent_names()
@@ -73,7 +95,7 @@ def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
     # with another budget, a subset never writes into the committed full results (as `reproduce`).
     into_full = bool(args.part) and args.timesteps is None
-    full = QUICK_BENCH if args.quick else FULL_BENCH
+    full = full_dir(args)
     if args.out:
         out = Path(args.out)
         if subset and not into_full and out.resolve() == full.resolve():
@@ -98,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
-    grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
+    grid_ids = {j.job_id for j in bench.grid_jobs(grid_of(args), args.timesteps)}
     check_out_dir(out)
     if args.backend == "ray" and args.address:
         from rds_gym.bench.runner import check_ray_address
@@ -182,6 +204,13 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
         help="two shapes, short learned runs (a few minutes); → results/bench-quick/",
     )
     b.add_argument(
+        "--track",
+        choices=("offsets", "skill"),
+        default="offsets",
+        help="skill: the skill track (no agent observes the scored demonstration; reference agents "
+        "as floor and ceiling; 8 test shapes) → results/skill/; offsets: the earlier protocol",
+    )
+    b.add_argument(
         "--out",
         help="output directory (default results/bench, or results/bench-quick; with --agents / --shapes "
         "results/partial/bench[-quick], never the full one)",
@@ -200,7 +229,8 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
     b.add_argument(
         "--part",
         choices=("ds", "learned"),
-        help="only the grid's DS agents or its learned agents, into the full directory (the parts add up)",
+        help="only the grid's DS and reference agents or its learned agents, into the full directory "
+        "(the parts add up)",
     )
     b.add_argument(
         "--timesteps",

@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from rds_gym import metrics
-from rds_gym.bench.protocol import Protocol, offset_starts
+from rds_gym.bench.protocol import Protocol, check_information, offset_starts
 from rds_gym.catalogue import TRAIN_DEMOS
 
-__all__ = ["Condition", "CONDITIONS", "evaluate_agent", "run_episode"]
+__all__ = ["Condition", "CONDITIONS", "env_kwargs", "evaluate_agent", "run_episode"]
 
 
 @dataclass(frozen=True)
@@ -125,17 +125,14 @@ def evaluate_agent(
     import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
-    from rds_gym.envs import agent_observation_kwargs, task_spec
+    from rds_gym.envs import task_spec
 
     rows = []
     if protocol is not None and not protocol.runs_perturbations(shape):
         conditions = tuple(c for c in conditions if c.name == "clean")
-    observe = agent_observation_kwargs(agent)  # what the agent's observations need
+    observed = check_information(agent, None if protocol is None else protocol.track, seen)
     for cond in conditions:
-        kwargs = {**cond.kwargs(env_id), **observe}
-        if shape is not None:
-            kwargs["shape"] = shape
-        env = gym.make(env_id, **kwargs)
+        env = gym.make(env_id, **cond.kwargs(env_id), **env_kwargs(agent, shape, seen))
         try:
             n = len(task_spec(env).references)
             for i, demo in enumerate(range(n) if demos is None else demos):
@@ -149,7 +146,25 @@ def evaluate_agent(
     if protocol is not None and "LasaDraw" in env_id and protocol.runs_offsets(shape):
         assert shape is not None
         rows += _offset_episodes(agent, env_id, shape, seen, seed, protocol, rows)
+    for rec in rows:
+        rec["observes"] = "+".join(observed)
     return rows
+
+
+def env_kwargs(agent: Any, shape: str | None, seen: tuple[int, ...] = TRAIN_DEMOS) -> dict[str, Any]:
+    """``gymnasium.make`` arguments of an evaluation environment for ``agent`` on ``shape``.
+
+    A LASA shape's environment is made with ``demos=seen``: the observation's guide (the phase's
+    duration, the reference points) is then chosen among the training demonstrations only, whatever
+    the start, so no observation carries a held-out demonstration. The agent's own observation
+    arguments (:func:`rds_gym.envs.agent_observation_kwargs`) come last: an agent that names other
+    ``demos`` says so in what it observes (:func:`rds_gym.bench.protocol.check_information`).
+    """
+    from rds_gym.envs import agent_observation_kwargs
+
+    kwargs: dict[str, Any] = {} if shape is None else {"shape": shape, "demos": list(seen)}
+    kwargs.update(agent_observation_kwargs(agent))
+    return kwargs
 
 
 def _offset_episodes(
@@ -163,11 +178,9 @@ def _offset_episodes(
 ) -> list[dict[str, Any]]:
     import gymnasium as gym
 
-    from rds_gym.envs import agent_observation_kwargs
-
     clean = {r["demo"]: r for r in clean_rows if r["condition"] == "clean"}
     rows = []
-    env = gym.make(env_id, shape=shape, **agent_observation_kwargs(agent))
+    env = gym.make(env_id, **env_kwargs(agent, shape, seen))
     try:
         for demo in seen:
             for offset in protocol.offsets_mm:

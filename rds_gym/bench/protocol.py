@@ -68,6 +68,12 @@ __all__ = [
     "STALL_RADIUS_FACTOR",
     "N_BOOTSTRAP",
     "Protocol",
+    "SKILL_PROTOCOL",
+    "SKILL_TEST_SHAPES",
+    "TRACKS",
+    "InformationError",
+    "check_information",
+    "skill_test_shapes",
     "FULL_PROTOCOL",
     "QUICK_PROTOCOL",
     "turning_angle",
@@ -82,6 +88,15 @@ TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
 
 TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
 """Hyper-parameter search only, never reported (293°, 493°, 628°: interleaved with the test shapes)."""
+
+SKILL_TEST_SHAPES: tuple[str, ...] = (
+    "Angle", "JShape", "CShape", "PShape", "GShape", "Sshape", "Snake", "WShape",
+)  # fmt: skip
+"""The skill track's reported shapes (8), easy to hard by :func:`turning_angle`. Chosen by a rule stated
+before any run of that track: keep :data:`TEST_SHAPES`; rank the 19 single shapes that are neither test
+nor tuning shapes by turning angle and add those of ranks ``round(i * 18 / 3)``, ``i = 0..3`` (the
+easiest, the hardest and two evenly between): JShape 230°, CShape 322°, PShape 437°, WShape 663°
+(:func:`skill_test_shapes` recomputes them; a test checks)."""
 
 TURNING_ANGLES_DEG: dict[str, float] = {
     "Angle": 226.0,
@@ -135,6 +150,9 @@ class Protocol:
     perturbation_shapes: tuple[str, ...] | None = TEST_SHAPES
     """Shapes that also run the perturbation conditions (noise, push, hold); the others run clean starts
     only (all 7: seen and held-out). ``None``: every shape. Tasks without shapes always run them."""
+    track: str | None = None
+    """The information track (:data:`TRACKS`): under ``"skill"`` no agent may observe the scored
+    demonstration (:func:`check_information`); ``None``: the earlier protocols, which did not check."""
 
     def runs_perturbations(self, shape: str | None) -> bool:
         """Whether the perturbation conditions run for ``shape``."""
@@ -147,6 +165,19 @@ class Protocol:
         return self.offset_shapes is None or shape in self.offset_shapes
 
 
+def skill_test_shapes(n_added: int = 4) -> tuple[str, ...]:
+    """:data:`TEST_SHAPES` plus ``n_added`` shapes spread over the turning-angle ranking of the single
+    shapes that are neither test nor tuning shapes (the rule of :data:`SKILL_TEST_SHAPES`), ordered by
+    turning angle."""
+    from rds_gym.data import lasa
+
+    angle = {s: turning_angle(lasa.load(s).demos[0].pos) for s in lasa.SINGLE_NAMES}
+    rest = sorted((s for s in angle if s not in TEST_SHAPES + TUNING_SHAPES), key=angle.__getitem__)
+    last = len(rest) - 1
+    added = [rest[round(i * last / (n_added - 1))] for i in range(n_added)]
+    return tuple(sorted((*TEST_SHAPES, *added), key=angle.__getitem__))
+
+
 FULL_PROTOCOL = Protocol("offsets-v1")
 """The reported protocol: 0/2/5/10/20 mm × 20 draws around the seen starts of the test shapes, the
 perturbations on the test shapes, clean starts (seen and held-out) on every shape."""
@@ -155,7 +186,16 @@ QUICK_PROTOCOL = Protocol("offsets-quick-v1", draws=2, offset_shapes=("Sshape",)
 """``--quick``: the same offsets with 2 draws on Sshape only (the wiring and the same tables and
 figures, not a result)."""
 
-PROTOCOLS = {p.name: p for p in (FULL_PROTOCOL, QUICK_PROTOCOL)}
+SKILL_PROTOCOL = Protocol(
+    "skill-v1", offset_shapes=SKILL_TEST_SHAPES, perturbation_shapes=SKILL_TEST_SHAPES, track="skill"
+)
+"""The skill track (the paper's setting): the offsets, draws and perturbations of :data:`FULL_PROTOCOL`
+on the 8 :data:`SKILL_TEST_SHAPES`; an agent observing the scored demonstration is refused."""
+
+QUICK_SKILL_PROTOCOL = Protocol("skill-quick-v1", draws=2, offset_shapes=("Sshape",), track="skill")
+"""``--quick`` of the skill track (the wiring, not a result)."""
+
+PROTOCOLS = {p.name: p for p in (FULL_PROTOCOL, QUICK_PROTOCOL, SKILL_PROTOCOL, QUICK_SKILL_PROTOCOL)}
 
 
 def turning_angle(pos: np.ndarray, n: int = 100) -> float:
@@ -200,6 +240,33 @@ def validation_starts(shape: str, demo: int, draws: int = N_VALIDATION_DRAWS) ->
     return np.concatenate(
         [r * _directions("validation", shape, demo, r, draws) for r in VALIDATION_OFFSETS_MM]
     )
+
+
+TRACKS: dict[str, str] = {
+    "skill": "every agent has the training demonstrations (0-2), the goal and its own state; a learned "
+    "agent may observe a reference made from the training demonstrations, or time, and nothing of the "
+    "demonstration an episode is scored against",
+}
+"""The information tracks and what each lets an agent observe (each has its own tables)."""
+
+
+class InformationError(ValueError):
+    """An agent observes what its track forbids (the scored demonstration in the skill track)."""
+
+
+def check_information(agent: Any, track: str | None, train_demos: Sequence[int]) -> tuple[str, ...]:
+    """What ``agent`` observes (:func:`rds_gym.envs.observed_information` of its observation
+    arguments); :class:`InformationError` if ``track`` forbids it. An agent whose ``bench_role`` is
+    ``"ceiling"`` (the scripted tracker) is a reference point, not a contender, and is let through."""
+    from rds_gym.envs import agent_observation_kwargs, observed_information
+
+    seen = observed_information(agent_observation_kwargs(agent), train_demos)
+    if track == "skill" and "scored reference" in seen and getattr(agent, "bench_role", None) != "ceiling":
+        raise InformationError(
+            f"{type(agent).__name__} observes the scored demonstration (its observation arguments "
+            f"{agent_observation_kwargs(agent)}); the skill track allows only {TRACKS['skill']}"
+        )
+    return seen
 
 
 _NAN_STATS: dict[Callable[..., Any], Callable[..., Any]] = {

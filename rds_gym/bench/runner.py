@@ -160,6 +160,29 @@ def _learned_names() -> tuple[str, ...]:
     return variant_names()
 
 
+def _train_reference(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+    from rds_gym.agents.references import make_reference_agent
+    from rds_gym.envs import task_spec
+
+    kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
+    env = gym.make(job.env_id, **kwargs)
+    try:
+        agent = make_reference_agent(job.agent, task_spec(env))
+    finally:
+        env.close()
+    return agent, {"train_seconds": 0.0, "env_samples": 0, "curve": []}
+
+
+def _reference_names() -> tuple[str, ...]:
+    from rds_gym.agents.references import REFERENCE_AGENTS
+
+    return tuple(REFERENCE_AGENTS)
+
+
+register_kind(AgentKind("reference", _reference_names, _train_reference))
 register_kind(AgentKind("ds", None, _train_ds))
 register_kind(AgentKind("learned", _learned_names, _train_learned, learned=True))
 

@@ -22,6 +22,7 @@ is ``gymnasium.make`` with a clear ``ValueError`` for an id that is not one of :
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
@@ -46,15 +47,46 @@ for _env_id in ENV_IDS:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_limit)
 
 
-OBSERVATION_KWARGS: tuple[str, ...] = ("reference_offsets",)
-"""Environment arguments that change only what an agent observes, never the task, its reward or its
-metrics. An agent trained with them acts only in an environment made with the same values, so every
-evaluation environment takes them from the agent (:func:`observation_kwargs`)."""
+OBSERVATION_KWARGS: tuple[str, ...] = ("reference_offsets", "reference_source", "demos")
+"""Environment arguments that change only what an agent observes, never the reward or the metrics of
+an episode from a given start: the reference points, where they come from, and ``demos`` (the
+demonstrations the guide is chosen among; it also says which ones a reset draws from when none is
+named, and every evaluation names one). An agent trained with them acts only in an environment made
+with the same values, so every evaluation environment takes them from the agent
+(:func:`observation_kwargs`)."""
+
+INFORMATION: tuple[str, ...] = ("state", "goal", "time", "training reference", "scored reference")
+"""What an observation can carry (:func:`observed_information`): the arm's own position and velocity,
+the goal (fixed per task, so implied by the position), time (the phase), a reference made from the
+training demonstrations, and the demonstration the episode is scored against."""
 
 
 def observation_kwargs(env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
     """The :data:`OBSERVATION_KWARGS` entries of ``env_kwargs`` (``{}`` for ``None``)."""
     return {k: v for k, v in (env_kwargs or {}).items() if k in OBSERVATION_KWARGS}
+
+
+def observed_information(env_kwargs: dict[str, Any] | None, train_demos: Sequence[int]) -> tuple[str, ...]:
+    """What an agent whose environments are made with ``env_kwargs`` observes (:data:`INFORMATION`),
+    when ``train_demos`` are the demonstrations it learned from.
+
+    Every observation holds the state, the goal (implied) and the phase; the phase divides time by the
+    guide's duration and the reference points follow the guide. The guide is the scored
+    demonstration under ``reference_source="scored"``, and may be one when ``demos`` names a
+    demonstration outside ``train_demos`` (it is chosen among ``demos``): both count as observing the
+    scored reference. Otherwise the reference points (if any) are a training reference.
+    """
+    kw = observation_kwargs(env_kwargs)
+    seen: list[str] = ["state", "goal", "time"]
+    demos = kw.get("demos")
+    scored = kw.get("reference_source", "training") == "scored" or (
+        demos is not None and not set(demos) <= set(train_demos)
+    )
+    if scored:
+        seen.append("scored reference")
+    elif kw.get("reference_offsets"):
+        seen.append("training reference")
+    return tuple(seen)
 
 
 def agent_observation_kwargs(agent: Any) -> dict[str, Any]:
@@ -115,9 +147,11 @@ def task_spec(env: Any) -> TaskSpec:
 
 __all__ = [
     "ENV_IDS",
+    "INFORMATION",
     "OBSERVATION_KWARGS",
     "TaskSpec",
     "agent_observation_kwargs",
+    "observed_information",
     "make",
     "observation_kwargs",
     "perturbations",

@@ -57,6 +57,9 @@ class ArmTaskEnv(gym.Env):
     render_mode : ``None``, ``"rgb_array"`` or ``"human"``; ``render_size``: ``(width, height)`` of images.
     reference_offsets : ``None`` (default) or step offsets ``(o_1, ..)``: append the aligned reference
         at steps ``k + o_i``, relative to the position, to the observation (for learned agents).
+    reference_source : ``"training"`` (default) or ``"scored"``: whether that reference (and the
+        phase's duration) is the training demonstration nearest the start or the scored demonstration
+        itself (:data:`~rds_gym.envs.tasks.base.REFERENCE_SOURCES`).
 
     The episode protocol is enforced: :meth:`step` before the first :meth:`reset`, or after a step that
     returned ``terminated`` or ``truncated``, raises ``gymnasium.error.ResetNeeded``; after :meth:`close`,
@@ -80,6 +83,7 @@ class ArmTaskEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
         reference_offsets: Sequence[int] | None = None,
+        reference_source: str = "training",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -98,6 +102,7 @@ class ArmTaskEnv(gym.Env):
         )
         self.perturbation = parse_perturbation(perturbation, task.dim)
         task.set_reference_offsets(reference_offsets)
+        task.set_reference_source(reference_source)
         self._render_size = _image_size(render_size)
         self.render_mode = render_mode
         if self.control_dt != CONTROL_DT:

@@ -52,10 +52,16 @@ class LasaDrawEnv(ArmTaskEnv):
     |-------|-------------|------|--------|
     | 0, 1 | end-effector position in the task frame | mm | [-60, 60] (the workspace box) |
     | 2, 3 | end-effector velocity in the task frame | mm/s | ±3 max_speed |
-    | 4 | phase: elapsed time / reference duration | - | [0, max_steps·dt / shortest of the 7 demos] |
+    | 4 | phase: elapsed time / guide duration | - | [0, max_steps·dt / shortest of the 7 demos] |
 
+    The **guide** is the demonstration the observation follows. By default
+    (``reference_source="training"``) it is the training demonstration (one of ``demos``) whose start is
+    nearest the episode's start: an agent never observes a demonstration it did not learn from, so a
+    held-out or offset start is scored against a demonstration no agent sees. With
+    ``reference_source="scored"`` the guide is the scored demonstration itself (the benchmark's
+    *new demonstration* track, where each episode's demonstration is handed to every agent).
     With ``reference_offsets=(o_1, .., o_n)`` (for learned agents: what DS agents are given), ``2n``
-    more entries follow: ``r_{k+o_i} - p_k`` for each offset, the time-aligned reference ``o_i`` steps
+    more entries follow: ``g_{k+o_i} - p_k`` for each offset, the time-aligned guide ``o_i`` steps
     ahead (held at its last point after its end) relative to the position, in mm, bounds ±120 (the
     workspace's width). E.g. ``(0, 5, 10, 20)``: now and 0.125 / 0.25 / 0.5 s ahead.
 
@@ -124,6 +130,8 @@ class LasaDrawEnv(ArmTaskEnv):
     - ``max_steps``, ``area_scale``, ``success_bonus``, ``distance_penalty``, ``goal_tolerance``: above.
     - ``reference_offsets``: ``None`` (default) or distinct step offsets in ``[0, 1000]`` of the
       reference points added to the observation (above).
+    - ``reference_source``: ``"training"`` (default) or ``"scored"``: which demonstration the
+      observation's reference points and phase follow (above).
     - ``render_mode``: ``None``, ``"rgb_array"`` (headless TinyRenderer image with the reference in
       light blue, the executed path in red, the goal in green) or ``"human"`` (PyBullet GUI, real time;
       without a display it logs a warning and runs headless). ``render_size``: ``(width, height)``.
@@ -160,12 +168,13 @@ class LasaDrawEnv(ArmTaskEnv):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
         reference_offsets: Sequence[int] | None = None,
+        reference_source: str = "training",
     ) -> None:
         reward = RewardConfig(area_scale, success_bonus, distance_penalty, goal_tolerance)
         task = LasaDrawTask(shape, demo=demo, demos=demos, n_points=n_points, reward=reward)
         super().__init__(
             task, robot, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size, reference_offsets,
+            render_mode, render_size, reference_offsets, reference_source,
         )  # fmt: skip
         self.shape: str = task.shape
         self.workspace: np.ndarray = task.workspace.copy()
@@ -260,6 +269,7 @@ class JointReshapeEnv(ArmTaskEnv):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 480),
         reference_offsets: Sequence[int] | None = None,
+        reference_source: str = "training",
     ) -> None:
         model = arm_model(robot)
         default_start, default_goal = default_start_goal(model)
@@ -270,7 +280,7 @@ class JointReshapeEnv(ArmTaskEnv):
         )  # fmt: skip
         super().__init__(
             task, model, max_speed, start_noise, perturbation, control_dt, n_substeps, max_steps,
-            render_mode, render_size, reference_offsets,
+            render_mode, render_size, reference_offsets, reference_source,
         )  # fmt: skip
         self.gain: float = task.gain
         """The original motion's gain (``task_spec.ds_gain``)."""

@@ -79,6 +79,9 @@ class TaskSpec:
     phase_index : where the phase sits (``2 * dim``, after the velocity).
     reference_offsets : look-ahead steps of the reference points in the observation (the env's
         ``reference_offsets``; empty by default); :attr:`reference_slice` is where they sit.
+    reference_source : where the observed reference and the phase's duration come from: the training
+        demonstration nearest the start (``"training"``) or the scored one (``"scored"``; see
+        :data:`rds_gym.envs.tasks.base.REFERENCE_SOURCES`).
     frame : LasaDraw's task plane in the world (dataset units to metres); ``None`` in joint space.
     ds_gain : the gain of the original motion ``xdot = ds_gain (goal - x)`` a task prescribes
         (JointReshape: 3, paper Sec. V-C); ``None`` if it prescribes none (LasaDraw).
@@ -107,6 +110,7 @@ class TaskSpec:
     frame: TaskFrame | None
     ds_gain: float | None
     reference_offsets: tuple[int, ...] = ()
+    reference_source: str = "training"
 
     @property
     def reference_slice(self) -> slice:
@@ -191,6 +195,7 @@ class TaskSpec:
             frame=task.frame,
             ds_gain=task.ds_gain,
             reference_offsets=tuple(task.reference_offsets),
+            reference_source=task.reference_source,
         )
 
     def action(self, velocity: np.ndarray) -> np.ndarray:

@@ -27,6 +27,18 @@ VELOCITY_BOUND = 3.0
 MAX_REFERENCE_OFFSET = 1000
 """Largest look-ahead (steps) of a reference point in the observation."""
 
+REFERENCE_SOURCES: tuple[str, ...] = ("training", "scored")
+"""Where the observation's reference (its points ahead and the phase's duration) comes from:
+
+``"training"`` (the default; the benchmark's *skill* track)
+    the **guide**: the training demonstration (one of ``train_indices``) whose start is nearest the
+    episode's reached start position, time-aligned from the episode's start. An agent never observes
+    the demonstration an episode is scored against unless it is one it trained on; at a held-out or
+    offset start it sees the training demonstration nearest that start.
+``"scored"`` (the *new demonstration* track)
+    the very demonstration the episode is scored against, handed to the agent through its observation.
+"""
+
 
 class ReferenceTask:
     """Goal, demonstrations and references of one task, and the bookkeeping of its episodes.
@@ -92,6 +104,10 @@ class ReferenceTask:
         self._low_list: list[float] = []
         self._high_list: list[float] = []
         self.reference_offsets: tuple[int, ...] = ()
+        self.reference_source = REFERENCE_SOURCES[0]
+        self.guide = self.index
+        """Index of the demonstration the current episode's observation follows (see
+        :data:`REFERENCE_SOURCES`)."""
         self._ahead = np.zeros((1, self.dim))
         """Look-ahead offsets (steps) of the reference points added to the observation (see
         :meth:`observe_reference`); empty: the plain ``[x, xdot, phase]`` observation."""
@@ -142,12 +158,19 @@ class ReferenceTask:
         """Start scoring an episode against ``references[index]`` from the reached position ``x``."""
         self.index = index
         self.reference = self.references[index]
-        self._duration = self.reference.duration
+        self.guide = index if self.reference_source == "scored" else self.guide_index(x)
+        guide = self.references[self.guide]
+        self._duration = guide.duration
         self.score.begin(x, self.reference, control_dt, max_steps)
-        if self.reference_offsets:  # the reference as far as the observation looks ahead
-            self._ahead = aligned_reference(
-                self.reference, control_dt, max_steps + max(self.reference_offsets)
-            )
+        if self.reference_offsets:  # the guide as far as the observation looks ahead
+            self._ahead = aligned_reference(guide, control_dt, max_steps + max(self.reference_offsets))
+
+    def guide_index(self, x: np.ndarray) -> int:
+        """The training demonstration (one of :attr:`train_indices`) whose start is nearest ``x``
+        (ties: the first in ``train_indices``); reads nothing of any other demonstration."""
+        train = self.train_indices
+        d = np.linalg.norm(self.starts[list(train)] - np.asarray(x, dtype=float), axis=1)
+        return train[int(np.argmin(d))]
 
     def step(self, x: np.ndarray, at_limit: bool) -> tuple[float, bool, bool, dict[str, Any]]:
         """Score the position ``x`` reached by one more step: reward, terminated, truncated, info.
@@ -187,6 +210,10 @@ class ReferenceTask:
             )
         self.reference_offsets = offs
 
+    def set_reference_source(self, source: str) -> None:
+        """Where the observation's reference comes from: one of :data:`REFERENCE_SOURCES`."""
+        self.reference_source = validation.choice("reference_source", source, REFERENCE_SOURCES)
+
     def observation_space(self, max_speed: float, horizon: float) -> spaces.Box:
         """``[x, xdot, phase]`` (+ the reference points of :attr:`reference_offsets`): positions in the
         bounds, velocities within ``VELOCITY_BOUND * max_speed``, phase (elapsed time / reference
@@ -211,8 +238,10 @@ class ReferenceTask:
     def observe(self, x: np.ndarray, xdot: Sequence[float], t: float, k: int = 0) -> np.ndarray:
         """The observation at step ``k``, episode time ``t`` (s), clipped to the observation space, float32.
 
-        With :attr:`reference_offsets`, entries ``2d + 1 + i*d .. 2d + 1 + (i+1)*d`` hold
-        ``r_{k + offsets[i]} - x``: the aligned reference (held at its last point after its end).
+        The phase is ``t`` over the guide's duration. With :attr:`reference_offsets`, entries
+        ``2d + 1 + i*d .. 2d + 1 + (i+1)*d`` hold ``g_{k + offsets[i]} - x``: the aligned guide (held at
+        its last point after its end). The guide is the scored reference only under
+        ``reference_source="scored"`` (:data:`REFERENCE_SOURCES`).
         """
         values = x.tolist()
         values.extend(xdot.tolist() if isinstance(xdot, np.ndarray) else xdot)

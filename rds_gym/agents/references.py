@@ -1,0 +1,116 @@
+"""Reference agents: the floor and the ceiling every score is placed between.
+
+A comparison means little without knowing what doing nothing scores and what following the answer
+scores. These three agents learn nothing and have nothing to tune:
+
+``zero``
+    action 0 at every step: the arm stands still at its start.
+``base-ds``
+    the given stable system, unreshaped: ``xdot = -gain (x - goal)`` with Linear+RDS's gain (the
+    task's ``ds_gain`` where it prescribes one), executed like every DS agent. Reshaping is judged by
+    how far it moves a score from this **floor**.
+``tracker``
+    a scripted controller that observes the very demonstration it is scored against
+    (``reference_source="scored"``, the point one step ahead) and commands the velocity that reaches
+    it in one control step: ``a = clip((r_{k+1} - x) / (dt · max_speed), -1, 1)``. It is the
+    **ceiling**, what any agent could reach by knowing the answer; the skill track lets it in only
+    in that role (``bench_role = "ceiling"``), never as a contender.
+
+All three follow stable-baselines3's ``predict`` contract, so ``evaluate_policy`` and the bench run
+them as they run any agent.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rds_gym import validation
+
+__all__ = ["REFERENCE_AGENTS", "ZeroAgent", "TrackerAgent", "base_ds_agent", "make_reference_agent"]
+
+
+class _SpecPolicy:
+    """Shared ``predict`` checks of the scripted agents: observation rows of the spec's width."""
+
+    bench_role: str | None = None
+    observation_kwargs: dict[str, Any] = {}
+
+    def __init__(self, spec: Any) -> None:
+        self.spec = spec
+        self.method = self.name
+
+    name = ""
+
+    @property
+    def n_obs(self) -> int:
+        return 2 * int(self.spec.dim) + 1
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any]:
+        """Actions for ``(n_envs, obs_dim)`` observations (or one ``(obs_dim,)``); no state is kept."""
+        obs = validation.finite_array("observation", observation)
+        single = obs.ndim == 1
+        obs2 = obs[None, :] if single else obs
+        if obs2.ndim != 2 or obs2.shape[1] != self.n_obs:
+            raise ValueError(
+                f"{self.name}: observation must have shape ({self.n_obs},) or (N, {self.n_obs}), "
+                f"got {obs.shape}"
+            )
+        actions = np.clip(self._act(obs2), -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ZeroAgent(_SpecPolicy):
+    """Action 0 at every step (stands still)."""
+
+    name = "zero"
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros((obs.shape[0], int(self.spec.dim)))
+
+
+class TrackerAgent(_SpecPolicy):
+    """Commands the velocity that reaches the scored demonstration's next point in one step (the
+    ceiling; it observes ``r_{k+1} - x`` of the scored demonstration)."""
+
+    name = "tracker"
+    bench_role = "ceiling"
+    observation_kwargs = {"reference_source": "scored", "reference_offsets": [1]}
+
+    @property
+    def n_obs(self) -> int:
+        return 3 * int(self.spec.dim) + 1
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        d = int(self.spec.dim)
+        ahead = obs[:, 2 * d + 1 : 3 * d + 1]  # r_{k+1} - x, in task units
+        return ahead / (float(self.spec.control_dt) * float(self.spec.max_speed))
+
+
+def base_ds_agent(spec: Any) -> Any:
+    """The unreshaped base system ``xdot = -gain (x - goal)`` as a DS agent (the floor)."""
+    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.catalogue import get_method
+    from rds_gym.ds.linear import LinearDS
+
+    gain = spec.ds_gain if spec.ds_gain is not None else get_method("Linear+RDS").defaults["gain"]
+    return DSAgent(LinearDS(gain, goal=spec.goal), spec, method="base-ds")
+
+
+REFERENCE_AGENTS: dict[str, Any] = {"zero": ZeroAgent, "base-ds": base_ds_agent, "tracker": TrackerAgent}
+"""Name → constructor taking the environment's :class:`~rds_gym.envs.spec.TaskSpec`."""
+
+
+def make_reference_agent(name: str, spec: Any) -> Any:
+    """The reference agent ``name`` (one of :data:`REFERENCE_AGENTS`) for the task ``spec``."""
+    return REFERENCE_AGENTS[validation.choice("reference agent", name, tuple(REFERENCE_AGENTS))](spec)
