@@ -12,6 +12,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from rds_gym.bench.protocol import TEST_SHAPES
 from rds_gym.bench.tables import (
     CURVE_FIELDS,
@@ -211,6 +213,84 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
     return lines
 
 
+NORMALISED = [
+    ("agent", "agent"), ("observes", "observes"), ("runs_per_shape", "episodes per shape"),
+    ("iqm_ci", "IQM"), ("median_ci", "median"), ("mean_ci", "mean"), ("p_better_ci", "P(better than {ref})"),
+]  # fmt: skip
+
+
+def _normalised_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
+    """The normalised scores of :mod:`rds_gym.bench.aggregate` per split, and the raw per-shape
+    medians they are made from (empty without the reference agents' floor and ceiling)."""
+    from rds_gym.bench import aggregate
+
+    env_rows = [r for r in rows if r["env_id"] == env_id]
+    table = aggregate.anchors(env_rows)
+    if not table:
+        return []
+    observes = {r["agent"]: r.get("observes", "") for r in env_rows}
+    lines = [
+        "",
+        f"## {env_id}: normalised scores (0 = the unreshaped base system, 1 = the scripted tracker)",
+        "",
+    ]
+    lines += [
+        f"Per episode, (floor - SEA) / (floor - ceiling), floor and ceiling the median SEA of "
+        f"`{aggregate.FLOOR_AGENT}` and `{aggregate.CEILING_AGENT}` on the same shape and split "
+        "(rds_gym.bench.aggregate); higher is better, below 0 is worse than not reshaping. Aggregates "
+        "over the (episodes × shapes) matrix as rliable computes them, with 95 % stratified-bootstrap "
+        f"intervals; P(better than {REFERENCE_AGENT}): the probability that an episode of the agent scores "
+        f"above one of {REFERENCE_AGENT} on the same shape. The tracker observes the scored demonstration "
+        "(the ceiling); every other agent observes what its `observes` column says.",
+    ]
+    for split in aggregate.SPLITS:
+        matrices = aggregate.score_matrices(env_rows, env_id, split)
+        if not matrices:
+            continue
+        est = aggregate.interval_estimates(matrices)
+        out = []
+        for agent in sorted(est, key=lambda a: -est[a]["iqm"]):
+            e = est[agent]
+            row: dict[str, Any] = {
+                "agent": agent, "observes": observes.get(agent, ""), "runs_per_shape": e["runs_per_shape"],
+                "iqm_ci": (e["iqm"], e["iqm_low"], e["iqm_high"]),
+                "median_ci": (e["median"], e["median_low"], e["median_high"]),
+                "mean_ci": (e["mean"], e["mean_low"], e["mean_high"]),
+            }  # fmt: skip
+            if REFERENCE_AGENT in matrices and agent != REFERENCE_AGENT:
+                row["p_better_ci"] = aggregate.probability_of_improvement(matrices, agent, REFERENCE_AGENT)
+            out.append(row)
+        shapes = sorted({k[1] for k in table if k[2] == split})
+        lines += ["", f"### {split} starts ({len(shapes)} shapes: {', '.join(shapes)})", ""]
+        columns = [(k, t.format(ref=REFERENCE_AGENT)) for k, t in NORMALISED]
+        lines += [_md_table(out, columns)]
+    lines += ["", f"### {env_id}: median SEA per shape and split (what the scores are made from)", ""]
+    lines += _per_shape_lines(env_rows)
+    return lines
+
+
+def _per_shape_lines(env_rows: list[dict[str, Any]]) -> list[str]:
+    from rds_gym.bench import aggregate
+
+    med: dict[tuple[str, str, str], list[float]] = {}
+    for r in env_rows:
+        split = aggregate.episode_split(r)
+        if split is not None and isinstance(r.get("sea"), (int, float)):
+            med.setdefault((r["agent"], split, r["shape"]), []).append(float(r["sea"]))
+    shapes = sorted({k[2] for k in med})
+    agents = sorted({k[0] for k in med})
+    head = "| agent | split | " + " | ".join(shapes) + " |"
+    lines = [head, "|" + "---|" * (len(shapes) + 2)]
+    for agent in agents:
+        for split in aggregate.SPLITS:
+            vals = [med.get((agent, split, s)) for s in shapes]
+            if not any(vals):
+                continue
+            cells = [_fmt(float(np.median(v))) if v else "–" for v in vals]
+            lines.append(f"| {agent} | {split} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _csv(rows: list[dict[str, Any]], fields: tuple[str, ...]) -> bytes:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(fields), extrasaction="ignore")
@@ -249,6 +329,7 @@ def write_summary(
         "than 5 tolerances from the goal.",
     ]
     for env_id in sorted({r["env_id"] for r in rows}):
+        lines += _normalised_sections(rows, env_id)
         lines += _env_sections(rows, curves, env_id)
     mixed = mixed_configs(records)
     if mixed:

@@ -46,7 +46,7 @@ on the same shape (the ratio table counts such runs)."""
 EPISODE_FIELDS = (
     "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
     "success", "success_loose", "stalled", "final_distance", "time_to_goal", "sea", "sea_floor",
-    "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s",
+    "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s", "observes",
 )  # fmt: skip
 CURVE_FIELDS = ("agent", "shape", "seed", "env_steps", "sea", "success")
 

@@ -1,0 +1,78 @@
+"""Normalised scores and their rliable aggregates, on rows built by hand (analytic truths)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+from rds_gym.bench import aggregate
+
+ENV = "rds_gym/LasaDraw-v0"
+
+
+def _rows(agent: str, shape: str, seas, split: str = "seen", seed: int = 0) -> list[dict]:
+    return [
+        {"agent": agent, "env_id": ENV, "shape": shape, "seed": seed, "condition": "clean", "split": split,
+         "demo": i, "sea": float(v)}
+        for i, v in enumerate(seas)
+    ]  # fmt: skip
+
+
+def _grid(extra: list[dict] | None = None) -> list[dict]:
+    rows = []
+    for shape, (floor, ceiling) in {"A": (1000.0, 100.0), "B": (50.0, 10.0)}.items():
+        rows += _rows("base-ds", shape, [floor] * 3)
+        rows += _rows("tracker", shape, [ceiling] * 3)
+        rows += _rows("half", shape, [(floor + ceiling) / 2] * 3)
+    return rows + (extra or [])
+
+
+def test_floor_scores_zero_ceiling_one_and_the_midpoint_half() -> None:
+    m = aggregate.score_matrices(_grid(), ENV, "seen")
+    assert np.allclose(m["base-ds"], 0) and np.allclose(m["tracker"], 1) and np.allclose(m["half"], 0.5)
+    assert m["half"].shape == (3, 2)  # 3 episodes (runs) × 2 shapes (tasks)
+
+
+def test_scale_of_a_shape_does_not_weigh_more() -> None:
+    # the same relative miss on a large and a small shape gives the same score
+    rows = _grid(_rows("x", "A", [1000 - 0.2 * 900] * 3) + _rows("x", "B", [50 - 0.2 * 40] * 3))
+    assert np.allclose(aggregate.score_matrices(rows, ENV, "seen")["x"], 0.2)
+
+
+def test_unfinished_agents_are_left_out_not_padded() -> None:
+    rows = _grid(_rows("partial", "A", [500.0] * 3))
+    assert "partial" not in aggregate.score_matrices(rows, ENV, "seen")
+
+
+def test_offset_split_and_perturbations() -> None:
+    assert aggregate.episode_split({"condition": "offset", "offset_mm": 5.0}) == "offset"
+    assert aggregate.episode_split({"condition": "offset", "offset_mm": 0.0}) is None  # = the clean seen
+    assert aggregate.episode_split({"condition": "push", "split": "seen"}) is None
+    assert aggregate.episode_split({"condition": "clean", "split": "held-out"}) == "held-out"
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.lists(st.floats(-2, 3), min_size=8, max_size=40))
+def test_iqm_is_the_interquartile_mean_of_all_scores(scores: list[float]) -> None:
+    m = np.array(scores[: len(scores) // 2 * 2]).reshape(-1, 2)
+    est = aggregate.interval_estimates({"a": m}, reps=200)["a"]
+    assert est["iqm"] == pytest.approx(stats.trim_mean(m.reshape(-1), 0.25), abs=1e-12)
+    assert est["mean"] == pytest.approx(m.mean(), abs=1e-12)
+    assert est["iqm_low"] <= est["iqm"] + 1e-12 <= est["iqm_high"] + 2e-12
+
+
+def test_probability_of_improvement_of_a_dominant_agent() -> None:
+    m = aggregate.score_matrices(_grid(), ENV, "seen")
+    p, lo, hi = aggregate.probability_of_improvement(m, "tracker", "base-ds", reps=200)
+    assert p == 1.0 and lo == 1.0
+    p, _, _ = aggregate.probability_of_improvement(m, "half", "half", reps=200)
+    assert p == 0.5  # ties count half
+
+
+def test_performance_profile_fractions() -> None:
+    m = aggregate.score_matrices(_grid(), ENV, "seen")
+    prof, _ = aggregate.performance_profiles(m, np.array([0.25, 0.75]), reps=100)
+    assert np.allclose(prof["half"], [1.0, 0.0]) and np.allclose(prof["tracker"], [1.0, 1.0])
