@@ -172,6 +172,38 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _score(args: argparse.Namespace) -> int:
+    """``rds-gym score``: the agent's row on the skill track's normalised scale."""
+    from rds_gym.bench.score import score_agent
+
+    out = None if args.out is None else Path(args.out)
+    if out is not None and out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a directory")
+    agent, env_id, shape = _load_cli_agent(args)
+    name = args.name or Path(args.agent).name
+    report = score_agent(agent, shape, env_id, name=name, quick=args.quick)
+    text = (
+        f"{name} on {env_id} {shape or ''}: normalised SEA score (0 = the unreshaped base system, "
+        f"1 = the scripted tracker; higher is better), 95 % intervals\n\n{report.markdown()}\n"
+    )
+    if out is not None:
+        import csv
+        import io
+
+        from rds_gym.persistence import atomic_write_bytes
+
+        out.mkdir(parents=True, exist_ok=True)
+        buf = io.StringIO()
+        fields = sorted({k for e in report.episodes for k in e})
+        writer = csv.DictWriter(buf, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(report.episodes)
+        atomic_write_bytes(out / "episodes.csv", buf.getvalue().encode())
+        atomic_write_bytes(out / "score.md", text.encode())
+    print(text, end="")
+    return 0
+
+
 def _load_cli_agent(args: argparse.Namespace) -> tuple[Any, str, str | None]:
     """The agent of ``--agent`` and the task it acts in: a saved agent's own, or ``--env`` / ``--shape``."""
     from rds_gym.agents.loading import load_agent
@@ -372,6 +404,20 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", help="directory for episodes.csv and summary.md")
     e.set_defaults(func=_evaluate)
+
+    sc = sub.add_parser(
+        "score",
+        help="score your own agent under the skill track's protocol, between the reference agents",
+    )
+    sc.add_argument("--agent", required=True, help=agent_help)
+    sc.add_argument("--env", help="environment id (default: a saved agent's; else rds_gym/LasaDraw-v0)")
+    sc.add_argument("--shape", help="LASA shape (required to fit a method; a saved agent's own otherwise)")
+    sc.add_argument("--params", nargs="+", metavar="KEY:VALUE", help="method parameters, e.g. t_f:5 c_bar:2")
+    sc.add_argument("--trust", action="store_true", help=trust_help)
+    sc.add_argument("--name", help="the agent's name in the report (default: --agent)")
+    sc.add_argument("--quick", action="store_true", help="2 offset draws instead of 20 (a smoke test)")
+    sc.add_argument("--out", help="directory for episodes.csv and score.md")
+    sc.set_defaults(func=_score)
 
     rc = sub.add_parser("record", help="record one episode of an agent as a GIF (or its last frame as PNG)")
     rc.add_argument("--agent", required=True, help=agent_help)

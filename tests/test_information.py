@@ -148,3 +148,58 @@ def test_reference_agents_act_in_the_action_space(spec) -> None:
         ZeroAgent(spec).predict(np.zeros(3))
     with pytest.raises(ValueError, match="finite|NaN"):
         TrackerAgent(spec).predict(np.full(2 * spec.dim + 1 + spec.dim, np.nan))
+
+
+def test_score_refuses_an_agent_that_observes_the_scored_demonstration(spec) -> None:
+    from rds_gym.bench import score_agent
+
+    with pytest.raises(InformationError, match="scored demonstration"):
+        score_agent(_Follower(spec, source="scored"), shape=SHAPE)
+    with pytest.raises(ValueError, match="needs the agent's shape"):
+        score_agent(ZeroAgent(spec))
+    with pytest.raises(TypeError, match="no predict"):
+        score_agent(object(), shape=SHAPE)
+
+
+def test_score_places_the_base_system_at_zero_in_joint_space() -> None:
+    """The base system scored as a user's agent lands at 0, by construction: a real evaluation end to
+    end (the two reference agents' runs and the agent's) on JointReshape, the fast task."""
+    from rds_gym.bench import score_agent
+
+    env = make("rds_gym/JointReshape-v0")
+    try:
+        joint = task_spec(env)
+    finally:
+        env.close()
+    report = score_agent(base_ds_agent(joint), env_id="rds_gym/JointReshape-v0", name="mine")
+    assert [r["split"] for r in report.rows] == ["seen"]
+    assert report.rows[0]["median"] == pytest.approx(0.0, abs=1e-9)
+    assert report.rows[0]["observes"] == "state+goal+time"
+    assert "| seen |" in report.markdown()
+
+
+@pytest.mark.slow
+def test_score_on_a_lasa_shape_every_split(spec) -> None:
+    from rds_gym.bench import score_agent
+
+    report = score_agent(base_ds_agent(spec), shape=SHAPE, name="mine", quick=True)
+    assert [r["split"] for r in report.rows] == ["seen", "held-out", "offset"]
+    # rliable's median is over shapes of each shape's mean over runs: with one shape, the seen split's
+    # value is the mean of its 3 normalised episodes, computed here by hand from the reference runs
+    sea = {
+        a: [e["sea"] for e in report.episodes if e["agent"] == a and _is_seen(e)]
+        for a in ("mine", "base-ds", "tracker")
+    }
+    assert sea["mine"] == sea["base-ds"]  # the same system, the same episodes
+    floor, top = float(np.median(sea["base-ds"])), float(np.median(sea["tracker"]))
+    by_hand = float(np.mean([(floor - x) / (floor - top) for x in sea["mine"]]))
+    assert report.rows[0]["median"] == pytest.approx(by_hand, rel=1e-9)
+    assert abs(by_hand) < 0.05  # the base system is the floor
+    for r in report.rows:
+        assert r["median_low"] <= 0.0 <= r["median_high"]
+
+
+def _is_seen(episode: dict) -> bool:
+    from rds_gym.bench.aggregate import episode_split
+
+    return episode_split(episode) == "seen"

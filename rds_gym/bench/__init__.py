@@ -22,10 +22,13 @@ from rds_gym.bench.protocol import (
     Protocol,
 )
 from rds_gym.bench.runner import PPO_VARIANTS, Job, load_records, run_jobs
+from rds_gym.bench.score import ScoreReport, score_agent
 from rds_gym.catalogue import TABLE_I
 
 __all__ = [
     "Grid",
+    "ScoreReport",
+    "score_agent",
     "QUICK",
     "FULL",
     "SKILL",

@@ -129,7 +129,10 @@ def interval_estimates(
     matrices: dict[str, np.ndarray], reps: int = N_REPS, seed: int = 0
 ) -> dict[str, dict[str, float]]:
     """Per agent: IQM, median and mean of its normalised scores with 95 % stratified-bootstrap
-    intervals (rliable's ``get_interval_estimates``), and the number of runs per shape."""
+    intervals (rliable's ``get_interval_estimates``), and the number of runs per shape.
+
+    The three are rliable's: the IQM and the mean pool runs x shapes; the median is the median over
+    shapes of each shape's mean over runs (so with one shape it is that shape's mean)."""
     from rliable import library as rly
     from rliable import metrics
 
