@@ -192,6 +192,14 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
         lines += [_md_table(robust, ROBUSTNESS)]
     if ratios:
         lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
+        lines += [
+            "Samples to match: per run, the environment samples at which its learning curve first",
+            f"reaches {REFERENCE_AGENT}'s median SEA on the same shape (linear between evaluations); a run",
+            "that never does is right-censored at its budget (counted as later than every run that did);",
+            'median over runs with a 95 % bootstrap interval, "beyond budget" where that order statistic',
+            "is censored.",
+            "",
+        ]
         lines += [_md_table(ratios, RATIOS)]
         lines += ["", f"## {env_id}: learned agents per run (clean seen starts)", ""]
         lines += [

@@ -23,6 +23,8 @@ __all__ = [
     "agent_table",
     "offset_table",
     "samples_to_match",
+    "run_samples_to_match",
+    "format_samples_to_match",
     "aligned_curves",
     "ratio_table",
     "curve_table",
@@ -232,21 +234,81 @@ def aligned_curves(
     return grid, out
 
 
+def run_samples_to_match(points: Iterable[tuple[float, float]], target: float) -> tuple[float, bool]:
+    """The environment samples at which one run's learning curve first reaches ``target`` SEA.
+
+    ``points`` are the run's ``(env_steps, sea)`` evaluations. Between the last evaluation above the
+    target and the first at or below it the curve is taken as linear in samples, so the count is
+    not quantised to the evaluation grid. Returns ``(samples, True)`` when it is reached (at the
+    first evaluation: that evaluation's count, which for a run that starts from a clone is the
+    clone's, as recorded), else ``(last evaluation's samples, False)``: right-censored there.
+    """
+    pts = sorted((float(s), float(v)) for s, v in points if math.isfinite(float(v)))
+    if not pts:
+        raise ValueError("run_samples_to_match needs at least one finite evaluation")
+    if not math.isfinite(target):
+        raise ValueError(f"the target SEA must be finite, got {target!r}")
+    prev = None
+    for steps, sea in pts:
+        if sea <= target:
+            if prev is None:
+                return steps, True
+            s0, v0 = prev
+            return s0 + (v0 - target) / (v0 - sea) * (steps - s0), True
+        prev = (steps, sea)
+    return pts[-1][0], False
+
+
 def samples_to_match(
-    curves: list[dict[str, Any]], agent: str, target: float, shapes: set | None = None
-) -> float | None:
-    """The first ``env_steps`` of :func:`aligned_curves`' grid at which the median over ``agent``'s
-    runs of the evaluation SEA on the training starts is at or below ``target``; ``None``: not within
-    the budget."""
-    grid, runs = aligned_curves(curves, agent, "sea", shapes)
-    if not runs:
+    curves: list[dict[str, Any]],
+    agent: str,
+    targets: dict[str, float],
+    shapes: set | None = None,
+    reps: int = 2000,
+    seed: int = 0,
+) -> dict[str, Any] | None:
+    """Per run of ``agent`` (shape, seed), :func:`run_samples_to_match` of its curve against the
+    target of its own shape (``targets[shape]``: the reference's median SEA there, since shapes'
+    scales differ); then the median over runs with a 95 % bootstrap interval (runs resampled).
+
+    A run that never reaches its target counts as reaching it after every run that did (right
+    censoring: all runs share one budget, so it is later than any observed count). The median and
+    the interval's ends are order statistics (``inverted_cdf``), so each is either an observed
+    count or ``inf`` — said as "beyond the budget", never a number the curves do not hold.
+    Returns ``None`` without runs.
+    """
+    runs: dict[tuple[str, int], list[tuple[float, float]]] = defaultdict(list)
+    for c in curves:
+        if c["agent"] == agent and (shapes is None or c["shape"] in shapes) and c["shape"] in targets:
+            runs[(c["shape"], c["seed"])].append((c["env_steps"], c["sea"]))
+    values, censored = [], 0
+    for (shape, _), pts in sorted(runs.items()):
+        samples, reached = run_samples_to_match(pts, targets[shape])
+        values.append(samples if reached else math.inf)
+        censored += not reached
+    if not values:
         return None
-    stacked = np.stack(list(runs.values()))
-    ok = np.isfinite(stacked).any(axis=0)
-    med = np.full(len(grid), np.nan)
-    med[ok] = np.nanmedian(stacked[:, ok], axis=0)
-    hit = np.nonzero(med <= target)[0]
-    return float(grid[hit[0]]) if hit.size else None
+    x = np.array(values)
+    rng = np.random.default_rng(seed)
+    boot = np.sort(x[rng.integers(0, len(x), (reps, len(x)))], axis=1)
+    meds = boot[:, (len(x) - 1) // 2]  # the lower median, an order statistic like np's inverted_cdf
+    return {
+        "median": float(np.percentile(x, 50, method="inverted_cdf")),
+        "low": float(np.percentile(meds, 2.5, method="inverted_cdf")),
+        "high": float(np.percentile(meds, 97.5, method="inverted_cdf")),
+        "runs": len(x), "censored": censored,
+    }  # fmt: skip
+
+
+def format_samples_to_match(m: dict[str, Any] | None) -> str:
+    """``"92 k [61 k, 130 k] (1/20 censored)"``; ``inf`` as "beyond budget"."""
+    if m is None:
+        return "–"
+
+    def one(v: float) -> str:
+        return "beyond budget" if math.isinf(v) else _samples(v)
+
+    return f"{one(m['median'])} [{one(m['low'])}, {one(m['high'])}] ({m['censored']}/{m['runs']} censored)"
 
 
 def ratio_table(
@@ -270,14 +332,16 @@ def ratio_table(
         mine = [r for r in mine if r["shape"] in shapes]
         (num, num_strata), (den, den_strata) = _runs(mine, "sea"), _runs(ref, "sea")
         ref_sea = _median([r["sea"] for r in ref])
-        match = samples_to_match([c for c in curves or [] if c["env_id"] == env_id], agent, ref_sea, shapes)
+        targets = {sh: _median([r["sea"] for r in ref if r["shape"] == sh]) for sh in shapes}
+        env_curves = [c for c in curves or [] if c["env_id"] == env_id]
+        match = samples_to_match(env_curves, agent, targets, shapes)
         out.append({
             "agent": agent, "shapes": len(shapes), "ref_sea": ref_sea,
             "agent_sea": _ci(mine, "sea", np.median),
             "sea_ratio": bootstrap_ratio_ci(num, den, np.median, num_strata, den_strata),
             "ref_success": _ci(ref, "success", np.mean), "agent_success": _ci(mine, "success", np.mean),
             "env_samples": _mean([r["env_samples"] for r in mine]),
-            "samples_to_match": "not within budget" if match is None else f"{match:.0f}",
+            "samples_to_match": format_samples_to_match(match),
             "within_goal": _runs_within(num, num_strata, ref, GOAL_FACTOR),
         })  # fmt: skip
     return out
