@@ -38,6 +38,7 @@ import numpy as np
 __all__ = [
     "ResourceLimitError",
     "FileFormatError",
+    "UnsafeFileError",
     "NotRegularFileError",
     "EnvironmentVariableError",
     "UsageError",
@@ -59,6 +60,16 @@ __all__ = [
     "vector",
     "options_mapping",
     "choice",
+    "registered_env_id",
+    "short_repr",
+    "safe_yaml_load",
+    "yaml_depth",
+    "yaml_expanded_nodes",
+    "yaml_number",
+    "zip_uncompressed_bytes",
+    "stream_inflated_bytes",
+    "network_parameters",
+    "buffer_elements",
 ]
 
 
@@ -87,6 +98,12 @@ class FileFormatError(ValueError):
     """A file is not what it should be: corrupted, tampered with, truncated, another kind or version."""
 
 
+class UnsafeFileError(FileFormatError):
+    """A file names something that using it would import or run: a ``module:attr`` string, a class, an
+    environment id rds-gym does not register (gymnasium imports the module of an id ``"mod:Name"``).
+    Refused whatever the caller trusts: rds-gym never lets a file choose what gets imported."""
+
+
 class NotRegularFileError(ValueError, OSError):
     """A path to read or to replace exists but is not a regular file (FIFO, device, socket, directory)."""
 
@@ -102,13 +119,13 @@ class UsageError(ValueError):
 def real(name: str, value: Any) -> float:
     """``value`` as a finite float; strings, ``None``, bools and NaN/inf are refused by name."""
     if isinstance(value, bool) or isinstance(value, (str, bytes)) or value is None:
-        raise TypeError(f"{name} must be a real number, got {value!r}")
+        raise TypeError(f"{name} must be a real number, got {short_repr(value)}")
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+        raise TypeError(f"{name} must be a real number, got {short_repr(value)}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ValueError(f"{name} must be finite, got {short_repr(value)}")
     return v
 
 
@@ -116,7 +133,7 @@ def positive(name: str, value: Any) -> float:
     """A finite float ``> 0``."""
     v = real(name, value)
     if not v > 0:
-        raise ValueError(f"{name} must be a positive number (> 0), got {value!r}")
+        raise ValueError(f"{name} must be a positive number (> 0), got {short_repr(value)}")
     return v
 
 
@@ -124,7 +141,7 @@ def non_negative(name: str, value: Any) -> float:
     """A finite float ``>= 0``."""
     v = real(name, value)
     if not v >= 0:
-        raise ValueError(f"{name} must be a number >= 0, got {value!r}")
+        raise ValueError(f"{name} must be a number >= 0, got {short_repr(value)}")
     return v
 
 
@@ -132,15 +149,15 @@ def in_range(name: str, value: Any, low: float, high: float) -> float:
     """A finite float in the closed interval ``[low, high]``."""
     v = real(name, value)
     if not low <= v <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+        raise ValueError(f"{name} must be in [{low}, {high}], got {short_repr(value)}")
     return v
 
 
 def _integer(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (numbers.Integral, float, np.floating)):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
+        raise TypeError(f"{name} must be an integer, got {short_repr(value)}")
     if isinstance(value, (float, np.floating)) and not (math.isfinite(value) and float(value).is_integer()):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
+        raise TypeError(f"{name} must be an integer, got {short_repr(value)}")
     return int(value)
 
 
@@ -152,7 +169,7 @@ def positive_int(name: str, value: Any, minimum: int = 1, maximum: int | None = 
     """
     v = _integer(name, value)
     if v < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {short_repr(value)}")
     if maximum is not None and v > maximum:
         raise ResourceLimitError(
             f"{name}={v} is above its limit {maximum}", limit_name=name, value=v, limit=maximum
@@ -217,7 +234,7 @@ def options_mapping(name: str, value: Any, allowed: tuple[str, ...]) -> dict[str
 def choice(name: str, value: Any, allowed: tuple[str, ...] | list[str]) -> str:
     """A string among ``allowed``; the error lists them."""
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"unknown {name} {value!r}; choose one of {list(allowed)}")
+        raise ValueError(f"unknown {name} {short_repr(value)}; choose one of {list(allowed)}")
     return value
 
 
@@ -367,8 +384,317 @@ def env_int(name: str, default: int, minimum: int = 1, maximum: int | None = Non
     text = raw.strip()
     expected = f"an integer >= {minimum}" + ("" if maximum is None else f" and <= {maximum}")
     if not re.fullmatch(r"[+-]?[0-9]{1,30}", text):
-        raise EnvironmentVariableError(f"environment variable {name}={raw!r} must be {expected}")
+        raise EnvironmentVariableError(f"environment variable {name}={short_repr(raw)} must be {expected}")
     value = int(text)
     if value < minimum or (maximum is not None and value > maximum):
-        raise EnvironmentVariableError(f"environment variable {name}={raw!r} must be {expected}")
+        raise EnvironmentVariableError(f"environment variable {name}={short_repr(raw)} must be {expected}")
     return value
+
+
+# -- names a file must not choose --------------------------------------------------------------------
+def registered_env_id(value: Any, source: str, error: type[Exception] = UnsafeFileError) -> str:
+    """``value`` if it is one of :data:`rds_gym.envs.ENV_IDS`, else ``error`` (default
+    :class:`UnsafeFileError`) naming ``source`` (the file it was read from).
+
+    Every environment id read from a file goes through this before ``gymnasium.make`` or
+    stable-baselines3 sees it: gymnasium imports the module of an id written ``"module:Name"``
+    (and a plugin's module for an id it does not know), so an unchecked id would let the file choose
+    what gets imported.
+    """
+    from rds_gym.envs import ENV_IDS
+
+    if isinstance(value, str) and value in ENV_IDS:
+        return value
+    hint = (
+        " (a 'module:...' id would make gymnasium import that module)"
+        if isinstance(value, str) and ":" in value
+        else ""
+    )
+    raise error(
+        f"{source} names the environment {short_repr(value)}, which is not one of rds-gym's registered "
+        f"environments ({', '.join(ENV_IDS)}){hint}; refused, nothing was imported"
+    )
+
+
+# -- bounded messages --------------------------------------------------------------------------------
+MAX_REPR_CHARS = 200
+"""Longest rendering of a user's value in an error message (:func:`short_repr`)."""
+
+
+def short_repr(value: Any, limit: int = MAX_REPR_CHARS) -> str:
+    """``repr(value)`` cut to at most about ``limit`` characters, in bounded time and memory.
+
+    Nested containers are rendered a few levels and items deep only (``reprlib``), so a value built
+    from shared references (a YAML alias bomb, a million-element list) never expands in a message.
+    """
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 8, 8, 8, 8
+    r.maxstring = r.maxother = r.maxlong = max(limit // 2, 20)
+    if isinstance(value, np.ndarray):
+        text = f"array(shape={value.shape}, dtype={value.dtype})"
+    else:
+        try:
+            text = r.repr(value)
+        except Exception:  # noqa: BLE001 - a __repr__ that fails must not hide the real error
+            text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# -- what a file expands to --------------------------------------------------------------------------
+def zip_uncompressed_bytes(zf: Any, max_bytes: int, what: str = "archive", depth: int = 2) -> int:
+    """The uncompressed size of the members of the open ``zipfile.ZipFile`` ``zf``, the members of
+    the zip archives among them counted too (``depth`` levels: PyTorch's ``.pth`` files are zips
+    whose tensors may be deflated). Above ``max_bytes`` raises :class:`ResourceLimitError` before
+    anything is decompressed; only the central directories are read (a nested zip's bytes are read
+    once, bounded by ``max_bytes`` already checked on the outer level).
+    """
+    import io
+    import zipfile
+
+    infos = zf.infolist()
+    if len(infos) > 10_000:
+        raise ResourceLimitError(
+            f"{what} has {len(infos)} members, above the limit 10000", limit_name="members",
+            value=len(infos), limit=10_000,
+        )  # fmt: skip
+    total = sum(int(i.file_size) for i in infos)
+    if total > max_bytes:
+        raise ResourceLimitError(
+            f"{what} expands to {total} bytes uncompressed, above the limit {max_bytes}",
+            limit_name="max_bytes", value=total, limit=max_bytes,
+        )  # fmt: skip
+    if depth <= 0:
+        return total
+    for info in infos:
+        with zf.open(info) as fh:
+            magic = fh.read(4)
+        if magic != b"PK\x03\x04":
+            continue
+        try:
+            inner = zipfile.ZipFile(io.BytesIO(zf.read(info)))
+        except zipfile.BadZipFile:
+            continue
+        with inner:
+            nested = zip_uncompressed_bytes(inner, max_bytes, f"{what}:{info.filename}", depth - 1)
+        total += nested
+        if total > max_bytes:
+            raise ResourceLimitError(
+                f"{what} expands to more than {max_bytes} bytes uncompressed ({info.filename} alone "
+                f"holds {nested} bytes of compressed members)",
+                limit_name="max_bytes", value=total, limit=max_bytes,
+            )  # fmt: skip
+    return total
+
+
+def stream_inflated_bytes(chunks: Any, max_bytes: int, what: str = "compressed data") -> int:
+    """The size ``zlib`` data (an iterable of byte chunks) inflates to, counted without keeping it;
+    above ``max_bytes`` raises :class:`ResourceLimitError` as soon as the count passes it.
+    Malformed data raises :class:`FileFormatError`."""
+    import zlib
+
+    d = zlib.decompressobj()
+    total = 0
+    try:
+        for chunk in chunks:
+            buf = chunk
+            while buf:
+                out = d.decompress(buf, 1 << 20)
+                total += len(out)
+                if total > max_bytes:
+                    raise ResourceLimitError(
+                        f"{what} inflates to more than {max_bytes} bytes, above the limit",
+                        limit_name="max_bytes", value=total, limit=max_bytes,
+                    )  # fmt: skip
+                buf = d.unconsumed_tail
+            if d.eof:
+                break
+        total += len(d.flush())
+    except zlib.error as exc:
+        raise FileFormatError(f"{what} is not valid zlib data: {exc}") from None
+    return total
+
+
+MAX_YAML_NODES = 200_000
+"""Largest number of nodes a YAML document may expand to, aliases counted as often as used."""
+
+
+def yaml_expanded_nodes(node: Any, limit: int = MAX_YAML_NODES, what: str = "YAML document") -> int:
+    """The number of nodes of a composed YAML ``node`` graph with every alias expanded, computed in
+    time linear in the graph (not in the expansion); above ``limit`` raises
+    :class:`ResourceLimitError`, a recursive alias :class:`FileFormatError`."""
+    import yaml  # type: ignore[import-untyped]
+
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(node, False)]
+    while stack:
+        n, done = stack.pop()
+        key = id(n)
+        if done:
+            active.discard(key)
+            if isinstance(n, yaml.SequenceNode):
+                children = list(n.value)
+            elif isinstance(n, yaml.MappingNode):
+                children = [c for pair in n.value for c in pair]
+            else:
+                children = []
+            size = 1 + sum(sizes[id(c)] for c in children)
+            sizes[key] = size
+            if size > limit:
+                raise ResourceLimitError(
+                    f"{what} expands to more than {limit} nodes (aliases counted each time they are "
+                    "used): refused",
+                    limit_name="max_nodes", value=size, limit=limit,
+                )  # fmt: skip
+            continue
+        if key in sizes:
+            continue
+        if key in active:
+            raise FileFormatError(f"{what} holds a recursive alias (a node that contains itself)")
+        active.add(key)
+        stack.append((n, True))
+        if isinstance(n, yaml.SequenceNode):
+            stack.extend((c, False) for c in n.value if id(c) not in sizes)
+        elif isinstance(n, yaml.MappingNode):
+            stack.extend((c, False) for pair in n.value for c in pair if id(c) not in sizes)
+    return sizes.get(id(node), 0)
+
+
+MAX_YAML_DEPTH = 64
+"""Deepest nesting of sequences / mappings a YAML document may have (the project's files: < 6)."""
+
+
+def yaml_depth(
+    text: str, loader: Any = None, what: str = "YAML document", limit: int = MAX_YAML_DEPTH
+) -> int:
+    """The deepest nesting of ``text``'s collections, read from the parser's event stream (which
+    does not recurse, unlike the composer); above ``limit`` raises :class:`ResourceLimitError`."""
+    import yaml
+
+    ld = (loader or yaml.SafeLoader)(text)
+    depth = deepest = 0
+    try:
+        while ld.check_event():
+            event = ld.get_event()
+            if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+                depth += 1
+                if depth > limit:
+                    raise ResourceLimitError(
+                        f"{what} nests collections more than {limit} levels deep: refused",
+                        limit_name="max_depth", value=depth, limit=limit,
+                    )  # fmt: skip
+                deepest = max(deepest, depth)
+            elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+                depth -= 1
+    finally:
+        ld.dispose()
+    return deepest
+
+
+def safe_yaml_load(
+    text: str, loader: Any = None, what: str = "YAML document", max_nodes: int = MAX_YAML_NODES
+) -> Any:
+    """``yaml.load(text, loader)`` (default ``yaml.SafeLoader``) after checking that the document
+    nests at most :data:`MAX_YAML_DEPTH` levels (:func:`yaml_depth`) and, aliases expanded, has at
+    most ``max_nodes`` nodes (:func:`yaml_expanded_nodes`), so a few hundred bytes of nested aliases
+    cannot become gigabytes when the value is copied or printed. Either limit raises
+    :class:`ResourceLimitError`; malformed YAML raises ``yaml.YAMLError``."""
+    import yaml
+
+    cls = loader or yaml.SafeLoader
+    yaml_depth(text, cls, what)
+    ld = cls(text)
+    try:
+        node = ld.get_single_node()
+        if node is None:
+            return None
+        yaml_expanded_nodes(node, max_nodes, what)
+        return ld.construct_document(node)
+    finally:
+        ld.dispose()
+
+
+_FLOAT_WITHOUT_DOT = re.compile(r"[-+]?[0-9]+(\.[0-9]*)?[eE][-+]?[0-9]+")
+
+
+def yaml_number(value: Any) -> Any:
+    """``value``, except a string YAML 1.1 leaves unread although it is a number (``"3e-4"``: PyYAML
+    wants a dot, ``3.0e-4``), which becomes that float."""
+    if isinstance(value, str) and len(value) < 64 and _FLOAT_WITHOUT_DOT.fullmatch(value.strip()):
+        return float(value)
+    return value
+
+
+# -- sizes that become allocations -------------------------------------------------------------------
+MAX_LAYER_WIDTH = 100_000
+MAX_BUFFER_ELEMENTS = 100_000_000
+"""Largest number of floats a rollout / replay buffer may hold (``n_steps * n_envs`` or
+``buffer_size * n_envs`` times the observation and action sizes): 400 MB of float32."""
+
+
+def network_parameters(name: str, net_arch: Any, n_in: int, n_out: int, max_parameters: int) -> int:
+    """An upper estimate of the parameters of SB3 MLP(s) with ``net_arch`` (a list of widths, or a
+    dict of them: ``pi``/``vf``/``qf``) between ``n_in`` inputs and ``n_out`` outputs; a malformed
+    architecture raises ``ValueError``, one above ``max_parameters`` :class:`ResourceLimitError`,
+    before anything is built."""
+    if net_arch is None:
+        return 0
+    if isinstance(net_arch, Mapping):
+        lists = list(net_arch.values())
+    else:
+        lists = [net_arch]
+    total = 0
+    for widths in lists:
+        if not isinstance(widths, (list, tuple)) or len(widths) > 100:
+            raise ValueError(f"{name} must be a list of at most 100 layer widths, got {short_repr(widths)}")
+        prev = n_in + n_out  # a critic reads the action too
+        for w in widths:
+            width = positive_int(f"{name} layer width", w, maximum=MAX_LAYER_WIDTH)
+            total += (prev + 1) * width
+            prev = width
+        total += (prev + 1) * max(n_out, 1)
+    if len(lists) == 1:
+        total *= 2  # one list shared by actor and critic: two networks
+    if total > max_parameters:
+        raise ResourceLimitError(
+            f"{name}={short_repr(net_arch)} builds about {total} parameters, above the limit "
+            f"{max_parameters}",
+            limit_name="net_arch", value=total, limit=max_parameters,
+        )  # fmt: skip
+    return total
+
+
+def buffer_elements(
+    settings: Mapping[str, Any], n_obs: int, n_act: int, limit: int = MAX_BUFFER_ELEMENTS
+) -> int:
+    """The floats the rollout / replay buffer of ``settings`` (``n_steps``, ``n_envs``,
+    ``buffer_size``, ``batch_size``; missing or ``None`` entries are skipped) would allocate;
+    above ``limit`` raises :class:`ResourceLimitError` naming the setting (instead of a
+    ``MemoryError`` once SB3 allocates it)."""
+
+    def get(key: str) -> int | None:
+        v = settings.get(key)
+        if v is None:
+            return None
+        if isinstance(v, str):
+            raise TypeError(f"{key} must be an integer, got {short_repr(v)}")
+        return positive_int(key, v, maximum=10**15)
+
+    n_envs = get("n_envs") or 1
+    per_step = 2 * max(n_obs, 1) + max(n_act, 1) + 4
+    worst = 0
+    for key in ("n_steps", "buffer_size", "batch_size"):
+        n = get(key)
+        if n is None:
+            continue
+        elements = n * n_envs * per_step
+        if elements > limit:
+            raise ResourceLimitError(
+                f"{key}={n} (with n_envs={n_envs}) would allocate {elements} floats, above the limit "
+                f"{limit}: use a smaller {key}",
+                limit_name=key, value=n, limit=limit // (n_envs * per_step),
+            )  # fmt: skip
+        worst = max(worst, elements)
+    return worst

@@ -229,15 +229,20 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
     """
     file = Path(file)
     _check_regular(file)
-    with open(file) as fh:
-        table = yaml.safe_load(fh)
+    text = validation.read_regular_file(file, "config file", max_bytes=1024 * 1024)
+    try:
+        table = validation.safe_yaml_load(text.decode("utf-8"), what=f"config file {file}")
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
+        raise validation.FileFormatError(f"config file {file} is not YAML rds-gym can read: {exc}") from None
     if not isinstance(table, dict):
         raise ValueError(f"config file {file} must map environment ids to hyper-parameters")
     entry = table.get(env_id, table.get("default"))
     if entry is None:
         raise ValueError(f"no hyper-parameters for {env_id!r} (nor 'default') in {file}")
     if not isinstance(entry, dict):
-        raise ValueError(f"{file}: the entry for {env_id!r} must be a mapping, got {entry!r}")
+        raise ValueError(
+            f"{file}: the entry for {env_id!r} must be a mapping, got {validation.short_repr(entry)}"
+        )
     entry = copy.deepcopy(dict(entry))
     for section in sections:
         name = section_table(section)
@@ -248,10 +253,15 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
         if given is None:
             continue
         if not isinstance(given, dict):
-            raise ValueError(f"{file}: {name}[{env_id!r}] must be a mapping, got {given!r}")
+            raise ValueError(
+                f"{file}: {name}[{env_id!r}] must be a mapping, got {validation.short_repr(given)}"
+            )
         own = entry.get(section) or {}
         if not isinstance(own, dict):
-            raise ValueError(f"{file}: the {section} section of {env_id!r} must be a mapping, got {own!r}")
+            raise ValueError(
+                f"{file}: the {section} section of {env_id!r} must be a mapping, "
+                f"got {validation.short_repr(own)}"
+            )
         entry[section] = {**copy.deepcopy(given), **own}
     return entry
 
@@ -294,10 +304,12 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
         if not key.isidentifier():
             raise ValueError(f"hyper-parameter name must be an identifier, got {key!r}")
         try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"cannot read the value of {key!r} ({text!r}): {exc}") from None
-        out[key] = value
+            value = validation.safe_yaml_load(text, what=f"the value of {key!r}")
+        except (yaml.YAMLError, RecursionError) as exc:
+            raise ValueError(
+                f"cannot read the value of {key!r} ({validation.short_repr(text)}): {exc}"
+            ) from None
+        out[key] = validation.yaml_number(value)
     return out
 
 

@@ -57,6 +57,8 @@ from rds_gym import persistence, validation
 
 __all__ = [
     "MAX_ARCHIVE_BYTES",
+    "MAX_DATA_BYTES",
+    "MAX_POLICY_PARAMETERS",
     "REBUILT_ENTRIES",
     "ObsNormalization",
     "UnsafeAgentError",
@@ -71,15 +73,21 @@ __all__ = [
 ]
 
 MAX_ARCHIVE_BYTES = 512 * 1024 * 1024
-"""Largest uncompressed size of an SB3 archive read without ``trust`` (a zip bomb is refused first)."""
+"""Largest uncompressed size of an SB3 archive, the members of the zip files inside it included
+(``policy.pth`` is itself a zip whose tensors may be compressed): a zip bomb is refused first."""
+
+MAX_DATA_BYTES = 16 * 1024 * 1024
+"""Largest uncompressed size of an SB3 archive's ``data`` member (JSON; a few kB in practice)."""
 
 
 class AgentFileError(validation.FileFormatError):
     """A saved agent that cannot be read: malformed files, the wrong kind of file or directory."""
 
 
-class UnsafeAgentError(AgentFileError):
-    """A saved agent that could only be read by executing code from it (pass ``trust=True`` to allow)."""
+class UnsafeAgentError(AgentFileError, validation.UnsafeFileError):
+    """A saved agent that could only be read by executing code from it (pass ``trust=True`` to allow
+    pickled entries), or that names what would be imported (an environment id rds-gym does not
+    register, a ``module:attr`` string: refused even with ``trust``)."""
 
 
 # -- regular files only ------------------------------------------------------------------------------
@@ -389,12 +397,18 @@ REBUILT_ENTRIES: tuple[str, ...] = (
 def _read_data(path: Path) -> dict[str, Any]:
     try:
         with zipfile.ZipFile(path) as zf:
-            total = sum(i.file_size for i in zf.infolist())
-            if total > MAX_ARCHIVE_BYTES:
-                raise AgentFileError(f"{path}: {total} bytes uncompressed exceeds {MAX_ARCHIVE_BYTES}")
+            try:
+                validation.zip_uncompressed_bytes(zf, MAX_ARCHIVE_BYTES, what=str(path))
+            except validation.ResourceLimitError as exc:
+                raise AgentFileError(str(exc)) from None
             names = zf.namelist()
             if "data" not in names or "policy.pth" not in names:
                 raise AgentFileError(f"{path} is not a stable-baselines3 archive (no data / policy.pth)")
+            if zf.getinfo("data").file_size > MAX_DATA_BYTES:
+                raise AgentFileError(
+                    f"{path}: its data member has {zf.getinfo('data').file_size} bytes, above the limit "
+                    f"{MAX_DATA_BYTES} (an SB3 model's data is a few kB of JSON)"
+                )
             data = json.loads(zf.read("data").decode())
     except zipfile.BadZipFile as exc:
         raise AgentFileError(f"{path} is not a zip archive: {exc}") from None
@@ -431,6 +445,7 @@ def load_sb3_model(
     """
     path = check_regular_file(path, "model archive")
     data = _read_data(path)
+    _check_names_nothing_to_import(path, data)
     serialized = {k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v}
     policy_kwargs = dict(algo_kwargs.get("policy_kwargs") or {})
     rebuilt: dict[str, Callable[[], Any]] = {
@@ -463,6 +478,10 @@ def load_sb3_model(
             "would run code from the file. Pass trust=True (CLI: --trust) only for a file you trust."
         )
     custom = {k: rebuilt[k]() for k in serialized if k in rebuilt}
+    for key in ("env", "env_id", "env_name", "entry_point"):
+        if key in data:  # SB3 never saves them; a string "env" would reach gym.make (which imports)
+            custom[key] = None
+    _check_policy_size(path, data, policy_kwargs, observation_space, action_space)
     for key in ("policy_class", "observation_space", "action_space"):
         custom.setdefault(key, rebuilt[key]())
     if "policy_kwargs" in data and not isinstance(data["policy_kwargs"], dict):
@@ -473,6 +492,49 @@ def load_sb3_model(
         return algo.load(path, device="cpu", custom_objects=custom)
     except (KeyError, RuntimeError, ValueError, TypeError, AttributeError) as exc:
         raise AgentFileError(f"{path}: cannot rebuild the model from its archive: {exc}") from None
+
+
+def _check_names_nothing_to_import(path: Path, data: dict[str, Any]) -> None:
+    """Refuse an archive whose ``data`` names an environment rds-gym does not register.
+
+    SB3's ``load`` passes a string ``data["env"]`` to ``gym.make``, and gymnasium imports the module
+    of an id written ``"module:name"``: a file would choose what gets imported. SB3 itself never
+    saves ``env``; a registered rds-gym id is tolerated (and never made: :func:`load_sb3_model`
+    replaces it by ``None``), anything else is refused here with :class:`UnsafeAgentError`, before
+    SB3 or gymnasium sees it, whatever ``trust`` says. So are the other entries an environment could
+    be made from (``env_id``, ``env_name``, ``entry_point``).
+    """
+    for key in ("env", "env_id", "env_name", "entry_point"):
+        value = data.get(key)
+        if value is None or (isinstance(value, dict) and ":serialized:" in value):
+            continue  # absent, or a pickled entry (refused unless trusted, rebuilt otherwise)
+        validation.registered_env_id(value, f"{path}: its data entry {key!r}", error=UnsafeAgentError)
+
+
+MAX_POLICY_PARAMETERS = 20_000_000
+"""Largest number of network parameters a loaded model may declare (the project's are < 200 000)."""
+
+
+def _check_policy_size(
+    path: Path, data: dict[str, Any], policy_kwargs: dict[str, Any], observation_space: Any, action_space: Any
+) -> None:
+    """Refuse a ``net_arch`` whose network would exceed :data:`MAX_POLICY_PARAMETERS` before SB3
+    builds it (and rollout / replay buffers above :data:`rds_gym.validation.MAX_BUFFER_ELEMENTS`)."""
+    stored = data.get("policy_kwargs")
+    net_arch = policy_kwargs.get("net_arch")
+    if net_arch is None and isinstance(stored, dict):
+        net_arch = stored.get("net_arch")
+    n_in = int(np.prod(getattr(observation_space, "shape", ()) or (1,)))
+    n_out = int(np.prod(getattr(action_space, "shape", ()) or (1,)))
+    try:
+        validation.network_parameters("net_arch", net_arch, n_in, n_out, MAX_POLICY_PARAMETERS)
+        validation.buffer_elements(
+            {k: data.get(k) for k in ("n_steps", "n_envs", "buffer_size", "batch_size")}, n_in, n_out
+        )
+    except validation.ResourceLimitError as exc:
+        raise AgentFileError(f"{path}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise AgentFileError(f"{path}: {exc}") from None
 
 
 def _constant_entry(value: Any) -> Callable[[], Any]:

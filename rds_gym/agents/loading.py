@@ -197,9 +197,11 @@ def read_zoo_yaml(path: str | os.PathLike) -> Any:
     anything (any Python tag other than ``OrderedDict`` is refused)."""
     data = validation.read_regular_file(path, "zoo YAML file", max_bytes=_MAX_YAML_BYTES)
     try:
-        return yaml.load(data.decode("utf-8"), Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        return validation.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise AgentFileError(f"{path}: not a YAML file rds-gym can read safely: {exc}") from None
+    except validation.ResourceLimitError as exc:
+        raise AgentFileError(str(exc)) from None
 
 
 def _zoo_params_dir(folder: Path) -> Path | None:

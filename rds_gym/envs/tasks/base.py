@@ -179,11 +179,20 @@ class ReferenceTask:
             self.reference_offsets = ()
             return
         if isinstance(offsets, (str, bytes)) or not isinstance(offsets, Sequence):
-            raise TypeError(f"reference_offsets must be a sequence of step offsets or None, got {offsets!r}")
+            raise TypeError(
+                "reference_offsets must be a sequence of step offsets or None, got "
+                f"{validation.short_repr(offsets)}"
+            )
+        if len(offsets) > MAX_REFERENCE_OFFSET + 1:
+            raise ValueError(
+                f"reference_offsets has {len(offsets)} entries; distinct steps in "
+                f"[0, {MAX_REFERENCE_OFFSET}] are at most {MAX_REFERENCE_OFFSET + 1}"
+            )
         offs = tuple(validation.non_negative_int("reference_offsets", o) for o in offsets)
         if len(set(offs)) != len(offs) or any(o > MAX_REFERENCE_OFFSET for o in offs):
             raise ValueError(
-                f"reference_offsets must be distinct steps in [0, {MAX_REFERENCE_OFFSET}], got {offsets!r}"
+                f"reference_offsets must be distinct steps in [0, {MAX_REFERENCE_OFFSET}], got "
+                f"{validation.short_repr(offsets)}"
             )
         self.reference_offsets = offs
 
