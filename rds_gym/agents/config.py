@@ -80,6 +80,8 @@ ZOO_KEYS: tuple[str, ...] = (
 """rl-baselines3-zoo's own keys (``ExperimentManager._preprocess_hyperparams``), besides the algorithm's."""
 
 _UNSUPPORTED_ZOO_KEYS = ("frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs")
+_IMPORTING_ZOO_KEYS = ("callback", "vec_env_wrapper")
+"""Zoo keys whose values are dotted names the zoo imports: refused by name, never imported."""
 _SET_BY_TRAIN = ("verbose", "seed", "tensorboard_log", "device", "env", "_init_setup_model")
 _SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")
 
@@ -185,13 +187,21 @@ def parse_wrappers(spec: Any) -> Wrappers:
         elif isinstance(item, dict) and len(item) == 1:
             name, given = next(iter(item.items()))
             if given is not None and not isinstance(given, dict):
-                raise ValueError(f"env_wrapper {name!r}: its arguments must be a mapping, got {given!r}")
+                raise ValueError(
+                    f"env_wrapper {validation.short_repr(name)}: its arguments must be a mapping, "
+                    f"got {validation.short_repr(given)}"
+                )
             kwargs = dict(given or {})
         else:
-            raise ValueError(f"env_wrapper entries must be a name or {{name: kwargs}}, got {item!r}")
-        cls = WRAPPERS.get(name)
+            raise ValueError(
+                f"env_wrapper entries must be a name or {{name: kwargs}}, got {validation.short_repr(item)}"
+            )
+        cls = WRAPPERS.get(name) if isinstance(name, str) else None
         if cls is None:
-            raise ValueError(f"unknown env_wrapper {name!r}; known: {sorted(WRAPPERS)}")
+            raise validation.UnsafeFileError(
+                f"unknown env_wrapper {validation.short_repr(name)}; known: {sorted(WRAPPERS)} (rds-gym "
+                "imports no class a config names: only these are accepted)"
+            )
         out.append((cls, kwargs))
     return out
 
@@ -371,6 +381,12 @@ def resolve(config: dict[str, Any], algo: type, sections: dict[str, dict[str, An
         raise ValueError(f"unknown config keys {unknown}; allowed: {allowed}")
     for key in _UNSUPPORTED_ZOO_KEYS:
         if cfg.get(key) not in (None, {}, []):
+            if key in _IMPORTING_ZOO_KEYS:
+                raise validation.UnsafeFileError(
+                    f"config key {key!r} is a zoo key rds-gym does not support: it names "
+                    f"{validation.short_repr(cfg[key])}, a class the zoo would import (rds-gym imports "
+                    "nothing a config names)"
+                )
             raise ValueError(f"config key {key!r} is a zoo key rds-gym does not support")
     if cfg.get("policy", "MlpPolicy") != "MlpPolicy":
         raise ValueError(f"policy must be 'MlpPolicy', got {cfg['policy']!r}")

@@ -258,9 +258,7 @@ def _spec_from_header(header: Any) -> Any:
         goal = validation.vector("goal", header["goal"], dim)
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"malformed DS agent file: spec {exc}") from None
-    from rds_gym.envs import ENV_IDS
-
-    validation.choice("env_id", env_id, ENV_IDS)
+    validation.registered_env_id(env_id, "the DS agent file's spec")
     spec = _LOAD_SPEC.get()
     if spec is None:
         import gymnasium as gym

@@ -269,9 +269,9 @@ class LearnedAgent:
                 raise AgentFileError(
                     f"{meta_file} has no {key!r} (a learned agent records what it was trained on)"
                 )
-        from rds_gym.envs import ENV_IDS
+        from rds_gym.agents.files import UnsafeAgentError
 
-        validation.choice("env_id", meta["env_id"], ENV_IDS)
+        validation.registered_env_id(meta["env_id"], f"{meta_file}: its env_id", error=UnsafeAgentError)
         variant = get_variant(meta["variant"])
         config = meta.get("config")
         if config is None and (directory / "config.json").is_file():
@@ -313,12 +313,11 @@ class LearnedAgent:
 
 
 def _env_spaces(env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
-    """The observation and action spaces of a registered environment (made and closed)."""
-    import gymnasium as gym
+    """The observation and action spaces of a registered environment (made and closed; any other id
+    is refused before gymnasium sees it: ids come from files here)."""
+    from rds_gym.envs import make
 
-    import rds_gym  # noqa: F401  (registers the environments)
-
-    env = gym.make(env_id, **env_kwargs)
+    env = make(env_id, **env_kwargs)
     try:
         return env.observation_space, env.action_space
     finally:

@@ -221,9 +221,10 @@ def _zoo_env_id(args: dict[str, Any], params_dir: Path) -> str:
     if not isinstance(env, str):
         candidates = [e for e in ENV_IDS if e.replace("/", "-").replace(":", "-") == params_dir.name]
         env = candidates[0] if candidates else None
-    if env not in ENV_IDS:
-        raise AgentFileError(f"{params_dir.parent}: a zoo run for {env!r}, not an rds-gym environment")
-    return str(env)
+    from rds_gym.agents.files import UnsafeAgentError
+
+    where = f"{params_dir.parent}: a zoo run whose args.yml"
+    return validation.registered_env_id(env, where, error=UnsafeAgentError)
 
 
 def load_zoo_agent(
@@ -235,8 +236,8 @@ def load_zoo_agent(
     hyper-parameters come from ``<env>/config.yml``, the env id and ``env_kwargs`` from
     ``<env>/args.yml``, the algorithm from ``args.yml`` (or the folder two levels up, ``logs/<algo>/``).
     """
-    from rds_gym.agents.config import ZOO_KEYS, algo_parameters, literal, schedule
-    from rds_gym.agents.files import load_sb3_model, read_vecnormalize_pickle
+    from rds_gym.agents.config import ZOO_KEYS, algo_parameters, literal, parse_wrappers, schedule
+    from rds_gym.agents.files import UnsafeAgentError, load_sb3_model, read_vecnormalize_pickle
     from rds_gym.agents.learned import LearnedAgent, _env_spaces
 
     folder = Path(folder)
@@ -248,6 +249,10 @@ def load_zoo_agent(
     if not isinstance(config, dict) or not isinstance(args, dict):
         raise AgentFileError(f"{params_dir}: config.yml / args.yml must be mappings")
     env_id = _zoo_env_id(args, params_dir)
+    try:  # before anything else is read: a wrapper the file names is never imported
+        wrappers = parse_wrappers(config.get("env_wrapper"))
+    except validation.UnsafeFileError as exc:
+        raise UnsafeAgentError(f"{params_dir}/config.yml: {exc}") from None
     algo_name = str(args.get("algo") or folder.parent.name).lower()
     import stable_baselines3
 
@@ -289,16 +294,14 @@ def load_zoo_agent(
     normalizer = None
     if literal("normalize", config.get("normalize", False)) not in (False, None):
         normalizer = read_vecnormalize_pickle(params_dir / "vecnormalize.pkl", trust=trust)
-    from rds_gym.agents.config import parse_wrappers
     from rds_gym.agents.wrappers import ResidualDSAction
 
     residual = None
-    wrappers = parse_wrappers(config.get("env_wrapper"))
     residual_kw = [kw for cls, kw in wrappers if cls is ResidualDSAction]
     if residual_kw:
-        import gymnasium as gym
+        from rds_gym.envs import make
 
-        e = ResidualDSAction(gym.make(env_id, **env_kwargs), **residual_kw[0])
+        e = ResidualDSAction(make(env_id, **env_kwargs), **residual_kw[0])
         residual = e.residual
         e.close()
     meta = {
@@ -344,11 +347,9 @@ def _off_policy_entries(algo: type, config: dict[str, Any], action_space: Any) -
 def _default_shape(env_id: str) -> str | None:
     if "LasaDraw" not in env_id:
         return None
-    import gymnasium as gym
+    from rds_gym.envs import make
 
-    import rds_gym  # noqa: F401
-
-    e = gym.make(env_id)
+    e = make(env_id)
     try:
         from rds_gym.envs import task_spec
 

@@ -57,7 +57,10 @@ def saturation(agent: Any, demos: tuple[int, ...] = TRAIN_DEMOS, seed: int = 0) 
     from each of ``demos``' starts: ``demo``, ``sea``, ``success``, ``final_distance``, ``steps``,
     ``at_bound`` (fraction of steps), ``mean_abs`` / ``std`` (per-axis medians over the episode's steps of
     the unclipped Gaussian's ``|mean|`` and deviation; ``None`` without one)."""
-    env = gym.make(agent.env_id, shape=agent.shape, **agent_observation_kwargs(agent))
+    from rds_gym import validation
+
+    env_id = validation.registered_env_id(agent.env_id, f"the agent {validation.short_repr(agent)}")
+    env = gym.make(env_id, shape=agent.shape, **agent_observation_kwargs(agent))
     out = []
     try:
         for demo in demos:

@@ -125,8 +125,10 @@ def evaluate_agent(
     import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
-    from rds_gym.envs import agent_observation_kwargs, task_spec
+    from rds_gym import validation
+    from rds_gym.envs import ENV_IDS, agent_observation_kwargs, task_spec
 
+    validation.choice("env_id", env_id, ENV_IDS)  # never gym.make an id gymnasium would import from
     rows = []
     if protocol is not None and not protocol.runs_perturbations(shape):
         conditions = tuple(c for c in conditions if c.name == "clean")
