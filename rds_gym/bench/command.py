@@ -2,13 +2,24 @@
 
 A subset of the grid (``--agents``, ``--shapes``, ``--seeds``) never writes over the committed full
 results unless it is a ``--part`` at the grid's budget: then its records add to the full directory,
-so a long grid can be run agent by agent and seed by seed. Errors in the selection are
-:class:`~rds_gym.validation.UsageError`.
+so a long grid can be run agent by agent and seed by seed. "The full results" are both
+``results/bench`` under the working directory and the one beside the package (a source checkout's
+committed results), compared as resolved paths, so ``--out /path/to/checkout/results/bench`` from
+elsewhere is refused too.
+
+**Nothing a user saved is replaced without a word.** ``summary.md`` states the grid it tables
+(protocol, learned budget: :func:`rds_gym.bench.summary.grid_line`); a run whose grid differs from
+the one of the ``summary.md`` / ``episodes.csv`` already in its output directory (or that finds
+them without a readable grid) is refused before anything runs, naming the file, unless
+``--overwrite`` is given. Valid records of ``runs/`` that are not of the run's grid are never
+counted, and never dropped silently either: a warning and a section of ``summary.md`` count them.
+Errors in the selection are :class:`~rds_gym.validation.UsageError`.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -18,6 +29,27 @@ from rds_gym.validation import UsageError
 
 FULL_BENCH = Path("results/bench")
 QUICK_BENCH = Path("results/bench-quick")
+PACKAGE_RESULTS = Path(__file__).resolve().parents[2] / "results"
+"""The ``results/`` folder beside the package: a source checkout's committed results."""
+
+
+def _same_dir(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` are the same directory (``os.path.samefile`` when both exist, else
+    their resolved paths: symlinks, ``..`` and the working directory do not matter)."""
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
+def protected_dirs(full: Path) -> list[Path]:
+    """Where the full results of the grid written to ``full`` live: under the working directory and
+    beside the package."""
+    return [full, PACKAGE_RESULTS / full.name]
+
+
 JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
 
 
@@ -76,15 +108,62 @@ def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     full = QUICK_BENCH if args.quick else FULL_BENCH
     if args.out:
         out = Path(args.out)
-        if subset and not into_full and out.resolve() == full.resolve():
+        hit = next((p for p in protected_dirs(full) if _same_dir(out, p)), None)
+        if subset and not into_full and hit is not None:
             raise UsageError(
-                f"a run on a subset (--agents / --shapes) must not write over {full} unless it is a --part "
-                "at the grid's budget; use another --out"
+                f"a run on a subset (--agents / --shapes) must not write over {hit} (the full results) "
+                "unless it is a --part at the grid's budget; use another --out"
             )
         command += f" --out {args.out}"  # the summary's command must rebuild this directory
     else:
         out = Path(args.partial_root) / full.name if subset and not into_full else full
     return jobs, out, command
+
+
+def check_grid(out: Path, grid: tuple[str, int | None], overwrite: bool) -> None:
+    """Refuse (:class:`UsageError`) to write a summary of ``grid`` (protocol, learned budget) over
+    the ``summary.md`` / ``episodes.csv`` / ``curves.csv`` of another grid in ``out`` (or of one
+    that cannot be told), unless ``overwrite``."""
+    from rds_gym.bench.summary import grid_line, read_grid
+
+    existing = [out / n for n in ("summary.md", "episodes.csv", "curves.csv") if (out / n).exists()]
+    if overwrite or not existing:
+        return
+    stored = read_grid(out / "summary.md") if (out / "summary.md").exists() else None
+    if stored == grid:
+        return
+    theirs = (
+        f"results of another grid ({grid_line(*stored)[len('Grid: ') :].rstrip('.')})"
+        if stored is not None
+        else "results whose grid cannot be told (no readable 'Grid:' or 'Written by `rds-gym bench'"
+        " line in summary.md)"
+    )
+    raise UsageError(
+        f"{existing[0]} holds {theirs}; this run's is {grid_line(*grid)[len('Grid: ') :].rstrip('.')}, "
+        "and writing its summary would replace them. Nothing was run or written: use another --out "
+        "(or the command that wrote them), or pass --overwrite to replace them"
+    )
+
+
+def _left_out(records: list[dict], ids: set[str], grid_jobs: list, protocol: str) -> dict[str, list[str]]:
+    """The valid records not of the grid (reason → job ids): another protocol, another budget of a
+    grid job, or a job outside the grid."""
+    by_run = {(j.agent, j.env_id, j.shape, j.seed): j for j in grid_jobs}
+    out: dict[str, list[str]] = {}
+    for r in records:
+        if r.get("job_id") in ids:
+            continue
+        given = r.get("job")
+        job: dict = given if isinstance(given, dict) else {}
+        twin = by_run.get((job.get("agent"), job.get("env_id"), job.get("shape"), job.get("seed")))
+        if job.get("protocol") != protocol:
+            reason = f"of protocol {job.get('protocol')!r} (the grid's: {protocol!r})"
+        elif twin is not None and job.get("timesteps") != twin.timesteps:
+            reason = f"at another budget ({job.get('timesteps')} steps; the grid's: {twin.timesteps})"
+        else:
+            reason = "of jobs outside the grid (agent, shape or seed)"
+        out.setdefault(reason, []).append(str(r.get("job_id")))
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -98,8 +177,11 @@ def run(args: argparse.Namespace) -> int:
     from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
-    grid_ids = {j.job_id for j in bench.grid_jobs(bench.QUICK if args.quick else bench.FULL, args.timesteps)}
+    grid = bench.QUICK if args.quick else bench.FULL
+    all_grid_jobs = bench.grid_jobs(grid, args.timesteps)
+    grid_ids = {j.job_id for j in all_grid_jobs}
     check_out_dir(out)
+    check_grid(out, (grid.protocol.name, args.timesteps), args.overwrite)
     if args.backend == "ray" and args.address:
         from rds_gym.bench.runner import check_ray_address
 
@@ -148,11 +230,23 @@ def run(args: argparse.Namespace) -> int:
     # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
     ids = grid_ids | {j.job_id for j in jobs}
     still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
-    records = [r for r in bench.load_records(out, still_bad) if r.get("job_id") in ids]
+    stored = bench.load_records(out, still_bad)
+    records = [r for r in stored if r.get("job_id") in ids]
+    left_out = _left_out(stored, ids, all_grid_jobs, grid.protocol.name)
     if args.summary_only:
         for b in still_bad:
             print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
-    md = write_summary(records, out, command, bad=still_bad)
+    if left_out:
+        n = sum(len(v) for v in left_out.values())
+        why = "; ".join(f"{len(v)} {reason}" for reason, v in sorted(left_out.items()))
+        print(
+            f"rds-gym: warning: {n} valid run record(s) in {out}/runs/ are not of this grid and are not "
+            f"counted ({len(records)} counted, {len(stored)} valid on disk): {why}; summary.md lists them",
+            file=sys.stderr,
+        )
+    md = write_summary(
+        records, out, command, bad=still_bad, grid=(grid.protocol.name, args.timesteps), left_out=left_out
+    )
     for (agent, env_id), groups in mixed_configs(records).items():
         print(
             f"rds-gym: warning: {agent} on {env_id} pools runs of {len(groups)} configs (see summary.md)",
@@ -211,6 +305,12 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
         "--summary-only",
         action="store_true",
         help="run nothing: rebuild summary.md, the CSVs and the figures from the records stored in --out",
+    )
+    b.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a summary.md / episodes.csv in --out that tables another grid (protocol, budget); "
+        "without it such a run is refused before anything runs",
     )
     b.add_argument("--no-figures", action="store_true")
     b.add_argument("--no-progress", action="store_true")

@@ -9,6 +9,8 @@ import csv
 import io
 import json
 import math
+import re
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +34,55 @@ from rds_gym.bench.tables import (
 )
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["write_summary", "COLUMNS", "glance_columns", "mixed_configs"]
+__all__ = ["write_summary", "COLUMNS", "glance_columns", "grid_line", "mixed_configs", "read_grid"]
+
+
+def grid_line(protocol: str, timesteps: int | None) -> str:
+    """The line of ``summary.md`` naming the grid its numbers come from (:func:`read_grid` reads it):
+    the evaluation protocol and the learned agents' budget (``None``: the grid's own, per agent)."""
+    budget = "the grid's own (per agent)" if timesteps is None else f"{timesteps} steps per run"
+    return f"Grid: protocol `{protocol}`, learned budget {budget}."
+
+
+_GRID_LINE = re.compile(
+    r"^Grid: protocol `([^`]+)`, learned budget (?:the grid's own|([0-9]+) steps per run)"
+)
+_WRITTEN_BY = re.compile(r"^Written by `(rds-gym bench[^`]*)`")
+
+
+def read_grid(summary: str | Path) -> tuple[str, int | None] | None:
+    """``(protocol name, learned budget or None)`` of the bench summary at ``summary``, from its
+    :func:`grid_line` or, for a summary written before that line, from the command it names
+    (``--quick`` → the quick protocol, ``--timesteps N`` → budget ``N``); ``None`` when the file
+    is not a bench summary (or cannot be read): its grid is unknown."""
+    from rds_gym import validation
+    from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL
+
+    try:
+        text = validation.read_regular_file(summary, "bench summary", max_bytes=64 * 1024 * 1024)
+        lines = text.decode("utf-8", errors="replace").splitlines()[:20]
+    except (OSError, ValueError):
+        return None
+    for line in lines:
+        m = _GRID_LINE.match(line)
+        if m:
+            return m.group(1), None if m.group(2) is None else int(m.group(2))
+    for line in lines:
+        m = _WRITTEN_BY.match(line)
+        if m:
+            try:
+                words = shlex.split(m.group(1))
+            except ValueError:
+                return None
+            protocol = QUICK_PROTOCOL.name if "--quick" in words else FULL_PROTOCOL.name
+            timesteps = None
+            if "--timesteps" in words:
+                i = words.index("--timesteps")
+                if i + 1 >= len(words) or not words[i + 1].isdigit():
+                    return None
+                timesteps = int(words[i + 1])
+            return protocol, timesteps
+    return None
 
 
 def mixed_configs(records: list[dict[str, Any]]) -> dict[tuple[str, str], list[list[str]]]:
@@ -224,9 +274,16 @@ def write_summary(
     out: str | Path,
     command: str,
     bad: list[dict[str, Any]] | None = None,
+    grid: tuple[str, int | None] | None = None,
+    left_out: dict[str, list[str]] | None = None,
 ) -> Path:
     """Write ``episodes.csv``, ``curves.csv``, ``summary.md``; returns the Markdown path (the figures:
-    :func:`rds_gym.bench.figures.write_all`, which reads these tables)."""
+    :func:`rds_gym.bench.figures.write_all`, which reads these tables).
+
+    ``grid`` (protocol name, learned budget) is stated in the summary (:func:`grid_line`), so a
+    later run can tell whether it would replace results of another grid; ``left_out`` (reason →
+    job ids) lists the valid records stored beside it that are not of that grid, hence not counted.
+    """
     out = Path(out)
     rows = episode_rows(records)
     curves = curve_rows(records)
@@ -239,6 +296,7 @@ def write_summary(
         f"Written by `{command}` from the {len(records)} run records in `runs/` (every number below is "
         "computed from `episodes.csv`, which holds their episodes).",
         "",
+        *([grid_line(*grid), ""] if grid is not None else []),
         "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
         "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
         "and, on the test shapes, from the seen starts offset by 2-20 mm; deterministic actions, the plain",
@@ -260,6 +318,19 @@ def write_summary(
     if failed:
         lines += ["", "## Failed runs", ""]
         lines += [f"- `{r['job_id']}`: {str(r.get('error', '?'))[:300]}" for r in failed]
+    if left_out:
+        n = sum(len(v) for v in left_out.values())
+        lines += ["", f"## Records of other grids ({n}: not counted above)", ""]
+        lines += [
+            "Valid run records in `runs/` that are not jobs of this summary's grid; the command that ran",
+            "them (another `--timesteps`, `--quick`) tables them, into another `--out`.",
+            "",
+        ]
+        for reason, job_ids in sorted(left_out.items()):
+            shown = ", ".join(f"`{i}`" for i in job_ids[:10]) + (
+                f" and {len(job_ids) - 10} more" if len(job_ids) > 10 else ""
+            )
+            lines.append(f"- {len(job_ids)} {reason}: {shown}")
     if bad:
         lines += ["", "## Records ignored (not counted; a run recomputes their jobs)", ""]
         lines += [f"- `{Path(b['file']).name}`: {b['error']}" for b in bad]
