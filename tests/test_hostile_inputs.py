@@ -217,3 +217,132 @@ def test_ds_agent_file_naming_an_importing_env_is_refused(tmp_path: Path, bait: 
     with pytest.raises(validation.UnsafeFileError, match="module"):
         _spec_from_header(header)
     bait.check_not_imported()
+
+
+# -- 2. nothing a user saved is lost ---------------------------------------------------------------------
+REPO = Path(__file__).resolve().parents[1]
+COMMITTED = REPO / "results" / "bench"
+SAVED = ("summary.md", "episodes.csv", "curves.csv")
+
+
+def _committed_looking(
+    dst: Path, runs: tuple[str, ...] = ("DMP_LasaDraw-v0_Angle_s0", "ppo_LasaDraw-v0_Angle_s0_1000000")
+) -> Path:
+    """A bench folder as the committed one: its summary.md / CSVs (written by ``rds-gym bench``,
+    before summaries stated their grid) and a few of its run records."""
+    (dst / "runs").mkdir(parents=True)
+    for name in SAVED:
+        shutil.copy(COMMITTED / name, dst / name)
+    for stem in runs:
+        shutil.copy(COMMITTED / "runs" / f"{stem}.json", dst / "runs" / f"{stem}.json")
+    return dst
+
+
+def _bytes(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--summary-only", "--timesteps", "1000"],
+        ["--part", "ds", "--timesteps", "1000"],
+        ["--summary-only", "--quick"],
+        ["--part", "learned", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0", "--timesteps", "64"],
+    ],
+)
+def test_a_run_of_another_grid_never_rewrites_saved_results(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], extra: list[str]
+) -> None:
+    from rds_gym import cli
+
+    out = _committed_looking(tmp_path / "bench")
+    before = _bytes(out)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["bench", *extra, "--out", str(out), "--no-figures", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "summary.md" in err and "--overwrite" in err and "Nothing was run or written" in err
+    assert _bytes(out) == before
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(
+        f"{s}.json" for s in ("DMP_LasaDraw-v0_Angle_s0", "ppo_LasaDraw-v0_Angle_s0_1000000")
+    )
+
+
+def test_the_same_grid_rebuilds_and_overwrite_replaces(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rds_gym import cli
+    from rds_gym.bench.summary import read_grid
+
+    out = _committed_looking(tmp_path / "bench")
+    monkeypatch.chdir(tmp_path)
+    argv = ["bench", "--out", str(out), "--no-figures", "--no-progress", "--summary-only"]
+    assert read_grid(out / "summary.md") == ("offsets-v1", None)  # from its "Written by" line
+    assert cli.main(argv) == 0  # the grid that wrote it: rebuilt
+    assert "Grid: protocol `offsets-v1`, learned budget the grid's own" in (out / "summary.md").read_text()
+    assert cli.main([*argv, "--timesteps", "1000"]) == 2
+    assert cli.main([*argv, "--timesteps", "1000", "--overwrite"]) == 0
+    assert read_grid(out / "summary.md") == ("offsets-v1", 1000)
+    capsys.readouterr()
+
+
+def test_results_of_unknown_grid_are_not_replaced(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rds_gym import cli
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "summary.md").write_text("# my own notes\n")
+    (out / "episodes.csv").write_text("agent,sea\nmine,1\n")
+    before = _bytes(out)
+    monkeypatch.chdir(tmp_path)
+    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(out)]
+    assert cli.main([*argv, "--summary-only", "--no-figures", "--no-progress"]) == 2
+    assert "cannot be told" in capsys.readouterr().err
+    assert _bytes(out) == before
+
+
+def test_the_full_results_are_found_from_any_working_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rds_gym import cli
+    from rds_gym.bench import command
+
+    checkout = tmp_path / "checkout" / "results"
+    (checkout / "bench").mkdir(parents=True)
+    monkeypatch.setattr(command, "PACKAGE_RESULTS", checkout)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    (elsewhere / "link").symlink_to(checkout)
+    parser = cli.build_parser()
+    for target in (checkout / "bench", elsewhere / "link" / "bench", Path("../checkout/results/bench")):
+        with pytest.raises(cli.UsageError, match="must not write over"):
+            command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", str(target)]))
+    _, out, _ = command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "mine"]))
+    assert out == Path("mine")
+
+
+def test_records_of_other_grids_are_counted_not_dropped_silently(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rds_gym import cli
+    from rds_gym.bench.runner import Job
+
+    out = _committed_looking(tmp_path / "bench")
+    for seed in range(3):  # a user's own runs at another budget, beside the grid's
+        record = json.loads((out / "runs" / "ppo_LasaDraw-v0_Angle_s0_1000000.json").read_text())
+        record["job"].update(seed=seed, timesteps=1234)
+        record["job_id"] = Job(**record["job"]).job_id
+        (out / "runs" / f"{record['job_id']}.json").write_text(json.dumps(record))
+    monkeypatch.chdir(tmp_path)
+    argv = ["bench", "--out", str(out), "--no-figures", "--no-progress", "--summary-only"]
+    assert cli.main(argv) == 0
+    captured = capsys.readouterr()
+    assert "3 valid run record(s)" in captured.err and "2 counted, 5 valid on disk" in captured.err
+    assert "another budget (1234 steps" in captured.err
+    text = (out / "summary.md").read_text()
+    assert "## Records of other grids (3: not counted above)" in text
+    assert "ppo_LasaDraw-v0_Angle_s2_1234" in text
+    assert "from the 2 run records" in text
