@@ -50,8 +50,34 @@ def _writable_file(path: str) -> Path:
         raise UsageError(f"cannot write {out}: directory {parent} does not exist")
     if not os.access(parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
         raise UsageError(f"cannot write {out}: permission denied")
+    if out.is_symlink():
+        raise UsageError(
+            f"cannot write {out}: it is a symbolic link, and writing it would replace the link's target"
+        )
     if out.exists() and not out.is_file():
         raise UsageError(f"cannot write {out}: it is not a regular file")
+    return out
+
+
+def _out_dir(path: str | None, files: tuple[str, ...]) -> Path | None:
+    """``--out`` of a command that writes ``files`` into a directory, checked before any work runs:
+    an existing non-directory (``/etc/passwd``, a FIFO), a directory not writable, or a file to
+    replace that is a symlink or not a regular file is a :class:`UsageError`."""
+    if path is None:
+        return None
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a directory; nothing was run")
+    if out.is_dir() and not os.access(out, os.W_OK):
+        raise UsageError(f"--out {out}: permission denied; nothing was run")
+    for name in files:
+        if (out / name).is_symlink():
+            raise UsageError(
+                f"--out {out}: {name} is a symbolic link, and writing it would replace the link's target; "
+                "nothing was run"
+            )
+        if (out / name).exists() and not (out / name).is_file():
+            raise UsageError(f"--out {out}: {name} exists and is not a regular file; nothing was run")
     return out
 
 
@@ -176,9 +202,7 @@ def _score(args: argparse.Namespace) -> int:
     """``rds-gym score``: the agent's row on the skill track's normalised scale."""
     from rds_gym.bench.score import score_agent
 
-    out = None if args.out is None else Path(args.out)
-    if out is not None and out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a directory")
+    out = _out_dir(args.out, ("episodes.csv", "score.md"))
     agent, env_id, shape = _load_cli_agent(args)
     name = args.name or Path(args.agent).name
     report = score_agent(agent, shape, env_id, name=name, quick=args.quick)
@@ -241,6 +265,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from rds_gym.envs import task_spec
 
     conditions = tuple(c for c in CONDITIONS if c.name in args.conditions)
+    out = _out_dir(args.out, ("episodes.csv", "summary.md"))  # before anything runs
     agent, env_id, shape = _load_cli_agent(args)
     env = _make_env(env_id, shape)
     try:
@@ -265,13 +290,12 @@ def _evaluate(args: argparse.Namespace) -> int:
         lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, env_id, cond.name), COLUMNS[:10])]
     text = "\n".join(lines) + "\n"
     print(text)
-    if args.out:
+    if out is not None:
         import csv
         import io
 
         from rds_gym.persistence import atomic_write_bytes
 
-        out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         fields = [k for k in rows[0] if k != "path"]
         buf = io.StringIO()
@@ -325,11 +349,19 @@ def _record(args: argparse.Namespace) -> int:
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames if f is not None]
     if not images:
         raise UsageError(f"{env_id} rendered no frames")
+    import io
+
+    from rds_gym.persistence import atomic_write_bytes
+
+    buf = io.BytesIO()
     if suffix == ".png":
-        images[-1].save(out)
+        images[-1].save(buf, format="PNG")
     else:
         ms = int(round(1000 * args.every * _control_dt(env_id, shape)))
-        images[0].save(out, save_all=True, append_images=images[1:], duration=max(ms, 20), loop=0)
+        images[0].save(
+            buf, format="GIF", save_all=True, append_images=images[1:], duration=max(ms, 20), loop=0
+        )
+    atomic_write_bytes(out, buf.getvalue())  # never through a symlink, never half-written
     print(
         f"{args.agent} on {env_id} {shape or ''} from start {args.demo}: {rec['steps']} steps, "
         f"success {rec['success']}, SEA {rec['sea']:.4g}, final distance {rec['final_distance']:.3g}; "

@@ -59,6 +59,7 @@ from rds_gym.validation import (
     FileFormatError,
     NotRegularFileError,
     ResourceLimitError,
+    check_not_symlink,
     check_replaceable,
     open_regular_file,
     positive_int,
@@ -251,11 +252,13 @@ def fsync_dir(directory: str | os.PathLike) -> None:
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` so that ``path`` holds either its old content or all of ``data``.
 
-    Follows a symlink to its target, keeps an existing file's permission bits, refuses to replace
-    anything that is not a regular file (:class:`~rds_gym.validation.NotRegularFileError`), fsyncs
-    the data (and the directory) before and after the rename, and removes its temporary file on any
-    error.
+    Refuses a ``path`` that is a symbolic link (:class:`~rds_gym.validation.SymlinkError`: writing
+    would replace the link's target, wherever it points) and anything that is not a regular file
+    (:class:`~rds_gym.validation.NotRegularFileError`), keeps an existing file's permission bits,
+    fsyncs the data (and the directory) before and after the rename, and removes its temporary file
+    on any error.
     """
+    check_not_symlink(path)
     target = Path(os.path.realpath(path))
     check_replaceable(target)  # NotRegularFileError for a FIFO, device, directory; parent must exist
     mode: int | None = None

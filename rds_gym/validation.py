@@ -40,10 +40,12 @@ __all__ = [
     "FileFormatError",
     "UnsafeFileError",
     "NotRegularFileError",
+    "SymlinkError",
     "EnvironmentVariableError",
     "UsageError",
     "check_regular_file",
     "check_replaceable",
+    "check_not_symlink",
     "open_regular_file",
     "read_regular_file",
     "read_json_file",
@@ -106,6 +108,26 @@ class UnsafeFileError(FileFormatError):
 
 class NotRegularFileError(ValueError, OSError):
     """A path to read or to replace exists but is not a regular file (FIFO, device, socket, directory)."""
+
+
+class SymlinkError(NotRegularFileError):
+    """A path to write is a symbolic link: rds-gym never writes through a link it did not create
+    (the write would replace the link's target, wherever it points)."""
+
+
+def check_not_symlink(path: str | os.PathLike, what: str = "file") -> Path:
+    """``path`` unless it is a symbolic link (:class:`SymlinkError` naming the link and its target).
+    Only the last component is looked at: a linked directory holding the file is fine."""
+    if os.path.islink(path):
+        try:
+            dest = os.readlink(os.fspath(path))
+        except OSError:
+            dest = "?"
+        raise SymlinkError(
+            f"refusing to write {what} {os.fspath(path)}: it is a symbolic link (to {short_repr(dest)}), "
+            "and writing it would replace the link's target; remove the link or write to another path"
+        )
+    return Path(path)
 
 
 class EnvironmentVariableError(ValueError):

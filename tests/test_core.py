@@ -270,18 +270,23 @@ def test_oversized_file_is_refused_before_reading(tmp_path):
         RDS.load(path, max_bytes=1000, max_rows=10**6)
 
 
-def test_save_follows_symlinks_keeps_permissions_and_leaves_no_temp(tmp_path):
+def test_save_refuses_a_symlink_keeps_permissions_and_leaves_no_temp(tmp_path):
+    from rds_gym.validation import SymlinkError
+
     model = RDS(LinearDS(3.0, dim=2), **GP).fit(arc_demo())
     target = tmp_path / "real.npz"
     model.save(target)
     os.chmod(target, 0o640)
+    before = target.read_bytes()
     link = tmp_path / "link.npz"
     link.symlink_to(target)
     model.partial_fit(arc_demo(20, offset=0.5))
-    model.save(link)
-    assert link.is_symlink() and os.readlink(link) == str(target)
+    with pytest.raises(SymlinkError, match="symbolic link"):
+        model.save(link)  # would replace the link's target
+    assert link.is_symlink() and os.readlink(link) == str(target) and target.read_bytes() == before
+    model.save(target)
     assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
-    assert RDS.load(target).n_train == model.n_train
+    assert RDS.load(link).n_train == model.n_train  # reading through a link is fine
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.npz", "real.npz"]
 
 

@@ -346,3 +346,87 @@ def test_records_of_other_grids_are_counted_not_dropped_silently(
     assert "## Records of other grids (3: not counted above)" in text
     assert "ppo_LasaDraw-v0_Angle_s2_1234" in text
     assert "from the 2 run records" in text
+
+
+# -- 3. outputs are never written through a symlink they did not create ----------------------------------
+def test_atomic_writes_refuse_a_symlink(tmp_path: Path) -> None:
+    from rds_gym import validation
+    from rds_gym.persistence import atomic_write_bytes
+
+    precious = tmp_path / "precious.txt"
+    precious.write_text("mine")
+    link = tmp_path / "summary.md"
+    link.symlink_to(precious)
+    with pytest.raises(validation.SymlinkError, match="symbolic link"):
+        atomic_write_bytes(link, b"overwritten")
+    assert precious.read_text() == "mine" and link.is_symlink()
+    (tmp_path / "linked_dir").symlink_to(tmp_path / "real_dir", target_is_directory=True)
+    (tmp_path / "real_dir").mkdir()
+    atomic_write_bytes(tmp_path / "linked_dir" / "ok.txt", b"ok")  # a linked folder is fine
+    assert (tmp_path / "real_dir" / "ok.txt").read_bytes() == b"ok"
+
+
+@pytest.mark.parametrize("name", ["summary.md", "episodes.csv", "runs/DMP_LasaDraw-v0_Angle_s0.json"])
+def test_bench_refuses_a_symlinked_output_before_running(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    from rds_gym import bench, cli
+
+    precious = tmp_path / "precious.txt"
+    precious.write_text("mine")
+    out = tmp_path / "bench"
+    (out / "runs").mkdir(parents=True)
+    (out / name).symlink_to(precious)
+    ran: list[object] = []
+    monkeypatch.setattr(bench, "run_jobs", lambda *a, **k: ran.append(a) or [])
+    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(out), "--no-progress"]
+    assert cli.main([*argv, "--no-figures"]) == 2
+    assert "symbolic link" in capsys.readouterr().err
+    assert not ran and precious.read_text() == "mine"
+
+
+def test_record_refuses_a_symlinked_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rds_gym import cli
+
+    precious = tmp_path / "precious.gif"
+    precious.write_bytes(b"mine")
+    (tmp_path / "run.gif").symlink_to(precious)
+    argv = ["record", "--agent", "DMP", "--shape", "Angle", "--out", str(tmp_path / "run.gif")]
+    assert cli.main(argv) == 2
+    assert "symbolic link" in capsys.readouterr().err
+    assert precious.read_bytes() == b"mine"
+
+
+@pytest.mark.parametrize("command", ["evaluate", "score"])
+@pytest.mark.parametrize("kind", ["file", "fifo", "symlink"])
+def test_evaluate_and_score_refuse_a_bad_out_before_evaluating(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    command: str,
+    kind: str,
+) -> None:
+    import os
+
+    from rds_gym import cli
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the agent was loaded before --out was checked")
+
+    monkeypatch.setattr(cli, "_load_cli_agent", never)
+    precious = tmp_path / "passwd"
+    precious.write_text("root:x:0:0")
+    out = tmp_path / "out"
+    if kind == "file":
+        out = precious
+    elif kind == "fifo":
+        os.mkfifo(out)
+    else:
+        out.mkdir()
+        written = "summary.md" if command == "evaluate" else "score.md"
+        (out / written).symlink_to(precious)
+    argv = [command, "--agent", "DMP", "--shape", "Angle", "--out", str(out)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "nothing was run" in err
+    assert precious.read_text() == "root:x:0:0"

@@ -344,6 +344,10 @@ def check_record(record: Any, stem: str | None = None) -> dict[str, Any]:
 
 
 def _check_regular(path: Path) -> None:
+    if path.is_symlink():  # a write would replace the link's target: refused before anything runs
+        raise StoreError(
+            errno.ELOOP, "a symbolic link; the bench never writes through a link it did not create", str(path)
+        )
     try:
         st = os.stat(path)
     except FileNotFoundError:
