@@ -68,6 +68,7 @@ __all__ = [
     "check_regular_file",
     "load_sb3_model",
     "read_vecnormalize_pickle",
+    "read_sb3_data",
     "serialized_entries",
     "write_files",
 ]
@@ -417,6 +418,12 @@ def _read_data(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise AgentFileError(f"{path}: its data member must be a JSON object")
     return data
+
+
+def read_sb3_data(path: str | os.PathLike) -> dict[str, Any]:
+    """The ``data`` member of an SB3 archive as JSON (nothing unpickled), after the archive's
+    uncompressed size, the zips inside it included, is checked against :data:`MAX_ARCHIVE_BYTES`."""
+    return _read_data(check_regular_file(path, "model archive"))
 
 
 def serialized_entries(path: str | os.PathLike) -> list[str]:

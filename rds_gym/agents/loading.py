@@ -11,7 +11,10 @@
   ``normalization.npz``) or the ``agent.json`` in it;
 - an rl-baselines3-zoo run folder (``logs/<algo>/<env>_<n>/``, holding ``<env>.zip`` and the
   ``<env>/`` folder with ``config.yml``, ``args.yml`` and, if normalised, ``vecnormalize.pkl``), or
-  a model ``.zip`` inside one (``best_model.zip``, a checkpoint).
+  a model ``.zip`` inside one (``best_model.zip``, a checkpoint);
+- any other ``.zip``: a plain stable-baselines3 archive written by ``model.save`` (PPO, A2C, SAC,
+  TD3, TQC), read without unpickling (:mod:`rds_gym.agents.sb3_archive`); ``env_id`` (default
+  ``rds_gym/LasaDraw-v0``) and ``shape`` then say the task it was trained on.
 
 Nothing in a loaded file is executed (see :mod:`rds_gym.agents.files`): the zoo's YAML files are read
 with a safe loader that knows only the ``OrderedDict`` tag the zoo writes, its ``vecnormalize.pkl``
@@ -106,12 +109,18 @@ def load_agent(
         agent = _load_ds_file(path, env)
     elif path.name == "agent.json":
         agent = _load_directory(path.parent, trust)
-    elif path.suffix == ".zip":
+    elif path.suffix == ".zip" and _zoo_params_dir(path.parent) is not None:
         agent = load_zoo_agent(path.parent, model=path, trust=trust)
+    elif path.suffix == ".zip" and path.name == "model.zip" and (path.parent / "agent.json").is_file():
+        agent = _load_directory(path.parent, trust)
+    elif path.suffix == ".zip":
+        from rds_gym.agents.sb3_archive import load_sb3_archive
+
+        agent = load_sb3_archive(path, env_id=env_id, shape=shape, trust=trust)
     else:
         raise AgentFileError(
             f"{path} is not an agent: expected a DS agent .npz, a learned agent's directory (or its "
-            "agent.json), an rl-baselines3-zoo run folder or a model .zip in one"
+            "agent.json), an rl-baselines3-zoo run folder, or a stable-baselines3 model .zip"
         )
     if env_id is not None or shape is not None:
         own_spec = getattr(agent, "spec", None)
