@@ -11,7 +11,10 @@
   ``normalization.npz``) or the ``agent.json`` in it;
 - an rl-baselines3-zoo run folder (``logs/<algo>/<env>_<n>/``, holding ``<env>.zip`` and the
   ``<env>/`` folder with ``config.yml``, ``args.yml`` and, if normalised, ``vecnormalize.pkl``), or
-  a model ``.zip`` inside one (``best_model.zip``, a checkpoint).
+  a model ``.zip`` inside one (``best_model.zip``, a checkpoint);
+- any other ``.zip``: a plain stable-baselines3 archive written by ``model.save`` (PPO, A2C, SAC,
+  TD3, TQC), read without unpickling (:mod:`rds_gym.agents.sb3_archive`); ``env_id`` (default
+  ``rds_gym/LasaDraw-v0``) and ``shape`` then say the task it was trained on.
 
 Nothing in a loaded file is executed (see :mod:`rds_gym.agents.files`): the zoo's YAML files are read
 with a safe loader that knows only the ``OrderedDict`` tag the zoo writes, its ``vecnormalize.pkl``
@@ -106,12 +109,18 @@ def load_agent(
         agent = _load_ds_file(path, env)
     elif path.name == "agent.json":
         agent = _load_directory(path.parent, trust)
-    elif path.suffix == ".zip":
+    elif path.suffix == ".zip" and _zoo_params_dir(path.parent) is not None:
         agent = load_zoo_agent(path.parent, model=path, trust=trust)
+    elif path.suffix == ".zip" and path.name == "model.zip" and (path.parent / "agent.json").is_file():
+        agent = _load_directory(path.parent, trust)
+    elif path.suffix == ".zip":
+        from rds_gym.agents.sb3_archive import load_sb3_archive
+
+        agent = load_sb3_archive(path, env_id=env_id, shape=shape, trust=trust)
     else:
         raise AgentFileError(
             f"{path} is not an agent: expected a DS agent .npz, a learned agent's directory (or its "
-            "agent.json), an rl-baselines3-zoo run folder or a model .zip in one"
+            "agent.json), an rl-baselines3-zoo run folder, or a stable-baselines3 model .zip"
         )
     if env_id is not None or shape is not None:
         own_spec = getattr(agent, "spec", None)
@@ -197,9 +206,11 @@ def read_zoo_yaml(path: str | os.PathLike) -> Any:
     anything (any Python tag other than ``OrderedDict`` is refused)."""
     data = validation.read_regular_file(path, "zoo YAML file", max_bytes=_MAX_YAML_BYTES)
     try:
-        return yaml.load(data.decode("utf-8"), Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        return validation.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise AgentFileError(f"{path}: not a YAML file rds-gym can read safely: {exc}") from None
+    except validation.ResourceLimitError as exc:
+        raise AgentFileError(str(exc)) from None
 
 
 def _zoo_params_dir(folder: Path) -> Path | None:
@@ -219,9 +230,10 @@ def _zoo_env_id(args: dict[str, Any], params_dir: Path) -> str:
     if not isinstance(env, str):
         candidates = [e for e in ENV_IDS if e.replace("/", "-").replace(":", "-") == params_dir.name]
         env = candidates[0] if candidates else None
-    if env not in ENV_IDS:
-        raise AgentFileError(f"{params_dir.parent}: a zoo run for {env!r}, not an rds-gym environment")
-    return str(env)
+    from rds_gym.agents.files import UnsafeAgentError
+
+    where = f"{params_dir.parent}: a zoo run whose args.yml"
+    return validation.registered_env_id(env, where, error=UnsafeAgentError)
 
 
 def load_zoo_agent(
@@ -233,8 +245,8 @@ def load_zoo_agent(
     hyper-parameters come from ``<env>/config.yml``, the env id and ``env_kwargs`` from
     ``<env>/args.yml``, the algorithm from ``args.yml`` (or the folder two levels up, ``logs/<algo>/``).
     """
-    from rds_gym.agents.config import ZOO_KEYS, algo_parameters, literal, schedule
-    from rds_gym.agents.files import load_sb3_model, read_vecnormalize_pickle
+    from rds_gym.agents.config import ZOO_KEYS, algo_parameters, literal, parse_wrappers, schedule
+    from rds_gym.agents.files import UnsafeAgentError, load_sb3_model, read_vecnormalize_pickle
     from rds_gym.agents.learned import LearnedAgent, _env_spaces
 
     folder = Path(folder)
@@ -246,6 +258,10 @@ def load_zoo_agent(
     if not isinstance(config, dict) or not isinstance(args, dict):
         raise AgentFileError(f"{params_dir}: config.yml / args.yml must be mappings")
     env_id = _zoo_env_id(args, params_dir)
+    try:  # before anything else is read: a wrapper the file names is never imported
+        wrappers = parse_wrappers(config.get("env_wrapper"))
+    except validation.UnsafeFileError as exc:
+        raise UnsafeAgentError(f"{params_dir}/config.yml: {exc}") from None
     algo_name = str(args.get("algo") or folder.parent.name).lower()
     import stable_baselines3
 
@@ -287,16 +303,14 @@ def load_zoo_agent(
     normalizer = None
     if literal("normalize", config.get("normalize", False)) not in (False, None):
         normalizer = read_vecnormalize_pickle(params_dir / "vecnormalize.pkl", trust=trust)
-    from rds_gym.agents.config import parse_wrappers
     from rds_gym.agents.wrappers import ResidualDSAction
 
     residual = None
-    wrappers = parse_wrappers(config.get("env_wrapper"))
     residual_kw = [kw for cls, kw in wrappers if cls is ResidualDSAction]
     if residual_kw:
-        import gymnasium as gym
+        from rds_gym.envs import make
 
-        e = ResidualDSAction(gym.make(env_id, **env_kwargs), **residual_kw[0])
+        e = ResidualDSAction(make(env_id, **env_kwargs), **residual_kw[0])
         residual = e.residual
         e.close()
     meta = {
@@ -342,11 +356,9 @@ def _off_policy_entries(algo: type, config: dict[str, Any], action_space: Any) -
 def _default_shape(env_id: str) -> str | None:
     if "LasaDraw" not in env_id:
         return None
-    import gymnasium as gym
+    from rds_gym.envs import make
 
-    import rds_gym  # noqa: F401
-
-    e = gym.make(env_id)
+    e = make(env_id)
     try:
         from rds_gym.envs import task_spec
 
