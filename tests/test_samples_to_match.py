@@ -72,3 +72,15 @@ def test_a_median_beyond_the_budget_is_said_so() -> None:
     m = samples_to_match(_curves(runs), "a", {"X": 100.0})
     assert m is not None and math.isinf(m["median"]) and m["censored"] == 3
     assert format_samples_to_match(m).startswith("beyond budget [beyond budget, beyond budget]")
+
+
+def test_an_incomplete_grid_says_so_first() -> None:
+    """A summary over part of its grid states how many runs it holds and which have no record."""
+    from rds_gym.bench.runner import Job
+    from rds_gym.bench.summary import coverage_lines
+
+    assert coverage_lines(10, []) == []
+    missing = [Job("sac", "rds_gym/LasaDraw-v0", s, seed) for s in ("Angle", "Snake") for seed in (1, 2)]
+    text = "\n".join(coverage_lines(6, missing))
+    assert "6 of 10 runs" in text
+    assert "sac on rds_gym/LasaDraw-v0: 4 run(s) missing (shapes Angle, Snake; seeds 1, 2)" in text

@@ -266,8 +266,17 @@ def run(args: argparse.Namespace) -> int:
             f"counted ({len(records)} counted, {len(stored)} valid on disk): {why}; summary.md lists them",
             file=sys.stderr,
         )
+    have = {r.get("job_id") for r in records}
+    # A subset run tables only its own jobs; the grid's coverage is stated for the grid's own directory.
+    missing = [j for j in all_grid_jobs if j.job_id not in have] if _same_dir(out, full_dir(args)) else []
     md = write_summary(
-        records, out, command, bad=still_bad, grid=(grid.protocol.name, args.timesteps), left_out=left_out
+        records,
+        out,
+        command,
+        bad=still_bad,
+        grid=(grid.protocol.name, args.timesteps),
+        left_out=left_out,
+        missing=missing,
     )
     for (agent, env_id), groups in mixed_configs(records).items():
         print(

@@ -357,6 +357,30 @@ def _csv(rows: list[dict[str, Any]], fields: tuple[str, ...]) -> bytes:
     return buf.getvalue().encode()
 
 
+def coverage_lines(n_recorded: int, missing: list[Any]) -> list[str]:
+    """What a summary cut short by compute must say first: how many of its grid's runs it holds
+    and, per agent and environment, which shapes and seeds have no record yet (``[]`` when none)."""
+    if not missing:
+        return []
+    by: dict[tuple[str, str], list[Any]] = {}
+    for j in missing:
+        by.setdefault((j.agent, j.env_id), []).append(j)
+    lines = [
+        f"**Incomplete grid: {n_recorded} of {n_recorded + len(missing)} runs are in these tables.** The",
+        "runs below have no record yet (not run for lack of compute, not failed); every table is over the",
+        "records that exist, so rows of different agents may rest on different seeds and shapes.",
+        "",
+    ]
+    for (agent, env_id), jobs in sorted(by.items()):
+        shapes = sorted({j.shape or "-" for j in jobs})
+        seeds = sorted({j.seed for j in jobs})
+        lines.append(
+            f"- {agent} on {env_id}: {len(jobs)} run(s) missing (shapes {', '.join(shapes)}; "
+            f"seeds {', '.join(str(s) for s in seeds)})"
+        )
+    return [*lines, ""]
+
+
 def write_summary(
     records: list[dict[str, Any]],
     out: str | Path,
@@ -364,13 +388,16 @@ def write_summary(
     bad: list[dict[str, Any]] | None = None,
     grid: tuple[str, int | None] | None = None,
     left_out: dict[str, list[str]] | None = None,
+    missing: list[Any] | None = None,
 ) -> Path:
     """Write ``episodes.csv``, ``curves.csv``, ``summary.md``; returns the Markdown path (the figures:
     :func:`rds_gym.bench.figures.write_all`, which reads these tables).
 
     ``grid`` (protocol name, learned budget) is stated in the summary (:func:`grid_line`), so a
     later run can tell whether it would replace results of another grid; ``left_out`` (reason →
-    job ids) lists the valid records stored beside it that are not of that grid, hence not counted.
+    job ids) lists the valid records stored beside it that are not of that grid, hence not counted;
+    ``missing`` (the grid's :class:`~rds_gym.bench.Job` s without a record) is stated near the top
+    (:func:`coverage_lines`), so a table cut by compute says so.
     """
     out = Path(out)
     rows = episode_rows(records)
@@ -385,6 +412,7 @@ def write_summary(
         "computed from `episodes.csv`, which holds their episodes).",
         "",
         *([grid_line(*grid), ""] if grid is not None else []),
+        *coverage_lines(len(records), missing or []),
         "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
         "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
         "and, on the test shapes, from the seen starts offset by 2-20 mm; deterministic actions, the plain",
