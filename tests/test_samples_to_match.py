@@ -1,4 +1,4 @@
-"""Samples-to-match: interpolated between evaluations, right-censored runs, order-statistic intervals."""
+"""Samples-to-match (interpolated, right-censored, order-statistic intervals); what a summary says first."""
 
 from __future__ import annotations
 
@@ -84,3 +84,14 @@ def test_an_incomplete_grid_says_so_first() -> None:
     text = "\n".join(coverage_lines(6, missing))
     assert "6 of 10 runs" in text
     assert "sac on rds_gym/LasaDraw-v0: 4 run(s) missing (shapes Angle, Snake; seeds 1, 2)" in text
+
+
+def test_the_terminal_gets_the_glance_and_a_quick_run_says_it_is_a_smoke_test() -> None:
+    from rds_gym import bench
+    from rds_gym.bench.summary import SMOKE_LINES, glance
+
+    text = "# Bench\n\nintro\n\n## env: per shape\n\n| a |\n\n## env: at a glance\n\n| b |\n\n## env: offsets\n"
+    assert glance(text) == "## env: at a glance\n\n| b |\n"
+    assert glance("# Bench\n\nintro") == "# Bench\n\nintro"
+    assert bench.QUICK.smoke and bench.QUICK_SKILL.smoke and not bench.FULL.smoke and not bench.SKILL.smoke
+    assert "smoke test, not a result" in SMOKE_LINES[0]

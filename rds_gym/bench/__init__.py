@@ -69,6 +69,9 @@ class Grid:
     reference_agents: tuple[str, ...] = ()
     """Reference agents (:data:`rds_gym.agents.references.REFERENCE_AGENTS`) on the grid's learned
     shapes and on JointReshape: the floor and the ceiling of every normalised score."""
+    smoke: bool = False
+    """A smoke test (``--quick``): its summary says it checks the wiring and shows nothing about the
+    agents."""
     budgets: tuple[tuple[str, int], ...] = ()
     """(learned agent, budget) pairs on LASA that replace :attr:`ppo_timesteps`: each agent runs until
     its own learning curves flatten (``results/bench/baselines_notes.md`` shows where they do)."""
@@ -94,6 +97,7 @@ QUICK = Grid(
     ppo_seeds=(0,),
     ppo_timesteps=40_000,
     protocol=QUICK_PROTOCOL,
+    smoke=True,
 )
 """Two test shapes, the Table I agents, the PPO variants and behaviour cloning with a short budget
 (40 k steps: the wiring, not a result; bc-ppo spends 20 k of them on its value warm-up), both
@@ -152,6 +156,7 @@ QUICK_SKILL = Grid(
     joint_ds_agents=("Linear+RDS",),
     protocol=QUICK_SKILL_PROTOCOL,
     reference_agents=("zero", "base-ds", "tracker"),
+    smoke=True,
 )
 """The skill track's wiring on one shape (a smoke test, not a result)."""
 

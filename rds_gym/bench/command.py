@@ -195,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
     from rds_gym import bench
     from rds_gym.bench import figures
     from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import mixed_configs, write_summary
+    from rds_gym.bench.summary import glance, mixed_configs, write_summary
     from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
@@ -277,6 +277,7 @@ def run(args: argparse.Namespace) -> int:
         grid=(grid.protocol.name, args.timesteps),
         left_out=left_out,
         missing=missing,
+        smoke=grid.smoke,
     )
     for (agent, env_id), groups in mixed_configs(records).items():
         print(
@@ -287,7 +288,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_figures and rows:
         figures.write_all(records, rows, out)
     failed = [r for r in records if r.get("status") != "ok"]
-    print(md.read_text())
+    print(glance(md.read_text()))
+    print(f"The whole summary (every table): {md}")
     print(
         f"{len(new)} runs now, {len(records) - len(new)} reused, {len(failed)} failed; "
         f"{time.perf_counter() - t0:.0f} s; written to {out}/"

@@ -357,6 +357,27 @@ def _csv(rows: list[dict[str, Any]], fields: tuple[str, ...]) -> bytes:
     return buf.getvalue().encode()
 
 
+SMOKE_LINES = [
+    "**A smoke test, not a result.** `--quick` runs a few shapes, one seed and short learned budgets",
+    "to check that every part of the bench runs and writes its tables and figures. Its numbers say",
+    "nothing about how the agents compare (its learned agents stop long before they have learned):",
+    "the full bench's summary does.",
+    "",
+]
+
+
+def glance(markdown: str) -> str:
+    """The part of a summary a terminal should show: its at-a-glance and normalised-score sections
+    (the whole file is too long to read there), else its opening paragraphs."""
+    sections = markdown.split("\n## ")
+    keep = [
+        s for s in sections[1:] if "at a glance" in s.split("\n", 1)[0] or "normalised" in s.split("\n", 1)[0]
+    ]
+    if not keep:
+        return "\n\n".join(markdown.split("\n\n")[:4])
+    return "\n".join("## " + s.rstrip() + "\n" for s in keep)
+
+
 def coverage_lines(n_recorded: int, missing: list[Any]) -> list[str]:
     """What a summary cut short by compute must say first: how many of its grid's runs it holds
     and, per agent and environment, which shapes and seeds have no record yet (``[]`` when none)."""
@@ -389,6 +410,7 @@ def write_summary(
     grid: tuple[str, int | None] | None = None,
     left_out: dict[str, list[str]] | None = None,
     missing: list[Any] | None = None,
+    smoke: bool = False,
 ) -> Path:
     """Write ``episodes.csv``, ``curves.csv``, ``summary.md``; returns the Markdown path (the figures:
     :func:`rds_gym.bench.figures.write_all`, which reads these tables).
@@ -413,6 +435,7 @@ def write_summary(
         "",
         *([grid_line(*grid), ""] if grid is not None else []),
         *coverage_lines(len(records), missing or []),
+        *(SMOKE_LINES if smoke else []),
         "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
         "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
         "and, on the test shapes, from the seen starts offset by 2-20 mm; deterministic actions, the plain",
