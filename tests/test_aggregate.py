@@ -76,3 +76,20 @@ def test_performance_profile_fractions() -> None:
     m = aggregate.score_matrices(_grid(), ENV, "seen")
     prof, _ = aggregate.performance_profiles(m, np.array([0.25, 0.75]), reps=100)
     assert np.allclose(prof["half"], [1.0, 0.0]) and np.allclose(prof["tracker"], [1.0, 1.0])
+
+
+def test_the_generated_verdict_states_rules_not_opinions() -> None:
+    from rds_gym.bench.summary import verdict_lines
+
+    est = {
+        "tracker": {"iqm": 1.0, "iqm_low": 0.99, "iqm_high": 1.0},
+        "a": {"iqm": 0.8, "iqm_low": 0.7, "iqm_high": 0.9},
+        "b": {"iqm": 0.75, "iqm_low": 0.6, "iqm_high": 0.85},
+        "Linear+RDS": {"iqm": 0.3, "iqm_low": 0.2, "iqm_high": 0.4},
+    }
+    p = {"a": {"Linear+RDS": (0.9, 0.8, 0.95)}, "b": {"Linear+RDS": (0.55, 0.45, 0.65)}}
+    lines = verdict_lines(est, p, "seen starts")
+    assert lines[0].startswith("- seen starts: highest normalised IQM (reference agents aside) a 0.8 [0.7, 0.9]")
+    assert "overlaps b's" in lines[0]  # b's upper bound 0.85 reaches a's lower bound 0.7
+    assert "better: a 0.9; not separated: b 0.55" in lines[1]
+    assert verdict_lines({"tracker": est["tracker"]}, {}, "x") == []
