@@ -12,7 +12,9 @@ scores. These three agents learn nothing and have nothing to tune:
 ``tracker``
     a scripted controller that observes the very demonstration it is scored against
     (``reference_source="scored"``, the point one step ahead) and commands the velocity that reaches
-    it in one control step: ``a = clip((r_{k+1} - x) / (dt · max_speed), -1, 1)``. It is the
+    it in one control step: ``a = clip(γ (r_{k+1} - x) / (dt · max_speed), -1, 1)`` with ``γ = 1``
+    (deadbeat) except where the task's arm cannot take a one-step correction without ringing
+    (:data:`TRACKER_GAINS`: joint reshaping, ``γ = 1/4``). It is the
     **ceiling**, what any agent could reach by knowing the answer; the skill track lets it in only
     in that role (``bench_role = "ceiling"``), never as a contender.
 
@@ -79,13 +81,30 @@ class ZeroAgent(_SpecPolicy):
         return np.zeros((obs.shape[0], int(self.spec.dim)))
 
 
+def _tracker_gains() -> dict[str, float]:
+    from rds_gym.envs.tasks.joint_reshape import TRACKER_GAIN
+
+    return {"joint_reshape": TRACKER_GAIN}
+
+
+TRACKER_GAINS: dict[str, float] = _tracker_gains()
+"""Task name → the fraction ``γ`` of the one-step correction the tracker commands (1 for a task not
+named): the joint arm answers a set-point change over about one control step (its base joint rings),
+so the deadbeat correction oscillates there (see ``rds_gym.envs.tasks.joint_reshape.TRACKER_GAIN``)."""
+
+
 class TrackerAgent(_SpecPolicy):
-    """Commands the velocity that reaches the scored demonstration's next point in one step (the
-    ceiling; it observes ``r_{k+1} - x`` of the scored demonstration)."""
+    """Commands ``γ`` times the velocity that reaches the scored demonstration's next point in one
+    step (the ceiling; it observes ``r_{k+1} - x`` of the scored demonstration; ``γ`` from
+    :data:`TRACKER_GAINS`, 1 on LASA)."""
 
     name = "tracker"
     bench_role = "ceiling"
     observation_kwargs = {"reference_source": "scored", "reference_offsets": [1]}
+
+    def __init__(self, spec: Any) -> None:
+        super().__init__(spec)
+        self.gain = TRACKER_GAINS.get(str(spec.task), 1.0)
 
     @property
     def n_obs(self) -> int:
@@ -94,6 +113,8 @@ class TrackerAgent(_SpecPolicy):
     def _act(self, obs: np.ndarray) -> np.ndarray:
         d = int(self.spec.dim)
         ahead = obs[:, 2 * d + 1 : 3 * d + 1]  # r_{k+1} - x, in task units
+        if self.gain != 1.0:
+            ahead = self.gain * ahead
         return ahead / (float(self.spec.control_dt) * float(self.spec.max_speed))
 
 

@@ -1,4 +1,5 @@
-"""The paper's synthetic demonstrations: the joint-space line (Sec. V-C) and the spurious case (Sec. V-D)."""
+"""The paper's synthetic demonstrations: the joint-space line (Sec. V-C) and the spurious case (Sec. V-D),
+and the whole reshaped joint-space motions of the ``JointReshape`` task (:func:`via_line_demonstration`)."""
 
 from __future__ import annotations
 
@@ -73,4 +74,96 @@ def spurious_demonstration(
     t = np.linspace(0.0, duration, n_points)
     pos = (t / duration)[:, None] * end
     vel = np.broadcast_to(end / duration, pos.shape).copy()
+    return Demonstration(pos=pos, vel=vel, t=t)
+
+
+def smoothstep(t: np.ndarray, t_a: float, t_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """``σ = 3u² - 2u³`` with ``u = (t - t_a) / (t_b - t_a)`` clipped to [0, 1], and ``dσ/dt``."""
+    w = float(t_b) - float(t_a)
+    if not w > 0:
+        raise ValueError(f"smoothstep needs t_a < t_b, got {t_a}, {t_b}")
+    u = np.clip((np.asarray(t, dtype=float) - t_a) / w, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / w
+
+
+def via_line_motion(
+    start: np.ndarray,
+    goal: np.ndarray,
+    gain: float,
+    t_window: tuple[float, float],
+    offset: float | np.ndarray,
+    t: np.ndarray,
+    handover: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities at times ``t`` of the paper's reshaped motion (Sec. V-C), whole.
+
+    Three pieces: the linear DS ``xdot = gain (goal - x)`` from ``start`` until ``t0``; the
+    demonstrated straight line ``L(t)`` from that state ``h`` to the corner ``h + offset`` at constant
+    speed over ``t_window = (t0, t1)``; the linear DS ``D(t)`` from the corner (``D(t1) = h + offset``)
+    to the goal. With ``t0 = 0`` the motion leaves ``start`` on the line itself. The line hands over
+    to the DS smoothly: on ``[t1 - handover / 2, t1 + handover / 2]`` the position is
+    ``(1 - σ) L + σ D`` with :func:`smoothstep` ``σ``, so the velocity is continuous there
+    (``handover`` defaults to ``1 / gain``, the base system's time constant). At ``t0 > 0`` the velocity
+    jumps from the DS onto the line, as the paper's demonstration starts.
+    """
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    t0, t1 = map(float, t_window)
+    if not 0 <= t0 < t1:
+        raise ValueError(f"t_window must satisfy 0 <= t0 < t1, got {t_window}")
+    tau = 1.0 / float(gain) if handover is None else float(handover)
+    if not 0 < tau < t1 - t0:
+        raise ValueError(f"handover must be in (0, t1 - t0) = (0, {t1 - t0:g}) s, got {tau}")
+    offset = np.broadcast_to(np.asarray(offset, dtype=float), start.shape)
+    t = np.asarray(t, dtype=float)
+    h = linear_ds_trajectory(start, goal, gain, np.array([t0]))[0]
+    corner = h + offset
+    speed = offset / (t1 - t0)
+    line = h + (t - t0)[:, None] * speed  # L(t), also past t1
+    ds = goal + (corner - goal) * np.exp(-gain * (t - t1))[:, None]  # D(t), also before t1
+    sigma, dsigma = smoothstep(t, t1 - 0.5 * tau, t1 + 0.5 * tau)
+    sig, dsig = sigma[:, None], dsigma[:, None]
+    pos = (1.0 - sig) * line + sig * ds
+    vel = (1.0 - sig) * speed + sig * gain * (goal - ds) + dsig * (ds - line)
+    head = t < t0
+    pos[head] = linear_ds_trajectory(start, goal, gain, t[head])
+    vel[head] = gain * (goal - pos[head])
+    return pos, vel
+
+
+def via_line_demonstration(
+    start: np.ndarray,
+    goal: np.ndarray,
+    gain: float = 3.0,
+    t_window: tuple[float, float] = (0.0, 1.0),
+    offset: float | np.ndarray = TWENTY_DEG,
+    duration: float = 3.5,
+    n_points: int = 100,
+    resolution: float = 2.5e-4,
+) -> Demonstration:
+    """:func:`via_line_motion` on ``[0, duration]``, sampled at ``n_points`` times spread **evenly along
+    its path** (equal arc length between consecutive samples, first and last sample at ``0`` and
+    ``duration``), with the exact positions and velocities at those times.
+
+    The paper's SEA re-samples a reproduction evenly along its arc length and pairs its points with
+    the demonstration's samples in order; a demonstration sampled evenly in arc length is the one a
+    perfect tracing scores 0 against. The sample times come from the arc length of the motion
+    evaluated every ``resolution`` seconds (linear interpolation of time against arc length), so the
+    spacing is equal to within the motion's travel over one ``resolution``.
+    """
+    start = np.asarray(start, dtype=float)
+    if not duration > float(t_window[1]):
+        raise ValueError(f"duration must exceed t_window[1] = {t_window[1]}, got {duration}")
+    if n_points < 2:
+        raise ValueError(f"n_points must be >= 2, got {n_points}")
+    if not resolution > 0:
+        raise ValueError(f"resolution must be positive, got {resolution}")
+    fine_t = np.linspace(0.0, duration, int(np.ceil(duration / resolution)) + 1)
+    fine, _ = via_line_motion(start, goal, gain, t_window, offset, fine_t)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
+    if not np.all(np.diff(arc) > 0):
+        raise ValueError("the motion stands still at some instant: it cannot be sampled along its path")
+    t = np.interp(np.linspace(0.0, arc[-1], n_points), arc, fine_t)
+    t[0], t[-1] = 0.0, duration
+    pos, vel = via_line_motion(start, goal, gain, t_window, offset, t)
     return Demonstration(pos=pos, vel=vel, t=t)

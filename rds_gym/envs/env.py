@@ -17,6 +17,7 @@ import numpy as np
 from rds_gym.data.synthetic import TWENTY_DEG
 from rds_gym.envs.core import CONTROL_DT, N_SUBSTEPS, ArmTaskEnv
 from rds_gym.envs.robot import arm_model
+from rds_gym.envs.tasks.joint_reshape import T_WINDOW as JOINT_T_WINDOW
 from rds_gym.envs.tasks.joint_reshape import JointReshapeTask, default_start_goal
 from rds_gym.envs.tasks.lasa_draw import LasaDrawTask
 from rds_gym.envs.tasks.scoring import RewardConfig
@@ -254,7 +255,7 @@ class JointReshapeEnv(ArmTaskEnv):
         goal: Sequence[float] | None = None,
         gain: float = 3.0,
         offset: float | Sequence[float] = TWENTY_DEG,
-        t_window: tuple[float, float] = (0.25, 1.25),
+        t_window: tuple[float, float] = JOINT_T_WINDOW,
         tail: float = 2.5,
         start_noise: float = 0.0,
         max_speed: float = JointReshapeTask.DEFAULT_MAX_SPEED,
