@@ -187,42 +187,46 @@ class JointReshapeEnv(ArmTaskEnv):
 
     ## Description
     The high-dimensional experiment of Saveriano & Lee (IROS 2018, Sec. V-C) on a simulated 7-DoF arm.
-    The original motion is ``qdot = gain (q_goal - q)`` (gain 3). The demonstration is a straight line
-    in joint space from the DS state at 0.25 s to that state + 20 deg per joint, over [0.25, 1.25] s
-    (``rds_gym.data.synthetic.offset_line_demonstration``). The reference the arm is scored against is
-    the whole point-to-point motion: the DS until 0.25 s, the demonstrated line until 1.25 s, then the
-    DS from the line's end to the goal for 2.5 s (3.75 s in total; see
-    :mod:`rds_gym.envs.tasks.joint_reshape`). Angles are radians.
+    The original motion is ``qdot = gain (q_goal - q)`` (gain 3): a straight line in joint space.
+    Each of seven demonstrations (from seven starts on a small circle, 0-2 the training ones) is the
+    paper's straight line of +20 deg per joint traversed in 1 s from its start, handed over smoothly to
+    the original DS, which takes it to the goal (3.5 s in all;
+    ``rds_gym.data.synthetic.via_line_demonstration``; the design and its reasons are in
+    :mod:`rds_gym.envs.tasks.joint_reshape`). An episode is scored against its start's own motion.
+    Angles are radians.
 
     ## Action Space
     ``Box(-1, 1, (7,), float32)``: joint velocities in units of ``max_speed`` (default 2 rad/s, above
-    the reference's peak 1.83 rad/s and below the Panda's smallest limit 2.175 rad/s). Out-of-range
+    the references' peak 1.14 rad/s and below the Panda's smallest limit 2.175 rad/s). Out-of-range
     actions are clipped; NaN or inf raise ``ValueError``. The velocities are integrated into joint
     position set-points (clipped to the joint limits, kept within four full-speed steps of the arm)
     that the position-controlled joints track.
 
     ## Observation Space
     ``Box((15,), float32)``: joint positions (rad, bounds: the joint limits), joint velocities (rad/s,
-    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.75 s]``;
+    ±3 max_speed) and the phase, elapsed time / reference duration, in ``[0, max_steps·dt / 3.5 s]``;
     with ``reference_offsets`` (as in :class:`LasaDrawEnv`) 7 more entries per offset, ``r_{k+o} - q_k``
     (rad, bounds ± the joint range). Values are clipped to the bounds.
 
     ## Rewards
-    As in :class:`LasaDrawEnv`, in joint space, with ``K = 150`` (the 3.75 s reference):
+    As in :class:`LasaDrawEnv`, in joint space, with ``K = 140`` (the 3.5 s references):
     ``-A(q_k-1, q_k, r_k, r_k-1) / area_scale`` per step (the 7-D tetragon area of
     :func:`rds_gym.metrics.segment_areas`; ``area_scale`` = 0.01 rad²), ``+success_bonus`` (10) on the
     successful step, and ``-distance_penalty · |q_k - q_goal| · dt`` (10 per rad and second) on every
     step ``k >= K`` that ends outside the goal tolerance. No one-off truncation penalty.
 
     ## Starting State
-    ``start`` plus uniform noise in ``[-start_noise, start_noise]`` rad per joint, at rest, set exactly.
-    There is one reference: ``reset(options={"demo": 0})`` is the only option accepted (as in
-    :class:`LasaDrawEnv`, unknown keys or other values raise).
+    The start of a demonstration plus uniform noise in ``[-start_noise, start_noise]`` rad per joint, at
+    rest, set exactly. The demonstration is ``reset(options={"demo": i})``'s ``i`` (0-6), else one of the
+    training ones 0-2 drawn with the reset's seed; ``info["demo"]`` says which. ``demo`` is the only
+    option accepted (as in :class:`LasaDrawEnv`, unknown keys or other values raise).
 
     ## Episode End
     - Termination (success): the first step ``k >= K`` (the reference has ended) with
-      ``|q - q_goal| <= goal_tolerance`` (0.01 rad, Euclidean over the 7 joints).
-    - Truncation: after ``max_steps`` (default 300 = 7.5 s, twice the reference) without success;
+      ``|q - q_goal| <= goal_tolerance`` (0.27 rad, Euclidean over the 7 joints: what the arm holds
+      under the exploration noise a learned agent starts with, see
+      :data:`rds_gym.envs.tasks.joint_reshape.GOAL_TOLERANCE`).
+    - Truncation: after ``max_steps`` (default 300 = 7.5 s, more than twice the reference) without success;
       ``spec.max_episode_steps`` is the same limit (as in :class:`LasaDrawEnv`).
 
     ``info`` as in :class:`LasaDrawEnv`; ``sea`` is against the whole reference (rad²). Stepping after
@@ -231,7 +235,7 @@ class JointReshapeEnv(ArmTaskEnv):
     ## Arguments
     ``robot`` (a name in :data:`rds_gym.envs.robot.ROBOTS`: ``"panda"`` or ``"kuka_iiwa"``),
     ``start`` / ``goal`` (rad; default per arm, ``JointReshapeTask.START_GOAL_DEG``),
-    ``gain`` (3), ``offset`` (rad, 20 deg), ``t_window`` ((0.25, 1.25) s), ``tail`` (2.5 s),
+    ``gain`` (3), ``offset`` (rad, 20 deg), ``t_window`` ((0, 1) s), ``tail`` (2.5 s),
     ``start_noise`` (rad), ``max_speed`` (rad/s), ``perturbation`` (as in :class:`LasaDrawEnv`, push
     velocity in rad/s per joint), ``control_dt``, ``n_substeps``, ``max_steps``, ``area_scale``,
     ``success_bonus``, ``distance_penalty``, ``goal_tolerance``, ``reference_offsets`` (above),
@@ -239,10 +243,10 @@ class JointReshapeEnv(ArmTaskEnv):
     arm with the end-effector paths of the reference and of the executed motion), ``render_size``.
 
     ## For agents
-    ``env.unwrapped.task_spec`` (:class:`~rds_gym.envs.spec.TaskSpec`): the demonstrated line, the
-    reference and start, the goal, ``ds_gain`` (the original motion's gain), ``control_dt``,
+    ``env.unwrapped.task_spec`` (:class:`~rds_gym.envs.spec.TaskSpec`): the seven demonstrations,
+    references and starts, the goal, ``ds_gain`` (the original motion's gain), ``control_dt``,
     ``max_speed``, the observation layout. ``demonstrations``, ``goal``, ``control_dt``, ``max_speed``,
-    ``reference``, ``gain`` and ``start`` are shortcuts.
+    ``reference``, ``gain`` and ``start`` (the centre start, demonstration 6's) are shortcuts.
     """
 
     TASK = JointReshapeTask
@@ -286,4 +290,5 @@ class JointReshapeEnv(ArmTaskEnv):
         self.gain: float = task.gain
         """The original motion's gain (``task_spec.ds_gain``)."""
         self.start: np.ndarray = task.start.copy()
-        """The start configuration (rad, ``task_spec.starts[0]``)."""
+        """The centre start configuration (rad, ``task_spec.starts[6]``; demonstrations 0-5 start on a circle
+        around it)."""

@@ -1,51 +1,75 @@
 """Joint-space point-to-point reshaping: the paper's high-dimensional experiment (Sec. V-C) on 7 joints.
 
-The design, fixed before any agent was measured on it
-----------------------------------------------------
-*What is reshaped.* The base system is the paper's linear DS ``qdot = gain (q_goal - q)`` (gain 3). From
-any start it moves along the **straight line** to the goal in joint space. The paper reshapes it with
-a demonstration that leaves that motion: +20 deg on every joint over [0.25, 1.25] s.
+The design
+----------
+*What is reshaped.* The base system is the paper's linear DS ``qdot = gain (q_goal - q)`` (gain 3).
+From any start it moves along the **straight line** to the goal in joint space. The paper reshapes
+it with 100 data on a straight line of +20 deg per joint traversed over [0.25, 1.25] s from the base
+motion's state at 0.25 s.
 
-*The demonstrations* (:func:`rds_gym.data.synthetic.detour_demonstration`) are whole point-to-point
-motions: the base system's own motion from a start plus a **detour**,
-``q_d(t) = q_ds(t) + b(t) offset``, with ``b(t) = sin²(π (t - 0.25) / 1.0)`` on the paper's window
-[0.25, 1.25] s (0 outside it) and the paper's ``offset`` (+20 deg per joint). The detour leaves the
-straight line smoothly, is 20 deg per joint (0.92 rad over the 7 joints) away from it mid-window and
-is back on it by 1.25 s; the motion then ends on the base system to the goal. Because ``q_d`` is the
-base motion plus the detour, what RDS must learn, ``u = qdot_d - f(q_d) = (bdot + gain b) offset``,
-is the detour alone: zero before and after the window (no data asks ``u`` to cancel ``f`` at the
-start, where the paper's spurious-attractor case lies), nothing near the goal (the paper's locality).
-Each motion lasts ``t_window[1] + tail`` = 3.75 s (the base motion is then within ``exp(-11.25)``
-of its distance to the goal).
+*The demonstrations* (:func:`rds_gym.data.synthetic.via_line_demonstration`) are whole
+point-to-point motions built from the paper's pieces: the paper's line, +20 deg on every joint at
+constant speed for 1 s, then the base system from the line's end (the *corner*) to the goal. What
+RDS must learn is ``u = qdot_d - f(q_d)``: the line's velocity minus the base system's on the line,
+and nothing on the last leg (the base system's own motion, so no data asks ``u`` for anything near
+the goal: the paper's locality). Three things differ from the paper's figure, each for a stated
+reason:
+
+1. *The line starts with the motion* (:data:`T_WINDOW` = (0, 1) s, not (0.25, 1.25) s). A task that
+   measures reshaping must score the two agents that do not reshape, standing still and the base
+   system, alike. With the line begun 0.25 s in, the motion first runs 53 % of the way along the
+   base system's straight line: the base system gets that part free while standing still is charged
+   for it (the fan from the start over it): on these defaults, off the arm, zero action scores 2.0 times
+   the base system.
+   Begun at the start, the line is radial from the start, so the fan that standing still sweeps and
+   the area between the straight line and the demonstrated path are the same triangle (start,
+   corner, goal): the two floors score alike by geometry (within the corner's rounding, below).
+2. *The line hands over to the base system smoothly*: over one time constant of the base system
+   (``1 / gain`` = 0.33 s) the position blends from the line into the base motion
+   (:func:`rds_gym.data.synthetic.via_line_motion`), so the demonstrated velocity is continuous, as
+   an arm's is. A velocity step at the corner is a step in ``u`` that the GP cannot represent; with
+   it, Linear+RDS overshot at the corner from the held-out starts (SEA 0.7-1.1 rad², four times the
+   base system's).
+3. *The default start and goal* (:data:`START_GOAL_DEG`) put the corner well away from the straight
+   line: ``goal - start = (20, 0, 20, 0, 20, 0, 10)`` deg, so the corner-to-goal leg is
+   ``(0, -20, 0, -20, 0, -20, -10)`` deg; line 0.92 rad, last leg 0.63 rad, straight line 0.63 rad,
+   the corner 0.64 rad from the straight line. Every reference stays well inside the joint limits and
+   below 1.2 rad/s per joint (``max_speed`` 2 rad/s; the paper's own start and goal are 6-D and
+   95 deg apart on one joint, too fast for the base system on an arm).
 
 *The starts.* Seven motions to the one goal from seven starts, as LASA has seven demonstrations of a
 shape: demonstrations 0-2 (the training ones, :data:`rds_gym.catalogue.TRAIN_DEMOS`) start on a
 circle around the configured ``start`` at 0, 120 and 240 deg, the held-out 3-5 between them at 60,
-180 and 300 deg, and 6 at the configured start itself (the centre). The circle's radius is half the
-detour's size (|offset| / 2: 26 deg over the 7 joints) and its plane is orthogonal to both the
-straight line and the detour (:func:`start_plane`), so the starts differ in a direction neither the
-base system nor the demonstrated skill singles out.
+180 and 300 deg, and 6 at the configured start itself (the centre). The circle's plane is orthogonal
+to both the straight line and the line's offset (:func:`start_plane`), so the starts differ in a
+direction neither the base system nor the demonstrated skill singles out. Its radius
+(:func:`start_spread`, 0.076 rad) is the root-mean-square displacement of the ``"noise"`` condition
+(uniform ±0.05 rad per joint): a held-out start is as far from the nearest training start as the
+benchmark's start noise moves a start. (Radii of 0.5, 0.25, 0.1 and 0.03 × |offset| were simulated
+off the arm before this rule was chosen: at the unfinished earlier radius |offset| / 2 = 0.46 rad the
+held-out starts lie beyond the GP's reach and Linear+RDS scores the base system's SEA there; LASA's
+own spread, a held-out start's nearest training start at a median 2 % of the path length, would make
+the held-out motions copies of the training ones.)
 
 *What is scored.* Each start's reference is its own motion (as in LASA), stored with samples
 **spread evenly along its path** (:data:`REFERENCE_POINTS` of them; the agents learn from the
 :data:`DEMONSTRATION_POINTS`-sample version, the paper's 100 data). The paper's SEA re-samples the
 executed path evenly along its arc length and pairs the points with the reference's samples in order;
-a reference sampled evenly in time would pair a fast start with a long dwell at the goal and score
-even a perfect tracing far above 0 (the earlier design's floor was 0.82 rad² of its 0.85-0.94 rad²
-range). Sampled along the path, a perfect tracing scores about 0, the straight line of the base system
-scores about the area between the line and the detour, and standing at the start scores the fan from
-the start to the detour, which is the same area: base DS ≈ zero action is what the metric should say.
+a reference sampled evenly in time pairs a fast start with a long dwell at the goal and scores even a
+perfect tracing far above 0 (the earlier design's floor was 0.82 rad² of its 0.85-0.94 rad² range).
+Sampled along the path, a perfect tracing scores about 0.
 
-*The success tolerance* (:data:`GOAL_TOLERANCE`) is what the arm can hold under the exploration noise
-a learned agent starts with, not a number chosen against any score: the 95th percentile of the
-distance to the goal at which the best holder (the scripted tracker after the reference has ended: it
-commands the goal in one step) keeps the arm under i.i.d. Gaussian action noise of std 1 per joint
-(stable-baselines3's default initial exploration, ``log_std_init = 0``), clipped to the action box
-as the environment clips, measured over 2000 steps at the goal, rounded up to 0.01 rad.
-``python benchmarks/joint_reference.py`` re-measures it beside the reference agents' scores.
+*The success tolerance* (:data:`GOAL_TOLERANCE`, 0.27 rad) is what the arm holds under the
+exploration noise a learned agent starts with here, not a number chosen against a score: the base
+system holding the goal after the reference has ended, every action perturbed by i.i.d. Gaussian noise
+of std :data:`TOLERANCE_NOISE_STD` (``exp(-1)``: ``log_std_init = -1`` of this package's PPO
+configuration for this environment) and clipped to the action box as the environment clips; the
+95th percentile of the distance to the goal over 5 × 2000 steps, rounded up to 0.01 rad. (At
+stable-baselines3's default ``log_std_init = 0``, std 1, the same percentile is 0.61 rad, as far as
+standing at the start: no tolerance there tells success from standing still.)
 
-Angles are radians everywhere. The default centre start and goal of each arm are in
-:data:`START_GOAL_DEG`.
+``python benchmarks/joint_reference.py`` re-measures the tolerance and prints the four reference
+agents' scores (zero action, base system, Linear+RDS, tracker). Angles are radians everywhere.
 """
 
 from __future__ import annotations
@@ -67,8 +91,8 @@ from rds_gym.envs.tasks.base import ReferenceTask
 from rds_gym.envs.tasks.scoring import RewardConfig
 
 DEFAULT_MAX_SPEED = 2.0
-"""Default action scale (rad/s per joint): above the references' peak joint speed (1.4 rad/s on the
-Panda's, 1.5 rad/s on the iiwa's defaults), below the Panda's smallest joint velocity limit (2.175 rad/s)."""
+"""Default action scale (rad/s per joint): above the references' peak joint speed (1.14 rad/s) and the
+base system's (1.05 rad/s at the start), below the Panda's smallest joint velocity limit (2.175 rad/s)."""
 
 LIMIT_MARGIN = np.deg2rad(2.0)
 """How far (rad) every reference point must stay inside the joint limits."""
@@ -77,8 +101,9 @@ TOLERANCE_NOISE_STD = float(np.exp(-1.0))
 """The action noise std (action units) the success tolerance is measured under: ``log_std_init = -1``,
 the initial exploration of this package's PPO configuration for this environment (see the notes)."""
 
-GOAL_TOLERANCE = 0.3
-"""Success radius (rad, Euclidean over the joints): see the module notes for how it was measured."""
+GOAL_TOLERANCE = 0.27
+"""Success radius (rad, Euclidean over the joints): the 95th percentile of the base system's distance to
+the goal under action noise of std :data:`TOLERANCE_NOISE_STD`, rounded up (see the module notes)."""
 
 TRACKER_GAIN = 0.25
 """The fraction of the one-step correction ``(r_{k+1} - q) / dt`` the scripted tracker
@@ -121,7 +146,7 @@ START_GOAL_DEG: Mapping[str, tuple[tuple[float, ...], tuple[float, ...]]] = Mapp
     }
 )
 """Default centre start and goal (deg) per arm name: well inside the joint limits, every reference
-(detour and circle of starts included) too, at most 35 deg apart per joint."""
+(line and circle of starts included) too (see the module notes)."""
 
 
 def default_start_goal(robot: str | ArmModel) -> tuple[np.ndarray, np.ndarray]:
@@ -139,7 +164,7 @@ def default_start_goal(robot: str | ArmModel) -> tuple[np.ndarray, np.ndarray]:
 
 def start_plane(chord: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two orthonormal directions orthogonal to ``chord`` (goal - start) and to ``offset`` (the
-    detour), spread over all the joints: Gram-Schmidt on ``chord, offset, a, b`` with the sign
+    demonstrated line), spread over all the joints: Gram-Schmidt on ``chord, offset, a, b`` with the sign
     patterns ``a = (+1, -1, +1, -1, ...)`` and ``b = (+1, +1, -1, -1, +1, +1, ...)``. ``ValueError``
     if the four are linearly dependent (``offset`` parallel to ``chord``, or fewer than 4 joints)."""
     n = chord.size
@@ -153,7 +178,7 @@ def start_plane(chord: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.n
         norm = float(np.linalg.norm(w))
         if norm <= 1e-9 * max(1.0, float(np.linalg.norm(v))):
             raise ValueError(
-                "the circle of starts needs goal - start, the detour offset and the sign patterns "
+                "the circle of starts needs goal - start, the line's offset and the sign patterns "
                 f"(+1, -1, ...), (+1, +1, -1, -1, ...) linearly independent ({n} joints)"
             )
         basis.append(w / norm)
@@ -185,8 +210,8 @@ class JointReshapeTask(ReferenceTask):
     start, goal : the centre start and the goal (rad), shape ``(n,)``; :meth:`attach` checks ``n``
         against the arm.
     gain : DS gain of ``qdot = gain (goal - q)``.
-    t_window : time interval of the detour (s).
-    offset : the detour's peak displacement (rad; scalar or ``(n,)``; not parallel to goal - start).
+    t_window : time interval (s) of the demonstrated line; default :data:`T_WINDOW`.
+    offset : the line's displacement (rad; scalar or ``(n,)``; not parallel to goal - start).
     tail : the motions last ``t_window[1] + tail`` seconds.
     n_points : samples of each demonstration.
     reward : reward weights; default :attr:`DEFAULT_REWARD`.
@@ -195,7 +220,7 @@ class JointReshapeTask(ReferenceTask):
     name = "joint_reshape"
     units = "rad"
     DEFAULT_MAX_STEPS = 300
-    """7.5 s: twice the 3.75 s references."""
+    """7.5 s: more than twice the 3.5 s references."""
     DEFAULT_MAX_SPEED = DEFAULT_MAX_SPEED
     DEFAULT_REWARD = RewardConfig(
         area_scale=0.01, success_bonus=10.0, distance_penalty=10.0, goal_tolerance=GOAL_TOLERANCE
@@ -233,8 +258,11 @@ class JointReshapeTask(ReferenceTask):
             validation.non_negative("t_window[0]", t_window[0]),
             validation.real("t_window[1]", t_window[1]),
         )
-        if not t_window[0] < t_window[1]:
-            raise ValueError(f"t_window must satisfy t0 < t1 (s), got {t_window!r}")
+        if not t_window[1] - t_window[0] > 1.0 / self.gain:
+            raise ValueError(
+                f"t_window must last longer than the hand-over 1 / gain = {1.0 / self.gain:g} s, "
+                f"got {t_window!r}"
+            )
         offset_arr = validation.finite_array("offset", offset)
         if offset_arr.shape not in ((), (n,)):
             raise ValueError(f"offset must be a number or {n} numbers (rad), got shape {offset_arr.shape}")
