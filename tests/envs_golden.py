@@ -11,7 +11,9 @@ reference ends, the flags, SEA and the replay results and frames changed.
 ``tests/test_envs_golden.py`` asserts the current code still returns the same numbers.
 
 Regenerate only on purpose (a deliberate change of the environments' numbers):
-``.venv/bin/python -m tests.envs_golden --write``.
+``.venv/bin/python -m tests.envs_golden --write`` (``--only joint --only replay_joint`` to replace the
+JointReshape arrays alone, as was done once when that task was redesigned: whole motions from seven
+starts, the line begun with the motion, a 0.27 rad tolerance).
 """
 
 from __future__ import annotations
@@ -127,11 +129,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help=f"overwrite {GOLDEN}")
     parser.add_argument("--out", type=Path, help="write to this file instead")
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="PREFIX",
+        help="replace only the arrays whose key starts with PREFIX (repeatable); keep the others as recorded",
+    )
     args = parser.parse_args()
     out = args.out or (GOLDEN if args.write else None)
-    data = collect()
     if out is None:
         raise SystemExit("pass --write or --out FILE")
+    data = collect()
+    if args.only:
+        with np.load(GOLDEN) as golden:
+            kept = {k: golden[k] for k in golden.files if not k.startswith(tuple(args.only))}
+        data = kept | {k: v for k, v in data.items() if k.startswith(tuple(args.only))}
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **data)
     print(f"{len(data)} arrays written to {out}")
