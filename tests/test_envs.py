@@ -206,7 +206,8 @@ def test_joint_reshape_following_the_reference_succeeds():
         zero_end = run(zero, np.zeros((300, 7), np.float32))[2][-1]
     finally:
         zero.close()
-    assert metrics.swept_error_area(end["path"], end["reference"], None) < 0.1 * metrics.swept_error_area(
+    # measured: 0.044 rad² (open loop, a step behind the time-aligned reference) against zero's 0.219
+    assert metrics.swept_error_area(end["path"], end["reference"], None) < 0.3 * metrics.swept_error_area(
         zero_end["path"], zero_end["reference"], None
     )
 
@@ -224,7 +225,7 @@ def test_zero_actions_are_truncated_paying_for_the_time_away_from_the_goal(env_i
     assert truncated and not terminated
     assert len(rewards) == u.max_steps == u.task.DEFAULT_MAX_STEPS
     end = infos[-1]
-    assert not end["is_success"] and end["distance_to_goal"] > 10 * u.reward_config.goal_tolerance
+    assert not end["is_success"] and end["distance_to_goal"] > 2 * u.reward_config.goal_tolerance
     c, n_ref = u.reward_config, u.task_spec.reference_steps(u.demo_index)
     linger = c.distance_penalty * end["distance_to_goal"] * u.control_dt
     assert rewards[-1] == pytest.approx(-end["area"] / c.area_scale - linger)
@@ -328,7 +329,8 @@ PUSH = {"kind": "push", "start": 0.5, "duration": 0.2}
         (JOINT, {"max_speed": -2.0}, V, "max_speed"),
         (JOINT, {"start_noise": -0.1}, V, "start_noise"),
         (JOINT, {"goal": [0.0] * 6}, V, "goal"),
-        (JOINT, {"start": [0.0] * 6, "goal": [0.0] * 6}, V, "7 joint angles"),
+        (JOINT, {"start": [0.0] * 6, "goal": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]}, V, "7 joint angles"),
+        (JOINT, {"start": [0.0] * 7, "goal": [0.0] * 7}, V, "linearly independent"),
         (JOINT, {"offset": 3.0}, V, "limits"),
         (JOINT, {"offset": [0.1, 0.2]}, V, "offset"),
         (JOINT, {"gain": 0.0}, V, "gain"),
@@ -481,19 +483,25 @@ def test_joint_reshape_reference_and_demonstration():
     env = make(JOINT)
     u = env.unwrapped
     try:
-        ref = u.reference
-        line = u.demonstrations[0]
-        assert isinstance(line, Demonstration) and line.dim == 7 and line.n_samples == 100
-        np.testing.assert_allclose(line.pos[-1] - line.pos[0], np.deg2rad(20.0))
-        np.testing.assert_allclose(ref.pos[0], u.start)
-        assert np.linalg.norm(ref.pos[-1] - u.goal) < 2e-3
-        inside = (ref.t >= 0.25) & (ref.t <= 1.25)
-        np.testing.assert_allclose(ref.pos[inside], line.pos)
-        assert np.all(ref.pos >= u.robot.lower) and np.all(ref.pos <= u.robot.upper)
-        assert np.max(np.abs(ref.vel)) < u.max_speed < np.min(u.robot.max_velocity)
-        assert ref.duration == pytest.approx(3.75)
-        obs, _ = env.reset(seed=0)
-        np.testing.assert_allclose(obs[:7], u.start, atol=1e-6)
+        assert len(u.task.references) == len(u.task.demonstrations) == 7
+        for i, (demo, ref) in enumerate(zip(u.task.demonstrations, u.task.references, strict=True)):
+            start = u.task.starts[i]
+            assert isinstance(demo, Demonstration) and demo.dim == 7 and demo.n_samples == 100
+            np.testing.assert_allclose(ref.pos[0], start)
+            np.testing.assert_allclose(demo.pos[0], start)
+            assert np.linalg.norm(ref.pos[-1] - u.goal) < 2e-3
+            # the paper's line, +20 deg per joint in 1 s from the start, until the hand-over begins
+            line = ref.t <= 1.0 - 0.5 / u.gain
+            np.testing.assert_allclose(
+                ref.pos[line], start + ref.t[line, None] * np.deg2rad(20.0), atol=1e-12
+            )
+            assert np.all(ref.pos >= u.robot.lower) and np.all(ref.pos <= u.robot.upper)
+            assert np.max(np.abs(ref.vel)) < u.max_speed < np.min(u.robot.max_velocity)
+            assert ref.duration == pytest.approx(3.5)
+        np.testing.assert_array_equal(u.task.starts[6], u.start)
+        obs, info = env.reset(seed=0)
+        assert info["demo"] in (0, 1, 2)
+        np.testing.assert_allclose(obs[:7], u.task.starts[info["demo"]], atol=1e-6)
     finally:
         env.close()
 

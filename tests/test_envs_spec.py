@@ -14,7 +14,7 @@ from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs import TaskSpec, task_spec
 from rds_gym.envs.frame import TaskFrame
 from rds_gym.envs.tasks import aligned_reference
-from rds_gym.envs.tasks.joint_reshape import JointReshapeTask
+from rds_gym.envs.tasks.joint_reshape import GOAL_TOLERANCE, JointReshapeTask
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
@@ -69,20 +69,20 @@ def test_joint_spec_describes_the_environment(joint):
         "rad",
     )
     assert (spec.dim, spec.max_steps, spec.max_speed, spec.ds_gain) == (7, 300, 2.0, 3.0)
-    assert len(spec.demonstrations) == len(spec.references) == 1 and spec.train_indices == (0,)
+    assert len(spec.demonstrations) == len(spec.references) == 7 and spec.train_indices == (0, 1, 2)
     line, ref = spec.demonstrations[0], spec.references[0]
-    np.testing.assert_allclose(line.pos[-1] - line.pos[0], np.deg2rad(20.0))
-    assert ref.duration == pytest.approx(3.75)
-    np.testing.assert_array_equal(spec.starts[0], u.start)
+    np.testing.assert_allclose(line.pos[0], spec.starts[0], atol=1e-15)
+    assert ref.duration == pytest.approx(3.5)
+    np.testing.assert_array_equal(spec.starts[6], u.start)
     np.testing.assert_allclose(ref.pos[0], spec.starts[0], atol=1e-15)
     np.testing.assert_array_equal(spec.position_bounds, np.stack([u.robot.lower, u.robot.upper], axis=1))
     np.testing.assert_array_equal(
         spec.goal, np.deg2rad(JointReshapeTask.START_GOAL_DEG[u.robot.model.name][1])
     )
-    assert spec.goal_tolerance == 0.01
-    # the original motion the spec names (xdot = ds_gain (goal - x)) is the reference outside the line
-    head = ref.t < 0.25
-    np.testing.assert_allclose(ref.vel[head], spec.ds_gain * (spec.goal - ref.pos[head]), rtol=1e-12)
+    assert spec.goal_tolerance == GOAL_TOLERANCE == 0.27
+    # the original motion the spec names (xdot = ds_gain (goal - x)) is the reference after the hand-over
+    tail = ref.t > 1.0 + 0.5 / spec.ds_gain
+    np.testing.assert_allclose(ref.vel[tail], spec.ds_gain * (spec.goal - ref.pos[tail]), rtol=1e-12)
 
 
 def test_the_old_attributes_are_shortcuts_to_the_spec(angle, joint):
