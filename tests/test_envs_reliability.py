@@ -125,10 +125,13 @@ def test_bad_reset_options_raise_the_same_in_both(env_id, options, error, match)
 def test_good_reset_options():
     joint = gym.make(JOINT)
     try:
-        assert np.array_equal(joint.reset(seed=4, options={"demo": 0})[0], joint.reset(seed=4)[0])
-        assert joint.reset(seed=0, options={})[1]["demo"] == 0
-        with pytest.raises(ValueError, match=r"\[0, 0\]"):
-            joint.reset(options={"demo": 1})
+        obs, info = joint.reset(seed=4)
+        assert info["demo"] in (0, 1, 2)  # drawn among the training demonstrations
+        assert np.array_equal(joint.reset(seed=4, options={"demo": info["demo"]})[0], obs)
+        assert {joint.reset(seed=s, options={})[1]["demo"] for s in range(20)} == {0, 1, 2}
+        assert joint.reset(seed=0, options={"demo": 6})[1]["demo"] == 6  # held-out starts on request
+        with pytest.raises(ValueError, match=r"\[0, 6\]"):
+            joint.reset(options={"demo": 7})
     finally:
         joint.close()
     env = gym.make(LASA, shape="Angle", demo=2)
