@@ -162,8 +162,9 @@ def test_score_refuses_an_agent_that_observes_the_scored_demonstration(spec) -> 
 
 
 def test_score_places_the_base_system_at_zero_in_joint_space() -> None:
-    """The base system scored as a user's agent lands at 0, by construction: a real evaluation end to
-    end (the two reference agents' runs and the agent's) on JointReshape, the fast task."""
+    """The base system scored as a user's agent lands at 0, by construction (up to the spread of its
+    starts about the per-shape floor): a real evaluation end to end (the two reference agents' runs and
+    the agent's) on JointReshape, the fast task."""
     from rds_gym.bench import score_agent
 
     env = make("rds_gym/JointReshape-v0")
@@ -172,8 +173,10 @@ def test_score_places_the_base_system_at_zero_in_joint_space() -> None:
     finally:
         env.close()
     report = score_agent(base_ds_agent(joint), env_id="rds_gym/JointReshape-v0", name="mine")
-    assert [r["split"] for r in report.rows] == ["seen"]
-    assert report.rows[0]["median"] == pytest.approx(0.0, abs=1e-9)
+    assert [r["split"] for r in report.rows] == ["seen", "held-out"]
+    # the floor is per shape and the seven starts' SEAs scatter about it (measured |median| < 0.001,
+    # intervals about ±0.01): the base system lands at 0, inside every interval
+    assert all(abs(r["median"]) < 0.005 and r["median_low"] < 0 < r["median_high"] for r in report.rows)
     assert report.rows[0]["observes"] == "state+goal+time"
     assert "| seen |" in report.markdown()
 

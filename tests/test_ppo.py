@@ -255,7 +255,8 @@ def test_joint_reshape_wiring(tmp_path: Path) -> None:
     assert (agent.env_id, agent.shape) == (JOINT, None)
     env = ppo.plain_env(JOINT, None)
     try:
-        assert len(result.curve) >= 2 and evaluation_starts(task_spec(env)) == [(0, "seen")]
+        starts = [(i, "seen") for i in (0, 1, 2)] + [(i, "held-out") for i in (3, 4, 5, 6)]
+        assert len(result.curve) >= 2 and evaluation_starts(task_spec(env)) == starts
     finally:
         env.close()
     with pytest.raises(ValueError, match="cannot act"):
