@@ -87,7 +87,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     assert len(ok["episodes"]) == 7  # a shape off the test list: the 7 clean starts only
     assert {e["split"] for e in ok["episodes"]} == {"seen", "held-out"}
     ok = next(r for r in records if r["job_id"] == joint.job_id)
-    assert [e["condition"] for e in ok["episodes"]] == ["clean", "noise", "push", "hold"]
+    conditions = ("clean", "noise", "push", "hold")  # each from JointReshape's seven starts
+    assert [e["condition"] for e in ok["episodes"]] == [c for c in conditions for _ in range(7)]
     assert ok["episodes"][-1]["stalled"] is None  # held by force: not scored
     # a rerun skips the finished job and retries only the failed one
     again = run_jobs(jobs, tmp_path, workers=1)
@@ -102,7 +103,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
     assert "from the 3 run records in `runs/`" in text  # the whole store, not only the last command
-    assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 + 1
+    # Trapezoid's 7 clean episodes, JointReshape's 7 starts x 4 conditions, the header
+    assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 * 7 + 1
     assert (tmp_path / "curves.csv").read_text().startswith("agent,shape,seed,env_steps,sea,success")
     assert (tmp_path / "paths_Trapezoid.png").exists() and (tmp_path / "bars_LasaDraw-v0.png").exists()
     assert (tmp_path / "headline_LasaDraw-v0.png").exists()
