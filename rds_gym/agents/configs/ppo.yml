@@ -51,7 +51,8 @@ rds_gym/JointReshape-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
-  # The former LASA base (before its search) carried over, its distance scale as 10 goal tolerances
-  # (10 x 0.01 rad); not tuned here.
+  # The former LASA base (before its search) carried over, its distance scale as 10 of the task's former
+  # goal tolerance (10 x 0.01 rad; the tolerance is 0.27 rad since the task's redesign, where
+  # log_std_init = -1 here sets it); not tuned here.
   env_wrapper:
     - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.99, weight: 1.0, distance_scale: 0.1}

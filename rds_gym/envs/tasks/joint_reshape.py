@@ -28,7 +28,7 @@ reason:
    (``1 / gain`` = 0.33 s) the position blends from the line into the base motion
    (:func:`rds_gym.data.synthetic.via_line_motion`), so the demonstrated velocity is continuous, as
    an arm's is. A velocity step at the corner is a step in ``u`` that the GP cannot represent; with
-   it, Linear+RDS overshot at the corner from the held-out starts (SEA 0.7-1.1 rad², four times the
+   it, Linear+RDS overshot at the corner from the held-out starts (SEA 0.7-1.1 rad², 3-5 times the
    base system's).
 3. *The default start and goal* (:data:`START_GOAL_DEG`) put the corner well away from the straight
    line: ``goal - start = (20, 0, 20, 0, 20, 0, 10)`` deg, so the corner-to-goal leg is
