@@ -19,11 +19,11 @@ reason:
    measures reshaping must score the two agents that do not reshape, standing still and the base
    system, alike. With the line begun 0.25 s in, the motion first runs 53 % of the way along the
    base system's straight line: the base system gets that part free while standing still is charged
-   for it (the fan from the start over it): on these defaults, off the arm, zero action scores 2.0 times
-   the base system.
-   Begun at the start, the line is radial from the start, so the fan that standing still sweeps and
-   the area between the straight line and the demonstrated path are the same triangle (start,
-   corner, goal): the two floors score alike by geometry (within the corner's rounding, below).
+   for it (the fan from the start over it); on these defaults, off the arm, zero action scores 2.0
+   times the base system. Begun at the start, the line is radial from the start, so the fan that
+   standing still sweeps and the area between the straight line and the demonstrated path are the
+   same triangle (start, corner, goal): the two floors score alike by geometry (within the corner's
+   rounding, below).
 2. *The line hands over to the base system smoothly*: over one time constant of the base system
    (``1 / gain`` = 0.33 s) the position blends from the line into the base motion
    (:func:`rds_gym.data.synthetic.via_line_motion`), so the demonstrated velocity is continuous, as
@@ -68,8 +68,14 @@ configuration for this environment) and clipped to the action box as the environ
 stable-baselines3's default ``log_std_init = 0``, std 1, the same percentile is 0.61 rad, as far as
 standing at the start: no tolerance there tells success from standing still.)
 
-``python benchmarks/joint_reference.py`` re-measures the tolerance and prints the four reference
-agents' scores (zero action, base system, Linear+RDS, tracker). Angles are radians everywhere.
+The bench's secondary measures scale with the tolerance and were set for LASA's 1 mm: *loose*
+success (within 5 tolerances, 1.35 rad here) and the stall radius (5 tolerances) cover this whole task,
+so on JointReshape they say nothing (standing still is a loose success).
+
+*Measured* (``python benchmarks/joint_reference.py``, which re-measures the tolerance too, written to
+``results/joint/reference.md``): SEA over the seven clean starts, rad², zero action 0.219, base
+system 0.210, Linear+RDS (fitted on 0-2) 0.0078 on the seen starts and 0.065 on the held-out ones,
+the tracker of the scored demonstration 0.0054; success 0 / 1 / 1 / 1. Angles are radians everywhere.
 """
 
 from __future__ import annotations
