@@ -317,4 +317,4 @@ class JointReshapeTask(ReferenceTask):
 
     def camera(self, width: int, height: int) -> render.Camera:
         """The arm seen from the front left, a little from above."""
-        return render.Camera.orbit((0.35, 0.0, 0.3), 1.9, 120.0, -35.0, width, height)
+        return render.Camera.orbit((0.4, -0.3, 0.3), 1.9, 120.0, -35.0, width, height)
