@@ -32,11 +32,18 @@ from rds_gym import validation
 from rds_gym.agents.bc import FrozenRunningMeanStd, behaviour_clone, teacher_action
 from rds_gym.agents.config import Plan
 from rds_gym.agents.episodes import train_demos
-from rds_gym.agents.variant import TrainContext, Variant
+from rds_gym.agents.variant import TrainContext, Variant, get_variant
+from rds_gym.data import Demonstration
 from rds_gym.envs import task_spec
 from rds_gym.envs.tasks.scoring import aligned_reference
 
-__all__ = ["BC_DEMO_DEFAULTS", "BCVariant", "demo_observation", "demonstration_pairs"]
+__all__ = [
+    "BC_DEMO_DEFAULTS",
+    "BCVariant",
+    "demo_observation",
+    "demonstration_pairs",
+    "refit_with_demonstration",
+]
 
 BC_DEMO_DEFAULTS: dict[str, Any] = {
     "noisy_copies": 8,
@@ -56,7 +63,11 @@ def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray
 
     As the environment builds it (``[x, v, k dt / duration, r_{k+o} - x ...]``), unclipped.
     """
-    ref = spec.references[index]
+    return _observation(spec, spec.references[index], k, x, v)
+
+
+def _observation(spec: Any, ref: Any, k: int, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`demo_observation` with the reference ``ref`` (a :class:`~rds_gym.data.Demonstration`)."""
     parts: list[np.ndarray] = [
         np.asarray(x, float),
         np.asarray(v, float),
@@ -69,9 +80,18 @@ def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray
 
 
 def demonstration_pairs(
-    env_id: str, env_kwargs: dict[str, Any], section: dict[str, Any], seed: int
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    section: dict[str, Any],
+    seed: int,
+    extra: Demonstration | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Observation / teacher-action pairs built from the training demonstrations (no env step)."""
+    """Observation / teacher-action pairs built from the training demonstrations (no env step).
+
+    ``extra``, a demonstration handed over later (:func:`refit_with_demonstration`), adds its pairs
+    after those of the training demonstrations (which stay the very same pairs), its observations
+    referring to itself: the reference an agent observes when it is scored against it.
+    """
     env = gym.make(env_id, **env_kwargs)
     try:
         spec = task_spec(env)
@@ -84,9 +104,14 @@ def demonstration_pairs(
         )
     assert isinstance(space, gym.spaces.Box)
     rng = np.random.default_rng(seed)
-    obs_list, act_list = [], []
-    for index in train_demos(spec):
-        demo = spec.demonstrations[index]
+    obs_list: list[np.ndarray] = []
+    act_list: list[np.ndarray] = []
+    demos = [(spec.demonstrations[i], spec.references[i]) for i in train_demos(spec)]
+    if extra is not None:
+        if extra.dim != spec.dim:
+            raise ValueError(f"demonstration dim {extra.dim} != the env's task dim {spec.dim}")
+        demos.append((extra, extra))
+    for demo, ref in demos:
         n = int(np.ceil((demo.duration + float(section["tail_s"])) / spec.control_dt))
         track = aligned_reference(demo, spec.control_dt, n)
         for copy_index in range(1 + int(section["noisy_copies"])):
@@ -101,7 +126,7 @@ def demonstration_pairs(
                 if copy_index > 0:
                     x = x + float(section["position_noise"]) * rng.standard_normal(spec.dim)
                     v = v + float(section["velocity_noise"]) * rng.standard_normal(spec.dim)
-                o = np.clip(demo_observation(spec, index, k, x, v), space.low, space.high)
+                o = np.clip(_observation(spec, ref, k, x, v), space.low, space.high)
                 obs_list.append(o.astype(np.float32))
                 act_list.append(
                     teacher_action(demo, float(demo.t[0]) + t, x, spec, float(section["tracking_gain"]))
@@ -150,3 +175,32 @@ class BCVariant(Variant):
 
     def learn(self, ctx: TrainContext, steps: int, callback: Any, progress_bar: bool, resume: bool) -> None:
         """No learning from the environment: the cloned policy is the agent."""
+
+
+def refit_with_demonstration(agent: Any, demo: Demonstration) -> Any:
+    """A copy of the ``bc`` :class:`~rds_gym.agents.learned.LearnedAgent` ``agent`` refitted on its data
+    plus ``demo``; ``agent`` is left unchanged. 0 environment steps.
+
+    Its data are rebuilt from its recorded configuration and seed (:func:`demonstration_pairs`: the same
+    pairs it was cloned from) and ``demo``'s pairs added; the copy's policy, warm-started from the
+    agent's, is fitted on them by :func:`rds_gym.agents.bc.behaviour_clone` with its own settings
+    (epochs, batch size, learning rate), its observations scaled by the agent's frozen statistics (the
+    inputs keep their meaning).
+    """
+    import copy
+
+    if agent.variant != "bc":
+        raise TypeError(f"refit_with_demonstration refits a bc agent, not {agent.variant}")
+    if agent.normalizer is None:
+        raise ValueError("a bc agent has observation statistics (bc needs normalize); this one has none")
+    bc = get_variant("bc").plan(agent.meta["config"]).sections["bc"]
+    obs, acts = demonstration_pairs(agent.env_id, dict(agent.meta["env_kwargs"]), bc, agent.seed, extra=demo)
+    model = copy.copy(agent.model)  # the policy is the only part the fit changes: that is copied
+    model.policy = copy.deepcopy(agent.model.policy)
+    fitted = type(agent)(model, agent.normalizer, copy.deepcopy(agent.meta), agent.residual)
+    loss = behaviour_clone(
+        model, np.asarray(agent.normalizer.normalize_obs(obs)), acts, int(bc["epochs"]),
+        int(bc["batch_size"]), float(bc["learning_rate"]), agent.seed,
+    )  # fmt: skip
+    fitted.meta["bc_refit"] = {"pairs": len(obs), "final_mse": loss}
+    return fitted

@@ -76,6 +76,17 @@ class DSAgent:
         if int(self.generator.dim) != int(spec.dim):
             raise ValueError(f"generator dim {self.generator.dim} != the env's task dim {spec.dim}")
         self.fit_seconds_: float = 0.0
+        self.train_demos_: list[Demonstration] | None = None
+        """The (preprocessed) demonstrations it was fitted on, when :meth:`from_spec` fitted it: a method
+        that is not incremental refits on them plus a new one (:meth:`with_demonstration`)."""
+        self.overrides_: dict[str, Any] = {}
+        self.demonstration_means: str | None = (
+            "add_demonstration" if isinstance(generator, IncrementalLearner) else None
+        )
+        """How :meth:`with_demonstration` takes a new demonstration: ``"add_demonstration"`` (the
+        learner's incremental ``partial_fit``), ``"refit"`` (fitted again on its training
+        demonstrations plus the new one), ``"none"`` (a reference system that is never changed), or
+        ``None`` (it cannot: neither incremental nor fitted here)."""
 
     # -- construction -----------------------------------------------------------------------------
     @classmethod
@@ -109,6 +120,10 @@ class DSAgent:
         learner.fit(train)
         agent = cls(learner, spec, method)
         agent.fit_seconds_ = time.perf_counter() - t0
+        agent.train_demos_ = train
+        agent.overrides_ = dict(overrides)
+        if agent.demonstration_means is None:
+            agent.demonstration_means = "refit"
         return agent
 
     # -- the SB3 predict contract -------------------------------------------------------------------
@@ -177,6 +192,35 @@ class DSAgent:
         self.generator = as_generator(learner)
         return self
 
+    def with_demonstration(self, demo: Demonstration) -> DSAgent:
+        """A copy of this agent that has been handed ``demo`` (the raw demonstration; preprocessed as its
+        training ones, Table I's 100 samples without the last 10); this agent is left unchanged.
+
+        By :attr:`demonstration_means`: an incremental method's copy learns it through
+        :meth:`add_demonstration` (RDS: the paper's incremental path, keeping a point only where the
+        current prediction misses it by more than ``c_bar``); any other method fitted by
+        :meth:`from_spec` is fitted again on its training demonstrations plus ``demo``; a reference
+        system (``"none"``) is returned as it is. ``TypeError`` if the agent has no means.
+        """
+        if not isinstance(demo, Demonstration):
+            raise TypeError(f"with_demonstration takes a Demonstration, got {type(demo).__name__}")
+        if demo.dim != self.spec.dim:
+            raise ValueError(f"demonstration dim {demo.dim} != the env's task dim {self.spec.dim}")
+        if demo.n_samples > N_SAMPLES:
+            demo = demo.subsample(N_SAMPLES).drop_last(N_DROP)
+        means = self.demonstration_means
+        if means == "none":
+            return self
+        if means == "add_demonstration":
+            agent = copy.copy(self)  # add_demonstration replaces learner and generator, never mutates them
+            return agent.add_demonstration(demo)
+        if means == "refit" and self.train_demos_ is not None and self.method is not None:
+            return _refit(self, [*self.train_demos_, demo])
+        raise TypeError(
+            f"{self!r} cannot take a new demonstration: {self.method!r} is not incremental and the agent "
+            "was not fitted by DSAgent.from_spec (its training demonstrations are unknown)"
+        )
+
     # -- compatibility and persistence --------------------------------------------------------------
     def check_compatible(self, env_id: str, shape: str | None) -> None:
         """Raise ``ValueError`` unless this agent was built for ``env_id`` (and ``shape``)."""
@@ -223,6 +267,20 @@ class DSAgent:
 
     def __repr__(self) -> str:
         return f"DSAgent(method={self.method!r}, env={self.spec.env_id}, shape={self.spec.shape!r})"
+
+
+def _refit(agent: DSAgent, demos: list[Demonstration]) -> DSAgent:
+    """``agent``'s method fitted anew on ``demos`` (its settings and spec), as :meth:`DSAgent.from_spec`."""
+    assert agent.method is not None
+    t0 = time.perf_counter()
+    learner = make_learner(agent.method, agent.spec.dim, agent.spec.goal, demos=demos, **agent.overrides_)
+    learner.fit(demos)
+    out = DSAgent(learner, agent.spec, agent.method)
+    out.fit_seconds_ = time.perf_counter() - t0
+    out.train_demos_ = list(demos)
+    out.overrides_ = dict(agent.overrides_)
+    out.demonstration_means = "refit"
+    return out
 
 
 def _spec_header(spec: Any) -> dict:

@@ -111,6 +111,25 @@ class LearnedAgent:
     def seed(self) -> int:
         return int(self.meta.get("seed", 0))
 
+    # -- a new demonstration ----------------------------------------------------------------------------
+    @property
+    def demonstration_means(self) -> str:
+        """How :meth:`with_demonstration` takes a new demonstration: ``"refit"`` (behaviour cloning:
+        its data plus the demonstration) or ``"observation"`` (an agent whose observation holds a
+        reference sees the demonstration there, zero-shot, when its environment's reference is it;
+        nothing of the agent changes)."""
+        return "refit" if self.variant == "bc" else "observation"
+
+    def with_demonstration(self, demo: Any) -> LearnedAgent:
+        """This agent handed ``demo`` (a :class:`~rds_gym.data.Demonstration`): for ``bc`` a refitted copy
+        (:func:`rds_gym.agents.bc_demos.refit_with_demonstration`; this agent is left unchanged), for the
+        others this agent itself (:attr:`demonstration_means`)."""
+        if self.demonstration_means == "refit":
+            from rds_gym.agents.bc_demos import refit_with_demonstration
+
+            return refit_with_demonstration(self, demo)  # type: ignore[no-any-return]
+        return self
+
     def check_compatible(self, env_id: str, shape: str | None) -> None:
         """Raise ``ValueError`` unless this agent was trained on ``env_id`` (and ``shape``)."""
         if env_id != self.env_id or shape != self.shape:

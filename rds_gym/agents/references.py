@@ -36,6 +36,8 @@ class _SpecPolicy:
 
     bench_role: str | None = None
     observation_kwargs: dict[str, Any] = {}
+    demonstration_means = "none"
+    """A reference point learns nothing from a demonstration handed over (:meth:`with_demonstration`)."""
 
     def __init__(self, spec: Any) -> None:
         self.spec = spec
@@ -68,6 +70,11 @@ class _SpecPolicy:
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         raise NotImplementedError
+
+    def with_demonstration(self, demo: Any) -> Any:
+        """This agent, unchanged: the floors and the ceiling are the same on every track (the tracker
+        already observes the scored demonstration)."""
+        return self
 
 
 class ZeroAgent(_SpecPolicy):
@@ -104,7 +111,9 @@ def base_ds_agent(spec: Any) -> Any:
     from rds_gym.ds.linear import LinearDS
 
     gain = spec.ds_gain if spec.ds_gain is not None else get_method("Linear+RDS").defaults["gain"]
-    return DSAgent(LinearDS(gain, goal=spec.goal), spec, method="base-ds")
+    agent = DSAgent(LinearDS(gain, goal=spec.goal), spec, method="base-ds")
+    agent.demonstration_means = "none"  # the floor: never reshaped, on any track
+    return agent
 
 
 REFERENCE_AGENTS: dict[str, Any] = {"zero": ZeroAgent, "base-ds": base_ds_agent, "tracker": TrackerAgent}

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 from rds_gym.bench.protocol import (
     FULL_PROTOCOL,
+    NEWDEMO_PROTOCOL,
+    QUICK_NEWDEMO_PROTOCOL,
     QUICK_PROTOCOL,
     QUICK_SKILL_PROTOCOL,
     SKILL_PROTOCOL,
@@ -33,6 +35,9 @@ __all__ = [
     "FULL",
     "SKILL",
     "QUICK_SKILL",
+    "NEWDEMO",
+    "QUICK_NEWDEMO",
+    "NEWDEMO_NOT_RUN",
     "TABLE_I_AGENTS",
     "grid_jobs",
     "Job",
@@ -75,6 +80,8 @@ class Grid:
     budgets: tuple[tuple[str, int], ...] = ()
     """(learned agent, budget) pairs on LASA that replace :attr:`ppo_timesteps`: each agent runs until
     its own learning curves flatten (``results/bench/baselines_notes.md`` shows where they do)."""
+    joint_references: bool = True
+    """Whether the :attr:`reference_agents` also run on JointReshape."""
 
     def budget(self, agent: str) -> int:
         """The environment steps one LASA run of learned ``agent`` gets."""
@@ -161,6 +168,55 @@ QUICK_SKILL = Grid(
 """The skill track's wiring on one shape (a smoke test, not a result)."""
 
 
+NEWDEMO_NOT_RUN: dict[str, str] = {
+    name: "its newdemo record would come from training it again inside this grid (results/newdemo/models), "
+    "not from the agent the skill track trained and scored: the skill track's trained models are not kept "
+    "in the repository, none of its learned records exists yet, and the bench has no way to evaluate "
+    "another track's saved model under this protocol; retraining also costs the skill track's budget "
+    "again (SAC 200 k, PPO 1 M steps per run)"
+    for name in ("sac", "ppo")
+}
+"""The skill grid's reference-conditioned RL agents the new-demonstration grid does not run yet, with
+the reason (its docstring and the summary say it). Their hand-over is implemented
+(``LearnedAgent.with_demonstration``: they observe the demonstration as their reference)."""
+
+NEWDEMO = Grid(
+    ds_agents=SKILL.ds_agents,
+    ds_shapes=SKILL_TEST_SHAPES,
+    ppo_variants=("bc",),
+    ppo_shapes=SKILL_TEST_SHAPES,
+    ppo_seeds=(0, 1, 2),
+    ppo_timesteps=200_000,
+    joint_ds_agents=(),
+    protocol=NEWDEMO_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+    joint_references=False,
+)
+"""The new-demonstration track (:data:`NEWDEMO_PROTOCOL`): before each episode the demonstration it is
+scored against is handed to the agent by its own means (``with_demonstration``). The DS agents of
+:data:`SKILL` (incremental ones through ``add_demonstration``, SEDS and DMP refitted on the training
+demonstrations plus it), the reference agents (unchanged: floors and ceiling), and behaviour cloning
+(refitted on its data plus it; 0 environment steps, its budget unused) × 3 seeds, on the 8
+:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES`; LasaDraw only (JointReshape has one demonstration,
+the training one: nothing new to hand over). Not yet run: SAC and PPO, the skill grid's
+reference-conditioned RL agents (:data:`NEWDEMO_NOT_RUN` says why)."""
+
+QUICK_NEWDEMO = Grid(
+    ds_agents=("Linear+RDS",),
+    ds_shapes=("Sshape",),
+    ppo_variants=("bc",),
+    ppo_shapes=("Sshape",),
+    ppo_seeds=(0,),
+    ppo_timesteps=40_000,
+    joint_ds_agents=(),
+    protocol=QUICK_NEWDEMO_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+    joint_references=False,
+    smoke=True,
+)
+"""The new-demonstration track's wiring on one shape (a smoke test, not a result)."""
+
+
 EXCLUDED_DS_AGENTS: dict[str, str] = {
     "GP+CLFDM+RDS": "its RDS part learns only from demonstrations added after the base CLF-DM is fitted "
     "(partial_fit, the paper's case 3); fitted on the 3 training demonstrations at once it is GP+CLFDM "
@@ -204,7 +260,7 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     ]
     # Reference agents next: every normalised score needs their floor and ceiling first.
     jobs += [Job(a, LASA, s, protocol=p) for s in grid.ppo_shapes for a in grid.reference_agents]
-    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.reference_agents]
+    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.reference_agents if grid.joint_references]
     # DS jobs on the offset shapes first: they are the long ones of the DS part.
     ordered = sorted(shapes, key=lambda s: not grid.protocol.runs_offsets(s))
     jobs += [Job(a, LASA, s, protocol=p) for s in ordered for a in ds_agents]

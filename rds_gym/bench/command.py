@@ -31,21 +31,29 @@ FULL_BENCH = Path("results/bench")
 QUICK_BENCH = Path("results/bench-quick")
 SKILL_BENCH = Path("results/skill")
 QUICK_SKILL_BENCH = Path("results/skill-quick")
+NEWDEMO_BENCH = Path("results/newdemo")
+QUICK_NEWDEMO_BENCH = Path("results/newdemo-quick")
 
 
 def grid_of(args: argparse.Namespace) -> Any:
     """The :class:`~rds_gym.bench.Grid` a command line selects (``--track``, ``--quick``)."""
     from rds_gym import bench
 
-    if getattr(args, "track", None) == "skill":
+    track = getattr(args, "track", None)
+    if track == "skill":
         return bench.QUICK_SKILL if args.quick else bench.SKILL
+    if track == "newdemo":
+        return bench.QUICK_NEWDEMO if args.quick else bench.NEWDEMO
     return bench.QUICK if args.quick else bench.FULL
 
 
 def full_dir(args: argparse.Namespace) -> Path:
     """The grid's own results directory (what a run writes unless it is a subset)."""
-    if getattr(args, "track", None) == "skill":
+    track = getattr(args, "track", None)
+    if track == "skill":
         return QUICK_SKILL_BENCH if args.quick else SKILL_BENCH
+    if track == "newdemo":
+        return QUICK_NEWDEMO_BENCH if args.quick else NEWDEMO_BENCH
     return QUICK_BENCH if args.quick else FULL_BENCH
 
 
@@ -91,7 +99,8 @@ def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
 
     grid = grid_of(args)
     jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
-    command = "rds-gym bench" + (" --track skill" if getattr(args, "track", None) == "skill" else "")
+    track = getattr(args, "track", None)
+    command = "rds-gym bench" + (f" --track {track}" if track in ("skill", "newdemo") else "")
     command += " --quick" if args.quick else ""
     if args.part:
         # One part of the grid (the agents that learn nothing from the environment, DS and reference
@@ -310,10 +319,12 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--track",
-        choices=("offsets", "skill"),
+        choices=("offsets", "skill", "newdemo"),
         default="offsets",
         help="skill: the skill track (no agent observes the scored demonstration; reference agents "
-        "as floor and ceiling; 8 test shapes) → results/skill/; offsets: the earlier protocol",
+        "as floor and ceiling; 8 test shapes) → results/skill/; newdemo: the skill track's shapes, each "
+        "start's demonstration handed to the agent before its episode (its update time recorded) → "
+        "results/newdemo/; offsets: the earlier protocol",
     )
     b.add_argument(
         "--out",

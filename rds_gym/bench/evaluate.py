@@ -14,11 +14,22 @@ its floor, the shape error, the env's own SEA), plus whether it stalled away fro
 On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
 condition is the clean seen episodes, not run twice.
+
+On the new-demonstration track (``protocol.track == "newdemo"``) every episode is run by the agent
+handed the demonstration it is scored against, by the agent's own means: ``agent.with_demonstration(demo)``
+returns the updated agent (a copy: the agent itself never changes, so one episode's update never reaches
+another's). The update depends only on the agent and the demonstration, so it is made once per
+demonstration and that copy runs every episode scored against it (clean, perturbed and offset starts);
+each episode records the hand-over's ``update_means`` (the agent's ``demonstration_means``),
+``update_seconds`` (its wall time) and ``update_env_samples`` (environment steps it took: 0 for every
+means implemented). An agent observing reference points observes that demonstration
+(:func:`rds_gym.bench.protocol.track_observation_kwargs`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -26,10 +37,10 @@ from typing import Any
 import numpy as np
 
 from rds_gym import metrics
-from rds_gym.bench.protocol import Protocol, check_information, offset_starts
+from rds_gym.bench.protocol import Protocol, check_information, offset_starts, track_observation_kwargs
 from rds_gym.catalogue import TRAIN_DEMOS
 
-__all__ = ["Condition", "CONDITIONS", "env_kwargs", "evaluate_agent", "run_episode"]
+__all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "run_episode"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +97,40 @@ def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
         del task.start_state  # back to the class's method
 
 
+class HandOver:
+    """The agent each episode runs on ``track``: the agent itself, or on the new-demonstration track the
+    copy that was handed the episode's demonstration (``agent.with_demonstration``), made once per
+    demonstration, with what the hand-over cost (the episode's ``update_*`` fields)."""
+
+    def __init__(self, agent: Any, track: str | None) -> None:
+        self.agent = agent
+        self.active = track == "newdemo"
+        if self.active and not callable(getattr(agent, "with_demonstration", None)):
+            raise TypeError(
+                f"{type(agent).__name__} has no with_demonstration(demo): the new-demonstration track "
+                "hands every agent the demonstration it is scored against by that method"
+            )
+        self._made: dict[int, tuple[Any, dict[str, Any]]] = {}
+
+    def __call__(self, spec: Any, demo: int) -> tuple[Any, dict[str, Any]]:
+        """``(agent, fields)`` for an episode scored against demonstration ``demo`` of ``spec``."""
+        if not self.active:
+            return self.agent, {}
+        if demo not in self._made:
+            t0 = time.perf_counter()
+            updated = self.agent.with_demonstration(spec.demonstrations[demo])
+            seconds = time.perf_counter() - t0
+            fields = {
+                "update_means": str(getattr(self.agent, "demonstration_means", None)),
+                "update_seconds": seconds,
+                # a means that steps an environment says how many steps (none implemented does)
+                "update_env_samples": int(getattr(updated, "handover_env_samples", 0)),
+            }
+            self._made[demo] = (updated, fields)
+        agent, fields = self._made[demo]
+        return agent, dict(fields)
+
+
 def run_episode(
     env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
 ) -> dict[str, Any]:
@@ -132,14 +177,18 @@ def evaluate_agent(
     rows = []
     if protocol is not None and not protocol.runs_perturbations(shape):
         conditions = tuple(c for c in conditions if c.name == "clean")
-    observed = check_information(agent, None if protocol is None else protocol.track, seen)
+    track = None if protocol is None else protocol.track
+    observed = check_information(agent, track, seen)
+    hand_over = HandOver(agent, track)
     for cond in conditions:
-        env = gym.make(env_id, **cond.kwargs(env_id), **env_kwargs(agent, shape, seen))
+        env = gym.make(env_id, **cond.kwargs(env_id), **env_kwargs(agent, shape, seen, track))
         try:
-            n = len(task_spec(env).references)
+            spec = task_spec(env)
+            n = len(spec.references)
             for i, demo in enumerate(range(n) if demos is None else demos):
-                rec = run_episode(env, agent, demo, seed + 1000 * i, score_stall=cond.name != "hold")
-                rec.update(condition=cond.name, split="seen" if demo in seen else "held-out")
+                actor, update = hand_over(spec, demo)
+                rec = run_episode(env, actor, demo, seed + 1000 * i, score_stall=cond.name != "hold")
+                rec.update(condition=cond.name, split="seen" if demo in seen else "held-out", **update)
                 if cond.name != "clean":
                     rec.pop("path")  # figures draw clean starts only; keeps the records small
                 rows.append(rec)
@@ -147,30 +196,32 @@ def evaluate_agent(
             env.close()
     if protocol is not None and "LasaDraw" in env_id and protocol.runs_offsets(shape):
         assert shape is not None
-        rows += _offset_episodes(agent, env_id, shape, seen, seed, protocol, rows)
+        rows += _offset_episodes(hand_over, env_id, shape, seen, seed, protocol, rows)
     for rec in rows:
         rec["observes"] = "+".join(observed)
     return rows
 
 
-def env_kwargs(agent: Any, shape: str | None, seen: tuple[int, ...] = TRAIN_DEMOS) -> dict[str, Any]:
+def env_kwargs(
+    agent: Any, shape: str | None, seen: tuple[int, ...] = TRAIN_DEMOS, track: str | None = None
+) -> dict[str, Any]:
     """``gymnasium.make`` arguments of an evaluation environment for ``agent`` on ``shape``.
 
     A LASA shape's environment is made with ``demos=seen``: the observation's guide (the phase's
     duration, the reference points) is then chosen among the training demonstrations only, whatever
     the start, so no observation carries a held-out demonstration. The agent's own observation
     arguments (:func:`rds_gym.envs.agent_observation_kwargs`) come last: an agent that names other
-    ``demos`` says so in what it observes (:func:`rds_gym.bench.protocol.check_information`).
+    ``demos`` says so in what it observes (:func:`rds_gym.bench.protocol.check_information`). On
+    ``track`` ``"newdemo"`` an agent observing reference points observes the scored demonstration
+    (:func:`rds_gym.bench.protocol.track_observation_kwargs`).
     """
-    from rds_gym.envs import agent_observation_kwargs
-
     kwargs: dict[str, Any] = {} if shape is None else {"shape": shape, "demos": list(seen)}
-    kwargs.update(agent_observation_kwargs(agent))
+    kwargs.update(track_observation_kwargs(agent, track))
     return kwargs
 
 
 def _offset_episodes(
-    agent: Any,
+    hand_over: HandOver,
     env_id: str,
     shape: str,
     seen: tuple[int, ...],
@@ -181,19 +232,23 @@ def _offset_episodes(
     import gymnasium as gym
 
     clean = {r["demo"]: r for r in clean_rows if r["condition"] == "clean"}
+    from rds_gym.envs import task_spec
+
     rows = []
-    env = gym.make(env_id, **env_kwargs(agent, shape, seen))
+    env = gym.make(env_id, **env_kwargs(hand_over.agent, shape, seen, protocol.track))
     try:
+        spec = task_spec(env)
         for demo in seen:
+            actor, update = hand_over(spec, demo)
             for offset in protocol.offsets_mm:
                 if offset == 0 and demo in clean:
                     rec = {k: v for k, v in clean[demo].items() if k != "path"}
                     rows.append({**rec, "condition": "offset", "split": "seen", "offset_mm": 0.0, "draw": 0})
                     continue
                 for k, delta in enumerate(offset_starts(shape, demo, offset, protocol.draws)):
-                    rec = run_episode(env, agent, demo, seed + 1000 * demo + k, offset=delta)
+                    rec = run_episode(env, actor, demo, seed + 1000 * demo + k, offset=delta)
                     rec.pop("path")
-                    rec.update(condition="offset", split="seen", offset_mm=float(offset), draw=k)
+                    rec.update(condition="offset", split="seen", offset_mm=float(offset), draw=k, **update)
                     rows.append(rec)
     finally:
         env.close()

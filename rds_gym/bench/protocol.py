@@ -70,6 +70,9 @@ __all__ = [
     "Protocol",
     "SKILL_PROTOCOL",
     "SKILL_TEST_SHAPES",
+    "NEWDEMO_PROTOCOL",
+    "QUICK_NEWDEMO_PROTOCOL",
+    "track_observation_kwargs",
     "TRACKS",
     "InformationError",
     "check_information",
@@ -152,7 +155,8 @@ class Protocol:
     only (all 7: seen and held-out). ``None``: every shape. Tasks without shapes always run them."""
     track: str | None = None
     """The information track (:data:`TRACKS`): under ``"skill"`` no agent may observe the scored
-    demonstration (:func:`check_information`); ``None``: the earlier protocols, which did not check."""
+    demonstration (:func:`check_information`); under ``"newdemo"`` it is handed to every agent before
+    its episode (:mod:`rds_gym.bench.evaluate`); ``None``: the earlier protocols, which did not check."""
 
     def runs_perturbations(self, shape: str | None) -> bool:
         """Whether the perturbation conditions run for ``shape``."""
@@ -195,7 +199,23 @@ on the 8 :data:`SKILL_TEST_SHAPES`; an agent observing the scored demonstration 
 QUICK_SKILL_PROTOCOL = Protocol("skill-quick-v1", draws=2, offset_shapes=("Sshape",), track="skill")
 """``--quick`` of the skill track (the wiring, not a result)."""
 
-PROTOCOLS = {p.name: p for p in (FULL_PROTOCOL, QUICK_PROTOCOL, SKILL_PROTOCOL, QUICK_SKILL_PROTOCOL)}
+NEWDEMO_PROTOCOL = Protocol(
+    "newdemo-v1", offset_shapes=SKILL_TEST_SHAPES, perturbation_shapes=SKILL_TEST_SHAPES, track="newdemo"
+)
+"""The new-demonstration track: the starts, offsets, draws and perturbations of :data:`SKILL_PROTOCOL`
+on the same 8 shapes; every start is scored against its own demonstration, which is handed to the agent
+before its episode by the agent's own means (``with_demonstration``: :mod:`rds_gym.bench.evaluate`)."""
+
+QUICK_NEWDEMO_PROTOCOL = Protocol("newdemo-quick-v1", draws=2, offset_shapes=("Sshape",), track="newdemo")
+"""``--quick`` of the new-demonstration track (the wiring, not a result)."""
+
+PROTOCOLS = {
+    p.name: p
+    for p in (
+        FULL_PROTOCOL, QUICK_PROTOCOL, SKILL_PROTOCOL, QUICK_SKILL_PROTOCOL, NEWDEMO_PROTOCOL,
+        QUICK_NEWDEMO_PROTOCOL,
+    )
+}  # fmt: skip
 
 
 def turning_angle(pos: np.ndarray, n: int = 100) -> float:
@@ -246,6 +266,10 @@ TRACKS: dict[str, str] = {
     "skill": "every agent has the training demonstrations (0-2), the goal and its own state; a learned "
     "agent may observe a reference made from the training demonstrations, or time, and nothing of the "
     "demonstration an episode is scored against",
+    "newdemo": "as skill, and before each episode the demonstration it is scored against is handed to the "
+    "agent by the agent's own means (with_demonstration: DS agents add it incrementally or refit, "
+    "behaviour cloning refits on its data plus it, an agent observing a reference observes it); what "
+    "each spends on it is recorded",
 }
 """The information tracks and what each lets an agent observe (each has its own tables)."""
 
@@ -254,17 +278,35 @@ class InformationError(ValueError):
     """An agent observes what its track forbids (the scored demonstration in the skill track)."""
 
 
-def check_information(agent: Any, track: str | None, train_demos: Sequence[int]) -> tuple[str, ...]:
-    """What ``agent`` observes (:func:`rds_gym.envs.observed_information` of its observation
-    arguments); :class:`InformationError` if ``track`` forbids it. An agent whose ``bench_role`` is
-    ``"ceiling"`` (the scripted tracker) is a reference point, not a contender, and is let through."""
-    from rds_gym.envs import agent_observation_kwargs, observed_information
+def track_observation_kwargs(agent: Any, track: str | None) -> dict[str, Any]:
+    """The observation arguments of ``agent``'s evaluation environments on ``track``: its own
+    (:func:`rds_gym.envs.agent_observation_kwargs`) and, on the ``"newdemo"`` track, for an agent
+    whose observation holds reference points, ``reference_source="scored"``: the demonstration handed
+    over is the reference it observes (zero-shot). Other agents' observations are left as they are."""
+    from rds_gym.envs import agent_observation_kwargs
 
-    seen = observed_information(agent_observation_kwargs(agent), train_demos)
+    kwargs = agent_observation_kwargs(agent)
+    if track is not None and track not in TRACKS:
+        raise ValueError(f"unknown information track {track!r}; the tracks are {', '.join(TRACKS)}")
+    if track == "newdemo" and kwargs.get("reference_offsets"):
+        kwargs["reference_source"] = "scored"
+    return kwargs
+
+
+def check_information(agent: Any, track: str | None, train_demos: Sequence[int]) -> tuple[str, ...]:
+    """What ``agent`` observes on ``track`` (:func:`rds_gym.envs.observed_information` of
+    :func:`track_observation_kwargs`); :class:`InformationError` if ``track`` forbids it. Only the
+    skill track forbids anything (the scored demonstration); an agent whose ``bench_role`` is
+    ``"ceiling"`` (the scripted tracker) is a reference point, not a contender, and is let through.
+    The new-demonstration track hands that demonstration to every agent, so observing it is allowed."""
+    kwargs = track_observation_kwargs(agent, track)
+    from rds_gym.envs import observed_information
+
+    seen = observed_information(kwargs, train_demos)
     if track == "skill" and "scored reference" in seen and getattr(agent, "bench_role", None) != "ceiling":
         raise InformationError(
             f"{type(agent).__name__} observes the scored demonstration (its observation arguments "
-            f"{agent_observation_kwargs(agent)}); the skill track allows only {TRACKS['skill']}"
+            f"{kwargs}); the skill track allows only {TRACKS['skill']}"
         )
     return seen
 

@@ -82,13 +82,16 @@ class AgentKind:
     ``None``: every name no other kind claims, that is the registered methods); ``train(job, out)``
     returns the fitted / trained agent and a dictionary with at least ``train_seconds``,
     ``env_samples`` and ``curve``; ``learned`` says whether its ``timesteps`` is part of the job (a
-    budget of environment samples).
+    budget of environment samples). ``new_demonstration`` says how the kind's agents take the
+    demonstration the new-demonstration track hands them (their ``with_demonstration``; each agent
+    records its own ``demonstration_means`` in its episodes).
     """
 
     name: str
     agents: tuple[str, ...] | Callable[[], tuple[str, ...]] | None
     train: Callable[[Job, Path], tuple[Any, dict[str, Any]]]
     learned: bool = False
+    new_demonstration: str = ""
 
     def names(self) -> tuple[str, ...] | None:
         """The agent names of this kind (``None``: the fallback kind)."""
@@ -182,9 +185,26 @@ def _reference_names() -> tuple[str, ...]:
     return tuple(REFERENCE_AGENTS)
 
 
-register_kind(AgentKind("reference", _reference_names, _train_reference))
-register_kind(AgentKind("ds", None, _train_ds))
-register_kind(AgentKind("learned", _learned_names, _train_learned, learned=True))
+register_kind(
+    AgentKind(
+        "reference", _reference_names, _train_reference,
+        new_demonstration="none: the floors and the ceiling are the same on every track",
+    )
+)  # fmt: skip
+register_kind(
+    AgentKind(
+        "ds", None, _train_ds,
+        new_demonstration="add_demonstration on a copy (incremental methods: RDS keeps the points it "
+        "misses by more than c_bar), else a refit on the training demonstrations plus it",
+    )
+)  # fmt: skip
+register_kind(
+    AgentKind(
+        "learned", _learned_names, _train_learned, learned=True,
+        new_demonstration="bc: a copy refitted on its data plus it; the others observe it as their "
+        "reference (zero-shot, nothing updated)",
+    )
+)  # fmt: skip
 
 
 # -- jobs --------------------------------------------------------------------------------------------

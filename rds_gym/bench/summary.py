@@ -33,6 +33,7 @@ from rds_gym.bench.tables import (
     ratio_table,
     robustness_table,
     run_table,
+    update_table,
 )
 from rds_gym.persistence import atomic_write_bytes
 
@@ -153,6 +154,11 @@ PER_RUN = [
     ("agent", "learned agent"), ("shape", "shape"), ("seeds", "seeds"), ("sea_runs", "SEA seen per run"),
     ("ratio_runs", f"ratio to {REFERENCE_AGENT} per run"), ("success_runs", "success per run"),
     ("train_runs", "train [s] per run"),
+]  # fmt: skip
+UPDATES = [
+    ("agent", "agent"), ("means", "means"), ("handovers", "hand-overs"),
+    ("update_seconds", "update [s], median"), ("update_seconds_max", "update [s], max"),
+    ("update_env_samples", "env samples"),
 ]  # fmt: skip
 RATIOS = [
     ("agent", "learned agent"), ("shapes", "shapes"), ("ref_sea", f"{REFERENCE_AGENT} SEA seen"),
@@ -327,6 +333,39 @@ def _normalised_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
     return lines
 
 
+def _track_lines(grid: tuple[str, int | None] | None) -> list[str]:
+    """The new-demonstration track's rule, and the agents its grid does not run yet, under the protocol."""
+    from rds_gym.bench.protocol import PROTOCOLS, TRACKS
+
+    protocol = PROTOCOLS.get(grid[0]) if grid is not None else None
+    if protocol is None or protocol.track != "newdemo":
+        return []
+    from rds_gym.bench import NEWDEMO_NOT_RUN
+
+    lines = ["", f"Track `newdemo`: {TRACKS['newdemo']}."]
+    if NEWDEMO_NOT_RUN:
+        lines += ["", "Not yet run on this track:"]
+        lines += [f"- {name}: {why}." for name, why in sorted(NEWDEMO_NOT_RUN.items())]
+    return lines
+
+
+def _update_lines(rows: list[dict[str, Any]], env_id: str) -> list[str]:
+    """The new-demonstration track's section: what each agent spent on the demonstrations handed to it."""
+    table = update_table(rows, env_id)
+    if not table:
+        return []
+    return [
+        "",
+        f"## {env_id}: the new demonstration's hand-over, per agent",
+        "",
+        "Before each episode the demonstration it is scored against was handed to the agent by its own",
+        "means (add_demonstration, refit, observation, none); one hand-over per run and demonstration,",
+        "shared by the episodes scored against it. Wall time of the hand-over; environment steps it took.",
+        "",
+        _md_table(table, UPDATES),
+    ]
+
+
 def _per_shape_lines(env_rows: list[dict[str, Any]]) -> list[str]:
     from rds_gym.bench import aggregate
 
@@ -367,12 +406,11 @@ SMOKE_LINES = [
 
 
 def glance(markdown: str) -> str:
-    """The part of a summary a terminal should show: its at-a-glance and normalised-score sections
-    (the whole file is too long to read there), else its opening paragraphs."""
+    """The part of a summary a terminal should show: its at-a-glance, normalised-score and hand-over
+    sections (the whole file is too long to read there), else its opening paragraphs."""
     sections = markdown.split("\n## ")
-    keep = [
-        s for s in sections[1:] if "at a glance" in s.split("\n", 1)[0] or "normalised" in s.split("\n", 1)[0]
-    ]
+    heads = ("at a glance", "normalised", "hand-over")
+    keep = [s for s in sections[1:] if any(h in s.split("\n", 1)[0] for h in heads)]
     if not keep:
         return "\n\n".join(markdown.split("\n\n")[:4])
     return "\n".join("## " + s.rstrip() + "\n" for s in keep)
@@ -444,9 +482,11 @@ def write_summary(
         "re-sampled by arc length (0 for a perfect tracing). Success: within the env's goal tolerance at",
         "the end / within 5x it. Stall: standing (< 5 % of the reference's mean speed for 1 s) farther",
         "than 5 tolerances from the goal.",
+        *_track_lines(grid),
     ]
     for env_id in sorted({r["env_id"] for r in rows}):
         lines += _normalised_sections(rows, env_id)
+        lines += _update_lines(rows, env_id)
         lines += _env_sections(rows, curves, env_id)
     mixed = mixed_configs(records)
     if mixed:

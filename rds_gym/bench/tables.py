@@ -33,6 +33,7 @@ __all__ = [
     "comparison_shapes",
     "in_progress",
     "glance_table",
+    "update_table",
     "REFERENCE_AGENT",
     "GOAL_FACTOR",
     "EPISODE_FIELDS",
@@ -49,7 +50,10 @@ EPISODE_FIELDS = (
     "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
     "success", "success_loose", "stalled", "final_distance", "time_to_goal", "sea", "sea_floor",
     "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s", "observes",
+    "update_means", "update_seconds", "update_env_samples",
 )  # fmt: skip
+"""One row of ``episodes.csv``. The ``update_*`` fields are the new-demonstration track's hand-over
+(:class:`rds_gym.bench.evaluate.HandOver`): empty on the other tracks."""
 CURVE_FIELDS = ("agent", "shape", "seed", "env_steps", "sea", "success")
 
 
@@ -514,3 +518,27 @@ def _unfinished(by_agent: dict[str, set[str]], kinds: dict[str, str]) -> list[st
         agent for agent, shapes in by_agent.items()
         if any(shapes < other for b, other in by_agent.items() if kinds[b] == kinds[agent])
     ]  # fmt: skip
+
+
+def update_table(rows: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
+    """Per agent, what the new-demonstration track's hand-overs cost (rows with ``update_seconds``):
+    the means, how many hand-overs (one per run and demonstration: the episodes scored against one
+    demonstration share it), the median and largest wall time and the environment samples, each
+    hand-over counted once."""
+    by: dict[str, dict[tuple[Any, ...], dict[str, Any]]] = defaultdict(dict)
+    for r in rows:
+        if r["env_id"] != env_id or not isinstance(r.get("update_seconds"), (int, float)):
+            continue
+        by[r["agent"]][(r["shape"], r["seed"], r["demo"])] = r
+    out = []
+    for agent, handovers in sorted(by.items()):
+        seconds = [float(h["update_seconds"]) for h in handovers.values()]
+        out.append({
+            "agent": agent,
+            "means": ", ".join(sorted({str(h.get("update_means")) for h in handovers.values()})),
+            "handovers": len(handovers),
+            "update_seconds": float(np.median(seconds)),
+            "update_seconds_max": float(np.max(seconds)),
+            "update_env_samples": int(sum(int(h.get("update_env_samples") or 0) for h in handovers.values())),
+        })  # fmt: skip
+    return out
