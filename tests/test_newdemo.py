@@ -181,3 +181,25 @@ def test_the_newdemo_track_lets_reference_observers_through(env) -> None:
         finally:
             e.close()
     assert sea["newdemo"] < sea["skill"]
+
+
+def test_bc_is_refitted_on_a_copy(tmp_path, env) -> None:
+    """bc's hand-over refits a copy on its data plus the demonstration (more pairs, other weights); the
+    agent handed nothing keeps its weights, and the others' hand-over is their observation."""
+    import torch
+
+    from rds_gym.agents.learned import LearnedAgent
+    from rds_gym.agents.training import train
+
+    tiny = {"policy_kwargs": "dict(net_arch=dict(pi=[16], vf=[16]))", "bc": {"epochs": 2, "noisy_copies": 0}}
+    result = train("bc", LASA, SHAPE, 1, 0, tmp_path / "bc", config=tiny, eval_starts="none")
+    agent = LearnedAgent.load(result.path)
+    assert agent.demonstration_means == "refit"
+    weights = [p.detach().clone() for p in agent.model.policy.parameters()]
+    handed, fields = HandOver(agent, "newdemo")(task_spec(env), HELD_OUT)
+    assert handed is not agent and fields["update_seconds"] > 0 and fields["update_env_samples"] == 0
+    assert handed.meta["bc_refit"]["pairs"] > agent.meta["bc"]["pairs"]
+    assert all(torch.equal(p, q) for p, q in zip(weights, agent.model.policy.parameters(), strict=True))
+    assert not all(torch.equal(p, q) for p, q in zip(weights, handed.model.policy.parameters(), strict=True))
+    agent.meta["variant"] = "sac"  # any other learned agent takes it through its observation
+    assert agent.demonstration_means == "observation" and agent.with_demonstration(None) is agent

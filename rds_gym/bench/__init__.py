@@ -169,16 +169,19 @@ QUICK_SKILL = Grid(
 
 
 NEWDEMO_NOT_RUN: dict[str, str] = {
-    name: "its newdemo record would come from training it again inside this grid (results/newdemo/models), "
-    "not from the agent the skill track trained and scored: the skill track's trained models are not kept "
-    "in the repository, none of its learned records exists yet, and the bench has no way to evaluate "
-    "another track's saved model under this protocol; retraining also costs the skill track's budget "
-    "again (SAC 200 k, PPO 1 M steps per run)"
+    name: "its record on this track would come from training it again inside this grid "
+    "(results/newdemo/models) at the skill grid's budget, the skill track's largest cost a second time, "
+    "since the skill track's trained models are not kept with the results and the bench cannot evaluate "
+    "another track's saved model under this protocol; short trainings from one seed are bit-identical "
+    "(so a retrain should be the same agent) but that is not checked at the full budget"
     for name in ("sac", "ppo")
 }
 """The skill grid's reference-conditioned RL agents the new-demonstration grid does not run yet, with
-the reason (its docstring and the summary say it). Their hand-over is implemented
-(``LearnedAgent.with_demonstration``: they observe the demonstration as their reference)."""
+the reason (the summary lists them). Their hand-over is implemented (``LearnedAgent.with_demonstration``:
+they observe the demonstration as their reference, zero-shot). The offsets grid's other learned
+variants (bc-ppo, bc-ppo-kl, residual-ppo, tqc, sac-demo, residual-sac) are not skill-track agents;
+most of their offsets records do not record the configuration they trained with, so a retrain here
+could not be checked against them."""
 
 NEWDEMO = Grid(
     ds_agents=SKILL.ds_agents,
@@ -196,7 +199,8 @@ NEWDEMO = Grid(
 scored against is handed to the agent by its own means (``with_demonstration``). The DS agents of
 :data:`SKILL` (incremental ones through ``add_demonstration``, SEDS and DMP refitted on the training
 demonstrations plus it), the reference agents (unchanged: floors and ceiling), and behaviour cloning
-(refitted on its data plus it; 0 environment steps, its budget unused) × 3 seeds, on the 8
+(refitted on its data plus it; 0 environment steps, its budget unused; its training is bit-identical
+from its seed, so its agent here is the skill track's) × 3 seeds, on the 8
 :data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES`; LasaDraw only (JointReshape has one demonstration,
 the training one: nothing new to hand over). Not yet run: SAC and PPO, the skill grid's
 reference-conditioned RL agents (:data:`NEWDEMO_NOT_RUN` says why)."""

@@ -37,6 +37,13 @@ Measures (per episode; :mod:`rds_gym.bench.evaluate`)
     moves far more (checked by the tests on all 26 shapes). Under the ``hold`` perturbation the arm is
     held by force, so the stall is not scored there.
 
+Tracks (:data:`TRACKS`, each with its own tables)
+    ``skill``: no agent observes the demonstration an episode is scored against
+    (:func:`check_information`). ``newdemo`` (:data:`NEWDEMO_PROTOCOL`, the skill track's shapes and
+    starts): before each episode that demonstration is handed to the agent by its own means
+    (``with_demonstration``, :class:`rds_gym.bench.evaluate.HandOver`) and what the hand-over cost is
+    recorded; an agent observing reference points observes it (:func:`track_observation_kwargs`).
+
 Intervals
     Every headline number carries a percentile bootstrap 95 % interval (:func:`bootstrap_ci`,
     :data:`N_BOOTSTRAP` resamples), resampling the *runs* (agent × shape × seed) within each shape
