@@ -90,7 +90,8 @@ def test_the_terminal_gets_the_glance_and_a_quick_run_says_it_is_a_smoke_test() 
     from rds_gym import bench
     from rds_gym.bench.summary import SMOKE_LINES, glance
 
-    text = "# Bench\n\nintro\n\n## env: per shape\n\n| a |\n\n## env: at a glance\n\n| b |\n\n## env: offsets\n"
+    text = "# Bench\n\nintro\n\n## env: per shape\n\n| a |\n\n"
+    text += "## env: at a glance\n\n| b |\n\n## env: offsets\n"
     assert glance(text) == "## env: at a glance\n\n| b |\n"
     assert glance("# Bench\n\nintro") == "# Bench\n\nintro"
     assert bench.QUICK.smoke and bench.QUICK_SKILL.smoke and not bench.FULL.smoke and not bench.SKILL.smoke
