@@ -677,10 +677,7 @@ def test_glance_joins_the_tables_at_the_largest_offset():
     assert rows["bc-ppo"]["env_samples"] == "201 k" and rows["bc-ppo"]["far_sea_ci"] == "–"
 
 
-@pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
-def test_the_readme_table_is_the_committed_summarys(section):
-    # The README's comparison table and its per-run table are copies of summary.md's: a rebuilt
-    # summary that changes a row fails here until the README is updated with it.
+def _summary_table(section: str) -> list[str]:
     root = Path(__file__).resolve().parents[1]
     summary = (root / "results/bench/summary.md").read_text().splitlines()
     start = summary.index(f"## rds_gym/LasaDraw-v0: {section}")
@@ -691,8 +688,33 @@ def test_the_readme_table_is_the_committed_summarys(section):
         elif table:
             break
     assert len(table) > 10
+    return table
+
+
+@pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
+def test_the_docs_tables_are_the_committed_summarys(section):
+    # docs/benchmark.md's comparison table and its per-run table are copies of summary.md's: a rebuilt
+    # summary that changes a row fails here until the page is updated with it.
+    root = Path(__file__).resolve().parents[1]
+    page = (root / "docs" / "benchmark.md").read_text()
+    assert "\n".join(_summary_table(section)) in page
+
+
+def test_the_readme_rows_are_rows_of_the_committed_summary():
+    # The README shows a trimmed copy of the "at a glance" table: its header and some of its rows,
+    # each as summary.md has it.
+    root = Path(__file__).resolve().parents[1]
+    table = _summary_table("at a glance")
+    header, rows = table[:2], table[2:]
     readme = (root / "README.md").read_text()
-    assert "\n".join(table) in readme
+    assert "\n".join(header) in readme
+    start = readme.index("\n".join(header)) + len("\n".join(header)) + 1
+    shown = []
+    for line in readme[start:].splitlines():
+        if not line.startswith("|"):
+            break
+        shown.append(line)
+    assert shown and all(line in rows for line in shown), [line for line in shown if line not in rows]
 
 
 def test_a_learned_record_carries_the_config_it_trained_with(tmp_path, monkeypatch):

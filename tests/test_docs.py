@@ -53,9 +53,9 @@ def test_the_readme_is_a_short_product_page():
 def test_the_readme_keeps_its_two_set_up_commands():
     text = README.read_text(encoding="utf-8")
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    tests = 'python3 -m venv .venv && .venv/bin/pip install -c constraints.txt -e ".[test]" && .venv/bin/python -m pytest -q'
-    assert tests in text
-    assert "python3 -m venv .venv && .venv/bin/pip install -c constraints.txt -e . && .venv/bin/rds-gym bench --quick" in text
+    venv = "python3 -m venv .venv && .venv/bin/pip install -c constraints.txt"
+    assert f'{venv} -e ".[test]" && .venv/bin/python -m pytest -q' in text  # CI runs this one
+    assert f"{venv} -e . && .venv/bin/rds-gym bench --quick" in text
     assert 'pip install -q -c constraints.txt -e ".[test]" && "$venv"/bin/python -m pytest -q' in ci
 
 
@@ -80,8 +80,9 @@ def test_the_docs_link_to_the_results_folder():
     reason='mkdocs is not installed: pip install -c constraints.txt -e ".[docs]"',
 )
 def test_the_site_builds_strictly(tmp_path: Path):
+    site = str(tmp_path / "site")
     done = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-f", str(ROOT / "mkdocs.yml"), "-d", str(tmp_path / "site")],
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-f", str(ROOT / "mkdocs.yml"), "-d", site],
         cwd=ROOT,
         capture_output=True,
         text=True,
