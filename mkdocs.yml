@@ -20,13 +20,20 @@ nav:
   - Environments: environments.md
   - Agents: agents.md
   - Benchmark: benchmark.md
+  - Score your own agent: score-your-agent.md
   - The paper's experiments: paper.md
   - Architecture: architecture.md
   - API reference: api.md
 
 # docs/results is a link to the repository's results/ folder: pages link to its figures and
 # Markdown reports, and pymdownx.snippets includes the reports' text as the bench wrote it.
+# docs/hooks/include_section.py puts sections of the committed reports (results/**/summary.md) into
+# pages, as the code wrote them: `<!-- include-section: PATH "HEADING" -->`.
+hooks:
+  - docs/hooks/include_section.py
+
 exclude_docs: |
+  hooks/
   results/**/*.csv
   results/**/runs/
   results/**/models/
@@ -47,6 +54,7 @@ validation:
 
 markdown_extensions:
   - admonition
+  - def_list
   - attr_list
   - tables
   - toc:

@@ -693,11 +693,20 @@ def _summary_table(section: str) -> list[str]:
 
 @pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
 def test_the_docs_tables_are_the_committed_summarys(section):
-    # docs/benchmark.md's comparison table and its per-run table are copies of summary.md's: a rebuilt
-    # summary that changes a row fails here until the page is updated with it.
+    # docs/benchmark.md includes summary.md's comparison table and its per-run table from the file
+    # (docs/hooks/include_section.py, run by the site build): the page names the sections, and what
+    # the build renders holds the committed rows as they are.
+    import importlib.util
+
     root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("include_section", root / "docs/hooks/include_section.py")
+    assert spec is not None and spec.loader is not None
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
     page = (root / "docs" / "benchmark.md").read_text()
-    assert "\n".join(_summary_table(section)) in page
+    assert f'<!-- include-section: results/bench/summary.md "## rds_gym/LasaDraw-v0: {section}" -->' in page
+    assert "\n".join(_summary_table(section)) not in page  # not retyped
+    assert "\n".join(_summary_table(section)) in hook.expand(page, root)
 
 
 def test_the_readme_rows_are_rows_of_the_committed_summary():
@@ -715,6 +724,29 @@ def test_the_readme_rows_are_rows_of_the_committed_summary():
             break
         shown.append(line)
     assert shown and all(line in rows for line in shown), [line for line in shown if line not in rows]
+
+
+def test_the_readme_verdict_numbers_are_cells_of_the_committed_summary():
+    # Every "estimate [low, high]" the README's results prose states is a cell of summary.md's "at a
+    # glance" table, on the row of the agent named last before it.
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    rows = {line.split(" | ")[0].strip("| "): line for line in _summary_table("at a glance")[2:]}
+    readme = (root / "README.md").read_text()
+    section = readme[readme.index("## Results at a glance") :]
+    section = section[: section.index("\n## ", 3)]
+    prose = " ".join(" ".join(line for line in section.splitlines() if not line.startswith("|")).split())
+    cells = list(re.finditer(r"[\d.e+]+ \[[\d.e+]+, [\d.e+]+\]", prose))
+    assert len(cells) >= 6, prose
+    for m in cells:
+        before = prose[: m.start()]
+        word = {a: re.compile(rf"(?<![\w+-]){re.escape(a)}(?![\w+-])") for a in rows}
+        last = {a: [n.start() for n in w.finditer(before)] for a, w in word.items()}
+        named = {a: at[-1] for a, at in last.items() if at}
+        assert named, m[0]
+        agent = max(named, key=named.__getitem__)
+        assert f" {m[0]} |" in rows[agent], (agent, m[0], rows[agent])
 
 
 def test_a_learned_record_carries_the_config_it_trained_with(tmp_path, monkeypatch):
