@@ -43,13 +43,21 @@ def _markdown_files() -> list[Path]:
 
 
 def test_the_readme_is_a_short_product_page():
-    text = README.read_text(encoding="utf-8")
-    n = len(text.splitlines())
+    n = len(README.read_text(encoding="utf-8").splitlines())
     assert n <= MAX_README_LINES, f"README.md has {n} lines, at most {MAX_README_LINES}: move detail to docs/"
-    hashes = _HASH.findall(text)
-    assert not [h for h in hashes if re.search(r"\d", h) and re.search(r"[a-f]", h)], hashes
-    for banned in ("issue #", "session"):
-        assert banned not in text.lower(), f"README.md says {banned!r}"
+
+
+# What a user page never says: a commit hash, a work session, an issue number.
+_ISSUE = re.compile(r"\bissues? #?\d+|#\d+\b", re.I)
+
+
+@pytest.mark.parametrize("path", _markdown_files(), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_user_page_names_a_commit_a_session_or_an_issue(path: Path):
+    text = path.read_text(encoding="utf-8")
+    hashes = [h for h in _HASH.findall(text) if re.search(r"\d", h) and re.search(r"[a-f]", h)]
+    assert not hashes, f"{path.name} names commits: {hashes}"
+    assert "session" not in text.lower(), f"{path.name} speaks of a session"
+    assert not _ISSUE.findall(text), f"{path.name} names issues: {_ISSUE.findall(text)}"
 
 
 def _bash_blocks(text: str) -> list[str]:
