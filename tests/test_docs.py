@@ -324,3 +324,46 @@ def test_each_example_prints_what_the_page_shows(name: str):
         assert got["seen"][8] == "state+goal+time+training reference"
     else:
         assert got["seen"][8] == "state+goal+time"  # plain PPO: no reference in its observation
+
+
+def _table(text: str, first_header_cell: str) -> tuple[list[str], list[list[str]]]:
+    """The Markdown table of ``text`` whose header starts with ``first_header_cell``: header, rows."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header_cell} |"))
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return [c.strip() for c in lines[start].strip().strip("|").split("|")], rows
+
+
+def test_the_paper_pages_table_i_is_accuracy_md_s():
+    # docs/paper.md shows Table I with fewer columns and the paper's numbers beside each row: every
+    # cell must be the one results/paper/accuracy.md (written by `rds-gym reproduce accuracy`) has.
+    page_head, page_rows = _table((DOCS / "paper.md").read_text(encoding="utf-8"), "Row")
+    report_head, report_rows = _table((ROOT / "results/paper/accuracy.md").read_text(encoding="utf-8"), "Row")
+
+    def name(cell: str) -> str:  # footnote marks and notes differ between the two
+        return re.sub(r"\s*[¹²]\s*(\(1 GMR\))?", "", cell).strip()
+
+    report = {name(r[0]): dict(zip(report_head, r, strict=True)) for r in report_rows}
+    column = {
+        "SEA [mm²] full rollout": "SEA [mm²] full rollout",
+        "SEA [mm²] to 1st arrival": "SEA [mm²] to 1st arrival (1 mm)",
+        "V_rmse [mm/s]": "V_rmse [mm/s] training points",
+        "GP length [mm]": "GP length [mm] (min–max)",
+        "bound binds (low / high, of 26)": "length bound binds (low / high)",
+        "arrived": "arrived within 1 mm",
+    }
+    paper = {"paper SEA": "SEA [mm²] full rollout", "paper V_rmse": "V_rmse [mm/s] training points"}
+    assert set(page_head[1:]) == set(column) | set(paper), page_head
+    assert [name(r[0]) for r in page_rows] == [n for n in report if not n.endswith("(paper)")]
+    for row in page_rows:
+        cells = dict(zip(page_head, row, strict=True))
+        ours = report[name(row[0])]
+        for shown, source in column.items():
+            assert cells[shown] in (ours[source].removesuffix(" of 26"), ours[source] or "–"), (row[0], shown)
+        theirs = report.get(f"{name(row[0])} (paper)")
+        for shown, source in paper.items():
+            assert cells[shown] == (theirs[source] if theirs else "–"), (row[0], shown)
