@@ -116,20 +116,26 @@ def test_every_number_the_readmes_results_state_is_a_cell_of_a_committed_table(h
     )
 
 
-def test_the_readme_says_the_skill_track_is_in_progress_exactly_while_it_is():
-    # Until results/skill/summary.md is committed the README says the skill track's tables are in
-    # progress; once it is, the README links it and no longer says so.
-    text = README.read_text(encoding="utf-8")
+def test_the_pages_say_the_skill_track_is_in_progress_exactly_while_it_is():
+    # Until results/skill/summary.md is committed, the README, the home page and the benchmark page
+    # say the skill track's tables are in progress; once it is, the README links it and no page says so.
     summary = ROOT / "results" / "skill" / "summary.md"
     git = subprocess.run(["git", "ls-files", "--error-unmatch", str(summary)], cwd=ROOT, capture_output=True)
     in_git = git.returncode == 0 if b"not a git repository" not in git.stderr else True
     committed = summary.is_file() and in_git
-    says = "in progress" in " ".join(_section(text, "## Results at a glance").split())
-    assert says != committed, (
-        f"results/skill/summary.md committed: {committed}; the README says in progress: {says}"
-    )
+    readme = README.read_text(encoding="utf-8")
+    pages = {
+        "README.md": _section(readme, "## Results at a glance"),
+        "docs/index.md": (DOCS / "index.md").read_text(encoding="utf-8"),
+        "docs/benchmark.md": (DOCS / "benchmark.md").read_text(encoding="utf-8"),
+    }
+    for page, text in pages.items():
+        says = "in progress" in " ".join(text.split())
+        assert says != committed, (
+            f"results/skill/summary.md committed: {committed}; {page} says in progress: {says}"
+        )
     if committed:
-        assert "(results/skill/summary.md)" in text
+        assert "(results/skill/summary.md)" in readme
 
 
 @pytest.mark.parametrize("path", _markdown_files(), ids=lambda p: p.relative_to(ROOT).as_posix())
