@@ -373,3 +373,16 @@ def test_the_paper_pages_table_i_is_accuracy_md_s():
         theirs = report.get(f"{name(row[0])} (paper)")
         for shown, source in paper.items():
             assert cells[shown] == (theirs[source] if theirs else "–"), (row[0], shown)
+
+
+def test_the_paper_pages_stall_table_is_stall_md_s():
+    # docs/paper.md's stall rates per offset are results/paper/stall.md's first table (written by
+    # `rds-gym reproduce stall`), an interval of a rate that is 0 everywhere shown as 0.
+    page_head, page_rows = _table((DOCS / "paper.md").read_text(encoding="utf-8"), "stall rate [%]")
+    report_head, report_rows = _table((ROOT / "results/paper/stall.md").read_text(encoding="utf-8"), "agent")
+    assert page_head[1:] == report_head[1:], (page_head, report_head)
+    report = {r[0]: r[1:] for r in report_rows}
+    assert len(page_rows) == len(report)
+    for row in page_rows:
+        agent = re.sub(r"\s*\(.*\)$", "", row[0].strip("*"))
+        assert [c if c != "0" else "0 [0, 0]" for c in row[1:]] == report[agent], agent
