@@ -7,6 +7,8 @@
   name with ``--params t_f:5``, a saved agent, a zoo run folder; ``--trust`` for pickled archives);
 - ``rds-gym record --agent NAME|PATH --out run.gif``: record one episode of an agent;
 - ``rds-gym reproduce EXPERIMENT``: the paper's experiments → ``results/paper/``;
+- ``rds-gym zoo ARGS``: rl-baselines3-zoo's ``train`` with its own arguments, ``--env-kwargs`` merged
+  over the config's ``env_kwargs`` (:mod:`rds_gym.agents.zoo`);
 - ``rds-gym replay [ENV]``: replay an environment's reference open loop (smoke test, picture).
 
 Errors in what a user passed (unknown names, bad values, unwritable paths, unreachable clusters) are
@@ -20,7 +22,7 @@ import argparse
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -487,6 +489,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.set_defaults(func=_reproduce)
 
+    sub.add_parser(
+        "zoo",
+        add_help=False,
+        help="rl-baselines3-zoo's train with its arguments, --env-kwargs merged over the config's "
+        "env_kwargs (rds_gym.agents.zoo; pip install 'rds-gym[zoo]')",
+    )
+
     rp = sub.add_parser("replay", help="replay an environment's reference open loop (smoke test, picture)")
     rp.add_argument("env", nargs="?", default="rds_gym/LasaDraw-v0", help="environment id")
     rp.add_argument("--shape", help="LASA shape for LasaDraw (default GShape)")
@@ -499,6 +508,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["zoo"]:  # rl_zoo3.train's own arguments, passed on as they are
+        from rds_gym.agents import zoo
+
+        return _run(lambda: zoo.main(argv[1:]))
     args = parser.parse_args(argv)
     if getattr(args, "shapes", None) or getattr(args, "shape", None):
         from rds_gym.data import lasa
@@ -513,8 +527,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         value = getattr(args, name, None)
         if value is not None and value < 1:
             parser.error(f"--{name} must be a positive integer, got {value}")
+    return _run(lambda: args.func(args))
+
+
+def _run(command: Callable[[], int]) -> int:
+    """``command()``'s exit status; the named errors as one line on stderr and status 2."""
     try:
-        return int(args.func(args))
+        return int(command())
     except KeyboardInterrupt:
         print("rds-gym: interrupted", file=sys.stderr)
         return 130

@@ -7,14 +7,17 @@ This file is the whole of the variant (:class:`PPOVariant`, registered in
 
 **rl-baselines3-zoo as a client** (``pip install 'rds-gym[zoo]'``). Every config file here
 (``ppo.yml``, ``bc_ppo.yml``, ``residual_ppo.yml``) is in the zoo's format and read by it unchanged
-(bc-ppo's behaviour cloning is rds-gym's own and is skipped by the zoo, which trains plain PPO)::
+(bc-ppo's behaviour cloning is rds-gym's own and is skipped by the zoo, which trains plain PPO).
+``rds-gym zoo`` (:mod:`rds_gym.agents.zoo`) is ``python -m rl_zoo3.train`` with the same arguments
+and ``--env-kwargs`` merged over the config's ``env_kwargs`` (the zoo's own ``--env-kwargs`` replaces
+them, dropping ``demos`` and ``reference_offsets``); ``-n`` is the zoo's budget (the bench's PPO: 1 M
+steps; default the config's ``n_timesteps``, 200 k); ``--env`` defaults to ``rds_gym/LasaDraw-v0``
+and ``--conf-file`` to the package's ``<algo>.yml`` (``ppo.yml`` here; name ``bc_ppo.yml``,
+``residual_ppo.yml``, ... for the others). The bench's PPO agent on Sshape, seed 0::
 
-    python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \\
-        --conf-file rds_gym/agents/configs/ppo.yml -f logs \\
-        --env-kwargs shape:"'Sshape'" "demos:[0, 1, 2]" start_noise:0.0
+    rds-gym zoo --algo ppo --env-kwargs shape:"'Sshape'" -n 1000000 --seed 0 -f logs
 
-(the zoo's ``--env-kwargs`` replaces the config's ``env_kwargs``: repeat them). rds-gym evaluates
-the zoo's run folder without unpickling it (:func:`rds_gym.agents.loading.load_agent`)::
+rds-gym evaluates the zoo's run folder without unpickling it (:func:`rds_gym.agents.loading.load_agent`)::
 
     rds-gym evaluate --agent logs/ppo/rds_gym-LasaDraw-v0_1        # the task is read from the run
     rds-gym record --agent logs/ppo/rds_gym-LasaDraw-v0_1 --out run.gif

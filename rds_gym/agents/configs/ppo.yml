@@ -1,8 +1,9 @@
 # PPO from scratch (stable-baselines3), rl-baselines3-zoo format: keyed by environment id.
-# Train with rds_gym.agents.ppo.train("ppo", ...) or
-#   python -m rl_zoo3.train --algo ppo --env rds_gym/LasaDraw-v0 --gym-packages rds_gym \
-#       --conf-file rds_gym/agents/configs/ppo.yml --env-kwargs shape:"'Sshape'" demos:"[0, 1, 2]"
-# (zoo's --env-kwargs replaces the env_kwargs below). The LasaDraw entry's hyper-parameters are the best
+# Train with `rds-gym train ppo --shape Sshape --timesteps 1000000` or with rl-baselines3-zoo:
+#   rds-gym zoo --algo ppo --env rds_gym/LasaDraw-v0 --conf-file rds_gym/agents/configs/ppo.yml \
+#       --env-kwargs shape:"'Sshape'" -n 1000000 -f logs
+# (rl_zoo3.train's arguments; its own --env-kwargs would replace the env_kwargs below, rds-gym zoo
+# merges them). The LasaDraw entry's hyper-parameters are the best
 # complete trial (12, objective 2.043 against the former base's 2.494) of the search's study v2
 # (results/bench/tuning/ppo_search_v2.md), as printed by
 # `python -m rds_gym.agents.search best --agent ppo --version 2` (tests/test_baselines.py checks they agree); the former
