@@ -66,6 +66,7 @@ from rds_gym.validation import (
 )
 
 __all__ = [
+    "checkout_results",
     "FORMAT",
     "FORMAT_VERSION",
     "MAX_BYTES",
@@ -237,6 +238,15 @@ def _digest(header: dict, arrays: dict[str, np.ndarray]) -> str:
         h.update(str(a.shape).encode())
         h.update(a.tobytes())
     return h.hexdigest()
+
+
+def checkout_results() -> Path | None:
+    """The ``results/`` folder of the source checkout this package is imported from (its committed
+    results), or ``None`` for an installed package (a wheel has no results beside it)."""
+    root = Path(__file__).resolve().parent.parent
+    if (root / "pyproject.toml").is_file() and (root / "results").is_dir():
+        return root / "results"
+    return None
 
 
 def fsync_dir(directory: str | os.PathLike) -> None:

@@ -54,7 +54,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from rds_gym import validation
+from rds_gym import persistence, validation
 from rds_gym.agents.episodes import TRAIN_DEMOS, run_episode
 from rds_gym.agents.learned import LearnedAgent
 from rds_gym.agents.training import LASA_ENV_ID, train
@@ -77,7 +77,8 @@ VALIDATION_SEEDS: tuple[int, ...] = (90_001, 90_002)
 VALIDATION_OFFSET_MM = 2.0
 FAIL_COST = 1.0
 """What a failed validation episode adds to its ``log10(SEA)``."""
-RESULTS_DIR = Path(__file__).resolve().parents[2] / "results" / "bench" / "tuning"
+RESULTS_DIR = (persistence.checkout_results() or Path("results")) / "bench" / "tuning"
+"""The studies: a source checkout's committed ones; for an installed package, under the working directory."""
 
 NET_ARCH = {"tiny": [64], "small": [64, 64], "medium": [256, 256], "big": [400, 300]}
 

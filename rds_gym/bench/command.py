@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rds_gym import persistence
 from rds_gym.validation import UsageError
 
 FULL_BENCH = Path("results/bench")
@@ -49,8 +50,9 @@ def full_dir(args: argparse.Namespace) -> Path:
     return QUICK_BENCH if args.quick else FULL_BENCH
 
 
-PACKAGE_RESULTS = Path(__file__).resolve().parents[2] / "results"
-"""The ``results/`` folder beside the package: a source checkout's committed results."""
+PACKAGE_RESULTS: Path | None = persistence.checkout_results()
+"""The ``results/`` folder beside the package: a source checkout's committed results (``None`` for an
+installed package)."""
 
 
 def _same_dir(a: Path, b: Path) -> bool:
@@ -67,7 +69,7 @@ def _same_dir(a: Path, b: Path) -> bool:
 def protected_dirs(full: Path) -> list[Path]:
     """Where the full results of the grid written to ``full`` live: under the working directory and
     beside the package."""
-    return [full, PACKAGE_RESULTS / full.name]
+    return [full] + ([] if PACKAGE_RESULTS is None else [PACKAGE_RESULTS / full.name])
 
 
 JOINT_SHAPE = "JointReshape"  # how --shapes names the bench's joint-space jobs (they have no LASA shape)
