@@ -142,6 +142,16 @@ class DSAgent:
                     f"got {episode_start!r}"
                 )
         x = obs2[:, self.spec.position_slice].astype(float)
+        actions, new_state = self.act(x, state, episode_start)
+        return (actions[0] if single else actions), new_state
+
+    def act(
+        self, x: np.ndarray, state: np.ndarray | None = None, episode_start: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Actions ``(N, dim)`` at positions ``x`` ``(N, dim)`` and the advanced generator state: what
+        :meth:`predict` does once it has read the positions out of the observations (residual agents
+        built on this agent call it with their own observations, :mod:`rds_gym.agents.rds_residual`)."""
+        x = np.asarray(x, dtype=float)
         n = x.shape[0]
         if state is None:
             st = self.generator.initial_state(x)
@@ -157,8 +167,7 @@ class DSAgent:
                     st[starts] = self.generator.initial_state(x[starts])
         v = self.generator.velocity(x, st)
         actions = np.clip(v / self.spec.max_speed, -1.0, 1.0).astype(np.float32)
-        new_state = self.generator.advance(st, self.spec.control_dt, x)
-        return (actions[0] if single else actions), new_state
+        return actions, self.generator.advance(st, self.spec.control_dt, x)
 
     # -- incremental correction -------------------------------------------------------------------
     def add_demonstration(self, demo: Demonstration) -> DSAgent:

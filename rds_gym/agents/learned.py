@@ -3,7 +3,8 @@
 :class:`LearnedAgent` acts through stable-baselines3's ``predict`` contract, checked once here:
 observations must be ``(n_obs,)`` or ``(N, n_obs)`` for the environment it was trained on (another
 environment's observations are refused by shape), ``episode_start`` ``None`` or one boolean per
-row, ``state`` ``None`` (the policies are feed-forward). :meth:`LearnedAgent.save` writes the
+row, ``state`` ``None`` (the policies are feed-forward; an RDS residual agent passes its base DS's
+clock as the state, as SB3 passes a recurrent policy's). :meth:`LearnedAgent.save` writes the
 directory layout of :mod:`rds_gym.agents.files` atomically; :meth:`LearnedAgent.load` reads it
 without executing anything from it (and reads the first layout, with ``vecnormalize.pkl``, through
 the restricted unpickler). ``PPOAgent`` is the former name.
@@ -40,6 +41,8 @@ AGENT_FILE = "agent.json"
 MODEL_FILE = "model.zip"
 NORM_FILE = "normalization.npz"
 LEGACY_NORM_FILE = "vecnormalize.pkl"
+RESIDUAL_BASE_FILE = "residual_base.npz"
+"""The RDS residual agents' fitted base (:data:`rds_gym.agents.wrappers.RDSResidualMap.FILE`)."""
 _MAX_META_BYTES = 4 * 1024 * 1024
 
 
@@ -126,17 +129,21 @@ class LearnedAgent:
         state: Any = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    ) -> tuple[np.ndarray, Any]:
         """Environment actions for one observation ``(n_obs,)`` or a batch ``(N, n_obs)``.
 
-        Returns ``(actions, None)``: ``(dim,)`` or ``(N, dim)`` float32 in ``[-1, 1]`` (for residual
-        agents the DS command plus the learned correction, clipped). Misuse raises ``ValueError`` /
+        Returns ``(actions, state)``: ``(dim,)`` or ``(N, dim)`` float32 in ``[-1, 1]`` (for residual
+        agents the DS command plus the learned correction, clipped) and ``None``, or, for agents whose
+        base DS has a state (the RDS residual agents: its clock), that state to pass back with the next
+        observation, as stable-baselines3 passes a recurrent policy's. Misuse raises ``ValueError`` /
         ``TypeError`` naming the argument: a wrong observation shape (another environment's), NaN,
-        an ``episode_start`` that is not one boolean per row, a non-``None`` ``state``.
+        an ``episode_start`` that is not one boolean per row, a non-``None`` ``state`` for a
+        stateless agent.
         """
         obs = self._checked_observation(observation)
         n = 1 if obs.ndim == 1 else obs.shape[0]
-        if state is not None:
+        stateful = bool(getattr(self.residual, "stateful", False))
+        if state is not None and not stateful:
             raise ValueError(f"state must be None (the {self.variant} policy has no recurrent state)")
         if episode_start is not None:
             starts = np.asarray(episode_start)
@@ -149,9 +156,12 @@ class LearnedAgent:
             raise TypeError(f"deterministic must be a bool, got {deterministic!r}")
         net_obs = self._network_input(obs)
         action = self._policy_action(net_obs, bool(deterministic))
-        if self.residual is not None:
+        new_state = None
+        if stateful:
+            action, new_state = self.residual.compose(obs, action, state, episode_start)
+        elif self.residual is not None:
             action = self.residual(obs, action)
-        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), None
+        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), new_state
 
     def action_distribution(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The mean and standard deviation of the policy's Gaussian over actions before clipping, for one
@@ -231,8 +241,12 @@ class LearnedAgent:
         files = {MODEL_FILE: buf.getvalue()}
         if self.normalizer is not None:
             files[NORM_FILE] = self.normalizer.to_bytes()
+        if self.residual is not None and hasattr(self.residual, "files"):
+            files.update(self.residual.files())  # the RDS residual agents' fitted base
         files[AGENT_FILE] = json.dumps(meta, indent=2, default=json_default).encode()
         remove = (LEGACY_NORM_FILE,) if self.normalizer is not None else (NORM_FILE, LEGACY_NORM_FILE)
+        if RESIDUAL_BASE_FILE not in files:
+            remove += (RESIDUAL_BASE_FILE,)
         return write_files(directory, files, remove=remove)
 
     @classmethod
@@ -300,10 +314,14 @@ class LearnedAgent:
                 )
         residual = None
         if meta.get("residual") is not None:
-            from rds_gym.agents.wrappers import ResidualMap
+            from rds_gym.agents.wrappers import RDSResidualMap, ResidualMap
 
+            cfg = meta["residual"]
             try:
-                residual = ResidualMap.from_config(meta["residual"])
+                if isinstance(cfg, dict) and cfg.get("kind") == RDSResidualMap.KIND:
+                    residual = RDSResidualMap.load(cfg, directory)  # a DS agent file: no pickle
+                else:
+                    residual = ResidualMap.from_config(cfg)
             except (KeyError, TypeError, ValueError) as exc:
                 raise AgentFileError(f"{meta_file}: malformed residual map: {exc}") from None
         return cls(model, normalizer, meta, residual)

@@ -288,15 +288,20 @@ def load_zoo_agent(
     if literal("normalize", config.get("normalize", False)) not in (False, None):
         normalizer = read_vecnormalize_pickle(params_dir / "vecnormalize.pkl", trust=trust)
     from rds_gym.agents.config import parse_wrappers
-    from rds_gym.agents.wrappers import ResidualDSAction
+    from rds_gym.agents.wrappers import RDSResidualAction, ResidualDSAction
 
     residual = None
     wrappers = parse_wrappers(config.get("env_wrapper"))
-    residual_kw = [kw for cls, kw in wrappers if cls is ResidualDSAction]
+    residual_kw = [(cls, kw) for cls, kw in wrappers if cls in (ResidualDSAction, RDSResidualAction)]
+    if len(residual_kw) > 1:
+        raise AgentFileError(f"{params_dir}/config.yml: more than one residual env_wrapper")
     if residual_kw:
         import gymnasium as gym
 
-        e = ResidualDSAction(gym.make(env_id, **env_kwargs), **residual_kw[0])
+        # (an RDS residual run's base is fitted again here, on the same demonstrations: a zoo run
+        # folder does not hold it)
+        cls, kw = residual_kw[0]
+        e = cls(gym.make(env_id, **env_kwargs), **kw)
         residual = e.residual
         e.close()
     meta = {

@@ -35,7 +35,6 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import rds_gym  # noqa: F401  (registers the environments)
 from rds_gym import persistence, validation
-from rds_gym.agents.config import apply_wrappers
 from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
 from rds_gym.agents.learned import LearnedAgent, json_default
 from rds_gym.agents.variant import TrainContext, get_variant
@@ -331,7 +330,7 @@ def train(
     vec_cls = SubprocVecEnv if plan.vec_env == "subproc" else DummyVecEnv
     venv = make_vec_env(
         env_id, n_envs=plan.n_envs, seed=seed, env_kwargs=env_kwargs,
-        wrapper_class=apply_wrappers(plan.wrappers), vec_env_cls=vec_cls,
+        wrapper_class=spec_variant.wrapper_class(ctx), vec_env_cls=vec_cls,
     )  # fmt: skip
     eval_env = plain_env(env_id, shape, observation_kwargs(env_kwargs))
     try:

@@ -8,7 +8,12 @@ baselines is a strategy object with a few hooks, each with a default:
 ``config_file``               its zoo-format YAML in ``rds_gym/agents/configs``
 ``sections``                  its own config sections and their defaults (bc-ppo: ``bc``), kept in
                               the file's top-level ``rds_gym_<section>`` tables, out of the zoo's way
-``residual``                  whether it trains through a ``ResidualDSAction`` wrapper (exactly one)
+``residual``                  whether it trains through a residual wrapper (exactly one)
+``residual_wrapper``          which one: ``ResidualDSAction`` (the linear base) or ``RDSResidualAction``
+``policy(ctx)``               the SB3 policy built (default ``"MlpPolicy"``; the RDS residual
+                              agents' zero-mean policies)
+``wrapper_class(ctx)``        the training environments' wrapper (default the config's
+                              ``env_wrapper``; the RDS residual agents hand it their fitted base)
 ``check(plan)``               refuse a config that cannot be right for it
 ``before_model(ctx)``         work before the model exists; returns the env steps it used (BC's data)
 ``model_class``               the class built (default ``algo``; bc-ppo-kl: ``AnchoredPPO``)
@@ -55,6 +60,8 @@ REGISTRY: dict[str, str] = {
     "tqc": "rds_gym.agents.sac:TQCVariant",
     "sac-demo": "rds_gym.agents.sac:SACDemoVariant",
     "residual-sac": "rds_gym.agents.sac:ResidualSACVariant",
+    "rds-residual-ppo": "rds_gym.agents.rds_residual:RDSResidualPPOVariant",
+    "rds-residual-sac": "rds_gym.agents.rds_residual:RDSResidualSACVariant",
 }
 """Every learned agent kind: its name and where its :class:`Variant` lives (imported on first use)."""
 
@@ -113,6 +120,8 @@ class Variant:
     config_file: str = ""
     sections: dict[str, dict[str, Any]] = {}
     residual: bool = False
+    residual_wrapper: str = "ResidualDSAction"
+    """The residual wrapper a residual variant trains through (a class of :mod:`rds_gym.agents.wrappers`)."""
     resumable: bool = True
     """Whether a saved agent holds all its training state (``train(resume_from=...)`` refuses it if not)."""
 
@@ -144,15 +153,20 @@ class Variant:
 
     def check(self, plan: Plan) -> None:
         """Refuse configs that cannot be meant: residual wrappers, shaping at another discount."""
-        from rds_gym.agents.wrappers import PotentialShaping, ResidualDSAction
+        from rds_gym.agents.wrappers import PotentialShaping, RDSResidualAction, ResidualDSAction
 
-        residual = [kw for cls, kw in plan.wrappers if cls is ResidualDSAction]
-        if self.residual and len(residual) != 1:
-            raise ValueError(
-                f"{self.name} needs exactly one rds_gym.agents.wrappers.ResidualDSAction env_wrapper"
-            )
-        if not self.residual and residual:
-            raise ValueError(f"{self.name} must not use ResidualDSAction (that is the residual-ppo variant)")
+        owners = {"ResidualDSAction": "the residual-ppo variant", "RDSResidualAction": "the rds-residual variants"}
+        for wrapper in (ResidualDSAction, RDSResidualAction):
+            used = [kw for cls, kw in plan.wrappers if cls is wrapper]
+            own = self.residual and wrapper.__name__ == self.residual_wrapper
+            if own and len(used) != 1:
+                raise ValueError(
+                    f"{self.name} needs exactly one rds_gym.agents.wrappers.{wrapper.__name__} env_wrapper"
+                )
+            if not own and used:
+                raise ValueError(
+                    f"{self.name} must not use {wrapper.__name__} (that is {owners[wrapper.__name__]})"
+                )
         for cls, kw in plan.wrappers:
             if cls is PotentialShaping and float(kw.get("gamma", np.nan)) != plan.gamma:
                 raise ValueError(
@@ -178,10 +192,21 @@ class Variant:
         """The algorithm's keyword arguments: the config's, plus what a variant adds (a replay buffer)."""
         return dict(ctx.plan.algo_kwargs)
 
+    def policy(self, ctx: TrainContext) -> Any:
+        """The policy :meth:`make_model` builds: SB3's ``"MlpPolicy"``, or a subclass of the algorithm's
+        (a saved agent is loaded as ``MlpPolicy`` with its weights: the subclass only initialises)."""
+        return "MlpPolicy"
+
+    def wrapper_class(self, ctx: TrainContext) -> Any:
+        """The ``wrapper_class`` of the training environments: the config's ``env_wrapper``, in order."""
+        from rds_gym.agents.config import apply_wrappers
+
+        return apply_wrappers(ctx.plan.wrappers)
+
     def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
         """The fresh SB3 model on ``ctx.venv``: :attr:`model_class` with :meth:`model_kwargs`."""
         return self.model_class(
-            "MlpPolicy", ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
+            self.policy(ctx), ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
             **self.model_kwargs(ctx),
         )  # fmt: skip
 

@@ -12,6 +12,15 @@
   ``max_speed`` per axis). With ``clip_base=True`` the DS's command is clipped to ``[-1, 1]`` first
   (what the environment would execute for the bare DS): far from the goal ``f(x) / max_speed`` is
   up to 1.8 per axis, and unclipped it would swallow a correction of ``scale`` < 0.8 entirely.
+- :class:`RDSResidualAction` (``rds-residual-ppo`` / ``rds-residual-sac``): residual RL on the fitted
+  Linear+RDS model itself, the DS agent of the bench's Linear+RDS row (:class:`RDSResidualMap`)::
+
+      a_env = clip(b(x, s) + authority * clip(a_res, -1, 1), -1, 1)
+
+  where ``b(x, s)`` is the action the :class:`~rds_gym.agents.ds_agent.DSAgent` takes when it acts
+  alone (its velocity over ``max_speed``, clipped to ``[-1, 1]``, at its own clock state ``s``), so
+  with ``a_res = 0`` every rollout is the Linear+RDS agent's, and the correction moves each axis of
+  the command by at most ``authority`` (:data:`AUTHORITY`) of the speed limit.
 - :class:`PotentialShaping` (training only, never used to evaluate): adds the potential-based term
   ``F = gamma * Phi(s') - Phi(s)`` of Ng, Harada & Russell (ICML 1999) with ``Phi(s) = -weight *
   |x - goal| / distance_scale``, and ``Phi = 0`` at a terminal (goal-reached) state, so the optimal
@@ -89,6 +98,160 @@ class ResidualMap:
             cfg["gain"], cfg["scale"], np.asarray(cfg["goal"]), cfg["max_speed"], slice(start, stop),
             bool(cfg.get("clip_base", False)),
         )  # fmt: skip
+
+
+AUTHORITY = 0.25
+"""The correction's authority over the RDS agent's command: a quarter of the speed limit per axis.
+
+Chosen from principle, never against a score. The residual is a correction of a skill that already
+reaches the goal along the demonstrations, not a second controller: the LASA demonstrations move at
+about a third of the speed limit (the median speed of demonstrations 0-2 is 0.31-0.35 ``max_speed`` on
+Sshape), so a quarter of the limit per axis is enough to bend the command well off the reshaped DS's
+path or to speed it up or slow it down by most of a demonstration's pace, but a correction can never
+reverse or stop an axis of the command that moves faster than a quarter of the limit: where the
+reshaped DS moves with purpose, its direction of travel is kept. (Near the goal, where the DS's
+command goes to zero, the correction alone can move the arm at up to this speed; the environment's
+reward charges that.)"""
+
+
+class RDSResidualMap:
+    """``a_env = clip(b(x, s) + authority * clip(a_res, -1, 1), -1, 1)``; ``b`` is a fitted DS agent.
+
+    ``base`` is a :class:`~rds_gym.agents.ds_agent.DSAgent` (the bench's Linear+RDS row fits it with
+    :func:`fit_rds_base`), ``b(x, s)`` its action at the positions of the observations and its own
+    generator state ``s`` (RDS: the clock), exactly as when it acts alone (:meth:`DSAgent.act`). The
+    map holds no per-episode state: :meth:`compose` takes ``s`` and returns the advanced one, as
+    stable-baselines3's ``predict`` passes a recurrent state, so one map serves the training
+    environments and the saved agent alike. Works on one observation ``(n_obs,)`` or a batch
+    ``(N, n_obs)``.
+    """
+
+    stateful = True
+    """Its :meth:`compose` carries the base's state (the plain :class:`ResidualMap` has none)."""
+    FILE = "residual_base.npz"
+    """Where a saved learned agent keeps the fitted base (a DS agent file, rds-gym's safe format)."""
+    KIND = "rds"
+
+    def __init__(self, base: Any, authority: float = AUTHORITY) -> None:
+        from rds_gym.agents.ds_agent import DSAgent
+
+        if not isinstance(base, DSAgent):
+            raise TypeError(f"base must be a fitted DSAgent, got {type(base).__name__}")
+        self.base = base
+        self.authority = validation.in_range("authority", authority, 0.0, 1.0)
+        if self.authority == 0.0:
+            raise ValueError("authority must be in (0, 1], got 0 (no correction at all)")
+
+    @property
+    def method(self) -> str | None:
+        return self.base.method
+
+    def base_action(
+        self, obs: np.ndarray, state: np.ndarray | None = None, episode_start: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The DS agent's actions ``(N, dim)`` at the observations' positions, and its advanced state."""
+        obs2 = np.atleast_2d(np.asarray(obs, dtype=float))
+        return self.base.act(obs2[:, self.base.spec.position_slice], state, episode_start)
+
+    def compose(
+        self,
+        obs: np.ndarray,
+        residual: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The environment actions (the shape of ``residual``) and the base's advanced state."""
+        base, new_state = self.base_action(obs, state, episode_start)
+        r = np.clip(np.asarray(residual, dtype=float), -1.0, 1.0)
+        if r.size != base.size:
+            raise ValueError(f"residual must have {base.size} entries (one per axis and row), got {r.shape}")
+        action = np.clip(base + self.authority * r.reshape(base.shape), -1.0, 1.0).astype(np.float32)
+        return action.reshape(r.shape), new_state
+
+    def to_config(self) -> dict[str, Any]:
+        return {"kind": self.KIND, "method": self.method, "authority": self.authority}
+
+    def files(self) -> dict[str, bytes]:
+        """The files a saved agent holds for this map: the fitted base as a DS agent file."""
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / self.FILE
+            self.base.save(path)
+            return {self.FILE: path.read_bytes()}
+
+    @classmethod
+    def load(cls, cfg: dict[str, Any], directory: Any) -> RDSResidualMap:
+        """The map saved in ``directory`` (its :data:`FILE`, read by
+        :meth:`~rds_gym.agents.ds_agent.DSAgent.load`: no pickle, nothing imported)."""
+        from pathlib import Path
+
+        from rds_gym.agents.ds_agent import DSAgent
+
+        if cfg.get("kind") != cls.KIND:
+            raise ValueError(f"not an RDS residual map: kind {cfg.get('kind')!r}")
+        base = DSAgent.load(Path(directory) / cls.FILE)
+        if base.method != cfg.get("method"):
+            raise ValueError(f"the saved base is {base.method!r}, the agent records {cfg.get('method')!r}")
+        return cls(base, cfg["authority"])
+
+
+def fit_rds_base(spec: Any, method: str = "Linear+RDS") -> Any:
+    """The DS agent of the bench's ``method`` row: :meth:`DSAgent.from_spec` on the task's training
+    demonstrations (0-2, :func:`~rds_gym.agents.episodes.train_demos`) with the method's registered
+    settings, as :func:`rds_gym.bench.runner` fits every DS job."""
+    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.agents.episodes import train_demos
+
+    return DSAgent.from_spec(spec, method, demos=train_demos(spec))
+
+
+class RDSResidualAction(gym.Wrapper):
+    """Residual RL on a fitted DS agent (default Linear+RDS): the action is a correction of its command.
+
+    Parameters
+    ----------
+    env : an rds_gym environment (or a wrapper of one).
+    method : the registered method of the base (default ``"Linear+RDS"``).
+    authority : the correction's weight in action units (default :data:`AUTHORITY`).
+    base : an already fitted :class:`~rds_gym.agents.ds_agent.DSAgent` for this environment (training
+        fits one for all its environments); ``None`` fits it here (:func:`fit_rds_base`).
+
+    The base keeps its own clock state through the episode, reset at each ``reset``; the action space
+    is ``Box(-1, 1, (dim,))``; the observation is unchanged.
+    """
+
+    def __init__(
+        self, env: gym.Env, method: str = "Linear+RDS", authority: float = AUTHORITY, base: Any = None
+    ) -> None:
+        super().__init__(env)
+        spec = task_spec(env)
+        if base is None:
+            base = fit_rds_base(spec, method)
+        elif base.method != method:
+            raise ValueError(f"base is a {base.method!r} agent, the wrapper was asked for {method!r}")
+        base.check_compatible(spec.env_id, spec.shape)
+        self.residual = RDSResidualMap(base, authority)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(spec.dim,), dtype=np.float32)
+        self._last_obs: np.ndarray | None = None
+        self._state: np.ndarray | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._last_obs = np.asarray(obs)
+        self._state = None  # the base starts its clock at the first step's position, as when alone
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._last_obs is None:
+            raise RuntimeError("call reset() before step()")
+        a = validation.finite_array("action", action)
+        start = np.array([self._state is None])
+        command, self._state = self.residual.compose(self._last_obs, a, self._state, start)
+        obs, reward, terminated, truncated, info = self.env.step(command)
+        self._last_obs = np.asarray(obs)
+        return obs, reward, terminated, truncated, info
 
 
 class ResidualDSAction(gym.Wrapper):
@@ -216,6 +379,7 @@ class PotentialShaping(gym.Wrapper):
 
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "rds_gym.agents.wrappers.ResidualDSAction": ResidualDSAction,
+    "rds_gym.agents.wrappers.RDSResidualAction": RDSResidualAction,
     "rds_gym.agents.wrappers.PotentialShaping": PotentialShaping,
 }
 """The wrappers a config's ``env_wrapper`` may name (dotted paths, as rl-baselines3-zoo writes them)."""
