@@ -764,12 +764,13 @@ def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
 ZOO_RUNS = [
     *[
         (file, "ppo", env_id)
-        for file in ("ppo.yml", "bc_ppo.yml", "residual_ppo.yml")
+        for file in ("ppo.yml", "bc_ppo.yml", "residual_ppo.yml", "rds_residual_ppo.yml")
         for env_id in (LASA, JOINT)
     ],
     ("sac.yml", "sac", LASA),
     ("sac_demo.yml", "sac", LASA),
     ("residual_sac.yml", "sac", LASA),
+    ("rds_residual_sac.yml", "sac", LASA),
     ("tqc.yml", "tqc", LASA),
     ("bc.yml", "ppo", LASA),
 ]

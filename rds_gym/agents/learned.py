@@ -244,7 +244,9 @@ class LearnedAgent:
         if self.residual is not None and hasattr(self.residual, "files"):
             files.update(self.residual.files())  # the RDS residual agents' fitted base
         files[AGENT_FILE] = json.dumps(meta, indent=2, default=json_default).encode()
-        remove = (LEGACY_NORM_FILE,) if self.normalizer is not None else (NORM_FILE, LEGACY_NORM_FILE)
+        remove: tuple[str, ...] = (
+            (LEGACY_NORM_FILE,) if self.normalizer is not None else (NORM_FILE, LEGACY_NORM_FILE)
+        )
         if RESIDUAL_BASE_FILE not in files:
             remove += (RESIDUAL_BASE_FILE,)
         return write_files(directory, files, remove=remove)
@@ -312,7 +314,7 @@ class LearnedAgent:
                 raise AgentFileError(
                     f"{directory}: normalisation statistics do not match the model's observations"
                 )
-        residual = None
+        residual: Any = None
         if meta.get("residual") is not None:
             from rds_gym.agents.wrappers import RDSResidualMap, ResidualMap
 

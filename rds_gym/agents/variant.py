@@ -155,7 +155,10 @@ class Variant:
         """Refuse configs that cannot be meant: residual wrappers, shaping at another discount."""
         from rds_gym.agents.wrappers import PotentialShaping, RDSResidualAction, ResidualDSAction
 
-        owners = {"ResidualDSAction": "the residual-ppo variant", "RDSResidualAction": "the rds-residual variants"}
+        owners = {
+            "ResidualDSAction": "the residual-ppo variant",
+            "RDSResidualAction": "the rds-residual variants",
+        }
         for wrapper in (ResidualDSAction, RDSResidualAction):
             used = [kw for cls, kw in plan.wrappers if cls is wrapper]
             own = self.residual and wrapper.__name__ == self.residual_wrapper
@@ -206,8 +209,8 @@ class Variant:
     def make_model(self, ctx: TrainContext, tensorboard_log: str | None) -> Any:
         """The fresh SB3 model on ``ctx.venv``: :attr:`model_class` with :meth:`model_kwargs`."""
         return self.model_class(
-            self.policy(ctx), ctx.venv, seed=ctx.seed, verbose=0, device="cpu", tensorboard_log=tensorboard_log,
-            **self.model_kwargs(ctx),
+            self.policy(ctx), ctx.venv, seed=ctx.seed, verbose=0, device="cpu",
+            tensorboard_log=tensorboard_log, **self.model_kwargs(ctx),
         )  # fmt: skip
 
     def after_model(self, ctx: TrainContext) -> None:

@@ -128,19 +128,21 @@ JointReshape × 5 seeds (200 k)."""
 SKILL = Grid(
     ds_agents=("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "SEDS", "DMP", "GP+CLFDM"),
     ds_shapes=SKILL_TEST_SHAPES,
-    ppo_variants=("bc", "sac", "ppo"),
+    ppo_variants=("bc", "sac", "ppo", "rds-residual-ppo", "rds-residual-sac"),
     ppo_shapes=SKILL_TEST_SHAPES,
     ppo_seeds=(0, 1, 2),
     ppo_timesteps=200_000,
     joint_ds_agents=("Linear+RDS",),
     protocol=SKILL_PROTOCOL,
     reference_agents=("zero", "base-ds", "tracker"),
-    budgets=(("ppo", 1_000_000),),
+    budgets=(("ppo", 1_000_000), ("rds-residual-ppo", 1_000_000)),
 )
 """The skill track: no agent observes the scored demonstration (:data:`SKILL_PROTOCOL`). The DS
 methods of Table I and GP+CLF-DM, the reference agents, and behaviour cloning, SAC and PPO from
-scratch (their registered configurations, budgets as the offsets grid's) on the 8
-:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds."""
+scratch and residual PPO / SAC on the fitted Linear+RDS agent (:mod:`rds_gym.agents.rds_residual`;
+their registered configurations, budgets as their base learners') on the 8
+:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds. Records are matched by job id, so an
+agent added here adds jobs and leaves every stored record of the others in the grid."""
 
 QUICK_SKILL = Grid(
     ds_agents=("Linear+RDS",),
