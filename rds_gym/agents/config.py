@@ -80,6 +80,8 @@ ZOO_KEYS: tuple[str, ...] = (
 """rl-baselines3-zoo's own keys (``ExperimentManager._preprocess_hyperparams``), besides the algorithm's."""
 
 _UNSUPPORTED_ZOO_KEYS = ("frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs")
+_IMPORTING_ZOO_KEYS = ("callback", "vec_env_wrapper")
+"""Zoo keys whose values are dotted names the zoo imports: refused by name, never imported."""
 _SET_BY_TRAIN = ("verbose", "seed", "tensorboard_log", "device", "env", "_init_setup_model")
 _SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")
 
@@ -185,13 +187,21 @@ def parse_wrappers(spec: Any) -> Wrappers:
         elif isinstance(item, dict) and len(item) == 1:
             name, given = next(iter(item.items()))
             if given is not None and not isinstance(given, dict):
-                raise ValueError(f"env_wrapper {name!r}: its arguments must be a mapping, got {given!r}")
+                raise ValueError(
+                    f"env_wrapper {validation.short_repr(name)}: its arguments must be a mapping, "
+                    f"got {validation.short_repr(given)}"
+                )
             kwargs = dict(given or {})
         else:
-            raise ValueError(f"env_wrapper entries must be a name or {{name: kwargs}}, got {item!r}")
-        cls = WRAPPERS.get(name)
+            raise ValueError(
+                f"env_wrapper entries must be a name or {{name: kwargs}}, got {validation.short_repr(item)}"
+            )
+        cls = WRAPPERS.get(name) if isinstance(name, str) else None
         if cls is None:
-            raise ValueError(f"unknown env_wrapper {name!r}; known: {sorted(WRAPPERS)}")
+            raise validation.UnsafeFileError(
+                f"unknown env_wrapper {validation.short_repr(name)}; known: {sorted(WRAPPERS)} (rds-gym "
+                "imports no class a config names: only these are accepted)"
+            )
         out.append((cls, kwargs))
     return out
 
@@ -229,15 +239,20 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
     """
     file = Path(file)
     _check_regular(file)
-    with open(file) as fh:
-        table = yaml.safe_load(fh)
+    text = validation.read_regular_file(file, "config file", max_bytes=1024 * 1024)
+    try:
+        table = validation.safe_yaml_load(text.decode("utf-8"), what=f"config file {file}")
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
+        raise validation.FileFormatError(f"config file {file} is not YAML rds-gym can read: {exc}") from None
     if not isinstance(table, dict):
         raise ValueError(f"config file {file} must map environment ids to hyper-parameters")
     entry = table.get(env_id, table.get("default"))
     if entry is None:
         raise ValueError(f"no hyper-parameters for {env_id!r} (nor 'default') in {file}")
     if not isinstance(entry, dict):
-        raise ValueError(f"{file}: the entry for {env_id!r} must be a mapping, got {entry!r}")
+        raise ValueError(
+            f"{file}: the entry for {env_id!r} must be a mapping, got {validation.short_repr(entry)}"
+        )
     entry = copy.deepcopy(dict(entry))
     for section in sections:
         name = section_table(section)
@@ -248,10 +263,15 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
         if given is None:
             continue
         if not isinstance(given, dict):
-            raise ValueError(f"{file}: {name}[{env_id!r}] must be a mapping, got {given!r}")
+            raise ValueError(
+                f"{file}: {name}[{env_id!r}] must be a mapping, got {validation.short_repr(given)}"
+            )
         own = entry.get(section) or {}
         if not isinstance(own, dict):
-            raise ValueError(f"{file}: the {section} section of {env_id!r} must be a mapping, got {own!r}")
+            raise ValueError(
+                f"{file}: the {section} section of {env_id!r} must be a mapping, "
+                f"got {validation.short_repr(own)}"
+            )
         entry[section] = {**copy.deepcopy(given), **own}
     return entry
 
@@ -294,10 +314,12 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
         if not key.isidentifier():
             raise ValueError(f"hyper-parameter name must be an identifier, got {key!r}")
         try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"cannot read the value of {key!r} ({text!r}): {exc}") from None
-        out[key] = value
+            value = validation.safe_yaml_load(text, what=f"the value of {key!r}")
+        except (yaml.YAMLError, RecursionError) as exc:
+            raise ValueError(
+                f"cannot read the value of {key!r} ({validation.short_repr(text)}): {exc}"
+            ) from None
+        out[key] = validation.yaml_number(value)
     return out
 
 
@@ -359,6 +381,12 @@ def resolve(config: dict[str, Any], algo: type, sections: dict[str, dict[str, An
         raise ValueError(f"unknown config keys {unknown}; allowed: {allowed}")
     for key in _UNSUPPORTED_ZOO_KEYS:
         if cfg.get(key) not in (None, {}, []):
+            if key in _IMPORTING_ZOO_KEYS:
+                raise validation.UnsafeFileError(
+                    f"config key {key!r} is a zoo key rds-gym does not support: it names "
+                    f"{validation.short_repr(cfg[key])}, a class the zoo would import (rds-gym imports "
+                    "nothing a config names)"
+                )
             raise ValueError(f"config key {key!r} is a zoo key rds-gym does not support")
     if cfg.get("policy", "MlpPolicy") != "MlpPolicy":
         raise ValueError(f"policy must be 'MlpPolicy', got {cfg['policy']!r}")
