@@ -735,7 +735,9 @@ def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool
     obs = rng.normal(size=(16, n_obs)) * 10.0
     obs[:, -1] = rng.uniform(0, 1, 16)
     expected, _ = model.predict(vn.normalize_obs(obs), deterministic=True)
-    if agent.residual is not None:
+    if getattr(agent.residual, "stateful", False):  # an RDS residual: its base's clock starts with the state
+        expected, _ = agent.residual.compose(obs, expected)
+    elif agent.residual is not None:
         expected = agent.residual(obs, expected)
     np.testing.assert_allclose(agent.predict(obs)[0], expected, atol=1e-6)
     if not episode:
