@@ -58,7 +58,7 @@ shows them; the other four are held out)."""
 
 T_F_FACTOR = 1.2
 """RDS's ``t_f`` is this many times the training demonstrations' end time: the paper uses values
-"larger than the demonstration time" (Sec. V-E) so that ``u`` is not cut off mid-motion."""
+"larger than the demonstration time" (Sec. V-D) so that ``u`` is not cut off mid-motion."""
 
 
 def t_f_rule(factor: float = T_F_FACTOR) -> DataRule:

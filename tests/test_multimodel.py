@@ -1,4 +1,4 @@
-"""The multi-model experiment (paper Sec. V-B, Table III, Fig. 4): rds_gym.experiments.multimodel."""
+"""The multi-model experiment (paper Sec. V-B, Table III, Fig. 3): rds_gym.experiments.multimodel."""
 
 from __future__ import annotations
 

@@ -45,7 +45,7 @@ def test_smoothstep_is_a_c1_step():
 
 def test_paper_rds_has_a_spurious_equilibrium_the_variant_removes_inside_its_ball(pair):
     paper, gated = pair
-    # The paper's Fig. 6: a stable spurious equilibrium near [0.6, 0.6] (0.85-0.95 from the goal).
+    # The paper's Fig. 5: a stable spurious equilibrium near [0.6, 0.6] (0.85-0.95 from the goal).
     eq_paper = equilibria.find_equilibria(equilibria.clock_on_field(paper), np.zeros(2), 1.0, n_grid=7)
     stable = [e for e in eq_paper if e.stable and e.distance > 1e-6]
     assert stable and all(0.8 < e.distance < 1.0 for e in stable)
@@ -84,7 +84,7 @@ def test_gated_motion_from_the_spurious_case_does_not_stall(pair):
     # the paper's detection of the spurious attractor (rds-gym reproduce spurious's instrument, not the
     # bench's stall measure): the velocity vanishes (< 0.01) away from the goal (> 0.05)
     stalls = lambda r: metrics.stall_intervals(r.t, r.x[0], r.xdot[0], np.zeros(2), 1e-2, 0.05)  # noqa: E731
-    # The paper's RDS rests at about [0.65, 0.65] until t_f (Fig. 6); the gated one keeps moving in.
+    # The paper's RDS rests at about [0.65, 0.65] until t_f (Fig. 5); the gated one keeps moving in.
     (t0, t1, x_stall), *_ = stalls(rp)
     assert t1 >= paper.t_f - 0.05 and 0.8 < np.linalg.norm(x_stall) < 1.0
     assert stalls(rg) == []

@@ -1,4 +1,4 @@
-"""Paper Table I / Fig. 3: accuracy of every registered method on the 26 LASA shapes.
+"""Paper Table I / Fig. 2: accuracy of every registered method on the 26 LASA shapes.
 
 The experiment (protocol, fits, reproductions, scores); the rows are defined in
 :mod:`rds_gym.experiments.table_i`, the report ``accuracy.md`` in :mod:`rds_gym.experiments.accuracy_report`.
@@ -13,7 +13,7 @@ and only then the rule below (``1.2 ×``, from the paper's "larger than the demo
   last 10 removed, all 90 used for training (no sparsity), settings from the method registry
   (RDS: GP hyper-parameters by maximum marginal likelihood, in the regimes of
   :data:`~rds_gym.experiments.table_i.GP_REGIMES`);
-* the clock's ``t_f`` by the paper's rule "larger than the demonstration time" (Sec. V-E): the
+* the clock's ``t_f`` by the paper's rule "larger than the demonstration time" (Sec. V-D): the
   registry's default, ``T_F_FACTOR = 1.2 ×`` the longest training demonstration, which is longer
   than every reproduced demonstration; the same rule for every method with a clock, never tuned;
 * one reproduction from each training demonstration's start, each rolled out on its own;
@@ -530,8 +530,8 @@ def protocol_summary(protocol: Protocol = PROTOCOL) -> dict[str, Any]:
 
 
 FIGURES = {
-    "Linear+RDS": ("accuracy_linear_rds.png", "Linear DS + RDS (paper Fig. 3a)"),
-    "SEDS+RDS": ("accuracy_seds_rds.png", "SEDS + RDS (paper Fig. 3b)"),
+    "Linear+RDS": ("accuracy_linear_rds.png", "Linear DS + RDS (paper Fig. 2a)"),
+    "SEDS+RDS": ("accuracy_seds_rds.png", "SEDS + RDS (paper Fig. 2b)"),
     "Linear+RDS-gated": ("accuracy_linear_rds_gated.png", "Linear DS + RDS-gated (rds-gym's variant)"),
 }
 

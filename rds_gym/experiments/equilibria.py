@@ -1,6 +1,6 @@
-"""Spurious equilibria of RDS on LASA, near the goal and in the whole workspace (paper Sec. V-E).
+"""Spurious equilibria of RDS on LASA, near the goal and in the whole workspace (paper Sec. V-D).
 
-The paper's Sec. V-E: RDS has a spurious equilibrium wherever ``u(x) = -f(x)`` with ``s = 1``, which it
+The paper's Sec. V-D: RDS has a spurious equilibrium wherever ``u(x) = -f(x)`` with ``s = 1``, which it
 calls "improbable in realistic cases". On LASA under the Table I protocol it is the rule: the
 demonstrations slow down as they reach the goal, so ``u ≈ -f`` at their last kept points, and the
 GP carries that into the data-free ball around the goal (``u(goal) != 0``); and where the GP
@@ -323,7 +323,7 @@ def _markdown(rows: list[dict], have: tuple[str, ...], missing: tuple[str, ...],
         "and f + u vanishes nearby. A reproduction that arrives before t_f passes the goal and is pulled "
         "to such a point until the clock switches u off: the full-rollout SEA tail grows with t_f, "
         "the SEA up to the first arrival does not (accuracy.md, sensitivity.md, tf_sweep.md). The "
-        "paper (Sec. V-E) calls u = −f away from the goal improbable in realistic cases; under its own "
+        "paper (Sec. V-D) calls u = −f away from the goal improbable in realistic cases; under its own "
         "Table I protocol it is the rule.\n\n"
         "**The gated variant** (rds_gym.generators.gated.GatedRDS, row Linear+RDS-gated) removes, within "
         "R of the goal, the part of u that pushes outward against f, so that f + s u has an inward "

@@ -1,4 +1,4 @@
-"""Paper Sec. V-C / Fig. 5: RDS reshaping a 6-D joint-space motion, and the sparsity threshold c̄.
+"""Paper Sec. V-C / Fig. 4: RDS reshaping a 6-D joint-space motion, and the sparsity threshold c̄.
 
 Original DS ``xdot = 3 (x_hat - x)`` from the paper's start to its goal (angles in radians here);
 100 demonstration points on [0.25, 1.25] s along +20 deg lines; GP σ_n² = 0.04, σ_k² = 0.1,
@@ -85,7 +85,7 @@ def run(out: Path, c_bars: tuple[float, ...] = C_BARS, figures: bool = True) -> 
         ]
         for r in rows
     ]
-    text = "# 6-D joint-space reshaping (paper Sec. V-C, Fig. 5): the sparsity threshold c̄\n\n"
+    text = "# 6-D joint-space reshaping (paper Sec. V-C, Fig. 4): the sparsity threshold c̄\n\n"
     text += markdown_table(
         [
             "c̄ [rad/s]",
@@ -149,7 +149,7 @@ def _figure(path: Path, curves) -> None:
     for ax in axes[1]:
         ax.set_xlabel("t [s]")
     axes.flat[0].legend(fontsize=7)
-    fig.suptitle("RDS reshaping a 6-D joint-space motion (paper Fig. 5)")
+    fig.suptitle("RDS reshaping a 6-D joint-space motion (paper Fig. 4)")
     save(fig, path)
 
 

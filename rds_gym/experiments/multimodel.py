@@ -1,6 +1,6 @@
-"""Paper Sec. V-B, Table III, Fig. 4: incremental learning of multi-model motions, SEDS II and RDS.
+"""Paper Sec. V-B, Table III, Fig. 3: incremental learning of multi-model motions, SEDS II and RDS.
 
-The experiment (the cases' updates, reproductions and scores, the units check, Fig. 4); the settings,
+The experiment (the cases' updates, reproductions and scores, the units check, Fig. 3); the settings,
 cases and result types are defined in :mod:`rds_gym.experiments.table_iii`, the report ``multimodel.md``
 in :mod:`rds_gym.experiments.multimodel_report`.
 
@@ -371,7 +371,7 @@ _MOTION_COLOURS = ("tab:green", "tab:brown", "tab:red")
 
 
 def figure(results: Sequence[SetResult], path: Path, n_grid: int = 50) -> Path:
-    """Paper Fig. 4: one row per case, one panel per set; streamlines, demonstrations, reproductions."""
+    """Paper Fig. 3: one row per case, one panel per set; streamlines, demonstrations, reproductions."""
     from rds_gym.experiments.plots import REPRO_STYLE, plt, save
 
     cols = len(results)

@@ -90,7 +90,7 @@ def summary_markdown(
             ]
         )
         table.append([f"{label} (paper)", retrain, _fmt3(p_sea, 2), f"{p_time[0]:g} ± {p_time[1]:g}", ""])
-    text = "# Incremental learning of multi-model motions: SEDS II and RDS (paper Table III, Fig. 4)\n\n"
+    text = "# Incremental learning of multi-model motions: SEDS II and RDS (paper Table III, Fig. 3)\n\n"
     text += markdown_table(
         ["Method", "Re-train CLF", "SEA [mm²] (Me / Q10 / Q90)", "Update time [s] (mean ± std)", "converged"],
         table,

@@ -1,4 +1,4 @@
-"""Paper Sec. V-D / Fig. 6: a demonstration that creates a spurious attractor.
+"""Paper Sec. V-D / Fig. 5: a demonstration that creates a spurious attractor.
 
 ``xdot = -3 x`` from ``[2, 2]``; the demonstration runs from the goal out to ``[0.6, 0.6]``, so
 ``u = -f`` near its end: the motion stalls there until ``t_f = 2 s``, then the clock switches ``u``
@@ -46,7 +46,7 @@ def run(out: Path, dt: float = 0.005, figures: bool = True) -> dict:
         "convergence_time_s": metrics.convergence_time(t, x, model.goal, tol=1e-2),
     }
     write_csv([result], out / "spurious.csv")
-    text = "# Spurious attractor (paper Sec. V-D, Fig. 6)\n\n" + markdown_table(
+    text = "# Spurious attractor (paper Sec. V-D, Fig. 5)\n\n" + markdown_table(
         ["quantity", "rds-gym", "paper"],
         [
             ["stall detected (‖xdot‖ < 0.01 m/s, > 0.05 m from goal)", result["stall_detected"], "yes"],

@@ -1,4 +1,4 @@
-"""Sensitivity of the accuracy test to the clock's ``t_f`` (paper Sec. V-E discusses both extremes).
+"""Sensitivity of the accuracy test to the clock's ``t_f`` (paper Sec. V-D discusses both extremes).
 
 Too small a ``t_f`` switches ``u`` off before the demonstrated path is covered; too large a one lets
 the motion, once it has reached the goal, be pulled to a near-goal spurious equilibrium and wait
