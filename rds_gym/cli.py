@@ -36,6 +36,7 @@ EXPERIMENTS = (
     "spurious",
     "stall",
     "multimodel",
+    "multimodel-rules",
     "retrain",
 )
 NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)

@@ -95,11 +95,12 @@ class CLFDMRDS:
         self.rds_ = RDS(base, **self.rds_params)
         return self
 
-    def partial_fit(self, demos: Any) -> CLFDMRDS:
-        """Teach RDS the points of ``demos`` (sparsity rule); ``fit`` on an unfitted model."""
+    def partial_fit(self, demos: Any, first_point: str = "threshold") -> CLFDMRDS:
+        """Teach RDS the points of ``demos`` (sparsity rule; ``first_point``: see
+        :meth:`RDS.partial_fit <rds_gym.generators.rds.RDS.partial_fit>`); ``fit`` on an unfitted model."""
         if self.rds_ is None:
             return self.fit(demos)
-        self.rds_.partial_fit(demos)
+        self.rds_.partial_fit(demos, first_point=first_point)
         return self
 
     # the motion-generator protocol, delegated to the RDS

@@ -197,12 +197,16 @@ class RDS(Reshaping):
         self.n_kept_ = self.n_offered_ = X.shape[0]
         return self
 
-    def partial_fit(self, demos: Any) -> RDS:
+    def partial_fit(self, demos: Any, first_point: str = "threshold") -> RDS:
         """Add demonstration points one by one with the sparsity rule of Eq. (cost).
 
         A point ``(x, y = xdot - f(x))`` enters the training set only if
         ``|y - u_hat(x)| > c_bar``, where ``u_hat`` is the prediction from the points already kept
         (the hyper-parameters stay fixed). ``n_kept_`` / ``n_offered_`` report the outcome.
+        ``first_point``: the rule for a point offered to an *empty* GP. ``"threshold"`` (default) is
+        the paper's Eq. (cost) with ``u_hat = 0`` (no data, the GP's prior mean): kept only if
+        ``|y| > c_bar``. ``"always"`` is the authors' MATLAB code: the first point of an empty GP is
+        kept whatever its target.
         Atomic: if adding some point fails, the points added by this call are removed again and
         the counters are unchanged. With ``fit_base`` and an unfitted base, the first call fits the
         base on its demonstrations first (later calls never refit it).
@@ -214,11 +218,12 @@ class RDS(Reshaping):
         n_before = 0 if old is None else old.n_train_
         gp = old if old is not None else self._new_gp()
         fitted = old is not None
+        validation.choice("first_point", first_point, ["threshold", "always"])
         kept = 0
         try:
             for x, y in zip(X, Y, strict=True):
                 u_hat = gp.predict(x) if fitted else np.zeros_like(y)
-                if np.linalg.norm(y - u_hat) > self.c_bar:
+                if (not fitted and first_point == "always") or np.linalg.norm(y - u_hat) > self.c_bar:
                     gp.add(x, y)
                     fitted = True
                     kept += 1
