@@ -142,3 +142,37 @@ def test_table_III(tmp_path):
 class _Rows:
     def __init__(self, rows):
         self.rows = rows
+
+
+def test_first_point_rules_of_an_empty_rds():
+    from rds_gym.data import Demonstration
+    from rds_gym.ds import LinearDS
+    from rds_gym.generators.rds import RDS
+
+    t = np.linspace(0.0, 1.0, 20)
+    pos = np.c_[t, t]
+    demo = Demonstration(pos=pos, vel=-3.0 * pos + 0.5, t=t)  # |xdot - f(x)| = 0.71 everywhere
+    by_threshold = RDS(LinearDS(3.0, dim=2), c_bar=1.0).partial_fit(demo)
+    assert by_threshold.n_kept_ == 0 and by_threshold.gp_ is None  # Eq. (cost) with u_hat = 0
+    always = RDS(LinearDS(3.0, dim=2), c_bar=1.0).partial_fit(demo, first_point="always")
+    assert always.n_kept_ == 1  # the authors' MATLAB: the first point of an empty GP is kept
+    with pytest.raises(ValueError, match="first_point"):
+        RDS(LinearDS(3.0, dim=2)).partial_fit(demo, first_point="never")
+
+
+@pytest.mark.numerics
+def test_rule_readings_on_one_set_reproduce_the_committed_readings(tmp_path):
+    import csv
+    from pathlib import Path
+
+    from rds_gym.experiments import multimodel_rules
+
+    models = Path(__file__).resolve().parents[1] / "results" / "paper" / "models"
+    rows = multimodel_rules.run(tmp_path, names=("Multi_Models_2",), models=models)
+    with (models.parent / "multimodel.csv").open() as fh:
+        committed = list(csv.DictReader(fh))
+    assert multimodel_rules.committed_reading_matches(rows, committed)
+    inc, per_set = multimodel_rules.kept_readings(rows, 3, "threshold", 10.0)
+    # 13 of the second motion's 100 points; with the first motion's 100: 113 / 200
+    assert inc == [13.0] and per_set == {"Multi_Models_2": 56.5}
+    assert "with the first motion" in (tmp_path / "multimodel_rules.md").read_text()
