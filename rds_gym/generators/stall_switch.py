@@ -213,10 +213,11 @@ class StallSwitchRDS(RDS):
         self._n_demos, self._speed_sum, self._distance_sum = self._demo_sums(demos) if sums is None else sums
         return self
 
-    def partial_fit(self, demos: Any) -> StallSwitchRDS:
-        """As :meth:`RDS.partial_fit`; ``v_stall`` and ``r_arrive`` then cover every demonstration offered."""
+    def partial_fit(self, demos: Any, first_point: str = "threshold") -> StallSwitchRDS:
+        """As :meth:`RDS.partial_fit` (``first_point`` likewise); ``v_stall`` and ``r_arrive`` then cover
+        every demonstration offered."""
         sums = self._demo_sums(demos) if self._base is not None else None  # as in fit
-        super().partial_fit(demos)
+        super().partial_fit(demos, first_point)
         n, speed, dist = self._demo_sums(demos) if sums is None else sums
         self._n_demos += n
         self._speed_sum += speed
