@@ -414,3 +414,15 @@ def test_a_start_rk4_refuses_is_left_out_and_the_rest_kept():
     x0 = np.array([[1.0, 0.0], [1.0, 1.0], [2.0, 0.0]])  # only the second start excites the stiff mode
     roll, kept = stall._integrate(StiffAcross(), x0, dt=0.01, duration=2.0)
     assert kept.tolist() == [0, 2] and roll.x.shape[0] == 2
+
+
+@pytest.mark.parametrize("first_point", ["threshold", "always"])
+def test_partial_fit_takes_the_first_point_rule_as_rds_does(first_point):
+    demo = synthetic.spurious_demonstration()
+    # c_bar above every target: the paper's rule keeps nothing, the authors' keeps the first point
+    kw = {**SPURIOUS_GP, "c_bar": 1e6}
+    variant = StallSwitchRDS(LinearDS(3.0, dim=2), **kw).partial_fit(demo, first_point=first_point)
+    paper = RDS(LinearDS(3.0, dim=2), **kw).partial_fit(demo, first_point=first_point)
+    assert variant.n_kept_ == paper.n_kept_ == (1 if first_point == "always" else 0)
+    with pytest.raises(ValueError, match="first_point"):
+        StallSwitchRDS(LinearDS(3.0, dim=2), **kw).partial_fit(demo, first_point="sometimes")
