@@ -44,7 +44,15 @@ from rds_gym.ds.seds import SEDS
 from rds_gym.experiments.accuracy_report import summary_markdown
 from rds_gym.experiments.io import blas_kernel, write_csv, write_markdown
 from rds_gym.experiments.parallel import parallel_map
-from rds_gym.experiments.table_i import GP_REGIMES, TABLE_METHODS, TABLE_ROWS, TIME_INDEXED, Row, row_spec
+from rds_gym.experiments.table_i import (
+    GP_REGIMES,
+    REFIT_READINGS,
+    TABLE_METHODS,
+    TABLE_ROWS,
+    TIME_INDEXED,
+    Row,
+    row_spec,
+)
 from rds_gym.generators.base import as_generator
 from rds_gym.generators.integrate import rollout, rollout_refined
 from rds_gym.generators.lmds import LMDS
@@ -69,6 +77,11 @@ class Protocol:
     velocities : ``"recorded"`` (LASA's recorded velocities at the kept samples) or
         ``"finite-difference"`` (``np.gradient`` of the kept positions).
     offset : sub-sampling offset, in full-rate samples: indices ``round(linspace(offset, T-1, n))``.
+    subsampling : ``"linspace"`` (the indices above) or ``"authors"``: the authors' ``1:10:1000``
+        (indices 0, 10, ..., 990), the reference demonstration those plus the last sample (it ends at
+        the goal like the reproductions), the training set the 100 without their last ``n_drop``;
+        a SEDS base is then trained on the reference (the 100 plus the last point, as the authors'
+        models were).
     dt : integration step (s).
     tol : a full rollout ends once within ``tol`` (mm) of the goal with the method's input off.
     arrival_tol : radius (mm) of the first arrival at which the second reproduction is cut.
@@ -80,6 +93,7 @@ class Protocol:
     t_f_factor: float = catalogue.T_F_FACTOR
     velocities: Literal["recorded", "finite-difference"] = "recorded"
     offset: int = 0
+    subsampling: Literal["linspace", "authors"] = "linspace"
     dt: float = 0.01
     tol: float = 0.1
     arrival_tol: float = 1.0
@@ -88,6 +102,7 @@ class Protocol:
         validation.positive("t_f_factor", self.t_f_factor)
         validation.choice("velocities", self.velocities, ["recorded", "finite-difference"])
         validation.non_negative_int("offset", self.offset)
+        validation.choice("subsampling", self.subsampling, ["linspace", "authors"])
         validation.positive("dt", self.dt)
         validation.positive("arrival_tol", self.arrival_tol)
 
@@ -138,7 +153,11 @@ def subsample(demo: Demonstration, protocol: Protocol = PROTOCOL) -> Demonstrati
     n = demo.n_samples
     if protocol.offset >= n - protocol.n_samples:
         raise ValueError(f"offset {protocol.offset} leaves fewer than {protocol.n_samples} samples of {n}")
-    idx = np.round(np.linspace(protocol.offset, n - 1, protocol.n_samples)).astype(int)
+    if protocol.subsampling == "authors":  # 1:10:1000 plus the last sample (the goal)
+        step = n // protocol.n_samples
+        idx = np.r_[np.arange(protocol.offset, n, step)[: protocol.n_samples], n - 1]
+    else:
+        idx = np.round(np.linspace(protocol.offset, n - 1, protocol.n_samples)).astype(int)
     pos, t = demo.pos[idx], demo.t[idx]
     vel = demo.vel[idx] if protocol.velocities == "recorded" else np.gradient(pos, t, axis=0)
     return Demonstration(pos, vel, t)
@@ -150,14 +169,17 @@ def reference_demos(shape: str, protocol: Protocol = PROTOCOL) -> list[Demonstra
 
 
 def training_demos(shape: str, protocol: Protocol = PROTOCOL) -> list[Demonstration]:
-    """The paper's training set of one shape: the reference demonstrations without their last samples."""
-    return [d.drop_last(protocol.n_drop) for d in reference_demos(shape, protocol)]
+    """The paper's training set of one shape: the reference demonstrations without their last samples
+    (with the authors' sub-sampling also without the appended last sample)."""
+    extra = 1 if protocol.subsampling == "authors" else 0
+    return [d.drop_last(protocol.n_drop + extra) for d in reference_demos(shape, protocol)]
 
 
 def heldout_demos(shape: str, protocol: Protocol = PROTOCOL) -> list[Demonstration]:
     """The shape's other demonstrations, prepared like the training set (for held-out V_rmse)."""
     demos = lasa.load(shape).demos[protocol.n_demos : protocol.n_demos + N_HELDOUT]
-    return [subsample(d, protocol).drop_last(protocol.n_drop) for d in demos]
+    extra = 1 if protocol.subsampling == "authors" else 0
+    return [subsample(d, protocol).drop_last(protocol.n_drop + extra) for d in demos]
 
 
 # -- methods ------------------------------------------------------------------------------------------
@@ -256,9 +278,11 @@ def fit_seds(shape: str, demos: list[Demonstration]) -> SEDS:
     return method.build(demos[0].dim, np.zeros(demos[0].dim), **method.params(demos)).fit(demos)
 
 
-def seds_model_path(models: Path, shape: str) -> Path:
-    """The file of ``shape``'s SEDS under a models directory (``<models>/seds/<shape>.npz``)."""
-    return Path(models) / "seds" / f"{validation.choice('shape', shape, list(lasa.NAMES))}.npz"
+def seds_model_path(models: Path, shape: str, subsampling: str = "linspace") -> Path:
+    """The file of ``shape``'s SEDS under a models directory (``<models>/seds/<shape>.npz``; trained on
+    the authors' sub-sampling: ``<models>/seds_1to10/<shape>.npz``)."""
+    sub = "seds" if subsampling == "linspace" else "seds_1to10"
+    return Path(models) / sub / f"{validation.choice('shape', shape, list(lasa.NAMES))}.npz"
 
 
 def base_for(row: Row, shape: str, demos: list[Demonstration], models: Path | None = None) -> tuple[Any, str]:
@@ -271,7 +295,9 @@ def base_for(row: Row, shape: str, demos: list[Demonstration], models: Path | No
 
         return authors.authors_ds(shape)
     if models is not None:
-        return persistence.load(seds_model_path(models, shape), SEDS), "seds"
+        return persistence.load(seds_model_path(models, shape, row.subsampling), SEDS), "seds"
+    if row.subsampling == "authors":  # trained as the authors' models: the 100 samples plus the last
+        return fit_seds(shape, reference_demos(shape, replace(PROTOCOL, subsampling="authors"))), "seds"
     return fit_seds(shape, demos), "seds"
 
 
@@ -284,6 +310,15 @@ def fit_row(
 ) -> Any:
     """Fit one Table I row on ``demos``; ``base`` is the row's base DS when it has one (:func:`base_for`)."""
     spec = row_spec(row)
+    learner = _fit_row(spec, shape, demos, protocol, base)
+    if spec.gp in REFIT_READINGS and spec.method != "SEDS":
+        from rds_gym.experiments import gp_readings
+
+        gp_readings.refit_gps(learner, demos, spec.gp)
+    return learner
+
+
+def _fit_row(spec: Row, shape: str, demos: list[Demonstration], protocol: Protocol, base: Any) -> Any:
     overrides = dict(GP_REGIMES[spec.gp]) if spec.method != "SEDS" else {}
     if spec.base == "registry":
         return fit_learner(spec.method, demos, protocol, **overrides)
@@ -300,7 +335,7 @@ def fit_row(
     return cls(base, **params).fit(demos)
 
 
-def gp_lengths(learner: Any) -> list[dict[str, Any]]:
+def gp_lengths(learner: Any, regime: str = "") -> list[dict[str, Any]]:
     """Each GP of a fitted learner: its name, fitted length ``sqrt(l)`` and whether a length bound binds.
 
     ``binds`` is ``"low"`` / ``"high"`` when the length lies within 0.1 % of that end of its
@@ -308,14 +343,23 @@ def gp_lengths(learner: Any) -> list[dict[str, Any]]:
     """
     out = []
     optimised = bool(getattr(learner, "optimize_hyperparameters", False))
+    gps = []
     for attr in ("gp_", "rotation_gp_", "speed_gp_"):
         gp = getattr(learner, attr, None)
         if gp is None:
             continue
+        parts = getattr(gp, "gps", None)  # one GP per output (gp_readings.PerOutputGP)
+        if parts is None:
+            gps.append((attr.rstrip("_"), gp))
+        else:
+            gps += [(f"{attr.rstrip('_')}[{j}]", g) for j, g in enumerate(parts)]
+    for name, gp in gps:
         kern = gp.kernel_
         length = float(kern.length)
         lo, hi = (float(np.sqrt(b)) for b in kern.bounds[1])
-        if not optimised:
+        if regime in ("gpml", "gpml, per output"):
+            binds = "unbounded"  # GPML's minimize has no bounds
+        elif not optimised and regime != "ml, per output":
             binds = "fixed"
         elif length <= lo * (1 + 1e-3):
             binds = "low"
@@ -323,7 +367,7 @@ def gp_lengths(learner: Any) -> list[dict[str, Any]]:
             binds = "high"
         else:
             binds = "none"
-        out.append({"gp": attr.rstrip("_"), "length_mm": length, "low_mm": lo, "high_mm": hi, "binds": binds})
+        out.append({"gp": name, "length_mm": length, "low_mm": lo, "high_mm": hi, "binds": binds})
     return out
 
 
@@ -338,6 +382,8 @@ def reproduce_shape(
     """Fit a row (or registry method) on one shape under ``protocol``; reproduce and score each
     training demonstration. ``base``: the row's base DS if it has one (else fitted / loaded here)."""
     spec = row_spec(method)
+    if spec.subsampling != "linspace":  # a row on the authors' sub-sampling takes it whatever the protocol
+        protocol = replace(protocol, subsampling=spec.subsampling)  # type: ignore[arg-type]
     refs = reference_demos(shape, protocol)
     demos = training_demos(shape, protocol)
     base_kind = ""
@@ -355,7 +401,7 @@ def reproduce_shape(
     duration = float(gen.off_time) + max(d.duration for d in refs) + 10.0
     timed = spec.method in TIME_INDEXED
     vr_held = pooled_vrmse(gen, heldout_demos(shape, protocol), timed, protocol)
-    gps = gp_lengths(learner)
+    gps = gp_lengths(learner, spec.gp)
     length = gps[0]["length_mm"] if gps else float("nan")
     binds = next((g["binds"] for g in gps if g["binds"] in ("low", "high")), gps[0]["binds"] if gps else "")
     hp = learner.gp_.get_params() if getattr(learner, "gp_", None) is not None else {}
@@ -397,6 +443,7 @@ def reproduce_shape(
                 "gp_regime": spec.gp if gps else "",
                 "base": spec.base if spec.base != "registry" else "",
                 "base_kind": base_kind,
+                "subsampling": spec.subsampling,
                 "fit_time_s": fit_time,
             }
         )
@@ -412,18 +459,31 @@ def shape_rows(
     shape: str, rows: tuple[Row, ...], protocol: Protocol = PROTOCOL, models: Path | None = None
 ) -> tuple[list[ShapeResult], SEDS | None]:
     """Every row of ``rows`` on one shape, the SEDS base fitted (or loaded from ``models``) once and
-    shared; returns the results and that SEDS (``None`` if no row needs it)."""
-    demos = training_demos(shape, protocol)
-    seds, seds_time, authors_base, authors_time = None, 0.0, None, 0.0
+    shared; returns the results and that SEDS (``None`` if no row needs it). (The SEDS of rows on the
+    authors' sub-sampling: :func:`shape_rows_all`.)"""
+    out, seds = shape_rows_all(shape, rows, protocol, models)
+    return out, seds.get("linspace")
+
+
+def shape_rows_all(
+    shape: str, rows: tuple[Row, ...], protocol: Protocol = PROTOCOL, models: Path | None = None
+) -> tuple[list[ShapeResult], dict[str, SEDS]]:
+    """:func:`shape_rows`, with every SEDS base by its sub-sampling (``"linspace"`` / ``"authors"``)."""
+    seds_by: dict[str, tuple[Any, float]] = {}
+    authors_base, authors_time = None, 0.0
     out = []
     for row in rows:
         base, base_time = None, 0.0
+        row_protocol = protocol
+        if row.subsampling != "linspace":
+            row_protocol = replace(protocol, subsampling=row.subsampling)  # type: ignore[arg-type]
+        demos = training_demos(shape, row_protocol)
         if row.base == "seds":
-            if seds is None:
+            if row.subsampling not in seds_by:
                 t0 = time.perf_counter()
-                seds, _ = base_for(row, shape, demos, models)
-                seds_time = time.perf_counter() - t0
-            base, base_time = seds, seds_time
+                fitted, _ = base_for(row, shape, demos, models)
+                seds_by[row.subsampling] = (fitted, time.perf_counter() - t0)
+            base, base_time = seds_by[row.subsampling]
         elif row.base == "authors":
             if authors_base is None:
                 t0 = time.perf_counter()
@@ -431,12 +491,12 @@ def shape_rows(
                 authors_time = time.perf_counter() - t0
             base, base_time = authors_base, authors_time
         out.append(reproduce_shape(shape, row, protocol, base=base, base_fit_time=base_time))
-    return out, seds
+    return out, {k: v[0] for k, v in seds_by.items()}
 
 
 def _shape_job(args: tuple[str, tuple[Row, ...], Protocol, Path | None]) -> tuple[list[ShapeResult], Any]:
     shape, rows, protocol, models = args
-    return shape_rows(shape, rows, protocol, models)
+    return shape_rows_all(shape, rows, protocol, models)
 
 
 def run_table(
@@ -490,7 +550,8 @@ def run(
     missing = tuple(r for r in wanted if r not in have)
     models = None if models is None else Path(models)
     if models is not None and any(r.base == "seds" for r in have):
-        absent = [s for s in shapes if not seds_model_path(models, s).is_file()]
+        subs = {r.subsampling for r in have if r.base == "seds"}
+        absent = [s for s in shapes for sub in subs if not seds_model_path(models, s, sub).is_file()]
         if absent:
             raise FileNotFoundError(f"no SEDS model for {absent} under {models / 'seds'}")
     jobs = [(s, have, PROTOCOL, models) for s in shapes]
@@ -498,9 +559,9 @@ def run(
     elapsed = time.perf_counter() - t0
     results = [res for shape_results, _ in per_shape for res in shape_results]
     if models is None:
-        for shape, (_, seds) in zip(shapes, per_shape, strict=True):
-            if seds is not None:
-                path = seds_model_path(out / "models", shape)
+        for shape, (_, by_sub) in zip(shapes, per_shape, strict=True):
+            for sub, seds in by_sub.items():
+                path = seds_model_path(out / "models", shape, sub)
                 path.parent.mkdir(parents=True, exist_ok=True)
                 persistence.save(
                     seds,
@@ -508,7 +569,7 @@ def run(
                     metadata={
                         "shape": shape,
                         "command": COMMAND,
-                        "protocol": protocol_summary(),
+                        "protocol": protocol_summary(replace(PROTOCOL, subsampling=sub)),  # type: ignore[arg-type]
                         "blas_kernel": blas_kernel(),
                     },
                 )

@@ -40,12 +40,23 @@ GP_REGIMES: dict[str, dict[str, Any]] = {
     "bounded": {},
     "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
     "authors": AUTHORS_GP,
+    # the readings of :mod:`rds_gym.experiments.gp_readings`: the learner is fitted with fixed GPs
+    # (cheap), then its GPs are refitted on its own training data by the reading's rule
+    "gpml": AUTHORS_GP,
+    "gpml, per output": AUTHORS_GP,
+    "ml, per output": {"relative_length_bounds": ML_RELATIVE_BOUNDS, "optimize_hyperparameters": False},
 }
 """GP hyper-parameter regimes of the RDS / LMDS rows: the registry's maximum likelihood with the
 length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum likelihood as the
 paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
 
+REFIT_READINGS = ("gpml", "gpml, per output", "ml, per output")
+"""Regimes whose GPs :func:`rds_gym.experiments.gp_readings.refit_gps` refits after the learner's fit."""
+
 BASES = ("registry", "seds", "authors")
+SUBSAMPLINGS = ("linspace", "authors")
+"""``"linspace"``: the protocol's ``round(linspace(0, 999, 100))``; ``"authors"``: the authors' ``1:10:1000``
+(indices 0, 10, ..., 990; their SEDS models were trained on those plus the last point)."""
 
 
 @dataclass(frozen=True)
@@ -64,10 +75,12 @@ class Row:
     method: str
     gp: str = "bounded"
     base: str = "registry"
+    subsampling: str = "linspace"
 
     def __post_init__(self) -> None:
         validation.choice("gp", self.gp, list(GP_REGIMES))
         validation.choice("base", self.base, list(BASES))
+        validation.choice("subsampling", self.subsampling, list(SUBSAMPLINGS))
         if self.base != "registry":
             validation.choice("method", self.method, ["SEDS", "SEDS+RDS", "SEDS+LMDS"])
 
@@ -96,11 +109,31 @@ TABLE_ROWS: tuple[Row, ...] = (
 """The rows of ``accuracy.md``, in order: every RDS / LMDS row in the registry's bounded regime, with
 plain maximum likelihood (``, ML``) and with the authors' fixed GP (``, authors' GP``)."""
 
-_ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS}
+READING_ROWS: tuple[Row, ...] = (
+    Row("Linear+RDS, GPML", "Linear+RDS", "gpml"),
+    Row("Linear+RDS, GPML per output", "Linear+RDS", "gpml, per output"),
+    Row("Linear+RDS, ML per output", "Linear+RDS", "ml, per output"),
+    Row("Linear+LMDS, GPML", "Linear+LMDS", "gpml"),
+    Row("SEDS+RDS, GPML", "SEDS+RDS", "gpml", base="seds"),
+    Row("SEDS+RDS, GPML per output", "SEDS+RDS", "gpml, per output", base="seds"),
+    Row("SEDS+RDS, ML per output", "SEDS+RDS", "ml, per output", base="seds"),
+    Row("SEDS+LMDS, GPML", "SEDS+LMDS", "gpml", base="seds"),
+    Row("SEDS, 1:10:1000", "SEDS", base="seds", subsampling="authors"),
+    Row("SEDS+RDS, 1:10:1000", "SEDS+RDS", base="seds", subsampling="authors"),
+    Row("SEDS+RDS, ML, 1:10:1000", "SEDS+RDS", "ml", base="seds", subsampling="authors"),
+    Row("SEDS+RDS, ML, 1:10:1000, committed SEDS", "SEDS+RDS", "ml", base="seds", subsampling="authors"),
+)
+"""The rows of ``gp_readings.md`` (``rds-gym reproduce gp-readings``, not part of ``accuracy.md``): the
+GP readings of :mod:`rds_gym.experiments.gp_readings` (rules fixed before scoring), and the authors'
+sub-sampling ``1:10:1000`` (``subsampling="authors"``: the SEDS retrained on those samples plus the last,
+as the authors' models were; the last row keeps the committed SEDS, see
+:data:`rds_gym.experiments.gp_readings.ON_COMMITTED_SEDS`)."""
+
+_ROWS_BY_NAME = {r.name: r for r in TABLE_ROWS + READING_ROWS}
 
 
 def table_row(name: str) -> Row | None:
-    """The row of :data:`TABLE_ROWS` called ``name``; ``None`` if there is none."""
+    """The row of :data:`TABLE_ROWS` or :data:`READING_ROWS` called ``name``; ``None`` if there is none."""
     return _ROWS_BY_NAME.get(name)
 
 
