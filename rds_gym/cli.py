@@ -37,6 +37,8 @@ EXPERIMENTS = (
     "stall",
     "multimodel",
     "multimodel-rules",
+    "gp-readings",
+    "sea-scale",
     "retrain",
 )
 NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)
@@ -451,8 +453,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--tables",
         nargs="+",
-        choices=("I", "III"),
-        help="retrain: only these tables' rows (default I and III; the others' runs are kept as they are)",
+        choices=("I", "III", "readings"),
+        help="retrain: only these tables' rows (default all: I, III and gp-readings' rows; the others' runs "
+        "are kept as they are)",
     )
     rep.set_defaults(func=_reproduce)
 

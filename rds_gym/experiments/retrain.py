@@ -19,6 +19,11 @@ variants. ``retrain.md`` compares every run found with the committed ``accuracy.
 ``multimodel.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the
 committed one included) and how many shapes (Table III: reproductions) moved by more than 1 %.
 ``--tables I`` or ``--tables III`` re-runs one table only (the other's files stay as they are).
+``--tables readings`` re-trains the rows of ``gp_readings.md`` (:data:`table_i.READING_ROWS`: the GP
+readings and the authors' sub-sampling ``1:10:1000``) with every SEDS they rest on trained under the
+kernel (both sub-samplings), against the committed ``gp_readings.csv`` (``retrain/readings/<kernel>.csv``;
+nothing is saved as a model). :func:`median_bands` is the band of each row's medians, for the tables
+that show it beside the row.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from rds_gym.experiments.parallel import parallel_map
 
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
 ROWS = tuple(r.name for r in table_i.TABLE_ROWS)
+READING_ROWS = tuple(r.name for r in table_i.READING_ROWS)
 """The rows re-trained: every row of Table I (those that cannot run here, the authors' rows without
 ``RDS_GYM_AUTHORS_DIR``, are left out). A row whose training has no optimiser (the authors' fixed GP,
 the authors' shipped SEDS alone) is re-run too: that it does not move is a measurement, not an
@@ -75,7 +81,7 @@ def table3_rows(args: tuple[str, Path | None]) -> list[dict]:
     return [{k: r[k] for k in keep} for r in res.rows if r["record"] == "reproduction" and r["primary"]]
 
 
-TABLES = ("I", "III")
+TABLES = ("I", "III", "readings")
 
 
 def run(
@@ -99,6 +105,8 @@ def run(
         rows = _table1(out, shapes, rows_spec, models, label, workers)
     if "III" in tables:
         rows += _table3(out, models, label, workers)
+    if "readings" in tables:
+        rows += _readings(out, shapes, label, workers)
     elapsed = time.perf_counter() - t0
     write_markdown(summary_markdown(out, elapsed, tables, label), out / "retrain.md", COMMAND)
     return rows
@@ -134,6 +142,16 @@ def _table3(out: Path, models: Path, label: str, workers: int | None) -> list[di
     return rows
 
 
+def _readings(out: Path, shapes: tuple[str, ...], label: str, workers: int | None) -> list[dict]:
+    from rds_gym.experiments import gp_readings
+
+    jobs = [(s, table_i.READING_ROWS, None, out) for s in shapes]
+    parts = parallel_map(gp_readings.shape_job, jobs, workers, "retrain readings")
+    rows = [r for rs in parts for r in rs]
+    write_csv(_slim(rows), out / "retrain" / "readings" / f"{label}.csv")
+    return rows
+
+
 def _read(path: Path) -> list[dict]:
     with path.open(newline="") as fh:
         return list(csv.DictReader(fh))
@@ -162,7 +180,7 @@ def summary_markdown(
 ) -> str:
     """``retrain.md``: :func:`table1_markdown` and :func:`table3_markdown`, and the last run's time."""
     text = "# Tables I and III under a re-train: the band across BLAS kernels\n"
-    text += table1_markdown(out) + table3_markdown(out)
+    text += table1_markdown(out) + table3_markdown(out) + readings_markdown(out)
     if np.isfinite(elapsed):
         which = " and ".join(f"Table {t}" for t in tables)
         text += (
@@ -171,26 +189,85 @@ def summary_markdown(
     return text
 
 
+def _runs(out: Path, committed: str, run_dir: Path) -> dict[str, list[dict]]:
+    runs: dict[str, list[dict]] = {}
+    ref_path = out / committed
+    if ref_path.is_file():
+        runs[f"committed ({committed}, {_committed_kernel(out)})"] = _read(ref_path)
+    for path in sorted(run_dir.glob("*.csv")):
+        runs[path.stem] = _read(path)
+    return runs
+
+
+def _row_stats(runs: dict[str, list[dict]], name: str) -> dict[str, dict[str, tuple[float, float, float]]]:
+    stats = {}
+    for label, rows in runs.items():
+        sel = [r for r in rows if r["method"] == name]
+        if sel:
+            stats[label] = {k: metrics.summary([float(r[k]) for r in sel]) for k in KEYS}
+    return stats
+
+
+def median_bands(out: Path) -> dict[str, dict[str, tuple[float, float, int]]]:
+    """Per row of Table I (``accuracy.csv`` and ``retrain/*.csv``) and of ``gp_readings.csv`` (and
+    ``retrain/readings/*.csv``): ``{key: (lowest median, highest median, runs)}`` over the committed run
+    and every re-train / re-score found, for ``sea_mm2`` and ``vrmse_mm_s``."""
+    out = Path(out)
+    bands: dict[str, dict[str, tuple[float, float, int]]] = {}
+    for committed, run_dir, names in (
+        ("accuracy.csv", out / "retrain", ROWS),
+        ("gp_readings.csv", out / "retrain" / "readings", READING_ROWS),
+    ):
+        runs = _runs(out, committed, run_dir)
+        for name in names:
+            stats = _row_stats(runs, name)
+            if stats:
+                medians = {k: [st[k][0] for st in stats.values()] for k in KEYS}
+                bands[name] = {k: (min(v), max(v), len(v)) for k, v in medians.items()}
+    return bands
+
+
 def table1_markdown(out: Path) -> str:
     """The Table I part: ``accuracy.csv`` (the committed run) against every ``retrain/*.csv`` in ``out``."""
-    runs: dict[str, list[dict]] = {}
-    ref_path = out / "accuracy.csv"
-    if ref_path.is_file():
-        runs[f"committed (accuracy.csv, {_committed_kernel(out)})"] = _read(ref_path)
-    for path in sorted((out / "retrain").glob("*.csv")):
-        runs[path.stem] = _read(path)
     text = "\n## Table I (every row re-fitted)\n\n"
+    return (
+        text
+        + _table_markdown(_runs(out, "accuracy.csv", out / "retrain"), ROWS)
+        + (
+            "\nRuns: `<kernel>` re-trains every row (SEDS, the GP hyper-parameters, the DMP's weights) under "
+            "that OpenBLAS kernel; `<kernel>-rescored` loads the committed SEDS models (models/seds) and "
+            "re-fits only the GP, for the rows on that SEDS. "
+            "Everything else is the protocol of accuracy.md.\n"
+        )
+    )
+
+
+def readings_markdown(out: Path) -> str:
+    """The part of ``retrain.md`` for ``gp_readings.md``'s rows: ``gp_readings.csv`` (committed)
+    against every ``retrain/readings/*.csv``."""
+    runs = _runs(out, "gp_readings.csv", out / "retrain" / "readings")
+    if len(runs) < 2:
+        return ""
+    text = "\n## Table I's GP readings and the authors' sub-sampling (gp_readings.md's rows)\n\n"
+    return (
+        text
+        + _table_markdown(runs, READING_ROWS)
+        + (
+            "\nRuns: `<kernel>` (`--tables readings`) re-trains every SEDS these rows rest on (the "
+            "protocol's sub-sampling and 1:10:1000) and re-fits every GP by its reading under that OpenBLAS "
+            "kernel; the committed run loads the committed SEDS models (models/seds, models/seds_1to10).\n"
+        )
+    )
+
+
+def _table_markdown(runs: dict[str, list[dict]], names: tuple[str, ...]) -> str:
     if not runs:
-        return text + "No run found.\n"
+        return "No run found.\n"
     ref_label = next((k for k in runs if k.startswith("committed")), "")
     ref = runs.get(ref_label)
     table, bands = [], []
-    for name in ROWS:
-        stats = {}
-        for label, rows in runs.items():
-            sel = [r for r in rows if r["method"] == name]
-            if sel:
-                stats[label] = {k: metrics.summary([float(r[k]) for r in sel]) for k in KEYS}
+    for name in names:
+        stats = _row_stats(runs, name)
         for label, st in stats.items():
             moved = ""
             if ref is not None and label != ref_label:
@@ -209,7 +286,7 @@ def table1_markdown(out: Path) -> str:
                     vals = [st[k][q] for st in stats.values()]
                     cells.append(f"{min(vals):.{digits}f}–{max(vals):.{digits}f}")
             bands.append(cells)
-    text += markdown_table(
+    text = markdown_table(
         [
             "row",
             "run",
@@ -224,12 +301,6 @@ def table1_markdown(out: Path) -> str:
         text += markdown_table(
             ["row", "SEA Me", "SEA Q10", "SEA Q90", "V_rmse Me", "V_rmse Q10", "V_rmse Q90"], bands
         )
-    text += (
-        "\nRuns: `<kernel>` re-trains every row (SEDS, the GP hyper-parameters, the DMP's weights) under "
-        "that OpenBLAS kernel; `<kernel>-rescored` loads the committed SEDS models (models/seds) and "
-        "re-fits only the GP, for the rows on that SEDS. "
-        "Everything else is the protocol of accuracy.md.\n"
-    )
     return text
 
 

@@ -1,0 +1,592 @@
+"""Table I's GP under two more readings of the paper's "the optimal hyper-parameters are learned from
+the given demonstrations by maximizing the marginal log-likelihood [Rasmussen06]" (Sec. V-A), and the
+authors' sub-sampling ``1:10:1000``: ``rds-gym reproduce gp-readings`` -> ``gp_readings.{csv,md}``.
+
+What the authors' public MATLAB (``matteosaveriano/RDS``) fixes, file by file:
+
+* ``main_LASA.m``: ``GPR(1).logtheta = [log(2.); log(sqrt(1.0)); log(sqrt(.3))]`` and
+  ``GPR(1).covfunc = {'covSum', {'covSEiso','covNoise'}}`` (GPML's covariance specification), copied to
+  ``GPR(2)`` and ``GPR(3)``: one GP struct per output, each with its own ``logtheta``; sub-sampling
+  ``sInd = 1:samplingRate:demoSize`` with ``samplingRate = 10`` (``1:10:1000``).
+* ``Lib/GPR_Matteo/squaredExponentialCov.m``: reads ``lenScale = exp(logtheta(1))`` and divides the
+  squared distance by ``2*lenScale`` -- so in the authors' own kernel ``l = 2 mm²`` (the ``authors``
+  regime of Table I), whereas GPML's ``covSEiso`` reads ``logtheta(1)`` as ``log ell`` (``l = ell² = 4``).
+* ``Lib/DS_Handles/GPR_Matteo/trainGP.m``: "assuming all the GPR with same hyperparameters" (one
+  covariance matrix for every output); ``MD_GP_Regression.m`` likewise.
+* No file calls GPML's ``gpr`` or ``minimize``: the public code never optimises the hyper-parameters.
+
+So the ML step of the paper is not in the released code; the rules below are what GPML itself
+(Rasmussen & Williams' toolbox that ``[Rasmussen06]`` and the ``covfunc`` above point to) does by
+default. They were fixed here, and written down, before any of them was scored:
+
+* ``gpml`` -- GPML's optimiser :func:`minimize`, a port of Rasmussen's conjugate-gradient
+  ``minimize.m`` (Polak-Ribiere directions, a line search by quadratic/cubic interpolation and
+  extrapolation under the Wolfe-Powell conditions; its constants INT = 0.1, EXT = 3, MAX = 20,
+  RATIO = 10, SIG = 0.1, RHO = SIG/2), called as GPML's documentation and demos call it,
+  ``minimize(loghyper, 'gpr', -100, covfunc, x, y)``: at most 100 function evaluations
+  (:data:`GPML_LENGTH`) of the negative log marginal likelihood, in GPML's parametrisation of
+  ``covSum{covSEiso, covNoise}``, ``phi = [log ell, log sigma_f, log sigma_n]`` (kernel
+  ``sigma_f² exp(-|d|²/(2 ell²)) + sigma_n² delta``), from the authors' ``logtheta`` read as GPML reads
+  it (:data:`GPML_START`: ``ell = 2 mm``, i.e. ``l = 4 mm²``; ``sigma_f² = 1``; ``sigma_n² = 0.3``), no
+  bounds (GPML has none). The outputs share one set of hyper-parameters (their likelihoods summed, as
+  the ``ML`` rows do, and as ``trainGP.m`` assumes).
+* ``gpml, per output`` -- the same, but one GP per output, each minimised on its own output from
+  the same start (the authors' one struct per output, each with its own ``logtheta``).
+* ``ml, per output`` -- the ``ML`` rows' optimiser (L-BFGS-B with restarts in the ``ML`` rows' wide
+  bounds), one GP per output, each on its own output.
+
+For LMDS the two GPs (rotation angle, log speed) have one output each in 2-D, so "per output" is
+what its ``ML`` rows already are; only ``gpml`` is new there. A learner is fitted as in every other
+Table I row (:mod:`rds_gym.experiments.accuracy`), then its GPs are refitted on its own training data
+by the reading's rule (:func:`refit_gps`); nothing else of the learner changes. The SEDS bases are
+the committed models (``results/paper/models/seds``), not retrained.
+
+The verdict rule, also fixed before scoring: a reading brings Table I's velocity error to the paper if
+the median training ``V_rmse`` of its Linear+RDS and SEDS+RDS rows is within 10 % of the paper's 5.2
+and 2.0 mm/s; it brings the LMDS rows to the paper if the median SEA and ``V_rmse`` of its Linear+LMDS
+and SEDS+LMDS rows are within 10 % of the paper's 233 mm² / 6.6 mm/s and 195 mm² / 6.2 mm/s.
+
+The authors' sub-sampling (the rows ``..., 1:10:1000``; the protocol's ``subsampling="authors"``):
+indices 0, 10, ..., 990 of each 1000-sample demonstration plus the last sample (the goal) form the
+reference; the training set is those 100 without their last 10 (90 points, 0-890); the SEDS base is
+retrained on the 101-sample references, as the authors' shipped models were, once per shape, and saved
+to ``models/seds_1to10/`` (loaded from there when present).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rds_gym import metrics, persistence
+from rds_gym.data import lasa
+from rds_gym.experiments.table_i import TABLE_ROWS
+from rds_gym.gp import GaussianProcess
+from rds_gym.gp.kernel import sq_dists
+from rds_gym.gp.likelihood import log_marginal_likelihood
+
+GPML_START = np.array([np.log(2.0), np.log(np.sqrt(1.0)), np.log(np.sqrt(0.3))])
+"""The authors' ``logtheta`` (``main_LASA.m``) as GPML reads it: ``[log ell, log sigma_f, log sigma_n]``."""
+GPML_LENGTH = -100
+"""``minimize``'s ``length``: negative = at most that many function evaluations."""
+
+READINGS = ("gpml", "gpml, per output", "ml, per output")
+
+
+def minimize(
+    f: Callable[[np.ndarray], tuple[float, np.ndarray]], X: np.ndarray, length: int, red: float = 1.0
+) -> tuple[np.ndarray, list[float], int]:
+    """Rasmussen's ``minimize.m`` (GPML): conjugate gradients with a Wolfe-Powell line search.
+
+    ``f(X) -> (value, gradient)``; ``length > 0``: at most that many line searches, ``< 0``: at most
+    ``-length`` function evaluations. Returns the best point, the values after each line search and
+    the count used. A line-by-line port of the MATLAB (2001-2006 versions).
+    """
+    INT, EXT, MAX, RATIO, SIG = 0.1, 3.0, 20, 10.0, 0.1
+    RHO = SIG / 2
+    realmin = np.finfo(float).tiny
+    X = np.asarray(X, dtype=float).copy()
+    i = 0
+    ls_failed = False
+    f0, df0 = f(X)
+    fX = [f0]
+    i += length < 0
+    s = -df0
+    d0 = -float(s @ s)
+    x3 = red / (1 - d0)
+    while i < abs(length):
+        i += length > 0
+        X0, F0, dF0 = X.copy(), f0, df0.copy()
+        M = MAX if length > 0 else min(MAX, -length - i)
+        while True:
+            x2, f2, d2, f3, df3 = 0.0, f0, d0, f0, df0.copy()
+            success = False
+            while not success and M > 0:
+                M -= 1
+                i += length < 0
+                f3, df3 = f(X + x3 * s)
+                if np.isfinite(f3) and np.all(np.isfinite(df3)):
+                    success = True
+                else:
+                    x3 = (x2 + x3) / 2
+            if f3 < F0:
+                X0, F0, dF0 = X + x3 * s, f3, df3.copy()
+            d3 = float(df3 @ s)
+            if d3 > SIG * d0 or f3 > f0 + x3 * RHO * d0 or M == 0:
+                break
+            x1, f1, d1 = x2, f2, d2
+            x2, f2, d2 = x3, f3, d3
+            A = 6 * (f1 - f2) + 3 * (d2 + d1) * (x2 - x1)
+            B = 3 * (f2 - f1) - (2 * d1 + d2) * (x2 - x1)
+            disc = B * B - A * d1 * (x2 - x1)
+            den = B + np.sqrt(disc) if disc >= 0 else np.nan
+            x3 = x1 - d1 * (x2 - x1) ** 2 / den if den not in (0.0,) and np.isfinite(den) else np.nan
+            if not np.isfinite(x3) or x3 < 0:
+                x3 = x2 * EXT
+            elif x3 > x2 * EXT:
+                x3 = x2 * EXT
+            elif x3 < x2 + INT * (x2 - x1):
+                x3 = x2 + INT * (x2 - x1)
+        x4 = f4 = d4 = np.nan
+        while (abs(d3) > -SIG * d0 or f3 > f0 + x3 * RHO * d0) and M > 0:
+            if d3 > 0 or f3 > f0 + x3 * RHO * d0:
+                x4, f4, d4 = x3, f3, d3
+            else:
+                x2, f2, d2 = x3, f3, d3
+            if f4 > f0:
+                x3 = x2 - (0.5 * d2 * (x4 - x2) ** 2) / (f4 - f2 - d2 * (x4 - x2))
+            else:
+                A = 6 * (f2 - f4) / (x4 - x2) + 3 * (d4 + d2)
+                B = 3 * (f4 - f2) - (2 * d2 + d4) * (x4 - x2)
+                disc = B * B - A * d2 * (x4 - x2) ** 2
+                x3 = x2 + (np.sqrt(disc) - B) / A if disc >= 0 and A != 0 else np.nan
+            if not np.isfinite(x3):
+                x3 = (x2 + x4) / 2
+            x3 = max(min(x3, x4 - INT * (x4 - x2)), x2 + INT * (x4 - x2))
+            f3, df3 = f(X + x3 * s)
+            if f3 < F0:
+                X0, F0, dF0 = X + x3 * s, f3, df3.copy()
+            M -= 1
+            i += length < 0
+            d3 = float(df3 @ s)
+        if abs(d3) < -SIG * d0 and f3 < f0 + x3 * RHO * d0:
+            X = X + x3 * s
+            f0 = f3
+            fX.append(f0)
+            s = (float(df3 @ df3) - float(df0 @ df3)) / float(df0 @ df0) * s - df3
+            df0 = df3
+            d3 = d0
+            d0 = float(df0 @ s)
+            if d0 > 0:
+                s = -df0
+                d0 = -float(s @ s)
+            x3 = x3 * min(RATIO, d3 / (d0 - realmin))
+            ls_failed = False
+        else:
+            X, f0, df0 = X0, F0, dF0
+            if ls_failed or i > abs(length):
+                break
+            s = -df0
+            d0 = -float(s @ s)
+            x3 = 1 / (1 - d0)
+            ls_failed = True
+    return X, fX, i
+
+
+def _gpml_objective(X: np.ndarray, Y: np.ndarray) -> Callable[[np.ndarray], tuple[float, np.ndarray]]:
+    """``phi = [log ell, log sigma_f, log sigma_n] -> (-LML, -dLML/dphi)`` (GPML's ``gpr`` output)."""
+    D = sq_dists(X, X)
+
+    def f(phi: np.ndarray) -> tuple[float, np.ndarray]:
+        # rds-gym's theta = log([sigma_f², l, sigma_n²]) = 2 [phi_1, phi_0, phi_2]
+        theta = 2.0 * np.array([phi[1], phi[0], phi[2]])
+        lml, grad = log_marginal_likelihood(theta, D, Y, 0.0, True)
+        if not np.isfinite(lml):
+            return np.inf, np.full(3, np.nan)
+        g = 2.0 * np.array([grad[1], grad[0], grad[2]])
+        return -lml, -g
+
+    return f
+
+
+def gpml_hyperparameters(
+    X: np.ndarray, Y: np.ndarray, length: int = GPML_LENGTH
+) -> tuple[dict[str, float], int]:
+    """The ``gpml`` rule on ``(X, Y)`` (``Y`` ``(n, m)``: the outputs share the hyper-parameters):
+    the hyper-parameters :func:`minimize` ends at, and the function evaluations it used."""
+    X = np.asarray(X, dtype=float)
+    phi, _, used = minimize(
+        _gpml_objective(X, np.asarray(Y, dtype=float).reshape(len(X), -1)), GPML_START, length
+    )
+    hp = {
+        "signal_variance": float(np.exp(2 * phi[1])),
+        "squared_length_scale": float(np.exp(2 * phi[0])),
+        "noise_variance": float(np.exp(2 * phi[2])),
+    }
+    return hp, int(used)
+
+
+def _gpml_gp(X: np.ndarray, Y: np.ndarray) -> GaussianProcess:
+    hp, used = gpml_hyperparameters(X, Y)
+    gp = GaussianProcess(**hp).fit(X, Y)
+    gp.gpml_evaluations_ = used  # type: ignore[attr-defined]
+    return gp
+
+
+class PerOutputGP:
+    """One :class:`~rds_gym.gp.GaussianProcess` per output column, each with its own hyper-parameters;
+    ``predict`` stacks their means (what RDS's ``u`` needs). ``kernel_`` / ``get_params``: output 0's."""
+
+    def __init__(self, gps: list[GaussianProcess]) -> None:
+        self.gps = gps
+
+    def predict(self, X: Any) -> np.ndarray:
+        cols = [
+            np.asarray(gp.predict(X)).reshape(np.shape(X)[0] if np.ndim(X) == 2 else 1, -1) for gp in self.gps
+        ]
+        out = np.concatenate(cols, axis=1)
+        return out if np.ndim(X) == 2 else out[0]
+
+    @property
+    def kernel_(self) -> Any:
+        return self.gps[0].kernel_
+
+    @property
+    def n_train_(self) -> int:
+        return self.gps[0].n_train_
+
+    @property
+    def X_train_(self) -> Any:
+        return self.gps[0].X_train_
+
+    def get_params(self) -> dict[str, Any]:
+        return self.gps[0].get_params()
+
+    def per_output_params(self) -> list[dict[str, Any]]:
+        return [gp.get_params() for gp in self.gps]
+
+
+def _gp(X: np.ndarray, Y: np.ndarray, reading: str, learner: Any, max_signal_variance: float) -> Any:
+    Y = np.asarray(Y, dtype=float).reshape(len(X), -1)
+    if reading == "gpml":
+        return _gpml_gp(X, Y)
+    if reading == "gpml, per output":
+        gps = [_gpml_gp(X, Y[:, [j]]) for j in range(Y.shape[1])]
+        return gps[0] if len(gps) == 1 else PerOutputGP(gps)
+    if reading == "ml, per output":
+        was = learner.optimize_hyperparameters
+        learner.optimize_hyperparameters = True
+        try:
+            gps = [learner._fit_gp(X, Y[:, [j]], max_signal_variance) for j in range(Y.shape[1])]
+        finally:
+            learner.optimize_hyperparameters = was
+        return gps[0] if len(gps) == 1 else PerOutputGP(gps)
+    raise ValueError(f"unknown reading {reading!r}; one of {READINGS}")
+
+
+def refit_gps(learner: Any, demos: Any, reading: str) -> Any:
+    """Refit a fitted RDS / LMDS learner's GPs on its own training data under ``reading``."""
+    from rds_gym.generators.lmds import LMDS
+    from rds_gym.generators.rds import RDS
+    from rds_gym.generators.reshaping import SIGNAL_VARIANCE_BOUNDS
+
+    if isinstance(learner, RDS):
+        X, Y = learner.training_data(demos)
+        learner.gp_ = _gp(X, Y, reading, learner, SIGNAL_VARIANCE_BOUNDS[1])
+        return learner
+    if isinstance(learner, LMDS):
+        from rds_gym.learner import as_demos
+
+        X, R, S, _ = learner._training_data(as_demos(demos))
+        speed_max = float(np.log(max(learner.speed_ratio_bounds[1], 1 / learner.speed_ratio_bounds[0])) ** 2)
+        learner.rotation_gp_ = _gp(X, R, reading, learner, np.pi**2)
+        learner.speed_gp_ = _gp(X, S[:, None], reading, learner, speed_max)
+        return learner
+    raise TypeError(f"refit_gps needs an RDS or LMDS learner, got {type(learner).__name__}")
+
+
+# -- the experiment: rds-gym reproduce gp-readings ----------------------------------------------------
+COMMAND = "rds-gym reproduce gp-readings"
+DEFAULT_MODELS = Path("results/paper/models")
+"""The committed SEDS models the rows on the protocol's sub-sampling are scored on (not retrained)."""
+REFERENCE_ROWS = tuple(r.name for r in TABLE_ROWS)
+"""``accuracy.csv``'s rows shown beside the readings (every Table I row: the same protocol and committed
+SEDS models), each with its re-train band."""
+ON_COMMITTED_SEDS = ("SEDS+RDS, ML, 1:10:1000, committed SEDS",)
+"""Rows on the authors' sub-sampling whose SEDS is the committed one (trained on the protocol's
+sub-sampling), not retrained: what the authors' indices alone change."""
+TOLERANCE = 0.10
+"""The verdict's band around the paper's medians (fixed before scoring)."""
+VERDICTS = (
+    ("GPML", ("Linear+RDS, GPML", "SEDS+RDS, GPML"), ("Linear+LMDS, GPML", "SEDS+LMDS, GPML")),
+    # LMDS: one output per GP in 2-D, so its per-output readings are its GPML / ML rows
+    ("GPML per output", ("Linear+RDS, GPML per output", "SEDS+RDS, GPML per output"), ()),
+    (
+        "ML per output",
+        ("Linear+RDS, ML per output", "SEDS+RDS, ML per output"),
+        ("Linear+LMDS, ML", "SEDS+LMDS, ML"),
+    ),
+)
+"""Per reading: its RDS rows (``V_rmse`` checked) and its LMDS rows (SEA and ``V_rmse`` checked)."""
+
+
+def _gp_parts(learner: Any) -> list[tuple[str, Any]]:
+    out = []
+    for attr in ("gp_", "rotation_gp_", "speed_gp_"):
+        gp = getattr(learner, attr, None)
+        if gp is not None:
+            parts = getattr(gp, "gps", None)
+            name = attr.rstrip("_")
+            out += [(name, gp)] if parts is None else [(f"{name}[{j}]", g) for j, g in enumerate(parts)]
+    return out
+
+
+def gp_summary(learner: Any) -> str:
+    """Each GP of a fitted learner: ``name:l=..:sf2=..:sn2=..[:evals=..]`` (l in mm², GPML's
+    function evaluations when the ``gpml`` rule fitted it)."""
+    items = []
+    for name, gp in _gp_parts(learner):
+        p = gp.get_params()
+        sq_len, sf2, sn2 = p["squared_length_scale"], p["signal_variance"], p["noise_variance"]
+        text = f"{name}:l={sq_len:.4g}:sf2={sf2:.4g}:sn2={sn2:.4g}"
+        used = getattr(gp, "gpml_evaluations_", None)
+        items.append(text + (f":evals={used}" if used is not None else ""))
+    return " ".join(items)
+
+
+def authors_seds(shape: str, models: Path, out: Path) -> Any:
+    """The shape's SEDS trained on the authors' sub-sampling (the 101-sample references): loaded from
+    ``models/seds_1to10`` or ``out/models/seds_1to10`` when there, else trained and saved to the latter."""
+    from dataclasses import replace
+
+    from rds_gym.ds.seds import SEDS
+    from rds_gym.experiments import accuracy
+    from rds_gym.experiments.io import blas_kernel
+
+    for root in (Path(models), Path(out) / "models"):
+        path = accuracy.seds_model_path(root, shape, "authors")
+        if path.is_file():
+            return persistence.load(path, SEDS)
+    protocol = replace(accuracy.PROTOCOL, subsampling="authors")
+    seds = accuracy.fit_seds(shape, accuracy.reference_demos(shape, protocol))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    persistence.save(seds, path, metadata={"shape": shape, "command": COMMAND,
+                                           "protocol": accuracy.protocol_summary(protocol),
+                                           "blas_kernel": blas_kernel()})  # fmt: skip
+    return seds
+
+
+def shape_job(args: tuple[str, tuple[Any, ...], Path | None, Path]) -> list[dict]:
+    """Every row of ``rows`` on one shape (its SEDS bases loaded, or for ``1:10:1000`` trained once).
+    ``models`` ``None``: a re-train (:mod:`rds_gym.experiments.retrain`): every SEDS base is trained
+    here, on either sub-sampling, and none is saved."""
+    from dataclasses import replace
+
+    from rds_gym.ds.seds import SEDS
+    from rds_gym.experiments import accuracy
+
+    shape, rows, models, out = args
+    bases: dict[str, Any] = {}
+    result = []
+    for row in rows:
+        base = None
+        if row.base == "seds":
+            which = "linspace" if row.name in ON_COMMITTED_SEDS else row.subsampling
+            if which not in bases:
+                if models is None and which == "authors":
+                    refs = accuracy.reference_demos(shape, replace(accuracy.PROTOCOL, subsampling="authors"))
+                    bases["authors"] = accuracy.fit_seds(shape, refs)
+                elif models is None:
+                    bases["linspace"] = accuracy.fit_seds(shape, accuracy.training_demos(shape))
+                elif which == "authors":
+                    bases["authors"] = authors_seds(shape, models, out)
+                else:
+                    bases["linspace"] = persistence.load(accuracy.seds_model_path(models, shape), SEDS)
+            base = bases[which]
+        res = accuracy.reproduce_shape(shape, row, keep_model=True, base=base)
+        hp = gp_summary(res.model)
+        for r in res.rows:
+            r["gp_hyperparameters"] = hp
+        result += res.rows
+    return result
+
+
+def _csv_rows(path: Path) -> list[dict]:
+    import csv
+
+    def num(v: str) -> Any:
+        try:
+            return float(v)
+        except ValueError:
+            return v
+
+    with open(path, newline="") as fh:
+        return [{k: num(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def run(
+    out: Path,
+    shapes: tuple[str, ...] = lasa.SINGLE_NAMES,
+    figures: bool = True,
+    models: Path | None = None,
+    workers: int | None = None,
+) -> list[dict]:
+    """Score :data:`~rds_gym.experiments.table_i.READING_ROWS` on ``shapes``: ``gp_readings.csv`` and
+    ``gp_readings.md`` in ``out``. ``models``: the committed SEDS models (default
+    :data:`DEFAULT_MODELS`); no SEDS on the protocol's sub-sampling is retrained. (``figures``: none.)"""
+    from rds_gym.experiments.io import write_csv, write_markdown
+    from rds_gym.experiments.parallel import parallel_map
+    from rds_gym.experiments.table_i import READING_ROWS
+
+    out = Path(out)
+    models = DEFAULT_MODELS if models is None else Path(models)
+    from rds_gym.experiments import accuracy
+
+    absent = [s for s in shapes if not accuracy.seds_model_path(models, s).is_file()]
+    if absent:
+        raise FileNotFoundError(f"no committed SEDS model for {absent} under {models / 'seds'}")
+    t0 = time.perf_counter()
+    per_shape = parallel_map(shape_job, [(s, READING_ROWS, models, out) for s in shapes], workers=workers,
+                             label="gp-readings")  # fmt: skip
+    elapsed = time.perf_counter() - t0
+    order = {r.name: i for i, r in enumerate(READING_ROWS)}
+    rows = sorted(
+        (r for rs in per_shape for r in rs), key=lambda r: (order[r["method"]], shapes.index(r["shape"]))
+    )
+    write_csv(rows, out / "gp_readings.csv")
+    reference = out / "accuracy.csv"
+    ref_rows = _csv_rows(reference) if reference.is_file() else []
+    ref_rows = [r for r in ref_rows if r["shape"] in shapes]
+    from rds_gym.experiments.parallel import wall_time
+    from rds_gym.experiments.retrain import median_bands
+
+    text = report(rows, ref_rows, shapes, wall_time(elapsed, workers), models, median_bands(out))
+    write_markdown(
+        text, out / "gp_readings.md", COMMAND + ("" if models == DEFAULT_MODELS else f" --models {models}")
+    )
+    return rows
+
+
+def _stats(rows: list[dict], name: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    sel = [r for r in rows if r["method"] == name]
+    return metrics.summary([float(r["sea_mm2"]) for r in sel]), metrics.summary(
+        [float(r["vrmse_mm_s"]) for r in sel]
+    )
+
+
+def _ratio(value: float, paper: float) -> str:
+    rel = value / paper - 1
+    return f"{100 * rel:+.0f} %" + (" ✓" if abs(rel) <= TOLERANCE else "")
+
+
+def _median_hp(rows: list[dict], name: str) -> str:
+    """Median over shapes of each GP's l / sigma_f² / sigma_n² (and GPML evaluations)."""
+    per: dict[str, dict[str, list[float]]] = {}
+    for r in rows:
+        if r["method"] != name or int(float(r["demo"])) != 0 or not r.get("gp_hyperparameters"):
+            continue
+        for item in str(r["gp_hyperparameters"]).split():
+            gp, *kv = item.split(":")
+            for k, v in (x.split("=") for x in kv):
+                per.setdefault(gp, {}).setdefault(k, []).append(float(v))
+    return "; ".join(
+        f"{gp}: " + ", ".join(f"{k} {np.median(v):.3g}" for k, v in d.items()) for gp, d in per.items()
+    )
+
+
+def _band(bands: dict[str, dict[str, tuple[float, float, int]]], name: str) -> str:
+    b = bands.get(name)
+    if b is None or b["sea_mm2"][2] < 2:
+        return "not re-trained"
+    (s_lo, s_hi, n), (v_lo, v_hi, _) = b["sea_mm2"], b["vrmse_mm_s"]
+    return f"{s_lo:.0f}–{s_hi:.0f}; {v_lo:.2f}–{v_hi:.2f} ({n} runs)"
+
+
+def report(
+    rows: list[dict],
+    ref_rows: list[dict],
+    shapes: tuple[str, ...],
+    cost: str,
+    models: Path,
+    bands: dict[str, dict[str, tuple[float, float, int]]] | None = None,
+) -> str:
+    """``gp_readings.md`` from the rows :func:`run` measured (and ``accuracy.csv``'s reference rows);
+    ``bands``: each row's re-train band of medians (:func:`rds_gym.experiments.retrain.median_bands`)."""
+    bands = {} if bands is None else bands
+    from rds_gym.experiments.io import markdown_table
+    from rds_gym.experiments.table_i import PAPER_TABLE_I, READING_ROWS, row_spec
+
+    def fmt(t: tuple[float, float, float], digits: str) -> str:
+        return " / ".join(format(v, digits) for v in t)
+
+    table = []
+    medians: dict[str, tuple[float, float]] = {}
+    sources = [
+        (n, ref_rows, "accuracy.csv") for n in REFERENCE_ROWS if any(r["method"] == n for r in ref_rows)
+    ]
+    sources += [(r.name, rows, "this run") for r in READING_ROWS if any(x["method"] == r.name for x in rows)]
+    for name, src, where in sources:
+        spec = row_spec(name)
+        sea, vr = _stats(src, name)
+        medians[name] = (sea[0], vr[0])
+        paper = PAPER_TABLE_I.get(spec.method)
+        table.append([
+            name, where, fmt(sea, ".0f"), fmt(vr, ".2f"),
+            "–" if paper is None else " / ".join(f"{v:g}" for v in paper[0]),
+            "–" if paper is None else " / ".join(f"{v:g}" for v in paper[1]),
+            "–" if paper is None else _ratio(sea[0], paper[0][0]),
+            "–" if paper is None else _ratio(vr[0], paper[1][0]),
+            _band(bands, name),
+            _median_hp(src, name) if where == "this run" else "",
+        ])  # fmt: skip
+    lines = [
+        "# Table I under other readings of the paper's GP, and the authors' sub-sampling",
+        "",
+        f"{len(shapes)} LASA shapes, 3 reproductions each (the accuracy protocol of `accuracy.md`); "
+        f"SEDS bases on the protocol's sub-sampling: the committed models `{models}/seds` (not retrained). "
+        f"{cost}.",
+        "",
+        markdown_table(
+            [
+                "row",
+                "source",
+                "SEA [mm²] Me / Q10 / Q90",
+                "V_rmse [mm/s] Me / Q10 / Q90",
+                "paper SEA",
+                "paper V_rmse",
+                "median SEA vs paper",
+                "median V_rmse vs paper",
+                "re-train band (median SEA [mm²]; median V_rmse [mm/s])",
+                "GP hyper-parameters (median over shapes; l in mm², evals = GPML function evaluations)",
+            ],
+            table,
+        ),  # fmt: skip
+        "",
+        "✓: within 10 % of the paper's median. SEA: full rollout against the 100-sample demonstration "
+        "(101 with 1:10:1000); V_rmse: the field on the training points. Re-train band: the lowest and "
+        "highest median over the committed run and every re-train or re-score under another OpenBLAS "
+        "kernel found in `retrain/` (`OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain`; this table's "
+        "own rows: `--tables readings`; per run in `retrain.md`).",
+        "",
+        "**Readings** (rules fixed before scoring; `rds_gym/experiments/gp_readings.py`): `GPML` = GPML's "
+        "`minimize` (conjugate gradients, at most 100 function evaluations, `-100`) from the authors' "
+        "`logtheta = [log 2; log 1; log √0.3]` read as GPML reads it (ℓ = 2 mm, l = 4 mm², σ_f² = 1, "
+        "σ_n² = 0.3), no bounds, outputs sharing one set; `GPML per output` = the same, one GP per output; "
+        "`ML per output` = the `ML` rows' L-BFGS-B with restarts, one GP per output. LMDS's GPs have one "
+        "output each in 2-D, so only `GPML` is new there. `1:10:1000`: the authors' sub-sampling "
+        "(indices 0, 10, …, 990 plus the last sample as the reference, the first 90 for training), the "
+        "SEDS retrained on the 101-sample references as the authors' models were (`models/seds_1to10`).",
+        "",
+        "**Verdict** (rule fixed before scoring: the medians within 10 % of the paper's).",
+    ]
+    for label, rds_rows, lmds_rows in VERDICTS:
+        for what, names in (("the RDS rows' V_rmse", rds_rows), ("the LMDS rows", lmds_rows)):
+            if not names or not all(n in medians for n in names):
+                continue
+            checks, ok = [], True
+            for n in names:
+                paper = PAPER_TABLE_I[row_spec(n).method]
+                m_sea, m_vr = medians[n]
+                keys = [("V_rmse", m_vr, paper[1][0])]
+                if "LMDS" in n:
+                    keys.insert(0, ("SEA", m_sea, paper[0][0]))
+                for key, v, p in keys:
+                    inside = abs(v / p - 1) <= TOLERANCE
+                    ok &= inside
+                    checks.append(f"{n} {key} {v:.3g} vs {p:g} ({'within' if inside else 'outside'} 10 %)")
+            lines.append(
+                f"- {label}: {'brings' if ok else 'does not bring'} {what} to the paper: "
+                + "; ".join(checks)
+                + "."
+            )
+    for n in [r.name for r in READING_ROWS if r.subsampling == "authors"]:
+        if n in medians:
+            paper = PAPER_TABLE_I[row_spec(n).method]
+            lines.append(f"- {n}: median SEA {medians[n][0]:.3g} mm² (paper {paper[0][0]:g}, "
+                         f"{_ratio(medians[n][0], paper[0][0])}), V_rmse {medians[n][1]:.3g} mm/s "
+                         f"(paper {paper[1][0]:g}, {_ratio(medians[n][1], paper[1][0])}).")  # fmt: skip
+    return "\n".join(lines) + "\n"
