@@ -17,6 +17,11 @@ paper's numbers, were fixed here before any of them was computed:
   distances between each demonstrated point and the reproduction point reached (a length, not an area);
 * ``included area / N [mm]`` -- the same divided by the demonstration's N points (the mean distance).
 
+Two more, added after ``multimodel.md`` had already shown their medians (so not blind; they complete
+the table): ``SEA − floor [mm²]``, the SEA less the SEA a perfect reproduction scores (the
+1000-sample demonstration against its 100-sample version, ``sea_floor_mm2`` of ``multimodel.csv``),
+and the floor-free ``shape error [mm²]`` (both paths re-sampled along their arc length).
+
 A normalisation explains the paper's Table III if the medians of all three cases are within 10 % of
 the paper's (1.69, 1.54, 1.56). The cases are ``multimodel.md``'s (the committed CLFs; case 3 at the
 paper's c̄ = 10 mm/s).
@@ -51,6 +56,8 @@ NORMALISATIONS = (
     ("sea_cm2", "SEA [cm²]"),
     ("included_area_mm", "authors' getIncludedArea [mm]"),
     ("included_area_per_sample_mm", "getIncludedArea / N [mm]"),
+    ("sea_above_floor_mm2", "SEA − a perfect reproduction's SEA [mm²] ¹"),
+    ("shape_error_mm2", "shape error, floor-free [mm²] ¹"),
 )
 
 
@@ -137,11 +144,15 @@ def table_iii_rows(name: str, models: Path) -> list[dict]:
     from rds_gym.experiments import multimodel
 
     res = multimodel.run_set(name, clfs=multimodel.load_clfs(models, name), c_bar_sensitivity=())
+    mm = {(r["case"], r["motion"]): r for r in res.rows if r["record"] == "reproduction" and r["primary"]}
     rows = []
     for case in (1, 2, 3):
         for j, (demo, path) in enumerate(zip(res.demos, res.cases[case].paths, strict=True)):
+            ref = mm[(case, j)]
             rows.append({"table": "III", "row": f"case {case}", "set_or_shape": name, "motion_or_demo": j,
-                         **scale_row(path, demo.pos)})  # fmt: skip
+                         **scale_row(path, demo.pos),
+                         "sea_above_floor_mm2": float(ref["sea_mm2"]) - float(ref["sea_floor_mm2"]),
+                         "shape_error_mm2": float(ref["shape_error_mm2"])})  # fmt: skip
     return rows
 
 
@@ -270,6 +281,8 @@ def report(rows: Sequence[dict], n_shapes: int, cost: str) -> str:
             ],
             table,
         ),  # fmt: skip
+        "",
+        "¹ Added after `multimodel.md` had shown their medians (not blind).",
         "",
         verdict + " The rule (fixed before computing): all three case medians within 10 % of 1.69 / 1.54 / "
         "1.56. Table I's SEA matches the paper's in mm² without any normalisation (`accuracy.md`), so a "
