@@ -206,3 +206,30 @@ def test_median_bands_span_the_committed_run_and_every_retrain_of_both_tables(tm
     assert "| not re-trained |" in line
     retrain_text = retrain.readings_markdown(tmp_path)
     assert "| SEDS, 1:10:1000 | 300–330 |" in retrain_text
+
+
+def test_a_reproduction_rk4_cannot_integrate_is_recorded_only_when_asked(monkeypatch):
+    from rds_gym.generators.integrate import StepSizeError
+
+    calls = {"n": 0}
+    real = accuracy.reproduce
+
+    def flaky(gen, start, protocol, duration):
+        calls["n"] += 1
+        if calls["n"] == 2:  # the second training start: too stiff
+            raise StepSizeError("rollout diverged numerically at t=1 s; reduce dt", 0.01, 1e5)
+        return real(gen, start, protocol, duration)
+
+    monkeypatch.setattr(accuracy, "reproduce", flaky)
+    res = accuracy.reproduce_shape("Angle", "Linear+RDS, authors' GP", record_unintegrable=True)
+    assert [math.isinf(r["sea_mm2"]) for r in res.rows] == [False, True, False]
+    bad = res.rows[1]
+    assert bad["note"].startswith("not integrable: rollout diverged") and bad["arrived"] is False
+    assert (
+        math.isfinite(bad["vrmse_mm_s"])
+        and bad["squared_length_scale_mm2"] == res.rows[0]["squared_length_scale_mm2"]
+    )
+    assert set(res.rows[0]) <= set(bad) | {"note"}  # every column of a scored row
+    calls["n"] = 0
+    with pytest.raises(StepSizeError):
+        accuracy.reproduce_shape("Angle", "Linear+RDS, authors' GP")

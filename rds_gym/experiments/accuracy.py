@@ -54,7 +54,7 @@ from rds_gym.experiments.table_i import (
     row_spec,
 )
 from rds_gym.generators.base import as_generator
-from rds_gym.generators.integrate import rollout, rollout_refined
+from rds_gym.generators.integrate import StepSizeError, rollout, rollout_refined
 from rds_gym.generators.lmds import LMDS
 from rds_gym.generators.rds import RDS
 from rds_gym.registry import Method
@@ -378,9 +378,14 @@ def reproduce_shape(
     keep_model: bool = False,
     base: Any = None,
     base_fit_time: float = 0.0,
+    record_unintegrable: bool = False,
 ) -> ShapeResult:
     """Fit a row (or registry method) on one shape under ``protocol``; reproduce and score each
-    training demonstration. ``base``: the row's base DS if it has one (else fitted / loaded here)."""
+    training demonstration. ``base``: the row's base DS if it has one (else fitted / loaded here).
+    ``record_unintegrable``: a reproduction RK4 cannot integrate even at
+    :func:`~rds_gym.generators.integrate.rollout_refined`'s finest step is recorded (SEA ``inf``,
+    worse than any, not arrived, not converged; ``rollout_dt_s`` ``nan``; the error in ``note``)
+    instead of stopping the table: its field's ``V_rmse`` is still scored."""
     spec = row_spec(method)
     if spec.subsampling != "linspace":  # a row on the authors' sub-sampling takes it whatever the protocol
         protocol = replace(protocol, subsampling=spec.subsampling)  # type: ignore[arg-type]
@@ -405,9 +410,36 @@ def reproduce_shape(
     length = gps[0]["length_mm"] if gps else float("nan")
     binds = next((g["binds"] for g in gps if g["binds"] in ("low", "high")), gps[0]["binds"] if gps else "")
     hp = learner.gp_.get_params() if getattr(learner, "gp_", None) is not None else {}
+    t_f = float(getattr(learner, "t_f", float("nan")))
+    model_fields = {
+        "n_train": int(getattr(learner, "n_train", 0)),
+        "length_mm": length,
+        "length_bounds_mm": " ".join(f"{g['low_mm']:.3g}-{g['high_mm']:.3g}" for g in gps),
+        "lengths_mm": " ".join(f"{g['gp']}:{g['length_mm']:.3g}:{g['binds']}" for g in gps),
+        "length_bound_binds": binds,
+        "signal_variance": float(hp.get("signal_variance", float("nan"))),
+        "squared_length_scale_mm2": float(hp.get("squared_length_scale", float("nan"))),
+        "noise_variance": float(hp.get("noise_variance", float("nan"))),
+        "gp_regime": spec.gp if gps else "",
+        "base": spec.base if spec.base != "registry" else "",
+        "base_kind": base_kind,
+        "subsampling": spec.subsampling,
+        "fit_time_s": fit_time,
+    }
     rows, paths, arrival_paths = [], [], []
     for i, (demo, ref) in enumerate(zip(demos, refs, strict=True)):
-        path, to_arrival, roll = reproduce(gen, demo.pos[0], protocol, duration)
+        try:
+            path, to_arrival, roll = reproduce(gen, demo.pos[0], protocol, duration)
+        except StepSizeError as err:
+            if not record_unintegrable:
+                raise
+            vr = metrics.velocity_rmse(demo_velocities(gen, demo, timed, protocol), demo.vel)
+            rows.append({**_unintegrable_row(spec.name, shape, i, err), "vrmse_mm_s": vr,
+                         "vrmse_heldout_mm_s": vr_held, "t_f_s": t_f, "demo_duration_s": ref.duration,
+                         **model_fields})  # fmt: skip
+            paths.append(np.empty((0, demo.dim)))
+            arrival_paths.append(np.empty((0, demo.dim)))
+            continue
         arrived = bool(roll.arrival_index[0] >= 0)
         paths.append(path)
         arrival_paths.append(to_arrival)
@@ -430,24 +462,24 @@ def reproduce_shape(
                 "final_error_mm": float(np.linalg.norm(path[-1] - goal)),
                 "rollout_s": float(roll.t[-1]),
                 "rollout_dt_s": float(roll.t[1] - roll.t[0]),
-                "t_f_s": float(getattr(learner, "t_f", float("nan"))),
+                "t_f_s": t_f,
                 "demo_duration_s": ref.duration,
-                "n_train": int(getattr(learner, "n_train", 0)),
-                "length_mm": length,
-                "length_bounds_mm": " ".join(f"{g['low_mm']:.3g}-{g['high_mm']:.3g}" for g in gps),
-                "lengths_mm": " ".join(f"{g['gp']}:{g['length_mm']:.3g}:{g['binds']}" for g in gps),
-                "length_bound_binds": binds,
-                "signal_variance": float(hp.get("signal_variance", float("nan"))),
-                "squared_length_scale_mm2": float(hp.get("squared_length_scale", float("nan"))),
-                "noise_variance": float(hp.get("noise_variance", float("nan"))),
-                "gp_regime": spec.gp if gps else "",
-                "base": spec.base if spec.base != "registry" else "",
-                "base_kind": base_kind,
-                "subsampling": spec.subsampling,
-                "fit_time_s": fit_time,
+                **model_fields,
             }
         )
     return ShapeResult(spec.name, shape, demos, paths, arrival_paths, rows, learner if keep_model else None)
+
+
+def _unintegrable_row(method: str, shape: str, demo: int, err: Exception) -> dict[str, Any]:
+    """The row of a reproduction RK4 could not integrate (:func:`reproduce_shape`)."""
+    inf, nan = float("inf"), float("nan")
+    return {
+        "method": method, "shape": shape, "demo": demo,
+        "sea_mm2": inf, "sea_arrival_mm2": inf, "shape_error_mm2": inf, "shape_error_arrival_mm2": inf,
+        "sea_time_mm2": inf, "sea_trimmed_mm2": inf, "arrived": False, "arrival_time_s": nan,
+        "converged": False, "final_error_mm": nan, "rollout_s": nan, "rollout_dt_s": nan,
+        "note": f"not integrable: {str(err).split(';')[0]}",
+    }  # fmt: skip
 
 
 def _job(args: tuple[str, str, Protocol]) -> ShapeResult:

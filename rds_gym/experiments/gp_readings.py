@@ -387,10 +387,11 @@ def shape_job(args: tuple[str, tuple[Any, ...], Path | None, Path]) -> list[dict
                 else:
                     bases["linspace"] = persistence.load(accuracy.seds_model_path(models, shape), SEDS)
             base = bases[which]
-        res = accuracy.reproduce_shape(shape, row, keep_model=True, base=base)
+        res = accuracy.reproduce_shape(shape, row, keep_model=True, base=base, record_unintegrable=True)
         hp = gp_summary(res.model)
         for r in res.rows:
             r["gp_hyperparameters"] = hp
+            r.setdefault("note", "")
         result += res.rows
     return result
 
@@ -478,6 +479,12 @@ def _median_hp(rows: list[dict], name: str) -> str:
     )
 
 
+def _unintegrable(rows: list[dict], name: str) -> str:
+    sel = [r for r in rows if r["method"] == name]
+    n = sum(str(r.get("note", "")).startswith("not integrable") for r in sel)
+    return f"{n} / {len(sel)}"
+
+
 def _band(bands: dict[str, dict[str, tuple[float, float, int]]], name: str) -> str:
     b = bands.get(name)
     if b is None or b["sea_mm2"][2] < 2:
@@ -521,6 +528,7 @@ def report(
             "–" if paper is None else _ratio(sea[0], paper[0][0]),
             "–" if paper is None else _ratio(vr[0], paper[1][0]),
             _band(bands, name),
+            _unintegrable(src, name),
             _median_hp(src, name) if where == "this run" else "",
         ])  # fmt: skip
     lines = [
@@ -541,6 +549,7 @@ def report(
                 "median SEA vs paper",
                 "median V_rmse vs paper",
                 "re-train band (median SEA [mm²]; median V_rmse [mm/s])",
+                "not integrable ²",
                 "GP hyper-parameters (median over shapes; l in mm², evals = GPML function evaluations)",
             ],
             table,
@@ -550,7 +559,11 @@ def report(
         "(101 with 1:10:1000); V_rmse: the field on the training points. Re-train band: the lowest and "
         "highest median over the committed run and every re-train or re-score under another OpenBLAS "
         "kernel found in `retrain/` (`OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain`; this table's "
-        "own rows: `--tables readings`; per run in `retrain.md`).",
+        "own rows: `--tables readings`; per run in `retrain.md`). ² Reproductions RK4 could not integrate "
+        "even at the protocol's finest divided step (the fitted field too stiff: a GP with a tiny length "
+        "and a large signal variance): recorded with SEA = ∞ (worse than any, so they count in the "
+        "medians and quantiles), their field's V_rmse scored as every other (rule stated after the "
+        "first full run stopped on one; `accuracy.reproduce_shape(record_unintegrable=True)`).",
         "",
         "**Readings** (rules fixed before scoring; `rds_gym/experiments/gp_readings.py`): `GPML` = GPML's "
         "`minimize` (conjugate gradients, at most 100 function evaluations, `-100`) from the authors' "
