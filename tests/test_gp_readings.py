@@ -233,3 +233,21 @@ def test_a_reproduction_rk4_cannot_integrate_is_recorded_only_when_asked(monkeyp
     calls["n"] = 0
     with pytest.raises(StepSizeError):
         accuracy.reproduce_shape("Angle", "Linear+RDS, authors' GP")
+
+
+def test_rewrite_report_adds_the_bands_and_keeps_the_runs_cost(tmp_path):
+    from rds_gym.experiments.io import write_csv
+
+    rows = [{**r, "note": "", "gp_hyperparameters": "gp:l=4:sf2=1:sn2=0.3:evals=100"}
+            for r in _fake_rows("Linear+RDS, GPML", 200.0, 3.0)]  # fmt: skip
+    write_csv(rows, tmp_path / "gp_readings.csv")
+    (tmp_path / "gp_readings.md").write_text("... wall time 812 s with 2 worker process(es).\n")
+    write_csv(
+        _fake_rows("Linear+RDS, GPML", 220.0, 3.2), tmp_path / "retrain" / "readings" / "Sandybridge.csv"
+    )
+    text = gp_readings.rewrite_report(tmp_path).read_text()
+    assert "wall time 812 s with 2 worker process(es)" in text
+    assert "| 200–220; 3.00–3.20 (2 runs) |" in text
+    assert "retrain --tables readings" in text.splitlines()[0]
+    with pytest.raises(FileNotFoundError, match="gp_readings.csv"):
+        gp_readings.rewrite_report(tmp_path / "empty")

@@ -291,6 +291,7 @@ def refit_gps(learner: Any, demos: Any, reading: str) -> Any:
 
 # -- the experiment: rds-gym reproduce gp-readings ----------------------------------------------------
 COMMAND = "rds-gym reproduce gp-readings"
+RETRAIN_COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain --tables readings"
 DEFAULT_MODELS = Path("results/paper/models")
 """The committed SEDS models the rows on the protocol's sub-sampling are scored on (not retrained)."""
 REFERENCE_ROWS = tuple(r.name for r in TABLE_ROWS)
@@ -450,6 +451,32 @@ def run(
         text, out / "gp_readings.md", COMMAND + ("" if models == DEFAULT_MODELS else f" --models {models}")
     )
     return rows
+
+
+def rewrite_report(out: Path) -> Path:
+    """Re-render ``gp_readings.md`` from the committed ``gp_readings.csv`` (and ``accuracy.csv``) with
+    the re-train bands found now (:func:`rds_gym.experiments.retrain.median_bands`); the run's cost line
+    is kept from the existing report. Called by ``rds-gym reproduce retrain --tables readings``."""
+    import re
+
+    from rds_gym.experiments.io import write_markdown
+    from rds_gym.experiments.retrain import median_bands
+
+    out = Path(out)
+    path = out / "gp_readings.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"no {path}: run `{COMMAND}` first")
+    rows = _csv_rows(path)
+    present = {str(r["shape"]) for r in rows}
+    shapes = tuple(s for s in lasa.SINGLE_NAMES if s in present)
+    md = out / "gp_readings.md"
+    found = re.search(r"wall time [^.]*", md.read_text()) if md.is_file() else None
+    cost = found.group(0) if found else "wall time of the scoring run not recorded"
+    reference = out / "accuracy.csv"
+    ref_rows = [r for r in _csv_rows(reference) if r["shape"] in present] if reference.is_file() else []
+    text = report(rows, ref_rows, shapes, cost, DEFAULT_MODELS, median_bands(out))
+    command = f"{COMMAND}`; bands re-read by `{RETRAIN_COMMAND}"
+    return write_markdown(text, md, command)
 
 
 def _stats(rows: list[dict], name: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:

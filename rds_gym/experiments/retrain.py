@@ -149,6 +149,8 @@ def _readings(out: Path, shapes: tuple[str, ...], label: str, workers: int | Non
     parts = parallel_map(gp_readings.shape_job, jobs, workers, "retrain readings")
     rows = [r for rs in parts for r in rs]
     write_csv(_slim(rows), out / "retrain" / "readings" / f"{label}.csv")
+    if (out / "gp_readings.csv").is_file():
+        gp_readings.rewrite_report(out)  # its band column
     return rows
 
 
