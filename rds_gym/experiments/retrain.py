@@ -19,10 +19,12 @@ variants. ``retrain.md`` compares every run found with the committed ``accuracy.
 ``multimodel.csv``: per row the median / Q10 / Q90 of each run, the band (min–max over runs, the
 committed one included) and how many shapes (Table III: reproductions) moved by more than 1 %.
 ``--tables I`` or ``--tables III`` re-runs one table only (the other's files stay as they are).
-``--tables readings`` re-trains the rows of ``gp_readings.md`` (:data:`table_i.READING_ROWS`: the GP
-readings and the authors' sub-sampling ``1:10:1000``) with every SEDS they rest on trained under the
-kernel (both sub-samplings), against the committed ``gp_readings.csv`` (``retrain/readings/<kernel>.csv``;
-nothing is saved as a model). :func:`median_bands` is the band of each row's medians, for the tables
+``--tables readings`` re-trains the rows of ``gp_readings.md`` on the authors' sub-sampling ``1:10:1000``
+(:data:`READINGS_RETRAINED`: their SEDS trained under the kernel on those samples), against the committed
+``gp_readings.csv`` (``retrain/readings/<kernel>.csv``; nothing is saved as a model). ``gp_readings.md``'s
+GP-reading rows rest on the committed SEDS (``models/seds``), whose re-train band is Table I's (the
+``SEDS`` rows here); they are not re-run (on 2 shared cores their re-run costs as much as the
+committed run, about 50 min). :func:`median_bands` is the band of each row's medians, for the tables
 that show it beside the row.
 """
 
@@ -44,6 +46,10 @@ from rds_gym.experiments.parallel import parallel_map
 COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain"
 ROWS = tuple(r.name for r in table_i.TABLE_ROWS)
 READING_ROWS = tuple(r.name for r in table_i.READING_ROWS)
+READINGS_RETRAINED = tuple(
+    r.name for r in table_i.READING_ROWS if r.subsampling == "authors" and "committed SEDS" not in r.name
+)
+"""The rows ``--tables readings`` re-trains: those whose SEDS ``gp-readings`` itself trained (1:10:1000)."""
 """The rows re-trained: every row of Table I (those that cannot run here, the authors' rows without
 ``RDS_GYM_AUTHORS_DIR``, are left out). A row whose training has no optimiser (the authors' fixed GP,
 the authors' shipped SEDS alone) is re-run too: that it does not move is a measurement, not an
@@ -145,7 +151,8 @@ def _table3(out: Path, models: Path, label: str, workers: int | None) -> list[di
 def _readings(out: Path, shapes: tuple[str, ...], label: str, workers: int | None) -> list[dict]:
     from rds_gym.experiments import gp_readings
 
-    jobs = [(s, table_i.READING_ROWS, None, out) for s in shapes]
+    rows_spec = tuple(table_i.row_spec(n) for n in READINGS_RETRAINED)
+    jobs = [(s, rows_spec, None, out) for s in shapes]
     parts = parallel_map(gp_readings.shape_job, jobs, workers, "retrain readings")
     rows = [r for rs in parts for r in rs]
     write_csv(_slim(rows), out / "retrain" / "readings" / f"{label}.csv")
@@ -255,9 +262,10 @@ def readings_markdown(out: Path) -> str:
         text
         + _table_markdown(runs, READING_ROWS)
         + (
-            "\nRuns: `<kernel>` (`--tables readings`) re-trains every SEDS these rows rest on (the "
-            "protocol's sub-sampling and 1:10:1000) and re-fits every GP by its reading under that OpenBLAS "
-            "kernel; the committed run loads the committed SEDS models (models/seds, models/seds_1to10).\n"
+            "\nRuns: `<kernel>` (`--tables readings`) re-trains the rows on the authors' 1:10:1000 (their "
+            "SEDS trained on those samples plus the last, and the GP) under that OpenBLAS kernel; the "
+            "committed run loads the committed SEDS models (models/seds_1to10). The GP-reading rows rest "
+            "on the committed SEDS (models/seds), whose band is Table I's above; they are not re-run.\n"
         )
     )
 
