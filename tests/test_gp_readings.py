@@ -251,3 +251,16 @@ def test_rewrite_report_adds_the_bands_and_keeps_the_runs_cost(tmp_path):
     assert "retrain --tables readings" in text.splitlines()[0]
     with pytest.raises(FileNotFoundError, match="gp_readings.csv"):
         gp_readings.rewrite_report(tmp_path / "empty")
+
+
+def test_retrain_summary_keeps_the_other_runs_times(tmp_path):
+    from rds_gym.experiments import retrain
+
+    (tmp_path / "retrain.md").write_text(
+        "x\n\nLast run (Sandybridge: Table I, re-trained and re-scored): 816 s.\n"
+        "\nLast run (Sandybridge: gp-readings' 1:10:1000 rows, re-trained and re-scored): 9 s.\n"
+    )
+    text = retrain.summary_markdown(tmp_path, 700.0, ("readings",), "Sandybridge")
+    assert "Last run (Sandybridge: Table I, re-trained and re-scored): 816 s." in text
+    assert "1:10:1000 rows, re-trained and re-scored): 700 s." in text and ": 9 s." not in text
+    assert "816 s." in retrain.summary_markdown(tmp_path)  # a re-render keeps every run's time

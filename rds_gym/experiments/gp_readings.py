@@ -450,6 +450,10 @@ def run(
     write_markdown(
         text, out / "gp_readings.md", COMMAND + ("" if models == DEFAULT_MODELS else f" --models {models}")
     )
+    if any((out / "retrain" / "readings").glob("*.csv")):  # retrain.md compares them with this run
+        from rds_gym.experiments import retrain
+
+        write_markdown(retrain.summary_markdown(out), out / "retrain.md", retrain.COMMAND)
     return rows
 
 

@@ -184,17 +184,28 @@ def _committed_kernel(out: Path, kind: str = "seds") -> str:
     return "kernel not recorded"
 
 
+TABLE_LABELS = {"I": "Table I", "III": "Table III", "readings": "gp-readings' 1:10:1000 rows"}
+
+
 def summary_markdown(
     out: Path, elapsed: float = float("nan"), tables: tuple[str, ...] = TABLES, label: str = ""
 ) -> str:
-    """``retrain.md``: :func:`table1_markdown` and :func:`table3_markdown`, and the last run's time."""
+    """``retrain.md``: :func:`table1_markdown`, :func:`table3_markdown` and :func:`readings_markdown`,
+    and the time of each last run: this one's (``elapsed``, if finite) and those the existing
+    ``retrain.md`` records for other tables or kernels."""
     text = "# Tables I and III under a re-train: the band across BLAS kernels\n"
     text += table1_markdown(out) + table3_markdown(out) + readings_markdown(out)
+    lines = []
+    old = Path(out) / "retrain.md"
+    if old.is_file():
+        lines = [x for x in old.read_text().splitlines() if x.startswith("Last run (")]
     if np.isfinite(elapsed):
-        which = " and ".join(f"Table {t}" for t in tables)
-        text += (
-            f"\nLast run ({label or 'this kernel'}: {which}, re-trained and re-scored): {elapsed:.0f} s.\n"
-        )
+        which = " and ".join(TABLE_LABELS[t] for t in tables)
+        head = f"Last run ({label or 'this kernel'}: {which}, re-trained"
+        lines = [x for x in lines if not x.startswith(head)]
+        lines.append(f"{head} and re-scored): {elapsed:.0f} s.")
+    if lines:
+        text += "\n" + "\n\n".join(lines) + "\n"
     return text
 
 
