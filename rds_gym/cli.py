@@ -95,6 +95,10 @@ def _run_experiments(args: argparse.Namespace) -> int:
             if "models" not in module.run.__code__.co_varnames:
                 raise UsageError(f"--models is for experiments that re-score committed models, not {name}")
             kwargs["models"] = Path(args.models)
+        if getattr(args, "summary_only", False):
+            if "summary_only" not in module.run.__code__.co_varnames:
+                raise UsageError(f"--summary-only is for `reproduce retrain`, not {name}")
+            kwargs["summary_only"] = True
         if getattr(args, "tables", None):
             if "tables" not in module.run.__code__.co_varnames:
                 raise UsageError(f"--tables is for `reproduce retrain`, not {name}")
@@ -456,6 +460,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("I", "III", "readings"),
         help="retrain: only these tables' rows (default all: I, III and gp-readings' rows; the others' runs "
         "are kept as they are)",
+    )
+    rep.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="retrain: no run, only retrain.md re-rendered from the runs' files found",
     )
     rep.set_defaults(func=_reproduce)
 

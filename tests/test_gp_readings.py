@@ -264,3 +264,17 @@ def test_retrain_summary_keeps_the_other_runs_times(tmp_path):
     assert "Last run (Sandybridge: Table I, re-trained and re-scored): 816 s." in text
     assert "1:10:1000 rows, re-trained and re-scored): 700 s." in text and ": 9 s." not in text
     assert "816 s." in retrain.summary_markdown(tmp_path)  # a re-render keeps every run's time
+
+
+def test_cli_retrain_summary_only_rerenders_without_a_run(tmp_path, capsys):
+    from rds_gym import cli
+    from rds_gym.experiments.io import write_csv
+
+    rows = _fake_rows("SEDS, 1:10:1000", 300.0, 9.0)
+    write_csv(rows, tmp_path / "gp_readings.csv")
+    write_csv(_fake_rows("SEDS, 1:10:1000", 330.0, 9.5), tmp_path / "retrain" / "readings" / "Haswell.csv")
+    assert cli.main(["reproduce", "retrain", "--out", str(tmp_path), "--summary-only"]) == 0
+    text = (tmp_path / "retrain.md").read_text()
+    assert "| SEDS, 1:10:1000 | 300–330 |" in text and "Last run" not in text
+    assert cli.main(["reproduce", "spurious", "--out", str(tmp_path), "--summary-only"]) == 2
+    assert "--summary-only is for `reproduce retrain`" in capsys.readouterr().err

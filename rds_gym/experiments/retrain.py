@@ -96,12 +96,16 @@ def run(
     figures: bool = True,
     workers: int | None = None,
     tables: tuple[str, ...] = TABLES,
+    summary_only: bool = False,
 ) -> list[dict]:
     """Re-train and re-score :data:`ROWS` (Table I) and Table III's cases under this process's kernel
     (``tables``: only those; the files of the others are left as they are); write ``retrain.md`` from
-    all runs found."""
+    all runs found. ``summary_only``: no run, only ``retrain.md`` re-rendered from the files found."""
     for t in tables:
         validation.choice("tables", t, list(TABLES))
+    if summary_only:
+        write_markdown(summary_markdown(out), out / "retrain.md", COMMAND)
+        return []
     label = kernel_label()
     rows_spec = tuple(r for r in (table_i.row_spec(n) for n in ROWS) if accuracy.row_available(r))
     t0 = time.perf_counter()
