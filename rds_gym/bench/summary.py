@@ -9,6 +9,8 @@ import csv
 import io
 import json
 import math
+import re
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +36,55 @@ from rds_gym.bench.tables import (
 )
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["write_summary", "COLUMNS", "glance_columns", "mixed_configs"]
+__all__ = ["write_summary", "COLUMNS", "glance_columns", "grid_line", "mixed_configs", "read_grid"]
+
+
+def grid_line(protocol: str, timesteps: int | None) -> str:
+    """The line of ``summary.md`` naming the grid its numbers come from (:func:`read_grid` reads it):
+    the evaluation protocol and the learned agents' budget (``None``: the grid's own, per agent)."""
+    budget = "the grid's own (per agent)" if timesteps is None else f"{timesteps} steps per run"
+    return f"Grid: protocol `{protocol}`, learned budget {budget}."
+
+
+_GRID_LINE = re.compile(
+    r"^Grid: protocol `([^`]+)`, learned budget (?:the grid's own|([0-9]+) steps per run)"
+)
+_WRITTEN_BY = re.compile(r"^Written by `(rds-gym bench[^`]*)`")
+
+
+def read_grid(summary: str | Path) -> tuple[str, int | None] | None:
+    """``(protocol name, learned budget or None)`` of the bench summary at ``summary``, from its
+    :func:`grid_line` or, for a summary written before that line, from the command it names
+    (``--quick`` → the quick protocol, ``--timesteps N`` → budget ``N``); ``None`` when the file
+    is not a bench summary (or cannot be read): its grid is unknown."""
+    from rds_gym import validation
+    from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL
+
+    try:
+        text = validation.read_regular_file(summary, "bench summary", max_bytes=64 * 1024 * 1024)
+        lines = text.decode("utf-8", errors="replace").splitlines()[:20]
+    except (OSError, ValueError):
+        return None
+    for line in lines:
+        m = _GRID_LINE.match(line)
+        if m:
+            return m.group(1), None if m.group(2) is None else int(m.group(2))
+    for line in lines:
+        m = _WRITTEN_BY.match(line)
+        if m:
+            try:
+                words = shlex.split(m.group(1))
+            except ValueError:
+                return None
+            protocol = QUICK_PROTOCOL.name if "--quick" in words else FULL_PROTOCOL.name
+            timesteps = None
+            if "--timesteps" in words:
+                i = words.index("--timesteps")
+                if i + 1 >= len(words) or not words[i + 1].isdigit():
+                    return None
+                timesteps = int(words[i + 1])
+            return protocol, timesteps
+    return None
 
 
 def mixed_configs(records: list[dict[str, Any]]) -> dict[tuple[str, str], list[list[str]]]:
@@ -192,6 +242,14 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
         lines += [_md_table(robust, ROBUSTNESS)]
     if ratios:
         lines += ["", f"## {env_id}: learned agents against {REFERENCE_AGENT} (clean seen starts)", ""]
+        lines += [
+            "Samples to match: per run, the environment samples at which its learning curve first",
+            f"reaches {REFERENCE_AGENT}'s median SEA on the same shape (linear between evaluations); a run",
+            "that never does is right-censored at its budget (counted as later than every run that did);",
+            'median over runs with a 95 % bootstrap interval, "beyond budget" where that order statistic',
+            "is censored.",
+            "",
+        ]
         lines += [_md_table(ratios, RATIOS)]
         lines += ["", f"## {env_id}: learned agents per run (clean seen starts)", ""]
         lines += [
@@ -216,7 +274,54 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
 NORMALISED = [
     ("agent", "agent"), ("observes", "observes"), ("runs_per_shape", "episodes per shape"),
     ("iqm_ci", "IQM"), ("median_ci", "median"), ("mean_ci", "mean"), ("p_better_ci", "P(better than {ref})"),
+    ("p_better_bc_ci", "P(better than {bc})"),
 ]  # fmt: skip
+
+IMPROVEMENT_BASES = (REFERENCE_AGENT, "bc")
+"""The agents every other is compared with by probability of improvement: the paper's method and
+the best learned agent of the offsets track."""
+
+
+def verdict_lines(
+    est: dict[str, dict[str, float]], p_better: dict[str, dict[str, tuple]], split: str
+) -> list[str]:
+    """What the normalised table of one split shows, in words, by stated rules and nothing else:
+    which agent has the highest IQM and whether its 95 % interval is clear of every other agent's;
+    and, for each base of :data:`IMPROVEMENT_BASES`, which agents improve on it (the interval of
+    P(better) above 0.5), which are worse (below 0.5) and which are not separated from it."""
+    from rds_gym.agents.references import REFERENCE_AGENTS
+
+    # The floors and the ceiling place the contenders; they are not contenders themselves.
+    order = sorted((a for a in est if a not in REFERENCE_AGENTS), key=lambda a: -est[a]["iqm"])
+    if not order:
+        return []
+    top = order[0]
+    e = est[top]
+    overlap = [a for a in order[1:] if est[a]["iqm_high"] >= e["iqm_low"]]
+    lines = [
+        f"- {split}: highest normalised IQM (reference agents aside) {top} {_fmt(e['iqm'])} "
+        f"[{_fmt(e['iqm_low'])}, {_fmt(e['iqm_high'])}]; "
+        + (
+            f"its interval overlaps {', '.join(overlap)}'s."
+            if overlap
+            else "its interval is clear of every other agent's."
+        )
+    ]
+    for base in IMPROVEMENT_BASES:
+        if base not in est:
+            continue
+        groups: dict[str, list[str]] = {"better": [], "worse": [], "not separated": []}
+        for agent in order:
+            p = p_better.get(agent, {}).get(base)
+            if agent == base or p is None:
+                continue
+            key = "better" if p[1] > 0.5 else "worse" if p[2] < 0.5 else "not separated"
+            groups[key].append(f"{agent} {_fmt(p[0])}")
+        said = "; ".join(f"{k}: {', '.join(v)}" for k, v in groups.items() if v)
+        lines.append(
+            f"  - against {base} (P(better), interval clear of 0.5 or not): {said or 'no other agent'}."
+        )
+    return lines
 
 
 def _normalised_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
@@ -243,11 +348,14 @@ def _normalised_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
         f"above one of {REFERENCE_AGENT} on the same shape. The tracker observes the scored demonstration "
         "(the ceiling); every other agent observes what its `observes` column says.",
     ]
+    verdict: list[str] = []
+    head = len(lines)
     for split in aggregate.SPLITS:
         matrices = aggregate.score_matrices(env_rows, env_id, split)
         if not matrices:
             continue
         est = aggregate.interval_estimates(matrices)
+        p_better: dict[str, dict[str, tuple]] = {}
         out = []
         for agent in sorted(est, key=lambda a: -est[a]["iqm"]):
             e = est[agent]
@@ -257,13 +365,23 @@ def _normalised_sections(rows: list[dict[str, Any]], env_id: str) -> list[str]:
                 "median_ci": (e["median"], e["median_low"], e["median_high"]),
                 "mean_ci": (e["mean"], e["mean_low"], e["mean_high"]),
             }  # fmt: skip
-            if REFERENCE_AGENT in matrices and agent != REFERENCE_AGENT:
-                row["p_better_ci"] = aggregate.probability_of_improvement(matrices, agent, REFERENCE_AGENT)
+            for base, key in zip(IMPROVEMENT_BASES, ("p_better_ci", "p_better_bc_ci"), strict=True):
+                if base in matrices and agent != base:
+                    row[key] = aggregate.probability_of_improvement(matrices, agent, base)
+                    p_better.setdefault(agent, {})[base] = row[key]
             out.append(row)
         shapes = sorted({k[1] for k in table if k[2] == split})
+        verdict += verdict_lines(est, p_better, f"{split} starts ({len(shapes)} shapes)")
         lines += ["", f"### {split} starts ({len(shapes)} shapes: {', '.join(shapes)})", ""]
-        columns = [(k, t.format(ref=REFERENCE_AGENT)) for k, t in NORMALISED]
+        columns = [(k, t.format(ref=REFERENCE_AGENT, bc=IMPROVEMENT_BASES[1])) for k, t in NORMALISED]
         lines += [_md_table(out, columns)]
+    if verdict:
+        lines[head:head] = [
+            "",
+            f"### {env_id}: what these tables show (generated by rule from the tables below)",
+            "",
+            *verdict,
+        ]
     lines += ["", f"### {env_id}: median SEA per shape and split (what the scores are made from)", ""]
     lines += _per_shape_lines(env_rows)
     return lines
@@ -299,14 +417,70 @@ def _csv(rows: list[dict[str, Any]], fields: tuple[str, ...]) -> bytes:
     return buf.getvalue().encode()
 
 
+SMOKE_LINES = [
+    "**A smoke test, not a result.** `--quick` runs a few shapes, one seed and short learned budgets",
+    "to check that every part of the bench runs and writes its tables and figures. Its numbers say",
+    "nothing about how the agents compare (its learned agents stop long before they have learned):",
+    "the full bench's summary does.",
+    "",
+]
+
+
+def glance(markdown: str) -> str:
+    """The part of a summary a terminal should show: its at-a-glance and normalised-score sections
+    (the whole file is too long to read there), else its opening paragraphs."""
+    sections = markdown.split("\n## ")
+    keep = [
+        s for s in sections[1:] if "at a glance" in s.split("\n", 1)[0] or "normalised" in s.split("\n", 1)[0]
+    ]
+    if not keep:
+        return "\n\n".join(markdown.split("\n\n")[:4])
+    return "\n".join("## " + s.rstrip() + "\n" for s in keep)
+
+
+def coverage_lines(n_recorded: int, missing: list[Any]) -> list[str]:
+    """What a summary cut short by compute must say first: how many of its grid's runs it holds
+    and, per agent and environment, which shapes and seeds have no record yet (``[]`` when none)."""
+    if not missing:
+        return []
+    by: dict[tuple[str, str], list[Any]] = {}
+    for j in missing:
+        by.setdefault((j.agent, j.env_id), []).append(j)
+    lines = [
+        f"**Incomplete grid: {n_recorded} of {n_recorded + len(missing)} runs are in these tables.** The",
+        "runs below have no record yet (not run for lack of compute, not failed); every table is over the",
+        "records that exist, so rows of different agents may rest on different seeds and shapes.",
+        "",
+    ]
+    for (agent, env_id), jobs in sorted(by.items()):
+        shapes = sorted({j.shape or "-" for j in jobs})
+        seeds = sorted({j.seed for j in jobs})
+        lines.append(
+            f"- {agent} on {env_id}: {len(jobs)} run(s) missing (shapes {', '.join(shapes)}; "
+            f"seeds {', '.join(str(s) for s in seeds)})"
+        )
+    return [*lines, ""]
+
+
 def write_summary(
     records: list[dict[str, Any]],
     out: str | Path,
     command: str,
     bad: list[dict[str, Any]] | None = None,
+    grid: tuple[str, int | None] | None = None,
+    left_out: dict[str, list[str]] | None = None,
+    missing: list[Any] | None = None,
+    smoke: bool = False,
 ) -> Path:
     """Write ``episodes.csv``, ``curves.csv``, ``summary.md``; returns the Markdown path (the figures:
-    :func:`rds_gym.bench.figures.write_all`, which reads these tables)."""
+    :func:`rds_gym.bench.figures.write_all`, which reads these tables).
+
+    ``grid`` (protocol name, learned budget) is stated in the summary (:func:`grid_line`), so a
+    later run can tell whether it would replace results of another grid; ``left_out`` (reason →
+    job ids) lists the valid records stored beside it that are not of that grid, hence not counted;
+    ``missing`` (the grid's :class:`~rds_gym.bench.Job` s without a record) is stated near the top
+    (:func:`coverage_lines`), so a table cut by compute says so.
+    """
     out = Path(out)
     rows = episode_rows(records)
     curves = curve_rows(records)
@@ -319,6 +493,9 @@ def write_summary(
         f"Written by `{command}` from the {len(records)} run records in `runs/` (every number below is "
         "computed from `episodes.csv`, which holds their episodes).",
         "",
+        *([grid_line(*grid), ""] if grid is not None else []),
+        *coverage_lines(len(records), missing or []),
+        *(SMOKE_LINES if smoke else []),
         "Protocol (rds_gym.bench.protocol): every agent learns from the first 3 demonstrations of a shape;",
         "evaluation from the starts of all demonstrations (seen = the 3 training ones, held-out = the rest)",
         "and, on the test shapes, from the seen starts offset by 2-20 mm; deterministic actions, the plain",
@@ -341,6 +518,19 @@ def write_summary(
     if failed:
         lines += ["", "## Failed runs", ""]
         lines += [f"- `{r['job_id']}`: {str(r.get('error', '?'))[:300]}" for r in failed]
+    if left_out:
+        n = sum(len(v) for v in left_out.values())
+        lines += ["", f"## Records of other grids ({n}: not counted above)", ""]
+        lines += [
+            "Valid run records in `runs/` that are not jobs of this summary's grid; the command that ran",
+            "them (another `--timesteps`, `--quick`) tables them, into another `--out`.",
+            "",
+        ]
+        for reason, job_ids in sorted(left_out.items()):
+            shown = ", ".join(f"`{i}`" for i in job_ids[:10]) + (
+                f" and {len(job_ids) - 10} more" if len(job_ids) > 10 else ""
+            )
+            lines.append(f"- {len(job_ids)} {reason}: {shown}")
     if bad:
         lines += ["", "## Records ignored (not counted; a run recomputes their jobs)", ""]
         lines += [f"- `{Path(b['file']).name}`: {b['error']}" for b in bad]
