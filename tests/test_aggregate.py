@@ -89,7 +89,8 @@ def test_the_generated_verdict_states_rules_not_opinions() -> None:
     }
     p = {"a": {"Linear+RDS": (0.9, 0.8, 0.95)}, "b": {"Linear+RDS": (0.55, 0.45, 0.65)}}
     lines = verdict_lines(est, p, "seen starts")
-    assert lines[0].startswith("- seen starts: highest normalised IQM (reference agents aside) a 0.8 [0.7, 0.9]")
+    head = "- seen starts: highest normalised IQM (reference agents aside) a 0.8 [0.7, 0.9]"
+    assert lines[0].startswith(head)
     assert "overlaps b's" in lines[0]  # b's upper bound 0.85 reaches a's lower bound 0.7
     assert "better: a 0.9; not separated: b 0.55" in lines[1]
     assert verdict_lines({"tracker": est["tracker"]}, {}, "x") == []

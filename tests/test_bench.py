@@ -87,7 +87,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     assert len(ok["episodes"]) == 7  # a shape off the test list: the 7 clean starts only
     assert {e["split"] for e in ok["episodes"]} == {"seen", "held-out"}
     ok = next(r for r in records if r["job_id"] == joint.job_id)
-    assert [e["condition"] for e in ok["episodes"]] == ["clean", "noise", "push", "hold"]
+    conditions = ("clean", "noise", "push", "hold")  # each from JointReshape's seven starts
+    assert [e["condition"] for e in ok["episodes"]] == [c for c in conditions for _ in range(7)]
     assert ok["episodes"][-1]["stalled"] is None  # held by force: not scored
     # a rerun skips the finished job and retries only the failed one
     again = run_jobs(jobs, tmp_path, workers=1)
@@ -102,7 +103,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
     text = md.read_text()
     assert "Linear+RDS" in text and "Failed runs" in text and "No+Such" in text
     assert "from the 3 run records in `runs/`" in text  # the whole store, not only the last command
-    assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 + 1
+    # Trapezoid's 7 clean episodes, JointReshape's 7 starts x 4 conditions, the header
+    assert (tmp_path / "episodes.csv").read_text().count("\n") == 7 + 4 * 7 + 1
     assert (tmp_path / "curves.csv").read_text().startswith("agent,shape,seed,env_steps,sea,success")
     assert (tmp_path / "paths_Trapezoid.png").exists() and (tmp_path / "bars_LasaDraw-v0.png").exists()
     assert (tmp_path / "headline_LasaDraw-v0.png").exists()
@@ -677,10 +679,7 @@ def test_glance_joins_the_tables_at_the_largest_offset():
     assert rows["bc-ppo"]["env_samples"] == "201 k" and rows["bc-ppo"]["far_sea_ci"] == "–"
 
 
-@pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
-def test_the_readme_table_is_the_committed_summarys(section):
-    # The README's comparison table and its per-run table are copies of summary.md's: a rebuilt
-    # summary that changes a row fails here until the README is updated with it.
+def _summary_table(section: str) -> list[str]:
     root = Path(__file__).resolve().parents[1]
     summary = (root / "results/bench/summary.md").read_text().splitlines()
     start = summary.index(f"## rds_gym/LasaDraw-v0: {section}")
@@ -691,8 +690,65 @@ def test_the_readme_table_is_the_committed_summarys(section):
         elif table:
             break
     assert len(table) > 10
+    return table
+
+
+@pytest.mark.parametrize("section", ["at a glance", "learned agents per run (clean seen starts)"])
+def test_the_docs_tables_are_the_committed_summarys(section):
+    # docs/benchmark.md includes summary.md's comparison table and its per-run table from the file
+    # (docs/hooks/include_section.py, run by the site build): the page names the sections, and what
+    # the build renders holds the committed rows as they are.
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("include_section", root / "docs/hooks/include_section.py")
+    assert spec is not None and spec.loader is not None
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
+    page = (root / "docs" / "benchmark.md").read_text()
+    assert f'<!-- include-section: results/bench/summary.md "## rds_gym/LasaDraw-v0: {section}" -->' in page
+    assert "\n".join(_summary_table(section)) not in page  # not retyped
+    assert "\n".join(_summary_table(section)) in hook.expand(page, root)
+
+
+def test_the_readme_rows_are_rows_of_the_committed_summary():
+    # The README shows a trimmed copy of the "at a glance" table: its header and some of its rows,
+    # each as summary.md has it.
+    root = Path(__file__).resolve().parents[1]
+    table = _summary_table("at a glance")
+    header, rows = table[:2], table[2:]
     readme = (root / "README.md").read_text()
-    assert "\n".join(table) in readme
+    assert "\n".join(header) in readme
+    start = readme.index("\n".join(header)) + len("\n".join(header)) + 1
+    shown = []
+    for line in readme[start:].splitlines():
+        if not line.startswith("|"):
+            break
+        shown.append(line)
+    assert shown and all(line in rows for line in shown), [line for line in shown if line not in rows]
+
+
+def test_the_readme_verdict_numbers_are_cells_of_the_committed_summary():
+    # Every "estimate [low, high]" the README's results prose states is a cell of summary.md's "at a
+    # glance" table, on the row of the agent named last before it.
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    rows = {line.split(" | ")[0].strip("| "): line for line in _summary_table("at a glance")[2:]}
+    readme = (root / "README.md").read_text()
+    section = readme[readme.index("## Results at a glance") :]
+    section = section[: section.index("\n## ", 3)]
+    prose = " ".join(" ".join(line for line in section.splitlines() if not line.startswith("|")).split())
+    cells = list(re.finditer(r"[\d.e+]+ \[[\d.e+]+, [\d.e+]+\]", prose))
+    assert len(cells) >= 6, prose
+    for m in cells:
+        before = prose[: m.start()]
+        word = {a: re.compile(rf"(?<![\w+-]){re.escape(a)}(?![\w+-])") for a in rows}
+        last = {a: [n.start() for n in w.finditer(before)] for a, w in word.items()}
+        named = {a: at[-1] for a, at in last.items() if at}
+        assert named, m[0]
+        agent = max(named, key=named.__getitem__)
+        assert f" {m[0]} |" in rows[agent], (agent, m[0], rows[agent])
 
 
 def test_a_learned_record_carries_the_config_it_trained_with(tmp_path, monkeypatch):
