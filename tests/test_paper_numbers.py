@@ -29,6 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results" / "paper"
 MODELS = RESULTS / "models"
 README = ROOT / "README.md"
+PAGES = (README, ROOT / "docs" / "paper.md")
+"""The user-facing pages that quote the paper: the README and the docs site's paper page."""
 
 
 def _csv(name: str) -> list[dict[str, str]]:
@@ -113,7 +115,7 @@ def test_equilibria_survey_of_one_shape_is_its_committed_row():
 
 # -- the README's paper numbers -------------------------------------------------------------------------
 def _readme() -> str:
-    return README.read_text()
+    return "\n\n".join(page.read_text() for page in PAGES)
 
 
 def _triple(text: str) -> tuple[float, ...]:
