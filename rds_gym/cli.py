@@ -38,9 +38,14 @@ EXPERIMENTS = (
     "spurious",
     "stall",
     "multimodel",
+    "multimodel-rules",
+    "gp-readings",
+    "sea-scale",
     "retrain",
 )
-NOT_IN_ALL = ("retrain",)  # run once per BLAS kernel, by hand (see rds_gym.experiments.retrain)
+# retrain: once per BLAS kernel, by hand (rds_gym.experiments.retrain); gp-readings and sea-scale,
+# diagnostics of the paper's GP setting and SEA scale, take about an hour each.
+NOT_IN_ALL = ("retrain", "gp-readings", "sea-scale")
 FULL_RESULTS = Path("results/paper")
 PARTIAL_RESULTS = Path("results/partial")
 
@@ -120,6 +125,10 @@ def _run_experiments(args: argparse.Namespace) -> int:
             if "models" not in module.run.__code__.co_varnames:
                 raise UsageError(f"--models is for experiments that re-score committed models, not {name}")
             kwargs["models"] = Path(args.models)
+        if getattr(args, "summary_only", False):
+            if "summary_only" not in module.run.__code__.co_varnames:
+                raise UsageError(f"--summary-only is for `reproduce retrain`, not {name}")
+            kwargs["summary_only"] = True
         if getattr(args, "tables", None):
             if "tables" not in module.run.__code__.co_varnames:
                 raise UsageError(f"--tables is for `reproduce retrain`, not {name}")
@@ -484,8 +493,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--tables",
         nargs="+",
-        choices=("I", "III"),
-        help="retrain: only these tables' rows (default I and III; the others' runs are kept as they are)",
+        choices=("I", "III", "readings"),
+        help="retrain: only these tables' rows (default all: I, III and gp-readings' rows; the others' runs "
+        "are kept as they are)",
+    )
+    rep.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="retrain: no run, only retrain.md re-rendered from the runs' files found",
     )
     rep.set_defaults(func=_reproduce)
 
