@@ -6,6 +6,8 @@
 - ``rds-gym evaluate --agent NAME|PATH``: evaluate an agent with the bench's protocol (a method by
   name with ``--params t_f:5``, a saved agent, a zoo run folder; ``--trust`` for pickled archives);
 - ``rds-gym record --agent NAME|PATH --out run.gif``: record one episode of an agent;
+- ``rds-gym reward-probes``: the reward against scripted degenerate policies on every shape →
+  ``results/reward/``;
 - ``rds-gym reproduce EXPERIMENT``: the paper's experiments → ``results/paper/``;
 - ``rds-gym replay [ENV]``: replay an environment's reference open loop (smoke test, picture).
 
@@ -358,6 +360,10 @@ def build_parser() -> argparse.ArgumentParser:
     from rds_gym.bench import command as bench_command
 
     bench_command.add_parser(sub, partial_root=PARTIAL_RESULTS)
+
+    from rds_gym.bench import reward_probes
+
+    reward_probes.add_parser(sub)
 
     from rds_gym.agents.variant import REGISTRY
 
