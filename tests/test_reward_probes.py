@@ -9,6 +9,7 @@ every shape, every start, every probe and both gammas behind the slow marker.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -175,15 +176,16 @@ def test_margins_and_disagreements():
 
 
 # -- the environment, against what was measured --------------------------------------------------------
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "reward"
 FAST_SHAPES = ("GShape", "Snake", "Zshape")
-"""The default run's shapes (each from its :func:`rp.fast_demo` start): GShape and Snake where the issue
-found the thinnest margins, Zshape the fastest demonstrations."""
-MEASURED = {
-    # (shape, demo): margin at gamma 1, margin at gamma 0.99, the best other probe at each
-    ("GShape", 4): (1.57, 0.49, "corner-cut-1s", "constant-speed"),
-    ("Snake", 5): (0.77, 0.11, "constant-speed", "constant-speed"),
-    ("Zshape", 0): (None, None, None, None),
-}
+"""The default run's shapes (each from its :func:`rp.fast_demo` start): GShape and Snake, where the
+thinnest margins were found by hand, and Zshape, the fastest demonstrations."""
+
+
+def _committed(shape: str, demo: int) -> list[rp.Episode]:
+    rows = [r for r in rp.read_csv(RESULTS / "probes.csv") if r["shape"] == shape and r["demo"] == demo]
+    assert rows, f"results/reward/probes.csv has no {shape} start {demo}: rerun rds-gym reward-probes"
+    return rows
 
 
 def _group(env_id: str, demo: int, **kwargs: object) -> list[rp.Episode]:
@@ -192,3 +194,67 @@ def _group(env_id: str, demo: int, **kwargs: object) -> list[rp.Episode]:
         return rp.run_group(env, demo)
     finally:
         env.close()
+
+
+def _check_against(group: list[rp.Episode], committed: list[rp.Episode], label: str) -> None:
+    """Same probes as committed; every return and SEA within a band of the committed one; tracing wins
+    at both gammas by a margin within a band of the committed margin."""
+    by_probe = {r["probe"]: r for r in committed}
+    assert [r["probe"] for r in group] == list(by_probe), label
+    for r in group:
+        c = by_probe[r["probe"]]
+        assert r["success"] == c["success"], (label, r["probe"])
+        assert r["sea"] == pytest.approx(c["sea"], rel=0.05), (label, r["probe"])
+        for g in rp.GAMMAS:
+            k = f"return_{rp.gamma_key(g)}"
+            assert r[k] == pytest.approx(c[k], rel=0.05, abs=0.05), (label, r["probe"], g)
+    for g in rp.GAMMAS:
+        margin, _ = rp.margins(group, g)
+        expected, _ = rp.margins(committed, g)
+        assert margin > 0, (label, g, margin)
+        assert margin == pytest.approx(expected, rel=0.25, abs=0.02), (label, g)
+
+
+@pytest.mark.parametrize("shape", FAST_SHAPES)
+def test_tracing_beats_every_probe_by_the_measured_margin(shape):
+    demo = rp.fast_demo(shape)
+    _check_against(_group(rp.LASA, demo, shape=shape), _committed(shape, demo), f"{shape}/{demo}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("shape", lasa.SINGLE_NAMES)
+def test_tracing_beats_every_probe_from_every_start(shape):
+    env = gym.make(rp.LASA, shape=shape)
+    try:
+        for demo in range(rp.N_STARTS):
+            _check_against(rp.run_group(env, demo), _committed(shape, demo), f"{shape}/{demo}")
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_joint_reshape_tracing_beats_every_probe():
+    """JointReshape's numbers are regenerated with the task (rds-gym reward-probes)."""
+    _check_against(_group(rp.JOINT, 0), _committed("JointReshape", 0), "JointReshape")
+
+
+def test_the_committed_summary_is_what_the_committed_episodes_give():
+    text = (RESULTS / "summary.md").read_text()
+    command = text.split("Command: `", 1)[1].split("`", 1)[0]
+    assert command == "rds-gym reward-probes --out results/reward"
+    assert rp.summary_text(rp.read_csv(RESULTS / "probes.csv"), command) == text
+
+
+def test_the_command_writes_csv_summary_and_figure(tmp_path):
+    out = tmp_path / "reward"
+    args = ["--shapes", "Zshape", "--starts", "one", "--no-joint"]
+    assert main(["reward-probes", "--out", str(out), *args]) == 0
+    rows = rp.read_csv(out / "probes.csv")
+    assert [r["probe"] for r in rows] == list(PROBES)
+    assert {r["demo"] for r in rows} == {rp.fast_demo("Zshape")}
+    text = (out / "summary.md").read_text()
+    assert f"`rds-gym reward-probes --out {out} {' '.join(args)}`" in text
+    assert (out / "probes.png").stat().st_size > 10_000
+    (out / "summary.md").unlink()
+    assert main(["reward-probes", "--out", str(out), "--summary-only", *args]) == 0
+    assert (out / "summary.md").read_text() == text

@@ -245,7 +245,7 @@ def write_csv(records: Sequence[Episode], path: Path) -> Path:
     w = csv.DictWriter(buf, fieldnames=_columns(), lineterminator="\n")
     w.writeheader()
     for r in records:
-        w.writerow({c: (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c]) for c in _columns()})
+        w.writerow({c: (repr(r[c]) if isinstance(r[c], float) else r[c]) for c in _columns()})
     return atomic_write_bytes(path, buf.getvalue().encode())
 
 
