@@ -23,7 +23,7 @@ import csv
 import io
 import math
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -303,6 +303,7 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         "## Headline",
         "",
     ]
+    closest: dict[float, tuple[str, int, str]] = {}
     for g in GAMMAS:
         ms = [(margins(grp, g), key) for key, grp in gs.items()]
         (m, who), (shape, demo) = min(ms, key=lambda t: t[0][0])
@@ -310,12 +311,26 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         rhos_aligned = [group_spearman(grp, g, "aligned_area") for grp in gs.values()]
         n_dis = sum(len(disagreements(grp, g)) for grp in gs.values())
         wins = sum(1 for (mm, _), _ in ms if mm > 0)
+        best_counts = Counter(w for (_, w), _ in ms).most_common()
         lines.append(
-            f"- gamma {g:g}: tracing earns the most in {wins} of {len(ms)} groups; smallest margin "
-            f"{_fmt(m)} ({shape} start {demo}, over {who}); Spearman(return, -SEA) median "
-            f"{_fmt(float(np.nanmedian(rhos)))} (min {_fmt(float(np.nanmin(rhos)))}), Spearman(return, "
-            f"-aligned area) median {_fmt(float(np.nanmedian(rhos_aligned)))}; "
-            f"{n_dis} disagreeing pairs."
+            f"- γ = {g:g}: tracing earns the most in {wins} of {len(ms)} groups; margin median "
+            f"{_fmt(float(np.median([mm for (mm, _), _ in ms])))}, smallest {_fmt(m)} ({shape} start {demo}, "
+            f"over {who}); the runner-up: "
+            + ", ".join(f"{name} in {n}" for name, n in best_counts)
+            + f". Spearman(return, -SEA) median {_fmt(float(np.nanmedian(rhos)))} (min "
+            f"{_fmt(float(np.nanmin(rhos)))}), Spearman(return, -time-aligned area) median "
+            f"{_fmt(float(np.nanmedian(rhos_aligned)))}; {n_dis} disagreeing pairs."
+        )
+        closest[g] = (shape, demo, who)
+    for g, (shape, demo, who) in closest.items():
+        grp = gs[(shape, demo)]
+        t, o = (next(r for r in grp if r["probe"] == n) for n in (TRACER, who))
+        lines.append(
+            f"- The smallest margin at γ = {g:g} is where {who} nearly is the tracer: its time-aligned "
+            f"area on {shape} start {demo} is {_sea_fmt(o['aligned_area'])} against the tracer's "
+            f"{_sea_fmt(t['aligned_area'])} (SEA {_sea_fmt(o['sea'])} against {_sea_fmt(t['sea'])}), "
+            f"both {'succeeding' if o['success'] and t['success'] else 'ending'} after {o['steps']} and "
+            f"{t['steps']} steps."
         )
     lines += [
         "",
@@ -571,6 +586,7 @@ def figure(records: Sequence[Episode], path: Path) -> Path | None:
     n_points = 0
     for ax, g in zip(np.atleast_1d(axes), GAMMAS, strict=True):
         k = f"return_{gamma_key(g)}"
+        highest = 0.0
         for i, name in enumerate(names):
             pts: dict[bool, tuple[list[float], list[float]]] = {False: ([], []), True: ([], [])}
             for (shape, _), grp in gs.items():
@@ -581,12 +597,14 @@ def figure(records: Sequence[Episode], path: Path) -> Path | None:
                         pts[shape == "JointReshape"][1].append(r[k] - t[k])
             for joint, (xs, ys) in pts.items():
                 n_points += len(xs)
+                highest = max([highest, *ys])
                 ax.scatter(
                     xs, ys, s=40 if joint else 10, marker="x" if joint else "o", color=cmap(i % 10),
                     alpha=0.9 if joint else 0.6, label=None if joint else name,
                 )  # fmt: skip
         ax.axhline(0.0, color="k", lw=0.8)
         ax.axvline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_ylim(top=max(0.5, 2.0 * highest))
         ax.set_xscale("log")
         ax.set_yscale("symlog", linthresh=1.0)
         ax.set_xlabel("SEA / tracer's SEA")

@@ -3,6 +3,8 @@
 - :mod:`~rds_gym.envs.tasks.base`: :class:`ReferenceTask`, what every task is and does per episode;
 - :mod:`~rds_gym.envs.tasks.scoring`: :func:`aligned_reference`, :class:`RewardConfig`,
   :class:`ReferenceScore` (the reward from :func:`rds_gym.metrics.segment_areas`);
+- :mod:`~rds_gym.envs.tasks.probes`: scripted plans (the tracer and degenerate policies) that probe
+  whether the reward defines the task (``rds-gym reward-probes``);
 - :mod:`~rds_gym.envs.tasks.lasa_draw`, :mod:`~rds_gym.envs.tasks.joint_reshape`: the two tasks.
 
 A task works in its own units (dataset millimetres for LASA drawing, radians for joint reshaping).
