@@ -21,6 +21,7 @@ from rds_gym.bench import reward_probes as rp
 from rds_gym.cli import main
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
+from rds_gym.envs import task_spec
 from rds_gym.envs.tasks import aligned_reference
 from rds_gym.envs.tasks.probes import (
     LAG,
@@ -233,9 +234,25 @@ def test_tracing_beats_every_probe_from_every_start(shape):
 
 
 @pytest.mark.slow
-def test_joint_reshape_tracing_beats_every_probe():
-    """JointReshape's numbers are regenerated with the task (rds-gym reward-probes)."""
-    _check_against(_group(rp.JOINT, 0), _committed("JointReshape", 0), "JointReshape")
+def test_joint_reshape_tracing_beats_every_probe_but_stop_90_only_by_a_hair():
+    """On every JointReshape start, as committed. Stop-90 ends 0.16 rad short of the goal, inside the
+    0.27 rad goal tolerance, so it succeeds when the tracer does and the reward barely tells them apart
+    (tracing ahead by < 1e-3); every other probe trails by > 2. Regenerate results/reward with
+    JointReshape (rds-gym reward-probes) whenever the task changes."""
+    env = gym.make(rp.JOINT)
+    try:
+        for demo in range(len(task_spec(env).references)):
+            group = rp.run_group(env, demo)
+            _check_against(group, _committed("JointReshape", demo), f"JointReshape/{demo}")
+            by = {r["probe"]: r for r in group}
+            assert by["stop-90"]["success"] and 0.1 < by["stop-90"]["final_distance"] < 0.27
+            for g in rp.GAMMAS:
+                k = f"return_{rp.gamma_key(g)}"
+                assert 0 < by[TRACER][k] - by["stop-90"][k] < 1e-3
+                others = [r[k] for r in group if r["probe"] not in (TRACER, "stop-90")]
+                assert by[TRACER][k] - max(others) > 2.0
+    finally:
+        env.close()
 
 
 def test_the_committed_summary_is_what_the_committed_episodes_give():

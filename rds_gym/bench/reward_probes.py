@@ -134,26 +134,27 @@ def run_group(env: Any, demo: int, probes: Iterable[str] = tuple(PROBES)) -> lis
 
 def run_probes(
     shapes: Sequence[str],
-    demos: Callable[[str], Sequence[int]],
+    demos: Callable[[str, int], Sequence[int]],
     joint: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> list[Episode]:
-    """Every probe on every LASA shape in ``shapes`` (from the starts ``demos(shape)``) and, with
-    ``joint``, on JointReshape (its one start)."""
+    """Every probe on every LASA shape in ``shapes`` and, with ``joint``, on JointReshape, from the
+    starts ``demos(label, n)`` (``label``: the shape or ``"JointReshape"``; ``n``: how many references
+    the environment has)."""
     import gymnasium as gym
 
     import rds_gym.envs  # noqa: F401  (registers the environments)
+    from rds_gym.envs import task_spec
 
     out: list[Episode] = []
-    jobs: list[tuple[str, dict[str, Any], Sequence[int], str]] = [
-        (LASA, {"shape": s}, demos(s), s) for s in shapes
-    ]
+    jobs: list[tuple[str, dict[str, Any], str]] = [(LASA, {"shape": s}, s) for s in shapes]
     if joint:
-        jobs.append((JOINT, {}, (0,), "JointReshape"))
-    for env_id, kwargs, starts, label in jobs:
+        jobs.append((JOINT, {}, "JointReshape"))
+    for env_id, kwargs, label in jobs:
         t0 = time.perf_counter()
         env = gym.make(env_id, **kwargs)
         try:
+            starts = demos(label, len(task_spec(env).references))
             for demo in starts:
                 out.extend(run_group(env, int(demo)))
         finally:
@@ -297,7 +298,11 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
     lines += [
         "",
         f"Episode groups: {len(gs)} ({n_lasa} LASA shapes"
-        + (", JointReshape" if ("JointReshape", 0) in gs else "")
+        + (
+            f", {sum(1 for sh, _ in gs if sh == 'JointReshape')} JointReshape starts"
+            if n_lasa < len(gs)
+            else ""
+        )
         + f"), {len(records)} episodes.",
         "",
         "## Headline",
@@ -312,10 +317,15 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         n_dis = sum(len(disagreements(grp, g)) for grp in gs.values())
         wins = sum(1 for (mm, _), _ in ms if mm > 0)
         best_counts = Counter(w for (_, w), _ in ms).most_common()
+        lasa_ms = [t for t in ms if t[1][0] != "JointReshape"]
+        lasa_min = ""
+        if lasa_ms and len(lasa_ms) < len(ms):
+            (lm, lwho), (lshape, ldemo) = min(lasa_ms, key=lambda t: t[0][0])
+            lasa_min = f", on LASA {lm:.3g} ({lshape} start {ldemo}, over {lwho})"
         lines.append(
             f"- γ = {g:g}: tracing earns the most in {wins} of {len(ms)} groups; margin median "
-            f"{_fmt(float(np.median([mm for (mm, _), _ in ms])))}, smallest {_fmt(m)} ({shape} start {demo}, "
-            f"over {who}); the runner-up: "
+            f"{_fmt(float(np.median([mm for (mm, _), _ in ms])))}, smallest {m:.3g} ({shape} start {demo}, "
+            f"over {who}){lasa_min}; the runner-up: "
             + ", ".join(f"{name} in {n}" for name, n in best_counts)
             + f". Spearman(return, -SEA) median {_fmt(float(np.nanmedian(rhos)))} (min "
             f"{_fmt(float(np.nanmin(rhos)))}), Spearman(return, -time-aligned area) median "
@@ -326,12 +336,23 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         grp = gs[(shape, demo)]
         t, o = (next(r for r in grp if r["probe"] == n) for n in (TRACER, who))
         lines.append(
-            f"- The smallest margin at γ = {g:g} is where {who} nearly is the tracer: its time-aligned "
-            f"area on {shape} start {demo} is {_sea_fmt(o['aligned_area'])} against the tracer's "
-            f"{_sea_fmt(t['aligned_area'])} (SEA {_sea_fmt(o['sea'])} against {_sea_fmt(t['sea'])}), "
-            f"both {'succeeding' if o['success'] and t['success'] else 'ending'} after {o['steps']} and "
-            f"{t['steps']} steps."
+            f"- The smallest margin at γ = {g:g}, {shape} start {demo}: {who}'s time-aligned area is "
+            f"{_sea_fmt(o['aligned_area'])} against the tracer's {_sea_fmt(t['aligned_area'])} (SEA "
+            f"{_sea_fmt(o['sea'])} against {_sea_fmt(t['sea'])}); it ends {_sea_fmt(o['final_distance'])} "
+            f"from the goal after {o['steps']} steps ({'success' if o['success'] else 'no success'}), the "
+            f"tracer {_sea_fmt(t['final_distance'])} after {t['steps']}."
         )
+    for task in sorted({str(r["task"]) for r in records}):
+        stops = [r for r in records if r["task"] == task and r["probe"] == "stop-90"]
+        won = [r for r in stops if r["success"]]
+        if won:
+            dist = float(np.median([r["final_distance"] for r in won]))
+            lines.append(
+                f"- {task}: stop-90, which stops short of the goal by design, *succeeds* in {len(won)} of "
+                f"{len(stops)} starts (median final distance {_sea_fmt(dist)}): it ends within the goal "
+                "tolerance, so its episode ends with the demonstration's time and the rest of the path is "
+                "never charged; the reward cannot tell it from tracing there."
+            )
     lines += [
         "",
         f"A pair (a, b) *disagrees* when the return prefers a by more than {RETURN_TOL:g} although a's SEA",
@@ -359,7 +380,7 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         cells = [shape, str(demo), _sea_fmt(tr["sea"])]
         for g in GAMMAS:
             m, who = margins(grp, g)
-            cells.append(f"{_fmt(m)} ({who})")
+            cells.append(f"{m:.3g} ({who})")
         cells += [_fmt(group_spearman(grp, g)) for g in GAMMAS]
         cells += [_fmt(group_spearman(grp, g, "aligned_area")) for g in GAMMAS]
         cells += [str(len(disagreements(grp, g))) for g in GAMMAS]
@@ -386,49 +407,45 @@ def _median_of(pairs: Sequence[tuple[Episode, Episode]], col: str, how: str = "d
 def _per_probe(records: Sequence[Episode]) -> list[str]:
     gs = groups(records)
     trace = {key: next(r for r in grp if r["probe"] == TRACER) for key, grp in gs.items()}
-    lines = [
-        "",
-        "## Per probe, over the LASA groups",
-        "",
-        "Medians over the LASA shape-start groups; `Δ` is the probe's value minus the tracer's in the same",
-        "group; SEA ratio is the probe's SEA over the tracer's; the return's terms are at γ = 1.",
-        "",
-        "| probe | success | SEA ratio | aligned-area ratio | Δreturn γ=1 | Δreturn γ=0.99 | Δarea term | "
-        "Δbonus | Δpenalty |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for name in PROBES:
-        pairs = [
-            (r, trace[(str(r["shape"]), int(r["demo"]))])
-            for r in records
-            if r["probe"] == name and r["shape"] != "JointReshape"
-        ]
-        if not pairs:
+    lines: list[str] = []
+    for joint, title in ((False, "over the LASA groups"), (True, "over the JointReshape starts (rad²)")):
+        rows: list[str] = []
+        for name in PROBES:
+            pairs = [
+                (r, trace[(str(r["shape"]), int(r["demo"]))])
+                for r in records
+                if r["probe"] == name and (r["shape"] == "JointReshape") == joint
+            ]
+            if not pairs:
+                continue
+            cells = [
+                name,
+                f"{np.mean([a['success'] for a, _ in pairs]):.2f}",
+                _sea_fmt(_median_of(pairs, "sea", "first")),
+                f"{_median_of(pairs, 'sea', 'ratio'):.3g}",
+                f"{_median_of(pairs, 'aligned_area', 'ratio'):.3g}",
+            ]
+            cells += [_fmt(_median_of(pairs, c, "first")) for c in ("return_g1", "return_g0.99")]
+            cells += [
+                _fmt(_median_of(pairs, c))
+                for c in ("return_g1", "return_g0.99", "area_g1", "bonus_g1", "penalty_g1")
+            ]
+            rows.append("| " + " | ".join(cells) + " |")
+        if not rows:
             continue
-        cells = [
-            name,
-            f"{np.mean([a['success'] for a, _ in pairs]):.2f}",
-            f"{_median_of(pairs, 'sea', 'ratio'):.3g}",
-            f"{_median_of(pairs, 'aligned_area', 'ratio'):.3g}",
-        ] + [
-            _fmt(_median_of(pairs, c))
-            for c in ("return_g1", "return_g0.99", "area_g1", "bonus_g1", "penalty_g1")
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    joint = [r for r in records if r["shape"] == "JointReshape"]
-    if joint:
         lines += [
             "",
-            "JointReshape (one start; rad², reward units):",
+            f"## Per probe, {title}",
             "",
-            "| probe | success | SEA | aligned area | return γ=1 | return γ=0.99 | area term | bonus | "
-            "penalty |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "Success rate, then medians over the groups: SEA, the probe's SEA over the tracer's in the same",
+            "group (and the same for the time-aligned area), the return at each γ, and (`Δ`) the probe's",
+            "value minus the tracer's in the same group; the return's terms are at γ = 1.",
+            "",
+            "| probe | success | SEA | SEA ratio | aligned-area ratio | return γ=1 | return γ=0.99 | "
+            "Δreturn γ=1 | Δreturn γ=0.99 | Δarea term | Δbonus | Δpenalty |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
         ]
-        for r in joint:
-            cells = [str(r["probe"]), str(r["success"]), _sea_fmt(r["sea"]), _sea_fmt(r["aligned_area"])]
-            cells += [_fmt(r[c]) for c in ("return_g1", "return_g0.99", "area_g1", "bonus_g1", "penalty_g1")]
-            lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
@@ -638,8 +655,10 @@ def run(args: argparse.Namespace) -> int:
         records = read_csv(out / "probes.csv")
     else:
 
-        def demos(shape: str) -> Sequence[int]:
-            return range(N_STARTS) if args.starts == "all" else (fast_demo(shape),)
+        def demos(label: str, n: int) -> Sequence[int]:
+            if args.starts == "all":
+                return range(n)
+            return (0,) if label == "JointReshape" else (fast_demo(label),)
 
         records = run_probes(shapes, demos, joint=not args.no_joint, progress=print)
     cmd = "rds-gym reward-probes --out " + str(args.out)
