@@ -546,11 +546,41 @@ def _why_not_text(
             "paper scores reproductions by their velocities too (V_rmse), and the SEA-based ranking cannot",
             "be paid step by step (it re-samples the whole path once the episode is over), whereas the",
             "time-aligned area is a per-step function of the state and the time. The other disagreements",
-            "are goal convergence: stop-90 never reaches the goal, so it forgoes the success bonus and pays",
-            "the distance penalty, which a point-to-point task must charge whatever the area; at γ = 0.99",
-            "those late terms are discounted away and stop-90 climbs above the timing probes. Every",
+            "are goal convergence: on LASA stop-90 never reaches the goal, so it forgoes the success bonus",
+            "and pays the distance penalty, which a point-to-point task must charge whatever the area; at",
+            "γ = 0.99 those late terms are discounted away and stop-90 climbs above the timing probes. Every",
             "committed bench run was scored under this reward, which is one more reason to keep it, and the",
             "tracer, the ceiling of every table, beats every degenerate probe under it at both gammas.",
+        ]
+    stop_wins = {
+        key: grp for key, grp in gs.items() if any(r["probe"] == "stop-90" and r["success"] for r in grp)
+    }
+    if stop_wins:
+        tasks = sorted({str(grp[0]["task"]) for grp in stop_wins.values()})
+
+        def lead(grp: list[Episode], g: float) -> float:
+            k = f"return_{gamma_key(g)}"
+            by = {r["probe"]: r for r in grp}
+            return float(by[TRACER][k] - by["stop-90"][k])
+
+        dist = float(
+            np.median(
+                [r["final_distance"] for grp in stop_wins.values() for r in grp if r["probe"] == "stop-90"]
+            )
+        )
+        out += [
+            "",
+            f"Where stop-90 succeeds ({', '.join(tasks)}: {len(stop_wins)} starts) the tracer leads it by "
+            + ", ".join(
+                f"{min(lead(grp, g) for grp in stop_wins.values()):.2g}–"
+                f"{max(lead(grp, g) for grp in stop_wins.values()):.2g} at γ = {g:g}"
+                for g in GAMMAS
+            )
+            + f": stop-90 ends a median {_sea_fmt(dist)} from the goal, inside the goal tolerance, so both",
+            "episodes end with the demonstration's time and the last tenth of the path is never charged.",
+            "That is the task's success tolerance, not the reward's form; the reward is left as it is (the",
+            "committed runs of that task are scored under it). A tolerance below that distance, or charging",
+            "the distance that remains at success, would separate the two.",
         ]
     return out
 
