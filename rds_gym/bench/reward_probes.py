@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import validation
-from rds_gym.envs.tasks.probes import PROBES, TRACER, Plan, plan, probe_velocity
+from rds_gym.envs.tasks.probes import PROBES, TRACER, TRACKING_GAIN, Plan, plan, probe_velocity
 from rds_gym.persistence import atomic_write_bytes
 
 __all__ = [
@@ -286,9 +286,11 @@ def summary_text(records: Sequence[Episode], command: str) -> str:
         "against the demonstration re-sampled at the control period), `+success_bonus` on the step that",
         "reaches the goal tolerance once the demonstration's time has passed (it terminates), and",
         "`-distance_penalty * distance * dt` per step after that time outside the tolerance. Every probe",
-        "is a plan of positions executed by the scripted tracker's law, `v = (p_{k+1} - x) / dt`",
-        "(clipped to the action bounds). SEA is the paper's swept error area of the executed path",
-        "(re-sampled along its arc length), as the bench reports it.",
+        "is a plan of positions `p_k` executed by one law: its own velocity plus a proportional",
+        f"correction, `v = (p_(k+1) - p_k) / dt + {TRACKING_GAIN:g}/s (p_k - x)` (clipped to the action",
+        "bounds).",
+        "SEA is the paper's swept error area of the executed path (re-sampled along its arc length), as",
+        "the bench reports it.",
         "",
         "| probe | what it does |",
         "|---|---|",

@@ -23,6 +23,7 @@ The names are :data:`PROBES`' keys.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -154,14 +155,15 @@ def fast_then_wait(p: Plan) -> np.ndarray:
 
 
 def lag(p: Plan) -> np.ndarray:
-    """0.5 s lag: the demonstration delayed by :data:`LAG`, ``r(t - 0.5 s)`` (the start until then)."""
+    """0.5 s lag: the demonstration delayed by 0.5 s (:data:`LAG`), ``r(t - 0.5 s)`` (the start until
+    then)."""
     return demonstration_at(p.demo, p.times - LAG)
 
 
 def corner_cut(p: Plan) -> np.ndarray:
-    """1 s corner-cut: the demonstration smoothed by a centred moving average over
-    :data:`CORNER_WINDOW` (the mean of ``r`` at ``t + j dt``, ``|j dt| <= 0.5 s``), which rounds its
-    corners and keeps its timing; it ends at the demonstration's end."""
+    """1 s corner-cut: the demonstration smoothed by a centred 1 s moving average (:data:`CORNER_WINDOW`;
+    the mean of ``r`` at ``t + j dt`` for ``-0.5 s <= j dt <= 0.5 s``), which rounds its corners and
+    keeps its timing; it ends at the demonstration's end."""
     m = int(round(0.5 * CORNER_WINDOW / p.control_dt))
     offsets = np.arange(-m, m + 1) * p.control_dt
     t = p.times[:, None] + offsets[None, :]
@@ -170,8 +172,8 @@ def corner_cut(p: Plan) -> np.ndarray:
 
 
 def stop_90(p: Plan) -> np.ndarray:
-    """Stop at 90 %: the demonstration in time until it has covered :data:`STOP_FRACTION` of its path
-    length, then hold there (it never reaches the goal)."""
+    """Stop at 90 %: the demonstration in time until it has covered 90 % of its path length
+    (:data:`STOP_FRACTION`), then hold there, short of the goal."""
     arc = _arc_length(p.demo.pos)
     s_stop = STOP_FRACTION * arc[-1]
     s_t = np.interp(p.demo.t[0] + p.times, p.demo.t, arc)
@@ -179,8 +181,8 @@ def stop_90(p: Plan) -> np.ndarray:
 
 
 def hover_then_line(p: Plan) -> np.ndarray:
-    """Hover-then-line: hold the start for :data:`HOVER_FRACTION` of the demonstration's duration, then a
-    straight line at constant speed to the goal, arriving as the demonstration ends."""
+    """Hover-then-line: hold the start for half the demonstration's duration (:data:`HOVER_FRACTION`),
+    then a straight line at constant speed to the goal, arriving as the demonstration ends."""
     n_ref = max(1, p.n_reference)
     n_hover = min(n_ref - 1, int(round(HOVER_FRACTION * n_ref)))
     k = np.arange(p.n_steps + 1)
@@ -203,8 +205,10 @@ class Probe:
 
     @property
     def doc(self) -> str:
-        text = (self.make.__doc__ or "").split("\n\n")[0]
-        return " ".join(text.split())
+        """The docstring's first paragraph on one line, as Markdown (code in single backquotes, no roles)."""
+        text = " ".join((self.make.__doc__ or "").split("\n\n")[0].split())
+        text = re.sub(r" ?\(:data:`[A-Z_]+`;? ?", " (", text).replace(" ()", "").replace("(  ", "(")
+        return text.replace("``", "`")
 
     def __call__(self, p: Plan) -> np.ndarray:
         out = self.make(p)
