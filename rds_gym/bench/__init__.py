@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 from rds_gym.bench.protocol import (
     FULL_PROTOCOL,
+    NEWDEMO_PROTOCOL,
+    QUICK_NEWDEMO_PROTOCOL,
     QUICK_PROTOCOL,
     QUICK_SKILL_PROTOCOL,
     SKILL_PROTOCOL,
@@ -33,6 +35,9 @@ __all__ = [
     "FULL",
     "SKILL",
     "QUICK_SKILL",
+    "NEWDEMO",
+    "QUICK_NEWDEMO",
+    "NEWDEMO_NOT_RUN",
     "TABLE_I_AGENTS",
     "grid_jobs",
     "Job",
@@ -75,6 +80,8 @@ class Grid:
     budgets: tuple[tuple[str, int], ...] = ()
     """(learned agent, budget) pairs on LASA that replace :attr:`ppo_timesteps`: each agent runs until
     its own learning curves flatten (``results/bench/baselines_notes.md`` shows where they do)."""
+    joint_references: bool = True
+    """Whether the :attr:`reference_agents` also run on JointReshape."""
 
     def budget(self, agent: str) -> int:
         """The environment steps one LASA run of learned ``agent`` gets."""
@@ -106,7 +113,19 @@ environments, the offsets with 2 draws on Sshape: the same tables and figures as
 FULL = Grid(
     ds_agents=None,
     ds_shapes=("*",),
-    ppo_variants=None,
+    # The learned agents this track was run with; the residuals on the fitted Linear+RDS model
+    # (rds-residual-*) belong to the skill track, whose information rule they were built for.
+    ppo_variants=(
+        "ppo",
+        "bc-ppo",
+        "bc-ppo-kl",
+        "residual-ppo",
+        "bc",
+        "sac",
+        "tqc",
+        "sac-demo",
+        "residual-sac",
+    ),  # fmt: skip
     ppo_shapes=TEST_SHAPES,
     ppo_seeds=(0, 1, 2, 3, 4),
     ppo_timesteps=200_000,
@@ -132,19 +151,21 @@ JointReshape × 5 seeds (200 k)."""
 SKILL = Grid(
     ds_agents=("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "SEDS", "DMP", "GP+CLFDM"),
     ds_shapes=SKILL_TEST_SHAPES,
-    ppo_variants=("bc", "sac", "ppo"),
+    ppo_variants=("bc", "sac", "ppo", "rds-residual-ppo", "rds-residual-sac"),
     ppo_shapes=SKILL_TEST_SHAPES,
     ppo_seeds=(0, 1, 2),
     ppo_timesteps=200_000,
     joint_ds_agents=("Linear+RDS",),
     protocol=SKILL_PROTOCOL,
     reference_agents=("zero", "base-ds", "tracker"),
-    budgets=(("ppo", 1_000_000),),
+    budgets=(("ppo", 1_000_000), ("rds-residual-ppo", 1_000_000)),
 )
 """The skill track: no agent observes the scored demonstration (:data:`SKILL_PROTOCOL`). The DS
 methods of Table I and GP+CLF-DM, the reference agents, and behaviour cloning, SAC and PPO from
-scratch (their registered configurations, budgets as the offsets grid's) on the 8
-:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds."""
+scratch and residual PPO / SAC on the fitted Linear+RDS agent (:mod:`rds_gym.agents.rds_residual`;
+their registered configurations, budgets as their base learners') on the 8
+:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds. Records are matched by job id, so an
+agent added here adds jobs and leaves every stored record of the others in the grid."""
 
 QUICK_SKILL = Grid(
     ds_agents=("Linear+RDS",),
@@ -159,6 +180,59 @@ QUICK_SKILL = Grid(
     smoke=True,
 )
 """The skill track's wiring on one shape (a smoke test, not a result)."""
+
+
+NEWDEMO_NOT_RUN: dict[str, str] = {
+    name: "its record on this track would come from training it again inside this grid "
+    "(results/newdemo/models) at the skill grid's budget, the skill track's largest cost a second time, "
+    "since the skill track's trained models are not kept with the results and the bench cannot evaluate "
+    "another track's saved model under this protocol; short trainings from one seed are bit-identical "
+    "(so a retrain should be the same agent) but that is not checked at the full budget"
+    for name in ("sac", "ppo")
+}
+"""The skill grid's reference-conditioned RL agents the new-demonstration grid does not run yet, with
+the reason (the summary lists them). Their hand-over is implemented (``LearnedAgent.with_demonstration``:
+they observe the demonstration as their reference, zero-shot). The offsets grid's other learned
+variants (bc-ppo, bc-ppo-kl, residual-ppo, tqc, sac-demo, residual-sac) are not skill-track agents;
+most of their offsets records do not record the configuration they trained with, so a retrain here
+could not be checked against them."""
+
+NEWDEMO = Grid(
+    ds_agents=SKILL.ds_agents,
+    ds_shapes=SKILL_TEST_SHAPES,
+    ppo_variants=("bc",),
+    ppo_shapes=SKILL_TEST_SHAPES,
+    ppo_seeds=(0, 1, 2),
+    ppo_timesteps=200_000,
+    joint_ds_agents=(),
+    protocol=NEWDEMO_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+    joint_references=False,
+)
+"""The new-demonstration track (:data:`NEWDEMO_PROTOCOL`): before each episode the demonstration it is
+scored against is handed to the agent by its own means (``with_demonstration``). The DS agents of
+:data:`SKILL` (incremental ones through ``add_demonstration``, SEDS and DMP refitted on the training
+demonstrations plus it), the reference agents (unchanged: floors and ceiling), and behaviour cloning
+(refitted on its data plus it; 0 environment steps, its budget unused; its training is bit-identical
+from its seed, so its agent here is the skill track's) × 3 seeds, on the 8
+:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES`; LasaDraw only (JointReshape has one demonstration,
+the training one: nothing new to hand over). Not yet run: SAC and PPO, the skill grid's
+reference-conditioned RL agents (:data:`NEWDEMO_NOT_RUN` says why)."""
+
+QUICK_NEWDEMO = Grid(
+    ds_agents=("Linear+RDS",),
+    ds_shapes=("Sshape",),
+    ppo_variants=("bc",),
+    ppo_shapes=("Sshape",),
+    ppo_seeds=(0,),
+    ppo_timesteps=40_000,
+    joint_ds_agents=(),
+    protocol=QUICK_NEWDEMO_PROTOCOL,
+    reference_agents=("zero", "base-ds", "tracker"),
+    joint_references=False,
+    smoke=True,
+)
+"""The new-demonstration track's wiring on one shape (a smoke test, not a result)."""
 
 
 EXCLUDED_DS_AGENTS: dict[str, str] = {
@@ -204,7 +278,7 @@ def grid_jobs(grid: Grid, timesteps: int | None = None) -> list[Job]:
     ]
     # Reference agents next: every normalised score needs their floor and ceiling first.
     jobs += [Job(a, LASA, s, protocol=p) for s in grid.ppo_shapes for a in grid.reference_agents]
-    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.reference_agents]
+    jobs += [Job(a, JOINT, None, protocol=p) for a in grid.reference_agents if grid.joint_references]
     # DS jobs on the offset shapes first: they are the long ones of the DS part.
     ordered = sorted(shapes, key=lambda s: not grid.protocol.runs_offsets(s))
     jobs += [Job(a, LASA, s, protocol=p) for s in ordered for a in ds_agents]
