@@ -62,7 +62,6 @@ __all__ = [
     "vector",
     "options_mapping",
     "choice",
-    "registered_env_id",
     "short_repr",
     "safe_yaml_load",
     "yaml_depth",
@@ -411,31 +410,6 @@ def env_int(name: str, default: int, minimum: int = 1, maximum: int | None = Non
     if value < minimum or (maximum is not None and value > maximum):
         raise EnvironmentVariableError(f"environment variable {name}={short_repr(raw)} must be {expected}")
     return value
-
-
-# -- names a file must not choose --------------------------------------------------------------------
-def registered_env_id(value: Any, source: str, error: type[Exception] = UnsafeFileError) -> str:
-    """``value`` if it is one of :data:`rds_gym.envs.ENV_IDS`, else ``error`` (default
-    :class:`UnsafeFileError`) naming ``source`` (the file it was read from).
-
-    Every environment id read from a file goes through this before ``gymnasium.make`` or
-    stable-baselines3 sees it: gymnasium imports the module of an id written ``"module:Name"``
-    (and a plugin's module for an id it does not know), so an unchecked id would let the file choose
-    what gets imported.
-    """
-    from rds_gym.envs import ENV_IDS
-
-    if isinstance(value, str) and value in ENV_IDS:
-        return value
-    hint = (
-        " (a 'module:...' id would make gymnasium import that module)"
-        if isinstance(value, str) and ":" in value
-        else ""
-    )
-    raise error(
-        f"{source} names the environment {short_repr(value)}, which is not one of rds-gym's registered "
-        f"environments ({', '.join(ENV_IDS)}){hint}; refused, nothing was imported"
-    )
 
 
 # -- bounded messages --------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ from rds_gym import persistence, validation
 from rds_gym.agents.episodes import TRAIN_DEMOS, train_demos
 from rds_gym.catalogue import get_method, make_learner
 from rds_gym.data import Demonstration
+from rds_gym.envs import registered_env_id
 from rds_gym.generators.base import MotionGenerator, as_generator
 from rds_gym.learner import IncrementalLearner, as_demos
 
@@ -325,7 +326,7 @@ def _spec_from_header(header: Any) -> Any:
         goal = validation.vector("goal", header["goal"], dim)
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"malformed DS agent file: spec {exc}") from None
-    validation.registered_env_id(env_id, "the DS agent file's spec")
+    registered_env_id(env_id, "the DS agent file's spec")
     spec = _LOAD_SPEC.get()
     if spec is None:
         import gymnasium as gym

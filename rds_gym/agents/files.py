@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import persistence, validation
+from rds_gym.envs import registered_env_id
 
 __all__ = [
     "MAX_ARCHIVE_BYTES",
@@ -515,7 +516,7 @@ def _check_names_nothing_to_import(path: Path, data: dict[str, Any]) -> None:
         value = data.get(key)
         if value is None or (isinstance(value, dict) and ":serialized:" in value):
             continue  # absent, or a pickled entry (refused unless trusted, rebuilt otherwise)
-        validation.registered_env_id(value, f"{path}: its data entry {key!r}", error=UnsafeAgentError)
+        registered_env_id(value, f"{path}: its data entry {key!r}", error=UnsafeAgentError)
 
 
 MAX_POLICY_PARAMETERS = 20_000_000

@@ -30,6 +30,7 @@ from rds_gym.agents.files import (
     read_vecnormalize_pickle,
     write_files,
 )
+from rds_gym.envs import registered_env_id
 
 __all__ = ["FORMAT_VERSION", "LearnedAgent", "PPOAgent", "json_default"]
 
@@ -306,7 +307,7 @@ class LearnedAgent:
                 )
         from rds_gym.agents.files import UnsafeAgentError
 
-        validation.registered_env_id(meta["env_id"], f"{meta_file}: its env_id", error=UnsafeAgentError)
+        registered_env_id(meta["env_id"], f"{meta_file}: its env_id", error=UnsafeAgentError)
         variant = get_variant(meta["variant"])
         config = meta.get("config")
         if config is None and (directory / "config.json").is_file():

@@ -38,6 +38,7 @@ import yaml  # type: ignore[import-untyped]
 
 from rds_gym import validation
 from rds_gym.agents.files import AgentFileError
+from rds_gym.envs import registered_env_id
 
 __all__ = ["load_agent", "load_zoo_agent", "read_zoo_yaml"]
 
@@ -233,7 +234,7 @@ def _zoo_env_id(args: dict[str, Any], params_dir: Path) -> str:
     from rds_gym.agents.files import UnsafeAgentError
 
     where = f"{params_dir.parent}: a zoo run whose args.yml"
-    return validation.registered_env_id(env, where, error=UnsafeAgentError)
+    return registered_env_id(env, where, error=UnsafeAgentError)
 
 
 def load_zoo_agent(

@@ -37,6 +37,7 @@ import numpy as np
 
 from rds_gym import validation
 from rds_gym.agents.files import AgentFileError, UnsafeAgentError
+from rds_gym.envs import registered_env_id
 
 __all__ = ["ACTIVATIONS", "OPTIMIZERS", "load_sb3_archive", "sb3_algorithm"]
 
@@ -178,9 +179,7 @@ def load_sb3_archive(
     data = read_sb3_data(path)
     stored_env = data.get("env")
     if stored_env is not None and not (isinstance(stored_env, dict) and ":serialized:" in stored_env):
-        stored_env = validation.registered_env_id(
-            stored_env, f"{source}: its data entry 'env'", UnsafeAgentError
-        )
+        stored_env = registered_env_id(stored_env, f"{source}: its data entry 'env'", UnsafeAgentError)
         if env_id is not None and env_id != stored_env:
             raise AgentFileError(f"{source} names the environment {stored_env}, not {env_id}")
         env_id = stored_env

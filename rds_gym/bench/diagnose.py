@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from rds_gym.agents.episodes import TRAIN_DEMOS, run_episode
-from rds_gym.envs import agent_observation_kwargs
+from rds_gym.envs import agent_observation_kwargs, registered_env_id
 
 AT_BOUND = 1.0 - 1e-3
 """An action component at or beyond this magnitude counts as at the bound."""
@@ -59,7 +59,7 @@ def saturation(agent: Any, demos: tuple[int, ...] = TRAIN_DEMOS, seed: int = 0) 
     the unclipped Gaussian's ``|mean|`` and deviation; ``None`` without one)."""
     from rds_gym import validation
 
-    env_id = validation.registered_env_id(agent.env_id, f"the agent {validation.short_repr(agent)}")
+    env_id = registered_env_id(agent.env_id, f"the agent {validation.short_repr(agent)}")
     env = gym.make(env_id, shape=agent.shape, **agent_observation_kwargs(agent))
     out = []
     try:

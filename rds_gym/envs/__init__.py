@@ -95,6 +95,29 @@ def agent_observation_kwargs(agent: Any) -> dict[str, Any]:
     return dict(getattr(agent, "observation_kwargs", None) or {})
 
 
+# A name a file must not choose: the environment.
+def registered_env_id(value: Any, source: str, error: type[Exception] = validation.UnsafeFileError) -> str:
+    """``value`` if it is one of :data:`ENV_IDS`, else ``error`` (default
+    :class:`UnsafeFileError`) naming ``source`` (the file it was read from).
+
+    Every environment id read from a file goes through this before ``gymnasium.make`` or
+    stable-baselines3 sees it: gymnasium imports the module of an id written ``"module:Name"``
+    (and a plugin's module for an id it does not know), so an unchecked id would let the file choose
+    what gets imported.
+    """
+    if isinstance(value, str) and value in ENV_IDS:
+        return value
+    hint = (
+        " (a 'module:...' id would make gymnasium import that module)"
+        if isinstance(value, str) and ":" in value
+        else ""
+    )
+    raise error(
+        f"{source} names the environment {validation.short_repr(value)}, which is not one of rds-gym's "
+        f"registered environments ({', '.join(ENV_IDS)}){hint}; refused, nothing was imported"
+    )
+
+
 def registered_id(cls: type) -> str:
     """The id an environment class is registered under (its class name if it is not registered)."""
     entry = f"{cls.__module__}:{cls.__qualname__}"
@@ -156,5 +179,6 @@ __all__ = [
     "observation_kwargs",
     "perturbations",
     "registered_id",
+    "registered_env_id",
     "task_spec",
 ]
