@@ -87,13 +87,17 @@ def _section(text: str, heading: str) -> str:
 
 
 def _glance_tables() -> str:
-    """The "at a glance" tables of the committed summaries, the tables the README's results quote."""
+    """The "at a glance" tables of the committed summaries and their normalised-score sections (the
+    tables and the generated "what these tables show" lines), what the README's results quote."""
     tables = []
     for summary in (ROOT / "results" / "bench" / "summary.md", ROOT / "results" / "skill" / "summary.md"):
         if summary.is_file():
-            for heading in re.findall(r"^## .*at a glance$", summary.read_text(encoding="utf-8"), re.M):
-                tables.append(_section(summary.read_text(encoding="utf-8"), heading))
-    return "\n".join(line for table in tables for line in table.splitlines() if line.startswith("|"))
+            text = summary.read_text(encoding="utf-8")
+            for heading in re.findall(r"^## .*(?:at a glance|normalised scores.*)$", text, re.M):
+                tables.append(_section(text, heading))
+    return "\n".join(
+        line for table in tables for line in table.splitlines() if line.startswith(("|", "- ", "  - "))
+    )
 
 
 # A number of the README's results prose: a decimal, an exponent or a value above 20 (smaller
