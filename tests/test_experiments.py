@@ -15,8 +15,10 @@ from rds_gym import catalogue, cli, metrics
 from rds_gym.data import lasa
 from rds_gym.experiments import (
     accuracy,
+    accuracy_protocol,
     accuracy_report,
     equilibria,
+    gp_fits,
     highdim,
     parallel,
     sensitivity,
@@ -50,17 +52,17 @@ def test_protocol_data():
 
 def test_protocol_variants_change_what_they_say():
     base = accuracy.reference_demos("Line")[0]
-    fd = accuracy.reference_demos("Line", accuracy.with_protocol(velocities="finite-difference"))[0]
+    fd = accuracy.reference_demos("Line", accuracy_protocol.with_protocol(velocities="finite-difference"))[0]
     np.testing.assert_array_equal(fd.pos, base.pos)
     np.testing.assert_allclose(fd.vel, np.gradient(base.pos, base.t, axis=0))
-    shifted = accuracy.reference_demos("Line", accuracy.with_protocol(offset=3))[0]
+    shifted = accuracy.reference_demos("Line", accuracy_protocol.with_protocol(offset=3))[0]
     full = lasa.load("Line").demos[0]
     np.testing.assert_array_equal(shifted.pos[0], full.pos[3])
     np.testing.assert_array_equal(shifted.pos[-1], full.pos[-1])
     with pytest.raises(ValueError, match="velocities"):
-        accuracy.with_protocol(velocities="measured")
+        accuracy_protocol.with_protocol(velocities="measured")
     with pytest.raises(ValueError, match="t_f_factor"):
-        accuracy.with_protocol(t_f_factor=0.0)
+        accuracy_protocol.with_protocol(t_f_factor=0.0)
 
 
 def test_t_f_rule_follows_the_paper_and_the_registry():
@@ -99,7 +101,7 @@ def test_rows_gp_regimes_and_bound_binding():
     fixed = accuracy.fit_row("Linear+RDS, authors' GP", "Line", demos)
     assert fixed.gp_.get_params()["squared_length_scale"] == pytest.approx(2.0)
     assert fixed.gp_.get_params()["noise_variance"] == pytest.approx(0.3)
-    assert [g["binds"] for g in accuracy.gp_lengths(fixed)] == ["fixed"]
+    assert [g["binds"] for g in gp_fits.gp_lengths(fixed)] == ["fixed"]
     # a lower bound far above what the likelihood wants binds, and is reported as binding
     from rds_gym.ds import LinearDS
     from rds_gym.generators.rds import RDS
@@ -108,10 +110,10 @@ def test_rows_gp_regimes_and_bound_binding():
         demos
     )
     extent = float(np.linalg.norm(np.ptp(np.concatenate([d.pos for d in demos]), axis=0)))
-    (g,) = accuracy.gp_lengths(tight)
+    (g,) = gp_fits.gp_lengths(tight)
     assert g["binds"] == "low" and g["length_mm"] == pytest.approx(0.5 * extent, rel=1e-3)
     ml = accuracy.fit_row("Linear+RDS, ML", "Line", demos)
-    (g,) = accuracy.gp_lengths(ml)
+    (g,) = gp_fits.gp_lengths(ml)
     assert g["binds"] == "none" and g["low_mm"] == pytest.approx(1e-3 * extent, rel=1e-6)
     with pytest.raises(ValueError, match="neither a Table I row"):
         table_i.row_spec("Linear+RDS, nonsense")
@@ -356,7 +358,7 @@ def test_cli_replay_writes_a_frame(tmp_path, capsys):
 
 
 def test_retrain_summary_bands_and_moved_shapes(tmp_path):
-    from rds_gym.experiments import retrain
+    from rds_gym.experiments import retrain_report
     from rds_gym.experiments.io import write_csv
 
     def rows(scale_worm):
@@ -370,7 +372,7 @@ def test_retrain_summary_bands_and_moved_shapes(tmp_path):
     write_csv(rows(1.0), tmp_path / "accuracy.csv")
     write_csv(rows(1.5), tmp_path / "retrain" / "Haswell.csv")
     write_csv(rows(1.001), tmp_path / "retrain" / "Sandybridge.csv")
-    text = retrain.summary_markdown(tmp_path)
+    text = retrain_report.summary_markdown(tmp_path)
     assert "| SEDS | Haswell | 200 / 100 / 300 | 5.00 / 5.00 / 5.00 | 1 / 2 |" in text  # Worm moved 50 %
     assert "| SEDS | Sandybridge |" in text and "| 0 / 2 |" in text  # 0.1 %: not moved
     assert "| SEDS | 150–200 |" in text  # the median's band over the three runs
@@ -378,7 +380,7 @@ def test_retrain_summary_bands_and_moved_shapes(tmp_path):
 
 
 def test_retrain_summary_of_table_iii(tmp_path):
-    from rds_gym.experiments import retrain, table_iii
+    from rds_gym.experiments import retrain_report, table_iii
     from rds_gym.experiments.io import write_csv
 
     def rows(scale, extra=False):
@@ -397,7 +399,7 @@ def test_retrain_summary_of_table_iii(tmp_path):
     write_csv(rows(1.0, extra=True), tmp_path / "multimodel.csv")
     write_csv(rows(2.0), tmp_path / "retrain" / "table3" / "Sandybridge.csv")
     write_csv(rows(1.0), tmp_path / "retrain" / "table3" / "Sandybridge-rescored.csv")
-    text = retrain.table3_markdown(tmp_path)
+    text = retrain_report.table3_markdown(tmp_path)
     case2 = f"2: {table_iii.CASE_NAMES[2]}"
     assert f"| {case2} | Sandybridge | 25.0 / 13.0 / 37.0 | 1 / 2 |" in text  # motion 1 doubled
     assert f"| {case2} | Sandybridge-rescored | 15.0 / 11.0 / 19.0 | 0 / 2 |" in text

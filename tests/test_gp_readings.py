@@ -13,7 +13,7 @@ import pytest
 from scipy.optimize import minimize as scipy_minimize  # type: ignore[import-untyped]
 
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy, gp_readings, table_i
+from rds_gym.experiments import accuracy, accuracy_protocol, gp_fits, gp_readings, table_i
 from rds_gym.gp import GaussianProcess
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,20 +47,20 @@ def test_minimize_reaches_a_quadratics_minimum():
     M = rng.normal(size=(4, 4))
     A = M @ M.T + 4 * np.eye(4)
     b = rng.normal(size=4)
-    x, fx, used = gp_readings.minimize(quadratic(A, b), np.zeros(4), -200)
+    x, fx, used = gp_fits.minimize(quadratic(A, b), np.zeros(4), -200)
     assert np.allclose(x, np.linalg.solve(A, b), atol=1e-6)
     assert fx[0] == 0.0 and all(later <= earlier for earlier, later in zip(fx, fx[1:], strict=False))
 
 
 def test_minimize_solves_rosenbrock_from_the_classic_start():
-    x, _, _ = gp_readings.minimize(rosenbrock, np.array([-1.2, 1.0]), -2000)
+    x, _, _ = gp_fits.minimize(rosenbrock, np.array([-1.2, 1.0]), -2000)
     assert np.allclose(x, [1.0, 1.0], atol=1e-4)
 
 
 @pytest.mark.parametrize("budget", [3, 10, 40])
 def test_minimize_never_exceeds_its_function_evaluation_budget(budget):
     f = Counted(rosenbrock)
-    x, fx, used = gp_readings.minimize(f, np.array([-1.2, 1.0]), -budget)
+    x, fx, used = gp_fits.minimize(f, np.array([-1.2, 1.0]), -budget)
     assert f.calls <= budget and used == f.calls
     assert rosenbrock(x)[0] <= rosenbrock(np.array([-1.2, 1.0]))[0]  # never worse than the start
     # as minimize.m: X is the best point seen, fX only the values after completed line searches
@@ -69,7 +69,7 @@ def test_minimize_never_exceeds_its_function_evaluation_budget(budget):
 
 def test_minimize_with_a_positive_length_counts_line_searches():
     f = Counted(rosenbrock)
-    _, fx, used = gp_readings.minimize(f, np.array([-1.2, 1.0]), 5)
+    _, fx, used = gp_fits.minimize(f, np.array([-1.2, 1.0]), 5)
     assert used <= 5 and len(fx) <= 6 and f.calls > used  # several evaluations per line search
 
 
@@ -82,7 +82,7 @@ def _gp_data(n=40, seed=1):
 
 def test_gpml_objective_gradient_matches_finite_differences():
     X, Y = _gp_data()
-    f = gp_readings._gpml_objective(X, Y)
+    f = gp_fits._gpml_objective(X, Y)
     phi = np.array([1.1, 0.4, -0.7])
     _, g = f(phi)
     eps = 1e-6
@@ -98,14 +98,14 @@ def test_gpml_objective_is_the_gp_negative_log_likelihood_in_gpmls_parametrisati
     nll = sum(
         0.5 * y @ np.linalg.solve(K, y) + 0.5 * logdet + 0.5 * len(X) * math.log(2 * math.pi) for y in Y.T
     )
-    assert gp_readings._gpml_objective(X, Y)(phi)[0] == pytest.approx(nll, rel=1e-9)
+    assert gp_fits._gpml_objective(X, Y)(phi)[0] == pytest.approx(nll, rel=1e-9)
 
 
 def test_gpml_with_a_large_budget_ends_where_a_quasi_newton_method_does():
     X, Y = _gp_data()
-    f = gp_readings._gpml_objective(X, Y[:, :1])
-    ref = scipy_minimize(f, gp_readings.GPML_START, jac=True, method="BFGS", options={"gtol": 1e-8})
-    hp, used = gp_readings.gpml_hyperparameters(X, Y[:, :1], length=-1000)
+    f = gp_fits._gpml_objective(X, Y[:, :1])
+    ref = scipy_minimize(f, gp_fits.GPML_START, jac=True, method="BFGS", options={"gtol": 1e-8})
+    hp, used = gp_fits.gpml_hyperparameters(X, Y[:, :1], length=-1000)
     got = np.log([hp["squared_length_scale"], hp["signal_variance"], hp["noise_variance"]])
     assert np.allclose(got, [2 * ref.x[0], 2 * ref.x[1], 2 * ref.x[2]], atol=1e-4)
     assert used < 1000
@@ -113,13 +113,13 @@ def test_gpml_with_a_large_budget_ends_where_a_quasi_newton_method_does():
 
 def test_gpml_start_is_the_authors_logtheta_read_as_gpml_reads_it():
     # main_LASA.m: logtheta = [log(2.); log(sqrt(1.0)); log(sqrt(.3))] = [log ell, log sigma_f, log sigma_n]
-    assert np.allclose(np.exp(gp_readings.GPML_START), [2.0, 1.0, math.sqrt(0.3)])
-    assert gp_readings.GPML_LENGTH == -100
+    assert np.allclose(np.exp(gp_fits.GPML_START), [2.0, 1.0, math.sqrt(0.3)])
+    assert gp_fits.GPML_LENGTH == -100
 
 
 def test_per_output_gps_each_have_their_own_hyperparameters_and_predict_their_output():
     X, Y = _gp_data()
-    gp = gp_readings._gp(X, Y, "gpml, per output", None, 1e4)
+    gp = gp_fits._gp(X, Y, "gpml, per output", None, 1e4)
     parts = gp.gps
     assert len(parts) == 2
     assert parts[0].get_params()["squared_length_scale"] != pytest.approx(
@@ -136,13 +136,13 @@ def test_per_output_gps_each_have_their_own_hyperparameters_and_predict_their_ou
 def test_unknown_reading_is_refused_by_name():
     X, Y = _gp_data()
     with pytest.raises(ValueError, match="unknown reading 'gpm'"):
-        gp_readings._gp(X, Y, "gpm", None, 1.0)
+        gp_fits._gp(X, Y, "gpm", None, 1.0)
 
 
 def test_the_authors_subsampling_takes_every_tenth_sample_plus_the_last():
     demo = lasa.load("Angle").demos[0]
-    protocol = accuracy.with_protocol(subsampling="authors")
-    ref = accuracy.subsample(demo, protocol)
+    protocol = accuracy_protocol.with_protocol(subsampling="authors")
+    ref = accuracy_protocol.subsample(demo, protocol)
     assert ref.n_samples == 101
     assert np.array_equal(ref.pos[:100], demo.pos[0:1000:10]) and np.array_equal(ref.pos[100], demo.pos[-1])
     train = accuracy.training_demos("Angle", protocol)[0]
@@ -182,7 +182,7 @@ def test_a_committed_gp_readings_row_rescored_is_the_committed_row():
 
 
 def test_median_bands_span_the_committed_run_and_every_retrain_of_both_tables(tmp_path):
-    from rds_gym.experiments import retrain
+    from rds_gym.experiments import retrain_report
     from rds_gym.experiments.io import write_csv
 
     def rows(name, sea, vr):
@@ -193,7 +193,7 @@ def test_median_bands_span_the_committed_run_and_every_retrain_of_both_tables(tm
     write_csv(rows("SEDS+RDS, ML", 89.0, 2.01), tmp_path / "retrain" / "Sandybridge.csv")
     write_csv(rows("SEDS, 1:10:1000", 300.0, 9.0), tmp_path / "gp_readings.csv")
     write_csv(rows("SEDS, 1:10:1000", 330.0, 9.5), tmp_path / "retrain" / "readings" / "Sandybridge.csv")
-    bands = retrain.median_bands(tmp_path)
+    bands = retrain_report.median_bands(tmp_path)
     assert bands["SEDS+RDS, ML"]["sea_mm2"] == (89.0, 96.0, 2)
     assert bands["SEDS+RDS, ML"]["vrmse_mm_s"] == (1.96, 2.01, 2)
     assert bands["SEDS, 1:10:1000"]["sea_mm2"] == (300.0, 330.0, 2)
@@ -204,7 +204,7 @@ def test_median_bands_span_the_committed_run_and_every_retrain_of_both_tables(tm
     assert "| 300–330; 9.00–9.50 (2 runs) |" in text
     line = next(x for x in text.splitlines() if x.startswith("| Linear+RDS, GPML |"))
     assert "| not re-trained |" in line
-    retrain_text = retrain.readings_markdown(tmp_path)
+    retrain_text = retrain_report.readings_markdown(tmp_path)
     assert "| SEDS, 1:10:1000 | 300–330 |" in retrain_text
 
 
@@ -254,16 +254,16 @@ def test_rewrite_report_adds_the_bands_and_keeps_the_runs_cost(tmp_path):
 
 
 def test_retrain_summary_keeps_the_other_runs_times(tmp_path):
-    from rds_gym.experiments import retrain
+    from rds_gym.experiments import retrain_report
 
     (tmp_path / "retrain.md").write_text(
         "x\n\nLast run (Sandybridge: Table I, re-trained and re-scored): 816 s.\n"
         "\nLast run (Sandybridge: gp-readings' 1:10:1000 rows, re-trained and re-scored): 9 s.\n"
     )
-    text = retrain.summary_markdown(tmp_path, 700.0, ("readings",), "Sandybridge")
+    text = retrain_report.summary_markdown(tmp_path, 700.0, ("readings",), "Sandybridge")
     assert "Last run (Sandybridge: Table I, re-trained and re-scored): 816 s." in text
     assert "1:10:1000 rows, re-trained and re-scored): 700 s." in text and ": 9 s." not in text
-    assert "816 s." in retrain.summary_markdown(tmp_path)  # a re-render keeps every run's time
+    assert "816 s." in retrain_report.summary_markdown(tmp_path)  # a re-render keeps every run's time
 
 
 def test_cli_retrain_summary_only_rerenders_without_a_run(tmp_path, capsys):

@@ -55,7 +55,7 @@ def summary_markdown(
 ) -> str:
     """``accuracy.md``: the table, the protocol, the paper's claims measured.
 
-    ``protocol_text``: the protocol in words (:func:`rds_gym.experiments.accuracy.protocol_text`).
+    ``protocol_text``: the protocol in words (:func:`rds_gym.experiments.accuracy_protocol.protocol_text`).
     """
     table = []
     names = list(have) + [m for m in missing if m not in have]

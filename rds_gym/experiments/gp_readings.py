@@ -19,27 +19,28 @@ So the ML step of the paper is not in the released code; the rules below are wha
 (Rasmussen & Williams' toolbox that ``[Rasmussen06]`` and the ``covfunc`` above point to) does by
 default. They were fixed here, and written down, before any of them was scored:
 
-* ``gpml`` -- GPML's optimiser :func:`minimize`, a port of Rasmussen's conjugate-gradient
-  ``minimize.m`` (Polak-Ribiere directions, a line search by quadratic/cubic interpolation and
-  extrapolation under the Wolfe-Powell conditions; its constants INT = 0.1, EXT = 3, MAX = 20,
-  RATIO = 10, SIG = 0.1, RHO = SIG/2), called as GPML's documentation and demos call it,
-  ``minimize(loghyper, 'gpr', -100, covfunc, x, y)``: at most 100 function evaluations
-  (:data:`GPML_LENGTH`) of the negative log marginal likelihood, in GPML's parametrisation of
-  ``covSum{covSEiso, covNoise}``, ``phi = [log ell, log sigma_f, log sigma_n]`` (kernel
-  ``sigma_f² exp(-|d|²/(2 ell²)) + sigma_n² delta``), from the authors' ``logtheta`` read as GPML reads
-  it (:data:`GPML_START`: ``ell = 2 mm``, i.e. ``l = 4 mm²``; ``sigma_f² = 1``; ``sigma_n² = 0.3``), no
-  bounds (GPML has none). The outputs share one set of hyper-parameters (their likelihoods summed, as
-  the ``ML`` rows do, and as ``trainGP.m`` assumes).
+* ``gpml`` -- GPML's optimiser :func:`~rds_gym.experiments.gp_fits.minimize`, a port of Rasmussen's
+  conjugate-gradient ``minimize.m`` (Polak-Ribiere directions, a line search by quadratic/cubic interpolation
+  and extrapolation under the Wolfe-Powell conditions; its constants INT = 0.1, EXT = 3, MAX = 20, RATIO = 10,
+  SIG = 0.1, RHO = SIG/2), called as GPML's documentation and demos call it, ``minimize(loghyper, 'gpr', -100,
+  covfunc, x, y)``: at most 100 function evaluations (:data:`~rds_gym.experiments.gp_fits.GPML_LENGTH`) of the
+  negative log marginal likelihood, in GPML's parametrisation of ``covSum{covSEiso, covNoise}``, ``phi = [log
+  ell, log sigma_f, log sigma_n]`` (kernel ``sigma_f² exp(-|d|²/(2 ell²)) + sigma_n² delta``), from the
+  authors' ``logtheta`` read as GPML reads it (:data:`~rds_gym.experiments.gp_fits.GPML_START`: ``ell = 2
+  mm``, i.e. ``l = 4 mm²``; ``sigma_f² = 1``; ``sigma_n² = 0.3``), no bounds (GPML has none). The outputs
+  share one set of hyper-parameters (their likelihoods summed, as the ``ML`` rows do, and as ``trainGP.m``
+  assumes).
 * ``gpml, per output`` -- the same, but one GP per output, each minimised on its own output from
   the same start (the authors' one struct per output, each with its own ``logtheta``).
 * ``ml, per output`` -- the ``ML`` rows' optimiser (L-BFGS-B with restarts in the ``ML`` rows' wide
   bounds), one GP per output, each on its own output.
 
-For LMDS the two GPs (rotation angle, log speed) have one output each in 2-D, so "per output" is
-what its ``ML`` rows already are; only ``gpml`` is new there. A learner is fitted as in every other
-Table I row (:mod:`rds_gym.experiments.accuracy`), then its GPs are refitted on its own training data
-by the reading's rule (:func:`refit_gps`); nothing else of the learner changes. The SEDS bases are
-the committed models (``results/paper/models/seds``), not retrained.
+For LMDS the two GPs (rotation angle, log speed) have one output each in 2-D, so "per output" is what its
+``ML`` rows already are; only ``gpml`` is new there. A learner is fitted as in every other Table I row
+(:mod:`rds_gym.experiments.accuracy`), then its GPs are refitted on its own training data by the reading's
+rule (:func:`~rds_gym.experiments.gp_fits.refit_gps`, in :mod:`rds_gym.experiments.gp_fits` with the rest of
+the fitting); nothing else of the learner changes. The SEDS bases are the committed models
+(``results/paper/models/seds``), not retrained.
 
 The verdict rule, also fixed before scoring: a reading brings Table I's velocity error to the paper if
 the median training ``V_rmse`` of its Linear+RDS and SEDS+RDS rows is within 10 % of the paper's 5.2
@@ -56,7 +57,6 @@ to ``models/seds_1to10/`` (loaded from there when present).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -64,232 +64,10 @@ import numpy as np
 
 from rds_gym import metrics, persistence
 from rds_gym.data import lasa
+from rds_gym.experiments import retrain_report
+from rds_gym.experiments.gp_fits import gp_summary
 from rds_gym.experiments.table_i import TABLE_ROWS
-from rds_gym.gp import GaussianProcess
-from rds_gym.gp.kernel import sq_dists
-from rds_gym.gp.likelihood import log_marginal_likelihood
 
-GPML_START = np.array([np.log(2.0), np.log(np.sqrt(1.0)), np.log(np.sqrt(0.3))])
-"""The authors' ``logtheta`` (``main_LASA.m``) as GPML reads it: ``[log ell, log sigma_f, log sigma_n]``."""
-GPML_LENGTH = -100
-"""``minimize``'s ``length``: negative = at most that many function evaluations."""
-
-READINGS = ("gpml", "gpml, per output", "ml, per output")
-
-
-def minimize(
-    f: Callable[[np.ndarray], tuple[float, np.ndarray]], X: np.ndarray, length: int, red: float = 1.0
-) -> tuple[np.ndarray, list[float], int]:
-    """Rasmussen's ``minimize.m`` (GPML): conjugate gradients with a Wolfe-Powell line search.
-
-    ``f(X) -> (value, gradient)``; ``length > 0``: at most that many line searches, ``< 0``: at most
-    ``-length`` function evaluations. Returns the best point, the values after each line search and
-    the count used. A line-by-line port of the MATLAB (2001-2006 versions).
-    """
-    INT, EXT, MAX, RATIO, SIG = 0.1, 3.0, 20, 10.0, 0.1
-    RHO = SIG / 2
-    realmin = np.finfo(float).tiny
-    X = np.asarray(X, dtype=float).copy()
-    i = 0
-    ls_failed = False
-    f0, df0 = f(X)
-    fX = [f0]
-    i += length < 0
-    s = -df0
-    d0 = -float(s @ s)
-    x3 = red / (1 - d0)
-    while i < abs(length):
-        i += length > 0
-        X0, F0, dF0 = X.copy(), f0, df0.copy()
-        M = MAX if length > 0 else min(MAX, -length - i)
-        while True:
-            x2, f2, d2, f3, df3 = 0.0, f0, d0, f0, df0.copy()
-            success = False
-            while not success and M > 0:
-                M -= 1
-                i += length < 0
-                f3, df3 = f(X + x3 * s)
-                if np.isfinite(f3) and np.all(np.isfinite(df3)):
-                    success = True
-                else:
-                    x3 = (x2 + x3) / 2
-            if f3 < F0:
-                X0, F0, dF0 = X + x3 * s, f3, df3.copy()
-            d3 = float(df3 @ s)
-            if d3 > SIG * d0 or f3 > f0 + x3 * RHO * d0 or M == 0:
-                break
-            x1, f1, d1 = x2, f2, d2
-            x2, f2, d2 = x3, f3, d3
-            A = 6 * (f1 - f2) + 3 * (d2 + d1) * (x2 - x1)
-            B = 3 * (f2 - f1) - (2 * d1 + d2) * (x2 - x1)
-            disc = B * B - A * d1 * (x2 - x1)
-            den = B + np.sqrt(disc) if disc >= 0 else np.nan
-            x3 = x1 - d1 * (x2 - x1) ** 2 / den if den not in (0.0,) and np.isfinite(den) else np.nan
-            if not np.isfinite(x3) or x3 < 0:
-                x3 = x2 * EXT
-            elif x3 > x2 * EXT:
-                x3 = x2 * EXT
-            elif x3 < x2 + INT * (x2 - x1):
-                x3 = x2 + INT * (x2 - x1)
-        x4 = f4 = d4 = np.nan
-        while (abs(d3) > -SIG * d0 or f3 > f0 + x3 * RHO * d0) and M > 0:
-            if d3 > 0 or f3 > f0 + x3 * RHO * d0:
-                x4, f4, d4 = x3, f3, d3
-            else:
-                x2, f2, d2 = x3, f3, d3
-            if f4 > f0:
-                x3 = x2 - (0.5 * d2 * (x4 - x2) ** 2) / (f4 - f2 - d2 * (x4 - x2))
-            else:
-                A = 6 * (f2 - f4) / (x4 - x2) + 3 * (d4 + d2)
-                B = 3 * (f4 - f2) - (2 * d2 + d4) * (x4 - x2)
-                disc = B * B - A * d2 * (x4 - x2) ** 2
-                x3 = x2 + (np.sqrt(disc) - B) / A if disc >= 0 and A != 0 else np.nan
-            if not np.isfinite(x3):
-                x3 = (x2 + x4) / 2
-            x3 = max(min(x3, x4 - INT * (x4 - x2)), x2 + INT * (x4 - x2))
-            f3, df3 = f(X + x3 * s)
-            if f3 < F0:
-                X0, F0, dF0 = X + x3 * s, f3, df3.copy()
-            M -= 1
-            i += length < 0
-            d3 = float(df3 @ s)
-        if abs(d3) < -SIG * d0 and f3 < f0 + x3 * RHO * d0:
-            X = X + x3 * s
-            f0 = f3
-            fX.append(f0)
-            s = (float(df3 @ df3) - float(df0 @ df3)) / float(df0 @ df0) * s - df3
-            df0 = df3
-            d3 = d0
-            d0 = float(df0 @ s)
-            if d0 > 0:
-                s = -df0
-                d0 = -float(s @ s)
-            x3 = x3 * min(RATIO, d3 / (d0 - realmin))
-            ls_failed = False
-        else:
-            X, f0, df0 = X0, F0, dF0
-            if ls_failed or i > abs(length):
-                break
-            s = -df0
-            d0 = -float(s @ s)
-            x3 = 1 / (1 - d0)
-            ls_failed = True
-    return X, fX, i
-
-
-def _gpml_objective(X: np.ndarray, Y: np.ndarray) -> Callable[[np.ndarray], tuple[float, np.ndarray]]:
-    """``phi = [log ell, log sigma_f, log sigma_n] -> (-LML, -dLML/dphi)`` (GPML's ``gpr`` output)."""
-    D = sq_dists(X, X)
-
-    def f(phi: np.ndarray) -> tuple[float, np.ndarray]:
-        # rds-gym's theta = log([sigma_f², l, sigma_n²]) = 2 [phi_1, phi_0, phi_2]
-        theta = 2.0 * np.array([phi[1], phi[0], phi[2]])
-        lml, grad = log_marginal_likelihood(theta, D, Y, 0.0, True)
-        if not np.isfinite(lml):
-            return np.inf, np.full(3, np.nan)
-        g = 2.0 * np.array([grad[1], grad[0], grad[2]])
-        return -lml, -g
-
-    return f
-
-
-def gpml_hyperparameters(
-    X: np.ndarray, Y: np.ndarray, length: int = GPML_LENGTH
-) -> tuple[dict[str, float], int]:
-    """The ``gpml`` rule on ``(X, Y)`` (``Y`` ``(n, m)``: the outputs share the hyper-parameters):
-    the hyper-parameters :func:`minimize` ends at, and the function evaluations it used."""
-    X = np.asarray(X, dtype=float)
-    phi, _, used = minimize(
-        _gpml_objective(X, np.asarray(Y, dtype=float).reshape(len(X), -1)), GPML_START, length
-    )
-    hp = {
-        "signal_variance": float(np.exp(2 * phi[1])),
-        "squared_length_scale": float(np.exp(2 * phi[0])),
-        "noise_variance": float(np.exp(2 * phi[2])),
-    }
-    return hp, int(used)
-
-
-def _gpml_gp(X: np.ndarray, Y: np.ndarray) -> GaussianProcess:
-    hp, used = gpml_hyperparameters(X, Y)
-    gp = GaussianProcess(**hp).fit(X, Y)
-    gp.gpml_evaluations_ = used  # type: ignore[attr-defined]
-    return gp
-
-
-class PerOutputGP:
-    """One :class:`~rds_gym.gp.GaussianProcess` per output column, each with its own hyper-parameters;
-    ``predict`` stacks their means (what RDS's ``u`` needs). ``kernel_`` / ``get_params``: output 0's."""
-
-    def __init__(self, gps: list[GaussianProcess]) -> None:
-        self.gps = gps
-
-    def predict(self, X: Any) -> np.ndarray:
-        cols = [
-            np.asarray(gp.predict(X)).reshape(np.shape(X)[0] if np.ndim(X) == 2 else 1, -1) for gp in self.gps
-        ]
-        out = np.concatenate(cols, axis=1)
-        return out if np.ndim(X) == 2 else out[0]
-
-    @property
-    def kernel_(self) -> Any:
-        return self.gps[0].kernel_
-
-    @property
-    def n_train_(self) -> int:
-        return self.gps[0].n_train_
-
-    @property
-    def X_train_(self) -> Any:
-        return self.gps[0].X_train_
-
-    def get_params(self) -> dict[str, Any]:
-        return self.gps[0].get_params()
-
-    def per_output_params(self) -> list[dict[str, Any]]:
-        return [gp.get_params() for gp in self.gps]
-
-
-def _gp(X: np.ndarray, Y: np.ndarray, reading: str, learner: Any, max_signal_variance: float) -> Any:
-    Y = np.asarray(Y, dtype=float).reshape(len(X), -1)
-    if reading == "gpml":
-        return _gpml_gp(X, Y)
-    if reading == "gpml, per output":
-        gps = [_gpml_gp(X, Y[:, [j]]) for j in range(Y.shape[1])]
-        return gps[0] if len(gps) == 1 else PerOutputGP(gps)
-    if reading == "ml, per output":
-        was = learner.optimize_hyperparameters
-        learner.optimize_hyperparameters = True
-        try:
-            gps = [learner._fit_gp(X, Y[:, [j]], max_signal_variance) for j in range(Y.shape[1])]
-        finally:
-            learner.optimize_hyperparameters = was
-        return gps[0] if len(gps) == 1 else PerOutputGP(gps)
-    raise ValueError(f"unknown reading {reading!r}; one of {READINGS}")
-
-
-def refit_gps(learner: Any, demos: Any, reading: str) -> Any:
-    """Refit a fitted RDS / LMDS learner's GPs on its own training data under ``reading``."""
-    from rds_gym.generators.lmds import LMDS
-    from rds_gym.generators.rds import RDS
-    from rds_gym.generators.reshaping import SIGNAL_VARIANCE_BOUNDS
-
-    if isinstance(learner, RDS):
-        X, Y = learner.training_data(demos)
-        learner.gp_ = _gp(X, Y, reading, learner, SIGNAL_VARIANCE_BOUNDS[1])
-        return learner
-    if isinstance(learner, LMDS):
-        from rds_gym.learner import as_demos
-
-        X, R, S, _ = learner._training_data(as_demos(demos))
-        speed_max = float(np.log(max(learner.speed_ratio_bounds[1], 1 / learner.speed_ratio_bounds[0])) ** 2)
-        learner.rotation_gp_ = _gp(X, R, reading, learner, np.pi**2)
-        learner.speed_gp_ = _gp(X, S[:, None], reading, learner, speed_max)
-        return learner
-    raise TypeError(f"refit_gps needs an RDS or LMDS learner, got {type(learner).__name__}")
-
-
-# -- the experiment: rds-gym reproduce gp-readings ----------------------------------------------------
 COMMAND = "rds-gym reproduce gp-readings"
 RETRAIN_COMMAND = "OPENBLAS_CORETYPE=<kernel> rds-gym reproduce retrain --tables readings"
 DEFAULT_MODELS = Path("results/paper/models")
@@ -313,30 +91,6 @@ VERDICTS = (
     ),
 )
 """Per reading: its RDS rows (``V_rmse`` checked) and its LMDS rows (SEA and ``V_rmse`` checked)."""
-
-
-def _gp_parts(learner: Any) -> list[tuple[str, Any]]:
-    out = []
-    for attr in ("gp_", "rotation_gp_", "speed_gp_"):
-        gp = getattr(learner, attr, None)
-        if gp is not None:
-            parts = getattr(gp, "gps", None)
-            name = attr.rstrip("_")
-            out += [(name, gp)] if parts is None else [(f"{name}[{j}]", g) for j, g in enumerate(parts)]
-    return out
-
-
-def gp_summary(learner: Any) -> str:
-    """Each GP of a fitted learner: ``name:l=..:sf2=..:sn2=..[:evals=..]`` (l in mm², GPML's
-    function evaluations when the ``gpml`` rule fitted it)."""
-    items = []
-    for name, gp in _gp_parts(learner):
-        p = gp.get_params()
-        sq_len, sf2, sn2 = p["squared_length_scale"], p["signal_variance"], p["noise_variance"]
-        text = f"{name}:l={sq_len:.4g}:sf2={sf2:.4g}:sn2={sn2:.4g}"
-        used = getattr(gp, "gpml_evaluations_", None)
-        items.append(text + (f":evals={used}" if used is not None else ""))
-    return " ".join(items)
 
 
 def authors_seds(shape: str, models: Path, out: Path) -> Any:
@@ -444,27 +198,25 @@ def run(
     ref_rows = _csv_rows(reference) if reference.is_file() else []
     ref_rows = [r for r in ref_rows if r["shape"] in shapes]
     from rds_gym.experiments.parallel import wall_time
-    from rds_gym.experiments.retrain import median_bands
 
-    text = report(rows, ref_rows, shapes, wall_time(elapsed, workers), models, median_bands(out))
+    text = report(
+        rows, ref_rows, shapes, wall_time(elapsed, workers), models, retrain_report.median_bands(out)
+    )
     write_markdown(
         text, out / "gp_readings.md", COMMAND + ("" if models == DEFAULT_MODELS else f" --models {models}")
     )
     if any((out / "retrain" / "readings").glob("*.csv")):  # retrain.md compares them with this run
-        from rds_gym.experiments import retrain
-
-        write_markdown(retrain.summary_markdown(out), out / "retrain.md", retrain.COMMAND)
+        write_markdown(retrain_report.summary_markdown(out), out / "retrain.md", retrain_report.COMMAND)
     return rows
 
 
 def rewrite_report(out: Path) -> Path:
-    """Re-render ``gp_readings.md`` from the committed ``gp_readings.csv`` (and ``accuracy.csv``) with
-    the re-train bands found now (:func:`rds_gym.experiments.retrain.median_bands`); the run's cost line
-    is kept from the existing report. Called by ``rds-gym reproduce retrain --tables readings``."""
+    """Re-render ``gp_readings.md`` from the committed ``gp_readings.csv`` (and ``accuracy.csv``) with the
+    re-train bands found now (:func:`rds_gym.experiments.retrain_report.median_bands`); the run's cost line is
+    kept from the existing report. Called by ``rds-gym reproduce retrain --tables readings``."""
     import re
 
     from rds_gym.experiments.io import write_markdown
-    from rds_gym.experiments.retrain import median_bands
 
     out = Path(out)
     path = out / "gp_readings.csv"
@@ -478,7 +230,7 @@ def rewrite_report(out: Path) -> Path:
     cost = found.group(0) if found else "wall time of the scoring run not recorded"
     reference = out / "accuracy.csv"
     ref_rows = [r for r in _csv_rows(reference) if r["shape"] in present] if reference.is_file() else []
-    text = report(rows, ref_rows, shapes, cost, DEFAULT_MODELS, median_bands(out))
+    text = report(rows, ref_rows, shapes, cost, DEFAULT_MODELS, retrain_report.median_bands(out))
     command = f"{COMMAND}`; bands re-read by `{RETRAIN_COMMAND}"
     return write_markdown(text, md, command)
 
@@ -533,7 +285,8 @@ def report(
     bands: dict[str, dict[str, tuple[float, float, int]]] | None = None,
 ) -> str:
     """``gp_readings.md`` from the rows :func:`run` measured (and ``accuracy.csv``'s reference rows);
-    ``bands``: each row's re-train band of medians (:func:`rds_gym.experiments.retrain.median_bands`)."""
+    ``bands``: each row's re-train band of medians
+    (:func:`rds_gym.experiments.retrain_report.median_bands`)."""
     bands = {} if bands is None else bands
     from rds_gym.experiments.io import markdown_table
     from rds_gym.experiments.table_i import PAPER_TABLE_I, READING_ROWS, row_spec

@@ -17,7 +17,7 @@ import numpy as np
 
 from rds_gym import metrics
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy
+from rds_gym.experiments import accuracy, accuracy_protocol
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 
 COMMAND = "rds-gym reproduce sensitivity"
@@ -44,7 +44,7 @@ def run(
     """Every variant × available method on ``shapes``: ``sensitivity.csv``, ``.md`` and ``.png``."""
     t0 = time.perf_counter()
     have, missing = accuracy.available_methods(methods_)
-    jobs = [(m, s, accuracy.with_protocol(**ch)) for _, ch in variants for m in have for s in shapes]
+    jobs = [(m, s, accuracy_protocol.with_protocol(**ch)) for _, ch in variants for m in have for s in shapes]
     results = accuracy.run_jobs(jobs, workers=workers, label="sensitivity")
     per_variant = len(have) * len(shapes)
     rows = []

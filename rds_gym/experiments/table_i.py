@@ -51,7 +51,7 @@ length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum li
 paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
 
 REFIT_READINGS = ("gpml", "gpml, per output", "ml, per output")
-"""Regimes whose GPs :func:`rds_gym.experiments.gp_readings.refit_gps` refits after the learner's fit."""
+"""Regimes whose GPs :func:`rds_gym.experiments.gp_fits.refit_gps` refits after the learner's fit."""
 
 BASES = ("registry", "seds", "authors")
 SUBSAMPLINGS = ("linspace", "authors")

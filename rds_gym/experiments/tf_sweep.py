@@ -13,7 +13,7 @@ from pathlib import Path
 
 from rds_gym import metrics
 from rds_gym.data import lasa
-from rds_gym.experiments import accuracy, table_i
+from rds_gym.experiments import accuracy, accuracy_protocol, table_i
 from rds_gym.experiments.io import markdown_table, triple, write_csv, write_markdown
 
 COMMAND = "rds-gym reproduce tf-sweep"
@@ -31,7 +31,9 @@ def run(
 ) -> list[dict]:
     """The sweep for the available ``methods_``: ``tf_sweep.csv``, ``.md`` and ``.png``."""
     have, _ = accuracy.available_methods(methods_)
-    jobs = [(m, s, accuracy.with_protocol(t_f_factor=f)) for f in factors for m in have for s in shapes]
+    jobs = [
+        (m, s, accuracy_protocol.with_protocol(t_f_factor=f)) for f in factors for m in have for s in shapes
+    ]
     results = accuracy.run_jobs(jobs, workers=workers, label="tf-sweep")
     rows = [
         {"t_f_factor": job[2].t_f_factor, **r}
