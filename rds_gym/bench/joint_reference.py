@@ -36,7 +36,7 @@ def hold_distances(sigma: float, hold_steps: int, seed: int = 0, demo: int = 6) 
     try:
         agent = base_ds_agent(task_spec(env))
         obs, _ = env.reset(seed=seed, options={"demo": demo})
-        n_ref = env.unwrapped.task.score.n_reference_steps
+        n_ref = env.unwrapped.task.score.n_reference_steps  # type: ignore[attr-defined]
         dists, state, first = [], None, np.ones(1, dtype=bool)
         for k in range(n_ref + hold_steps):
             action, state = agent.predict(obs[None], state=state, episode_start=first)
