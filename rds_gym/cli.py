@@ -541,9 +541,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         given = list(getattr(args, "shapes", None) or []) + (
             [args.shape] if getattr(args, "shape", None) else []
         )
-        unknown = [s for s in given if s not in lasa.NAMES]
+        # bench names its joint-space jobs by their task (its --help says so); select_jobs checks them.
+        valid = (*lasa.NAMES, *(("JointReshape",) if args.command == "bench" else ()))
+        unknown = [s for s in given if s not in valid]
         if unknown:
-            parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(lasa.NAMES)}")
+            parser.error(f"unknown LASA shape(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
     for name in ("timesteps", "episodes", "workers", "eval_freq", "save_freq", "every", "size"):
         value = getattr(args, name, None)
         if value is not None and value < 1:

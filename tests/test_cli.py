@@ -63,3 +63,15 @@ def test_unwritable_out_is_refused(tmp_path, capsys):
         pytest.skip("root ignores directory permissions")
     code, _, err = run(capsys, "replay", "--out", str(ro / "f.png"))
     assert code == 2 and "permission denied" in err
+
+
+def test_bench_takes_its_joint_space_jobs_by_name_other_commands_do_not() -> None:
+    from rds_gym.bench import command as bench_command
+
+    parser = cli.build_parser()
+    jobs, _, _ = bench_command.select_jobs(
+        parser.parse_args(["bench", "--track", "skill", "--part", "ds", "--shapes", "JointReshape"])
+    )
+    assert jobs and all(j.env_id == "rds_gym/JointReshape-v0" for j in jobs)
+    with pytest.raises(SystemExit):
+        cli.main(["replay", "--shape", "JointReshape"])
