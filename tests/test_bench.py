@@ -59,7 +59,8 @@ def test_grids():
     ppo = [j for j in full if j.kind == "learned" and j.env_id == LASA]
     from rds_gym.agents.variant import variant_names
 
-    assert len(ppo) == len(variant_names()) * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
+    offsets_variants = [v for v in variant_names() if not v.startswith("rds-")]  # rds-*: the skill track's
+    assert len(ppo) == len(offsets_variants) * 4 * 5 and all(j.timesteps >= 200_000 for j in ppo)
     # per-agent budgets: the PPO family runs until its curves flatten (1 M), the SAC family keeps
     # 200 k
     budget = {j.agent: j.timesteps for j in ppo}
@@ -67,7 +68,7 @@ def test_grids():
     assert budget["sac"] == budget["sac-demo"] == budget["residual-sac"] == 200_000
     assert {j.timesteps for j in full if j.env_id == bench.JOINT and j.kind == "learned"} == {200_000}
     assert {j.timesteps for j in bench.grid_jobs(bench.FULL, timesteps=7) if j.kind == "learned"} == {7}
-    assert {j.agent for j in ppo} == set(variant_names())  # a newly registered learned agent runs too
+    assert {j.agent for j in ppo} == set(offsets_variants)  # the variants this track ran
     assert "GP+CLFDM+RDS" not in {j.agent for j in ds}  # left out, with its reason
     assert {j.shape for j in ppo} == set(bench.TEST_SHAPES)
     assert len({j.job_id for j in full}) == len(full)
