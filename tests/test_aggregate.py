@@ -94,3 +94,15 @@ def test_the_generated_verdict_states_rules_not_opinions() -> None:
     assert "overlaps b's" in lines[0]  # b's upper bound 0.85 reaches a's lower bound 0.7
     assert "better: a 0.9; not separated: b 0.55" in lines[1]
     assert verdict_lines({"tracker": est["tracker"]}, {}, "x") == []
+
+
+def test_the_performance_profile_figure_draws_every_agent(tmp_path) -> None:
+    import matplotlib.image as mpimg
+
+    from rds_gym.bench.figures import profiles_figure
+
+    path = profiles_figure(_grid(), ENV, tmp_path / "profiles.png")
+    assert path is not None and path.stat().st_size > 10_000
+    image = mpimg.imread(path)
+    assert image.ndim == 3 and image[..., :3].std() > 0.05  # drawn, not an empty canvas
+    assert profiles_figure([r for r in _grid() if r["agent"] == "half"], ENV, tmp_path / "none.png") is None

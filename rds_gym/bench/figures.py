@@ -16,7 +16,15 @@ from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
 from rds_gym.bench.tables import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
 from rds_gym.plotting import save  # noqa: E402
 
-__all__ = ["paths_figure", "learning_curves", "headline", "bars", "write_all", "steps_label"]
+__all__ = [
+    "paths_figure",
+    "learning_curves",
+    "headline",
+    "bars",
+    "profiles_figure",
+    "write_all",
+    "steps_label",
+]
 
 
 def steps_label(steps: float, _pos: object = None) -> str:
@@ -247,6 +255,43 @@ def offsets_figure(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path 
     return save(fig, path)
 
 
+def profiles_figure(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
+    """Performance profiles (rliable): per split, the fraction of an agent's episodes whose normalised
+    score exceeds each threshold, with its 95 % stratified-bootstrap band; one colour and marker per
+    agent, the reference agents dashed. ``None`` without the floor and the ceiling."""
+    from rds_gym.agents.references import REFERENCE_AGENTS
+    from rds_gym.bench import aggregate
+
+    env_rows = [r for r in rows if r["env_id"] == env_id]
+    per_split = {s: aggregate.score_matrices(env_rows, env_id, s) for s in aggregate.SPLITS}
+    per_split = {s: m for s, m in per_split.items() if m}
+    if not per_split:
+        return None
+    taus = np.linspace(-0.5, 1.1, 65)
+    agents = sorted({a for m in per_split.values() for a in m})
+    colours = plt.get_cmap("tab20")(np.linspace(0, 1, max(len(agents), 2)))
+    markers = "osD^v<>pPXh*"
+    fig, axes = plt.subplots(
+        1, len(per_split), figsize=(5.2 * len(per_split), 4.2), sharey=True, squeeze=False
+    )
+    for ax, (split, matrices) in zip(axes[0], per_split.items(), strict=True):
+        profiles, bands = aggregate.performance_profiles(matrices, taus)
+        for i, agent in enumerate(agents):
+            if agent not in profiles:
+                continue
+            ls = "--" if agent in REFERENCE_AGENTS else "-"
+            ax.plot(taus, profiles[agent], ls, color=colours[i], marker=markers[i % len(markers)],
+                    markevery=8, ms=4, lw=1.4, label=agent)  # fmt: skip
+            ax.fill_between(taus, bands[agent][0], bands[agent][1], color=colours[i], alpha=0.15, lw=0)
+        ax.set_title(f"{split} starts ({next(iter(matrices.values())).shape[1]} shapes)")
+        ax.set_xlabel("normalised score τ (0 = base system, 1 = tracker)")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("fraction of episodes with score > τ")
+    axes[0][-1].legend(fontsize=7, loc="lower left", ncol=2)
+    fig.suptitle(f"{env_id}: performance profiles (higher is better)")
+    return save(fig, path)
+
+
 def write_all(
     records: list[dict[str, Any]],
     rows: list[dict[str, Any]],
@@ -270,4 +315,5 @@ def write_all(
         written.append(headline(rows, curves, env_id, out / f"headline_{name}.png"))
         written.append(bars(rows, env_id, out / f"bars_{name}.png"))
         written.append(offsets_figure(rows, env_id, out / f"offsets_{name}.png"))
+        written.append(profiles_figure(rows, env_id, out / f"profiles_{name}.png"))
     return [p for p in written if p is not None]
