@@ -111,7 +111,7 @@ def test_every_number_the_readmes_results_state_is_a_cell_of_a_committed_table(h
     prose = "\n".join(line for line in prose.splitlines() if not line.startswith("|"))  # rows: test_bench
     prose = re.sub(r"\]\([^)]*\)", "]", prose)  # link targets are paths, not numbers
     prose = prose.replace("95 % interval", "interval")  # the intervals' level, not a result
-    cells = set(re.findall(r"[^|\s\[\],]+", _glance_tables()))
+    cells = {c.rstrip(".;:") for c in re.findall(r"[^|\s\[\],]+", _glance_tables())}
     assert cells, "no committed summary has an 'at a glance' table"
     numbers = [m[0] for m in _NUMBER.finditer(prose) if not (m[0].isdigit() and int(m[0]) <= 20)]
     missing = [n for n in numbers if n not in cells]

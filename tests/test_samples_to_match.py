@@ -96,3 +96,11 @@ def test_the_terminal_gets_the_glance_and_a_quick_run_says_it_is_a_smoke_test() 
     assert glance("# Bench\n\nintro") == "# Bench\n\nintro"
     assert bench.QUICK.smoke and bench.QUICK_SKILL.smoke and not bench.FULL.smoke and not bench.SKILL.smoke
     assert "smoke test, not a result" in SMOKE_LINES[0]
+
+
+def test_no_learning_curve_figure_without_a_curve(tmp_path) -> None:
+    from rds_gym.bench.figures import learning_curves
+
+    point = {"env_id": "rds_gym/LasaDraw-v0", "agent": "bc", "shape": "Angle", "seed": 0}
+    assert learning_curves([{**point, "env_steps": 0, "sea": 80.0, "success": 1.0}], tmp_path / "a.png") is None
+    assert not (tmp_path / "a.png").exists()

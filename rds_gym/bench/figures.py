@@ -85,8 +85,13 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
 
 def learning_curves(curves: list[dict[str, Any]], path: Path) -> Path | None:
     """Every learned run's evaluation SEA and success against environment steps, one line per run and
-    one row of panels per environment (their SEAs are in different units: mm² against rad²)."""
-    if not curves:
+    one row of panels per environment (their SEAs are in different units: mm² against rad²). ``None``
+    when no run has a curve (two evaluations or more): a run that learns nothing from the environment
+    (behaviour cloning) has a single point at 0 samples, which is no curve."""
+    runs_points: dict[tuple[str, str, str, int], int] = defaultdict(int)
+    for c in curves:
+        runs_points[(c.get("env_id", ""), c["agent"], str(c.get("shape")), int(c.get("seed", 0)))] += 1
+    if not curves or max(runs_points.values()) < 2:
         return None
     env_ids = sorted({c["env_id"] for c in curves})
     fig, axes = plt.subplots(len(env_ids), 2, figsize=(11, 4 * len(env_ids)), squeeze=False)
