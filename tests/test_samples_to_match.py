@@ -102,5 +102,6 @@ def test_no_learning_curve_figure_without_a_curve(tmp_path) -> None:
     from rds_gym.bench.figures import learning_curves
 
     point = {"env_id": "rds_gym/LasaDraw-v0", "agent": "bc", "shape": "Angle", "seed": 0}
-    assert learning_curves([{**point, "env_steps": 0, "sea": 80.0, "success": 1.0}], tmp_path / "a.png") is None
+    one_point = [{**point, "env_steps": 0, "sea": 80.0, "success": 1.0}]
+    assert learning_curves(one_point, tmp_path / "a.png") is None
     assert not (tmp_path / "a.png").exists()
