@@ -730,14 +730,16 @@ def test_the_readme_rows_are_rows_of_the_committed_summary():
 
 
 def test_the_readme_verdict_numbers_are_cells_of_the_committed_summary():
-    # Every "estimate [low, high]" the README's results prose states is a cell of summary.md's "at a
-    # glance" table, on the row of the agent named last before it.
+    # Every "estimate [low, high]" the README's offsets-track prose states is a cell of
+    # results/bench/summary.md's "at a glance" table, on the row of the agent named last before it
+    # (the skill track's numbers: tests/test_docs.py, against results/skill/summary.md).
     import re
 
     root = Path(__file__).resolve().parents[1]
     rows = {line.split(" | ")[0].strip("| "): line for line in _summary_table("at a glance")[2:]}
     readme = (root / "README.md").read_text()
     section = readme[readme.index("## Results at a glance") :]
+    section = section[section.index("**Offsets track**") :]
     section = section[: section.index("\n## ", 3)]
     prose = " ".join(" ".join(line for line in section.splitlines() if not line.startswith("|")).split())
     cells = list(re.finditer(r"[\d.e+]+ \[[\d.e+]+, [\d.e+]+\]", prose))
