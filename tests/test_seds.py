@@ -350,19 +350,30 @@ def test_from_gmm_refuses_unstable_or_inconsistent_components():
 
 
 def test_state_and_file_round_trips_are_exact(lasa_fits, tmp_path):
+    # from_state re-normalises and re-factorises what it is given, so under another OpenBLAS kernel
+    # the rebuilt parameters and their evaluations may differ in the last bits: compared to 1e-12,
+    # never to the last bit (the file itself stores the arrays exactly).
     m, demos, _ = lasa_fits["Sshape"]
     X, _ = stacked(demos)
-    again = SEDS.from_state(*m.get_state())
-    np.testing.assert_array_equal(again(X), m(X))
+    config, arrays = m.get_state()
+    again = SEDS.from_state(config, arrays)
+    config2, arrays2 = again.get_state()
+    assert config2 == config and arrays2.keys() == arrays.keys()
+    close = {"rtol": 1e-12, "atol": 1e-12}
+    for key in arrays:
+        np.testing.assert_allclose(arrays2[key], arrays[key], **close)
+    np.testing.assert_allclose(again(X), m(X), **close)
     path = persistence.save(m, tmp_path / "seds.npz")
     back = persistence.load(path, SEDS)
-    np.testing.assert_array_equal(back(X), m(X))
-    np.testing.assert_array_equal(back.jacobian(X), m.jacobian(X))
+    for key, value in back.get_state()[1].items():
+        np.testing.assert_allclose(value, arrays[key], **close)
+    np.testing.assert_allclose(back(X), m(X), **close)
+    np.testing.assert_allclose(back.jacobian(X), m.jacobian(X), **close)
     assert back.get_params() == m.get_params()
     assert back.objective_value_ == m.objective_value_ and back.n_iter_ == m.n_iter_
     imported = SEDS.from_gmm(*analytic_gmm()[:3])
     back = persistence.load(persistence.save(imported, tmp_path / "gmm.npz"), SEDS)
-    np.testing.assert_array_equal(back(X), imported(X))
+    np.testing.assert_allclose(back(X), imported(X), **close)
 
 
 def test_from_state_refuses_tampered_states(lasa_fits):
