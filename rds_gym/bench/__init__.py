@@ -9,7 +9,7 @@ the tables, :mod:`rds_gym.bench.summary` for writing them, :mod:`rds_gym.bench.c
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from rds_gym.bench.protocol import (
     FULL_PROTOCOL,
@@ -219,18 +219,9 @@ from its seed, so its agent here is the skill track's) × 3 seeds, on the 8
 the training one: nothing new to hand over). Not yet run: SAC and PPO, the skill grid's
 reference-conditioned RL agents (:data:`NEWDEMO_NOT_RUN` says why)."""
 
-QUICK_NEWDEMO = Grid(
-    ds_agents=("Linear+RDS",),
-    ds_shapes=("Sshape",),
-    ppo_variants=("bc",),
-    ppo_shapes=("Sshape",),
-    ppo_seeds=(0,),
-    ppo_timesteps=40_000,
-    joint_ds_agents=(),
-    protocol=QUICK_NEWDEMO_PROTOCOL,
-    reference_agents=("zero", "base-ds", "tracker"),
-    joint_references=False,
-    smoke=True,
+# The skill track's quick wiring on the new-demonstration protocol, without its joint-space jobs.
+QUICK_NEWDEMO = replace(
+    QUICK_SKILL, joint_ds_agents=(), protocol=QUICK_NEWDEMO_PROTOCOL, joint_references=False
 )
 """The new-demonstration track's wiring on one shape (a smoke test, not a result)."""
 
