@@ -42,6 +42,7 @@ from rds_gym.registry import DataRule, Method, Registry
 
 __all__ = [
     "TRAIN_DEMOS",
+    "GP_REGIMES",
     "T_F_FACTOR",
     "t_f_rule",
     "TABLE_I",
@@ -90,6 +91,29 @@ RESHAPING_GP: dict[str, Any] = {
 """The GP of RDS and LMDS on every base: maximum-likelihood hyper-parameters with the length bounded to
 0.1-0.3 × the data's extent (locality), every point used by ``fit`` (``c_bar`` applies to
 ``partial_fit``)."""
+
+ML_RELATIVE_BOUNDS = (1e-3, 10.0)
+"""Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
+metres on LASA), so wide that it is reported, per row, whether it ever binds."""
+
+AUTHORS_GP: dict[str, Any] = {
+    "optimize_hyperparameters": False,
+    "signal_variance": 1.0,
+    "squared_length_scale": 2.0,
+    "noise_variance": 0.3,
+}
+"""The authors' fixed GP (their ``main_LASA.m``: ``logtheta = [log(2); log(sqrt(1)); log(sqrt(.3))]``
+with the kernel ``exp(-|d|²/(2 l))``): σ_k² = 1, l = 2 mm² (a 1.41 mm length), σ_n² = 0.3."""
+
+GP_REGIMES: dict[str, dict[str, Any]] = {
+    "bounded": {},
+    "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
+    "authors": AUTHORS_GP,
+}
+"""The GP hyper-parameter regimes of the reshaping methods (RDS, LMDS), as overrides of
+:data:`RESHAPING_GP`: the registry's maximum likelihood with the length bounded to 0.1-0.3 × the
+data's extent (``"bounded"``, the default), plain maximum likelihood as the paper's Sec. V-A says
+(``"ml"``), and the authors' short fixed GP (``"authors"``)."""
 
 RDS_DEFAULTS: dict[str, Any] = {**RESHAPING_GP, "alpha": 10.0, "t_f": t_f_rule()}
 """RDS's settings: :data:`RESHAPING_GP`, the paper's ``alpha = 10``, ``t_f`` from :func:`t_f_rule`."""

@@ -51,17 +51,17 @@ class Method:
     incremental: bool = False
 
     def params(self, demos: list | None = None, **overrides: Any) -> dict[str, Any]:
-        """The settings for one fit: defaults, data rules resolved on ``demos``, then ``overrides``."""
+        """The settings for one fit: defaults, then ``overrides``, data rules among them resolved on
+        ``demos``."""
         unknown = sorted(set(overrides) - set(self.defaults))
         if unknown:
             raise ValueError(
                 f"{self.name} has no setting(s) {unknown}; its settings: {sorted(self.defaults)}"
             )
         out = {}
-        for key, value in self.defaults.items():
-            if key in overrides:
-                out[key] = overrides[key]
-            elif isinstance(value, DataRule):
+        for key, default in self.defaults.items():
+            value = overrides.get(key, default)  # an override may be a data rule too (a t_f factor)
+            if isinstance(value, DataRule):
                 if demos is None:
                     raise ValueError(f"{self.name}'s {key} ({value.doc}) needs the training demonstrations")
                 out[key] = value(demos)

@@ -198,13 +198,11 @@ class RDSResidualMap:
 
 
 def fit_rds_base(spec: Any, method: str = "Linear+RDS") -> Any:
-    """The DS agent of the bench's ``method`` row: :meth:`DSAgent.from_spec` on the task's training
-    demonstrations (0-2, :func:`~rds_gym.agents.episodes.train_demos`) with the method's registered
-    settings, as :func:`rds_gym.bench.runner` fits every DS job."""
-    from rds_gym.agents.ds_agent import DSAgent
-    from rds_gym.agents.episodes import train_demos
+    """The DS agent of the bench's ``method`` row (:func:`rds_gym.agents.ds_settings.fit_bench_agent`:
+    the training demonstrations 0-2, the settings the bench fits every DS job with)."""
+    from rds_gym.agents.ds_settings import fit_bench_agent
 
-    return DSAgent.from_spec(spec, method, demos=train_demos(spec))
+    return fit_bench_agent(spec, method)
 
 
 class RDSResidualAction(gym.Wrapper):

@@ -61,14 +61,13 @@ def hold_quantile(sigma: float, hold_steps: int = 2000, seeds: int = 5, q: float
 def reference_agents(spec: Any) -> dict[str, Any]:
     """The four reference agents on ``spec``: zero action, the base DS, Linear+RDS fitted on the
     training demonstrations 0-2 (as the bench fits DS agents) and the tracker of the scored demonstration."""
-    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.agents.ds_settings import fit_bench_agent
     from rds_gym.agents.references import TrackerAgent, ZeroAgent, base_ds_agent
 
-    demos = tuple(range(min(3, len(spec.demonstrations))))
     return {
         "zero": ZeroAgent(spec),
         "base-ds": base_ds_agent(spec),
-        "Linear+RDS": DSAgent.from_spec(spec, "Linear+RDS", demos=demos),
+        "Linear+RDS": fit_bench_agent(spec, "Linear+RDS"),
         "tracker": TrackerAgent(spec),
     }
 

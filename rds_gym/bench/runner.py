@@ -123,15 +123,14 @@ def _train_ds(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
     import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
-    from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.agents.ds_settings import fit_bench_agent
     from rds_gym.envs import task_spec
 
     kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
     env = gym.make(job.env_id, **kwargs)
     try:
         spec = task_spec(env)
-        demos = tuple(range(min(3, len(spec.demonstrations))))
-        agent = DSAgent.from_spec(spec, job.agent, demos=demos)
+        agent = fit_bench_agent(spec, job.agent)
     finally:
         env.close()
     return agent, {"train_seconds": agent.fit_seconds_, "env_samples": 0, "curve": []}

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rds_gym import catalogue, validation
+from rds_gym.catalogue import AUTHORS_GP, ML_RELATIVE_BOUNDS
 
 # Paper Table I (M_e / Q10 / Q90): SEA in mm², V_rmse in mm/s. The paper has no DMP row.
 PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -23,32 +24,16 @@ PAPER_TABLE_I: dict[str, tuple[tuple[float, float, float], tuple[float, float, f
 TABLE_METHODS = catalogue.TABLE_I
 """Table I's registry methods in order (:data:`rds_gym.catalogue.TABLE_I`); the last is rds-gym's variant."""
 
-ML_RELATIVE_BOUNDS = (1e-3, 10.0)
-"""Plain maximum likelihood: the length bounded only to 0.001-10 × the data's extent (0.1 mm to
-metres on LASA), so wide that it is reported, per row, whether it ever binds."""
-
-AUTHORS_GP: dict[str, Any] = {
-    "optimize_hyperparameters": False,
-    "signal_variance": 1.0,
-    "squared_length_scale": 2.0,
-    "noise_variance": 0.3,
-}
-"""The authors' fixed GP (their ``main_LASA.m``: ``logtheta = [log(2); log(sqrt(1)); log(sqrt(.3))]``
-with the kernel ``exp(-|d|²/(2 l))``): σ_k² = 1, l = 2 mm² (a 1.41 mm length), σ_n² = 0.3."""
-
 GP_REGIMES: dict[str, dict[str, Any]] = {
-    "bounded": {},
-    "ml": {"relative_length_bounds": ML_RELATIVE_BOUNDS},
-    "authors": AUTHORS_GP,
+    **catalogue.GP_REGIMES,
     # the readings of :mod:`rds_gym.experiments.gp_readings`: the learner is fitted with fixed GPs
     # (cheap), then its GPs are refitted on its own training data by the reading's rule
     "gpml": AUTHORS_GP,
     "gpml, per output": AUTHORS_GP,
     "ml, per output": {"relative_length_bounds": ML_RELATIVE_BOUNDS, "optimize_hyperparameters": False},
 }
-"""GP hyper-parameter regimes of the RDS / LMDS rows: the registry's maximum likelihood with the
-length bounded to 0.1-0.3 × the data's extent (``"bounded"``), plain maximum likelihood as the
-paper's Sec. V-A says (``"ml"``), and the authors' short fixed GP (``"authors"``)."""
+"""GP hyper-parameter regimes of the RDS / LMDS rows: :data:`rds_gym.catalogue.GP_REGIMES` (bounded,
+plain maximum likelihood, the authors' fixed GP) and the readings below."""
 
 REFIT_READINGS = ("gpml", "gpml, per output", "ml, per output")
 """Regimes whose GPs :func:`rds_gym.experiments.gp_fits.refit_gps` refits after the learner's fit."""
