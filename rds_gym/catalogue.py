@@ -1,5 +1,5 @@
-"""The catalogue: every built-in method, in the order the tables show them, and the protocol defaults
-they share (Table I's training demonstrations, RDS's ``t_f`` rule).
+"""The catalogue: every built-in method, in the order the tables show them, and the defaults they share
+(RDS's ``t_f`` rule; the training demonstrations are the protocol's, :data:`rds_gym.protocol.TRAIN_DEMOS`).
 
 This is the registry every part of rds-gym reads -- the experiments, the CLI, :class:`~rds_gym.agents.DSAgent`
 and the bench -- so adding a method is one :func:`register_method` call (the machinery is in
@@ -41,7 +41,6 @@ from rds_gym.learner import Learner, as_demos
 from rds_gym.registry import DataRule, Method, Registry
 
 __all__ = [
-    "TRAIN_DEMOS",
     "GP_REGIMES",
     "T_F_FACTOR",
     "t_f_rule",
@@ -52,10 +51,6 @@ __all__ = [
     "make_learner",
     "fit_method",
 ]
-
-TRAIN_DEMOS: tuple[int, ...] = (0, 1, 2)
-"""Table I's protocol: every method learns a LASA shape from its first three demonstrations (the paper
-shows them; the other four are held out)."""
 
 T_F_FACTOR = 1.2
 """RDS's ``t_f`` is this many times the training demonstrations' end time: the paper uses values

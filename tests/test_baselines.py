@@ -26,6 +26,7 @@ from rds_gym.agents.learned import LearnedAgent
 from rds_gym.agents.training import TrainResult, plain_env, train
 from rds_gym.agents.variant import get_variant
 from rds_gym.envs import task_spec
+from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES, TUNING_SHAPES
 
 LASA = "rds_gym/LasaDraw-v0"
 TINY = {
@@ -186,10 +187,13 @@ def test_configs_have_defaults_and_resolve(variant: str) -> None:
 
 def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:
     optuna = pytest.importorskip("optuna")
-    for shape in search.TEST_SHAPES:
+    for shape in TEST_SHAPES + SKILL_TEST_SHAPES:  # every track's reported shapes
         with pytest.raises(ValueError, match="test shape"):
             search.check_tuning_shapes((shape,))
-    assert set(search.TUNING_SHAPES).isdisjoint(search.TEST_SHAPES)
+    assert search.TUNING_SHAPES is TUNING_SHAPES  # the protocol's list, not a copy
+    assert set(search.REFUSED_SHAPES) == set(TEST_SHAPES) | set(SKILL_TEST_SHAPES)
+    assert set(search.TUNING_SHAPES).isdisjoint(search.REFUSED_SHAPES)
+    assert search.check_tuning_shapes(TUNING_SHAPES) == TUNING_SHAPES
     ppo_study, sac_study = (optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)) for _ in "ab")
     ppo_v, sac_v = get_variant("ppo"), get_variant("sac")
     for _ in range(20):

@@ -21,7 +21,6 @@ from rds_gym import bench, cli, validation
 from rds_gym.bench import command as bench_command
 from rds_gym.bench import figures, runner
 from rds_gym.bench import summary as summary_module
-from rds_gym.bench.protocol import Protocol
 from rds_gym.bench.runner import (
     Job,
     RecordError,
@@ -33,6 +32,7 @@ from rds_gym.bench.runner import (
 )
 from rds_gym.bench.summary import write_summary
 from rds_gym.bench.tables import agent_table, episode_rows, glance_table
+from rds_gym.protocol import Protocol
 
 LASA = "rds_gym/LasaDraw-v0"
 
@@ -114,8 +114,8 @@ def test_local_run_is_resumable_and_records_failures(tmp_path):
 def test_offset_starts_are_where_the_protocol_says(tmp_path):
     from rds_gym.agents.ds_agent import DSAgent
     from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
-    from rds_gym.bench.protocol import offset_starts
     from rds_gym.envs import make, task_spec
+    from rds_gym.protocol import offset_starts
 
     env = make(LASA, shape="Angle")
     spec = task_spec(env)
@@ -439,8 +439,8 @@ def test_workers_die_with_a_killed_bench(tmp_path):
 
 # -- the protocol (issue 12) --------------------------------------------------------------------------
 def test_the_shape_lists_follow_the_turning_angle():
-    from rds_gym.bench.protocol import TEST_SHAPES, TUNING_SHAPES, TURNING_ANGLES_DEG, turning_angle
     from rds_gym.data import lasa
+    from rds_gym.protocol import TEST_SHAPES, TUNING_SHAPES, TURNING_ANGLES_DEG, turning_angle
 
     assert not set(TEST_SHAPES) & set(TUNING_SHAPES)
     for name, angle in TURNING_ANGLES_DEG.items():
@@ -454,7 +454,7 @@ def test_the_shape_lists_follow_the_turning_angle():
 
 
 def test_offset_draws_are_the_same_for_everyone_and_of_the_right_length():
-    from rds_gym.bench.protocol import offset_starts, validation_starts
+    from rds_gym.protocol import offset_starts, validation_starts
 
     a = offset_starts("Sshape", 1, 10.0, 20)
     assert a.shape == (20, 2) and np.allclose(np.linalg.norm(a, axis=1), 10.0)
@@ -498,7 +498,7 @@ def test_stall_definition_on_analytic_paths_and_on_every_demonstration():
 def test_bootstrap_intervals_against_scipy():
     from scipy import stats
 
-    from rds_gym.bench.protocol import bootstrap_ci, bootstrap_ratio_ci
+    from rds_gym.protocol import bootstrap_ci, bootstrap_ratio_ci
 
     rng = np.random.default_rng(3)
     x = rng.normal(10.0, 2.0, 200)

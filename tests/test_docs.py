@@ -282,7 +282,7 @@ def test_each_examples_agent_passes_the_skill_track_and_runs_an_episode(name: st
     import rds_gym.bench
     from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
     from rds_gym.bench.protocol import SKILL_PROTOCOL, check_information
-    from rds_gym.catalogue import TRAIN_DEMOS
+    from rds_gym.protocol import TRAIN_DEMOS
 
     calls = []
 

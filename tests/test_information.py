@@ -20,9 +20,9 @@ from rds_gym.bench.protocol import (
     check_information,
     skill_test_shapes,
 )
-from rds_gym.catalogue import TRAIN_DEMOS
 from rds_gym.data import Demonstration
 from rds_gym.envs import make, observed_information, task_spec
+from rds_gym.protocol import TRAIN_DEMOS
 
 HELD_OUT = 4
 SHAPE = "Sshape"

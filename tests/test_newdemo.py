@@ -33,8 +33,8 @@ from rds_gym.bench.protocol import (
 from rds_gym.bench.runner import Job
 from rds_gym.bench.summary import write_summary
 from rds_gym.bench.tables import EPISODE_FIELDS, episode_rows, update_table
-from rds_gym.catalogue import TRAIN_DEMOS
 from rds_gym.envs import make, task_spec
+from rds_gym.protocol import TRAIN_DEMOS
 
 SHAPE = "Sshape"
 HELD_OUT = 3

@@ -25,8 +25,8 @@ from rds_gym.agents.wrappers import AUTHORITY, RDSResidualAction, RDSResidualMap
 from rds_gym.bench.evaluate import env_kwargs, evaluate_agent
 from rds_gym.bench.protocol import SKILL_PROTOCOL, SKILL_TEST_SHAPES, InformationError, check_information
 from rds_gym.bench.runner import Job, _train_ds
-from rds_gym.catalogue import TRAIN_DEMOS
 from rds_gym.envs import observed_information, task_spec
+from rds_gym.protocol import TRAIN_DEMOS
 
 LASA = "rds_gym/LasaDraw-v0"
 VARIANTS = ("rds-residual-ppo", "rds-residual-sac")

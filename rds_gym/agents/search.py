@@ -12,8 +12,9 @@ stopped (deadline, Ctrl-C, SIGTERM) is recorded as failed, so the storage stays 
 
 Protocol, fixed before any trial ran:
 
-- **Shapes**: :data:`TUNING_SHAPES` (Trapezoid, Sine, Leaf_2) only; the test shapes
-  (:data:`TEST_SHAPES`: Angle, GShape, Sshape, Snake) are refused.
+- **Shapes**: :data:`rds_gym.protocol.TUNING_SHAPES` (Trapezoid, Sine, Leaf_2) only; every track's
+  test shapes (:data:`REFUSED_SHAPES`: the offsets track's 4, :data:`rds_gym.protocol.TEST_SHAPES`,
+  and the skill track's 8, :data:`rds_gym.protocol.SKILL_TEST_SHAPES`) are refused.
 - **Search space**: rl-baselines3-zoo's ``sample_ppo_params`` / ``sample_sac_params`` ranges
   (:func:`sample_ppo` / :func:`sample_sac`), narrowed only where a value cannot run here (see each).
 - **Budget**: each trial trains :data:`TRIAL_SEEDS` seeds per tuning shape (:func:`trial_seeds`) for
@@ -55,21 +56,22 @@ import gymnasium as gym
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.agents.episodes import TRAIN_DEMOS, run_episode
+from rds_gym.agents.episodes import run_episode
 from rds_gym.agents.learned import LearnedAgent
 from rds_gym.agents.training import LASA_ENV_ID, train
 from rds_gym.agents.variant import get_variant
 from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
 from rds_gym.data import lasa
 from rds_gym.envs import agent_observation_kwargs
+from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES, TRAIN_DEMOS, TUNING_SHAPES
 
 SEARCH_VERSION = 3
 """Bumped whenever the protocol (space, budget, objective, seeds) changes: a new study, never a mixed one."""
 ADOPTED: dict[str, int] = {"ppo": 2}
 """The study whose best trial each searched agent's ``configs/<agent>.yml`` LasaDraw entry holds."""
 TRIAL_SEEDS: tuple[int, ...] = (0, 1, 2)
-TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
-TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
+REFUSED_SHAPES: tuple[str, ...] = tuple(dict.fromkeys(TEST_SHAPES + SKILL_TEST_SHAPES))
+"""The shapes a search refuses: every track's reported shapes (the protocol's, never a copy)."""
 AGENTS: tuple[str, ...] = ("ppo", "sac")
 TRIAL_STEPS: dict[str, int] = {"ppo": 150_000, "sac": 50_000}
 VALIDATION_DEMOS: tuple[int, ...] = TRAIN_DEMOS
@@ -91,8 +93,10 @@ def check_tuning_shapes(shapes: tuple[str, ...]) -> tuple[str, ...]:
     """The shapes, validated: LASA names, none of them a test shape (``ValueError`` otherwise)."""
     for s in shapes:
         validation.choice("shape", s, tuple(lasa.NAMES))
-        if s in TEST_SHAPES:
-            raise ValueError(f"{s} is a test shape; tuning uses only {TUNING_SHAPES} (never {TEST_SHAPES})")
+        if s in REFUSED_SHAPES:
+            raise ValueError(
+                f"{s} is a test shape; tuning uses only {TUNING_SHAPES} (never {REFUSED_SHAPES})"
+            )
     return shapes
 
 

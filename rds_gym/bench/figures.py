@@ -12,9 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rds_gym.bench.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
 from rds_gym.bench.tables import REFERENCE_AGENT, agent_table, aligned_curves, comparison_shapes  # noqa: E402
+from rds_gym.envs import is_lasa  # noqa: E402
 from rds_gym.plotting import save  # noqa: E402
+from rds_gym.protocol import TEST_SHAPES, bootstrap_ci  # noqa: E402
 
 __all__ = [
     "paths_figure",
@@ -48,7 +49,7 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
 
     recs = [
         r for r in records
-        if r.get("status") == "ok" and r["job"]["shape"] == shape and "LasaDraw" in r["job"]["env_id"]
+        if r.get("status") == "ok" and r["job"]["shape"] == shape and is_lasa(r["job"]["env_id"])
         and r["job"]["seed"] == seed
     ]  # fmt: skip
     if not recs:
@@ -310,7 +311,7 @@ def write_all(
     curves = curve_rows(records) if curves is None else curves
     written: list[Path | None] = []
     shapes = sorted({
-        r["job"]["shape"] for r in records if r.get("status") == "ok" and "LasaDraw" in r["job"]["env_id"]
+        r["job"]["shape"] for r in records if r.get("status") == "ok" and is_lasa(r["job"]["env_id"])
     })  # fmt: skip
     for shape in [s for s in TEST_SHAPES if s in shapes] or shapes[:4]:
         written.append(paths_figure(records, shape, out / f"paths_{shape}.png"))

@@ -14,6 +14,7 @@ import numpy as np
 from rds_gym import catalogue, validation
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
+from rds_gym.protocol import TRAIN_DEMOS
 
 N_HELDOUT = 4  # LASA has 7 demonstrations per shape; the paper trains on the first 3
 
@@ -41,7 +42,7 @@ class Protocol:
     arrival_tol : radius (mm) of the first arrival at which the second reproduction is cut.
     """
 
-    n_demos: int = len(catalogue.TRAIN_DEMOS)
+    n_demos: int = len(TRAIN_DEMOS)
     n_samples: int = 100
     n_drop: int = 10
     t_f_factor: float = catalogue.T_F_FACTOR

@@ -3,7 +3,7 @@
 The paper's RDS can wait in a spurious equilibrium of ``f + u`` (``u = -f`` there) until its clock
 switches ``u`` off at ``t_f`` (paper Sec. V-D). This experiment counts those stalls for every DS agent
 in pure rollouts (:func:`rds_gym.generators.integrate.rollout`, no physics), from the bench's offset
-starts (:func:`rds_gym.bench.protocol.offset_starts`: 0, 2, 5, 10, 20 mm around each of the 3 training
+starts (:func:`rds_gym.protocol.offset_starts`: 0, 2, 5, 10, 20 mm around each of the 3 training
 starts, 20 seeded directions per non-zero offset, the very draws the bench uses), on the bench's test
 shapes (or any given), and scores each reproduction against the demonstration it starts from.
 
@@ -20,7 +20,7 @@ Protocol (fixed before the numbers were looked at)
     time stalled (the time covered by stalled windows), the SEA against the reference (paper's: the path
     re-sampled along its arc length), the time to the goal (first arrival within 1 mm; the horizon if
     never) and the final distance. Intervals: percentile bootstrap 95 % (2000 resamples) over the
-    reproductions, stratified by shape (:func:`rds_gym.bench.protocol.bootstrap_ci`).
+    reproductions, stratified by shape (:func:`rds_gym.protocol.bootstrap_ci`).
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ SEDS_SHARED = ("SEDS+RDS", "SEDS+RDS-switch")
 
 
 def _default_shapes() -> tuple[str, ...]:
-    from rds_gym.bench.protocol import TEST_SHAPES
+    from rds_gym.protocol import TEST_SHAPES
 
     return TEST_SHAPES
 
@@ -100,7 +100,7 @@ def build_agents(shape: str, agents: Sequence[str] = AGENTS) -> dict[str, Any]:
 
 
 def _starts(shape: str, demos: Sequence[Any], offsets: Sequence[float], draws: int) -> list[dict]:
-    from rds_gym.bench.protocol import offset_starts
+    from rds_gym.protocol import offset_starts
 
     starts = []
     for i, demo in enumerate(demos):
@@ -118,7 +118,7 @@ def shape_rows(
     dt: float = DT,
 ) -> list[dict]:
     """One row per (agent, start) on ``shape``: stalled, time stalled, SEA, time to goal, final distance."""
-    from rds_gym.bench.protocol import N_DRAWS, OFFSETS_MM
+    from rds_gym.protocol import N_DRAWS, OFFSETS_MM
 
     offsets = OFFSETS_MM if offsets is None else tuple(offsets)
     draws = N_DRAWS if draws is None else int(draws)
@@ -206,7 +206,7 @@ def _job(args: tuple[str, tuple[str, ...], tuple[float, ...] | None, int | None]
 
 
 def _ci(rows: list[dict], key: str, statistic: Any = np.mean) -> tuple[float, float, float]:
-    from rds_gym.bench.protocol import bootstrap_ci
+    from rds_gym.protocol import bootstrap_ci
 
     shapes = sorted({r["shape"] for r in rows})
     runs = [[float(r[key]) for r in rows if r["shape"] == s] for s in shapes]
@@ -251,7 +251,7 @@ def run(
 ) -> list[dict]:
     """Measure every agent's stalls on ``shapes`` (default the bench's test shapes); write
     ``stall.csv`` (one row per reproduction), ``stall.md`` and ``stall.png`` into ``out``."""
-    from rds_gym.bench.protocol import OFFSETS_MM
+    from rds_gym.protocol import OFFSETS_MM
 
     t0 = time.perf_counter()
     shapes = _default_shapes() if shapes is None else tuple(shapes)

@@ -38,7 +38,7 @@ reason:
    95 deg apart on one joint, too fast for the base system on an arm).
 
 *The starts.* Seven motions to the one goal from seven starts, as LASA has seven demonstrations of a
-shape: demonstrations 0-2 (the training ones, :data:`rds_gym.catalogue.TRAIN_DEMOS`) start on a
+shape: demonstrations 0-2 (the training ones, :data:`rds_gym.protocol.TRAIN_DEMOS`) start on a
 circle around the configured ``start`` at 0, 120 and 240 deg, the held-out 3-5 between them at 60,
 180 and 300 deg, and 6 at the configured start itself (the centre). The circle's plane is orthogonal
 to both the straight line and the line's offset (:func:`start_plane`), so the starts differ in a
@@ -88,13 +88,13 @@ import numpy as np
 import numpy.typing as npt
 
 from rds_gym import validation
-from rds_gym.catalogue import TRAIN_DEMOS
 from rds_gym.data.synthetic import TWENTY_DEG, via_line_demonstration
 from rds_gym.envs import render
 from rds_gym.envs.controllers import JointVelocityController
 from rds_gym.envs.robot import Arm, ArmModel, arm_model
 from rds_gym.envs.tasks.base import ReferenceTask
 from rds_gym.envs.tasks.scoring import RewardConfig
+from rds_gym.protocol import TRAIN_DEMOS
 
 DEFAULT_MAX_SPEED = 2.0
 """Default action scale (rad/s per joint): above the references' peak joint speed (1.14 rad/s) and the
