@@ -144,19 +144,32 @@ def _run_experiments(args: argparse.Namespace) -> int:
 
 
 # -- replay ------------------------------------------------------------------------------------------
-def _make_env(env_id: str, shape: str | None, **kwargs):  # noqa: ANN202 - a gymnasium.Env
-    import gymnasium as gym
-
-    import rds_gym  # noqa: F401  (registers the environments)
-    from rds_gym.envs import ENV_IDS
+def _env_kwargs(env_id: str, shape: str | None, **kwargs: Any) -> dict[str, Any]:
+    """``kwargs`` with ``--shape``; ``UsageError`` for an unknown id or a shape where there are none."""
+    from rds_gym.envs import ENV_IDS, is_lasa
 
     if env_id not in ENV_IDS:
         raise UsageError(f"unknown environment {env_id!r}; rds-gym provides {', '.join(ENV_IDS)}")
     if shape is not None:
-        if "LasaDraw" not in env_id:
+        if not is_lasa(env_id):
             raise UsageError(f"{env_id} has no shapes; --shape is for rds_gym/LasaDraw-v0")
         kwargs["shape"] = shape
-    return gym.make(env_id, **kwargs)
+    return kwargs
+
+
+def _make_env(env_id: str, shape: str | None, **kwargs):  # noqa: ANN202 - a gymnasium.Env
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+
+    return gym.make(env_id, **_env_kwargs(env_id, shape, **kwargs))
+
+
+def _task_spec(env_id: str, shape: str | None) -> Any:
+    """The TaskSpec of ``--env`` / ``--shape`` (no simulation is started)."""
+    from rds_gym.envs import task_spec
+
+    return task_spec(env_id, **_env_kwargs(env_id, shape))
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -245,17 +258,14 @@ def _load_cli_agent(args: argparse.Namespace) -> tuple[Any, str, str | None]:
     """The agent of ``--agent`` and the task it acts in: a saved agent's own, or ``--env`` / ``--shape``."""
     from rds_gym.agents.loading import load_agent
     from rds_gym.catalogue import method_names
+    from rds_gym.envs import is_lasa
 
     params = _key_values(getattr(args, "params", None), "--params")
     if args.agent in method_names():
         env_id = args.env or "rds_gym/LasaDraw-v0"
-        if "LasaDraw" in env_id and args.shape is None:
+        if is_lasa(env_id) and args.shape is None:
             raise UsageError(f"--agent {args.agent} on {env_id} needs --shape (the shape to learn and draw)")
-        env = _make_env(env_id, args.shape)
-        try:
-            agent = load_agent(args.agent, env=env, method_params=params)
-        finally:
-            env.close()
+        agent = load_agent(args.agent, env=_task_spec(env_id, args.shape), method_params=params)
         return agent, env_id, args.shape
     if params:
         raise UsageError("--params sets a method's parameters; a saved agent has its own")
@@ -275,16 +285,11 @@ def _load_cli_agent(args: argparse.Namespace) -> tuple[Any, str, str | None]:
 def _evaluate(args: argparse.Namespace) -> int:
     from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
     from rds_gym.bench.tables import agent_table
-    from rds_gym.envs import task_spec
 
     conditions = tuple(c for c in CONDITIONS if c.name in args.conditions)
     out = _out_dir(args.out, ("episodes.csv", "summary.md"))  # before anything runs
     agent, env_id, shape = _load_cli_agent(args)
-    env = _make_env(env_id, shape)
-    try:
-        n = len(task_spec(env).references)
-    finally:
-        env.close()
+    n = len(_task_spec(env_id, shape).references)
     demos = tuple(i % n for i in range(args.episodes))
     t0 = time.perf_counter()
     episodes = evaluate_agent(agent, env_id, shape, conditions=conditions, demos=demos, seed=args.seed)
@@ -384,13 +389,7 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _control_dt(env_id: str, shape: str | None) -> float:
-    from rds_gym.envs import task_spec
-
-    env = _make_env(env_id, shape)
-    try:
-        return float(task_spec(env).control_dt)
-    finally:
-        env.close()
+    return float(_task_spec(env_id, shape).control_dt)
 
 
 # -- parser ------------------------------------------------------------------------------------------

@@ -143,6 +143,63 @@ def test_good_reset_options():
         env.close()
 
 
+@pytest.mark.parametrize("env_id", [LASA, JOINT])
+def test_reset_option_start_starts_there_and_scores_against_the_demo(env_id):
+    env = gym.make(env_id)
+    spec = env.unwrapped.task_spec
+    try:
+        d = spec.dim
+        start = spec.starts[1] + np.linspace(-0.02, 0.03, d) * (100.0 if spec.units == "mm" else 1.0)
+        obs, info = env.reset(seed=3, options={"demo": 1, "start": start})
+        assert info["demo"] == 1
+        np.testing.assert_allclose(spec.position(obs), start, atol=1e-3 if spec.units == "mm" else 1e-4)
+        assert env.unwrapped.demo_index == 1  # still scored against demonstration 1
+        np.testing.assert_array_equal(env.unwrapped.reference.pos, spec.references[1].pos)
+        # the start given is the reference's own: the very same episode as without the option
+        a = env.reset(seed=3, options={"demo": 2})[0]
+        b = env.reset(seed=3, options={"demo": 2, "start": list(spec.starts[2])})[0]
+        np.testing.assert_array_equal(a, b)
+        assert env.reset(seed=3, options={"demo": 2, "start": None})[0].tolist() == a.tolist()
+        lo, hi = spec.position_bounds[:, 0], spec.position_bounds[:, 1]
+        env.reset(options={"start": hi})  # the bounds themselves are inside
+        bad = [
+            (np.zeros(d + 1), ValueError, "shape"),
+            ([float("nan")] * d, ValueError, "NaN|finite"),
+            ("ab", (TypeError, ValueError), "start"),
+            (hi + 1.0, ValueError, "inside the position bounds"),
+            (lo - 1e-9, ValueError, "axes"),
+        ]
+        for value, error, match in bad:
+            with pytest.raises(error, match=match):
+                env.reset(seed=0, options={"demo": 0, "start": value})
+            with pytest.raises(ResetNeeded):  # a refused reset leaves no episode
+                env.step(np.zeros(d, dtype=np.float32))
+    finally:
+        env.close()
+
+
+def test_the_offset_starts_go_through_the_reset_option():
+    """The bench's offset episode is the episode from ``reset(options={"start": ...})``: the same path."""
+    from rds_gym.agents.references import base_ds_agent
+    from rds_gym.bench.evaluate import run_episode
+
+    env = gym.make(LASA, shape="Angle")
+    try:
+        spec = env.unwrapped.task_spec
+        agent = base_ds_agent(spec)
+        offset = np.array([3.0, -4.0])
+        rec = run_episode(env, agent, 1, seed=5, offset=offset)
+        obs, _ = env.reset(seed=5, options={"demo": 1, "start": spec.starts[1] + offset})
+        np.testing.assert_allclose(spec.position(obs), spec.starts[1] + offset, atol=1e-3)
+        from rds_gym.agents.episodes import run_episode as one_episode
+
+        same = one_episode(env, agent, 1, 5, start=spec.starts[1] + offset)
+        assert rec["sea"] == same["sea"] and rec["steps"] == same["steps"]
+        assert rec["path"][0] == pytest.approx(list(spec.starts[1] + offset), abs=1e-3)
+    finally:
+        env.close()
+
+
 def test_two_point_demonstrations_work():
     env = gym.make(LASA, shape="Sine", n_points=2, demo=0)
     u = env.unwrapped

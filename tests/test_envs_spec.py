@@ -230,3 +230,150 @@ def test_reference_offsets_add_the_aligned_reference_ahead_relative_to_the_posit
 def test_bad_reference_offsets_raise(offsets, error):
     with pytest.raises(error, match="reference_offsets"):
         gym.make("rds_gym/LasaDraw-v0", reference_offsets=offsets)
+
+
+# -- the spec from the id and the arguments, without PyBullet ---------------------------------------
+def assert_same_spec(a: TaskSpec, b: TaskSpec) -> None:
+    """Field by field: arrays equal bit for bit, demonstrations and references too."""
+    for f in dataclasses.fields(TaskSpec):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name in ("demonstrations", "references"):
+            assert len(x) == len(y), f.name
+            for d, e in zip(x, y, strict=True):
+                for arr in ("pos", "vel", "t"):
+                    np.testing.assert_array_equal(getattr(d, arr), getattr(e, arr), err_msg=f.name)
+        elif isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+            assert x.dtype == y.dtype and not x.flags.writeable, f.name
+        else:
+            assert x == y, f.name
+
+
+STATIC_CASES = [
+    (LASA, {}),
+    (LASA, {"shape": "Sshape", "demos": [0, 1, 2], "reference_offsets": [0, 5, 10, 20]}),
+    (LASA, {"shape": "Angle", "demo": 4, "n_points": 100, "start_noise": 0.5, "max_speed": 80.0}),
+    (LASA, {"shape": "Snake", "robot": "kuka_iiwa", "max_steps": 300, "reference_source": "scored"}),
+    (LASA, {"shape": "GShape", "perturbation": {"kind": "hold", "start": 1.0, "duration": 1.0}}),
+    (JOINT, {}),
+    (JOINT, {"robot": "kuka_iiwa", "reference_offsets": [0, 5], "goal_tolerance": 0.1}),
+    (JOINT, {"start_noise": 0.05, "control_dt": 0.05, "max_steps": 150, "gain": 2.0}),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), STATIC_CASES)
+def test_the_spec_from_the_id_is_the_made_environments(env_id, kwargs):
+    assert_same_spec(task_spec(env_id, **kwargs), task_spec_of(env_id, **kwargs))
+
+
+def test_every_registered_id_has_its_spec_without_pybullet(monkeypatch):
+    import pybullet
+
+    from rds_gym.envs import ENV_IDS
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("task_spec(env_id) connected to PyBullet")
+
+    monkeypatch.setattr(pybullet, "connect", refuse)
+    for env_id in ENV_IDS:
+        spec = task_spec(env_id, max_episode_steps=50)  # a make-only keyword: no effect on the spec
+        assert spec.env_id == env_id
+    monkeypatch.undo()
+    for env_id in ENV_IDS:
+        assert_same_spec(task_spec(env_id), task_spec_of(env_id))
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "error", "match"),
+    [
+        (LASA, {"shape": "NoSuchShape"}, ValueError, "shape"),
+        (LASA, {"colour": "red"}, TypeError, "colour"),
+        (LASA, {"max_speed": -1.0}, ValueError, "max_speed"),
+        (LASA, {"demos": [0, 9]}, ValueError, "demos"),
+        (LASA, {"reference_offsets": [5, 5]}, ValueError, "reference_offsets"),
+        (LASA, {"robot": "ur5"}, ValueError, "robot"),
+        (JOINT, {"shape": "Angle"}, TypeError, "shape"),
+        (JOINT, {"start": [0.0] * 8, "goal": [0.1 * i for i in range(1, 9)]}, ValueError, "joint angles"),
+        ("CartPole-v1", {}, ValueError, "rds_gym/LasaDraw-v0"),
+    ],
+)
+def test_the_spec_from_the_id_checks_the_arguments_as_make_does(env_id, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        task_spec(env_id, **kwargs)
+    if env_id != "CartPole-v1":
+        with pytest.raises(error, match=match):
+            gym.make(env_id, **kwargs)
+
+
+def test_keyword_arguments_need_an_id(angle):
+    with pytest.raises(TypeError, match="environment id"):
+        task_spec(angle, shape="Sshape")
+
+
+def test_the_urdf_joint_limits_are_pybullets():
+    from rds_gym.envs.robot import ROBOTS, Arm, joint_limits
+    from rds_gym.envs.sim import Sim
+
+    for name in ROBOTS:
+        sim = Sim()
+        try:
+            arm = Arm(sim, name)
+            limits = joint_limits(name)
+            assert limits.dof == arm.dof
+            np.testing.assert_array_equal(limits.lower, arm.lower)
+            np.testing.assert_array_equal(limits.upper, arm.upper)
+        finally:
+            sim.close()
+
+
+def test_is_lasa_names_the_lasa_ids():
+    from rds_gym.envs import ENV_IDS, LASA_ENV_IDS, is_lasa
+
+    assert LASA_ENV_IDS == (LASA,) and is_lasa(LASA)
+    assert not any(is_lasa(x) for x in (JOINT, "CartPole-v1", "LasaDraw", None, 3))
+    assert set(LASA_ENV_IDS) <= set(ENV_IDS)
+
+
+# -- the observation layout: the task's one home for it ----------------------------------------------
+@pytest.mark.parametrize(("env_id", "kwargs"), STATIC_CASES)
+def test_the_spec_gives_the_environments_spaces_and_layout(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    try:
+        spec = task_spec(env)
+        layout = spec.observation_layout
+        assert layout == env.unwrapped.task.layout  # the task's own, not a copy of its arithmetic
+        assert spec.observation_space() == env.observation_space
+        assert spec.action_space() == env.action_space
+        assert (layout.position, layout.velocity, layout.phase) == (
+            spec.position_slice, spec.velocity_slice, spec.phase_index,
+        )  # fmt: skip
+        assert layout.reference == spec.reference_slice and layout.size == env.observation_space.shape[0]
+        static = task_spec(env_id, **kwargs)
+        assert static.observation_space() == env.observation_space
+    finally:
+        env.close()
+
+
+def test_the_layout_builds_the_environments_observation():
+    from rds_gym.envs.tasks.observation import ObservationLayout
+
+    env = gym.make(LASA, shape="Sshape", reference_offsets=[0, 3, 40])
+    try:
+        spec = task_spec(env)
+        layout = spec.observation_layout
+        obs, _ = env.reset(seed=0, options={"demo": 2})
+        task = env.unwrapped.task
+        ahead = aligned_reference(spec.references[task.guide], spec.control_dt, spec.max_steps + 40)
+        for k in range(1, 4):
+            obs, *_ = env.step(np.array([0.3, -0.2], dtype=np.float32))
+            x, v = spec.position(obs), spec.velocity(obs)
+            built = layout.values(x, v, float(spec.phase(obs)), ahead, k)
+            space = env.observation_space
+            np.testing.assert_allclose(np.clip(built, space.low, space.high), obs, atol=1e-3)
+            for i, off in enumerate(spec.reference_offsets):
+                np.testing.assert_allclose(obs[layout.reference_point(i)], ahead[k + off] - x, atol=1e-3)
+        with pytest.raises(IndexError):
+            layout.reference_point(3)
+        assert ObservationLayout(7).size == 15 and ObservationLayout(2, (0, 5)).size == 9
+    finally:
+        env.close()

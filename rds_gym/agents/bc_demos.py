@@ -2,11 +2,12 @@
 
 Unlike bc-ppo's data (:func:`rds_gym.agents.bc.demonstration_pairs` drives the environment with the
 teacher, ~4 k steps per shape), the training pairs here are built from the training demonstrations
-without stepping any environment (:func:`demonstration_pairs`; the environment is built only to read
-its task spec and observation layout). For each training demonstration and control time ``t_k = k *
-control_dt`` up to its end plus ``tail_s``, the observation is the one the environment would show an
-arm on the demonstration (:func:`demo_observation`: position, velocity, phase and, with the env's
-``reference_offsets``, the reference points ahead relative to the position), labelled with the
+without building any environment (:func:`demonstration_pairs`; the task spec from the id and the
+arguments, :func:`rds_gym.envs.task_spec`, holds the observation layout and its bounds). For each
+training demonstration and control time ``t_k = k * control_dt`` up to its end plus ``tail_s``, the
+observation is the one the environment would show an arm on the demonstration
+(:func:`demo_observation`: position, velocity, phase and, with the env's ``reference_offsets``, the
+reference points ahead relative to the position, built by the task's layout), labelled with the
 teacher's action there (:func:`rds_gym.agents.bc.teacher_action`). ``noisy_copies`` more copies
 perturb position and velocity with Gaussian noise, labelled by the teacher at the perturbed position
 (DART's idea without the rollouts): ``position_noise`` = 1 mm is the deviation DART's action noise
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from rds_gym import validation
@@ -67,16 +67,13 @@ def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray
 
 
 def _observation(spec: Any, ref: Any, k: int, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """:func:`demo_observation` with the reference ``ref`` (a :class:`~rds_gym.data.Demonstration`)."""
-    parts: list[np.ndarray] = [
-        np.asarray(x, float),
-        np.asarray(v, float),
-        np.array([k * spec.control_dt / ref.duration]),
-    ]
-    if spec.reference_offsets:
-        ahead = aligned_reference(ref, spec.control_dt, k + max(spec.reference_offsets))
-        parts += [ahead[k + o] - x for o in spec.reference_offsets]
-    return np.concatenate(parts)
+    """:func:`demo_observation` with the reference ``ref`` (a :class:`~rds_gym.data.Demonstration`),
+    built by the task's own layout (``spec.observation_layout``)."""
+    layout = spec.observation_layout
+    offsets = layout.reference_offsets
+    ahead = aligned_reference(ref, spec.control_dt, k + max(offsets)) if offsets else np.zeros((1, spec.dim))
+    phase = k * spec.control_dt / ref.duration
+    return np.array(layout.values(np.asarray(x, float), np.asarray(v, float), phase, ahead, k))
 
 
 def demonstration_pairs(
@@ -92,17 +89,12 @@ def demonstration_pairs(
     after those of the training demonstrations (which stay the very same pairs), its observations
     referring to itself: the reference an agent observes when it is scored against it.
     """
-    env = gym.make(env_id, **env_kwargs)
-    try:
-        spec = task_spec(env)
-        space = env.observation_space
-    finally:
-        env.close()
+    spec = task_spec(env_id, **env_kwargs)  # no simulation: the spec holds the layout and its bounds
+    space = spec.observation_space()
     if spec.task != "lasa_draw":
         raise ValueError(
             f"bc from demonstrations needs rds_gym/LasaDraw-v0 (its demos are its references), got {env_id}"
         )
-    assert isinstance(space, gym.spaces.Box)
     rng = np.random.default_rng(seed)
     obs_list: list[np.ndarray] = []
     act_list: list[np.ndarray] = []

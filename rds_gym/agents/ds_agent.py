@@ -144,7 +144,8 @@ class DSAgent:
         obs = validation.finite_array("observation", observation)
         single = obs.ndim == 1
         obs2 = obs[None, :] if single else obs
-        n_obs = 2 * int(self.spec.dim) + 1  # position, velocity, phase
+        layout = self.spec.observation_layout
+        n_obs = layout.size
         if obs2.ndim != 2 or obs2.shape[1] != n_obs:
             raise ValueError(
                 f"observation must have shape ({n_obs},) or (N, {n_obs}) for {self.spec.env_id}, "
@@ -157,7 +158,7 @@ class DSAgent:
                     f"episode_start must be None or {obs2.shape[0]} booleans (one per observation row), "
                     f"got {episode_start!r}"
                 )
-        x = obs2[:, self.spec.position_slice].astype(float)
+        x = obs2[:, layout.position].astype(float)
         actions, new_state = self.act(x, state, episode_start)
         return (actions[0] if single else actions), new_state
 
@@ -329,18 +330,12 @@ def _spec_from_header(header: Any) -> Any:
     registered_env_id(env_id, "the DS agent file's spec")
     spec = _LOAD_SPEC.get()
     if spec is None:
-        import gymnasium as gym
-
         kwargs: dict[str, Any] = (
             {} if shape is None else {"shape": validation.choice("shape", shape, _shapes())}
         )
-        env = gym.make(env_id, **kwargs)
-        try:
-            from rds_gym.envs import task_spec
+        from rds_gym.envs import task_spec
 
-            spec = task_spec(env)
-        finally:
-            env.close()
+        spec = task_spec(env_id, **kwargs)
     if spec.env_id != env_id or (shape is not None and spec.shape != shape):
         raise ValueError(
             f"this agent was built for {env_id} shape {shape!r}, not {spec.env_id} shape {spec.shape!r}"

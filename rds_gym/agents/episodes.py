@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import metrics, validation
-from rds_gym.catalogue import TRAIN_DEMOS
+from rds_gym.protocol import TRAIN_DEMOS
 
 __all__ = [
     "LOOSE_FACTOR",
@@ -73,8 +73,11 @@ def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
     return np.asarray(path)[idx].round(3).tolist()
 
 
-def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = True) -> dict[str, Any]:
-    """One deterministic episode of ``agent`` from reference ``demo``'s start; returns its record.
+def run_episode(
+    env: Any, agent: Any, demo: int, seed: int, keep_path: bool = True, start: np.ndarray | None = None
+) -> dict[str, Any]:
+    """One deterministic episode of ``agent`` from reference ``demo``'s start (or ``start``); returns its
+    record.
 
     Parameters
     ----------
@@ -83,6 +86,8 @@ def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = Tr
     demo : the reference index, ``reset(options={"demo": demo})``.
     seed : the reset's seed (start noise, perturbation draws).
     keep_path : include the executed path (thinned to :data:`PATH_POINTS`) in the record.
+    start : ``None`` (the reference's own start) or a start position inside the task's position
+        bounds, ``reset(options={"start": start})``; the episode is still scored against ``demo``.
     """
     from rds_gym.envs import task_spec
 
@@ -90,7 +95,8 @@ def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = Tr
     demo = validation.non_negative_int("demo", demo)
     if demo >= len(spec.references):
         raise ValueError(f"demo {demo} out of range: the env has {len(spec.references)} references")
-    obs, info = env.reset(seed=validation.non_negative_int("seed", seed), options={"demo": demo})
+    options: dict[str, Any] = {"demo": demo} if start is None else {"demo": demo, "start": start}
+    obs, info = env.reset(seed=validation.non_negative_int("seed", seed), options=options)
     state = None
     start = np.ones(1, dtype=bool)
     ret, steps = 0.0, 0

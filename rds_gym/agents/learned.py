@@ -353,15 +353,12 @@ class LearnedAgent:
 
 
 def _env_spaces(env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
-    """The observation and action spaces of a registered environment (made and closed; any other id
-    is refused before gymnasium sees it: ids come from files here)."""
-    from rds_gym.envs import make
+    """The observation and action spaces of a registered environment, from its task spec (no
+    simulation; any other id is refused before gymnasium sees it: ids come from files here)."""
+    from rds_gym.envs import task_spec
 
-    env = make(env_id, **env_kwargs)
-    try:
-        return env.observation_space, env.action_space
-    finally:
-        env.close()
+    spec = task_spec(env_id, **env_kwargs)
+    return spec.observation_space(), spec.action_space()
 
 
 PPOAgent = LearnedAgent

@@ -38,7 +38,7 @@ import yaml  # type: ignore[import-untyped]
 
 from rds_gym import validation
 from rds_gym.agents.files import AgentFileError
-from rds_gym.envs import registered_env_id
+from rds_gym.envs import is_lasa, registered_env_id
 
 __all__ = ["load_agent", "load_zoo_agent", "read_zoo_yaml"]
 
@@ -68,7 +68,8 @@ def load_agent(
     env_id, shape : the task; required to fit a method by name (unless ``env`` is given), checked
         against a saved agent otherwise (``None``: take the agent's own).
     trust : allow executing pickled code from a model archive (only for files you trust).
-    env : an environment of the task (a DS agent then acts in its spec).
+    env : an environment of the task, or its TaskSpec (:func:`rds_gym.envs.task_spec`; a DS agent then
+        acts in that spec).
     method_params : parameters of the method fitted by name.
     """
     if not isinstance(trust, bool):
@@ -140,20 +141,12 @@ def _fit_method(name: str, env_id: str | None, shape: str | None, env: Any, para
         return DSAgent.from_spec(task_spec(env), name, **params)
     if env_id is None:
         raise ValueError(f"fitting {name} needs the task: pass env_id (and shape for LasaDraw) or env")
-    import gymnasium as gym
-
-    import rds_gym  # noqa: F401  (registers the environments)
     from rds_gym.agents.training import env_kwargs_for
 
     kwargs = env_kwargs_for(env_id, shape)
-    if "LasaDraw" in env_id and shape is None:
+    if is_lasa(env_id) and shape is None:
         raise ValueError(f"fitting {name} on {env_id} needs a shape (one of the LASA shapes)")
-    e = gym.make(env_id, **kwargs)
-    try:
-        spec = task_spec(e)
-    finally:
-        e.close()
-    return DSAgent.from_spec(spec, name, **params)
+    return DSAgent.from_spec(task_spec(env_id, **kwargs), name, **params)
 
 
 def _load_ds_file(path: Path, env: Any) -> Any:
@@ -360,14 +353,8 @@ def _off_policy_entries(algo: type, config: dict[str, Any], action_space: Any) -
 
 
 def _default_shape(env_id: str) -> str | None:
-    if "LasaDraw" not in env_id:
+    if not is_lasa(env_id):
         return None
-    from rds_gym.envs import make
+    from rds_gym.envs import task_spec
 
-    e = make(env_id)
-    try:
-        from rds_gym.envs import task_spec
-
-        return task_spec(e).shape
-    finally:
-        e.close()
+    return task_spec(env_id).shape

@@ -91,19 +91,14 @@ class _RDSResidual:
 
     def before_model(self, ctx: TrainContext) -> int:
         """Fit the base once, on the plain environment's training demonstrations (no env samples)."""
-        import gymnasium as gym
-
         from rds_gym.agents.wrappers import fit_rds_base
         from rds_gym.envs import task_spec
 
         method = self._wrapper_kwargs(ctx.plan).get("method", "Linear+RDS")
-        env = gym.make(ctx.env_id, **ctx.env_kwargs)
-        try:
-            t0 = time.perf_counter()
-            ctx.data["base"] = fit_rds_base(task_spec(env), method)
-            ctx.data["base_fit_seconds"] = time.perf_counter() - t0
-        finally:
-            env.close()
+        spec = task_spec(ctx.env_id, **ctx.env_kwargs)  # the task alone: no simulation
+        t0 = time.perf_counter()
+        ctx.data["base"] = fit_rds_base(spec, method)
+        ctx.data["base_fit_seconds"] = time.perf_counter() - t0
         return 0
 
     def wrapper_class(self, ctx: TrainContext) -> Any:

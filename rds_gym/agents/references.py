@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym import validation
+from rds_gym.envs.tasks.observation import ObservationLayout
 
 __all__ = ["REFERENCE_AGENTS", "ZeroAgent", "TrackerAgent", "base_ds_agent", "make_reference_agent"]
 
@@ -48,8 +49,14 @@ class _SpecPolicy:
     name = ""
 
     @property
+    def layout(self) -> ObservationLayout:
+        """The layout of the observations it acts on: the task's, with its own reference offsets."""
+        offsets = tuple(self.observation_kwargs.get("reference_offsets") or ())
+        return ObservationLayout(int(self.spec.dim), offsets)
+
+    @property
     def n_obs(self) -> int:
-        return 2 * int(self.spec.dim) + 1
+        return self.layout.size
 
     def predict(
         self,
@@ -113,13 +120,8 @@ class TrackerAgent(_SpecPolicy):
         super().__init__(spec)
         self.gain = TRACKER_GAINS.get(str(spec.task), 1.0)
 
-    @property
-    def n_obs(self) -> int:
-        return 3 * int(self.spec.dim) + 1
-
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        d = int(self.spec.dim)
-        ahead = obs[:, 2 * d + 1 : 3 * d + 1]  # r_{k+1} - x, in task units
+        ahead = obs[:, self.layout.reference_point(0)]  # r_{k+1} - x, in task units
         if self.gain != 1.0:
             ahead = self.gain * ahead
         return ahead / (float(self.spec.control_dt) * float(self.spec.max_speed))

@@ -37,7 +37,7 @@ import numpy as np
 
 from rds_gym import validation
 from rds_gym.agents.files import AgentFileError, UnsafeAgentError
-from rds_gym.envs import registered_env_id
+from rds_gym.envs import is_lasa, registered_env_id
 
 __all__ = ["ACTIVATIONS", "OPTIMIZERS", "load_sb3_archive", "sb3_algorithm"]
 
@@ -184,7 +184,7 @@ def load_sb3_archive(
             raise AgentFileError(f"{source} names the environment {stored_env}, not {env_id}")
         env_id = stored_env
     env_id = validation.choice("env_id", env_id or DEFAULT_ENV_ID, ENV_IDS)
-    if "LasaDraw" in env_id and shape is None:
+    if is_lasa(env_id) and shape is None:
         raise AgentFileError(
             f"{source} is a plain stable-baselines3 archive, which does not record the LASA shape it was "
             "trained on: pass shape= (CLI --shape)"

@@ -11,7 +11,7 @@ Each episode is one run of the code base's one episode loop, :func:`rds_gym.agen
 its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
 (:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times).
 
-On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
+On the protocol's offset shapes (:mod:`rds_gym.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
 condition is the clean seen episodes, not run twice.
 
@@ -28,17 +28,15 @@ means implemented). An agent observing reference points observes that demonstrat
 
 from __future__ import annotations
 
-import contextlib
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rds_gym import metrics
-from rds_gym.bench.protocol import Protocol, check_information, offset_starts, track_observation_kwargs
-from rds_gym.catalogue import TRAIN_DEMOS
+from rds_gym.bench.protocol import check_information, track_observation_kwargs
+from rds_gym.protocol import TRAIN_DEMOS, Protocol, offset_starts
 
 __all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "run_episode"]
 
@@ -71,30 +69,6 @@ CONDITIONS: tuple[Condition, ...] = (
 """Clean starts, then the task's perturbations: uniform start noise, a push, the arm held (LasaDraw:
 3 mm per axis; 40 mm/s per axis for 0.5 s from 1 s; held for 1 s from 1 s — see the task's
 ``PERTURBATIONS``)."""
-
-
-@contextlib.contextmanager
-def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
-    """Resets of ``env`` start at ``starts[i] + offset`` (clipped into the bounds) inside the block.
-
-    The environments take no start position in ``reset``'s options yet; this overrides the task's
-    start on the instance and restores it afterwards.
-    """
-    if offset is None:
-        yield
-        return
-    task = env.unwrapped.task
-    original = task.start_state
-
-    def shifted(index: int, noise: float, rng: np.random.Generator) -> np.ndarray:
-        p = np.asarray(original(index, noise, rng), dtype=float) + offset
-        return np.clip(p, task.bounds[:, 0], task.bounds[:, 1])
-
-    task.start_state = shifted
-    try:
-        yield
-    finally:
-        del task.start_state  # back to the class's method
 
 
 class HandOver:
@@ -134,15 +108,19 @@ class HandOver:
 def run_episode(
     env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
 ) -> dict[str, Any]:
-    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``): the record of
-    the one episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None``
-    unless ``score_stall``)."""
+    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``, clipped into the
+    task's position bounds, passed as ``reset(options={"start": ...})``): the record of the one
+    episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None`` unless
+    ``score_stall``)."""
     from rds_gym.agents.episodes import run_episode as one_episode
     from rds_gym.envs import task_spec
 
     spec = task_spec(env)
-    with _start_offset(env, offset):
-        rec = one_episode(env, agent, demo, seed, keep_path=True)
+    start = None
+    if offset is not None:
+        bounds = spec.position_bounds
+        start = np.clip(spec.starts[demo] + np.asarray(offset, dtype=float), bounds[:, 0], bounds[:, 1])
+    rec = one_episode(env, agent, demo, seed, keep_path=True, start=start)
     stall = None
     if score_stall:
         path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
@@ -171,7 +149,7 @@ def evaluate_agent(
 
     import rds_gym  # noqa: F401  (registers the environments)
     from rds_gym import validation
-    from rds_gym.envs import ENV_IDS, task_spec
+    from rds_gym.envs import ENV_IDS, is_lasa, task_spec
 
     validation.choice("env_id", env_id, ENV_IDS)  # never gym.make an id gymnasium would import from
     rows = []
@@ -194,7 +172,7 @@ def evaluate_agent(
                 rows.append(rec)
         finally:
             env.close()
-    if protocol is not None and "LasaDraw" in env_id and protocol.runs_offsets(shape):
+    if protocol is not None and is_lasa(env_id) and protocol.runs_offsets(shape):
         assert shape is not None
         rows += _offset_episodes(hand_over, env_id, shape, seen, seed, protocol, rows)
     for rec in rows:

@@ -75,15 +75,12 @@ def reference_agents(spec: Any) -> dict[str, Any]:
 def reference_rows(demos: tuple[int, ...] | None = None) -> list[dict[str, Any]]:
     """Clean episodes (records of :func:`rds_gym.bench.evaluate.evaluate_agent`, ``agent`` added) of
     the four reference agents from the starts ``demos`` (default all seven)."""
-    import gymnasium as gym
 
     import rds_gym  # noqa: F401
     from rds_gym.bench.evaluate import Condition, evaluate_agent
     from rds_gym.envs import task_spec
 
-    env = gym.make(JOINT)
-    spec = task_spec(env)
-    env.close()
+    spec = task_spec(JOINT)
     rows = []
     for name, agent in reference_agents(spec).items():
         for rec in evaluate_agent(agent, JOINT, None, conditions=(Condition("clean"),), demos=demos):

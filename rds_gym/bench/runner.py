@@ -120,19 +120,13 @@ def kind_of(agent: str) -> str:
 
 
 def _train_ds(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
-    import gymnasium as gym
-
     import rds_gym  # noqa: F401  (registers the environments)
     from rds_gym.agents.ds_settings import fit_bench_agent
     from rds_gym.envs import task_spec
 
     kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
-    env = gym.make(job.env_id, **kwargs)
-    try:
-        spec = task_spec(env)
-        agent = fit_bench_agent(spec, job.agent)
-    finally:
-        env.close()
+    spec = task_spec(job.env_id, **kwargs)  # the task alone: no simulation to fit a DS agent
+    agent = fit_bench_agent(spec, job.agent)
     return agent, {"train_seconds": agent.fit_seconds_, "env_samples": 0, "curve": []}
 
 
@@ -163,18 +157,13 @@ def _learned_names() -> tuple[str, ...]:
 
 
 def _train_reference(job: Job, out: Path) -> tuple[Any, dict[str, Any]]:
-    import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
     from rds_gym.agents.references import make_reference_agent
     from rds_gym.envs import task_spec
 
     kwargs: dict[str, Any] = {} if job.shape is None else {"shape": job.shape}
-    env = gym.make(job.env_id, **kwargs)
-    try:
-        agent = make_reference_agent(job.agent, task_spec(env))
-    finally:
-        env.close()
+    agent = make_reference_agent(job.agent, task_spec(job.env_id, **kwargs))
     return agent, {"train_seconds": 0.0, "env_samples": 0, "curve": []}
 
 
@@ -217,7 +206,7 @@ class Job:
     seed: int = 0
     timesteps: int = 0
     protocol: str = "offsets-v1"
-    """The evaluation protocol's name (:data:`rds_gym.bench.protocol.PROTOCOLS`)."""
+    """The evaluation protocol's name (:data:`rds_gym.protocol.PROTOCOLS`)."""
 
     @property
     def kind(self) -> str:
@@ -253,7 +242,7 @@ def compute_record(job: Job, out: str | os.PathLike) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         from rds_gym.bench.evaluate import evaluate_agent
-        from rds_gym.bench.protocol import PROTOCOLS
+        from rds_gym.protocol import PROTOCOLS
 
         protocol = PROTOCOLS[validation.choice("protocol", job.protocol, tuple(PROTOCOLS))]
         agent, train = AGENT_KINDS[job.kind].train(job, out)

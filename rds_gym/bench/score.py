@@ -80,15 +80,15 @@ def score_agent(
     from rds_gym.agents.references import make_reference_agent
     from rds_gym.bench import aggregate
     from rds_gym.bench.evaluate import evaluate_agent
-    from rds_gym.bench.protocol import SKILL_PROTOCOL, check_information
-    from rds_gym.catalogue import TRAIN_DEMOS
-    from rds_gym.envs import ENV_IDS, make, task_spec
+    from rds_gym.bench.protocol import check_information
+    from rds_gym.envs import ENV_IDS, is_lasa, task_spec
+    from rds_gym.protocol import SKILL_PROTOCOL, TRAIN_DEMOS
 
     validation.choice("environment id", env_id, ENV_IDS)
     agents = dict(agent) if isinstance(agent, Mapping) else {shape: agent}
     if not agents:
         raise ValueError("score_agent needs an agent (or a non-empty {shape: agent} mapping)")
-    lasa = "LasaDraw" in env_id
+    lasa = is_lasa(env_id)
     for s, a in agents.items():
         if lasa and s is None:
             raise ValueError(f"score_agent on {env_id} needs the agent's shape (shape='Sshape', ...)")
@@ -102,11 +102,7 @@ def score_agent(
         protocol = replace(SKILL_PROTOCOL, name="skill-score-quick", draws=2)
     episodes: list[dict[str, Any]] = []
     for s, a in agents.items():
-        env = make(env_id, **({} if s is None else {"shape": s}))
-        try:
-            spec = task_spec(env)
-        finally:
-            env.close()
+        spec = task_spec(env_id, **({} if s is None else {"shape": s}))
         contenders = {name: a, **{r: make_reference_agent(r, spec) for r in ("base-ds", "tracker")}}
         for label, who in contenders.items():
             for rec in evaluate_agent(who, env_id, s, seed=seed, protocol=protocol):

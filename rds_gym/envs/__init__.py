@@ -15,8 +15,10 @@ max_episode_steps=N)``). ``gymnasium.make(id, max_steps=N)`` alone works for ``N
 (the environment truncates first); above it, gymnasium's ``TimeLimit`` would cut the episode at the
 default without the end-of-episode ``info``.
 
-Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`); evaluations
-take each task's perturbation scales from :func:`perturbations`. :func:`make`
+Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`), of an
+environment or, without starting PyBullet, of an id and its arguments (``task_spec(id, shape=...)``);
+:func:`is_lasa` says whether an id draws LASA shapes; evaluations take each task's perturbation scales
+from :func:`perturbations`. :func:`make`
 is ``gymnasium.make`` with a clear ``ValueError`` for an id that is not one of :data:`ENV_IDS`.
 """
 
@@ -40,6 +42,10 @@ _ENTRY_POINTS: dict[str, tuple[str, int]] = {
 
 ENV_IDS: tuple[str, ...] = tuple(_ENTRY_POINTS)
 """The registered ids."""
+
+_LASA_ENTRY_POINT = "rds_gym.envs.env:LasaDrawEnv"
+LASA_ENV_IDS: tuple[str, ...] = tuple(i for i, (ep, _) in _ENTRY_POINTS.items() if ep == _LASA_ENTRY_POINT)
+"""The ids whose task draws a LASA shape (their environments take ``shape``)."""
 
 for _env_id in ENV_IDS:
     if _env_id not in registry:
@@ -118,6 +124,12 @@ def registered_env_id(value: Any, source: str, error: type[Exception] = validati
     )
 
 
+def is_lasa(env_id: object) -> bool:
+    """Whether ``env_id`` is one of :data:`LASA_ENV_IDS`: its task draws a LASA shape, so an agent for it
+    is learned per shape and its episodes have the protocol's seen, held-out and offset starts."""
+    return env_id in LASA_ENV_IDS
+
+
 def registered_id(cls: type) -> str:
     """The id an environment class is registered under (its class name if it is not registered)."""
     entry = f"{cls.__module__}:{cls.__qualname__}"
@@ -157,11 +169,41 @@ def perturbations(env_id: str) -> dict[str, dict[str, Any]]:
     return {name: copy.deepcopy(dict(kwargs)) for name, kwargs in table.items()}
 
 
-def task_spec(env: Any) -> TaskSpec:
-    """The :class:`~rds_gym.envs.spec.TaskSpec` of an rds_gym environment, wrapped or not.
+MAKE_ONLY_KWARGS: tuple[str, ...] = ("max_episode_steps", "disable_env_checker")
+"""``gymnasium.make`` keywords that wrap an environment and never reach it (so not its TaskSpec)."""
 
-    Anything else raises ``ValueError``.
+
+def task_spec(env: Any, /, **kwargs: Any) -> TaskSpec:
+    """The :class:`~rds_gym.envs.spec.TaskSpec` of an rds_gym environment, wrapped or not, or of the
+    environment ``gymnasium.make(env, **kwargs)`` would build when ``env`` is an id of :data:`ENV_IDS`.
+
+    From an id nothing is simulated and no PyBullet client is connected (the task is built from the
+    data; the arm's joint limits come from its URDF): the spec equals ``env.unwrapped.task_spec`` of the
+    made environment, and the arguments are checked as ``gymnasium.make`` checks them (an unknown
+    argument raises ``TypeError``, a bad value the environment's own ``ValueError``; the
+    :data:`MAKE_ONLY_KWARGS` are accepted and have no effect on the spec). An unknown id raises
+    ``ValueError`` naming the valid ones. A TaskSpec is returned as it is; anything else that is not an
+    rds_gym environment raises ``ValueError``, and keyword arguments with an environment ``TypeError``.
+
+    >>> task_spec("rds_gym/LasaDraw-v0", shape="Sshape").shape
+    'Sshape'
     """
+    if isinstance(env, str):
+        from gymnasium.envs.registration import load_env_creator
+
+        from rds_gym.envs.core import ArmTaskEnv
+
+        validation.choice("environment id", env, ENV_IDS)
+        creator: Any = load_env_creator(_ENTRY_POINTS[env][0])
+        assert isinstance(creator, type) and issubclass(creator, ArmTaskEnv), creator  # every id's is one
+        env_kwargs = {k: v for k, v in kwargs.items() if k not in MAKE_ONLY_KWARGS}
+        return creator.static_task_spec(env, **env_kwargs)
+    if kwargs:
+        raise TypeError(
+            f"task_spec takes keyword arguments only with an environment id, not with {type(env).__name__}"
+        )
+    if isinstance(env, TaskSpec):
+        return env
     spec = getattr(getattr(env, "unwrapped", env), "task_spec", None)
     if not isinstance(spec, TaskSpec):
         raise ValueError(f"task_spec needs an rds_gym environment ({', '.join(ENV_IDS)}), got {env!r}")
@@ -171,9 +213,12 @@ def task_spec(env: Any) -> TaskSpec:
 __all__ = [
     "ENV_IDS",
     "INFORMATION",
+    "LASA_ENV_IDS",
+    "MAKE_ONLY_KWARGS",
     "OBSERVATION_KWARGS",
     "TaskSpec",
     "agent_observation_kwargs",
+    "is_lasa",
     "observed_information",
     "make",
     "observation_kwargs",

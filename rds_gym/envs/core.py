@@ -16,7 +16,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from rds_gym import validation
@@ -25,9 +24,9 @@ from rds_gym.envs import registered_id
 from rds_gym.envs.controllers import parse_perturbation
 from rds_gym.envs.frame import TaskFrame
 from rds_gym.envs.render import PathView
-from rds_gym.envs.robot import Arm, ArmModel, arm_model
+from rds_gym.envs.robot import Arm, ArmModel, arm_model, joint_limits
 from rds_gym.envs.sim import Sim
-from rds_gym.envs.spec import TaskSpec
+from rds_gym.envs.spec import TaskSpec, action_box
 from rds_gym.envs.tasks.base import ReferenceTask
 from rds_gym.envs.tasks.scoring import RewardConfig
 
@@ -69,6 +68,8 @@ class ArmTaskEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / CONTROL_DT)}
     TASK: type[ReferenceTask]
     """The task class a registered environment performs (read by :func:`rds_gym.envs.perturbations`)."""
+    _without_simulation = False
+    """Set on an instance before ``__init__`` by :meth:`static_task_spec`: stop before the simulation."""
 
     def __init__(
         self,
@@ -107,11 +108,17 @@ class ArmTaskEnv(gym.Env):
         self.render_mode = render_mode
         if self.control_dt != CONTROL_DT:
             self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_dt}
+        base_position = task.base_position(model)
+        self._task_spec: TaskSpec | None = None
+        if self._without_simulation:  # static_task_spec: the task, and no PyBullet
+            task.attach(joint_limits(model))
+            self._model = model
+            return
         self.sim = Sim(
             gui=render_mode == "human", timestep=self.control_dt / n_substeps, n_substeps=n_substeps
         )
         try:
-            self.robot = Arm(self.sim, model, base_position=task.base_position(model))
+            self.robot = Arm(self.sim, model, base_position=base_position)
             task.attach(self.robot)
             self.controller = task.make_controller(
                 self.robot, self.max_speed, self.control_dt, self.perturbation
@@ -119,7 +126,7 @@ class ArmTaskEnv(gym.Env):
         except BaseException:
             self.sim.close()
             raise
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(task.dim,), dtype=np.float32)
+        self.action_space = action_box(task.dim)
         self.observation_space = task.observation_space(self.max_speed, self.max_steps * self.control_dt)
         self._view = PathView(
             self.sim,
@@ -134,20 +141,23 @@ class ArmTaskEnv(gym.Env):
         self._needs_reset = True  # before the first reset, after an episode's end, once closed
         self._closed = False
         self._last_wall = 0.0
-        self._task_spec: TaskSpec | None = None
 
     # -- the Gymnasium API -------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode; ``options={"demo": i}`` picks the reference index ``i`` (see TaskSpec)."""
+        """Start an episode; ``options={"demo": i}`` picks the reference index ``i`` (see TaskSpec) and
+        ``options={"start": p}`` starts at the position ``p`` (task units, inside the position bounds;
+        the start noise is still added) instead of ``starts[i]``; the episode is scored against
+        ``references[i]`` either way. A bad option raises ``ValueError`` / ``TypeError`` naming it."""
         self._check_open()
         self._needs_reset = True  # until this reset has succeeded: a failed one leaves no episode
         opts = validation.options_mapping("options", options, self.task.reset_options)
-        super().reset(seed=seed)
         task = self.task
+        start = task.check_start(opts.get("start"))
+        super().reset(seed=seed)
         index = task.choose(opts, self.np_random)
-        x, xdot = self.controller.reset(task.start_state(index, self.start_noise, self.np_random))
+        x, xdot = self.controller.reset(task.start_state(index, self.start_noise, self.np_random, start))
         task.begin(index, x, self.control_dt, self.max_steps)
         self._k = 0
         self._episodes += 1
@@ -189,6 +199,20 @@ class ArmTaskEnv(gym.Env):
                 part.close()
 
     # -- what agents read --------------------------------------------------------------------------
+    @classmethod
+    def static_task_spec(cls, env_id: str, **kwargs: Any) -> TaskSpec:
+        """The :class:`~rds_gym.envs.spec.TaskSpec` of ``cls(**kwargs)`` registered as ``env_id``, without
+        starting PyBullet: every argument is checked as the environment checks it (the same
+        ``TypeError`` / ``ValueError``), the task is built, the arm's joint limits are read from its
+        URDF (:func:`~rds_gym.envs.robot.joint_limits`), and no simulation is connected."""
+        env = cls.__new__(cls)
+        env._without_simulation = True
+        env.__init__(**kwargs)  # type: ignore[misc]
+        return TaskSpec.of_task(
+            env_id, env.task, env._model.name, env.control_dt, env.max_speed, env.max_steps,
+            env.start_noise,
+        )  # fmt: skip
+
     @property
     def task_spec(self) -> TaskSpec:
         """The task, for agents: goal, demonstrations, timing, scales, observation layout (TaskSpec)."""

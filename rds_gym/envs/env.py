@@ -93,8 +93,10 @@ class LasaDrawEnv(ArmTaskEnv):
     i})``'s ``i``, else the ``demo`` argument, else one drawn with the reset's seed from ``demos``;
     ``info["demo"]`` says which. The joints are set exactly (IK solved from a fixed rest configuration,
     then ``resetJointState`` with zero velocities), so a seeded reset is reproducible bit for bit.
-    ``reset`` accepts no other option: unknown keys or a non-integer index raise ``ValueError`` /
-    ``TypeError``.
+    ``reset(options={"start": (x, y)})`` starts at that point (mm) instead, plus the start noise,
+    still scored against the chosen demonstration (the benchmark's offset starts); it must be two
+    finite numbers inside the workspace. ``reset`` accepts no other option: unknown keys, a
+    non-integer index or a bad start raise ``ValueError`` / ``TypeError``.
 
     ## Episode End
     - Termination (success): the first step ``k >= K`` (the reference has ended) at which the end
@@ -218,8 +220,10 @@ class JointReshapeEnv(ArmTaskEnv):
     ## Starting State
     The start of a demonstration plus uniform noise in ``[-start_noise, start_noise]`` rad per joint, at
     rest, set exactly. The demonstration is ``reset(options={"demo": i})``'s ``i`` (0-6), else one of the
-    training ones 0-2 drawn with the reset's seed; ``info["demo"]`` says which. ``demo`` is the only
-    option accepted (as in :class:`LasaDrawEnv`, unknown keys or other values raise).
+    training ones 0-2 drawn with the reset's seed; ``info["demo"]`` says which. ``reset(options={"start":
+    q})`` starts at the configuration ``q`` (7 finite angles inside the joint limits) instead. ``demo``
+    and ``start`` are the only options accepted (as in :class:`LasaDrawEnv`, unknown keys or other
+    values raise).
 
     ## Episode End
     - Termination (success): the first step ``k >= K`` (the reference has ended) with

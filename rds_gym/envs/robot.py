@@ -93,6 +93,57 @@ POSITION_GAIN = 0.4
 within 0.11 mm (of data) of the set-point's path; higher gains ring after velocity jumps."""
 
 
+@dataclass(frozen=True, eq=False)
+class JointLimits:
+    """An arm's joint limits as its URDF states them, read without a simulation (:func:`joint_limits`):
+    what a task needs of an arm before one is loaded (the ``dof``, ``lower`` and ``upper`` of
+    :class:`Arm`, equal to what PyBullet reads from the same file)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        """Number of arm joints."""
+        return int(self.lower.size)
+
+
+def joint_limits(robot: str | ArmModel) -> JointLimits:
+    """The limits (rad) of the arm joints of ``robot`` read from its URDF in ``pybullet_data``, without
+    starting PyBullet. Joints are numbered as PyBullet numbers them, depth first from the root link in
+    the file's order (a serial arm's first joints are its chain), so ``arm_joints`` index them; a
+    joint without ``<limit lower= upper=>`` raises ``ValueError``."""
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+
+    import pybullet_data  # type: ignore[import-untyped]
+
+    model = arm_model(robot)
+    root = ET.parse(Path(pybullet_data.getDataPath()) / model.urdf).getroot()
+
+    def link(joint: ET.Element, end: str) -> str:
+        return str(joint.find(end).get("link"))  # type: ignore[union-attr]
+
+    joints = root.findall("joint")
+    children: dict[str, list[ET.Element]] = {}
+    for j in joints:
+        children.setdefault(link(j, "parent"), []).append(j)
+    (base,) = {str(x.get("name")) for x in root.findall("link")} - {link(j, "child") for j in joints}
+    ordered: list[ET.Element] = []
+    stack = children.get(base, [])[::-1]
+    while stack:
+        ordered.append(stack.pop())
+        stack.extend(children.get(link(ordered[-1], "child"), [])[::-1])
+    bounds = []
+    for i in model.arm_joints:
+        lim = ordered[i].find("limit")
+        if lim is None or lim.get("lower") is None or lim.get("upper") is None:
+            raise ValueError(f"{model.urdf}: joint {ordered[i].get('name')!r} has no <limit lower= upper=>")
+        bounds.append((float(str(lim.get("lower"))), float(str(lim.get("upper")))))
+    lower, upper = np.array(bounds).T
+    return JointLimits(lower.copy(), upper.copy())
+
+
 def arm_model(robot: str | ArmModel) -> ArmModel:
     """Look an arm up by name in :data:`ROBOTS`; unknown names raise ``ValueError`` listing the known ones."""
     if isinstance(robot, ArmModel):

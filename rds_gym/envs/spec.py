@@ -9,6 +9,7 @@ Episodes and demonstrations. An episode uses one *reference index* ``i``: it sta
 ``position_bounds``) and is scored against ``references[i]``. ``reset(options={"demo": i})`` picks
 ``i`` for that episode; without it a reset uses the environment's ``demo`` argument (LasaDraw) or, if
 that is ``None``, draws ``i`` from ``train_indices`` with the reset's seed (JointReshape always uses 0).
+``reset(options={"start": p})`` starts at ``p`` (inside ``position_bounds``) in place of ``starts[i]``.
 ``reset``'s ``info["demo"]`` says which ``i`` was used. In LasaDraw the references are the
 demonstrations (``references[i] is demonstrations[i]``, ``starts[i] == demonstrations[i].pos[0]``); in
 JointReshape the one reference is the whole motion (DS, demonstrated line, DS) and the one
@@ -27,10 +28,18 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.tasks.observation import ObservationLayout
 from rds_gym.envs.tasks.scoring import RewardConfig, reference_steps
+
+
+def action_box(dim: int) -> spaces.Box:
+    """The action space of a task of dimension ``dim``: ``Box(-1, 1, (dim,), float32)``, in units of
+    ``max_speed``."""
+    return spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
 
 
 def read_only(a: np.ndarray) -> np.ndarray:
@@ -76,7 +85,9 @@ class TaskSpec:
         terminates), ``-distance_penalty * distance * control_dt`` per step after the reference has
         ended and outside the tolerance (see :meth:`reference_steps`).
     position_slice, velocity_slice : where the position and velocity sit in the observation.
-    phase_index : where the phase sits (``2 * dim``, after the velocity).
+    phase_index : where the phase sits (``2 * dim``, after the velocity). The three come from the
+        task's :attr:`observation_layout` (:class:`~rds_gym.envs.tasks.observation.ObservationLayout`),
+        which also builds observations and gives their bounds (:meth:`observation_space`).
     reference_offsets : look-ahead steps of the reference points in the observation (the env's
         ``reference_offsets``; empty by default); :attr:`reference_slice` is where they sit.
     reference_source : where the observed reference and the phase's duration come from: the training
@@ -113,11 +124,24 @@ class TaskSpec:
     reference_source: str = "training"
 
     @property
+    def observation_layout(self) -> ObservationLayout:
+        """Where each part of an observation sits and how it is built (the task's own layout)."""
+        return ObservationLayout(self.dim, self.reference_offsets)
+
+    def observation_space(self) -> spaces.Box:
+        """The environment's observation space, from the spec alone (equal to ``env.observation_space``)."""
+        phase_max = self.horizon / min(r.duration for r in self.references)
+        return self.observation_layout.space(np.asarray(self.position_bounds), self.max_speed, phase_max)
+
+    def action_space(self) -> spaces.Box:
+        """The environment's action space (:func:`action_box`, equal to ``env.action_space``)."""
+        return action_box(self.dim)
+
+    @property
     def reference_slice(self) -> slice:
         """Where ``r_{k+o} - x`` for every offset ``o`` sits (``len(reference_offsets) * dim`` entries,
         offset-major); an empty slice without reference offsets."""
-        start = 2 * self.dim + 1
-        return slice(start, start + len(self.reference_offsets) * self.dim)
+        return self.observation_layout.reference
 
     def reference_points(self, obs: np.ndarray) -> np.ndarray:
         """The observed reference points relative to the position, ``(..., len(reference_offsets), dim)``."""
@@ -170,13 +194,13 @@ class TaskSpec:
     ) -> TaskSpec:
         """The spec of an environment doing ``task`` (a :class:`~rds_gym.envs.tasks.base.ReferenceTask`,
         arm loaded) with these settings; arrays are read-only copies or views."""
-        d = task.dim
+        layout = task.layout
         return cls(
             env_id=env_id,
             task=task.name,
             robot=robot,
             shape=task.shape,
-            dim=d,
+            dim=layout.dim,
             units=task.units,
             goal=read_only(task.goal.copy()),
             demonstrations=tuple(map(read_only_demonstration, task.demonstrations)),
@@ -189,12 +213,12 @@ class TaskSpec:
             max_speed=float(max_speed),
             max_steps=int(max_steps),
             reward=task.reward,
-            position_slice=slice(0, d),
-            velocity_slice=slice(d, 2 * d),
-            phase_index=2 * d,
+            position_slice=layout.position,
+            velocity_slice=layout.velocity,
+            phase_index=layout.phase,
             frame=task.frame,
             ds_gain=task.ds_gain,
-            reference_offsets=tuple(task.reference_offsets),
+            reference_offsets=layout.reference_offsets,
             reference_source=task.reference_source,
         )
 

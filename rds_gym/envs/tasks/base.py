@@ -19,10 +19,8 @@ from gymnasium import spaces
 from rds_gym import validation
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs.frame import TaskFrame
+from rds_gym.envs.tasks.observation import ObservationLayout
 from rds_gym.envs.tasks.scoring import ReferenceScore, RewardConfig, aligned_reference
-
-VELOCITY_BOUND = 3.0
-"""Observed velocities are clipped to ``VELOCITY_BOUND * max_speed`` per axis."""
 
 MAX_REFERENCE_OFFSET = 1000
 """Largest look-ahead (steps) of a reference point in the observation."""
@@ -64,8 +62,9 @@ class ReferenceTask:
     """The environment's default time limit (control steps): its one source."""
     DEFAULT_MAX_SPEED: ClassVar[float]
     """Default task units/s that action 1.0 means."""
-    reset_options: ClassVar[tuple[str, ...]] = ("demo",)
-    """Keys ``reset(options=...)`` accepts."""
+    reset_options: ClassVar[tuple[str, ...]] = ("demo", "start")
+    """Keys ``reset(options=...)`` accepts: ``"demo"`` (the reference index, :meth:`choose`) and
+    ``"start"`` (a start position in place of the reference's, :meth:`check_start`)."""
     render_goal: ClassVar[bool] = False
     """Whether pictures mark the goal."""
     PERTURBATIONS: ClassVar[Mapping[str, Mapping[str, Any]]]
@@ -104,6 +103,9 @@ class ReferenceTask:
         self._low_list: list[float] = []
         self._high_list: list[float] = []
         self.reference_offsets: tuple[int, ...] = ()
+        self.layout = ObservationLayout(self.dim)
+        """The observation layout (:class:`~rds_gym.envs.tasks.observation.ObservationLayout`): the one
+        place that says where each part of an observation sits and how it is built."""
         self.reference_source = REFERENCE_SOURCES[0]
         self.guide = self.index
         """Index of the demonstration the current episode's observation follows (see
@@ -146,10 +148,31 @@ class ReferenceTask:
             return self.train_indices[int(rng.integers(len(self.train_indices)))]
         return self.check_index(index, "options['demo']")
 
-    def start_state(self, index: int, noise: float, rng: np.random.Generator) -> np.ndarray:
-        """``starts[index]`` plus uniform noise in ``[-noise, noise]`` per axis, clipped into the bounds."""
+    def check_start(self, start: Any) -> np.ndarray | None:
+        """The reset option ``"start"`` as a position: ``None`` stays ``None`` (the reference's own
+        start); anything else must be ``dim`` finite numbers inside the bounds (the position box: for
+        LasaDraw the workspace, for JointReshape the joint limits), else ``ValueError`` naming it."""
+        if start is None:
+            return None
         assert self.bounds is not None, "attach() sets the bounds"
-        p = self.starts[index].copy()
+        p = validation.vector("options['start']", start, self.dim)
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        outside = np.nonzero((p < lo) | (p > hi))[0]
+        if outside.size:
+            raise ValueError(
+                f"options['start'] must lie inside the position bounds (axis i in [low_i, high_i]: "
+                f"{self.bounds.tolist()}, {self.units}); axes {outside.tolist()} of "
+                f"{validation.short_repr(p.tolist())} do not"
+            )
+        return p
+
+    def start_state(
+        self, index: int, noise: float, rng: np.random.Generator, start: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``starts[index]`` (or ``start``, a position :meth:`check_start` accepted) plus uniform noise
+        in ``[-noise, noise]`` per axis, clipped into the bounds."""
+        assert self.bounds is not None, "attach() sets the bounds"
+        p = (self.starts[index] if start is None else start).copy()
         if noise > 0:
             p += rng.uniform(-noise, noise, size=p.size)
         return np.clip(p, self.bounds[:, 0], self.bounds[:, 1])
@@ -200,6 +223,7 @@ class ReferenceTask:
         ``[0, MAX_REFERENCE_OFFSET]``; call before :meth:`observation_space`."""
         if offsets is None:
             self.reference_offsets = ()
+            self.layout = ObservationLayout(self.dim)
             return
         if isinstance(offsets, (str, bytes)) or not isinstance(offsets, Sequence):
             raise TypeError(
@@ -218,28 +242,21 @@ class ReferenceTask:
                 f"{validation.short_repr(offsets)}"
             )
         self.reference_offsets = offs
+        self.layout = ObservationLayout(self.dim, offs)
 
     def set_reference_source(self, source: str) -> None:
         """Where the observation's reference comes from: one of :data:`REFERENCE_SOURCES`."""
         self.reference_source = validation.choice("reference_source", source, REFERENCE_SOURCES)
 
     def observation_space(self, max_speed: float, horizon: float) -> spaces.Box:
-        """``[x, xdot, phase]`` (+ the reference points of :attr:`reference_offsets`): positions in the
-        bounds, velocities within ``VELOCITY_BOUND * max_speed``, phase (elapsed time / reference
-        duration) up to ``horizon`` over the shortest reference, reference points relative to the
-        position within the bounds' width per axis.
+        """The :attr:`layout`'s space (:meth:`~rds_gym.envs.tasks.observation.ObservationLayout.space`):
+        ``[x, xdot, phase]`` (+ the reference points of :attr:`reference_offsets`), the phase (elapsed
+        time / reference duration) up to ``horizon`` over the shortest reference.
 
         Called once by the environment; :meth:`observe` clips to these bounds.
         """
         assert self.bounds is not None, "attach() sets the bounds"
-        d, vb, n = self.dim, VELOCITY_BOUND * max_speed, len(self.reference_offsets)
-        phase_max = horizon / min(r.duration for r in self.references)
-        width = np.tile(self.bounds[:, 1] - self.bounds[:, 0], n)
-        space = spaces.Box(
-            low=np.concatenate([self.bounds[:, 0], np.full(d, -vb), [0.0], -width]).astype(np.float32),
-            high=np.concatenate([self.bounds[:, 1], np.full(d, vb), [phase_max], width]).astype(np.float32),
-            dtype=np.float32,
-        )
+        space = self.layout.space(self.bounds, max_speed, horizon / min(r.duration for r in self.references))
         self._low, self._high = space.low.astype(np.float64), space.high.astype(np.float64)
         self._low_list, self._high_list = self._low.tolist(), self._high.tolist()
         return space
@@ -248,17 +265,11 @@ class ReferenceTask:
         """The observation at step ``k``, episode time ``t`` (s), clipped to the observation space, float32.
 
         The phase is ``t`` over the guide's duration. With :attr:`reference_offsets`, entries
-        ``2d + 1 + i*d .. 2d + 1 + (i+1)*d`` hold ``g_{k + offsets[i]} - x``: the aligned guide (held at
+        ``layout.reference_point(i)`` hold ``g_{k + offsets[i]} - x``: the aligned guide (held at
         its last point after its end). The guide is the scored reference only under
         ``reference_source="scored"`` (:data:`REFERENCE_SOURCES`).
         """
-        values = x.tolist()
-        values.extend(xdot.tolist() if isinstance(xdot, np.ndarray) else xdot)
-        values.append(t / self._duration)
-        if self.reference_offsets:
-            ref, last = self._ahead, len(self._ahead) - 1
-            for off in self.reference_offsets:
-                values.extend((ref[min(k + off, last)] - x).tolist())
+        values = self.layout.values(x, xdot, t / self._duration, self._ahead, k)
         # clip in plain floats (cheaper than numpy calls for <= 15 numbers), then one float32 array;
         # min(max(v, lo), hi) written as comparisons: the same values, NaN included, without the calls
         return np.array(
