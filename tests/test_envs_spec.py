@@ -266,6 +266,20 @@ def test_the_spec_from_the_id_is_the_made_environments(env_id, kwargs):
     assert_same_spec(task_spec(env_id, **kwargs), task_spec_of(env_id, **kwargs))
 
 
+def test_the_spec_from_an_id_does_not_even_import_pybullet():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from rds_gym.envs import ENV_IDS, task_spec; "
+        "specs = [task_spec(i) for i in ENV_IDS]; "
+        "specs.append(task_spec('rds_gym/JointReshape-v0', robot='kuka_iiwa', reference_offsets=[0, 5])); "
+        "specs[0].observation_space(); "
+        "assert 'pybullet' not in sys.modules, 'task_spec(env_id) imported pybullet'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_every_registered_id_has_its_spec_without_pybullet(monkeypatch):
     import pybullet
 

@@ -113,10 +113,12 @@ def test_state_is_explicit_per_instance_and_latched():
 
 def test_agent_loop_drives_a_batch_unchanged():
     from rds_gym.agents.ds_agent import DSAgent
+    from rds_gym.envs.tasks.observation import ObservationLayout
 
     spec = SimpleNamespace(
-        dim=2, position_slice=slice(0, 2), max_speed=100.0, control_dt=0.025, env_id="test", shape=None
-    )
+        dim=2, position_slice=slice(0, 2), max_speed=100.0, control_dt=0.025, env_id="test", shape=None,
+        observation_layout=ObservationLayout(2),
+    )  # fmt: skip
     agent = DSAgent(spurious(), spec, "spurious")
     x = np.array([[0.65, 0.65], [2.0, 2.0]])
     obs = np.hstack([x, np.zeros((2, 3))])

@@ -16,7 +16,7 @@ max_episode_steps=N)``). ``gymnasium.make(id, max_steps=N)`` alone works for ``N
 default without the end-of-episode ``info``.
 
 Agents read the task through :func:`task_spec` (a :class:`~rds_gym.envs.spec.TaskSpec`), of an
-environment or, without starting PyBullet, of an id and its arguments (``task_spec(id, shape=...)``);
+environment or, without importing PyBullet, of an id and its arguments (``task_spec(id, shape=...)``);
 :func:`is_lasa` says whether an id draws LASA shapes; evaluations take each task's perturbation scales
 from :func:`perturbations`. :func:`make`
 is ``gymnasium.make`` with a clear ``ValueError`` for an id that is not one of :data:`ENV_IDS`.
@@ -177,7 +177,7 @@ def task_spec(env: Any, /, **kwargs: Any) -> TaskSpec:
     """The :class:`~rds_gym.envs.spec.TaskSpec` of an rds_gym environment, wrapped or not, or of the
     environment ``gymnasium.make(env, **kwargs)`` would build when ``env`` is an id of :data:`ENV_IDS`.
 
-    From an id nothing is simulated and no PyBullet client is connected (the task is built from the
+    From an id nothing is simulated and PyBullet is not even imported (the task is built from the
     data; the arm's joint limits come from its URDF): the spec equals ``env.unwrapped.task_spec`` of the
     made environment, and the arguments are checked as ``gymnasium.make`` checks them (an unknown
     argument raises ``TypeError``, a bad value the environment's own ``ValueError``; the

@@ -110,7 +110,7 @@ class ArmTaskEnv(gym.Env):
             self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_dt}
         base_position = task.base_position(model)
         self._task_spec: TaskSpec | None = None
-        if self._without_simulation:  # static_task_spec: the task, and no PyBullet
+        if self._without_simulation:  # static_task_spec: the task, and no PyBullet at all
             task.attach(joint_limits(model))
             self._model = model
             return
@@ -202,9 +202,9 @@ class ArmTaskEnv(gym.Env):
     @classmethod
     def static_task_spec(cls, env_id: str, **kwargs: Any) -> TaskSpec:
         """The :class:`~rds_gym.envs.spec.TaskSpec` of ``cls(**kwargs)`` registered as ``env_id``, without
-        starting PyBullet: every argument is checked as the environment checks it (the same
+        importing PyBullet: every argument is checked as the environment checks it (the same
         ``TypeError`` / ``ValueError``), the task is built, the arm's joint limits are read from its
-        URDF (:func:`~rds_gym.envs.robot.joint_limits`), and no simulation is connected."""
+        URDF (:func:`~rds_gym.envs.robot.joint_limits`), and no simulation is started."""
         env = cls.__new__(cls)
         env._without_simulation = True
         env.__init__(**kwargs)  # type: ignore[misc]

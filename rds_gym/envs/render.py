@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pybullet  # type: ignore[import-not-found]
+
+from rds_gym.envs.sim import bullet
 
 REFERENCE_RGB = (0, 170, 255)
 """Colour of the reference path (light blue)."""
@@ -44,6 +45,7 @@ class Camera:
         near: float = 0.05,
         far: float = 5.0,
     ) -> Camera:
+        pybullet = bullet()
         view = pybullet.computeViewMatrix(*(np.asarray(v, dtype=float).tolist() for v in (eye, target, up)))
         proj = pybullet.computeProjectionMatrixFOV(fov, width / height, near, far)
         return cls(tuple(view), tuple(proj), int(width), int(height))
@@ -59,6 +61,7 @@ class Camera:
         height: int = 480,
         fov: float = 40.0,
     ) -> Camera:
+        pybullet = bullet()
         view = pybullet.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2)
         proj = pybullet.computeProjectionMatrixFOV(fov, width / height, 0.05, 5.0)
         return cls(tuple(view), tuple(proj), int(width), int(height))

@@ -26,10 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-import pybullet  # type: ignore[import-not-found]
 
 from rds_gym import validation
-from rds_gym.envs.sim import Sim
+from rds_gym.envs.sim import Sim, bullet
 
 
 @dataclass(frozen=True)
@@ -110,7 +109,7 @@ class JointLimits:
 
 def joint_limits(robot: str | ArmModel) -> JointLimits:
     """The limits (rad) of the arm joints of ``robot`` read from its URDF in ``pybullet_data``, without
-    starting PyBullet. Joints are numbered as PyBullet numbers them, depth first from the root link in
+    importing PyBullet. Joints are numbered as PyBullet numbers them, depth first from the root link in
     the file's order (a serial arm's first joints are its chain), so ``arm_joints`` index them; a
     joint without ``<limit lower= upper=>`` raises ``ValueError``."""
     import xml.etree.ElementTree as ET
@@ -167,6 +166,8 @@ class Arm:
     def __init__(
         self, sim: Sim, robot: str | ArmModel = "panda", base_position: Sequence[float] = (0, 0, 0)
     ) -> None:
+        pybullet = bullet()
+        self._position_control = pybullet.POSITION_CONTROL
         self.sim = sim
         self.model = arm_model(robot)
         m = self.model
@@ -217,7 +218,7 @@ class Arm:
             self.sim.setJointMotorControlArray(
                 self.body,
                 self._fingers,
-                pybullet.POSITION_CONTROL,
+                self._position_control,
                 targetPositions=[self.model.finger_position] * len(self._fingers),
                 forces=[self.model.finger_force] * len(self._fingers),
             )
@@ -343,7 +344,7 @@ class Arm:
             self.sim.setJointMotorControlArray(
                 self.body,
                 self.joints,
-                pybullet.POSITION_CONTROL,
+                self._position_control,
                 targetPositions=q_target,
                 forces=self.forces,
                 positionGains=self._kp,
@@ -352,7 +353,7 @@ class Arm:
             self.sim.setJointMotorControlArray(
                 self.body,
                 self.joints,
-                pybullet.POSITION_CONTROL,
+                self._position_control,
                 targetPositions=q_target,
                 targetVelocities=qd_target,
                 forces=self.forces,

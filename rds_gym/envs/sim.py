@@ -17,10 +17,18 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import pybullet  # type: ignore[import-not-found]
 import pybullet_data  # type: ignore[import-untyped]
 
 _log = logging.getLogger(__name__)
+
+
+def bullet() -> Any:
+    """The ``pybullet`` module, imported on first use: importing the environments (and building a task
+    or its TaskSpec, :func:`rds_gym.envs.task_spec`) needs no PyBullet; a simulation does."""
+    import pybullet  # type: ignore[import-not-found]
+
+    return pybullet
+
 
 DEFAULT_TIMESTEP = 1.0 / 240.0
 """Physics period in seconds (PyBullet's default, 240 Hz)."""
@@ -64,6 +72,7 @@ class Sim:
         self.timestep = float(timestep)
         self.n_substeps = int(n_substeps)
         self._cache: dict[str, Any] = {}
+        pybullet = bullet()
         self._client = pybullet.connect(pybullet.GUI if self.gui else pybullet.DIRECT)
         if self._client < 0:
             raise RuntimeError("could not start a PyBullet physics server")
@@ -98,7 +107,7 @@ class Sim:
             raise AttributeError(name)
         if self._client < 0:
             raise RuntimeError(f"Sim is closed: cannot call {name}")
-        attr = getattr(pybullet, name)
+        attr = getattr(bullet(), name)
         if callable(attr):
             attr = functools.partial(attr, physicsClientId=self._client)
             self._cache[name] = attr
@@ -135,7 +144,7 @@ class Sim:
     ) -> int:
         """A box that is only drawn: no collision shape, no mass, no cost in the physics step."""
         visual = self.createVisualShape(
-            pybullet.GEOM_BOX, halfExtents=list(half_extents), rgbaColor=list(rgba)
+            bullet().GEOM_BOX, halfExtents=list(half_extents), rgbaColor=list(rgba)
         )
         return self.createMultiBody(baseMass=0.0, baseVisualShapeIndex=visual, basePosition=list(position))
 
@@ -148,8 +157,8 @@ class Sim:
             height,
             viewMatrix=view_matrix,
             projectionMatrix=projection_matrix,
-            renderer=pybullet.ER_TINY_RENDERER,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            renderer=bullet().ER_TINY_RENDERER,
+            flags=bullet().ER_NO_SEGMENTATION_MASK,
         )
         img = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         return np.ascontiguousarray(img[:, :, :3])
@@ -162,6 +171,7 @@ class Sim:
             self.__dict__.pop(name, None)
         self._cache.clear()
         if client >= 0 and self._pid == os.getpid():
+            pybullet = bullet()
             with contextlib.suppress(pybullet.error):  # server already gone
                 pybullet.disconnect(physicsClientId=client)
 
