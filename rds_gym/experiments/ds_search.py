@@ -12,7 +12,7 @@ test checks the two agree.
 
 Protocol, fixed before any candidate ran:
 
-- **Shapes and episodes**: :data:`rds_gym.agents.search.TUNING_SHAPES` only (never a test shape of
+- **Shapes and episodes**: :data:`rds_gym.protocol.TUNING_SHAPES` only (never a test shape of
   either track), and :func:`rds_gym.agents.search.validation_episodes`: deterministic episodes of the
   plain environment from the training demonstrations' starts (0-2) with a 2 mm start offset, two
   reset seeds each, scored against that demonstration — the very starts and objective the learned
@@ -48,10 +48,10 @@ import numpy as np
 
 from rds_gym import catalogue, persistence
 from rds_gym.agents.ds_agent import DSAgent, training_demonstrations
-from rds_gym.agents.search import TUNING_SHAPES, episode_cost, validation_episodes
-from rds_gym.bench.protocol import bootstrap_ci
+from rds_gym.agents.search import episode_cost, validation_episodes
 from rds_gym.experiments import table_i
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
+from rds_gym.protocol import TUNING_SHAPES, bootstrap_ci
 
 COMMAND = "python -m rds_gym.experiments.ds_search run"
 T_F_FACTORS: tuple[float, ...] = (1.0, 1.2, 1.5, 2.0)
@@ -114,15 +114,9 @@ def c_bar_candidates(chosen: Candidate) -> list[Candidate]:
 def evaluate(candidate: Candidate, shape: str) -> dict[str, Any]:
     """The candidate's validation episodes on ``shape``: SEA, success and cost per episode, and the
     GP training set's size (its points, for ``c_bar``)."""
-    import gymnasium as gym
-
     from rds_gym.envs import task_spec
 
-    env = gym.make("rds_gym/LasaDraw-v0", shape=shape)
-    try:
-        spec = task_spec(env)
-    finally:
-        env.close()
+    spec = task_spec("rds_gym/LasaDraw-v0", shape=shape)
     train = training_demonstrations(spec, (0, 1, 2))
     settings = candidate.overrides(train)
     if candidate.stage == "c_bar":
