@@ -61,7 +61,7 @@ def test_the_adopted_settings_are_the_rules_choice_on_the_committed_search():
 
 
 def test_no_tuning_shape_is_a_test_shape():
-    from rds_gym.bench.protocol import SKILL_TEST_SHAPES, TEST_SHAPES
+    from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES
 
     assert not set(ds_search.TUNING_SHAPES) & (set(TEST_SHAPES) | set(SKILL_TEST_SHAPES))
 
@@ -107,3 +107,9 @@ def test_a_bad_settings_file_is_refused(tmp_path, monkeypatch):
             ds_settings.adopted()
     finally:
         ds_settings.adopted.cache_clear()
+
+
+def test_the_settings_file_is_in_the_config_folder():
+    from rds_gym.agents.config import CONFIG_DIR
+
+    assert ds_settings.SETTINGS_FILE.parent == CONFIG_DIR and ds_settings.SETTINGS_FILE.is_file()

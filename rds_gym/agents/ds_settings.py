@@ -9,12 +9,14 @@ residual's base and the learner a teacher corrects are one model.
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 from rds_gym import catalogue, validation
-from rds_gym.agents.config import CONFIG_DIR
 
-SETTINGS_FILE = CONFIG_DIR / "ds.yml"
+SETTINGS_FILE = Path(__file__).resolve().parent / "configs" / "ds.yml"
+"""``configs/ds.yml`` in :data:`rds_gym.agents.config.CONFIG_DIR` (a test checks), named without
+importing the variants' configuration, which imports the wrappers, which fit their base here."""
 KEYS = ("gp", "t_f_factor", "c_bar")
 
 
