@@ -1,6 +1,6 @@
 """One evaluation protocol for every agent (DS agents and learned PPO alike).
 
-Every agent learned from the first 3 demonstrations of a shape (:data:`~rds_gym.agents.ds_agent.TRAIN_DEMOS`)
+Every agent learned from the first 3 demonstrations of a shape (:data:`rds_gym.protocol.TRAIN_DEMOS`)
 and is evaluated from the starts of **all** the env's demonstrations (LASA: 7; seen = the 3 training
 ones, held-out = the other 4), under each :data:`CONDITIONS` entry: clean starts, noisy starts, a
 push and a hold perturbation. Episodes run in the plain registered environment (never a training
@@ -12,8 +12,9 @@ its floor, the shape error, the env's own SEA), plus whether it stalled away fro
 (:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times).
 
 On the protocol's offset shapes (:mod:`rds_gym.protocol`) the LASA agents also run from each seen
-start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
-condition is the clean seen episodes, not run twice.
+start offset by 2–20 mm (condition ``offset``, the same draws for every agent; the start goes through
+``reset(options={"start": ...})``); the 0 mm row of that condition is the clean seen episodes, not run
+twice.
 
 On the new-demonstration track (``protocol.track == "newdemo"``) every episode is run by the agent
 handed the demonstration it is scored against, by the agent's own means: ``agent.with_demonstration(demo)``
