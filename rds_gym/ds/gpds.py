@@ -9,6 +9,7 @@ import numpy as np
 
 from rds_gym import persistence, validation
 from rds_gym.gp import GaussianProcess, NotFittedError
+from rds_gym.gp.sparse import Offer, sparse_update, truncate
 from rds_gym.learner import stack_demos
 
 __all__ = ["GPDS", "PAPER_GP", "check_gp_params", "optional_goal"]
@@ -150,21 +151,21 @@ class GPDS:
         old = self.gp_
         n_before = 0 if old is None else old.n_train_
         gp = old if old is not None else GaussianProcess(**self.hyperparameters)
-        fitted = old is not None
-        kept = 0
-        try:
-            for x, y, t in zip(X, Y, T, strict=True):
-                if fitted and self.c_bar > 0:
-                    if np.linalg.norm(y - np.asarray(gp.predict(x))[:d]) <= self.c_bar:
-                        continue
-                gp.add(x, t)
-                fitted = True
-                kept += 1
-        except BaseException:
-            if old is not None and old.n_train_ != n_before:
-                old.fit(np.array(old.X_train_[:n_before]), np.array(old.Y_train_[:n_before]))
+
+        def rollback() -> None:
+            truncate(old, n_before)
             self._refresh()
-            raise
+
+        kept = sparse_update(
+            (Offer(x, y, t) for x, y, t in zip(X, Y, T, strict=True)),
+            c_bar=self.c_bar,
+            # c_bar = 0 adds every point (no prediction); the k(x, goal) column is not compared
+            predict=(lambda offer: np.asarray(gp.predict(offer.x))[:d]) if self.c_bar > 0 else None,
+            add=lambda offer: gp.add(offer.x, offer.target),
+            rollback=rollback,
+            empty=old is None,
+            first_point="always",
+        )
         self.gp_ = gp
         self.n_kept_, self.n_offered_ = kept, X.shape[0]
         self._refresh()

@@ -52,12 +52,13 @@ with no unique parametrisation (paper Sec. V-C, the reason the paper's 6-D test 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from rds_gym import persistence, validation
-from rds_gym.generators.reshaping import Reshaping, bounds_pair
+from rds_gym.generators.reshaping import Offer, Reshaping, bounds_pair, sparse_update, truncate
 from rds_gym.generators.rotations import check_dim, rotate, rotation_matrices, rotation_targets
 from rds_gym.gp import GaussianProcess
 from rds_gym.learner import as_demos, demo_arrays
@@ -321,31 +322,48 @@ class LMDS(Reshaping):
         n_before = self.n_train
         rot_gp = old[0] if old[0] is not None else self._new_gp()
         speed_gp = old[1] if old[1] is not None else self._new_gp()
-        fitted = old[0] is not None
         kept = offered = skipped = 0
-        try:
+
+        def offers() -> Iterator[Offer]:
+            # The targets of a demonstration depend on the rotations kept so far (read per demonstration).
+            nonlocal offered, skipped
             for demo in demo_list:
+                fitted = old[0] is not None or kept > 0
                 X_ref = np.asarray(rot_gp.X_train_) if fitted else None
                 R_ref = np.asarray(rot_gp.Y_train_).reshape(n_before + kept, -1) if fitted else None
                 pos, vel, fx, rot, log_speed, n_skip = self._demo_targets(demo, X_ref, R_ref)
                 skipped += n_skip
                 offered += pos.shape[0] + n_skip
                 for x, v, f, r, s in zip(pos, vel, fx, rot, log_speed, strict=True):
-                    if fitted:
-                        r_hat = np.asarray(rot_gp.predict(x[None, :]), dtype=float).reshape(1, -1)
-                        s_hat = float(np.asarray(speed_gp.predict(x[None, :])).reshape(-1)[0])
-                        v_hat = np.exp(s_hat) * rotate(r_hat, f[None, :])[0]
-                    else:
-                        v_hat = f
-                    if np.linalg.norm(v - v_hat) > self.c_bar:
-                        rot_gp.add(x, r)
-                        speed_gp.add(x, np.array([s]))
-                        fitted = True
-                        kept += 1
-        except BaseException:
+                    yield Offer(x, v, (f, r, s))
+
+        def predict(offer: Offer) -> np.ndarray:
+            x, f = offer.x[None, :], offer.target[0]
+            r_hat = np.asarray(rot_gp.predict(x), dtype=float).reshape(1, -1)
+            s_hat = float(np.asarray(speed_gp.predict(x)).reshape(-1)[0])
+            return np.exp(s_hat) * rotate(r_hat, f[None, :])[0]
+
+        def add(offer: Offer) -> None:
+            nonlocal kept
+            _, r, s = offer.target
+            rot_gp.add(offer.x, r)
+            speed_gp.add(offer.x, np.array([s]))
+            kept += 1
+
+        def rollback() -> None:
             for gp in old:
-                self._truncate(gp, n_before)
-            raise
+                truncate(gp, n_before)
+
+        sparse_update(
+            offers(),
+            c_bar=self.c_bar,
+            predict=predict,
+            add=add,
+            rollback=rollback,
+            empty=old[0] is None,
+            prior=lambda offer: offer.target[0],  # no modulation yet: the base velocity f
+        )
+        fitted = old[0] is not None or kept > 0
         if fitted:
             self.rotation_gp_, self.speed_gp_ = rot_gp, speed_gp
         self.n_kept_, self.n_offered_, self.n_skipped_ = kept, offered, skipped

@@ -14,7 +14,7 @@ import numpy as np
 
 from rds_gym import persistence, validation
 from rds_gym.generators.clock import Clock
-from rds_gym.generators.reshaping import Reshaping
+from rds_gym.generators.reshaping import Offer, Reshaping, sparse_update, truncate
 from rds_gym.gp import GaussianProcess
 from rds_gym.learner import as_demos, demo_arrays
 
@@ -217,20 +217,17 @@ class RDS(Reshaping):
         old = self.gp_
         n_before = 0 if old is None else old.n_train_
         gp = old if old is not None else self._new_gp()
-        fitted = old is not None
         validation.choice("first_point", first_point, ["threshold", "always"])
-        kept = 0
-        try:
-            for x, y in zip(X, Y, strict=True):
-                u_hat = gp.predict(x) if fitted else np.zeros_like(y)
-                if (not fitted and first_point == "always") or np.linalg.norm(y - u_hat) > self.c_bar:
-                    gp.add(x, y)
-                    fitted = True
-                    kept += 1
-        except BaseException:
-            self._truncate(old, n_before)
-            raise
-        if fitted:
+        kept = sparse_update(
+            (Offer(x, y) for x, y in zip(X, Y, strict=True)),
+            c_bar=self.c_bar,
+            predict=lambda offer: gp.predict(offer.x),
+            add=lambda offer: gp.add(offer.x, offer.y),
+            rollback=lambda: truncate(old, n_before),
+            empty=old is None,
+            first_point=first_point,
+        )
+        if old is not None or kept:
             self.gp_ = gp
         self.n_kept_, self.n_offered_ = kept, X.shape[0]
         return self

@@ -4,7 +4,8 @@ Both take a base system (a :class:`~rds_gym.ds.DynamicalSystem` or a motion gene
 ``fit_base=True`` an unfitted learner such as :class:`~rds_gym.ds.seds.SEDS` that :meth:`fit` fits
 first), the same GP settings (the paper's Eq. se_rbf hyper-parameters, maximum likelihood with the
 length bounded relative to the data's extent), the same sparsity threshold ``c_bar`` for
-``partial_fit``, and the same atomic updates. :class:`Reshaping` holds that skeleton once; RDS
+``partial_fit``, and the same atomic updates (the loop :func:`~rds_gym.gp.sparse.sparse_update`,
+re-exported here, which GP-DS uses too). :class:`Reshaping` holds that skeleton once; RDS
 (:mod:`rds_gym.generators.rds`) and LMDS (:mod:`rds_gym.generators.lmds`) add what they learn and how
 they combine it with ``f``.
 
@@ -24,9 +25,18 @@ from rds_gym import persistence, validation
 from rds_gym.generators.base import MotionGenerator, as_generator
 from rds_gym.generators.integrate import RolloutMixin
 from rds_gym.gp import GaussianProcess
+from rds_gym.gp.sparse import Offer, sparse_update, truncate
 from rds_gym.learner import as_demos
 
-__all__ = ["Reshaping", "bounds_pair", "SIGNAL_VARIANCE_BOUNDS", "NOISE_VARIANCE_BOUNDS"]
+__all__ = [
+    "Reshaping",
+    "bounds_pair",
+    "SIGNAL_VARIANCE_BOUNDS",
+    "NOISE_VARIANCE_BOUNDS",
+    "Offer",
+    "sparse_update",
+    "truncate",
+]
 
 SIGNAL_VARIANCE_BOUNDS = (1e-4, 1e8)
 """Maximum likelihood's box for the signal variance σ_k² (a subclass may lower the top, as LMDS does)."""
@@ -181,12 +191,6 @@ class Reshaping(persistence.Saveable, RolloutMixin):
             X, Y, n_restarts=self.n_restarts, bounds=bounds, random_state=self.random_state
         )
         return gp
-
-    @staticmethod
-    def _truncate(gp: GaussianProcess | None, n: int) -> None:
-        """Undo the points a failed ``partial_fit`` added: refit ``gp`` on its first ``n`` points."""
-        if gp is not None and gp.n_train_ != n:
-            gp.fit(np.array(gp.X_train_[:n]), np.array(np.asarray(gp.Y_train_)[:n]))
 
     def _params_state(self) -> dict[str, Any]:
         """The constructor parameters but the base, JSON-ready (pairs as lists)."""
