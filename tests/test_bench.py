@@ -138,10 +138,13 @@ def test_offset_starts_are_where_the_protocol_says(tmp_path):
     # the executed path starts at the demonstration's start plus the drawn offset (the arm is set exactly)
     env = make(LASA, shape="Angle")
     try:
-        from rds_gym.bench.evaluate import run_episode
+        from rds_gym.agents.episodes import run_episode
+        from rds_gym.bench.evaluate import start_offset
 
         delta = offset_starts("Angle", 2, 5.0, 2)[1]
-        rec = run_episode(env, agent, 2, 0, offset=delta)
+        with start_offset(env, delta):
+            rec = run_episode(env, agent, 2, 0, score_stall=True)
+        assert isinstance(rec["stalled"], bool)
         start = np.asarray(rec["path"][0])
         assert np.linalg.norm(start - (spec.starts[2] + delta)) < 0.05
         assert abs(np.linalg.norm(start - spec.starts[2]) - 5.0) < 0.05

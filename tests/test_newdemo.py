@@ -19,7 +19,8 @@ from rds_gym.agents.ds_agent import DSAgent
 from rds_gym.agents.references import TrackerAgent, ZeroAgent, base_ds_agent
 from rds_gym.bench import NEWDEMO, NEWDEMO_NOT_RUN, SKILL, grid_jobs
 from rds_gym.bench import command as bench_command
-from rds_gym.bench.evaluate import CONDITIONS, HandOver, env_kwargs, evaluate_agent, run_episode
+from rds_gym.agents.episodes import run_episode
+from rds_gym.bench.evaluate import CONDITIONS, HandOver, env_kwargs, evaluate_agent
 from rds_gym.bench.protocol import (
     NEWDEMO_PROTOCOL,
     PROTOCOLS,

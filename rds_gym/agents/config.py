@@ -238,7 +238,6 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
     ``env_id`` item, else ``default``); a section the entry carries itself overrides those keys.
     """
     file = Path(file)
-    _check_regular(file)
     text = validation.read_regular_file(file, "config file", max_bytes=1024 * 1024)
     try:
         table = validation.safe_yaml_load(text.decode("utf-8"), what=f"config file {file}")
@@ -274,18 +273,6 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
             )
         entry[section] = {**copy.deepcopy(given), **own}
     return entry
-
-
-def _check_regular(file: Path) -> None:
-    import os
-    import stat
-
-    try:
-        st = os.stat(file)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"no config file {file}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"{file} is not a regular file")
 
 
 def zoo_entry(entry: dict[str, Any], own_sections: Sequence[str] = ("bc",)) -> dict[str, Any]:

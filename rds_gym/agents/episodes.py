@@ -12,7 +12,8 @@ ending within :data:`LOOSE_FACTOR` times the goal tolerance of the goal; final d
 reference (``spec.references[demo]``: LASA, the demonstration; JointReshape, the whole motion)
 sub-sampled to 100 points (Table I's protocol: path re-sampling), its floor (what a perfect tracing
 scores), the floor-free :func:`rds_gym.metrics.shape_error`; and the environment's own end-of-episode
-SEA (``env_sea``, the reward's time-aligned area).
+SEA (``env_sea``, the reward's time-aligned area); on request whether it stalled away from the goal
+(``stalled``, :func:`rds_gym.metrics.stalled`).
 
 The starts: every agent learns from the first :data:`TRAIN_DEMOS` demonstrations of a task (fewer
 if it has fewer; :func:`train_demos`) and is evaluated from all of them, ``"seen"`` (the training
@@ -50,7 +51,7 @@ PATH_POINTS = 120
 """An episode's executed path is kept with at most this many points (for figures)."""
 RECORD_KEYS: tuple[str, ...] = (
     "demo", "steps", "return", "success", "success_loose", "final_distance", "time_to_goal", "sea",
-    "sea_floor", "shape_error", "env_sea", "path",
+    "sea_floor", "shape_error", "env_sea", "stalled", "path",
 )  # fmt: skip
 """The keys of :func:`run_episode`'s record."""
 
@@ -73,7 +74,9 @@ def _thin(path: np.ndarray, n: int = PATH_POINTS) -> list[list[float]]:
     return np.asarray(path)[idx].round(3).tolist()
 
 
-def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = True) -> dict[str, Any]:
+def run_episode(
+    env: Any, agent: Any, demo: int, seed: int, keep_path: bool = True, score_stall: bool = False
+) -> dict[str, Any]:
     """One deterministic episode of ``agent`` from reference ``demo``'s start; returns its record.
 
     Parameters
@@ -83,6 +86,9 @@ def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = Tr
     demo : the reference index, ``reset(options={"demo": demo})``.
     seed : the reset's seed (start noise, perturbation draws).
     keep_path : include the executed path (thinned to :data:`PATH_POINTS`) in the record.
+    score_stall : record in ``stalled`` whether the motion stalled away from the goal
+        (:func:`rds_gym.metrics.stalled` on the full executed path at the control step's times,
+        against the reference's mean path speed); ``None`` otherwise.
     """
     from rds_gym.envs import task_spec
 
@@ -124,9 +130,18 @@ def run_episode(env: Any, agent: Any, demo: int, seed: int, keep_path: bool = Tr
         "shape_error": metrics.shape_error(path, ref100),
         "env_sea": float(info["sea"]),
     }
+    record["stalled"] = _stalled(env, spec, demo, steps) if score_stall else None
     if keep_path:
         record["path"] = _thin(path)
     return record
+
+
+def _stalled(env: Any, spec: Any, demo: int, steps: int) -> bool:
+    path = np.asarray(env.unwrapped.task.score.path[: steps + 1], dtype=float)  # every step
+    reference = spec.references[demo]
+    times = spec.control_dt * np.arange(len(path))
+    speed = metrics.path_speed(reference.pos, reference.t)
+    return metrics.stalled(times, path, spec.goal, speed, spec.goal_tolerance)
 
 
 def evaluate_starts(

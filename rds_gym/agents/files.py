@@ -43,7 +43,6 @@ import io
 import json
 import os
 import pickle
-import stat
 import tempfile
 import zipfile
 from collections.abc import Callable, Mapping
@@ -114,10 +113,7 @@ def write_files(
         if Path(name).name != name:
             raise ValueError(f"file names must not contain directories, got {name!r}")
         target = directory / name
-        if target.exists() or target.is_symlink():
-            st = os.stat(target)
-            if not stat.S_ISREG(st.st_mode):
-                validation.check_replaceable(target, "agent file")
+        validation.check_replaceable(target, "agent file")
     staged: list[tuple[str, Path]] = []
     try:
         for name, data in files.items():

@@ -100,12 +100,10 @@ def load_agent(
         raise FileNotFoundError(
             f"{name!r} is neither a registered method ({', '.join(_method_names())}) nor an existing path"
         ) from None
+    if not stat.S_ISDIR(st.st_mode):
+        validation.check_regular_file(path, "agent path")  # a FIFO or device is never opened
     if stat.S_ISDIR(st.st_mode):
         agent = _load_directory(path, trust)
-    elif not stat.S_ISREG(st.st_mode):
-        raise validation.NotRegularFileError(
-            f"{path} is not a regular file or a directory (a FIFO or device is never opened)"
-        )
     elif path.suffix == ".npz":
         agent = _load_ds_file(path, env)
     elif path.name == "agent.json":

@@ -36,11 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import metrics
+from rds_gym.agents.episodes import run_episode
 from rds_gym.bench.protocol import Protocol, check_information, offset_starts, track_observation_kwargs
 from rds_gym.catalogue import TRAIN_DEMOS
 
-__all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "run_episode"]
+__all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "start_offset"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ CONDITIONS: tuple[Condition, ...] = (
 
 
 @contextlib.contextmanager
-def _start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
+def start_offset(env: Any, offset: np.ndarray | None) -> Iterator[None]:
     """Resets of ``env`` start at ``starts[i] + offset`` (clipped into the bounds) inside the block.
 
     The environments take no start position in ``reset``'s options yet; this overrides the task's
@@ -129,29 +129,6 @@ class HandOver:
             self._made[demo] = (updated, fields)
         agent, fields = self._made[demo]
         return agent, dict(fields)
-
-
-def run_episode(
-    env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
-) -> dict[str, Any]:
-    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``): the record of
-    the one episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None``
-    unless ``score_stall``)."""
-    from rds_gym.agents.episodes import run_episode as one_episode
-    from rds_gym.envs import task_spec
-
-    spec = task_spec(env)
-    with _start_offset(env, offset):
-        rec = one_episode(env, agent, demo, seed, keep_path=True)
-    stall = None
-    if score_stall:
-        path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
-        reference = spec.references[demo]
-        ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
-        times = spec.control_dt * np.arange(len(path))
-        stall = metrics.stalled(times, path, spec.goal, ref_speed, spec.goal_tolerance)
-    rec["stalled"] = stall
-    return rec
 
 
 def evaluate_agent(
@@ -246,7 +223,8 @@ def _offset_episodes(
                     rows.append({**rec, "condition": "offset", "split": "seen", "offset_mm": 0.0, "draw": 0})
                     continue
                 for k, delta in enumerate(offset_starts(shape, demo, offset, protocol.draws)):
-                    rec = run_episode(env, actor, demo, seed + 1000 * demo + k, offset=delta)
+                    with start_offset(env, delta):
+                        rec = run_episode(env, actor, demo, seed + 1000 * demo + k, score_stall=True)
                     rec.pop("path")
                     rec.update(condition="offset", split="seen", offset_mm=float(offset), draw=k, **update)
                     rows.append(rec)

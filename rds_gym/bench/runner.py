@@ -28,7 +28,6 @@ import errno
 import json
 import os
 import socket
-import stat
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
@@ -369,17 +368,15 @@ def _check_regular(path: Path) -> None:
             errno.ELOOP, "a symbolic link; the bench never writes through a link it did not create", str(path)
         )
     try:
-        st = os.stat(path)
+        validation.check_replaceable(path, "bench file")
     except FileNotFoundError:
-        return
+        return  # nothing there (or no folder yet): nothing to refuse
+    except validation.NotRegularFileError as exc:
+        raise StoreError(errno.EINVAL, f"refusing it: {exc}", str(path)) from None
     except OSError as exc:
         raise StoreError(
             exc.errno or errno.EIO, f"cannot read the bench store: {exc.strerror}", str(path)
         ) from None
-    if not stat.S_ISREG(st.st_mode):
-        raise StoreError(
-            errno.EINVAL, "not a regular file (a FIFO, device or directory); refusing it", str(path)
-        )
 
 
 SUMMARY_FILES = ("episodes.csv", "summary.md", "curves.csv", "config.json")
@@ -407,18 +404,11 @@ def check_out_dir(out: str | os.PathLike) -> None:
 def _read_record(path: Path) -> dict[str, Any]:
     """One record file, validated; raises :class:`RecordError` for anything unusable."""
     try:
-        st = os.stat(path)
-    except OSError as exc:
-        raise RecordError(f"unreadable record: {exc}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise RecordError("unreadable record: not a regular file")
-    if st.st_size > MAX_RECORD_BYTES:
-        raise RecordError(f"unreadable record: {st.st_size} bytes (limit {MAX_RECORD_BYTES})")
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as fh:
+        with validation.open_regular_file(path, "record", max_bytes=MAX_RECORD_BYTES) as fh:
             text = fh.read(MAX_RECORD_BYTES + 1).decode("utf-8")
         record = json.loads(text)
+    except validation.ResourceLimitError as exc:
+        raise RecordError(f"unreadable record: {exc.value} bytes (limit {MAX_RECORD_BYTES})") from None
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise RecordError(f"unreadable record: {type(exc).__name__}: {str(exc)[:200]}") from None
     return check_record(record, path.stem)

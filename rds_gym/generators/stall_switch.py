@@ -80,7 +80,7 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import persistence, validation
+from rds_gym import metrics, persistence, validation
 from rds_gym.generators.clock import Clock
 from rds_gym.generators.rds import RDS
 from rds_gym.learner import as_demos, demo_arrays
@@ -194,11 +194,10 @@ class StallSwitchRDS(RDS):
         n, speed, dist = 0, 0.0, 0.0
         for demo in as_demos(demos):
             pos, _ = demo_arrays(demo, self.dim)
-            t = np.asarray(demo.t, dtype=float)
-            duration = float(t[-1] - t[0])
-            if not duration > 0:
-                raise ValueError("a demonstration must last a positive time (its speed sets v_stall)")
-            speed += float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum()) / duration
+            try:
+                speed += metrics.path_speed(pos, np.asarray(demo.t, dtype=float))
+            except ValueError as exc:
+                raise ValueError(f"a demonstration's speed sets v_stall: {exc}") from None
             dist += float(np.linalg.norm(pos[0] - goal))
             n += 1
         return n, speed, dist
