@@ -8,7 +8,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import rds_gym  # noqa: F401
 from rds_gym.agents.ds_agent import DSAgent, training_demonstrations
-from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent, run_episode
+from rds_gym.agents.episodes import run_episode
+from rds_gym.bench.evaluate import CONDITIONS, evaluate_agent
 from rds_gym.catalogue import method_names
 from rds_gym.envs import task_spec
 
@@ -154,3 +155,22 @@ def test_ds_predict_rejects_other_environments_and_misuse(sshape_agent, tmp_path
     os.mkfifo(tmp_path / "fifo.npz")
     with pytest.raises(ValueError, match="not a regular file"):
         DSAgent.load(tmp_path / "fifo.npz")  # returns at once: never opened
+
+
+def test_dir_lists_the_lazy_exports_of_every_module_with_a_lazy_getattr():
+    import importlib
+    import pkgutil
+    from pathlib import Path
+
+    lazy = [
+        info.name
+        for info in pkgutil.walk_packages(rds_gym.__path__, "rds_gym.")
+        if "\ndef __getattr__(" in Path(importlib.util.find_spec(info.name).origin).read_text()
+    ]
+    assert "rds_gym.agents" in lazy
+    for name in lazy:
+        module = importlib.import_module(name)
+        listed = dir(module)
+        assert set(module.__all__) <= set(listed), name
+        for export in module.__all__:
+            assert getattr(module, export) is not None

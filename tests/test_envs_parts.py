@@ -160,6 +160,7 @@ def test_every_registered_robot_is_complete_and_loads():
         assert len(start_deg) == len(goal_deg) == 7 and len(LasaDrawTask.BASE_POSITIONS[name]) == 3
         sim = Sim()
         try:
+            assert {"loadURDF", "getJointState", "close", "step"} <= set(dir(sim))  # pybullet's, bound
             arm = robot.Arm(sim, model)
             start = np.deg2rad(start_deg)
             assert np.all((arm.lower < start) & (start < arm.upper))

@@ -28,10 +28,10 @@ TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 64-step ppo agent (untrained: only its files matter here)."""
-    from rds_gym.agents import ppo
+    from rds_gym.agents.training import train
 
     out = tmp_path_factory.mktemp("tiny") / "agent"
-    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_starts="none")
+    train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_starts="none")
     return out
 
 

@@ -16,10 +16,10 @@ import pytest
 import rds_gym  # noqa: F401
 from rds_gym import cli
 from rds_gym.agents.ds_agent import DSAgent
+from rds_gym.agents.episodes import run_episode
 from rds_gym.agents.references import TrackerAgent, ZeroAgent, base_ds_agent
 from rds_gym.bench import NEWDEMO, NEWDEMO_NOT_RUN, SKILL, grid_jobs
 from rds_gym.bench import command as bench_command
-from rds_gym.agents.episodes import run_episode
 from rds_gym.bench.evaluate import CONDITIONS, HandOver, env_kwargs, evaluate_agent
 from rds_gym.bench.protocol import (
     NEWDEMO_PROTOCOL,

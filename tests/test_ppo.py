@@ -21,10 +21,12 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import rds_gym  # noqa: F401
-from rds_gym.agents import ppo
-from rds_gym.agents.config import algo_parameters
+from rds_gym.agents.bc import teacher_action
+from rds_gym.agents.config import CONFIG_DIR, algo_parameters
 from rds_gym.agents.episodes import evaluate_starts, evaluation_starts, summarize
-from rds_gym.agents.variant import variant_names
+from rds_gym.agents.learned import LearnedAgent
+from rds_gym.agents.training import TrainResult, plain_env, train
+from rds_gym.agents.variant import PPO_VARIANTS, REGISTRY, get_variant, variant_names
 from rds_gym.agents.wrappers import PotentialShaping, ResidualDSAction
 from rds_gym.data.demonstration import Demonstration
 from rds_gym.envs import task_spec
@@ -36,7 +38,7 @@ FAST = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResult]:
+def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, TrainResult]:
     """One short training per variant on Sshape (shared by the wiring tests)."""
     out = tmp_path_factory.mktemp("ppo")
     cfg: dict[str, dict] = {
@@ -47,23 +49,23 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ppo.TrainResu
     }
     budget = {"ppo": 2048, "residual-ppo": 2048, "bc-ppo": 6000, "bc-ppo-kl": 6000}
     return {
-        v: ppo.train(v, LASA, "Sshape", budget[v], 0, out / v, config=cfg[v], eval_freq=10**6)
-        for v in ppo.VARIANTS
+        v: train(v, LASA, "Sshape", budget[v], 0, out / v, config=cfg[v], eval_freq=10**6)
+        for v in PPO_VARIANTS
     }
 
 
-@pytest.mark.parametrize("variant", ppo.VARIANTS)
-def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], variant: str) -> None:
+@pytest.mark.parametrize("variant", PPO_VARIANTS)
+def test_train_save_load_predict_evaluate(trained: dict[str, TrainResult], variant: str) -> None:
     result = trained[variant]
     assert result.env_steps >= (6000 if variant.startswith("bc-ppo") else 2048)
     assert result.wall_clock_s > 0
     for name in ("agent.json", "model.zip", "normalization.npz", "curve.csv", "config.json"):
         assert (result.path / name).is_file(), name
     assert result.curve[0]["ppo_steps"] == 0 and result.curve[-1]["env_steps"] == result.env_steps
-    agent = ppo.load(result.path)
+    agent = LearnedAgent.load(result.path)
     assert (agent.env_id, agent.shape, agent.variant, agent.seed) == (LASA, "Sshape", variant, 0)
     assert agent.obs_normalizer is not None
-    env = ppo.plain_env(LASA, "Sshape", agent.observation_kwargs)  # the reference it observes
+    env = plain_env(LASA, "Sshape", agent.observation_kwargs)  # the reference it observes
     try:
         # A reloaded agent scores exactly what the live one scored at the end of training.
         outcomes = evaluate_starts(agent, env, evaluation_starts(task_spec(env)))
@@ -80,8 +82,17 @@ def test_train_save_load_predict_evaluate(trained: dict[str, ppo.TrainResult], v
         env.close()
 
 
-def test_saved_agent_refuses_other_tasks(trained: dict[str, ppo.TrainResult]) -> None:
-    agent = ppo.load(trained["ppo"].path)
+def test_the_ppo_baselines_are_one_list_of_registered_ppo_variants() -> None:
+    homes = {"rds_gym.agents.ppo", "rds_gym.agents.bc_ppo", "rds_gym.agents.residual_ppo"}
+    assert PPO_VARIANTS == tuple(n for n in variant_names() if REGISTRY[n].split(":")[0] in homes)
+    assert {get_variant(n).algo_name for n in PPO_VARIANTS} == {"PPO"}
+    from rds_gym.bench import QUICK
+
+    assert QUICK.learned_variants is not None and set(QUICK.learned_variants) <= {*PPO_VARIANTS, "bc"}
+
+
+def test_saved_agent_refuses_other_tasks(trained: dict[str, TrainResult]) -> None:
+    agent = LearnedAgent.load(trained["ppo"].path)
     agent.check_compatible(LASA, "Sshape")
     with pytest.raises(ValueError, match="trained on rds_gym/LasaDraw-v0 shape='Sshape'"):
         agent.check_compatible(LASA, "GShape")
@@ -93,8 +104,8 @@ def test_saved_agent_refuses_other_tasks(trained: dict[str, ppo.TrainResult]) ->
         agent.predict(np.full(agent.n_obs, np.nan))
 
 
-def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, ppo.TrainResult]) -> None:
-    agent = ppo.load(trained["residual-ppo"].path)
+def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, TrainResult]) -> None:
+    agent = LearnedAgent.load(trained["residual-ppo"].path)
     rng = np.random.default_rng(1)
     n_ref = agent.n_obs - 5  # the observed reference points after position, velocity and phase
     obs = np.concatenate(
@@ -114,7 +125,7 @@ def test_residual_action_is_ds_plus_scaled_correction(trained: dict[str, ppo.Tra
     np.testing.assert_allclose(actions, expected, atol=1e-6)
 
 
-def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, ppo.TrainResult]) -> None:
+def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, TrainResult]) -> None:
     # Row 0 of the curve is the behaviour-cloned policy, evaluated before any PPO update. Measured at
     # seed 0 with the configured BC: SEA ~190 mm² from the training starts (the teacher: ~95-155).
     first = trained["bc-ppo"].curve[0]
@@ -125,7 +136,7 @@ def test_bc_policy_before_ppo_reaches_the_goal(trained: dict[str, ppo.TrainResul
     assert meta["bc"]["pairs"] == meta["bc"]["demo_steps"] > 0
 
 
-def test_bc_ppo_kl_is_bc_ppo_plus_the_anchor(trained: dict[str, ppo.TrainResult]) -> None:
+def test_bc_ppo_kl_is_bc_ppo_plus_the_anchor(trained: dict[str, TrainResult]) -> None:
     # Same seed, same config entries, same cloning: the two start from the same cloned policy.
     assert trained["bc-ppo-kl"].curve[0]["train_sea"] == trained["bc-ppo"].curve[0]["train_sea"]
     meta = json.loads((trained["bc-ppo-kl"].path / "agent.json").read_text())
@@ -133,7 +144,7 @@ def test_bc_ppo_kl_is_bc_ppo_plus_the_anchor(trained: dict[str, ppo.TrainResult]
         (trained["bc-ppo"].path / "agent.json").read_text()
     )
     with pytest.raises(ValueError, match="bc-ppo-kl cannot be resumed"):
-        ppo.train(
+        train(
             "bc-ppo-kl",
             LASA,
             "Sshape",
@@ -234,26 +245,22 @@ def test_teacher_tracks_the_demonstration_then_follows_the_base_ds() -> None:
         spec = task_spec(env)
         # inside: feed-forward -10 mm/s plus K = 5 times the gap to where the demo is one step later
         x = np.array([10.0, 1.0])
-        a = ppo.teacher_action(demo, 0.0, x, spec, tracking_gain=5.0)
+        a = teacher_action(demo, 0.0, x, spec, tracking_gain=5.0)
         xd = np.array([10 * (1 - spec.control_dt), 0.0])
         np.testing.assert_allclose(a, (np.array([-10.0, 0.0]) + 5.0 * (xd - x)) / 100.0)
         # after the demonstration: xdot = -3 x, in action units
-        np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([4.0, -2.0]), spec, 5.0), [-0.12, 0.06]
-        )
-        np.testing.assert_allclose(
-            ppo.teacher_action(demo, 1.5, np.array([50.0, 0.0]), spec, 5.0), [-1.0, 0.0]
-        )
+        np.testing.assert_allclose(teacher_action(demo, 1.5, np.array([4.0, -2.0]), spec, 5.0), [-0.12, 0.06])
+        np.testing.assert_allclose(teacher_action(demo, 1.5, np.array([50.0, 0.0]), spec, 5.0), [-1.0, 0.0])
     finally:
         env.close()
 
 
 def test_joint_reshape_wiring(tmp_path: Path) -> None:
     cfg = {"n_envs": 1, "n_steps": 256, "batch_size": 128, "n_epochs": 1}
-    result = ppo.train("residual-ppo", JOINT, None, 256, 3, tmp_path / "j", config=cfg)
-    agent = ppo.load(result.path)
+    result = train("residual-ppo", JOINT, None, 256, 3, tmp_path / "j", config=cfg)
+    agent = LearnedAgent.load(result.path)
     assert (agent.env_id, agent.shape) == (JOINT, None)
-    env = ppo.plain_env(JOINT, None)
+    env = plain_env(JOINT, None)
     try:
         starts = [(i, "seen") for i in (0, 1, 2)] + [(i, "held-out") for i in (3, 4, 5, 6)]
         assert len(result.curve) >= 2 and evaluation_starts(task_spec(env)) == starts
@@ -314,18 +321,18 @@ def test_bad_input_is_refused(tmp_path: Path, kwargs: dict, error: type, match: 
         "out": tmp_path,
     }
     with pytest.raises(error, match=match):
-        ppo.train(**{**args, **kwargs})
+        train(**{**args, **kwargs})
 
 
 def test_load_refuses_missing_or_foreign_directories(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="no saved learned agent"):
-        ppo.load(tmp_path)
+        LearnedAgent.load(tmp_path)
     (tmp_path / "agent.json").write_text(json.dumps({"format_version": 99}))
     with pytest.raises(ValueError, match="format_version"):
-        ppo.load(tmp_path)
+        LearnedAgent.load(tmp_path)
 
 
-@pytest.mark.parametrize("variant", ppo.VARIANTS)
+@pytest.mark.parametrize("variant", PPO_VARIANTS)
 def test_configs_resolve_and_are_zoo_format(variant: str) -> None:
     from rds_gym.agents.config import ZOO_KEYS
     from rds_gym.agents.variant import get_variant
@@ -337,7 +344,7 @@ def test_configs_resolve_and_are_zoo_format(variant: str) -> None:
         assert cfg["policy"] == "MlpPolicy" and cfg["n_timesteps"] >= 200_000
     # every entry keyed by an env id holds only the zoo's keys and PPO's arguments (bc-ppo's own
     # settings sit in a top-level table the zoo never reads)
-    table = yaml.safe_load((ppo.CONFIG_DIR / v.config_file).read_text())
+    table = yaml.safe_load((CONFIG_DIR / v.config_file).read_text())
     for key, entry in table.items():
         if key.startswith("rds_gym/"):
             assert set(entry) <= set(ZOO_KEYS) | set(algo_parameters(PPO)), key
@@ -352,7 +359,7 @@ def test_every_config_file_keeps_rds_gym_sections_out_of_the_zoo_entries(variant
     v = get_variant(variant)
     if v.algo_name == "TQC":
         pytest.importorskip("sb3_contrib")
-    table = yaml.safe_load((ppo.CONFIG_DIR / v.config_file).read_text())
+    table = yaml.safe_load((CONFIG_DIR / v.config_file).read_text())
     allowed = set(ZOO_KEYS) | set(algo_parameters(v.algo))
     tables = {section_table(name) for name in v.sections}
     # a file read by several variants (bc-ppo and bc-ppo-kl) also holds the others' sections
@@ -401,7 +408,7 @@ TINY = {"n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 64-step ppo agent (untrained: only its files matter here)."""
     out = tmp_path_factory.mktemp("tiny") / "agent"
-    ppo.train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_starts="none")
+    train("ppo", LASA, "Angle", 64, 0, out, config=TINY, eval_starts="none")
     return out
 
 
@@ -451,10 +458,10 @@ def test_pickled_payload_in_a_rebuilt_entry_never_runs(tiny: Path, tmp_path: Pat
     agent_dir = _copy_agent(tiny, tmp_path / "a")
     target = tmp_path / "pwned"
     _inject(agent_dir / "model.zip", key, _Payload(target))
-    agent = ppo.load(agent_dir)  # the entry is rebuilt from the config, never unpickled
+    agent = LearnedAgent.load(agent_dir)  # the entry is rebuilt from the config, never unpickled
     assert not target.exists()
     obs = np.zeros(agent.n_obs)
-    np.testing.assert_array_equal(agent.predict(obs)[0], ppo.load(tiny).predict(obs)[0])
+    np.testing.assert_array_equal(agent.predict(obs)[0], LearnedAgent.load(tiny).predict(obs)[0])
 
 
 def test_unknown_pickled_entry_is_refused_unless_trusted(tiny: Path, tmp_path: Path) -> None:
@@ -464,9 +471,9 @@ def test_unknown_pickled_entry_is_refused_unless_trusted(tiny: Path, tmp_path: P
     target = tmp_path / "pwned"
     _inject(agent_dir / "model.zip", "evil", _Payload(target))
     with pytest.raises(UnsafeAgentError, match="evil.*trust=True"):
-        ppo.load(agent_dir)
+        LearnedAgent.load(agent_dir)
     assert not target.exists()
-    ppo.load(agent_dir, trust=True)  # the user vouches for it: SB3 unpickles, the payload runs
+    LearnedAgent.load(agent_dir, trust=True)  # the user vouches for it: SB3 unpickles, the payload runs
     assert target.exists()
 
 
@@ -478,7 +485,7 @@ def test_vecnormalize_pickle_is_read_without_running_it(tiny: Path, tmp_path: Pa
     from rds_gym.agents.files import UnsafeAgentError, read_vecnormalize_pickle
 
     # A real SB3 pickle (what rl-baselines3-zoo writes) gives the same statistics as the npz file.
-    agent = ppo.load(tiny)
+    agent = LearnedAgent.load(tiny)
     assert agent.normalizer is not None
     venv = make_vec_env(LASA, n_envs=1, env_kwargs={"shape": "Angle", **agent.observation_kwargs})
     try:
@@ -497,17 +504,17 @@ def test_vecnormalize_pickle_is_read_without_running_it(tiny: Path, tmp_path: Pa
     target = tmp_path / "pwned"
     (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps(_Payload(target)))
     with pytest.raises(UnsafeAgentError, match="io.open, which loading it would run"):
-        ppo.load(legacy)
+        LearnedAgent.load(legacy)
     assert not target.exists()
     (legacy / "vecnormalize.pkl").write_bytes(pickle.dumps({"obs_rms": _Payload(target)}))
     with pytest.raises(UnsafeAgentError):
-        ppo.load(legacy)
+        LearnedAgent.load(legacy)
     assert not target.exists()
     # the npz statistics replaced by a pickle: refused as a malformed file, nothing runs
     forged = _copy_agent(tiny, tmp_path / "forged")
     (forged / "normalization.npz").write_bytes(pickle.dumps(_Payload(target)))
     with pytest.raises(ValueError):
-        ppo.load(forged)
+        LearnedAgent.load(forged)
     assert not target.exists()
 
 
@@ -519,7 +526,7 @@ def test_save_over_an_agent_on_a_full_disk_keeps_the_old_one(tiny: Path, tmp_pat
 
     agent_dir = _copy_agent(tiny, tmp_path / "a")
     before = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
-    agent = ppo.load(agent_dir)
+    agent = LearnedAgent.load(agent_dir)
     real_fdopen = os.fdopen
 
     class FullDisk:
@@ -545,11 +552,11 @@ def test_save_over_an_agent_on_a_full_disk_keeps_the_old_one(tiny: Path, tmp_pat
     monkeypatch.undo()
     after = {p.name: p.read_bytes() for p in agent_dir.iterdir() if p.is_file()}
     assert after == before  # byte for byte, and no temporary file left behind
-    ppo.load(agent_dir)
+    LearnedAgent.load(agent_dir)
 
 
 def test_predict_rejects_other_environments_and_misuse(tiny: Path) -> None:
-    agent = ppo.load(tiny)
+    agent = LearnedAgent.load(tiny)
     n = agent.n_obs
     for bad in (np.zeros(n + 2), np.zeros(2), np.zeros((3, n + 2)), np.zeros((2, 2, n))):
         with pytest.raises(ValueError, match=rf"observation must have shape \({n},\) or \(N, {n}\)"):
@@ -575,16 +582,16 @@ def test_agent_files_are_refused_by_kind(tiny: Path, tmp_path: Path) -> None:
     del meta["env_id"]
     (no_env / "agent.json").write_text(json.dumps(meta))
     with pytest.raises(AgentFileError, match="no 'env_id'"):
-        ppo.load(no_env)
+        LearnedAgent.load(no_env)
     fifo_dir = tmp_path / "fifo"
     fifo_dir.mkdir()
     os.mkfifo(fifo_dir / "agent.json")
     with pytest.raises(NotRegularFileError, match="not a regular file"):
-        ppo.load(fifo_dir)  # returns at once: the FIFO is never opened
+        LearnedAgent.load(fifo_dir)  # returns at once: the FIFO is never opened
     ds_file = tmp_path / "agent.npz"
     ds_file.write_bytes(b"x")
     with pytest.raises(AgentFileError, match="DS agent file"):
-        ppo.load(ds_file)
+        LearnedAgent.load(ds_file)
 
 
 def test_load_agent_dispatches_and_names_its_errors(tiny: Path, tmp_path: Path) -> None:
@@ -636,10 +643,10 @@ def test_train_records_what_ran_and_resumes(tiny: Path, tmp_path: Path) -> None:
     assert cfg["n_timesteps"] == 64 and cfg["n_steps"] == 64  # what ran, not the YAML's 300 000
     meta = json.loads((tiny / "agent.json").read_text())
     assert meta["env_steps"] == 64 and meta["shape"] == "Angle"
-    more = ppo.train(
+    more = train(
         "ppo", LASA, None, 64, 1, tmp_path / "more", resume_from=tiny, eval_starts="none", save_freq=64
     )
-    agent = ppo.load(more.path)
+    agent = LearnedAgent.load(more.path)
     assert (
         agent.meta["env_steps"] == more.env_steps == 128 and agent.meta["continued_from"]["env_steps"] == 64
     )
@@ -743,7 +750,7 @@ def _check_zoo_agent(folder: Path, env_id: str, shape: str | None, episode: bool
     np.testing.assert_allclose(agent.predict(obs)[0], expected, atol=1e-6)
     if not episode:
         return
-    env = ppo.plain_env(env_id, shape, agent.observation_kwargs)
+    env = plain_env(env_id, shape, agent.observation_kwargs)
     try:
         from rds_gym.agents.episodes import run_episode
 
@@ -758,7 +765,7 @@ def test_zoo_trains_from_ppo_yml_and_rds_gym_evaluates_it(
 ) -> None:
     from rds_gym import cli
 
-    folder = _zoo_train(tmp_path, ppo.CONFIG_DIR / "ppo.yml", LASA, ["shape:'Angle'"], in_process=True)
+    folder = _zoo_train(tmp_path, CONFIG_DIR / "ppo.yml", LASA, ["shape:'Angle'"], in_process=True)
     _check_zoo_agent(folder, LASA, "Angle", episode=False)
     assert cli.main(["evaluate", "--agent", str(folder), "--episodes", "1"]) == 0
     assert "Angle" in capsys.readouterr().out
@@ -783,7 +790,7 @@ ZOO_RUNS = [
 def test_the_zoo_test_covers_every_config_file_a_user_trains_from() -> None:
     from rds_gym.agents.variant import get_variant
 
-    files = {p.name for p in ppo.CONFIG_DIR.glob("*.yml")}
+    files = {p.name for p in CONFIG_DIR.glob("*.yml")}
     assert {file for file, _, _ in ZOO_RUNS} == files
     assert {get_variant(n).config_file for n in variant_names()} == files
 
@@ -801,9 +808,7 @@ def test_zoo_trains_from_every_config_file(tmp_path: Path, file: str, algo: str,
     if algo == "tqc":
         pytest.importorskip("sb3_contrib")
     shape = "Sshape" if env_id == LASA else None
-    folder = _zoo_train(
-        tmp_path, ppo.CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [], algo=algo
-    )
+    folder = _zoo_train(tmp_path, CONFIG_DIR / file, env_id, [f"shape:'{shape}'"] if shape else [], algo=algo)
     _check_zoo_agent(folder, env_id, shape)
 
 

@@ -263,7 +263,7 @@ def test_the_skill_grid_runs_them_and_keeps_its_committed_records() -> None:
     for variant in VARIANTS:
         mine = [j for j in jobs if j.agent == variant]
         assert {j.shape for j in mine} == set(SKILL_TEST_SHAPES) and {j.kind for j in mine} == {"learned"}
-        assert len(mine) == len(SKILL_TEST_SHAPES) * len(bench.SKILL.ppo_seeds)
+        assert len(mine) == len(SKILL_TEST_SHAPES) * len(bench.SKILL.learned_seeds)
     assert {j.timesteps for j in jobs if j.agent == "rds-residual-ppo"} == {bench.SKILL.budget("ppo")}
     assert {j.timesteps for j in jobs if j.agent == "rds-residual-sac"} == {bench.SKILL.budget("sac")}
     runs = Path(__file__).resolve().parents[1] / "results" / "skill" / "runs"

@@ -30,3 +30,8 @@ def __getattr__(name: str) -> Any:
 
         return getattr(importlib.import_module(_HOMES[name]), name)
     raise AttributeError(f"module 'rds_gym.agents' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # The lazy names too: dir() and tab completion list what __getattr__ serves.
+    return sorted({*globals(), *__all__})

@@ -7,7 +7,7 @@ row, ``state`` ``None`` (the policies are feed-forward; an RDS residual agent pa
 clock as the state, as SB3 passes a recurrent policy's). :meth:`LearnedAgent.save` writes the
 directory layout of :mod:`rds_gym.agents.files` atomically; :meth:`LearnedAgent.load` reads it
 without executing anything from it (and reads the first layout, with ``vecnormalize.pkl``, through
-the restricted unpickler). ``PPOAgent`` is the former name.
+the restricted unpickler).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from rds_gym.agents.files import (
 )
 from rds_gym.envs import registered_env_id
 
-__all__ = ["FORMAT_VERSION", "LearnedAgent", "PPOAgent", "json_default"]
+__all__ = ["FORMAT_VERSION", "LearnedAgent", "json_default"]
 
 FORMAT_VERSION = 2
 """Version of the saved agent directory: 2 = ``agent.json`` + ``model.zip`` + ``normalization.npz``
@@ -362,7 +362,3 @@ def _env_spaces(env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
         return env.observation_space, env.action_space
     finally:
         env.close()
-
-
-PPOAgent = LearnedAgent
-"""The former name of :class:`LearnedAgent`."""

@@ -48,7 +48,7 @@ import numpy as np
 from rds_gym import validation
 from rds_gym.agents.config import CONFIG_DIR, Plan, load_entry, resolve
 
-__all__ = ["REGISTRY", "TrainContext", "Variant", "get_variant", "variant_names"]
+__all__ = ["PPO_VARIANTS", "REGISTRY", "TrainContext", "Variant", "get_variant", "variant_names"]
 
 REGISTRY: dict[str, str] = {
     "ppo": "rds_gym.agents.ppo:PPOVariant",
@@ -64,6 +64,11 @@ REGISTRY: dict[str, str] = {
     "rds-residual-sac": "rds_gym.agents.rds_residual:RDSResidualSACVariant",
 }
 """Every learned agent kind: its name and where its :class:`Variant` lives (imported on first use)."""
+
+PPO_VARIANTS: tuple[str, ...] = ("ppo", "bc-ppo", "bc-ppo-kl", "residual-ppo")
+"""The PPO baselines (:mod:`~rds_gym.agents.ppo`, :mod:`~rds_gym.agents.bc_ppo`,
+:mod:`~rds_gym.agents.residual_ppo`); ``rds-residual-ppo`` is PPO too, as the residual of the fitted
+Linear+RDS agent (:mod:`~rds_gym.agents.rds_residual`). Every learned agent: :func:`variant_names`."""
 
 
 def variant_names() -> tuple[str, ...]:

@@ -43,7 +43,6 @@ __all__ = [
     "AGENT_KINDS",
     "AgentKind",
     "Job",
-    "PPO_VARIANTS",
     "RecordError",
     "StoreError",
     "check_out_dir",
@@ -56,9 +55,6 @@ __all__ = [
     "run_jobs",
     "store_record",
 ]
-
-PPO_VARIANTS = ("ppo", "bc-ppo", "residual-ppo")
-"""The PPO-based learned agents (the learned kind takes every registered variant, these included)."""
 
 MAX_RECORD_BYTES = 64 * 2**20
 """A run record larger than this is refused unread (a real one is well under 1 MB)."""

@@ -105,6 +105,10 @@ class Sim:
             object.__setattr__(self, name, attr)
         return attr
 
+    def __dir__(self) -> list[str]:
+        # What __getattr__ serves too: pybullet's public functions, bound to this client.
+        return sorted({*super().__dir__(), *(n for n in dir(pybullet) if not n.startswith("_"))})
+
     def step(self) -> None:
         """Advance the physics by :attr:`n_substeps` periods; a closed simulation raises ``RuntimeError``."""
         if self._client < 0:  # the id may belong to a newer client by now
