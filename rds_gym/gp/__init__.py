@@ -9,24 +9,27 @@ A small package, one concern per module:
   jitter policy;
 * :mod:`rds_gym.gp.likelihood` -- the log marginal likelihood, its gradient and the ML-II optimiser
   as functions;
+* :mod:`rds_gym.gp.hyperparameters` -- ML-II hyper-parameter fitting: its limits, start points and
+  warnings;
+* :mod:`rds_gym.gp.data` -- the training data's checks;
 * :mod:`rds_gym.gp.process` -- :class:`GaussianProcess`, a thin scikit-learn-style model with
-  ``fit``, ``add``, ``predict``, ``log_marginal_likelihood`` and ``optimize_hyperparameters``.
+  ``fit``, ``add``, ``predict``, ``log_marginal_likelihood`` and ``optimize_hyperparameters``;
+* :mod:`rds_gym.gp.sparse` -- the sparse, all-or-nothing ``partial_fit`` loop of the GP learners.
 
 ``squared_length_scale`` is a *squared* length (units of ``x^2``); ``SquaredExponential.length`` is
 its square root, scikit-learn's ``RBF(length_scale=...)``.
 """
 
 from rds_gym.gp.cholesky import GrowingCholesky
-from rds_gym.gp.kernel import DEFAULT_BOUNDS, HYPERPARAMETER_NAMES, SquaredExponential, squared_exponential
-from rds_gym.gp.likelihood import OptimizationProgress, log_marginal_likelihood
-from rds_gym.gp.process import (
+from rds_gym.gp.hyperparameters import (
     MAX_OPTIMIZE_POINTS,
     WARN_OPTIMIZE_POINTS,
-    GaussianProcess,
     HyperparameterBoundWarning,
-    NotFittedError,
     SlowOptimizationWarning,
 )
+from rds_gym.gp.kernel import DEFAULT_BOUNDS, HYPERPARAMETER_NAMES, SquaredExponential, squared_exponential
+from rds_gym.gp.likelihood import OptimizationProgress, log_marginal_likelihood
+from rds_gym.gp.process import GaussianProcess, NotFittedError
 
 __all__ = [
     "DEFAULT_BOUNDS",
