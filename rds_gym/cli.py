@@ -404,9 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench_command.add_parser(sub, partial_root=PARTIAL_RESULTS)
 
-    from rds_gym.bench import reward_probes
+    from rds_gym.bench import reward_report
 
-    reward_probes.add_parser(sub)
+    reward_report.add_parser(sub)
 
     from rds_gym.agents.variant import REGISTRY
 

@@ -18,6 +18,7 @@ from scipy import stats
 
 import rds_gym  # noqa: F401  (registers the environments)
 from rds_gym.bench import reward_probes as rp
+from rds_gym.bench import reward_report
 from rds_gym.cli import main
 from rds_gym.data import lasa
 from rds_gym.data.demonstration import Demonstration
@@ -259,7 +260,7 @@ def test_the_committed_summary_is_what_the_committed_episodes_give():
     text = (RESULTS / "summary.md").read_text()
     command = text.split("Command: `", 1)[1].split("`", 1)[0]
     assert command == "rds-gym reward-probes --out results/reward"
-    assert rp.summary_text(rp.read_csv(RESULTS / "probes.csv"), command) == text
+    assert reward_report.summary_text(rp.read_csv(RESULTS / "probes.csv"), command) == text
 
 
 def test_the_command_writes_csv_summary_and_figure(tmp_path):
