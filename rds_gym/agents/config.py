@@ -41,7 +41,7 @@ from typing import Any
 import gymnasium as gym
 import yaml  # type: ignore[import-untyped]
 
-from rds_gym import validation
+from rds_gym import limits, validation
 
 __all__ = [
     "CONFIG_DIR",
@@ -240,7 +240,7 @@ def load_entry(file: str | Path, env_id: str, sections: Sequence[str] = ()) -> d
     file = Path(file)
     text = validation.read_regular_file(file, "config file", max_bytes=1024 * 1024)
     try:
-        table = validation.safe_yaml_load(text.decode("utf-8"), what=f"config file {file}")
+        table = limits.safe_yaml_load(text.decode("utf-8"), what=f"config file {file}")
     except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise validation.FileFormatError(f"config file {file} is not YAML rds-gym can read: {exc}") from None
     if not isinstance(table, dict):
@@ -301,12 +301,12 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
         if not key.isidentifier():
             raise ValueError(f"hyper-parameter name must be an identifier, got {key!r}")
         try:
-            value = validation.safe_yaml_load(text, what=f"the value of {key!r}")
+            value = limits.safe_yaml_load(text, what=f"the value of {key!r}")
         except (yaml.YAMLError, RecursionError) as exc:
             raise ValueError(
                 f"cannot read the value of {key!r} ({validation.short_repr(text)}): {exc}"
             ) from None
-        out[key] = validation.yaml_number(value)
+        out[key] = limits.yaml_number(value)
     return out
 
 

@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import persistence, validation
+from rds_gym import limits, persistence, validation
 from rds_gym.envs import registered_env_id
 
 __all__ = [
@@ -396,7 +396,7 @@ def _read_data(path: Path) -> dict[str, Any]:
     try:
         with zipfile.ZipFile(path) as zf:
             try:
-                validation.zip_uncompressed_bytes(zf, MAX_ARCHIVE_BYTES, what=str(path))
+                limits.zip_uncompressed_bytes(zf, MAX_ARCHIVE_BYTES, what=str(path))
             except validation.ResourceLimitError as exc:
                 raise AgentFileError(str(exc)) from None
             names = zf.namelist()
@@ -523,7 +523,7 @@ def _check_policy_size(
     path: Path, data: dict[str, Any], policy_kwargs: dict[str, Any], observation_space: Any, action_space: Any
 ) -> None:
     """Refuse a ``net_arch`` whose network would exceed :data:`MAX_POLICY_PARAMETERS` before SB3
-    builds it (and rollout / replay buffers above :data:`rds_gym.validation.MAX_BUFFER_ELEMENTS`)."""
+    builds it (and rollout / replay buffers above :data:`rds_gym.limits.MAX_BUFFER_ELEMENTS`)."""
     stored = data.get("policy_kwargs")
     net_arch = policy_kwargs.get("net_arch")
     if net_arch is None and isinstance(stored, dict):
@@ -531,8 +531,8 @@ def _check_policy_size(
     n_in = int(np.prod(getattr(observation_space, "shape", ()) or (1,)))
     n_out = int(np.prod(getattr(action_space, "shape", ()) or (1,)))
     try:
-        validation.network_parameters("net_arch", net_arch, n_in, n_out, MAX_POLICY_PARAMETERS)
-        validation.buffer_elements(
+        limits.network_parameters("net_arch", net_arch, n_in, n_out, MAX_POLICY_PARAMETERS)
+        limits.buffer_elements(
             {k: data.get(k) for k in ("n_steps", "n_envs", "buffer_size", "batch_size")}, n_in, n_out
         )
     except validation.ResourceLimitError as exc:

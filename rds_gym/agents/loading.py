@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import yaml  # type: ignore[import-untyped]
 
-from rds_gym import validation
+from rds_gym import limits, validation
 from rds_gym.agents.files import AgentFileError
 from rds_gym.envs import registered_env_id
 
@@ -205,7 +205,7 @@ def read_zoo_yaml(path: str | os.PathLike) -> Any:
     anything (any Python tag other than ``OrderedDict`` is refused)."""
     data = validation.read_regular_file(path, "zoo YAML file", max_bytes=_MAX_YAML_BYTES)
     try:
-        return validation.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
+        return limits.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
     except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise AgentFileError(f"{path}: not a YAML file rds-gym can read safely: {exc}") from None
     except validation.ResourceLimitError as exc:
