@@ -38,19 +38,9 @@ import warnings
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize  # type: ignore[import-untyped]
 
 from rds_gym import persistence, validation
-from rds_gym.ds.seds_learning import (
-    GMM_REG,
-    LOG_2PI,
-    Layout,
-    fit_gmm,
-    initial_theta,
-    logsumexp,
-    seds_objective,
-    unpack,
-)
+from rds_gym.ds.seds_learning import LOG_2PI, Optimised, logsumexp, model_arrays, optimise
 from rds_gym.gp import NotFittedError
 
 __all__ = ["SEDS", "SEDSConvergenceWarning", "OBJECTIVES", "NotFittedError"]
@@ -203,111 +193,32 @@ class SEDS:
         """
         prm = self._checked_params()
         X, V = _demo_arrays(demonstrations)
-        N, d = X.shape
-        K = prm["n_components"]
-        if N < 2 * K:
-            raise ValueError(
-                f"n_components={K} needs at least {2 * K} samples (two per component), "
-                f"the demonstrations have {N}"
-            )
-        goal = np.zeros(d) if prm["goal"] is None else prm["goal"]
-        if goal.shape != (d,):
-            raise ValueError(f"goal must have shape ({d},) like the demonstrations, got {goal.shape}")
-        s_x = float(np.sqrt(np.mean((X - goal) ** 2)))
-        s_v = float(np.sqrt(np.mean(V**2)))
-        if not (s_x > 0 and s_v > 0):
-            raise ValueError(
-                "the demonstrations do not move (all positions at the goal or all velocities zero)"
-            )
-        z, v = (X - goal) / s_x, V / s_v
-        eps = prm["stability_margin"]
-        lay = Layout(K, d, velocity_noise=prm["objective"] == "likelihood")
-        seeds = np.random.SeedSequence(prm["random_state"]).spawn(prm["n_restarts"])
-        best: tuple[float, Any, np.ndarray, float] | None = None
-        for seed in seeds:
-            rng = np.random.default_rng(seed)
-            weights, means, covs = fit_gmm(np.hstack([z, v]), K, rng)
-            theta0 = initial_theta(weights, means, covs, lay, eps)
-            J0, _ = seds_objective(theta0, lay, z, v, prm["objective"], eps)
-            res = minimize(
-                seds_objective,
-                theta0,
-                args=(lay, z, v, prm["objective"], eps),
-                jac=True,
-                method="L-BFGS-B",
-                bounds=lay.bounds(),
-                options={"maxiter": prm["max_iter"], "ftol": prm["tol"], "gtol": prm["tol"]},
-            )
-            if not (np.isfinite(res.fun) and np.all(np.isfinite(res.x))):
-                continue
-            if best is None or res.fun < best[0]:
-                best = (float(res.fun), res, theta0, J0)
-        if best is None:
-            raise RuntimeError(
-                f"SEDS optimisation failed: every one of the {prm['n_restarts']} restarts gave a non-finite "
-                "objective; check the demonstrations' scale"
-            )
-        J, res, theta0, J0 = best
-        if not res.success:
+        res = optimise(X, V, **prm)
+        if not res.converged:
             warnings.warn(
                 f"SEDS: L-BFGS-B stopped before convergence on the best of {prm['n_restarts']} restart(s) "
-                f"(max_iter={prm['max_iter']}, tol={prm['tol']:g}): best objective {J:.4g} (from {J0:.4g}) "
-                f"after {res.nit} iterations, stopped with {res.message!r}. The model is globally stable "
-                "but may fit the demonstrations poorly; increase max_iter or n_restarts.",
+                f"(max_iter={prm['max_iter']}, tol={prm['tol']:g}): best objective {res.objective:.4g} "
+                f"(from {res.initial_objective:.4g}) after {res.n_iter} iterations, stopped with "
+                f"{res.message!r}. The model is globally stable but may fit the demonstrations poorly; "
+                "increase max_iter or n_restarts.",
                 SEDSConvergenceWarning,
                 stacklevel=2,
             )
-        self._set_from_theta(res.x, lay, eps, goal, s_x, s_v, z, v)
+        self._set_from_theta(res.theta, res)
         self.initial_model_ = SEDS(**self.get_params())
-        self.initial_model_._set_from_theta(theta0, lay, eps, goal, s_x, s_v, z, v)
+        self.initial_model_._set_from_theta(res.theta0, res)
         self.initial_model_.initial_model_ = None
-        self.objective_value_ = J
-        self.initial_objective_value_ = float(J0)
-        self.n_iter_ = int(res.nit)
-        self.converged_ = bool(res.success)
+        self.objective_value_ = res.objective
+        self.initial_objective_value_ = res.initial_objective
+        self.n_iter_ = res.n_iter
+        self.converged_ = res.converged
         return self
 
-    def _set_from_theta(
-        self,
-        theta: np.ndarray,
-        lay: Layout,
-        eps: float,
-        goal: np.ndarray,
-        s_x: float,
-        s_v: float,
-        z: np.ndarray,
-        v: np.ndarray,
-    ) -> None:
-        """Store the model of normalised parameters ``theta`` in the user's units."""
-        p = unpack(theta, lay, eps)
-        d = lay.d
-        # Sigma = (P P^T)^{-1}, from the triangular inverse (no explicit inverse of P P^T)
-        Pinv = np.linalg.inv(p.P)
-        cov_n = np.swapaxes(Pinv, 1, 2) @ Pinv
-        if p.R is not None:
-            Rinv = np.linalg.inv(p.R)
-            Q_n = np.swapaxes(Rinv, 1, 2) @ Rinv
-        else:
-            # responsibility-weighted residual covariance of the fitted (MSE) model
-            e = z[:, None, :] - p.mu[None]
-            u = np.einsum("nki,kij->nkj", e, p.P)
-            ell = p.log_pi - 0.5 * np.sum(u * u, axis=2) + p.logdet_P
-            h = np.exp(ell - logsumexp(ell, axis=1)[:, None])
-            y = np.einsum("kij,nj->nki", p.A, z)
-            w = v[:, None, :] - y
-            Q_n = np.einsum("nk,nki,nkj->kij", h, w, w) / (h.sum(0)[:, None, None] + 1e-12)
-            Q_n = Q_n + GMM_REG * np.eye(d)
-        self._set_model(
-            priors=np.exp(p.log_pi),
-            means=goal + s_x * p.mu,
-            covariances=s_x**2 * cov_n,
-            A=(s_v / s_x) * p.A,
-            velocity_covariances=s_v**2 * Q_n,
-            goal=goal,
-            check_stability=True,
-        )
-        self.position_scale_ = s_x
-        self.velocity_scale_ = s_v
+    def _set_from_theta(self, theta: np.ndarray, fit: Optimised) -> None:
+        """Store the model of normalised parameters ``theta`` (of ``fit``'s layout) in the user's units."""
+        self._set_model(**model_arrays(theta, fit), goal=fit.goal, check_stability=True)
+        self.position_scale_ = fit.s_x
+        self.velocity_scale_ = fit.s_v
 
     def _set_model(
         self,

@@ -1,6 +1,8 @@
 """Learning SEDS (Khansari-Zadeh & Billard, IEEE T-RO 2011, Sec. V): the parametrisation that satisfies
 the stability constraints by construction, the two objectives with their analytic gradients, and the EM
-initial guess; :meth:`rds_gym.ds.seds.SEDS.fit` runs L-BFGS-B on them (see :mod:`rds_gym.ds.seds`).
+initial guess, and the optimisation itself (:func:`optimise`: EM, projection, L-BFGS-B, the best of the
+restarts; :func:`model_arrays` maps its result back to the user's units), which
+:meth:`rds_gym.ds.seds.SEDS.fit` runs (see :mod:`rds_gym.ds.seds`).
 
 All in normalised units (positions relative to the goal over their RMS, velocities over theirs).
 """
@@ -9,11 +11,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize  # type: ignore[import-untyped]
 
 __all__ = [
     "Layout",
+    "Optimised",
+    "model_arrays",
+    "optimise",
     "Unpacked",
     "unpack",
     "seds_objective",
@@ -321,3 +328,124 @@ def initial_theta(
         for col in zip(*lay.bounds(), strict=True)
     )
     return np.clip(theta, np.where(np.isnan(lo), -np.inf, lo), np.where(np.isnan(hi), np.inf, hi))
+
+
+# -- the optimisation ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Optimised:
+    """The outcome of :func:`optimise`: the best restart's normalised parameters ``theta``, its start
+    ``theta0``, their objectives and the optimiser's report, and what maps them back to the user's
+    units (:func:`model_arrays`): the layout, the margin, the goal, the scales and the normalised data."""
+
+    theta: np.ndarray
+    theta0: np.ndarray
+    objective: float
+    initial_objective: float
+    n_iter: int
+    converged: bool
+    message: str
+    lay: Layout
+    eps: float
+    goal: np.ndarray
+    s_x: float
+    s_v: float
+    z: np.ndarray
+    v: np.ndarray
+
+
+def optimise(
+    X: np.ndarray,
+    V: np.ndarray,
+    *,
+    n_components: int,
+    objective: str,
+    goal: np.ndarray | None,
+    n_restarts: int,
+    max_iter: int,
+    tol: float,
+    stability_margin: float,
+    random_state: int | None,
+) -> Optimised:
+    """Fit SEDS's parameters to positions ``X`` and velocities ``V`` (checked parameters of
+    :class:`~rds_gym.ds.seds.SEDS`): in normalised units, ``n_restarts`` times EM over ``[z; v]``
+    (seeded from ``random_state``), projection onto the stability constraints, L-BFGS-B on the
+    objective; the restart with the lowest objective. ``RuntimeError`` if every restart ended with
+    a non-finite objective."""
+    N, d = X.shape
+    K = n_components
+    if N < 2 * K:
+        raise ValueError(
+            f"n_components={K} needs at least {2 * K} samples (two per component), "
+            f"the demonstrations have {N}"
+        )
+    goal = np.zeros(d) if goal is None else goal
+    if goal.shape != (d,):
+        raise ValueError(f"goal must have shape ({d},) like the demonstrations, got {goal.shape}")
+    s_x = float(np.sqrt(np.mean((X - goal) ** 2)))
+    s_v = float(np.sqrt(np.mean(V**2)))
+    if not (s_x > 0 and s_v > 0):
+        raise ValueError("the demonstrations do not move (all positions at the goal or all velocities zero)")
+    z, v = (X - goal) / s_x, V / s_v
+    eps = stability_margin
+    lay = Layout(K, d, velocity_noise=objective == "likelihood")
+    seeds = np.random.SeedSequence(random_state).spawn(n_restarts)
+    best: tuple[float, Any, np.ndarray, float] | None = None
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        weights, means, covs = fit_gmm(np.hstack([z, v]), K, rng)
+        theta0 = initial_theta(weights, means, covs, lay, eps)
+        J0, _ = seds_objective(theta0, lay, z, v, objective, eps)
+        res = minimize(
+            seds_objective,
+            theta0,
+            args=(lay, z, v, objective, eps),
+            jac=True,
+            method="L-BFGS-B",
+            bounds=lay.bounds(),
+            options={"maxiter": max_iter, "ftol": tol, "gtol": tol},
+        )
+        if not (np.isfinite(res.fun) and np.all(np.isfinite(res.x))):
+            continue
+        if best is None or res.fun < best[0]:
+            best = (float(res.fun), res, theta0, J0)
+    if best is None:
+        raise RuntimeError(
+            f"SEDS optimisation failed: every one of the {n_restarts} restarts gave a non-finite "
+            "objective; check the demonstrations' scale"
+        )
+    J, res, theta0, J0 = best
+    return Optimised(
+        theta=res.x, theta0=theta0, objective=J, initial_objective=float(J0), n_iter=int(res.nit),
+        converged=bool(res.success), message=str(res.message), lay=lay, eps=eps, goal=goal, s_x=s_x,
+        s_v=s_v, z=z, v=v,
+    )  # fmt: skip
+
+
+def model_arrays(theta: np.ndarray, fit: Optimised) -> dict[str, np.ndarray]:
+    """The model of normalised parameters ``theta`` (of ``fit``'s layout) in the user's units: the
+    arguments ``priors``, ``means``, ``covariances``, ``A``, ``velocity_covariances`` of a SEDS model."""
+    p = unpack(theta, fit.lay, fit.eps)
+    d, z, v, s_x, s_v = fit.lay.d, fit.z, fit.v, fit.s_x, fit.s_v
+    # Sigma = (P P^T)^{-1}, from the triangular inverse (no explicit inverse of P P^T)
+    Pinv = np.linalg.inv(p.P)
+    cov_n = np.swapaxes(Pinv, 1, 2) @ Pinv
+    if p.R is not None:
+        Rinv = np.linalg.inv(p.R)
+        Q_n = np.swapaxes(Rinv, 1, 2) @ Rinv
+    else:
+        # responsibility-weighted residual covariance of the fitted (MSE) model
+        e = z[:, None, :] - p.mu[None]
+        u = np.einsum("nki,kij->nkj", e, p.P)
+        ell = p.log_pi - 0.5 * np.sum(u * u, axis=2) + p.logdet_P
+        h = np.exp(ell - logsumexp(ell, axis=1)[:, None])
+        y = np.einsum("kij,nj->nki", p.A, z)
+        w = v[:, None, :] - y
+        Q_n = np.einsum("nk,nki,nkj->kij", h, w, w) / (h.sum(0)[:, None, None] + 1e-12)
+        Q_n = Q_n + GMM_REG * np.eye(d)
+    return {
+        "priors": np.exp(p.log_pi),
+        "means": fit.goal + s_x * p.mu,
+        "covariances": s_x**2 * cov_n,
+        "A": (s_v / s_x) * p.A,
+        "velocity_covariances": s_v**2 * Q_n,
+    }
