@@ -294,13 +294,13 @@ def _evaluate(args: argparse.Namespace) -> int:
          "env_samples": 0, "train_seconds": 0.0}
         for ep in episodes
     ]  # fmt: skip
-    from rds_gym.bench.summary import COLUMNS, _md_table
+    from rds_gym.bench.summary import _md_table, columns
 
     lines = [
         f"# {name} on {env_id} {shape or ''} ({len(episodes)} episodes, {time.perf_counter() - t0:.1f} s)"
     ]
     for cond in conditions:
-        lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, env_id, cond.name), COLUMNS[:10])]
+        lines += ["", f"## {cond.name}", "", _md_table(agent_table(rows, env_id, cond.name), columns()[:10])]
     text = "\n".join(lines) + "\n"
     print(text)
     if out is not None:

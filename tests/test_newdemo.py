@@ -21,6 +21,7 @@ from rds_gym.agents.references import TrackerAgent, ZeroAgent, base_ds_agent
 from rds_gym.bench import NEWDEMO, NEWDEMO_NOT_RUN, SKILL, grid_jobs
 from rds_gym.bench import command as bench_command
 from rds_gym.bench.evaluate import CONDITIONS, HandOver, env_kwargs, evaluate_agent
+from rds_gym.bench.metric_table import episode_fields
 from rds_gym.bench.protocol import (
     NEWDEMO_PROTOCOL,
     PROTOCOLS,
@@ -33,7 +34,7 @@ from rds_gym.bench.protocol import (
 )
 from rds_gym.bench.runner import Job
 from rds_gym.bench.summary import write_summary
-from rds_gym.bench.tables import EPISODE_FIELDS, episode_rows, update_table
+from rds_gym.bench.tables import episode_rows, update_table
 from rds_gym.catalogue import TRAIN_DEMOS
 from rds_gym.envs import make, task_spec
 
@@ -121,7 +122,7 @@ def test_update_seconds_are_recorded_and_tabled(env, rds, tmp_path) -> None:
             "job": asdict(job), "job_id": job.job_id, "kind": job.kind, "status": "ok", "episodes": episodes,
             "env_samples": 0, "train_seconds": 0.0, "curve": [],
         })  # fmt: skip
-    assert {"update_means", "update_seconds", "update_env_samples"} <= set(EPISODE_FIELDS)
+    assert {"update_means", "update_seconds", "update_env_samples"} <= set(episode_fields())
     rows = {r["agent"]: r for r in episode_rows(records)}
     assert rows["Linear+RDS"]["update_seconds"] > 0 and rows["Linear+RDS"]["update_env_samples"] == 0
     assert rows["Linear+RDS"]["update_means"] == "add_demonstration"

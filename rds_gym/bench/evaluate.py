@@ -8,8 +8,9 @@ wrapper), with deterministic actions.
 
 Each episode is one run of the code base's one episode loop, :func:`rds_gym.agents.episodes.run_episode`
 (success, loose success, final distance, time to goal, the paper's SEA against that start's reference,
-its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
-(:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times).
+its floor, the shape error, the env's own SEA, whether it stalled away from the goal:
+:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times), plus every
+metric of the metric table that an episode computes (:data:`rds_gym.bench.metric_table.METRICS`).
 
 On the protocol's offset shapes (:mod:`rds_gym.bench.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent); the 0 mm row of that
@@ -37,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from rds_gym.agents.episodes import run_episode
+from rds_gym.bench.metric_table import Episode, compute_metrics
 from rds_gym.bench.protocol import Protocol, check_information, offset_starts, track_observation_kwargs
 from rds_gym.catalogue import TRAIN_DEMOS
 
@@ -165,6 +167,7 @@ def evaluate_agent(
             for i, demo in enumerate(range(n) if demos is None else demos):
                 actor, update = hand_over(spec, demo)
                 rec = run_episode(env, actor, demo, seed + 1000 * i, score_stall=cond.name != "hold")
+                rec.update(compute_metrics(Episode(rec, env, spec, demo, cond.name)))
                 rec.update(condition=cond.name, split="seen" if demo in seen else "held-out", **update)
                 if cond.name != "clean":
                     rec.pop("path")  # figures draw clean starts only; keeps the records small
@@ -225,6 +228,7 @@ def _offset_episodes(
                 for k, delta in enumerate(offset_starts(shape, demo, offset, protocol.draws)):
                     with start_offset(env, delta):
                         rec = run_episode(env, actor, demo, seed + 1000 * demo + k, score_stall=True)
+                        rec.update(compute_metrics(Episode(rec, env, spec, demo, "offset")))
                     rec.pop("path")
                     rec.update(condition="offset", split="seen", offset_mm=float(offset), draw=k, **update)
                     rows.append(rec)

@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from rds_gym.bench.metric_table import episode_fields, summary_columns
 from rds_gym.bench.protocol import TEST_SHAPES
 from rds_gym.bench.tables import (
     CURVE_FIELDS,
-    EPISODE_FIELDS,
     GOAL_FACTOR,
     REFERENCE_AGENT,
     agent_table,
@@ -37,7 +37,7 @@ from rds_gym.bench.tables import (
 )
 from rds_gym.persistence import atomic_write_bytes
 
-__all__ = ["write_summary", "COLUMNS", "glance_columns", "grid_line", "mixed_configs", "read_grid"]
+__all__ = ["write_summary", "columns", "glance_columns", "grid_line", "mixed_configs", "read_grid"]
 
 
 def grid_line(protocol: str, timesteps: int | None) -> str:
@@ -126,14 +126,15 @@ def _md_table(rows: list[dict[str, Any]], columns: list[tuple[str, str]]) -> str
     return "\n".join([head, sep, *body])
 
 
-COLUMNS = [
-    ("agent", "agent"), ("shapes", "shapes"), ("runs", "runs"),
-    ("sea_seen_ci", "SEA seen"), ("sea_held_out_ci", "SEA held-out"),
-    ("shape_error_seen", "shape err. seen"), ("shape_error_held_out", "shape err. held-out"),
-    ("sea_floor", "SEA floor"), ("success_ci", "success"), ("success_loose", "success (5× tol.)"),
-    ("stall_rate_ci", "stall rate"), ("final_distance", "final dist."), ("time_to_goal", "time to goal [s]"),
-    ("env_samples", "env samples"), ("train_seconds", "train [s]"), ("wall_clock_s", "wall-clock [s]"),
-]  # fmt: skip
+def columns() -> list[tuple[str, str]]:
+    """The per-agent table's ``(key, header)`` columns: the agent, its shapes and runs, every metric of
+    the metric table with a column (:func:`rds_gym.bench.metric_table.summary_columns`), its cost."""
+    return [
+        ("agent", "agent"), ("shapes", "shapes"), ("runs", "runs"), *summary_columns(),
+        ("env_samples", "env samples"), ("train_seconds", "train [s]"), ("wall_clock_s", "wall-clock [s]"),
+    ]  # fmt: skip
+
+
 OFFSETS = [
     ("agent", "agent"), ("offset_mm", "offset [mm]"), ("episodes", "episodes"), ("sea_ci", "SEA"),
     ("shape_error", "shape err."), ("success_ci", "success"), ("stall_rate_ci", "stall rate"),
@@ -207,14 +208,14 @@ def _env_sections(rows: list[dict[str, Any]], curves: list[dict[str, Any]], env_
             "",
         ]
     clean = agent_table(rows, env_id, "clean", head)
-    lines += [_md_table(clean, COLUMNS)]
+    lines += [_md_table(clean, columns())]
     if len(shapes) > len(head):
         lines += [
             "",
             f"## {env_id}: every agent on all the shapes it ran ({len(shapes)} shapes), clean starts",
             "",
         ]
-        lines += [_md_table(agent_table(rows, env_id, "clean"), COLUMNS)]
+        lines += [_md_table(agent_table(rows, env_id, "clean"), columns())]
     offset_rows = [r for r in env_rows if r["condition"] == "offset"]
     common = comparison_shapes(offset_rows) or {r["shape"] for r in offset_rows}
     offsets = offset_table(rows, env_id, common)
@@ -522,7 +523,7 @@ def write_summary(
     out = Path(out)
     rows = episode_rows(records)
     curves = curve_rows(records)
-    atomic_write_bytes(out / "episodes.csv", _csv(rows, EPISODE_FIELDS))
+    atomic_write_bytes(out / "episodes.csv", _csv(rows, episode_fields()))
     atomic_write_bytes(out / "curves.csv", _csv(curves, CURVE_FIELDS))
     lines = [
         "# Bench: demonstration-reshaped DS agents against learned baselines",

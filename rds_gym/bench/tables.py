@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from rds_gym.bench import metric_table
 from rds_gym.bench.protocol import bootstrap_ci, bootstrap_ratio_ci
 
 __all__ = [
@@ -36,7 +37,6 @@ __all__ = [
     "update_table",
     "REFERENCE_AGENT",
     "GOAL_FACTOR",
-    "EPISODE_FIELDS",
     "CURVE_FIELDS",
 ]
 
@@ -46,14 +46,6 @@ GOAL_FACTOR = 2.0
 """The issue's goal for a learned agent: a run's seen-start SEA within this factor of the reference's
 on the same shape (the ratio table counts such runs)."""
 
-EPISODE_FIELDS = (
-    "agent", "kind", "env_id", "shape", "seed", "condition", "split", "demo", "offset_mm", "draw",
-    "success", "success_loose", "stalled", "final_distance", "time_to_goal", "sea", "sea_floor",
-    "shape_error", "steps", "return", "env_samples", "train_seconds", "wall_clock_s", "observes",
-    "update_means", "update_seconds", "update_env_samples",
-)  # fmt: skip
-"""One row of ``episodes.csv``. The ``update_*`` fields are the new-demonstration track's hand-over
-(:class:`rds_gym.bench.evaluate.HandOver`): empty on the other tracks."""
 CURVE_FIELDS = ("agent", "shape", "seed", "env_steps", "sea", "success")
 
 
@@ -62,7 +54,11 @@ def _shape_label(shape: str | None) -> str:
 
 
 def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One flat row per evaluated episode of the successful records (shape ``"-"`` without shapes)."""
+    """One flat row per evaluated episode of the successful records (shape ``"-"`` without shapes), with
+    the fields of ``episodes.csv`` (:func:`rds_gym.bench.metric_table.episode_fields`) the episode has.
+    The ``update_*`` fields are the new-demonstration track's hand-over
+    (:class:`rds_gym.bench.evaluate.HandOver`): absent on the other tracks."""
+    fields = metric_table.episode_fields()
     rows = []
     for rec in records:
         if rec.get("status") != "ok":
@@ -70,7 +66,7 @@ def episode_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         job = rec["job"]
         for ep in rec["episodes"]:
             rows.append({
-                **{k: ep[k] for k in EPISODE_FIELDS if k in ep},
+                **{k: ep[k] for k in fields if k in ep},
                 "agent": job["agent"], "kind": rec["kind"], "env_id": job["env_id"],
                 "shape": _shape_label(job["shape"]), "seed": job["seed"], "env_samples": rec["env_samples"],
                 "train_seconds": rec["train_seconds"], "wall_clock_s": rec.get("wall_clock_s", float("nan")),
@@ -133,7 +129,7 @@ def _ci(rows: list[dict[str, Any]], key: str, stat: Callable[[np.ndarray], float
     return bootstrap_ci(runs, stat, strata)
 
 
-def _median(values: list[float]) -> float:
+def _median(values: list[Any]) -> float:
     arr = np.asarray([_num(v) for v in values], dtype=float)
     arr = arr[np.isfinite(arr)]
     return float(np.median(arr)) if arr.size else float("nan")
@@ -152,10 +148,11 @@ def agent_table(
     shapes: set | None = None,
     intervals: bool = True,
 ) -> list[dict[str, Any]]:
-    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): SEA and shape error
-    (seen / held-out, medians), success, stall rate, final distance, time to goal (means / medians),
-    env samples, training and wall-clock time; with ``intervals`` the headline numbers as
-    ``(estimate, low, high)`` in ``*_ci`` keys."""
+    """Per agent on ``env_id`` under ``condition`` (on ``shapes``, default all): env samples, training
+    and wall-clock time, and every metric of :data:`rds_gym.bench.metric_table.METRICS` as the table
+    says (median or mean; seen / held-out; SEA, shape error, success, stall rate, final distance, time
+    to goal, ...); with ``intervals`` the metrics that have one as ``(estimate, low, high)`` in
+    ``*_ci`` keys."""
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["env_id"] == env_id and r["condition"] == condition and (shapes is None or r["shape"] in shapes):
@@ -171,25 +168,19 @@ def agent_table(
             "shapes": len({r["shape"] for r in rs}),
             "runs": len(runs),
             "episodes": len(rs),
-            "sea_seen": _median([r["sea"] for r in seen]),
-            "sea_held_out": _median([r["sea"] for r in held]),
-            "shape_error_seen": _median([r["shape_error"] for r in seen]),
-            "shape_error_held_out": _median([r["shape_error"] for r in held]),
-            "sea_floor": _median([r["sea_floor"] for r in rs]),
-            "success": _mean([r["success"] for r in rs]),
-            "success_loose": _mean([r["success_loose"] for r in rs]),
-            "stall_rate": _mean([r.get("stalled") for r in rs]),
-            "final_distance": _median([r["final_distance"] for r in rs]),
-            "time_to_goal": _median([r["time_to_goal"] for r in rs]),
             "env_samples": _mean([r["env_samples"] for r in runs.values()]),
             "train_seconds": _mean([r["train_seconds"] for r in runs.values()]),
             "wall_clock_s": _mean([r.get("wall_clock_s") for r in runs.values()]),
         }
-        if intervals:
-            row["sea_seen_ci"] = _ci(seen, "sea", np.median)
-            row["sea_held_out_ci"] = _ci(held, "sea", np.median)
-            row["success_ci"] = _ci(rs, "success", np.mean)
-            row["stall_rate_ci"] = _ci(rs, "stalled", np.mean)
+        for (
+            m
+        ) in metric_table.METRICS:  # the metric table: each metric's aggregate, per split, with its interval
+            agg, stat = (_median, np.median) if m.aggregate == "median" else (_mean, np.mean)
+            parts = ((f"{m.key}_seen", seen), (f"{m.key}_held_out", held)) if m.by_split else ((m.key, rs),)
+            for key, group in parts:
+                row[key] = agg([r.get(m.name) for r in group])
+                if intervals and m.interval:
+                    row[f"{key}_ci"] = _ci(group, m.name, stat)
         table.append(row)
     return sorted(table, key=lambda t: (t["kind"] != "ds", t["agent"]))
 
