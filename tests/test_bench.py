@@ -66,7 +66,7 @@ def test_grids():
     budget = {j.agent: j.timesteps for j in ppo}
     assert {budget[a] for a in ("ppo", "bc-ppo", "residual-ppo", "bc-ppo-kl")} == {1_000_000}
     assert budget["sac"] == budget["sac-demo"] == budget["residual-sac"] == 200_000
-    assert {j.timesteps for j in full if j.env_id == bench.JOINT and j.kind == "learned"} == {200_000}
+    assert {j.timesteps for j in full if j.env_id == bench.grid.JOINT and j.kind == "learned"} == {200_000}
     assert {j.timesteps for j in bench.grid_jobs(bench.FULL, timesteps=7) if j.kind == "learned"} == {7}
     assert {j.agent for j in ppo} == set(offsets_variants)  # the variants this track ran
     assert "GP+CLFDM+RDS" not in {j.agent for j in ds}  # left out, with its reason
@@ -138,14 +138,16 @@ def test_offset_starts_are_where_the_protocol_says(tmp_path):
     # the executed path starts at the demonstration's start plus the drawn offset (the arm is set exactly)
     env = make(LASA, shape="Angle")
     try:
-        from rds_gym.bench.evaluate import run_episode
+        from rds_gym.agents.episodes import run_episode
+        from rds_gym.bench.evaluate import start_with_offset
 
         delta = offset_starts("Angle", 2, 5.0, 2)[1]
-        rec = run_episode(env, agent, 2, 0, offset=delta)
+        rec = run_episode(env, agent, 2, 0, start=start_with_offset(spec, 2, delta), score_stall=True)
+        assert isinstance(rec["stalled"], bool)
         start = np.asarray(rec["path"][0])
         assert np.linalg.norm(start - (spec.starts[2] + delta)) < 0.05
         assert abs(np.linalg.norm(start - spec.starts[2]) - 5.0) < 0.05
-        # the override is gone afterwards
+        # the next reset without the option starts at the demonstration again
         _, info = env.reset(options={"demo": 2})
         assert np.linalg.norm(np.asarray(env.unwrapped.task.score.path[0]) - spec.starts[2]) < 0.05
     finally:
@@ -186,7 +188,7 @@ def test_shapes_select_exactly_the_named_shapes():
     jobs, _, _ = bench_command.select_jobs(
         parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"])
     )
-    assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
+    assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.grid.JOINT}
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
         bench_command.select_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
     argv = ["bench", "--part", "learned", "--agents", "ppo", "--timesteps", "1000", "--out", "elsewhere"]

@@ -12,7 +12,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from rds_gym import catalogue, validation
+from rds_gym import catalogue, limits, validation
 
 SETTINGS_FILE = Path(__file__).resolve().parent / "configs" / "ds.yml"
 """``configs/ds.yml`` in :data:`rds_gym.agents.config.CONFIG_DIR` (a test checks), named without
@@ -28,7 +28,7 @@ def adopted() -> dict[str, dict[str, dict[str, Any]]]:
     from rds_gym.envs import ENV_IDS
 
     name = SETTINGS_FILE.name
-    data = validation.safe_yaml_load(SETTINGS_FILE.read_text(), what=str(SETTINGS_FILE)) or {}
+    data = limits.safe_yaml_load(SETTINGS_FILE.read_text(), what=str(SETTINGS_FILE)) or {}
     if not isinstance(data, dict):
         raise ValueError(f"{name} must map environment ids to settings, got {type(data).__name__}")
     out: dict[str, dict[str, dict[str, Any]]] = {}

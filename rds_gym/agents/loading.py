@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import yaml  # type: ignore[import-untyped]
 
-from rds_gym import validation
+from rds_gym import limits, validation
 from rds_gym.agents.files import AgentFileError
 from rds_gym.envs import is_lasa, registered_env_id
 
@@ -101,12 +101,10 @@ def load_agent(
         raise FileNotFoundError(
             f"{name!r} is neither a registered method ({', '.join(_method_names())}) nor an existing path"
         ) from None
+    if not stat.S_ISDIR(st.st_mode):
+        validation.check_regular_file(path, "agent path")  # a FIFO or device is never opened
     if stat.S_ISDIR(st.st_mode):
         agent = _load_directory(path, trust)
-    elif not stat.S_ISREG(st.st_mode):
-        raise validation.NotRegularFileError(
-            f"{path} is not a regular file or a directory (a FIFO or device is never opened)"
-        )
     elif path.suffix == ".npz":
         agent = _load_ds_file(path, env)
     elif path.name == "agent.json":
@@ -200,7 +198,7 @@ def read_zoo_yaml(path: str | os.PathLike) -> Any:
     anything (any Python tag other than ``OrderedDict`` is refused)."""
     data = validation.read_regular_file(path, "zoo YAML file", max_bytes=_MAX_YAML_BYTES)
     try:
-        return validation.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
+        return limits.safe_yaml_load(data.decode("utf-8"), _ZooLoader, what=f"zoo YAML file {path}")
     except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise AgentFileError(f"{path}: not a YAML file rds-gym can read safely: {exc}") from None
     except validation.ResourceLimitError as exc:

@@ -8,8 +8,9 @@ wrapper), with deterministic actions.
 
 Each episode is one run of the code base's one episode loop, :func:`rds_gym.agents.episodes.run_episode`
 (success, loose success, final distance, time to goal, the paper's SEA against that start's reference,
-its floor, the shape error, the env's own SEA), plus whether it stalled away from the goal
-(:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times).
+its floor, the shape error, the env's own SEA, whether it stalled away from the goal:
+:func:`rds_gym.metrics.stalled`, on the full executed path at the control step's times), plus every
+metric of the metric table that an episode computes (:data:`rds_gym.bench.metric_table.METRICS`).
 
 On the protocol's offset shapes (:mod:`rds_gym.protocol`) the LASA agents also run from each seen
 start offset by 2–20 mm (condition ``offset``, the same draws for every agent; the start goes through
@@ -35,11 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from rds_gym import metrics
+from rds_gym.agents.episodes import run_episode
+from rds_gym.bench.metric_table import Episode, compute_metrics
 from rds_gym.bench.protocol import check_information, track_observation_kwargs
 from rds_gym.protocol import TRAIN_DEMOS, Protocol, offset_starts
 
-__all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "run_episode"]
+__all__ = ["Condition", "CONDITIONS", "HandOver", "env_kwargs", "evaluate_agent", "start_with_offset"]
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,13 @@ CONDITIONS: tuple[Condition, ...] = (
 """Clean starts, then the task's perturbations: uniform start noise, a push, the arm held (LasaDraw:
 3 mm per axis; 40 mm/s per axis for 0.5 s from 1 s; held for 1 s from 1 s — see the task's
 ``PERTURBATIONS``)."""
+
+
+def start_with_offset(spec: Any, demo: int, offset: np.ndarray) -> np.ndarray:
+    """Demonstration ``demo``'s start moved by ``offset``, clipped into the task's position bounds: the
+    start an offset episode passes to ``reset(options={"start": ...})``."""
+    bounds = spec.position_bounds
+    return np.clip(spec.starts[demo] + np.asarray(offset, dtype=float), bounds[:, 0], bounds[:, 1])
 
 
 class HandOver:
@@ -106,33 +115,6 @@ class HandOver:
         return agent, dict(fields)
 
 
-def run_episode(
-    env: Any, agent: Any, demo: int, seed: int, offset: np.ndarray | None = None, score_stall: bool = True
-) -> dict[str, Any]:
-    """One episode of ``agent`` from demonstration ``demo``'s start (plus ``offset``, clipped into the
-    task's position bounds, passed as ``reset(options={"start": ...})``): the record of the one
-    episode loop (:func:`rds_gym.agents.episodes.run_episode`) and ``stalled`` (``None`` unless
-    ``score_stall``)."""
-    from rds_gym.agents.episodes import run_episode as one_episode
-    from rds_gym.envs import task_spec
-
-    spec = task_spec(env)
-    start = None
-    if offset is not None:
-        bounds = spec.position_bounds
-        start = np.clip(spec.starts[demo] + np.asarray(offset, dtype=float), bounds[:, 0], bounds[:, 1])
-    rec = one_episode(env, agent, demo, seed, keep_path=True, start=start)
-    stall = None
-    if score_stall:
-        path = np.asarray(env.unwrapped.task.score.path[: rec["steps"] + 1], dtype=float)  # every step
-        reference = spec.references[demo]
-        ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
-        times = spec.control_dt * np.arange(len(path))
-        stall = metrics.stalled(times, path, spec.goal, ref_speed, spec.goal_tolerance)
-    rec["stalled"] = stall
-    return rec
-
-
 def evaluate_agent(
     agent: Any,
     env_id: str,
@@ -167,6 +149,7 @@ def evaluate_agent(
             for i, demo in enumerate(range(n) if demos is None else demos):
                 actor, update = hand_over(spec, demo)
                 rec = run_episode(env, actor, demo, seed + 1000 * i, score_stall=cond.name != "hold")
+                rec.update(compute_metrics(Episode(rec, env, spec, demo, cond.name)))
                 rec.update(condition=cond.name, split="seen" if demo in seen else "held-out", **update)
                 if cond.name != "clean":
                     rec.pop("path")  # figures draw clean starts only; keeps the records small
@@ -225,7 +208,9 @@ def _offset_episodes(
                     rows.append({**rec, "condition": "offset", "split": "seen", "offset_mm": 0.0, "draw": 0})
                     continue
                 for k, delta in enumerate(offset_starts(shape, demo, offset, protocol.draws)):
-                    rec = run_episode(env, actor, demo, seed + 1000 * demo + k, offset=delta)
+                    start = start_with_offset(spec, demo, delta)
+                    rec = run_episode(env, actor, demo, seed + 1000 * demo + k, start=start, score_stall=True)
+                    rec.update(compute_metrics(Episode(rec, env, spec, demo, "offset")))
                     rec.pop("path")
                     rec.update(condition="offset", split="seen", offset_mm=float(offset), draw=k, **update)
                     rows.append(rec)
