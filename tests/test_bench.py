@@ -165,31 +165,107 @@ def test_a_subset_writes_elsewhere(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     parser = cli.build_parser()
     jobs, out, command = bench_command.select_jobs(
-        parser.parse_args(["bench", "--agents", "DMP", "--shapes", "Angle"])
+        parser.parse_args(["bench", "--track", "offsets", "--agents", "DMP", "--shapes", "Angle"])
     )
     assert [j.job_id for j in jobs] == ["DMP_LasaDraw-v0_Angle_s0"]
     assert out == Path("results/partial/bench") and "--agents DMP --shapes Angle" in command
-    _, out, _ = bench_command.select_jobs(parser.parse_args(["bench"]))
+    _, out, _ = bench_command.select_jobs(parser.parse_args(["bench", "--track", "offsets"]))
     assert out == Path("results/bench")
     with pytest.raises(cli.UsageError, match="must not write over"):
-        bench_command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "results/bench"]))
+        bench_command.select_jobs(
+            parser.parse_args(["bench", "--track", "offsets", "--agents", "DMP", "--out", "results/bench"])
+        )
     with pytest.raises(cli.UsageError, match="no bench job"):
-        bench_command.select_jobs(parser.parse_args(["bench", "--quick", "--agents", "GP+CLFDM"]))
+        bench_command.select_jobs(
+            parser.parse_args(["bench", "--track", "offsets", "--quick", "--agents", "GP+CLFDM"])
+        )
+
+
+def test_the_skill_track_is_the_default_and_quick_runs_both_tracks(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    parser = cli.build_parser()
+    args = parser.parse_args(["bench"])
+    assert bench_command.tracks_of(args) == ("skill",)
+    jobs, out, command = bench_command.select_jobs(args)
+    assert out == Path("results/skill") and command == "rds-gym bench --track skill"
+    assert {j.protocol for j in jobs} == {bench.SKILL.protocol.name}
+    # --quick without --track: the quick grids of both tracks, each into its own folder
+    plans = bench_command.plans_of(parser.parse_args(["bench", "--quick"]))
+    assert [(p.track, str(p.out), p.command) for p in plans] == [
+        ("skill", "results/skill-quick", "rds-gym bench --track skill --quick"),
+        ("offsets", "results/bench-quick", "rds-gym bench --track offsets --quick"),
+    ]
+    assert [{j.protocol for j in p.jobs} for p in plans] == [
+        {bench.QUICK_SKILL.protocol.name},
+        {bench.QUICK.protocol.name},
+    ]
+    (plan,) = bench_command.plans_of(parser.parse_args(["bench", "--quick", "--track", "offsets"]))
+    assert plan.out == Path("results/bench-quick")
+    # one --out for two tracks is refused, naming the way out; a selection one track lacks skips it
+    with pytest.raises(
+        cli.UsageError, match="each into its own folder.*add --track skill or --track offsets"
+    ):
+        bench_command.plans_of(parser.parse_args(["bench", "--quick", "--out", "mine"]))
+    (plan,) = bench_command.plans_of(parser.parse_args(["bench", "--quick", "--agents", "DMP"]))
+    assert plan.track == "offsets" and {j.agent for j in plan.jobs} == {"DMP"}
+    assert "no bench job on the skill track" in capsys.readouterr().err
+    with pytest.raises(bench_command.EmptySelection, match="skill track.*offsets track"):
+        bench_command.plans_of(
+            parser.parse_args(["bench", "--quick", "--agents", "ppo", "--shapes", "Snake"])
+        )
+    assert not (tmp_path / "results").exists()  # planning writes nothing
+
+
+def test_quick_writes_each_tracks_summary_into_its_folder(tmp_path, monkeypatch, capsys):
+    # Both quick grids, their jobs computed by fake_record: two folders, two summaries, one command.
+    monkeypatch.chdir(tmp_path)
+    real = bench.run_jobs
+    calls = []
+
+    def fake(jobs, out, **kwargs):
+        calls.append(Path(out))
+        return real(jobs, out, **{**kwargs, "workers": 1, "compute": fake_record})
+
+    monkeypatch.setattr(bench, "run_jobs", fake)
+    assert cli.main(["bench", "--quick", "--agents", "Linear+RDS", "--no-figures"]) == 0
+    # a subset of each grid (--agents): into results/partial/, never the quick grids' own folders
+    assert calls == [Path("results/partial/skill-quick"), Path("results/partial/bench-quick")]
+    out = capsys.readouterr().out
+    assert "## The skill track (results/partial/skill-quick/)" in out and "## The offsets track" in out
+    for folder, protocol in (("skill-quick", "skill-quick-v1"), ("bench-quick", "offsets-quick-v1")):
+        text = (tmp_path / "results" / "partial" / folder / "summary.md").read_text()
+        assert f"Grid: protocol `{protocol}`" in text
 
 
 def test_shapes_select_exactly_the_named_shapes():
     parser = cli.build_parser()
     jobs, _, _ = bench_command.select_jobs(
-        parser.parse_args(["bench", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0"])
+        parser.parse_args(
+            ["bench", "--track", "offsets", "--agents", "ppo", "--shapes", "Angle", "--seeds", "0"]
+        )
     )
     assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_1000000"]  # not also ppo on JointReshape
     jobs, _, _ = bench_command.select_jobs(
-        parser.parse_args(["bench", "--agents", "ppo", "--shapes", "JointReshape"])
+        parser.parse_args(["bench", "--track", "offsets", "--agents", "ppo", "--shapes", "JointReshape"])
     )
     assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.JOINT}
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
-        bench_command.select_jobs(parser.parse_args(["bench", "--shapes", "Angle", "Angel"]))
-    argv = ["bench", "--part", "learned", "--agents", "ppo", "--timesteps", "1000", "--out", "elsewhere"]
+        bench_command.select_jobs(
+            parser.parse_args(["bench", "--track", "offsets", "--shapes", "Angle", "Angel"])
+        )
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--part",
+        "learned",
+        "--agents",
+        "ppo",
+        "--timesteps",
+        "1000",
+        "--out",
+        "elsewhere",
+    ]
     jobs, out, command = bench_command.select_jobs(parser.parse_args(argv))
     assert {j.timesteps for j in jobs} == {1000} and out == Path("elsewhere")
     assert command.endswith("--agents ppo --timesteps 1000 --out elsewhere")  # what rebuilds that directory
@@ -199,25 +275,41 @@ def test_a_part_subset_at_the_grids_budget_adds_to_the_full_results(tmp_path, mo
     monkeypatch.chdir(tmp_path)
     parser = cli.build_parser()
     jobs, out, command = bench_command.select_jobs(
-        parser.parse_args(["bench", "--part", "learned", "--agents", "bc"])
+        parser.parse_args(["bench", "--track", "offsets", "--part", "learned", "--agents", "bc"])
     )
     assert out == Path("results/bench") and command.endswith("--part learned --agents bc")
     assert {j.agent for j in jobs} == {"bc"} and len(jobs) == 20  # 4 test shapes x 5 seeds
     full_ids = {j.job_id for j in bench.grid_jobs(bench.FULL)}
     assert {j.job_id for j in jobs} <= full_ids
     jobs, out, command = bench_command.select_jobs(
-        parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--seeds", "0", "1"])
+        parser.parse_args(
+            ["bench", "--track", "offsets", "--part", "learned", "--agents", "bc", "--seeds", "0", "1"]
+        )
     )
     assert out == Path("results/bench") and len(jobs) == 8 and {j.seed for j in jobs} == {0, 1}
     # another budget is not the grid's: it stays out of the full results
     _, out, _ = bench_command.select_jobs(
-        parser.parse_args(["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5"])
+        parser.parse_args(
+            ["bench", "--track", "offsets", "--part", "learned", "--agents", "bc", "--timesteps", "5"]
+        )
     )
     assert out == Path("results/partial/bench")
     with pytest.raises(cli.UsageError, match="must not write over"):
         bench_command.select_jobs(
             parser.parse_args(
-                ["bench", "--part", "learned", "--agents", "bc", "--timesteps", "5", "--out", "results/bench"]
+                [
+                    "bench",
+                    "--track",
+                    "offsets",
+                    "--part",
+                    "learned",
+                    "--agents",
+                    "bc",
+                    "--timesteps",
+                    "5",
+                    "--out",
+                    "results/bench",
+                ]
             )
         )
 
@@ -628,7 +720,18 @@ def test_summary_only_rebuilds_from_the_store_and_reports_copies(tmp_path, capsy
     run_jobs([job], tmp_path, workers=1, compute=fake_record)
     runs = tmp_path / "runs"
     (runs / "backup.json").write_text((runs / f"{job.job_id}.json").read_text())
-    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(tmp_path)]
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--quick",
+        "--agents",
+        "DMP",
+        "--shapes",
+        "Angle",
+        "--out",
+        str(tmp_path),
+    ]
     assert cli.main([*argv, "--summary-only", "--no-figures", "--no-progress"]) == 0
     captured = capsys.readouterr()
     assert "0 runs now, 1 reused" in captured.out and "backup.json" in captured.err

@@ -259,7 +259,10 @@ def test_a_run_of_another_grid_never_rewrites_saved_results(
     out = _committed_looking(tmp_path / "bench")
     before = _bytes(out)
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["bench", *extra, "--out", str(out), "--no-figures", "--no-progress"]) == 2
+    assert (
+        cli.main(["bench", "--track", "offsets", *extra, "--out", str(out), "--no-figures", "--no-progress"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "summary.md" in err and "--overwrite" in err and "Nothing was run or written" in err
     assert _bytes(out) == before
@@ -276,7 +279,16 @@ def test_the_same_grid_rebuilds_and_overwrite_replaces(
 
     out = _committed_looking(tmp_path / "bench")
     monkeypatch.chdir(tmp_path)
-    argv = ["bench", "--out", str(out), "--no-figures", "--no-progress", "--summary-only"]
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--out",
+        str(out),
+        "--no-figures",
+        "--no-progress",
+        "--summary-only",
+    ]
     assert read_grid(out / "summary.md") == ("offsets-v1", None)  # from its "Written by" line
     assert cli.main(argv) == 0  # the grid that wrote it: rebuilt
     assert "Grid: protocol `offsets-v1`, learned budget the grid's own" in (out / "summary.md").read_text()
@@ -297,7 +309,18 @@ def test_results_of_unknown_grid_are_not_replaced(
     (out / "episodes.csv").write_text("agent,sea\nmine,1\n")
     before = _bytes(out)
     monkeypatch.chdir(tmp_path)
-    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(out)]
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--quick",
+        "--agents",
+        "DMP",
+        "--shapes",
+        "Angle",
+        "--out",
+        str(out),
+    ]
     assert cli.main([*argv, "--summary-only", "--no-figures", "--no-progress"]) == 2
     assert "cannot be told" in capsys.readouterr().err
     assert _bytes(out) == before
@@ -319,8 +342,12 @@ def test_the_full_results_are_found_from_any_working_directory(
     parser = cli.build_parser()
     for target in (checkout / "bench", elsewhere / "link" / "bench", Path("../checkout/results/bench")):
         with pytest.raises(cli.UsageError, match="must not write over"):
-            command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", str(target)]))
-    _, out, _ = command.select_jobs(parser.parse_args(["bench", "--agents", "DMP", "--out", "mine"]))
+            command.select_jobs(
+                parser.parse_args(["bench", "--track", "offsets", "--agents", "DMP", "--out", str(target)])
+            )
+    _, out, _ = command.select_jobs(
+        parser.parse_args(["bench", "--track", "offsets", "--agents", "DMP", "--out", "mine"])
+    )
     assert out == Path("mine")
 
 
@@ -337,7 +364,16 @@ def test_records_of_other_grids_are_counted_not_dropped_silently(
         record["job_id"] = Job(**record["job"]).job_id
         (out / "runs" / f"{record['job_id']}.json").write_text(json.dumps(record))
     monkeypatch.chdir(tmp_path)
-    argv = ["bench", "--out", str(out), "--no-figures", "--no-progress", "--summary-only"]
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--out",
+        str(out),
+        "--no-figures",
+        "--no-progress",
+        "--summary-only",
+    ]
     assert cli.main(argv) == 0
     captured = capsys.readouterr()
     assert "3 valid run record(s)" in captured.err and "2 counted, 5 valid on disk" in captured.err
@@ -379,7 +415,19 @@ def test_bench_refuses_a_symlinked_output_before_running(
     (out / name).symlink_to(precious)
     ran: list[object] = []
     monkeypatch.setattr(bench, "run_jobs", lambda *a, **k: ran.append(a) or [])
-    argv = ["bench", "--quick", "--agents", "DMP", "--shapes", "Angle", "--out", str(out), "--no-progress"]
+    argv = [
+        "bench",
+        "--track",
+        "offsets",
+        "--quick",
+        "--agents",
+        "DMP",
+        "--shapes",
+        "Angle",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert cli.main([*argv, "--no-figures"]) == 2
     assert "symbolic link" in capsys.readouterr().err
     assert not ran and precious.read_text() == "mine"

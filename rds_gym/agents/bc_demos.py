@@ -141,6 +141,7 @@ class BCVariant(Variant):
     algo_name = "PPO"
     config_file = "bc.yml"
     sections = {"bc": BC_DEMO_DEFAULTS}
+    steps_environment = False
 
     def check(self, plan: Plan) -> None:
         super().check(plan)

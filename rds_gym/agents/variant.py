@@ -9,6 +9,8 @@ baselines is a strategy object with a few hooks, each with a default:
 ``sections``                  its own config sections and their defaults (bc-ppo: ``bc``), kept in
                               the file's top-level ``rds_gym_<section>`` tables, out of the zoo's way
 ``residual``                  whether it trains through a residual wrapper (exactly one)
+``steps_environment``         whether its budget is environment steps (bc: no, it learns from the
+                              demonstrations alone)
 ``residual_wrapper``          which one: ``ResidualDSAction`` (the linear base) or ``RDSResidualAction``
 ``policy(ctx)``               the SB3 policy built (default ``"MlpPolicy"``; the RDS residual
                               agents' zero-mean policies)
@@ -122,6 +124,9 @@ class Variant:
     residual: bool = False
     residual_wrapper: str = "ResidualDSAction"
     """The residual wrapper a residual variant trains through (a class of :mod:`rds_gym.agents.wrappers`)."""
+    steps_environment: bool = True
+    """Whether training steps the environment (its budget is environment steps); ``False`` for a
+    variant that learns from the demonstrations alone (behaviour cloning: 0 environment samples)."""
     resumable: bool = True
     """Whether a saved agent holds all its training state (``train(resume_from=...)`` refuses it if not)."""
 

@@ -1,11 +1,18 @@
 """The ``rds-gym bench`` command: which jobs a command line selects, where they write, running them.
 
+**Tracks.** ``--track`` names one (:data:`TRACK_NAMES`); without it the command runs the skill track
+(:data:`DEFAULT_TRACK`, the paper's setting) into ``results/skill``, and ``--quick`` the quick grids of
+both the skill and the offsets tracks (:data:`QUICK_TRACKS`), each into its own folder
+(``results/skill-quick``, ``results/bench-quick``) with its own summary. Every track's selection and
+output are checked before any job runs; one progress bar and one ETA (:mod:`rds_gym.bench.eta`) cover
+them all.
+
 A subset of the grid (``--agents``, ``--shapes``, ``--seeds``) never writes over the committed full
 results unless it is a ``--part`` at the grid's budget: then its records add to the full directory,
 so a long grid can be run agent by agent and seed by seed. "The full results" are both
-``results/bench`` under the working directory and the one beside the package (a source checkout's
-committed results), compared as resolved paths, so ``--out /path/to/checkout/results/bench`` from
-elsewhere is refused too.
+the track's folder (``results/skill``, ``results/bench``, ...) under the working directory and the one
+beside the package (a source checkout's committed results), compared as resolved paths, so ``--out
+/path/to/checkout/results/skill`` from elsewhere is refused too.
 
 **Nothing a user saved is replaced without a word.** ``summary.md`` states the grid it tables
 (protocol, learned budget: :func:`rds_gym.bench.summary.grid_line`); a run whose grid differs from
@@ -22,6 +29,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +44,39 @@ NEWDEMO_BENCH = Path("results/newdemo")
 QUICK_NEWDEMO_BENCH = Path("results/newdemo-quick")
 
 
+TRACK_NAMES = ("skill", "offsets", "newdemo")
+"""What ``--track`` accepts."""
+
+DEFAULT_TRACK = "skill"
+"""The track ``rds-gym bench`` runs without ``--track``: the skill track, the paper's setting."""
+
+QUICK_TRACKS = ("skill", "offsets")
+"""The tracks ``rds-gym bench --quick`` runs without ``--track``, each into its own folder."""
+
+
+class EmptySelection(UsageError):
+    """A selection (``--agents``, ``--shapes``, ``--seeds``, ``--part``) that leaves a track no job."""
+
+
+def track_of(args: argparse.Namespace) -> str:
+    """The one track a command line's selection is made on: its ``--track``, else :data:`DEFAULT_TRACK`."""
+    return getattr(args, "track", None) or DEFAULT_TRACK
+
+
+def tracks_of(args: argparse.Namespace) -> tuple[str, ...]:
+    """The tracks a command line runs, in order: its ``--track``; without one, :data:`QUICK_TRACKS`
+    with ``--quick`` (the smoke test of both tables), else :data:`DEFAULT_TRACK`."""
+    track = getattr(args, "track", None)
+    if track is not None:
+        return (track,)
+    return QUICK_TRACKS if getattr(args, "quick", False) else (DEFAULT_TRACK,)
+
+
 def grid_of(args: argparse.Namespace) -> Any:
     """The :class:`~rds_gym.bench.Grid` a command line selects (``--track``, ``--quick``)."""
     from rds_gym import bench
 
-    track = getattr(args, "track", None)
+    track = track_of(args)
     if track == "skill":
         return bench.QUICK_SKILL if args.quick else bench.SKILL
     if track == "newdemo":
@@ -50,7 +86,7 @@ def grid_of(args: argparse.Namespace) -> Any:
 
 def full_dir(args: argparse.Namespace) -> Path:
     """The grid's own results directory (what a run writes unless it is a subset)."""
-    track = getattr(args, "track", None)
+    track = track_of(args)
     if track == "skill":
         return QUICK_SKILL_BENCH if args.quick else SKILL_BENCH
     if track == "newdemo":
@@ -101,8 +137,8 @@ def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
 
     grid = grid_of(args)
     jobs = bench.grid_jobs(grid, timesteps=args.timesteps)
-    track = getattr(args, "track", None)
-    command = "rds-gym bench" + (f" --track {track}" if track in ("skill", "newdemo") else "")
+    # The summary's command rebuilds its directory whatever the default track: it names the track.
+    command = f"rds-gym bench --track {track_of(args)}"
     command += " --quick" if args.quick else ""
     if args.part:
         # One part of the grid (the agents that learn nothing from the environment, DS and reference
@@ -132,7 +168,10 @@ def select_jobs(args: argparse.Namespace) -> tuple[list, Path, str]:
     if args.timesteps is not None:
         command += f" --timesteps {args.timesteps}"
     if not jobs:
-        raise UsageError("the selection leaves no bench job (those agents do not run on those shapes)")
+        raise EmptySelection(
+            f"the selection leaves no bench job on the {track_of(args)} track (those agents do not run "
+            "on those shapes there)"
+        )
     subset = bool(args.agents or args.shapes or args.seeds)
     # With --part, a subset is still jobs of the grid itself (same budget, same ids): it adds its records
     # to the full directory as a part does, so a long grid can be run agent by agent. Without --part, or
@@ -199,22 +238,115 @@ def _left_out(records: list[dict], ids: set[str], grid_jobs: list, protocol: str
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run (or resume) the selected jobs, then write the summary, CSVs and figures; the exit status."""
-    import signal
+@dataclass
+class _Plan:
+    """One track's part of a bench command: its jobs, output directory, command line and grid."""
 
+    track: str
+    args: argparse.Namespace
+    jobs: list
+    out: Path
+    command: str
+    grid: Any
+    grid_jobs: list
+
+
+def _plan(args: argparse.Namespace) -> _Plan:
+    """The jobs of ``args``'s one track, its output checked (nothing runs before every track's is)."""
     from rds_gym import bench
-    from rds_gym.bench import figures
     from rds_gym.bench.runner import check_out_dir
-    from rds_gym.bench.summary import glance, mixed_configs, write_summary
-    from rds_gym.bench.tables import episode_rows
 
     jobs, out, command = select_jobs(args)
     grid = grid_of(args)
-    all_grid_jobs = bench.grid_jobs(grid, args.timesteps)
-    grid_ids = {j.job_id for j in all_grid_jobs}
     check_out_dir(out)
     check_grid(out, (grid.protocol.name, args.timesteps), args.overwrite)
+    return _Plan(track_of(args), args, jobs, out, command, grid, bench.grid_jobs(grid, args.timesteps))
+
+
+def plans_of(args: argparse.Namespace) -> list[_Plan]:
+    """Every track's part of the command line (:func:`tracks_of`), all checked before anything runs.
+
+    With several tracks (``--quick`` without ``--track``) a selection that leaves one track no job
+    skips that track (a note says so) and is an error only if it leaves every track none; ``--out``,
+    one folder, is refused: each track writes its own."""
+    tracks = tracks_of(args)
+    if len(tracks) > 1 and args.out:
+        raise UsageError(
+            f"--quick without --track runs the {' and '.join(tracks)} tracks, each into its own folder "
+            f"({', '.join(str(full_dir(argparse.Namespace(track=t, quick=True))) for t in tracks)}); "
+            "--out names one: add --track " + " or --track ".join(tracks)
+        )
+    plans: list[_Plan] = []
+    empty: list[EmptySelection] = []
+    for track in tracks:
+        try:
+            plans.append(_plan(argparse.Namespace(**{**vars(args), "track": track})))
+        except EmptySelection as exc:
+            if len(tracks) == 1:
+                raise
+            empty.append(exc)
+    if not plans:
+        raise EmptySelection("; ".join(str(e) for e in empty))
+    for exc in empty:
+        print(f"rds-gym: note: {exc}; that track is skipped", file=sys.stderr)
+    return plans
+
+
+class _Progress:
+    """The progress bar of a bench command (every track's jobs) with the ETA of :mod:`rds_gym.bench.eta`."""
+
+    def __init__(self, total: int, workers: int, enabled: bool) -> None:
+        from rds_gym.bench.eta import EtaTracker
+
+        self.tracker = EtaTracker(workers)
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=total, desc="bench", unit="run",
+                bar_format="{desc}{n_fmt}/{total_fmt} runs |{bar}| {elapsed} elapsed{postfix}",
+            )  # fmt: skip
+
+    def _show(self, last: str = "") -> None:
+        from rds_gym.bench.eta import format_seconds
+
+        if self.bar is None:
+            return
+        now = time.monotonic()
+        left = self.tracker.remaining(now)
+        ends = time.strftime("%H:%M", time.localtime(time.time() + left))
+        self.bar.set_postfix_str(f"ETA {format_seconds(left)} (≈ {ends})" + (f"; {last}" if last else ""))
+
+    def start(self, plan: _Plan, todo: list, later: list) -> None:
+        """``plan``'s jobs to run (``todo``, in order; the others were finished before) start now."""
+        if self.bar is None:  # no bar, no ETA (its priors import the learned agents' modules)
+            return
+        self.tracker.start(todo, time.monotonic(), later)
+        self.bar.total -= len(plan.jobs) - len(todo)
+        self.bar.set_description(f"bench ({plan.track})")
+        self._show()
+
+    def finished(self, rec: dict) -> None:
+        if self.bar is None:
+            return
+        self.tracker.finish(rec["job_id"], time.monotonic())
+        self.bar.update(1)
+        self._show(f"{rec['job_id']}: {rec['status']}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) the selected jobs of every track (:func:`plans_of`), then write each track's
+    summary, CSVs and figures; the exit status."""
+    import signal
+
+    from rds_gym import bench
+
+    plans = plans_of(args)
     if args.backend == "ray" and args.address:
         from rds_gym.bench.runner import check_ray_address
 
@@ -225,47 +357,55 @@ def run(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), desc="bench", unit="run")
-
-    def progress(i: int, n: int, rec: dict) -> None:
-        if bar is not None:
-            if bar.total != n:
-                bar.reset(total=n)
-            bar.update(1)
-            bar.set_postfix_str(f"{rec['job_id']}: {rec['status']}")
-
-    bad: list[dict] = []
     if args.summary_only:
-        jobs = []
+        for p in plans:
+            p.jobs = []
+    progress = _Progress(sum(len(p.jobs) for p in plans), args.workers, not args.no_progress)
+    new: dict[str, list[dict]] = {}
+    bad: list[dict] = []
     try:
-        new = [] if args.summary_only else bench.run_jobs(
-            jobs, out, backend=args.backend, workers=args.workers, address=args.address, progress=progress,
-            bad=bad,
-        )  # fmt: skip
+        for i, p in enumerate(plans):
+            later = [j for q in plans[i + 1 :] for j in q.jobs]
+            new[p.track] = [] if args.summary_only else bench.run_jobs(
+                p.jobs, p.out, backend=args.backend, workers=args.workers, address=args.address,
+                progress=lambda i, n, rec: progress.finished(rec), bad=bad,
+                on_start=lambda todo, p=p, later=later: progress.start(p, todo, later),
+            )  # fmt: skip
     except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
+        progress.close()
+        outs = " and ".join(f"{p.out}/runs/" for p in plans)
         print(
-            f"rds-gym: interrupted; the finished runs are kept in {out}/runs/ (rerun to resume)",
-            file=sys.stderr,
+            f"rds-gym: interrupted; the finished runs are kept in {outs} (rerun to resume)", file=sys.stderr
         )
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
-    if bar is not None:
-        bar.close()
+    progress.close()
     for b in bad:
         print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
+    failed = 0
+    for p in plans:
+        if len(plans) > 1:
+            print(f"\n## The {p.track} track ({p.out}/)\n")
+        failed += _summarise(p, new.get(p.track, []), t0)
+    return 1 if failed else 0
+
+
+def _summarise(plan: _Plan, new: list[dict], t0: float) -> int:
+    """Write ``plan``'s summary, CSVs and figures from every record of its grid in its folder and
+    print its at-a-glance table; the number of failed runs."""
+    from rds_gym import bench
+    from rds_gym.bench import figures
+    from rds_gym.bench.summary import glance, mixed_configs, write_summary
+    from rds_gym.bench.tables import episode_rows
+
+    args, out, grid = plan.args, plan.out, plan.grid
     # Every record of this grid stored in ``out`` (earlier parts and runs included), nothing else.
-    ids = grid_ids | {j.job_id for j in jobs}
+    ids = {j.job_id for j in plan.grid_jobs} | {j.job_id for j in plan.jobs}
     still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
     stored = bench.load_records(out, still_bad)
     records = [r for r in stored if r.get("job_id") in ids]
-    left_out = _left_out(stored, ids, all_grid_jobs, grid.protocol.name)
+    left_out = _left_out(stored, ids, plan.grid_jobs, grid.protocol.name)
     if args.summary_only:
         for b in still_bad:
             print(f"rds-gym: warning: ignored {b['file']}: {b['error']}", file=sys.stderr)
@@ -279,11 +419,11 @@ def run(args: argparse.Namespace) -> int:
         )
     have = {r.get("job_id") for r in records}
     # A subset run tables only its own jobs; the grid's coverage is stated for the grid's own directory.
-    missing = [j for j in all_grid_jobs if j.job_id not in have] if _same_dir(out, full_dir(args)) else []
+    missing = [j for j in plan.grid_jobs if j.job_id not in have] if _same_dir(out, full_dir(args)) else []
     md = write_summary(
         records,
         out,
-        command,
+        plan.command,
         bad=still_bad,
         grid=(grid.protocol.name, args.timesteps),
         left_out=left_out,
@@ -305,33 +445,38 @@ def run(args: argparse.Namespace) -> int:
         f"{len(new)} runs now, {len(records) - len(new)} reused, {len(failed)} failed; "
         f"{time.perf_counter() - t0:.0f} s; written to {out}/"
     )
-    return 1 if failed else 0
+    return len(failed)
 
 
 def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
     """Add the ``bench`` sub-command to ``subparsers``; a subset run outside the grid writes under
     ``partial_root``."""
     b = subparsers.add_parser(
-        "bench", help="DS agents against learned baselines → results/bench/ (resumable)"
+        "bench",
+        help="DS agents against learned baselines, the skill track by default → results/skill/ (resumable)",
     )
     b.add_argument(
         "--quick",
         action="store_true",
-        help="two shapes, short learned runs (a few minutes); → results/bench-quick/",
+        help="a smoke test of the wiring (one or two shapes, short learned runs; a few minutes): without "
+        "--track, the quick grids of the skill and the offsets tracks → results/skill-quick/ and "
+        "results/bench-quick/; with --track, that track's alone",
     )
     b.add_argument(
         "--track",
-        choices=("offsets", "skill", "newdemo"),
-        default="offsets",
-        help="skill: the skill track (no agent observes the scored demonstration; reference agents "
-        "as floor and ceiling; 8 test shapes) → results/skill/; newdemo: the skill track's shapes, each "
-        "start's demonstration handed to the agent before its episode (its update time recorded) → "
-        "results/newdemo/; offsets: the earlier protocol",
+        choices=TRACK_NAMES,
+        default=None,
+        help="skill (the default): the paper's setting, no agent observes the scored demonstration "
+        "(reference agents as floor and ceiling; 8 test shapes) → results/skill/; offsets: the earlier "
+        "protocol (learned agents observe the scored demonstration) → results/bench/; newdemo: the skill "
+        "track's shapes, each start's demonstration handed to the agent before its episode (its update "
+        "time recorded) → results/newdemo/",
     )
     b.add_argument(
         "--out",
-        help="output directory (default results/bench, or results/bench-quick; with --agents / --shapes "
-        "results/partial/bench[-quick], never the full one)",
+        help="output directory (default the track's folder: results/skill, results/bench, "
+        "results/newdemo, with -quick under --quick; with --agents / --shapes / --seeds "
+        "results/partial/<that folder's name>, never the full one); one track only",
     )
     b.add_argument("--backend", choices=("local", "ray"), default="local")
     b.add_argument("--address", help="Ray cluster address host:port (backend ray; default: a local instance)")

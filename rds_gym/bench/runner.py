@@ -521,9 +521,13 @@ def run_jobs(
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
     compute: Callable[[Job, str], dict[str, Any]] = compute_record,
     bad: list[dict[str, Any]] | None = None,
+    on_start: Callable[[list[Job]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` (skipping finished ones when ``resume``) on ``backend``; returns the new records.
 
+    ``on_start(todo)`` is called once, before any job runs, with the jobs that will run, in the order
+    they are handed out (the local backend gives each to the first free worker; the ETA of
+    :mod:`rds_gym.bench.eta` schedules them the same way); ``progress(i, n, record)`` after each one.
     Each record is stored (:func:`store_record`) as soon as its job finishes. ``compute`` computes
     one record (default :func:`compute_record`; a picklable top-level function). Records that could
     not be used are described in ``bad`` and recomputed. On Ctrl-C (``KeyboardInterrupt``) no queued
@@ -551,6 +555,8 @@ def run_jobs(
         if progress is not None:
             progress(len(records), len(todo), rec)
 
+    if on_start is not None:
+        on_start(todo)
     if not todo:
         return records
     if backend == "local":
