@@ -323,7 +323,6 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _record(args: argparse.Namespace) -> int:
     """Run a trained agent from one start with rendering; write the frames as a GIF (or the last as PNG)."""
-    import numpy as np
 
     from rds_gym.agents.episodes import run_episode
 
@@ -359,7 +358,11 @@ def _record(args: argparse.Namespace) -> int:
         env.close()
     from PIL import Image
 
-    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames if f is not None]
+    from rds_gym.envs.render import draw_colour_key
+
+    # every frame carries its colour key (what the reference, the path and the goal are) and the agent
+    title = f"{Path(str(args.agent)).name} on {shape or env_id.split('/')[-1]}"
+    images = [Image.fromarray(draw_colour_key(f, title=title)) for f in frames if f is not None]
     if not images:
         raise UsageError(f"{env_id} rendered no frames")
     import io

@@ -819,7 +819,8 @@ def test_cli_records_an_episode_of_a_saved_agent(
     assert cli.main(argv) == 0, capsys.readouterr().err
     out = capsys.readouterr().out
     with Image.open(gif) as im:
-        assert im.size == (64, 64) and im.n_frames >= 2
+        # the 64 x 64 frame and, below it, its colour key (a strip as wide as the frame)
+        assert im.size[0] == 64 and im.size[1] > 64 and im.n_frames >= 2
     assert "from start 0" in out and str(gif) in out
     assert cli.main(["record", "--agent", str(tiny), "--out", str(tmp_path / "x.txt")]) == 2
     assert ".gif" in capsys.readouterr().err

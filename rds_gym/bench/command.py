@@ -304,7 +304,7 @@ class _Progress:
             from tqdm import tqdm
 
             self.bar = tqdm(
-                total=total, desc="bench", unit="run",
+                total=total, desc="bench: ", unit="run",
                 bar_format="{desc}{n_fmt}/{total_fmt} runs |{bar}| {elapsed} elapsed{postfix}",
             )  # fmt: skip
 
@@ -357,16 +357,17 @@ def run(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
-    if args.summary_only:
+    if args.summary_only or args.figures_only:
         for p in plans:
             p.jobs = []
-    progress = _Progress(sum(len(p.jobs) for p in plans), args.workers, not args.no_progress)
+    total = sum(len(p.jobs) for p in plans)
+    progress = _Progress(total, args.workers, not args.no_progress and total > 0)
     new: dict[str, list[dict]] = {}
     bad: list[dict] = []
     try:
         for i, p in enumerate(plans):
             later = [j for q in plans[i + 1 :] for j in q.jobs]
-            new[p.track] = [] if args.summary_only else bench.run_jobs(
+            new[p.track] = [] if not p.jobs else bench.run_jobs(
                 p.jobs, p.out, backend=args.backend, workers=args.workers, address=args.address,
                 progress=lambda i, n, rec: progress.finished(rec), bad=bad,
                 on_start=lambda todo, p=p, later=later: progress.start(p, todo, later),
@@ -405,6 +406,13 @@ def _summarise(plan: _Plan, new: list[dict], t0: float) -> int:
     still_bad: list[dict] = []  # records that are still unusable (e.g. a copy under another name)
     stored = bench.load_records(out, still_bad)
     records = [r for r in stored if r.get("job_id") in ids]
+    if args.figures_only:  # the figures of the stored records, nothing else rewritten
+        written = figures.write_all(records, episode_rows(records), out)
+        print(
+            f"{len(written)} figures from {len(records)} run records → {out}/: "
+            + ", ".join(p.name for p in written)
+        )
+        return 0
     left_out = _left_out(stored, ids, plan.grid_jobs, grid.protocol.name)
     if args.summary_only:
         for b in still_bad:
@@ -504,6 +512,11 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
         "--summary-only",
         action="store_true",
         help="run nothing: rebuild summary.md, the CSVs and the figures from the records stored in --out",
+    )
+    b.add_argument(
+        "--figures-only",
+        action="store_true",
+        help="run nothing and rewrite nothing but the figures, drawn from the grid's records stored in --out",
     )
     b.add_argument(
         "--overwrite",

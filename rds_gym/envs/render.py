@@ -121,6 +121,58 @@ def draw_marker(image: np.ndarray, pixel: np.ndarray, color: Sequence[int], radi
     ] = color
 
 
+COLOUR_KEY: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("reference", REFERENCE_RGB),
+    ("executed path", PATH_RGB),
+    ("goal", GOAL_RGB),
+)
+"""What each colour :class:`PathView` paints means, as :func:`draw_colour_key` writes it below a frame."""
+
+
+def draw_colour_key(
+    image: np.ndarray, entries: Sequence[tuple[str, Sequence[int]]] = COLOUR_KEY, title: str | None = None
+) -> np.ndarray:
+    """``image`` ``(H, W, 3)`` with a colour key in a white strip below it (the scene is not covered):
+    the ``title`` line, then a swatch and a label per ``(label, rgb)`` entry, as many per line as fit
+    the width. PIL's built-in font, scaled with the image; the result is ``(H + strip, W, 3)`` uint8."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    frame = np.asarray(image, dtype=np.uint8)
+    h, w = frame.shape[:2]
+    size = max(10, w // 32)
+    try:
+        font: Any = ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: one bitmap size
+        font = ImageFont.load_default()
+    measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    pad, swatch, line_h = max(3, size // 3), size, int(size * 1.4)
+    items = [(label, rgb, swatch + pad + int(measure.textlength(label, font=font))) for label, rgb in entries]
+    rows: list[list[tuple[str, Sequence[int], int]]] = [[]]
+    used = pad
+    for item in items:  # greedy: a new line when the next entry does not fit
+        if rows[-1] and used + item[2] + 2 * pad > w:
+            rows.append([])
+            used = pad
+        rows[-1].append(item)
+        used += item[2] + 2 * pad
+    strip_h = line_h * (len(rows) + (1 if title else 0)) + 2 * pad
+    canvas = Image.new("RGB", (w, h + strip_h), (255, 255, 255))
+    canvas.paste(Image.fromarray(frame), (0, 0))
+    draw = ImageDraw.Draw(canvas)
+    y = h + pad
+    if title:
+        draw.text((pad, y), title, fill=(0, 0, 0), font=font)
+        y += line_h
+    for row in rows:
+        x = pad
+        for label, rgb, width in row:
+            draw.rectangle([x, y + 1, x + swatch, y + swatch], fill=tuple(int(c) for c in rgb))
+            draw.text((x + swatch + pad, y), label, fill=(0, 0, 0), font=font)
+            x += width + 2 * pad
+        y += line_h
+    return np.asarray(canvas)
+
+
 class PathView:
     """Pictures of an episode: the reference (light blue) and the executed path (red), and the goal.
 
