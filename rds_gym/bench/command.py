@@ -281,14 +281,14 @@ def plans_of(args: argparse.Namespace) -> list[_Plan]:
     for track in tracks:
         try:
             plans.append(_plan(argparse.Namespace(**{**vars(args), "track": track})))
-        except EmptySelection as exc:
+        except EmptySelection as error:
             if len(tracks) == 1:
                 raise
-            empty.append(exc)
+            empty.append(error)
     if not plans:
         raise EmptySelection("; ".join(str(e) for e in empty))
-    for exc in empty:
-        print(f"rds-gym: note: {exc}; that track is skipped", file=sys.stderr)
+    for skipped in empty:
+        print(f"rds-gym: note: {skipped}; that track is skipped", file=sys.stderr)
     return plans
 
 
@@ -364,13 +364,20 @@ def run(args: argparse.Namespace) -> int:
     progress = _Progress(total, args.workers, not args.no_progress and total > 0)
     new: dict[str, list[dict]] = {}
     bad: list[dict] = []
+
+    def finished(i: int, n: int, rec: dict) -> None:
+        progress.finished(rec)
+
     try:
         for i, p in enumerate(plans):
             later = [j for q in plans[i + 1 :] for j in q.jobs]
+
+            def started(todo: list, p: _Plan = p, later: list = later) -> None:
+                progress.start(p, todo, later)
+
             new[p.track] = [] if not p.jobs else bench.run_jobs(
                 p.jobs, p.out, backend=args.backend, workers=args.workers, address=args.address,
-                progress=lambda i, n, rec: progress.finished(rec), bad=bad,
-                on_start=lambda todo, p=p, later=later: progress.start(p, todo, later),
+                progress=finished, bad=bad, on_start=started,
             )  # fmt: skip
     except KeyboardInterrupt:
         progress.close()

@@ -65,10 +65,16 @@ def _palette(n: int) -> list[Any]:
     return colours[:n]
 
 
+COLOUR_PRIORITY = {"learned": 0, "ds": 1, "reference": 2}
+"""Who gets the strong colours first: the learned agents' curves, then the DS agents, then the
+reference agents (each agent keeps a marker of its own whatever its colour)."""
+
+
 def agent_styles(kinds: dict[str, str]) -> dict[str, dict[str, Any]]:
     """``{agent: {"color", "marker", "ls"}}`` for ``kinds`` (agent → kind): a colour and a marker of
-    its own for every agent (in :data:`KIND_ORDER`, then by name), the line style of its kind."""
-    agents = sorted(kinds, key=lambda a: (KIND_ORDER.get(kinds[a], len(KIND_ORDER)), a))
+    its own for every agent (handed out in :data:`COLOUR_PRIORITY`, then by name), the line style of
+    its kind."""
+    agents = sorted(kinds, key=lambda a: (COLOUR_PRIORITY.get(kinds[a], len(COLOUR_PRIORITY)), a))
     colours = _palette(len(agents))
     return {
         a: {"color": colours[i], "marker": MARKERS[i % len(MARKERS)], "ls": LINE_STYLES.get(kinds[a], "-")}
@@ -115,6 +121,22 @@ def _steps_axis(*axes: Any) -> None:
 
     for ax in axes:
         ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
+
+
+def _log_axis(ax: Any, which: str = "y", wide: bool | None = None) -> None:
+    """A log axis labelled in plain numbers at 1, 2 and 5 of each decade (each decade only on a span of
+    more than 300×), its minor ticks unlabelled (the default's minor labels collide on a short span).
+    Called after the data are drawn."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis = ax.yaxis if which == "y" else ax.xaxis
+    (ax.set_yscale if which == "y" else ax.set_xscale)("log")
+    if wide is None:  # more than 300x between the smallest and the largest value: the decades alone
+        lo, hi = axis.get_data_interval()
+        wide = bool(lo > 0 and np.isfinite(hi / lo) and hi / lo > 300)
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0,) if wide else (1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def _outside_legend(fig: Any, handles: list[Any], labels: list[str], title: str | None = None) -> None:
@@ -177,7 +199,7 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
         Line2D([], [], color="0.7", lw=1.0, ls=":", label="demonstrations"),
         Line2D([], [], color="k", marker="*", ls="", ms=8, label="goal"),
     ]
-    _outside_legend(fig, key, [h.get_label() for h in key])
+    _outside_legend(fig, key, [str(h.get_label()) for h in key])
     fig.suptitle(f"{shape}: each agent's paths from the clean starts (seed {seed})", fontsize=10)
     return save(fig, path)
 
@@ -215,7 +237,7 @@ def learning_curves(
             a2.plot(x, [c["success"] for c in pts], **kw)
             if agent not in shown:
                 (shown[agent],) = a1.plot([], [], color=st["color"], marker=st["marker"], label=agent)
-        a1.set_yscale("log")
+        _log_axis(a1)
         a1.set_title(env_id, fontsize=9)
         a1.set_ylabel(f"evaluation SEA [{sea_unit(env_id)}], training starts")
         a2.set_ylabel("evaluation success rate [fraction]")
@@ -316,13 +338,13 @@ def headline(
                     bands = [
                         _band([runs[r][i] for r in keys], [r[0] for r in keys]) for i in range(len(grid))
                     ]
-                    est, lo, hi = (np.array(v) for v in zip(*bands, strict=True))
+                    mid, low, high = (np.array(v) for v in zip(*bands, strict=True))
                     # markers at staggered points: two agents on one line still show both
                     every = (j % 4, 4)
                     label = f"{agent} ({kinds.get(agent, 'learned')}, {len(keys)} runs)"
-                    (h,) = ax.plot(grid, est, color=st["color"], ls=st["ls"], marker=st["marker"], ms=5,
+                    (h,) = ax.plot(grid, mid, color=st["color"], ls=st["ls"], marker=st["marker"], ms=5,
                                    markevery=every, lw=1.6, alpha=0.9, zorder=3 + j, label=label)  # fmt: skip
-                    ax.fill_between(grid, lo, hi, color=st["color"], alpha=0.12, lw=0)
+                    ax.fill_between(grid, low, high, color=st["color"], alpha=0.12, lw=0)
                     handles.setdefault(agent, h)
             for agent in single:
                 st = styles[agent]
@@ -339,7 +361,7 @@ def headline(
         a2.set_ylim(-0.05, 1.05)
         for ax in (a1, a2):
             ax.grid(alpha=0.3)
-    axes[0][0].set_yscale("log")
+    _log_axis(axes[0][0])
     axes[0][0].set_ylabel(f"SEA [{unit}], seen starts (median)")
     axes[1][0].set_ylabel("success rate, seen starts [fraction]")
     _outside_legend(fig, list(handles.values()), [h.get_label() for h in handles.values()])
@@ -377,7 +399,7 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     unit = sea_unit(env_id)
     axes[0].barh(y + 0.2, [t["sea_seen"] for t in table], 0.4, label="seen starts")
     axes[0].barh(y - 0.2, [t["sea_held_out"] for t in table], 0.4, label="held-out starts")
-    axes[0].set_xscale("log")
+    _log_axis(axes[0], "x")
     axes[0].set_xlabel(f"median SEA [{unit}] (lower is better)")
     axes[0].legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
     axes[1].barh(y + 0.2, [t["success"] for t in table], 0.4, label="goal tolerance")
@@ -397,7 +419,7 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     timed = seconds >= 1e-3
     if timed.any():  # seconds span 1 ms to hours: a log axis, and the word where it has no place
         axes[3].barh(y[timed], seconds[timed], 0.6, color="tab:gray")
-        axes[3].set_xscale("log")
+        _log_axis(axes[3], "x", wide=float(seconds[timed].max() / seconds[timed].min()) > 300)
         axes[3].set_xlim(left=float(seconds[timed].min()) / 3)
     for yi in y[~timed]:
         _bar_note(axes[3], float(yi), "< 1 ms" if seconds[int(yi)] > 0 else "0 s")
@@ -429,7 +451,7 @@ def offsets_figure(
         dict.fromkeys(t["agent"] for t in table), key=lambda a: (KIND_ORDER.get(kinds.get(a, ""), 9), a)
     )
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(15, 5), layout="constrained")
-    handles = {}
+    handles: dict[str, Any] = {}
     for i, agent in enumerate(agents):
         ts = sorted((t for t in table if t["agent"] == agent), key=lambda t: t["offset_mm"])
         x = np.array([t["offset_mm"] for t in ts]) + 0.12 * (i - len(agents) / 2)  # dodge the error bars
@@ -441,7 +463,7 @@ def offsets_figure(
             est, lo, hi = (np.array([t[key][j] for t in ts], dtype=float) for j in range(3))
             h = ax.errorbar(x, est, yerr=[est - lo, hi - est], **kw)
             handles.setdefault(agent, h)
-    a1.set_yscale("log")
+    _log_axis(a1)
     a1.set_ylabel(f"SEA [{sea_unit(env_id)}], median over episodes")
     a2.set_ylabel("stall rate [fraction of episodes]")
     a2.set_ylim(-0.02, 1.02)
@@ -484,7 +506,7 @@ def profiles_figure(
         1, len(per_split), figsize=(5.2 * len(per_split) + 1.8, 4.4), sharey=True, squeeze=False,
         layout="constrained",
     )  # fmt: skip
-    handles = {}
+    handles: dict[str, Any] = {}
     for ax, (split, matrices) in zip(axes[0], per_split.items(), strict=True):
         profiles, bands = aggregate.performance_profiles(matrices, taus)
         for i, agent in enumerate(agents):
@@ -496,13 +518,16 @@ def profiles_figure(
             ax.fill_between(taus, bands[agent][0], bands[agent][1], color=st["color"], alpha=0.12, lw=0)
             handles.setdefault(agent, h)
         ax.set_title(f"{split} starts ({next(iter(matrices.values())).shape[1]} shapes)", fontsize=9)
-        ax.set_xlabel("normalised score τ [dimensionless: 0 = base system, 1 = tracker]")
+        ax.set_xlabel("normalised score τ [dimensionless]")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("fraction of episodes with score > τ")
     _outside_legend(
         fig, list(handles.values()), list(handles), title=_kinds_words(kinds.get(a, "") for a in handles)
     )
-    fig.suptitle(f"{env_id}: performance profiles of {len(handles)} agents (higher is better)", fontsize=10)
+    fig.suptitle(
+        f"{env_id}: performance profiles of {len(handles)} agents (higher is better; an episode's score τ: "
+        "0 = the base system's SEA, 1 = the scripted tracker's, per shape)", fontsize=10,
+    )  # fmt: skip
     return save(fig, path)
 
 
