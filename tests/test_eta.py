@@ -94,6 +94,23 @@ def test_the_tracker_hands_jobs_out_in_order_as_the_local_backend_does():
     assert tracker.remaining(130.0) == pytest.approx(10 * 1.25)
 
 
+def test_the_tracker_tells_a_workers_start_up_from_its_first_jobs_compute_time():
+    jobs = [
+        Job(a, LASA, "Angle", protocol=QUICK_PROTOCOL.name) for a in ("DMP", "SEDS", "Linear+RDS", "SEDS+RDS")
+    ]
+    tracker = EtaTracker(2, cost=lambda j: JobCost(10.0, ("ds",)))
+    tracker.start(jobs[:3], now=0.0, later=jobs[3:], later_starts=1)
+    # DMP: 30 s from the start, 10 s of them its own compute time: a 20 s start-up, ratio 1
+    tracker.finish(jobs[0].job_id, now=30.0, seconds=10.0)
+    assert tracker.startup() == pytest.approx(20) and tracker.finished[-1][1] == pytest.approx(10)
+    # SEDS (a first job: 30 - 20 s of compute, nothing left) | Linear+RDS 10 s; then SEDS+RDS's call:
+    # its own workers' start-up, 20 s, then 10 s on the worker SEDS frees
+    assert tracker.remaining(30.0) == pytest.approx(10 + 20)
+    # a compute time longer than the time it took (another clock) is not trusted
+    tracker.finish(jobs[1].job_id, now=40.0, seconds=99.0)
+    assert tracker.finished[-1][1] == pytest.approx(40) and tracker.startups == [20.0]
+
+
 # -- the priors ----------------------------------------------------------------------------------------
 def test_the_episode_count_is_the_one_evaluate_agent_runs():
     # a committed record of a test shape: 7 starts x 4 conditions + 3 seen x 4 offsets x 20 draws run,

@@ -318,11 +318,12 @@ class _Progress:
         ends = time.strftime("%H:%M", time.localtime(time.time() + left))
         self.bar.set_postfix_str(f"ETA {format_seconds(left)} (≈ {ends})" + (f"; {last}" if last else ""))
 
-    def start(self, plan: _Plan, todo: list, later: list) -> None:
-        """``plan``'s jobs to run (``todo``, in order; the others were finished before) start now."""
+    def start(self, plan: _Plan, todo: list, later: list, later_starts: int) -> None:
+        """``plan``'s jobs to run (``todo``, in order; the others were finished before) start now;
+        ``later`` jobs run after them, in ``later_starts`` more calls."""
         if self.bar is None:  # no bar, no ETA (its priors import the learned agents' modules)
             return
-        self.tracker.start(todo, time.monotonic(), later)
+        self.tracker.start(todo, time.monotonic(), later, later_starts)
         self.bar.total -= len(plan.jobs) - len(todo)
         self.bar.set_description(f"bench ({plan.track})")
         self._show()
@@ -330,7 +331,8 @@ class _Progress:
     def finished(self, rec: dict) -> None:
         if self.bar is None:
             return
-        self.tracker.finish(rec["job_id"], time.monotonic())
+        seconds = rec.get("wall_clock_s")  # its compute time in the worker (no start-up)
+        self.tracker.finish(rec["job_id"], time.monotonic(), seconds if isinstance(seconds, float) else None)
         self.bar.update(1)
         self._show(f"{rec['job_id']}: {rec['status']}")
 
@@ -371,9 +373,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         for i, p in enumerate(plans):
             later = [j for q in plans[i + 1 :] for j in q.jobs]
+            starts = sum(1 for q in plans[i + 1 :] if q.jobs)
 
-            def started(todo: list, p: _Plan = p, later: list = later) -> None:
-                progress.start(p, todo, later)
+            def started(todo: list, p: _Plan = p, later: list = later, starts: int = starts) -> None:
+                progress.start(p, todo, later, starts)
 
             new[p.track] = [] if not p.jobs else bench.run_jobs(
                 p.jobs, p.out, backend=args.backend, workers=args.workers, address=args.address,

@@ -26,7 +26,8 @@ Remaining time (:func:`eta_seconds`)
     estimate is when the last worker is done.
 
 :class:`EtaTracker` keeps the state of a run (which jobs run since when, which finished in how long)
-from the order the jobs were handed out and the moments they finished.
+from the order the jobs were handed out and the moments they finished, and tells a worker's start-up
+apart from its first job's compute time.
 """
 
 from __future__ import annotations
@@ -193,6 +194,13 @@ class EtaTracker:
     are handed out (and, optionally, the jobs of the calls still to come, which only queue after them);
     the first ``workers`` start at once, and each finished job (:meth:`finish`) frees its worker for the
     next. Finished jobs calibrate every later call's predictions too (one machine, one run).
+
+    **Worker start-up.** The first job of each worker also pays for starting it (a fresh process
+    importing PyTorch, PyBullet and the agents: seconds on an idle machine, minutes on a loaded one),
+    which no later job pays. Given the job's own compute time (``seconds``, the record's
+    ``wall_clock_s``, measured inside the worker), only that calibrates the cost estimate, and the rest
+    of the first jobs' time is the start-up: subtracted from the running first jobs' elapsed time, and
+    counted once more for each later call (whose workers start afresh).
     """
 
     def __init__(self, workers: int, cost: Any = job_cost) -> None:
@@ -201,32 +209,53 @@ class EtaTracker:
         self.workers = workers
         self._cost = cost
         self.finished: list[tuple[JobCost, float]] = []
-        self._running: dict[str, tuple[JobCost, float]] = {}
+        self.startups: list[float] = []
+        """Measured worker start-ups (a first job's time less its own compute time)."""
+        self._running: dict[str, tuple[JobCost, float, bool]] = {}
         self._queue: list[tuple[str, JobCost]] = []
         self._later: list[JobCost] = []
+        self._later_starts = 0
 
-    def start(self, jobs: Sequence[Any], now: float, later: Sequence[Any] = ()) -> None:
-        """``jobs`` (in the order they are handed out) start being run at ``now``; ``later`` run after."""
+    def start(
+        self, jobs: Sequence[Any], now: float, later: Sequence[Any] = (), later_starts: int = 0
+    ) -> None:
+        """``jobs`` (in the order they are handed out) start being run at ``now`` on fresh workers;
+        ``later`` run after them, in ``later_starts`` more calls (each starting its workers)."""
         self._queue = [(j.job_id, self._cost(j)) for j in jobs]
         self._later = [self._cost(j) for j in later]
+        self._later_starts = later_starts
         self._running = {}
-        self._dispatch(now)
+        self._dispatch(now, first=True)
 
-    def _dispatch(self, now: float) -> None:
+    def _dispatch(self, now: float, first: bool = False) -> None:
         while self._queue and len(self._running) < self.workers:
             job_id, cost = self._queue.pop(0)
-            self._running[job_id] = (cost, now)
+            self._running[job_id] = (cost, now, first)
 
-    def finish(self, job_id: str, now: float) -> None:
-        """The job ``job_id`` finished at ``now``; the next queued job takes its worker."""
+    def finish(self, job_id: str, now: float, seconds: float | None = None) -> None:
+        """The job ``job_id`` finished at ``now`` (its own compute time ``seconds``, if known); the next
+        queued job takes its worker."""
         if job_id not in self._running:
             raise KeyError(f"job {job_id!r} is not running")
-        cost, started = self._running.pop(job_id)
-        self.finished.append((cost, max(now - started, 0.0)))
+        cost, started, first = self._running.pop(job_id)
+        took = max(now - started, 0.0)
+        if seconds is not None and 0 <= seconds <= took:
+            if first:
+                self.startups.append(took - seconds)
+            took = seconds
+        self.finished.append((cost, took))
         self._dispatch(now)
+
+    def startup(self) -> float:
+        """The mean measured worker start-up (0 before any first job finished with its compute time)."""
+        return sum(self.startups) / len(self.startups) if self.startups else 0.0
 
     def remaining(self, now: float) -> float:
         """Seconds until every started and later job is done, estimated at ``now``."""
-        running = [(cost, max(now - t, 0.0)) for cost, t in self._running.values()]
+        startup = self.startup()
+        running = [
+            (cost, max(now - t - (startup if first else 0.0), 0.0))
+            for cost, t, first in self._running.values()
+        ]
         queued = [cost for _, cost in self._queue] + self._later
-        return eta_seconds(self.finished, running, queued, self.workers)
+        return eta_seconds(self.finished, running, queued, self.workers) + self._later_starts * startup
