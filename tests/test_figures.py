@@ -94,6 +94,11 @@ def _distinct(entries: dict[str, tuple[Any, str]]) -> None:
     assert all(m not in (None, "", "None") for m in markers), entries
 
 
+def _title(fig: Any) -> str:
+    """The figure's title, its wrapped lines joined."""
+    return " ".join(fig.get_suptitle().split())
+
+
 def _axis_labels(fig: Any) -> list[str]:
     return [ax.get_ylabel() for ax in fig.axes if ax.get_ylabel()] + [
         ax.get_xlabel() for ax in fig.axes if ax.get_xlabel()
@@ -127,21 +132,21 @@ def test_the_headline_gives_zero_sample_agents_their_own_panel(drawn, tmp_path: 
     ]  # fmt: skip
     assert learned_panel.get_xlabel() == "environment samples (training)"
     assert all(ax.get_xscale() == "linear" for ax in fig.axes)  # no log axis of samples
-    title = fig.get_suptitle()
+    title = _title(fig)
     assert "Angle, Sshape" in title and "6 agents trained on no environment sample" in title
     assert "2 learned agents against samples" in title
     # a run with no learned curve says nothing of learned agents, and has no panel for them
     drawn.clear()
     ds_only = _records(("base-ds", "tracker", "Linear+RDS"))
     figures.headline(episode_rows(ds_only), curve_rows(ds_only), LASA, tmp_path / "h2.png")
-    assert "learned" not in drawn[0].get_suptitle() and len(drawn[0].axes) == 2
+    assert "learned" not in _title(drawn[0]) and len(drawn[0].axes) == 2
 
 
 def test_the_offsets_title_names_only_the_kinds_and_draws_present(drawn, tmp_path: Path):
     ds_only = _records(("Linear+RDS", "SEDS"), draws=2)
     assert figures.offsets_figure(episode_rows(ds_only), LASA, tmp_path / "o.png") is not None
     fig = drawn[-1]
-    assert "2 seeded draws" in fig.get_suptitle() and "(Sshape)" in fig.get_suptitle()
+    assert "2 seeded draws" in _title(fig) and "(Sshape)" in _title(fig)
     legend_title = fig.legends[0].get_title().get_text()
     assert legend_title == "DS agents dashed"  # no "learned agents solid" when none is in the run
     assert any("SEA [mm²]" in t for t in _axis_labels(fig))
@@ -153,7 +158,7 @@ def test_the_offsets_title_names_only_the_kinds_and_draws_present(drawn, tmp_pat
         fig.legends[0].get_title().get_text()
         == "learned agents solid, DS agents dashed, reference agents dotted"
     )
-    assert "3 seeded draws" in fig.get_suptitle()
+    assert "3 seeded draws" in _title(fig)
     _distinct(_legend_entries(fig))
 
 
@@ -184,7 +189,7 @@ def test_bars_write_zero_samples_in_words_and_put_units_on_the_axes(drawn, tmp_p
     assert notes.count("0 (none)") == 2  # base-ds and Linear+RDS train on no sample
     seconds = next(ax for ax in fig.axes if ax.get_xlabel() == "training wall-clock [s]")
     assert [t.get_text() for t in seconds.texts] == ["0 s"]  # the reference agent
-    assert fig.get_suptitle().startswith(f"{JOINT}: 3 agents")  # no "(-)" for a task without shapes
+    assert _title(fig).startswith(f"{JOINT}: 3 agents")  # no "(-)" for a task without shapes
 
 
 def test_paths_have_millimetre_axes_and_a_key(drawn, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):

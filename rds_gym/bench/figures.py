@@ -140,9 +140,21 @@ def _log_axis(ax: Any, which: str = "y", wide: bool | None = None) -> None:
 
 
 def _outside_legend(fig: Any, handles: list[Any], labels: list[str], title: str | None = None) -> None:
-    """The figure's one legend, right of every panel (constrained layout makes room for it)."""
+    """The figure's one legend, below every panel in as many columns as the width holds (constrained
+    layout makes room for it: it covers neither a panel nor the title)."""
     if handles:
-        fig.legend(handles, labels, loc="outside right upper", fontsize=7, title=title, title_fontsize=7)
+        longest = max(len(str(label)) for label in labels)
+        ncol = max(1, min(len(labels), int(fig.get_figwidth() / (0.6 + 0.065 * longest))))
+        fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=7, title=title,
+                   title_fontsize=7)  # fmt: skip
+
+
+def _suptitle(fig: Any, text: str) -> None:
+    """The figure's title, each line wrapped to the figure's width."""
+    import textwrap
+
+    width = max(40, int(fig.get_figwidth() * 11))
+    fig.suptitle("\n".join(textwrap.fill(line, width) for line in text.split("\n")), fontsize=10)
 
 
 def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: int = 0) -> Path | None:
@@ -200,7 +212,7 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
         Line2D([], [], color="k", marker="*", ls="", ms=8, label="goal"),
     ]
     _outside_legend(fig, key, [str(h.get_label()) for h in key])
-    fig.suptitle(f"{shape}: each agent's paths from the clean starts (seed {seed})", fontsize=10)
+    _suptitle(fig, f"{shape}: each agent's paths from the clean starts (seed {seed})")
     return save(fig, path)
 
 
@@ -246,7 +258,9 @@ def learning_curves(
             ax.set_xlabel("environment samples")
         _steps_axis(a1, a2)
     _outside_legend(fig, list(shown.values()), list(shown))
-    fig.suptitle("Learning curves of every learned run (one line per run; evaluated on the training starts)")
+    _suptitle(
+        fig, "Learning curves of every learned run (one line per run; evaluated on the training starts)"
+    )
     return save(fig, path)
 
 
@@ -341,7 +355,7 @@ def headline(
                     mid, low, high = (np.array(v) for v in zip(*bands, strict=True))
                     # markers at staggered points: two agents on one line still show both
                     every = (j % 4, 4)
-                    label = f"{agent} ({kinds.get(agent, 'learned')}, {len(keys)} runs)"
+                    label = f"{agent} ({kinds.get(agent, 'learned')}, {_count(len(keys), 'run')})"
                     (h,) = ax.plot(grid, mid, color=st["color"], ls=st["ls"], marker=st["marker"], ms=5,
                                    markevery=every, lw=1.6, alpha=0.9, zorder=3 + j, label=label)  # fmt: skip
                     ax.fill_between(grid, low, high, color=st["color"], alpha=0.12, lw=0)
@@ -371,7 +385,7 @@ def headline(
     if learning or single:
         n = _count(len(learning) + len(single), "learned agent")
         parts.append(f"{n} against samples (median, 95 % band over runs)")
-    fig.suptitle(f"{_where(env_id, shapes)}, seen starts:\n" + ";\n".join(parts), fontsize=10)
+    _suptitle(fig, f"{_where(env_id, shapes)}, seen starts:\n" + ";\n".join(parts))
     return save(fig, path)
 
 
@@ -428,9 +442,7 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     for ax in axes:
         ax.grid(axis="x", alpha=0.3)
     where = _where(env_id, common) if common else f"{env_id} (all shapes)"
-    fig.suptitle(
-        f"{where}: {_count(len(table), 'agent')}, clean starts, on the shapes every agent ran", fontsize=10
-    )
+    _suptitle(fig, f"{where}: {_count(len(table), 'agent')}, clean starts, on the shapes every agent ran")
     return save(fig, path)
 
 
@@ -476,9 +488,9 @@ def offsets_figure(
     offsets = [r for r in env_rows if r["condition"] == "offset"]
     shapes = ", ".join(sorted({r["shape"] for r in offsets}))
     draws = 1 + max((int(r.get("draw", 0)) for r in offsets if r.get("offset_mm")), default=0)
-    fig.suptitle(
-        f"{env_id} ({shapes}): SEA and stall rate from offset starts, {draws} seeded draw{'s' * (draws > 1)} "
-        f"per offset and seen start; {len(agents)} agents", fontsize=10,
+    _suptitle(
+        fig, f"{env_id} ({shapes}): SEA and stall rate from offset starts, {draws} seeded "
+        f"draw{'s' * (draws > 1)} per offset and seen start; {len(agents)} agents",
     )  # fmt: skip
     return save(fig, path)
 
@@ -524,9 +536,9 @@ def profiles_figure(
     _outside_legend(
         fig, list(handles.values()), list(handles), title=_kinds_words(kinds.get(a, "") for a in handles)
     )
-    fig.suptitle(
-        f"{env_id}: performance profiles of {len(handles)} agents (higher is better; an episode's score τ: "
-        "0 = the base system's SEA, 1 = the scripted tracker's, per shape)", fontsize=10,
+    _suptitle(
+        fig, f"{env_id}: performance profiles of {len(handles)} agents (higher is better; an episode's score "
+        "τ: 0 = the base system's SEA, 1 = the scripted tracker's, per shape)",
     )  # fmt: skip
     return save(fig, path)
 
