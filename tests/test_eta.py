@@ -9,13 +9,13 @@ from pathlib import Path
 import pytest
 
 from rds_gym import bench
-from rds_gym.bench import eta
+from rds_gym.bench import eta, grid
 from rds_gym.bench.eta import EtaTracker, JobCost, episode_count, eta_seconds, job_cost, predicted_seconds
 from rds_gym.bench.protocol import FULL_PROTOCOL, QUICK_PROTOCOL
 from rds_gym.bench.runner import Job
 
 ROOT = Path(__file__).resolve().parents[1]
-LASA, JOINT = bench.LASA, bench.JOINT
+LASA, JOINT = grid.LASA, grid.JOINT
 
 
 def cost(prior: float, *groups: str) -> JobCost:
