@@ -1,10 +1,10 @@
 """Hyper-parameter searches for the learned baselines (Optuna, resumable), on tuning shapes only.
 
-``python -m rds_gym.agents.search run --agent ppo|sac [--trials N] [--deadline HH:MM]`` runs (or
-resumes) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the sqlite file
-``results/bench/tuning/<agent>_search.db`` and rewrites ``results/bench/tuning/<agent>_search_v<N>.csv``
-and ``.md`` after every trial; ``summary [--version N]`` rewrites them without running; ``best [--version
-N]`` prints a study's best complete trial's config overrides, which replace the entries of
+``python -m rds_gym.agents.search run --agent ppo|sac|bc [--trials N] [--deadline HH:MM]`` runs (or
+resumes, up to the trial budget :data:`N_TRIALS`) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the
+sqlite file ``results/bench/tuning/<agent>_search.db`` and rewrites ``<agent>_search_v<N>.csv`` and
+``.md`` beside it after every trial; ``summary [--version N]`` rewrites them without running;
+``best [--version N]`` prints a study's best complete trial's config overrides, which replace the entries of
 ``configs/<agent>.yml`` (adopted by hand; :data:`ADOPTED` names the study, and the tests check the two
 agree). Studies of earlier versions stay in the same file, read-only to these commands. A trial that is
 stopped (deadline, Ctrl-C, SIGTERM) is recorded as failed, so the storage stays consistent and the next
@@ -21,11 +21,34 @@ Protocol, fixed before any trial ran:
   first traced Sshape; SAC 50 k, its usual sample-efficiency advantage over PPO being ~3x and its steps
   ~4x dearer here), seed by seed over the shapes, and reports after each run; Optuna's median pruner
   judges a trial only once its first seed has run on every shape.
-- **Version 3** (this one) differs from version 2 only in the seeds: version 2 trained one seed per shape
+- **Version 3** differs from version 2 only in the seeds: version 2 trained one seed per shape
   (the trial's number), which cannot see a configuration's spread between seeds (its best trial, adopted
   for PPO, later spread from 36 to 956 mm² over three seeds of one test shape), and pruned after one
   shape. Every trial of version 3 trains the same seeds (common random numbers: two configurations are
-  compared on the same draws).
+  compared on the same draws). Version 3 was never run.
+- **Version 4** (this one), written down before any of its trials ran:
+
+  - *Families*: PPO, SAC and BC are searched (:data:`AGENTS`); every other learned family inherits its
+    base's settings (bc-ppo the BC and PPO entries, the residual agents PPO's / SAC's) and is not searched.
+  - *The same trial budget for every family*: :data:`N_TRIALS` = 12 finished trials (complete or pruned;
+    a trial stopped by a deadline, a signal or a dead process is failed, spends nothing and is not
+    counted). ``run`` refuses to start a trial past the budget. Why 12: the first trial is the base,
+    trials 1-4 are TPE's random start-up draws (``n_startup_trials=5`` counts the base), and trials
+    5-11 are model-guided, more guided draws than start-up ones; the median pruner judges from the
+    fourth trial on. And the compute, on this shared 2-core machine: a BC run of the base took 83 s (a
+    trial of 2 seeds x 3 shapes ~8 min), version 2's PPO trials 94-530 s per 150 k-step run (a trial
+    ~10-50 min), and a SAC run of 50 k steps is estimated at 5-10 min (a trial ~30-60 min), so 12
+    trials of each family are some 15-20 hours of one core, resumable across sessions; a larger budget
+    would not finish.
+  - *Seeds*: every trial trains :data:`TRIAL_SEEDS` = (0, 1) on each tuning shape, seed by seed (common
+    random numbers: every trial draws the same seeds); the median pruner still judges a trial only once
+    its first seed has run on every shape. 2 seeds (not version 3's 3) so that the budget above fits.
+  - *Budgets per run*: :data:`TRIAL_STEPS` as in version 3 for PPO and SAC; BC trains from the training
+    demonstrations alone (:mod:`rds_gym.agents.bc_demos`, 0 env steps).
+  - *BC's space* (:func:`sample_bc`): its own settings, the ``rds_gym_bc`` table of ``configs/bc.yml``,
+    and the policy network's size; ranges from DART's derivation in that file (each noise a factor 4
+    either side of DART's 1 mm / 20 mm/s) and from what a run here can afford (see :func:`sample_bc`).
+  - *Objective, validation starts, first trial*: unchanged (below).
 - **Objective** (minimised): on *validation* starts, never reported anywhere else
   (:data:`VALIDATION_DEMOS` x :data:`VALIDATION_SEEDS`, start offset :data:`VALIDATION_OFFSET_MM`
   uniform per axis, reset seeds disjoint from the bench's), deterministic actions in the *plain*
@@ -63,15 +86,20 @@ from rds_gym.agents.wrappers import WRAPPERS, PotentialShaping
 from rds_gym.data import lasa
 from rds_gym.envs import agent_observation_kwargs
 
-SEARCH_VERSION = 3
+SEARCH_VERSION = 4
 """Bumped whenever the protocol (space, budget, objective, seeds) changes: a new study, never a mixed one."""
 ADOPTED: dict[str, int] = {"ppo": 2}
 """The study whose best trial each searched agent's ``configs/<agent>.yml`` LasaDraw entry holds."""
-TRIAL_SEEDS: tuple[int, ...] = (0, 1, 2)
+SEEDS_BY_VERSION: dict[int, tuple[int, ...]] = {3: (0, 1, 2), 4: (0, 1)}
+"""The training seeds every trial of a study of that version trains on each shape (from version 3)."""
+TRIAL_SEEDS: tuple[int, ...] = SEEDS_BY_VERSION[SEARCH_VERSION]
+N_TRIALS = 12
+"""The trial budget of every family's study (version 4): finished (complete or pruned) trials."""
 TUNING_SHAPES: tuple[str, ...] = ("Trapezoid", "Sine", "Leaf_2")
 TEST_SHAPES: tuple[str, ...] = ("Angle", "GShape", "Sshape", "Snake")
-AGENTS: tuple[str, ...] = ("ppo", "sac")
-TRIAL_STEPS: dict[str, int] = {"ppo": 150_000, "sac": 50_000}
+AGENTS: tuple[str, ...] = ("ppo", "sac", "bc")
+TRIAL_STEPS: dict[str, int] = {"ppo": 150_000, "sac": 50_000, "bc": 0}
+"""Env steps per (seed, shape) run; BC's 0: it learns from the demonstrations alone."""
 VALIDATION_DEMOS: tuple[int, ...] = TRAIN_DEMOS
 VALIDATION_SEEDS: tuple[int, ...] = (90_001, 90_002)
 VALIDATION_OFFSET_MM = 2.0
@@ -81,6 +109,10 @@ RESULTS_DIR = (persistence.checkout_results() or Path("results")) / "bench" / "t
 """The studies: a source checkout's committed ones; for an installed package, under the working directory."""
 
 NET_ARCH = {"tiny": [64], "small": [64, 64], "medium": [256, 256], "big": [400, 300]}
+BC_POLICY_KWARGS = "dict(log_std_init=-2.0, net_arch=dict(pi={pi}, vf=[64, 64]))"
+"""``configs/bc.yml``'s policy, the actor's layers ``pi`` searched (value net and log std never train)."""
+FINISHED_STATES = ("COMPLETE", "PRUNED")
+"""The trial states the budget counts."""
 
 
 class SearchStopped(Exception):
@@ -165,7 +197,44 @@ def sample_sac(trial: Any) -> dict[str, Any]:
     }
 
 
-SAMPLERS: dict[str, Callable[[Any], dict[str, Any]]] = {"ppo": sample_ppo, "sac": sample_sac}
+def sample_bc(trial: Any) -> dict[str, Any]:
+    """BC's own settings (the ``bc`` section, ``configs/bc.yml``'s ``rds_gym_bc`` table) and its actor's size.
+
+    Ranges, each around the base:
+
+    - ``noisy_copies`` {0, 4, 8, 16}: 0 is plain behaviour cloning (no perturbed copies, what DART is
+      measured against), 16 twice the base's 8;
+    - ``position_noise`` log-uniform [0.25, 4] mm and ``velocity_noise`` [5, 80] mm/s: a factor 4 either
+      side of the base's 1 mm and 20 mm/s, the deviation DART's (Laskey et al. 2017) action noise 0.2 causes
+      under the teacher's gain and that noise itself (``configs/bc.yml``'s header);
+    - ``tracking_gain`` log-uniform [1.25, 20] /s: a factor 4 either side of the base's 5 /s; at 20 /s the
+      teacher corrects half its position error per 25 ms control step (gain x dt = 0.5), short of the
+      overshoot at 1;
+    - ``epochs`` {50, 100, 200, 400}: the base's 200 needs the tanh network (a ReLU one fits in 60), 400
+      twice it; ``batch_size`` {128, 256, 512} and ``learning_rate`` log-uniform [1e-4, 3e-3] (Adam around
+      the base's 256 / 1e-3; the RL spaces' learning-rate ceiling 3e-3);
+    - the actor ``net_arch`` small / medium / big (:data:`NET_ARCH`; the base is medium).
+
+    The largest cost a point can have (16 copies, 400 epochs, the big network) is ~8 times the base's; the
+    ranges stop there so that a trial stays minutes. ``tail_s`` is not searched (the time at rest after
+    the demonstration's end); :func:`trial_config` keeps the base's.
+    """
+    arch = trial.suggest_categorical("net_arch", ["small", "medium", "big"])
+    return {
+        "bc": {
+            "noisy_copies": trial.suggest_categorical("noisy_copies", [0, 4, 8, 16]),
+            "position_noise": trial.suggest_float("position_noise", 0.25, 4.0, log=True),
+            "velocity_noise": trial.suggest_float("velocity_noise", 5.0, 80.0, log=True),
+            "tracking_gain": trial.suggest_float("tracking_gain", 1.25, 20.0, log=True),
+            "epochs": trial.suggest_categorical("epochs", [50, 100, 200, 400]),
+            "batch_size": trial.suggest_categorical("batch_size", [128, 256, 512]),
+            "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+        },
+        "policy_kwargs": BC_POLICY_KWARGS.format(pi=NET_ARCH[arch]),
+    }
+
+
+SAMPLERS: dict[str, Callable[[Any], dict[str, Any]]] = {"ppo": sample_ppo, "sac": sample_sac, "bc": sample_bc}
 
 
 def base_params(agent: str, base: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -175,7 +244,9 @@ def base_params(agent: str, base: dict[str, Any] | None = None) -> dict[str, Any
     the agent would run untuned and can only improve on it. Values the space does not hold are mapped
     to the nearest it does: ``ent_coef`` 0 to the range's floor 1e-8; SB3's defaults fill keys the YAML
     leaves out (``max_grad_norm`` 0.5, ``vf_coef`` 0.5, ``use_sde`` False; SAC ``log_std_init`` -3).
-    ``ValueError`` if the base's network is not one of :data:`NET_ARCH`.
+    BC's base is its ``bc`` section's searched keys and its actor's size. ``ValueError`` if the base's
+    network is not one of :data:`NET_ARCH`, or (BC) its policy differs from :data:`BC_POLICY_KWARGS` in
+    more than the actor's layers.
     """
     from rds_gym.agents.config import literal
 
@@ -188,6 +259,19 @@ def base_params(agent: str, base: dict[str, Any] | None = None) -> dict[str, Any
     names = [name for name, layers in NET_ARCH.items() if list(layers) == list(arch)]
     if not names:
         raise ValueError(f"the base network {arch} of {agent} is not in the search space {NET_ARCH}")
+    if agent == "bc":
+        if literal("policy_kwargs", BC_POLICY_KWARGS.format(pi=list(arch))) != kwargs:
+            raise ValueError(
+                f"bc's base policy_kwargs {cfg.get('policy_kwargs')!r} differ from the search's "
+                f"{BC_POLICY_KWARGS!r} in more than the actor's layers"
+            )
+        bc = get_variant("bc").plan(cfg).sections["bc"]
+        return {
+            "noisy_copies": int(bc["noisy_copies"]), "position_noise": float(bc["position_noise"]),
+            "velocity_noise": float(bc["velocity_noise"]), "tracking_gain": float(bc["tracking_gain"]),
+            "epochs": int(bc["epochs"]), "batch_size": int(bc["batch_size"]),
+            "learning_rate": float(bc["learning_rate"]), "net_arch": names[0],
+        }  # fmt: skip
     if agent == "ppo":
         return {
             "n_steps": int(cfg["n_steps"]),
@@ -211,6 +295,18 @@ def base_params(agent: str, base: dict[str, Any] | None = None) -> dict[str, Any
         "batch_size": int(cfg["batch_size"]), "learning_starts": int(cfg["learning_starts"]),
         "tau": float(cfg["tau"]),
     }  # fmt: skip
+
+
+def trial_config(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """What a trial trains with, as top-level overrides of ``base`` (``train(config=...)`` replaces whole
+    top-level keys): :func:`with_shaping_gamma`, and each section the overrides set (a mapping, like
+    BC's ``bc``) completed by the base's section, so the keys the space leaves out keep the base's values
+    (BC's ``tail_s``), not the code's defaults."""
+    out = with_shaping_gamma(base, overrides)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            out[key] = {**base[key], **value}
+    return out
 
 
 def with_shaping_gamma(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -257,12 +353,14 @@ def episode_cost(sea: float, success: bool) -> float:
 
 def trial_seeds(version: int, number: int) -> tuple[int, ...]:
     """The training seeds of trial ``number`` in a study of ``version``: one per shape, the trial's
-    number, up to version 2; :data:`TRIAL_SEEDS` for every trial from version 3."""
-    return (number,) if version <= 2 else TRIAL_SEEDS
+    number, up to version 2; from version 3 :data:`SEEDS_BY_VERSION`'s, the same for every trial."""
+    return (number,) if version <= 2 else SEEDS_BY_VERSION[version]
 
 
 def _train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict[str, Any]) -> Any:
     # eval_freq = steps: the training curve gets only its first and last rows; the objective is ours.
+    # BC takes no env step: train() still wants a positive budget, which it does not use.
+    steps = max(steps, 1)
     train(agent, LASA_ENV_ID, shape, steps, seed, out, config=cfg, eval_freq=steps)
     return LearnedAgent.load(out)
 
@@ -281,7 +379,7 @@ def make_objective(
     base = _base_config(agent)
 
     def objective(trial: Any) -> float:
-        cfg = with_shaping_gamma(base, SAMPLERS[agent](trial))
+        cfg = trial_config(base, SAMPLERS[agent](trial))
         costs: list[float] = []
         by_shape: dict[str, list[tuple[float, bool]]] = {s: [] for s in shapes}
         run_costs: list[float] = []
@@ -303,11 +401,10 @@ def make_objective(
             trial.set_user_attr(f"{shape}_cost", float(np.mean([episode_cost(s, ok) for s, ok in done])))
             trial.set_user_attr("run_costs", run_costs)  # per (seed, shape) run, in order: the spread
             trial.set_user_attr("env_steps", steps * (i + 1))
+            trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)  # so far: a stopped trial's too
             trial.report(float(np.mean(costs)), i)
             if trial.should_prune():
-                trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
                 raise optuna.TrialPruned()
-        trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)
         return float(np.mean(costs))
 
     return objective
@@ -388,17 +485,23 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         writer.writeheader()
         writer.writerows(rows)
     done = sorted((t for t in trials if t.value is not None), key=lambda t: t.value)
-    seeds = "1, the trial's number" if version <= 2 else ", ".join(map(str, TRIAL_SEEDS))
+    seeds = "1, the trial's number" if version <= 2 else ", ".join(map(str, SEEDS_BY_VERSION[version]))
+    budget = (
+        f" Trial budget: {N_TRIALS} finished (complete or pruned) trials, {finished_trials(study)} finished."
+        if version >= 4
+        else ""
+    )
+    per_run = "0 env steps (the demonstrations only)" if agent == "bc" else f"{TRIAL_STEPS[agent]} env steps"
     lines = [
         f"# {agent.upper()} hyper-parameter search ({study.study_name})",
         "",
         f"Written by `python -m rds_gym.agents.search summary --agent {agent} --version {version}` from the "
         f"study in `{agent}_search.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. Tuning "
-        f"shapes {', '.join(TUNING_SHAPES)}; {TRIAL_STEPS[agent]} env steps per shape per seed; seeds per "
+        f"shapes {', '.join(TUNING_SHAPES)}; {per_run} per shape per seed; seeds per "
         f"shape: {seeds}; objective: mean over validation episodes of log10(SEA) + {FAIL_COST} per failure "
         "(lower is better); per run: each (seed, shape) run's mean cost, lowest to highest.",
         "",
-        f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).",
+        f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).{budget}",
         "",
         "| trial | state | objective | env steps | wall-clock (s) | "
         + " | ".join(f"{s} SEA (median) / success" for s in TUNING_SHAPES)
@@ -436,24 +539,46 @@ def _fmt(v: Any) -> str:
     return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
+def finished_trials(study: Any) -> int:
+    """The trials the budget counts: complete or pruned (:data:`FINISHED_STATES`)."""
+    return sum(t.state.name in FINISHED_STATES for t in study.get_trials(deepcopy=False))
+
+
+def _base_pending(study: Any) -> bool:
+    """Whether the base still has to run: no base trial finished, and none waiting in the queue."""
+    base = [t for t in study.get_trials(deepcopy=False) if t.user_attrs.get("base")]
+    return not any(t.state.name in (*FINISHED_STATES, "WAITING", "RUNNING") for t in base)
+
+
 def run(
     agent: str,
-    n_trials: int,
+    n_trials: int | None,
     deadline: dt.datetime | None,
     results: Path = RESULTS_DIR,
     workdir: Path = Path("/tmp/rds_gym_search"),
     shapes: tuple[str, ...] = TUNING_SHAPES,
     steps: int | None = None,
 ) -> Any:
-    """Run up to ``n_trials`` more trials of the agent's study (resuming it), stopping at ``deadline``."""
+    """Run the agent's study (resuming it) until it has :data:`N_TRIALS` finished trials, ``n_trials``
+    more trials ran (``None``: no such limit) or ``deadline`` passed, whichever comes first.
+
+    The base is enqueued until a base trial finishes (a base trial stopped by a deadline runs again
+    first). No trial starts once the budget is spent; the summary is rewritten after every trial.
+    """
     import optuna
 
     validation.choice("agent", agent, AGENTS)
     shapes = check_tuning_shapes(tuple(shapes))
-    n_trials = validation.positive_int("n_trials", n_trials)
-    steps = TRIAL_STEPS[agent] if steps is None else validation.positive_int("steps", steps)
+    if n_trials is not None:
+        n_trials = validation.positive_int("n_trials", n_trials)
+    steps = TRIAL_STEPS[agent] if steps is None else validation.non_negative_int("steps", steps)
     study = open_study(agent, results)
-    if not any(t.user_attrs.get("base") for t in study.get_trials(deepcopy=False)):
+    left = N_TRIALS - finished_trials(study)
+    if left <= 0:
+        write_summary(study, agent, results)
+        optuna.logging.get_logger("optuna").info("search %s: its %d trials are spent", agent, N_TRIALS)
+        return study
+    if _base_pending(study):
         study.enqueue_trial(base_params(agent), user_attrs={"base": True})  # the untuned config first
     stop = {"flag": False}
 
@@ -468,12 +593,13 @@ def run(
 
     def after_trial(study: Any, trial: Any) -> None:
         write_summary(study, agent, results)
-        if should_stop():
+        if should_stop() or finished_trials(study) >= N_TRIALS:
             study.stop()
 
     try:
         study.optimize(
-            make_objective(agent, shapes, steps, workdir, should_stop), n_trials=n_trials,
+            make_objective(agent, shapes, steps, workdir, should_stop),
+            n_trials=left if n_trials is None else min(left, n_trials),
             callbacks=[after_trial], catch=(SearchStopped,), gc_after_trial=True,
         )  # fmt: skip
     except KeyboardInterrupt:
@@ -506,14 +632,18 @@ def best_config(
     if not done:
         raise ValueError(f"the study {study.study_name} in {results} has no complete trial")
     value, best = min(done, key=lambda vt: vt[0])
-    cfg = with_shaping_gamma(_base_config(agent), SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
+    cfg = trial_config(_base_config(agent), SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
     return best.number, value, cfg
 
 
 def _deadline(text: str | None) -> dt.datetime | None:
     if text is None:
         return None
-    hh, mm = (int(p) for p in text.split(":"))
+    try:
+        hh, mm = (int(p) for p in text.split(":"))
+        dt.time(hh, mm)
+    except ValueError:
+        raise ValueError(f"--deadline must be a UTC time HH:MM, got {text!r}") from None
     now = dt.datetime.now(dt.UTC)
     when = now.replace(hour=hh, minute=mm, second=0, microsecond=0)
     return when if when > now else when + dt.timedelta(days=1)
@@ -526,7 +656,9 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     p_run = sub.add_parser("run", help="run or resume a search")
     p_run.add_argument("--agent", choices=AGENTS, required=True)
-    p_run.add_argument("--trials", type=int, default=20, help="trials to add in this run")
+    p_run.add_argument(
+        "--trials", type=int, default=None, help=f"at most this many trials in this run (budget: {N_TRIALS})"
+    )
     p_run.add_argument("--deadline", help="UTC HH:MM after which no new shape or trial starts")
     p_run.add_argument("--results", type=Path, default=RESULTS_DIR)
     p_run.add_argument("--workdir", type=Path, default=Path("/tmp/rds_gym_search"))
