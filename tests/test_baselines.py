@@ -190,8 +190,10 @@ def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:
         with pytest.raises(ValueError, match="test shape"):
             search.check_tuning_shapes((shape,))
     assert set(search.TUNING_SHAPES).isdisjoint(search.TEST_SHAPES)
-    ppo_study, sac_study = (optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)) for _ in "ab")
-    ppo_v, sac_v = get_variant("ppo"), get_variant("sac")
+    ppo_study, sac_study, bc_study = (
+        optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)) for _ in "abc"
+    )
+    ppo_v, sac_v, bc_v = get_variant("ppo"), get_variant("sac"), get_variant("bc")
     for _ in range(20):
         trial = ppo_study.ask()
         cfg = search.with_shaping_gamma(ppo_v.load_config(LASA), search.sample_ppo(trial))
@@ -203,6 +205,10 @@ def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:
         trial = sac_study.ask()
         sac_v.plan({**sac_v.load_config(LASA), **search.sample_sac(trial)})
         sac_study.tell(trial, 0.0)
+        trial = bc_study.ask()
+        bc_base = bc_v.load_config(LASA)
+        bc_v.plan({**bc_base, **search.trial_config(bc_base, search.sample_bc(trial))})
+        bc_study.tell(trial, 0.0)
     assert search.episode_cost(100.0, True) == pytest.approx(2.0)
     assert search.episode_cost(100.0, False) == pytest.approx(2.0 + search.FAIL_COST)
 
@@ -307,7 +313,8 @@ def test_every_trial_trains_the_same_seeds_on_every_shape(
         assert t.user_attrs["env_steps"] == search.TRIAL_STEPS["ppo"] * len(runs)
     assert study.trials[0].user_attrs["base"]  # the configured base first
     md = (tmp_path / f"ppo_search_v{search.SEARCH_VERSION}.md").read_text()
-    assert " | 1.00 1.00 1.00 2.00 2.00 2.00 3.00 3.00 3.00 | " in md
+    per_run = sorted(1.0 + seed for seed, _ in runs)
+    assert " | " + " ".join(f"{c:.2f}" for c in per_run) + " | " in md
     assert search.trial_seeds(2, 7) == (7,)
     assert search.trial_seeds(search.SEARCH_VERSION, 7) == search.TRIAL_SEEDS
 
