@@ -28,8 +28,9 @@ Protocol, fixed before any trial ran:
   compared on the same draws). Version 3 was never run.
 - **Version 4** (this one), written down before any of its trials ran:
 
-  - *Families*: PPO, SAC and BC are searched (:data:`AGENTS`); every other learned family inherits its
-    base's settings (bc-ppo the BC and PPO entries, the residual agents PPO's / SAC's) and is not searched.
+  - *Families*: PPO, SAC and BC are searched (:data:`AGENTS`); no other learned family is: each runs its
+    configured settings and its config file says whose they are (the residual agents and TQC their base
+    learner's, PPO's / SAC's; bc-ppo its own fine-tune settings).
   - *The same trial budget for every family*: :data:`N_TRIALS` = 12 finished trials (complete or pruned;
     a trial stopped by a deadline, a signal or a dead process is failed, spends nothing and is not
     counted). ``run`` refuses to start a trial past the budget. Why 12: the first trial is the base,
