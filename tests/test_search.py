@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import rds_gym  # noqa: F401
-from rds_gym.agents import search
+from rds_gym.agents import bc_demos, search
 from rds_gym.agents.config import literal
 from rds_gym.agents.learned import LearnedAgent
 from rds_gym.agents.training import train
@@ -135,3 +135,24 @@ def test_a_bad_deadline_is_refused() -> None:
     with pytest.raises(ValueError, match="HH:MM"):
         search.main(["run", "--agent", "bc", "--deadline", "25:00"])
     assert search._deadline("10:05") is not None
+
+
+@pytest.mark.parametrize("agent", sorted(search.ADOPTED))
+def test_adopted_configs_are_their_studys_best_trial(agent: str, tmp_path: Path) -> None:
+    """``configs/<agent>.yml`` holds its adopted study's best complete trial, key for key; never a
+    study that has not spent its budget (from version 4, which has one)."""
+    import shutil
+
+    shutil.copy(search.RESULTS_DIR / f"{agent}_search.db", tmp_path / f"{agent}_search.db")  # never write it
+    version = search.ADOPTED[agent]
+    number, value, cfg = search.best_config(agent, tmp_path, version)
+    configured = get_variant(agent).load_config(LASA)
+    assert {k: configured.get(k) for k in cfg} == cfg
+    if version >= 4:
+        assert search.finished_trials(search.load_study(agent, tmp_path, version)) == search.N_TRIALS
+    if agent == "bc":
+        assert number == 8 and value == pytest.approx(1.6690, abs=1e-4)
+        base = [t for t in search.load_study(agent, tmp_path, version).trials if t.user_attrs.get("base")]
+        assert [t.number for t in base] == [0] and base[0].value > value  # the search improved on the base
+        assert configured["bc"] != bc_demos.BC_DEMO_DEFAULTS  # the defaults stay the base
+        assert search.base_params("bc", {**configured, "bc": bc_demos.BC_DEMO_DEFAULTS}) == base[0].params

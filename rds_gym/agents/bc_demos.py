@@ -55,7 +55,8 @@ BC_DEMO_DEFAULTS: dict[str, Any] = {
     "batch_size": 256,
     "learning_rate": 1e-3,
 }
-"""The ``bc`` section of ``configs/bc.yml``."""
+"""The ``bc`` section's defaults: the base the search started from (``configs/bc.yml`` holds its best trial,
+:data:`rds_gym.agents.search.ADOPTED`), filling what a config does not give."""
 
 
 def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray) -> np.ndarray:

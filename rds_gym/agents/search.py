@@ -89,8 +89,9 @@ from rds_gym.envs import agent_observation_kwargs
 
 SEARCH_VERSION = 4
 """Bumped whenever the protocol (space, budget, objective, seeds) changes: a new study, never a mixed one."""
-ADOPTED: dict[str, int] = {"ppo": 2}
-"""The study whose best trial each searched agent's ``configs/<agent>.yml`` LasaDraw entry holds."""
+ADOPTED: dict[str, int] = {"ppo": 2, "bc": 4}
+"""The study whose best trial each searched agent's ``configs/<agent>.yml`` holds (its LasaDraw entry, and
+the ``rds_gym_<section>`` tables for a section such as BC's ``bc``)."""
 SEEDS_BY_VERSION: dict[int, tuple[int, ...]] = {3: (0, 1, 2), 4: (0, 1)}
 """The training seeds every trial of a study of that version trains on each shape (from version 3)."""
 TRIAL_SEEDS: tuple[int, ...] = SEEDS_BY_VERSION[SEARCH_VERSION]
