@@ -28,6 +28,7 @@ from rds_gym.plotting import save  # noqa: E402
 
 __all__ = [
     "agent_styles",
+    "kinds_of",
     "paths_figure",
     "learning_curves",
     "headline",
@@ -82,8 +83,16 @@ def agent_styles(kinds: dict[str, str]) -> dict[str, dict[str, Any]]:
     }
 
 
+def kinds_of(rows: Iterable[dict[str, Any]]) -> dict[str, str]:
+    """Agent → kind of ``rows`` (episode rows): their ``kind``, else the kind the bench computes the
+    agent with (:func:`rds_gym.bench.runner.kind_of`)."""
+    from rds_gym.bench.runner import kind_of
+
+    return {r["agent"]: r.get("kind") or kind_of(r["agent"]) for r in rows}
+
+
 def _styles_of(rows: Iterable[dict[str, Any]], styles: dict[str, dict[str, Any]] | None) -> dict[str, dict]:
-    return styles if styles is not None else agent_styles({r["agent"]: r["kind"] for r in rows})
+    return styles if styles is not None else agent_styles(kinds_of(rows))
 
 
 def sea_unit(env_id: str) -> str:
@@ -306,7 +315,7 @@ def headline(
     if not clean:
         return None
     styles = _styles_of(env_rows, styles)
-    kinds = {r["agent"]: r["kind"] for r in clean}
+    kinds = kinds_of(clean)
     cs = [c for c in curves if c["env_id"] == env_id and c["shape"] in shapes]
     learning = sorted(
         {c["agent"] for c in cs if float(c["env_steps"]) > 0},
@@ -403,7 +412,7 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     table = agent_table(rows, env_id, "clean", common or None, intervals=False)
     if not table:
         return None
-    kinds = {r["agent"]: r["kind"] for r in rows if r["env_id"] == env_id}
+    kinds = kinds_of(r for r in rows if r["env_id"] == env_id)
     table.sort(key=lambda t: (KIND_ORDER.get(kinds.get(t["agent"], ""), 9), t["agent"]), reverse=True)
     names = [f"{t['agent']} ({kinds.get(t['agent'], '?')})" for t in table]
     y = np.arange(len(names))
@@ -457,7 +466,7 @@ def offsets_figure(
     if not table:
         return None
     env_rows = [r for r in rows if r["env_id"] == env_id]
-    kinds = {r["agent"]: r["kind"] for r in env_rows}
+    kinds = kinds_of(env_rows)
     styles = _styles_of(env_rows, styles)
     agents = sorted(
         dict.fromkeys(t["agent"] for t in table), key=lambda a: (KIND_ORDER.get(kinds.get(a, ""), 9), a)
@@ -508,7 +517,7 @@ def profiles_figure(
     per_split = {s: m for s, m in per_split.items() if m}
     if not per_split:
         return None
-    kinds = {r["agent"]: r["kind"] for r in env_rows}
+    kinds = kinds_of(env_rows)
     styles = _styles_of(env_rows, styles)
     taus = np.linspace(-0.5, 1.1, 65)
     agents = sorted(
@@ -555,7 +564,7 @@ def write_all(
     from rds_gym.bench.tables import curve_rows
 
     curves = curve_rows(records) if curves is None else curves
-    styles = agent_styles({r["agent"]: r["kind"] for r in rows})
+    styles = agent_styles(kinds_of(rows))
     written: list[Path | None] = []
     shapes = sorted({
         r["job"]["shape"] for r in records if r.get("status") == "ok" and "LasaDraw" in r["job"]["env_id"]
