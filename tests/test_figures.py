@@ -187,6 +187,10 @@ def test_bars_write_zero_samples_in_words_and_put_units_on_the_axes(drawn, tmp_p
     assert samples.get_xscale() == "linear" and samples.get_xlim()[0] == 0
     notes = [t.get_text() for t in samples.texts]
     assert notes.count("0 (none)") == 2  # base-ds and Linear+RDS train on no sample
+    drawn.clear()  # no agent trained on samples: no scale of samples at all, the rows say 0
+    figures.bars(episode_rows(records[:2]), JOINT, tmp_path / "b2.png")
+    samples = next(ax for ax in drawn[-1].axes if ax.get_xlabel() == "training environment samples")
+    assert list(samples.get_xticks()) == [] and [t.get_text() for t in samples.texts] == ["0 (none)"] * 2
     seconds = next(ax for ax in fig.axes if ax.get_xlabel() == "training wall-clock [s]")
     assert [t.get_text() for t in seconds.texts] == ["0 s"]  # the reference agent
     assert _title(fig).startswith(f"{JOINT}: 3 agents")  # no "(-)" for a task without shapes

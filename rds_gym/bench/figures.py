@@ -435,6 +435,8 @@ def bars(rows: list[dict[str, Any]], env_id: str, path: Path) -> Path | None:
     axes[2].barh(y[trained], samples[trained], 0.6, color="tab:gray")
     axes[2].set_xlim(left=0)
     _steps_axis(axes[2])
+    if not trained.any():  # no scale to show: every row says 0 in words
+        axes[2].set_xticks([])
     for yi in y[~trained]:
         _bar_note(axes[2], float(yi), "0 (none)")
     axes[2].set_xlabel("training environment samples")
