@@ -492,8 +492,8 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--out",
-        help="output directory (default the track's folder: results/skill, results/bench, "
-        "results/newdemo, with -quick under --quick; with --agents / --shapes / --seeds "
+        help="output directory (default the track's folder: results/skill, results/bench or "
+        "results/newdemo, their names ending in -quick under --quick; with --agents / --shapes / --seeds "
         "results/partial/<that folder's name>, never the full one); one track only",
     )
     b.add_argument("--backend", choices=("local", "ray"), default="local")
