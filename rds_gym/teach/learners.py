@@ -1,0 +1,402 @@
+"""The learners a teacher teaches, each through its own update path.
+
+A :class:`Learner` holds the current agent (:meth:`Learner.policy`: anything with stable-baselines3's
+``predict``, run by the bench's one episode loop) and takes the teacher's segments
+(:meth:`Learner.update`, a list of :class:`~rds_gym.data.Demonstration`, e.g. from
+:func:`rds_gym.teach.correction.correction_from_path`). An update is **all or nothing**: it builds the
+updated agent aside and swaps it in only when every step succeeded, so a failed update (an exception)
+leaves the learner, its agent and its data exactly as they were. Each update returns an
+:class:`UpdateRecord` (its wall clock, the points offered and kept, the dataset size after it, the
+environment samples it spent).
+
+The update paths (:data:`LEARNERS`):
+
+``add_demonstration`` (every incremental DS method of the registry: ``Linear+RDS``, ``SEDS+RDS``,
+``Linear+LMDS``, ``SEDS+LMDS``, ``GP+CLFDM``, ``GP+CLFDM+RDS``)
+    :meth:`~rds_gym.agents.ds_agent.DSAgent.add_demonstration` with the *raw* segments: the learner's
+    ``partial_fit`` and its ``c̄`` rule (a point enters the GP only where the current prediction misses
+    it by more than ``c̄``; the hyper-parameters stay those fitted on the training demonstrations).
+    Not :meth:`~rds_gym.agents.ds_agent.DSAgent.with_demonstration`: that preprocesses a demonstration
+    like Table I's LASA data (sub-sampled to 100 points, the last 10 dropped, the goal region kept
+    free of data). A teacher's segment is short (tens of control steps at 40 Hz, already as dense as
+    the sub-sampled training data) and ends where the teacher brought the arm back onto its intent:
+    dropping its last 10 points would drop a 30-point segment's last third, the very part that joins
+    the intent, and a segment that does not reach the goal has no goal region to keep free.
+``refit`` (``SEDS``, ``DMP``: not incremental)
+    fitted anew on the training demonstrations (Table I's preprocessing, as the bench fits them) plus
+    every segment taught so far (raw, for the reason above), timed.
+``hg-dagger`` (``bc``, LasaDraw only: the bench's behaviour cloning from demonstrations,
+    :mod:`rds_gym.agents.bc_demos`)
+    HG-DAgger (Kelly et al. 2019): the pairs (observation the arm saw, the teacher's action) of every
+    take-over are aggregated with the agent's own training pairs and the policy is fitted again on the
+    union (warm-started from the current policy, :data:`BC_REFIT_EPOCHS` epochs, the agent's frozen
+    observation statistics). The pairs come with the segments (``pairs``, the simulated teacher's);
+    a segment without them (a drawn stroke) is turned into pairs as
+    :func:`rds_gym.agents.bc_demos.refit_with_demonstration` turns a handed-over demonstration: along
+    the segment, the observation of an arm on it that refers to the segment itself, labelled with the
+    tracking teacher's action there.
+
+No update path steps an environment: every :attr:`UpdateRecord.env_samples` is 0 (a learner that
+learns from its own rollouts, such as an RL agent, counts them there).
+"""
+
+from __future__ import annotations
+
+import copy
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rds_gym import validation
+from rds_gym.data import Demonstration
+
+__all__ = [
+    "BC_REFIT_EPOCHS",
+    "INCREMENTAL_DS",
+    "LEARNERS",
+    "REFIT_DS",
+    "BCLearner",
+    "DSLearner",
+    "Learner",
+    "UpdateRecord",
+    "make_learner",
+    "dataset_size",
+]
+
+INCREMENTAL_DS: tuple[str, ...] = (
+    "Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "GP+CLFDM", "GP+CLFDM+RDS",
+)  # fmt: skip
+"""The registry's incremental DS methods of the paper's tables (``Method.incremental``; rds-gym's own
+variants ``-gated`` / ``-switch`` are left out: they are the bench's answers to stalls, not methods a
+person teaches). LMDS is defined in 2-D and 3-D only, so it is not a JointReshape (7-D) learner."""
+
+REFIT_DS: tuple[str, ...] = ("SEDS", "DMP")
+"""The registry's DS methods without ``partial_fit``: refitted on training + taught demonstrations."""
+
+LEARNERS: tuple[str, ...] = (*INCREMENTAL_DS, *REFIT_DS, "bc")
+"""Every learner :func:`make_learner` builds, by name."""
+
+BC_REFIT_EPOCHS = 30
+"""Epochs of one HG-DAgger refit (the first fit takes the config's 200 from random weights; a refit
+starts from the current policy, which already fits all but the new pairs; 30 epochs over the union
+keep one refit within a few seconds on one core, so a teaching session of ten episodes stays short)."""
+
+
+@dataclass(frozen=True)
+class UpdateRecord:
+    """What one update cost and changed.
+
+    Attributes
+    ----------
+    seconds : wall clock of the update (fits, copies; the learner's own work).
+    points_offered : points of the segments handed over.
+    points_kept : points that entered the learner's data (RDS: those missed by more than ``c̄``; a
+        refit or HG-DAgger keeps them all).
+    dataset_size : size of the learner's data after the update (GP training points of an incremental
+        DS; demonstration points fitted on for a refit; pairs for BC).
+    env_samples : environment steps the update took (0 for every path here).
+    means : the update path (``"add_demonstration"``, ``"refit"``, ``"hg-dagger"``; ``"none"`` for
+        an update without segments, which changes nothing).
+    """
+
+    seconds: float
+    points_offered: int
+    points_kept: int
+    dataset_size: int
+    env_samples: int
+    means: str
+
+
+class Learner:
+    """The base of every learner: a name, the current agent, an all-or-nothing update."""
+
+    name: str = ""
+    means: str = ""
+
+    def __init__(self, env_id: str, shape: str | None, seed: int, spec: Any) -> None:
+        self.env_id = env_id
+        self.shape = shape
+        self.seed = seed
+        self.spec = spec
+        self.n_updates = 0
+
+    def policy(self) -> Any:
+        """The current agent (SB3-style ``predict``)."""
+        raise NotImplementedError
+
+    def dataset_size(self) -> int:
+        """The size of the learner's data now (see :attr:`UpdateRecord.dataset_size`)."""
+        raise NotImplementedError
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """``gymnasium.make`` arguments of an environment its policy acts in (the bench's, with the
+        agent's observation arguments)."""
+        from rds_gym.bench.evaluate import env_kwargs
+
+        return env_kwargs(self.policy(), self.shape)
+
+    def update(
+        self, segments: Sequence[Demonstration], pairs: Sequence[tuple[np.ndarray, np.ndarray]] | None = None
+    ) -> UpdateRecord:
+        """Learn from ``segments`` (all or nothing; ``pairs``: per segment, the observations the arm
+        saw and the teacher's actions, used by HG-DAgger and ignored by the DS learners)."""
+        segs = _checked_segments(segments, int(self.spec.dim))
+        if pairs is not None and len(pairs) != len(segs):
+            raise ValueError(f"pairs must be given per segment: {len(pairs)} for {len(segs)} segments")
+        offered = sum(s.n_samples for s in segs)
+        if not segs:
+            return UpdateRecord(0.0, 0, 0, self.dataset_size(), 0, "none")
+        t0 = time.perf_counter()
+        kept, samples = self._update(segs, None if pairs is None else list(pairs))
+        seconds = time.perf_counter() - t0
+        self.n_updates += 1
+        return UpdateRecord(seconds, offered, kept, self.dataset_size(), samples, self.means)
+
+    def _update(
+        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+    ) -> tuple[int, int]:
+        """Update (swap in only on success); returns (points kept, environment samples)."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, {self.env_id}, shape={self.shape!r}, seed={self.seed})"
+
+
+def _checked_segments(segments: Any, dim: int) -> list[Demonstration]:
+    if isinstance(segments, Demonstration) or not isinstance(segments, Sequence):
+        raise TypeError(f"segments must be a list of Demonstration, got {type(segments).__name__}")
+    out = []
+    for i, s in enumerate(segments):
+        if not isinstance(s, Demonstration):
+            raise TypeError(f"segment {i} is a {type(s).__name__}, not a Demonstration")
+        if s.dim != dim:
+            raise ValueError(f"segment {i} has dim {s.dim}, the task has {dim}")
+        if s.n_samples < 2:
+            raise ValueError(f"segment {i} has {s.n_samples} point(s): a correction needs at least 2")
+        out.append(s)
+    return out
+
+
+def dataset_size(learner: Any) -> int:
+    """Training points of an incremental DS learner's GP (RDS, LMDS: its ``n_train``; GP+CLF-DM: its
+    GP's; GP+CLF-DM+RDS: its RDS's)."""
+    from rds_gym.ds.clfdm import CLFDM
+    from rds_gym.generators.clfdm_rds import CLFDMRDS
+
+    if isinstance(learner, CLFDMRDS):
+        return int(learner.rds_.n_train) if learner.rds_ is not None else 0
+    if isinstance(learner, CLFDM):
+        return int(learner.gpds_.n_train)
+    n = getattr(learner, "n_train", None)
+    if n is None:
+        raise TypeError(f"{type(learner).__name__} has no GP training set to count")
+    return int(n)
+
+
+class DSLearner(Learner):
+    """A registered DS method: incremental (``add_demonstration``) or refitted (``refit``)."""
+
+    def __init__(
+        self, method: str, env_id: str, shape: str | None, seed: int, spec: Any, **overrides: Any
+    ) -> None:
+        from rds_gym.agents.ds_agent import DSAgent
+        from rds_gym.catalogue import get_method
+
+        super().__init__(env_id, shape, seed, spec)
+        entry = get_method(method)
+        self.name = method
+        self.means = "add_demonstration" if entry.incremental else "refit"
+        params = dict(overrides)
+        if "random_state" in entry.defaults and "random_state" not in params:
+            params["random_state"] = int(seed)
+        t0 = time.perf_counter()
+        self.agent = DSAgent.from_spec(spec, method, **params)
+        self.fit_seconds = time.perf_counter() - t0
+        self.taught: list[Demonstration] = []
+        """Every segment taught so far (a refit fits on them with the training demonstrations)."""
+
+    def policy(self) -> Any:
+        return self.agent
+
+    def dataset_size(self) -> int:
+        if self.means == "add_demonstration":
+            return dataset_size(self.agent.learner)
+        assert self.agent.train_demos_ is not None
+        return int(sum(d.n_samples for d in self.agent.train_demos_))
+
+    def _update(
+        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+    ) -> tuple[int, int]:
+        from rds_gym.agents.ds_agent import _refit
+
+        if self.means == "add_demonstration":
+            before = dataset_size(self.agent.learner)
+            updated = copy.copy(self.agent)  # add_demonstration swaps in a deep copy only on success
+            for seg in segments:  # on this copy: self.agent keeps its learner if any of them fails
+                updated.add_demonstration(seg)
+            kept = dataset_size(updated.learner) - before
+        else:
+            assert self.agent.train_demos_ is not None
+            n_train = len(self.agent.train_demos_) - len(self.taught)
+            base = list(self.agent.train_demos_[:n_train])
+            updated = _refit(self.agent, [*base, *self.taught, *segments])
+            kept = sum(s.n_samples for s in segments)
+        self.agent = updated
+        self.taught = [*self.taught, *segments]
+        return kept, 0
+
+
+class BCLearner(Learner):
+    """Behaviour cloning from the demonstrations (the bench's ``bc``), taught by HG-DAgger."""
+
+    name = "bc"
+    means = "hg-dagger"
+
+    def __init__(
+        self,
+        env_id: str,
+        shape: str | None,
+        seed: int,
+        spec: Any,
+        agent_dir: str | Path | None = None,
+        refit_epochs: int = BC_REFIT_EPOCHS,
+        config: dict[str, Any] | None = None,
+    ) -> None:
+        from rds_gym.agents.bc_demos import demonstration_pairs
+        from rds_gym.agents.learned import LearnedAgent
+        from rds_gym.agents.training import train
+        from rds_gym.agents.variant import get_variant
+
+        super().__init__(env_id, shape, seed, spec)
+        if spec.task != "lasa_draw":
+            raise ValueError(f"the bc learner clones LasaDraw's demonstrations; {env_id} has none to clone")
+        self.refit_epochs = validation.positive_int("refit_epochs", refit_epochs)
+        t0 = time.perf_counter()
+        if agent_dir is not None and (Path(agent_dir) / "agent.json").is_file():
+            agent = LearnedAgent.load(Path(agent_dir))
+            agent.check_compatible(env_id, shape)
+        else:
+            with tempfile.TemporaryDirectory() as tmp:
+                out = Path(agent_dir) if agent_dir is not None else Path(tmp) / "bc"
+                train("bc", env_id, shape, 1, int(seed), out, config=config, eval_starts="none")
+                agent = LearnedAgent.load(out)
+        self.fit_seconds = time.perf_counter() - t0
+        self.agent = agent
+        self.section = get_variant("bc").plan(agent.meta["config"]).sections["bc"]
+        obs, acts = demonstration_pairs(env_id, dict(agent.meta["env_kwargs"]), self.section, agent.seed)
+        self.obs = obs
+        self.acts = acts
+        self.spec, self._space = self._observed_task()
+
+    def _observed_task(self) -> tuple[Any, Any]:
+        """The spec and observation space of the environment the agent was cloned in (its observation
+        arguments: the reference points it observes)."""
+        import gymnasium as gym
+
+        from rds_gym.envs import task_spec
+
+        env = gym.make(self.env_id, **dict(self.agent.meta["env_kwargs"]))
+        try:
+            return task_spec(env), env.observation_space
+        finally:
+            env.close()
+
+    def policy(self) -> Any:
+        return self.agent
+
+    def dataset_size(self) -> int:
+        return int(len(self.obs))
+
+    def segment_pairs(self, segment: Demonstration) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs along ``segment`` when the teacher gave none (a drawn stroke): as
+        :func:`~rds_gym.agents.bc_demos.refit_with_demonstration` builds a handed-over
+        demonstration's, the observation refers to the segment itself."""
+        from rds_gym.agents.bc import teacher_action
+        from rds_gym.agents.bc_demos import _observation
+
+        spec, dt = self.spec, float(self.spec.control_dt)
+        gain = float(self.section["tracking_gain"])
+        rel = Demonstration(segment.pos, segment.vel, segment.t - segment.t[0])
+        n = max(int(np.floor(rel.duration / dt)), 1)
+        obs, acts = [], []
+        for k in range(n + 1):
+            t = min(k * dt, rel.duration)
+            x = np.array([np.interp(t, rel.t, rel.pos[:, i]) for i in range(spec.dim)])
+            v = np.array([np.interp(t, rel.t, rel.vel[:, i]) for i in range(spec.dim)])
+            o = np.clip(_observation(spec, rel, k, x, v), self._space.low, self._space.high)
+            obs.append(o.astype(np.float32))
+            acts.append(teacher_action(rel, t, x, spec, gain))
+        return np.stack(obs), np.stack(acts).astype(np.float32)
+
+    def _update(
+        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+    ) -> tuple[int, int]:
+        from rds_gym.agents.bc import behaviour_clone
+
+        new_obs, new_acts = [], []
+        width = int(self.obs.shape[1])
+        for i, seg in enumerate(segments):
+            if pairs is None:
+                o, a = self.segment_pairs(seg)
+            else:
+                o = validation.finite_array(f"pairs[{i}] observations", pairs[i][0], ndim=2)
+                a = validation.finite_array(f"pairs[{i}] actions", pairs[i][1], ndim=2)
+                if o.shape[1] != width or a.shape != (o.shape[0], int(self.spec.dim)):
+                    raise ValueError(
+                        f"pairs[{i}]: observations must be (n, {width}) and actions (n, {self.spec.dim}), "
+                        f"got {o.shape} and {a.shape}"
+                    )
+            new_obs.append(np.asarray(o, dtype=np.float32))
+            new_acts.append(np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0))
+        obs = np.concatenate([self.obs, *new_obs])
+        acts = np.concatenate([self.acts, *new_acts])
+        agent = self.agent
+        assert agent.normalizer is not None  # bc agents always have their frozen statistics
+        model = copy.copy(agent.model)  # the policy is the only part the fit changes: that is copied
+        model.policy = copy.deepcopy(agent.model.policy)
+        fitted = type(agent)(model, agent.normalizer, copy.deepcopy(agent.meta), agent.residual)
+        loss = behaviour_clone(
+            model, np.asarray(agent.normalizer.normalize_obs(obs)), acts, self.refit_epochs,
+            int(self.section["batch_size"]), float(self.section["learning_rate"]),
+            int(self.seed) + 1 + self.n_updates,
+        )  # fmt: skip
+        dist = getattr(model.policy, "action_dist", None)
+        if dist is not None:  # the last batch's distribution holds graph tensors: no later deepcopy could
+            dist.distribution = None
+        fitted.meta["hg_dagger"] = {"pairs": len(obs), "final_mse": loss, "updates": self.n_updates + 1}
+        self.agent, self.obs, self.acts = fitted, obs, acts
+        return int(sum(len(o) for o in new_obs)), 0
+
+
+def make_learner(name: str, env_id: str, shape: str | None, seed: int = 0, **opts: Any) -> Learner:
+    """The learner ``name`` (one of :data:`LEARNERS`) fitted on ``env_id``'s training demonstrations
+    (``shape`` for LasaDraw, ``None`` for JointReshape), ``seed`` its fit's seed.
+
+    ``opts``: a DS method's settings (e.g. ``c_bar=5.0``); for ``bc``, ``agent_dir`` (where the cloned
+    agent is cached: loaded if it is there, trained and saved there otherwise), ``refit_epochs`` and
+    ``config`` (overrides of ``configs/bc.yml``'s entry, e.g. ``{"bc": {"epochs": 2}}`` in tests).
+    """
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401  (registers the environments)
+    from rds_gym.envs import ENV_IDS, task_spec
+
+    validation.choice("learner", name, LEARNERS)
+    validation.choice("env_id", env_id, ENV_IDS)
+    seed = validation.non_negative_int("seed", seed)
+    kwargs: dict[str, Any] = {} if shape is None else {"shape": shape}
+    env = gym.make(env_id, **kwargs)
+    try:
+        spec = task_spec(env)
+    finally:
+        env.close()
+    if name == "bc":
+        return BCLearner(env_id, shape, seed, spec, **opts)
+    if name in ("Linear+LMDS", "SEDS+LMDS") and int(spec.dim) > 3:
+        raise ValueError(f"{name} is defined in 2-D and 3-D only; {env_id} is {spec.dim}-D")
+    return DSLearner(name, env_id, shape, seed, spec, **opts)

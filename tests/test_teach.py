@@ -1,0 +1,186 @@
+"""Teaching: corrections, the learners' update paths, the simulated teacher, a quick session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rds_gym.data import Demonstration
+from rds_gym.teach import MAX_CORRECTION_POINTS, CorrectionError, correction_from_path
+from rds_gym.teach.learners import LEARNERS, UpdateRecord, make_learner
+
+LASA = "rds_gym/LasaDraw-v0"
+FAST_RDS = {"optimize_hyperparameters": False, "squared_length_scale": 100.0}
+
+
+@pytest.fixture(scope="module")
+def lasa_spec():
+    import gymnasium as gym
+
+    import rds_gym  # noqa: F401
+    from rds_gym.envs import task_spec
+
+    env = gym.make(LASA, shape="Angle")
+    try:
+        return task_spec(env)
+    finally:
+        env.close()
+
+
+def _stroke(spec, n=30, shift=15.0):
+    """A path beside demonstration 0's first part, ``shift`` mm off it."""
+    d = spec.demonstrations[0]
+    idx = np.linspace(0, d.n_samples // 3, n).round().astype(int)
+    return d.pos[idx] + np.array([shift, -shift])
+
+
+# -- corrections ------------------------------------------------------------------------------------
+def test_correction_from_path_velocities_and_time(lasa_spec):
+    pos = np.array([[0.0, 0.0], [1.0, 2.0], [3.0, 4.0]])
+    demo = correction_from_path(pos, 0.5, lasa_spec)
+    assert isinstance(demo, Demonstration)
+    assert np.allclose(demo.t, [0.0, 0.5, 1.0])
+    assert np.allclose(demo.vel, np.gradient(pos, 0.5, axis=0))
+    later = correction_from_path(pos, 0.5, lasa_spec, t0=2.0)
+    assert np.allclose(later.t, [2.0, 2.5, 3.0])
+
+
+@pytest.mark.parametrize(
+    ("pos", "dt", "words"),
+    [
+        (np.array([[0.0, 0.0], [np.nan, 1.0]]), 0.025, "non-finite"),
+        (np.array([[0.0, np.inf], [1.0, 1.0], [2.0, 2.0]]), 0.025, "non-finite"),
+        (np.array([[0.0, 0.0]]), 0.025, "at least 2"),
+        (np.zeros((0, 2)), 0.025, "at least 2"),
+        (np.array([[0.0, 0.0], [500.0, 0.0]]), 0.025, "outside the task's workspace"),
+        (np.zeros((MAX_CORRECTION_POINTS + 1, 2)), 0.025, "more than"),
+        (np.zeros((5, 3)), 0.025, "shape (T, 2)"),
+        (np.zeros(5), 0.025, "shape (T, 2)"),
+        ([["a", "b"], ["c", "d"]], 0.025, "array of numbers"),
+        (np.zeros((5, 2)), 0.0, "dt must be positive"),
+        (np.zeros((5, 2)), float("nan"), "dt must be finite"),
+        (np.zeros((5, 2)), "0.1", "dt must be a real number"),
+    ],
+)
+def test_correction_refusals(lasa_spec, pos, dt, words):
+    with pytest.raises(CorrectionError, match=None) as err:
+        correction_from_path(pos, dt, lasa_spec)
+    assert words in str(err.value)
+    assert isinstance(err.value, ValueError)
+
+
+def test_correction_bound_is_inclusive(lasa_spec):
+    demo = correction_from_path(np.zeros((MAX_CORRECTION_POINTS, 2)) + 1.0, 0.01, lasa_spec)
+    assert demo.n_samples == MAX_CORRECTION_POINTS
+
+
+# -- learners' update paths ---------------------------------------------------------------------------
+def test_learner_names_cover_the_registry_paths():
+    from rds_gym.catalogue import get_method
+
+    for name in LEARNERS:
+        if name != "bc":
+            get_method(name)  # every DS learner is a registry name
+    assert {"Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "SEDS", "DMP", "bc"} <= set(LEARNERS)
+    with pytest.raises(ValueError, match="learner"):
+        make_learner("nope", LASA, "Angle", 0)
+
+
+def test_rds_keeps_only_points_missed_by_more_than_c_bar(lasa_spec):
+    seg = correction_from_path(_stroke(lasa_spec), lasa_spec.control_dt, lasa_spec)
+    none = make_learner("Linear+RDS", LASA, "Angle", 0, c_bar=1e9, **FAST_RDS)
+    before = none.dataset_size()
+    rec = none.update([seg])
+    assert isinstance(rec, UpdateRecord)
+    assert (rec.points_kept, rec.dataset_size, rec.means) == (0, before, "add_demonstration")
+    every = make_learner("Linear+RDS", LASA, "Angle", 0, c_bar=0.0, **FAST_RDS)
+    rec = every.update([seg])
+    assert rec.points_kept == rec.points_offered == seg.n_samples
+    assert rec.dataset_size == before + seg.n_samples
+    some = make_learner("Linear+RDS", LASA, "Angle", 0, c_bar=20.0, **FAST_RDS)
+    first = some.update([seg])
+    assert 0 < first.points_kept < seg.n_samples
+    again = some.update([seg])  # the same points: the GP now predicts them within c̄ nearly everywhere
+    assert again.points_kept < first.points_kept
+    assert again.dataset_size == first.dataset_size + again.points_kept
+    assert (first.env_samples, again.env_samples) == (0, 0)
+
+
+def test_a_failed_update_leaves_the_learner_unchanged(lasa_spec, monkeypatch):
+    from rds_gym.generators.rds import RDS
+
+    learner = make_learner("Linear+RDS", LASA, "Angle", 0, c_bar=0.0, **FAST_RDS)
+    good = correction_from_path(_stroke(lasa_spec), lasa_spec.control_dt, lasa_spec)
+    other = correction_from_path(_stroke(lasa_spec, shift=-10.0), lasa_spec.control_dt, lasa_spec)
+    policy, size = learner.policy(), learner.dataset_size()
+    x = lasa_spec.demonstrations[0].pos[:5]
+    v_before = policy.generator.velocity(x, policy.generator.initial_state(x))
+    original = RDS.partial_fit
+    calls = []
+
+    def flaky(self, demos, first_point="threshold"):
+        calls.append(1)
+        if len(calls) == 2:  # the second segment fails after the first was learned
+            raise RuntimeError("simulated failure inside partial_fit")
+        return original(self, demos, first_point)
+
+    monkeypatch.setattr(RDS, "partial_fit", flaky)
+    with pytest.raises(RuntimeError, match="simulated"):
+        learner.update([good, other])
+    assert learner.policy() is policy and learner.dataset_size() == size and learner.n_updates == 0
+    v_after = policy.generator.velocity(x, policy.generator.initial_state(x))
+    assert np.array_equal(v_before, v_after)
+    with pytest.raises(TypeError, match="not a Demonstration"):
+        learner.update([good, np.zeros((3, 2))])
+    with pytest.raises(ValueError, match="dim"):
+        learner.update([Demonstration.from_positions(np.zeros((4, 3)), 0.1)])
+    assert learner.dataset_size() == size
+    monkeypatch.setattr(RDS, "partial_fit", original)
+    assert learner.update([good, other]).points_kept == good.n_samples + other.n_samples
+
+
+@pytest.mark.filterwarnings("ignore:SEDS. L-BFGS-B stopped")
+@pytest.mark.parametrize(
+    ("name", "opts"),
+    [("DMP", {}), ("SEDS", {"n_restarts": 1, "max_iter": 60, "n_components": 2})],
+)
+def test_refit_learners_refit_on_training_and_every_segment(lasa_spec, name, opts):
+    learner = make_learner(name, LASA, "Angle", 0, **opts)
+    agent = learner.policy()
+    n_train = len(agent.train_demos_)
+    size = learner.dataset_size()
+    seg = correction_from_path(_stroke(lasa_spec), lasa_spec.control_dt, lasa_spec)
+    rec = learner.update([seg])
+    assert rec.means == "refit" and rec.points_kept == seg.n_samples
+    assert rec.dataset_size == size + seg.n_samples and rec.seconds > 0
+    assert learner.policy() is not agent and len(learner.policy().train_demos_) == n_train + 1
+    seg2 = correction_from_path(_stroke(lasa_spec, shift=-12.0), lasa_spec.control_dt, lasa_spec)
+    learner.update([seg2])
+    demos = learner.policy().train_demos_
+    assert len(demos) == n_train + 2  # training + both segments, never a segment twice
+    assert demos[n_train] is seg and demos[n_train + 1] is seg2
+    assert agent.train_demos_[:n_train] == demos[:n_train]
+
+
+def test_bc_aggregates_take_over_pairs(lasa_spec, tmp_path):
+    cfg = {"bc": {"epochs": 1, "noisy_copies": 0}}
+    learner = make_learner("bc", LASA, "Angle", 0, agent_dir=tmp_path / "bc", refit_epochs=1, config=cfg)
+    assert (tmp_path / "bc" / "agent.json").is_file()
+    size = learner.dataset_size()
+    agent = learner.policy()
+    seg = correction_from_path(_stroke(lasa_spec), lasa_spec.control_dt, lasa_spec)
+    width = learner.obs.shape[1]
+    obs = np.zeros((seg.n_samples, width), dtype=np.float32)
+    acts = np.full((seg.n_samples, 2), 0.5, dtype=np.float32)
+    rec = learner.update([seg], pairs=[(obs, acts)])
+    assert rec.means == "hg-dagger" and rec.points_kept == seg.n_samples
+    assert rec.dataset_size == size + seg.n_samples and learner.policy() is not agent
+    assert np.array_equal(learner.obs[-seg.n_samples :], obs)
+    rec2 = learner.update([seg])  # no pairs (a drawn stroke): built along the segment
+    assert rec2.points_kept > 0 and rec2.dataset_size == rec.dataset_size + rec2.points_kept
+    before = learner.policy()
+    with pytest.raises(ValueError, match="pairs"):
+        learner.update([seg], pairs=[(obs[:, :3], acts)])
+    assert learner.policy() is before and learner.dataset_size() == rec2.dataset_size
+    cached = make_learner("bc", LASA, "Angle", 0, agent_dir=tmp_path / "bc", refit_epochs=1, config=cfg)
+    assert cached.dataset_size() == size  # loaded from the cache, the same data
