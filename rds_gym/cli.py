@@ -408,6 +408,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     reward_probes.add_parser(sub)
 
+    from rds_gym.teach import command as teach_command
+
+    teach_command.add_parser(sub)
+
     from rds_gym.agents.variant import REGISTRY
 
     t = sub.add_parser("train", help="train a learned baseline (PPO, BC-PPO, residual PPO, ...)")

@@ -1,0 +1,384 @@
+"""``rds-gym teach``: teaching sessions on a grid, their records and ``results/teach/``.
+
+Each session (:func:`rds_gym.teach.session.run_session`: one learner × shape × seed) is written to
+its own record file under ``OUT/runs/`` as soon as it ends; a rerun skips every record that is there,
+so an interrupted grid resumes. The summary (``summary.md``, ``sessions.csv``, ``evaluations.csv``,
+figures) is rewritten from whatever records there are (``--summary-only`` does only that).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import shlex
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rds_gym.teach.session import (
+    NOT_REACHED,
+    TARGET_SCORE,
+    SessionPlan,
+    record_path,
+    run_session,
+    write_record,
+)
+
+__all__ = ["GRID_LEARNERS", "add_parser", "run", "write_summary", "QUICK"]
+
+LASA = "rds_gym/LasaDraw-v0"
+JOINT = "rds_gym/JointReshape-v0"
+
+GRID_LEARNERS: dict[str, tuple[str, ...]] = {
+    LASA: ("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc"),
+    JOINT: ("Linear+RDS", "SEDS+RDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP"),
+}
+"""The learners of the default grid. Left out: ``SEDS+LMDS`` (LMDS's update path on another base,
+``Linear+LMDS`` has it; cut to keep the grid within its time), LMDS on JointReshape (LMDS is 2-D/3-D
+only), ``bc`` on JointReshape (the bench's behaviour cloning clones LasaDraw's demonstrations only)."""
+
+QUICK = {"envs": [LASA], "shapes": ["Angle"], "seeds": [0], "learners": ["Linear+RDS", "DMP"], "episodes": 2,
+         "eval_every": 2}  # fmt: skip
+"""``--quick``: one shape, one seed, two learners, two episodes (well under two minutes)."""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    from rds_gym.bench.protocol import TEST_SHAPES
+
+    p = subparsers.add_parser(
+        "teach",
+        help="teaching sessions: a simulated teacher corrects each learner; what the teacher pays",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--out", default="results/teach", help="output directory (default results/teach)")
+    p.add_argument("--envs", nargs="+", choices=(LASA, JOINT), default=[LASA, JOINT])
+    p.add_argument("--shapes", nargs="+", metavar="SHAPE", default=list(TEST_SHAPES),
+                   help=f"LASA shapes (default the test shapes {' '.join(TEST_SHAPES)})")  # fmt: skip
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    p.add_argument("--learners", nargs="+", metavar="NAME", help="default: GRID_LEARNERS per environment")
+    p.add_argument("--episodes", type=int, default=SessionPlan().episodes, help="teaching episodes K")
+    p.add_argument(
+        "--eval-every", type=int, default=SessionPlan().eval_every, help="episodes between evaluations"
+    )
+    p.add_argument("--quick", action="store_true", help="1 shape, 1 seed, 2 learners, 2 episodes")
+    p.add_argument("--summary-only", action="store_true", help="rewrite the summary from OUT/runs")
+    p.set_defaults(func=run)
+    return p
+
+
+def jobs(args: argparse.Namespace) -> list[tuple[str, str | None, int, str]]:
+    """``(env_id, shape, seed, learner)`` in the order they run: seed by seed, so an unfinished grid
+    has whole seeds."""
+    from rds_gym.teach.learners import LEARNERS
+
+    out = []
+    for seed in args.seeds:
+        for env_id in args.envs:
+            shapes: list[str | None] = list(args.shapes) if env_id == LASA else [None]
+            names = args.learners or GRID_LEARNERS[env_id]
+            for name in names:
+                if name not in LEARNERS:
+                    raise ValueError(f"unknown learner {name!r}; the learners: {', '.join(LEARNERS)}")
+                if env_id == JOINT and name in ("bc", "Linear+LMDS", "SEDS+LMDS"):
+                    continue  # not defined there (GRID_LEARNERS)
+                for shape in shapes:
+                    out.append((env_id, shape, int(seed), name))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.quick:
+        for key, value in QUICK.items():
+            setattr(args, key, value)
+    root = Path(args.out)
+    command = (
+        "rds-gym teach " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+        if sys.argv[1:2] == ["teach"]
+        else None
+    )
+    if not args.summary_only:
+        plan = replace(SessionPlan(), episodes=int(args.episodes), eval_every=int(args.eval_every))
+        todo = jobs(args)
+        for i, (env_id, shape, seed, name) in enumerate(todo):
+            path = record_path(root, env_id, shape, name, seed)
+            if path.is_file():
+                continue
+            t0 = time.perf_counter()
+            try:
+                rec = run_session(name, env_id, shape, seed, plan)
+            except Exception as exc:  # one failed session does not stop the grid; rerun retries it
+                print(
+                    f"[{i + 1}/{len(todo)}] {name} {shape or 'JointReshape'} seed {seed}: FAILED {exc!r}",
+                    flush=True,
+                )
+                continue
+            rec["command"] = command
+            write_record(path, rec)
+            print(
+                f"[{i + 1}/{len(todo)}] {name} {shape or 'JointReshape'} seed {seed}: teacher "
+                f"{rec['teacher_seconds']:.2f} s, final score {rec['evaluations'][-1]['score']:.3f}, "
+                f"{time.perf_counter() - t0:.0f} s",
+                flush=True,
+            )
+    summary = write_summary(root, command)
+    print(f"wrote {summary}")
+    return 0
+
+
+def load_records(root: Path) -> list[dict[str, Any]]:
+    from rds_gym import validation
+
+    out = []
+    for path in sorted((Path(root) / "runs").glob("*/*/*.json")):
+        out.append(validation.read_json_file(path, "teaching record", max_bytes=64 * 1024 * 1024))
+    return out
+
+
+SESSION_FIELDS = (
+    "env_id", "shape", "learner", "seed", "episodes", "teacher_seconds", "interventions", "update_seconds",
+    "env_samples", "fit_seconds", "initial_score", "final_score", "final_success", "final_stall_rate",
+    "unstable_evaluations", "update_errors", "seconds_to_target",
+)  # fmt: skip
+EVAL_FIELDS = (
+    "env_id", "shape", "learner", "seed", "after_episodes", "teacher_seconds", "interventions",
+    "update_seconds", "env_samples", "dataset_size", "score", "success", "stall_rate", "diverge_rate",
+    "stable",
+)  # fmt: skip
+
+
+def session_row(rec: dict[str, Any]) -> dict[str, Any]:
+    evs = rec["evaluations"]
+    return {
+        "env_id": rec["env_id"], "shape": rec["shape"], "learner": rec["learner"], "seed": rec["seed"],
+        "episodes": rec["plan"]["episodes"], "teacher_seconds": rec["teacher_seconds"],
+        "interventions": rec["interventions"], "update_seconds": rec["update_seconds"],
+        "env_samples": rec["env_samples"], "fit_seconds": rec["fit_seconds"],
+        "initial_score": evs[0]["score"], "final_score": evs[-1]["score"],
+        "final_success": evs[-1]["success"],
+        "final_stall_rate": evs[-1]["stall_rate"], "unstable_evaluations": rec["unstable_evaluations"],
+        "update_errors": rec["update_errors"],
+        "seconds_to_target": "" if rec["seconds_to_target"] is None else rec["seconds_to_target"],
+    }  # fmt: skip
+
+
+def _write_csv(path: Path, fields: Sequence[str], rows: list[dict[str, Any]]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(fields))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items() if k in fields})
+
+
+def _fmt_ci(est: float, lo: float, hi: float, digits: int = 2) -> str:
+    if not math.isfinite(est):
+        return "—"
+    return f"{est:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def _seconds(v: float) -> str:
+    return "not reached" if v >= NOT_REACHED else f"{v:.2f}"
+
+
+def learner_table(records: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
+    """Per learner on ``env_id``: the summary's row (medians, rates, intervals over seeds × shapes)."""
+    from rds_gym.bench.aggregate import interval_estimates
+    from rds_gym.bench.protocol import bootstrap_ci
+
+    by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in records:
+        if r["env_id"] == env_id:
+            by[r["learner"]].append(r)
+    rows = []
+    for name, recs in by.items():
+        shapes = sorted({r["shape"] for r in recs})
+        per_shape = {s: sorted((r for r in recs if r["shape"] == s), key=lambda r: r["seed"]) for s in shapes}
+        final = None
+        if len({len(v) for v in per_shape.values()}) == 1:
+            m = np.array([[r["evaluations"][-1]["score"] for r in per_shape[s]] for s in shapes]).T
+            final = interval_estimates({name: m})[name]
+        to_target = [
+            NOT_REACHED if r["seconds_to_target"] is None else float(r["seconds_to_target"]) for r in recs
+        ]
+        est, lo, hi = bootstrap_ci([[v] for v in to_target], np.median, strata=[r["shape"] for r in recs])
+        rows.append(
+            {
+                "learner": name,
+                "sessions": len(recs),
+                "shapes": len(shapes),
+                "teacher_s": float(np.median([r["teacher_seconds"] for r in recs])),
+                "interventions": float(np.mean([r["interventions"] for r in recs])),
+                "update_s": float(np.mean([r["update_seconds"] for r in recs])),
+                "env_samples": int(sum(r["env_samples"] for r in recs)),
+                "initial": float(np.mean([r["evaluations"][0]["score"] for r in recs])),
+                "final_mean": float(np.mean([r["evaluations"][-1]["score"] for r in recs])),
+                "final_iqm": final,
+                "success": float(np.mean([r["evaluations"][-1]["success"] for r in recs])),
+                "stall": float(np.mean([r["evaluations"][-1]["stall_rate"] for r in recs])),
+                "unstable": int(sum(r["unstable_evaluations"] for r in recs)),
+                "evaluations": int(sum(len(r["evaluations"]) - 1 for r in recs)),
+                "reached": sum(1 for r in recs if r["seconds_to_target"] is not None),
+                "to_target": (est, lo, hi),
+            }
+        )
+    rows.sort(key=_order)
+    return rows
+
+
+def _order(row: dict[str, Any]) -> tuple[float, float]:
+    """Table order: least teacher time to the target first, then the higher final score."""
+    est, _, _ = row["to_target"]
+    return (float(est), -float(row["final_mean"]))
+
+
+def write_summary(root: Path, command: str | None = None) -> Path:
+    """``summary.md``, the CSVs and the figures from every record under ``root/runs``."""
+    root = Path(root)
+    records = load_records(root)
+    _write_csv(root / "sessions.csv", SESSION_FIELDS, [session_row(r) for r in records])
+    evals = []
+    for r in records:
+        for ev in r["evaluations"]:
+            evals.append({**{k: r[k] for k in ("env_id", "shape", "learner", "seed")}, **ev})
+    _write_csv(root / "evaluations.csv", EVAL_FIELDS, evals)
+    lines = ["# Teaching: what the teacher pays", ""]
+    cmds = sorted({r.get("command") or "" for r in records} - {""})
+    lines += [
+        "Regenerate: `rds-gym teach` (the default grid; it skips every session already recorded under "
+        "`runs/`), then `rds-gym teach --summary-only` rewrites this file, the CSVs and the figures."
+        + (f" The sessions here were run by: {'; '.join(f'`{c}`' for c in cmds)}." if cmds else ""),
+        "",
+        "A simulated teacher (`rds_gym.teach.teacher`: δ = 5 mm / 0.05 rad, 0.2 s reaction, hand noise "
+        "10 % of the demonstration's speed, hands back after 0.5 s within δ/2 or at the goal) watches each "
+        "learner "
+        "from held-out and offset starts and takes over where the arm strays or stalls; the learner updates "
+        "after each episode on the teacher's segments by its own path (incremental DS: `add_demonstration` "
+        "and its c̄ rule; SEDS, DMP: refit; bc: HG-DAgger). Evaluations run without the teacher on other "
+        "starts. Score: each evaluation episode's SEA normalised between the unreshaped base DS (0) and the "
+        f"tracker (1), as the skill track; the target ({TARGET_SCORE}) counts only at an evaluation in which "
+        "no start stalls or diverges. Intervals: 95 % bootstrap over sessions (seeds × shapes, stratified by "
+        "shape); a session that never reaches the target enters the median as not reached.",
+        "",
+    ]
+    plans = sorted({(r["plan"]["episodes"], r["plan"]["eval_every"]) for r in records})
+    if plans:
+        lines += [
+            "Sessions: "
+            + ", ".join(f"K = {k} teaching episodes, an evaluation every {e}" for k, e in plans)
+            + " (and one before teaching).",
+            "",
+        ]
+    figures = _figures(root, records)
+    for env_id in sorted({r["env_id"] for r in records}):
+        rows = learner_table(records, env_id)
+        lines += [f"## {env_id}", ""]
+        lines += [
+            "| learner | sessions | teacher s to target (median [95 % CI]) | reached | teacher s (median) | "
+            "interventions / session | update s / session | env samples | score before | final score "
+            "(mean) | final score IQM [95 % CI] | success | stall rate | unstable evaluations |",
+            "|" + " --- |" * 14,
+        ]
+        for r in rows:
+            est, lo, hi = r["to_target"]
+            tt = "—" if not math.isfinite(est) else f"{_seconds(est)} [{_seconds(lo)}, {_seconds(hi)}]"
+            iqm = r["final_iqm"]
+            iqm_s = "—" if iqm is None else _fmt_ci(iqm["iqm"], iqm["iqm_low"], iqm["iqm_high"])
+            cells = [
+                r["learner"], f"{r['sessions']} ({r['shapes']} shape(s))", tt,
+                f"{r['reached']}/{r['sessions']}", f"{r['teacher_s']:.2f}", f"{r['interventions']:.1f}",
+                f"{r['update_s']:.2f}", str(r["env_samples"]), f"{r['initial']:.2f}",
+                f"{r['final_mean']:.2f}", iqm_s, f"{r['success']:.0%}", f"{r['stall']:.0%}",
+                f"{r['unstable']}/{r['evaluations']}",
+            ]  # fmt: skip
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+        for fig in figures.get(env_id, []):
+            lines.append(f"![{fig.stem}]({fig.relative_to(root).as_posix()})")
+        lines.append("")
+    lines += [
+        "Columns: *teacher s to target*: cumulative seconds the teacher was in control before the first "
+        "stable evaluation scoring at least the target; *update s*: the learner's update wall clock summed "
+        "over the session; *env samples*: environment steps the updates took (the teaching episodes "
+        "themselves are not counted: every learner runs the same K); *unstable evaluations*: evaluations "
+        "after teaching began in which some start stalled or diverged (of all such evaluations).",
+        "",
+    ]
+    out = root / "summary.md"
+    out.write_text("\n".join(lines))
+    return out
+
+
+def _figures(root: Path, records: list[dict[str, Any]]) -> dict[str, list[Path]]:
+    from rds_gym.plotting import plt, save
+
+    out: dict[str, list[Path]] = defaultdict(list)
+    for env_id in sorted({r["env_id"] for r in records}):
+        recs = [r for r in records if r["env_id"] == env_id]
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+        for name in sorted({r["learner"] for r in recs}):
+            mine = [r for r in recs if r["learner"] == name]
+            n_eval = min(len(r["evaluations"]) for r in mine)
+            x = [np.mean([r["evaluations"][i]["teacher_seconds"] for r in mine]) for i in range(n_eval)]
+            y = [np.mean([r["evaluations"][i]["score"] for r in mine]) for i in range(n_eval)]
+            s = [np.mean([r["evaluations"][i]["stall_rate"] for r in mine]) for i in range(n_eval)]
+            a1.plot(x, y, marker="o", label=name)
+            a2.plot(x, s, marker="o", label=name)
+        a1.axhline(TARGET_SCORE, color="k", ls=":", lw=1)
+        a1.set_xlabel("cumulative teacher seconds (mean over sessions)")
+        a1.set_ylabel("evaluation SEA, normalised (0 base DS, 1 tracker)")
+        a2.set_xlabel("cumulative teacher seconds (mean over sessions)")
+        a2.set_ylabel("evaluation stall rate")
+        a1.legend(fontsize=7)
+        fig.suptitle(f"{env_id}: evaluation without the teacher against the teacher's time", fontsize=10)
+        short = env_id.split("/")[-1]
+        out[env_id].append(save(fig, root / f"score_vs_teacher_{short}.png"))
+        if env_id == LASA:
+            for shape in sorted({r["shape"] for r in recs}):
+                p = _paths_figure(root, [r for r in recs if r["shape"] == shape], shape)
+                if p is not None:
+                    out[env_id].append(p)
+    return out
+
+
+def _paths_figure(root: Path, recs: list[dict[str, Any]], shape: str) -> Path | None:
+    from rds_gym.data import lasa
+    from rds_gym.plotting import plt, save
+
+    seed = min(r["seed"] for r in recs)
+    recs = sorted((r for r in recs if r["seed"] == seed), key=lambda r: r["learner"])
+    if not recs:
+        return None
+    demos = lasa.load(shape).demos
+    cols = min(len(recs), 4)
+    rows = int(np.ceil(len(recs) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 3.3 * rows), squeeze=False)
+    for ax, rec in zip(axes.flat, recs, strict=False):
+        for d in demos:
+            ax.plot(d.pos[:, 0], d.pos[:, 1], color="0.75", lw=1.0, ls=":")
+        for ep in rec["episodes"]:
+            p = np.asarray(ep["path"])
+            m = np.asarray(ep["teacher"], dtype=bool)
+            ax.plot(p[:, 0], p[:, 1], color="tab:blue", lw=0.9)
+            tp = np.where(m[:, None], p, np.nan)
+            ax.plot(tp[:, 0], tp[:, 1], color="tab:red", lw=2.0)
+        ax.set_title(f"{rec['learner']}: teacher {rec['teacher_seconds']:.1f} s", fontsize=9)
+        ax.plot(0, 0, "k*", ms=8)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in list(axes.flat)[len(recs) :]:
+        ax.axis("off")
+    fig.suptitle(
+        f"{shape}, seed {seed}: teaching episodes, arm under the learner (blue), under the teacher (red); "
+        "demonstrations grey",
+        fontsize=9,
+    )
+    return save(fig, root / f"paths_{shape}.png")
