@@ -184,3 +184,120 @@ def test_bc_aggregates_take_over_pairs(lasa_spec, tmp_path):
     assert learner.policy() is before and learner.dataset_size() == rec2.dataset_size
     cached = make_learner("bc", LASA, "Angle", 0, agent_dir=tmp_path / "bc", refit_epochs=1, config=cfg)
     assert cached.dataset_size() == size  # loaded from the cache, the same data
+
+
+# -- the simulated teacher ----------------------------------------------------------------------------
+class _Drift:
+    """A scripted arm: a constant action (drifts off any shape), or none (stands still)."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, dtype=np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        return np.tile(self.action, (len(observation), 1)), None
+
+
+@pytest.fixture(scope="module")
+def lasa_env():
+    import gymnasium as gym
+
+    env = gym.make(LASA, shape="Angle", demos=[0, 1, 2])
+    yield env
+    env.close()
+
+
+def test_teacher_takes_over_when_the_arm_strays_and_hands_back_per_the_rule(lasa_env):
+    from rds_gym.teach.teacher import DEFAULT_TEACHER as T
+    from rds_gym.teach.teacher import teach_episode
+
+    ep = teach_episode(lasa_env, _Drift([0.4, 0.0]), 3, seed=0)
+    dt = ep.control_dt
+    delta, reaction, settle = T.delta("mm"), round(T.reaction_s / dt), round(T.settle_s / dt)
+    assert ep.interventions >= 2  # it drifts off again after each hand-back
+    first = ep.take_overs[0]
+    strayed = int(np.nonzero(ep.distance > delta)[0][0])
+    assert first.trigger == "strayed" and first.start_step == strayed + reaction
+    assert not ep.teacher_steps[: first.start_step + 1].any()  # the learner drives until then
+    for t in ep.take_overs:
+        assert ep.teacher_steps[t.start_step + 1 : t.end_step + 1].all()
+        if t.ended_by == "settled":
+            assert np.all(ep.distance[t.end_step - settle + 1 : t.end_step + 1] <= delta / 2)
+            assert ep.distance[t.end_step - settle] > delta / 2 or t.end_step - settle < t.start_step
+        else:
+            assert t.ended_by in ("goal", "episode end")
+        seg_len = t.end_step - t.start_step + 1
+        assert len(t.positions) == seg_len and t.steps == seg_len - 1
+    for t, nxt in zip(ep.take_overs, ep.take_overs[1:], strict=False):  # the next one per the same rule
+        back = t.end_step + int(np.nonzero(ep.distance[t.end_step :] > delta)[0][0])
+        assert nxt.start_step == back + reaction
+    assert ep.teacher_seconds == pytest.approx(dt * sum(t.steps for t in ep.take_overs))
+    segs = ep.segments(lasa_env.unwrapped.task_spec)
+    assert len(segs) == len(ep.pairs()) == ep.interventions
+    assert segs[0].t[0] == pytest.approx(first.start_step * dt)
+
+
+def test_teacher_takes_over_a_stalled_arm(lasa_env):
+    from rds_gym.metrics import STALL_SECONDS
+    from rds_gym.teach.teacher import DEFAULT_TEACHER as T
+    from rds_gym.teach.teacher import teach_episode
+
+    ep = teach_episode(lasa_env, _Drift([0.0, 0.0]), 3, seed=0)
+    first = ep.take_overs[0]
+    window, reaction = round(STALL_SECONDS / ep.control_dt), round(T.reaction_s / ep.control_dt)
+    assert first.trigger == "stalled" and first.start_step == window + reaction
+    assert ep.distance[: first.start_step + 1].max() <= T.delta("mm")  # it never strayed: it stood still
+
+
+def test_teacher_is_deterministic_given_its_seed(lasa_env):
+    from rds_gym.teach.teacher import teach_episode
+
+    a = teach_episode(lasa_env, _Drift([0.4, 0.0]), 3, seed=5)
+    b = teach_episode(lasa_env, _Drift([0.4, 0.0]), 3, seed=5)
+    c = teach_episode(lasa_env, _Drift([0.4, 0.0]), 3, seed=6)
+    assert np.array_equal(a.path, b.path) and np.array_equal(a.teacher_steps, b.teacher_steps)
+    assert [t.start_step for t in a.take_overs] == [t.start_step for t in b.take_overs]
+    assert not np.array_equal(a.path, c.path)  # another seed, other hand noise
+
+
+def test_offset_intent_joins_the_demonstration():
+    from rds_gym.teach.teacher import Intent
+
+    t = np.linspace(0.0, 2.0, 81)
+    demo = Demonstration(np.stack([t * 10, 0 * t], 1), np.tile([10.0, 0.0], (81, 1)), t)
+    start = np.array([0.0, 20.0])
+    intent = Intent.joining(start, demo, 0.5, 0.025)
+    assert np.allclose(intent.pos[0], start)
+    joined = int(round(0.5 / 0.025))
+    assert np.allclose(intent.pos[joined], [5.0, 0.0])  # demo's point 0.5 s in, reached 0.5 s later
+    assert np.allclose(intent.pos[-1], demo.pos[-1])
+    assert np.allclose(intent.pos[joined:, 1], 0.0)  # then along the demonstration
+
+
+# -- a session end to end -----------------------------------------------------------------------------
+def test_quick_session_end_to_end(tmp_path):
+    from rds_gym.teach.command import load_records, write_summary
+    from rds_gym.teach.session import TARGET_SCORE, SessionPlan, record_path, run_session, write_record
+    from rds_gym.teach.teacher import TeacherSettings
+
+    plan = SessionPlan(episodes=2, eval_every=2, teacher=TeacherSettings(delta_mm=2.0))  # a strict teacher
+    rec = run_session("Linear+RDS", LASA, "Angle", 0, plan, FAST_RDS)
+    assert [ev["after_episodes"] for ev in rec["evaluations"]] == [0, 2]
+    assert rec["teacher_seconds"] == pytest.approx(sum(e["teacher_seconds"] for e in rec["episodes"]))
+    assert rec["interventions"] == sum(e["interventions"] for e in rec["episodes"]) > 0
+    assert rec["env_samples"] == 0 and rec["update_errors"] == 0
+    floor, ceiling = rec["anchors"]["floor"], rec["anchors"]["ceiling"]
+    assert ceiling < floor
+    for ev in rec["evaluations"]:
+        assert len(ev["episodes"]) == 6
+        for e in ev["episodes"]:
+            assert e["score"] == pytest.approx((floor - e["sea"]) / (floor - ceiling))
+        assert ev["stable"] == (not any(e["stalled"] or e["diverged"] for e in ev["episodes"]))
+    reached = rec["seconds_to_target"]
+    ok = [ev for ev in rec["evaluations"] if ev["stable"] and ev["score"] >= TARGET_SCORE]
+    assert reached == (ok[0]["teacher_seconds"] if ok else None)
+    path = write_record(record_path(tmp_path, LASA, "Angle", "Linear+RDS", 0), rec)
+    assert load_records(tmp_path)[0]["learner"] == "Linear+RDS" and path.is_file()
+    summary = write_summary(tmp_path, "rds-gym teach --quick").read_text()
+    assert "| Linear+RDS |" in summary and "rds-gym teach --quick" in summary
+    assert (tmp_path / "sessions.csv").read_text().count("\n") == 2
+    assert (tmp_path / "paths_Angle.png").is_file()

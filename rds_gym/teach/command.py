@@ -250,7 +250,7 @@ def write_summary(root: Path, command: str | None = None) -> Path:
             evals.append({**{k: r[k] for k in ("env_id", "shape", "learner", "seed")}, **ev})
     _write_csv(root / "evaluations.csv", EVAL_FIELDS, evals)
     lines = ["# Teaching: what the teacher pays", ""]
-    cmds = sorted({r.get("command") or "" for r in records} - {""})
+    cmds = sorted(({r.get("command") or "" for r in records} | {command or ""}) - {""})
     lines += [
         "Regenerate: `rds-gym teach` (the default grid; it skips every session already recorded under "
         "`runs/`), then `rds-gym teach --summary-only` rewrites this file, the CSVs and the figures."

@@ -113,9 +113,13 @@ def starts_for(env_id: str) -> tuple[tuple[Start, ...], tuple[Start, ...]]:
 
 @dataclass(frozen=True)
 class SessionPlan:
-    """A session's length: ``episodes`` (K) teaching episodes, an evaluation every ``eval_every``."""
+    """A session's length: ``episodes`` (K) teaching episodes, an evaluation every ``eval_every``.
 
-    episodes: int = 6
+    K = 4 by default: each teaching start of LasaDraw's six once would be K = 6; on the two cores this
+    grid shares, four episodes (the two held-out starts and two offset ones) kept it within its time.
+    """
+
+    episodes: int = 4
     eval_every: int = 2
     teacher: TeacherSettings = field(default_factory=lambda: DEFAULT_TEACHER)
 

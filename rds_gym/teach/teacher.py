@@ -194,6 +194,8 @@ class TeachingEpisode:
     path: np.ndarray
     teacher_steps: np.ndarray
     """``(steps + 1,)`` booleans: whether the teacher drove the step leading to each path point."""
+    distance: np.ndarray
+    """``(steps + 1,)``: each path point's distance to the intent, as the teacher measured it."""
     take_overs: list[TakeOver]
     control_dt: float
 
@@ -278,6 +280,7 @@ def teach_episode(
     first = np.ones(1, dtype=bool)
     path = [x]
     driven = [False]
+    distances: list[float] = []
     take_overs: list[TakeOver] = []
     current: TakeOver | None = None
     decided_at: int | None = None
@@ -293,6 +296,7 @@ def teach_episode(
         first = np.zeros(1, dtype=bool)
         dist, j = intent.nearest(x, progress, search)
         progress = j
+        distances.append(dist)
         if current is None and decided_at is None:
             stalled = False
             if k - learner_since >= window:
@@ -341,6 +345,7 @@ def teach_episode(
                 learner_since = k
         if terminated or truncated:
             break
+    distances.append(intent.nearest(x, progress, search)[0])
     return TeachingEpisode(
         demo=int(demo),
         offset=None if offset is None else np.asarray(offset, dtype=float),
@@ -349,6 +354,7 @@ def teach_episode(
         final_distance=float(np.linalg.norm(x - spec.goal)),
         path=np.asarray(path),
         teacher_steps=np.asarray(driven),
+        distance=np.asarray(distances),
         take_overs=take_overs,
         control_dt=dt,
     )
