@@ -70,6 +70,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--quick", action="store_true", help="1 shape, 1 seed, 2 learners, 2 episodes")
     p.add_argument("--summary-only", action="store_true", help="rewrite the summary from OUT/runs")
+    p.add_argument(
+        "--tune", action="store_true",
+        help=f"sweep the teacher's δ ({', '.join(f'{d:g}' for d in TUNE_DELTAS_MM)} mm) on the tuning shapes "
+        "with Linear+RDS, seed 0: OUT/tuning.md",
+    )  # fmt: skip
     p.set_defaults(func=run)
     return p
 
@@ -94,7 +99,56 @@ def jobs(args: argparse.Namespace) -> list[tuple[str, str | None, int, str]]:
     return out
 
 
+TUNE_DELTAS_MM: tuple[float, ...] = (3.0, 5.0, 10.0)
+"""The teacher's ``δ`` values ``--tune`` sweeps (LasaDraw, tuning shapes only)."""
+
+
+def tune(root: Path, episodes: int, eval_every: int) -> Path:
+    """Sweep ``δ`` on :data:`~rds_gym.bench.protocol.TUNING_SHAPES` (Linear+RDS, seed 0); write
+    ``root/tuning.md`` (records under ``root/tuning/``, skipped if present)."""
+    from rds_gym import validation
+    from rds_gym.bench.protocol import TUNING_SHAPES
+    from rds_gym.teach.teacher import DEFAULT_TEACHER
+
+    rows = []
+    for delta in TUNE_DELTAS_MM:
+        plan = SessionPlan(episodes, eval_every, replace(DEFAULT_TEACHER, delta_mm=delta))
+        for shape in TUNING_SHAPES:
+            path = record_path(root / "tuning" / f"delta_{delta:g}mm", LASA, shape, "Linear+RDS", 0)
+            if path.is_file():
+                rec = validation.read_json_file(path, "teaching record", max_bytes=64 * 1024 * 1024)
+            else:
+                rec = run_session("Linear+RDS", LASA, shape, 0, plan)
+                write_record(path, rec)
+                print(f"tune δ={delta:g} mm {shape}: teacher {rec['teacher_seconds']:.2f} s", flush=True)
+            rows.append((delta, shape, rec))
+    lines = [
+        "# Teacher's δ on the tuning shapes",
+        "",
+        "`rds-gym teach --tune` (Linear+RDS, seed 0, the tuning shapes only; never reported as results). "
+        f"δ = {DEFAULT_TEACHER.delta_mm:g} mm was stated before this sweep ran (see "
+        "`rds_gym.teach.teacher.TeacherSettings`); the sweep shows how the teacher's effort and the "
+        "learner's outcome move with it.",
+        "",
+        "| δ (mm) | shape | teacher s | interventions | score before | final score | unstable evaluations |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for delta, shape, rec in rows:
+        evs = rec["evaluations"]
+        lines.append(
+            f"| {delta:g} | {shape} | {rec['teacher_seconds']:.2f} | {rec['interventions']} | "
+            f"{evs[0]['score']:.2f} | {evs[-1]['score']:.2f} | {rec['unstable_evaluations']}/{len(evs) - 1} |"
+        )
+    out = root / "tuning.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.tune:
+        print(f"wrote {tune(Path(args.out), int(args.episodes), int(args.eval_every))}")
+        return 0
     if args.quick:
         for key, value in QUICK.items():
             setattr(args, key, value)
