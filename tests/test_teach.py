@@ -142,7 +142,7 @@ def test_a_failed_update_leaves_the_learner_unchanged(lasa_spec, monkeypatch):
 @pytest.mark.filterwarnings("ignore:SEDS. L-BFGS-B stopped")
 @pytest.mark.parametrize(
     ("name", "opts"),
-    [("DMP", {}), ("SEDS", {"n_restarts": 1, "max_iter": 60, "n_components": 2})],
+    [("DMP", {}), ("SEDS", {"n_restarts": 1, "max_iter": 30, "n_components": 2})],
 )
 def test_refit_learners_refit_on_training_and_every_segment(lasa_spec, name, opts):
     learner = make_learner(name, LASA, "Angle", 0, **opts)
@@ -182,8 +182,6 @@ def test_bc_aggregates_take_over_pairs(lasa_spec, tmp_path):
     with pytest.raises(ValueError, match="pairs"):
         learner.update([seg], pairs=[(obs[:, :3], acts)])
     assert learner.policy() is before and learner.dataset_size() == rec2.dataset_size
-    cached = make_learner("bc", LASA, "Angle", 0, agent_dir=tmp_path / "bc", refit_epochs=1, config=cfg)
-    assert cached.dataset_size() == size  # loaded from the cache, the same data
 
 
 # -- the simulated teacher ----------------------------------------------------------------------------

@@ -330,6 +330,7 @@ def write_summary(root: Path, command: str | None = None) -> Path:
             + " (and one before teaching).",
             "",
         ]
+    lines += _scope(records)
     figures = _figures(root, records)
     for env_id in sorted({r["env_id"] for r in records}):
         rows = learner_table(records, env_id)
@@ -367,6 +368,28 @@ def write_summary(root: Path, command: str | None = None) -> Path:
     ]
     out = root / "summary.md"
     out.write_text("\n".join(lines))
+    return out
+
+
+def _scope(records: list[dict[str, Any]]) -> list[str]:
+    """What this summary covers per environment, and which learners of the default grid it lacks."""
+    out = []
+    for env_id in sorted({r["env_id"] for r in records}):
+        recs = [r for r in records if r["env_id"] == env_id]
+        names = sorted({r["learner"] for r in recs})
+        shapes = sorted({r["shape"] for r in recs})
+        seeds = sorted({r["seed"] for r in recs})
+        missing = [n for n in GRID_LEARNERS.get(env_id, ()) if n not in names]
+        text = (
+            f"{env_id}: {len(recs)} sessions — learners {', '.join(names)}; shapes {', '.join(shapes)}; "
+            f"seeds {', '.join(map(str, seeds))}."
+        )
+        if missing:
+            text += (
+                f" Not run here: {', '.join(missing)} (the grid was cut to fit its time on two shared cores; "
+                "`rds-gym teach` runs them, skipping what is recorded)."
+            )
+        out += [text, ""]
     return out
 
 
