@@ -16,7 +16,8 @@ Taking over
     (:meth:`TeacherSettings.delta`: mm in LasaDraw, rad in JointReshape) or the arm stalls (the
     bench's stall, :func:`rds_gym.metrics.stalled`, on the last :data:`~rds_gym.metrics.STALL_SECONDS`
     of learner control), and acts :attr:`TeacherSettings.reaction_s` later (the arm goes on under the
-    learner meanwhile).
+    learner meanwhile). An arm at the goal (within the task's goal tolerance) is never taken over:
+    there is nothing left to correct, and it is where a take-over hands back.
 Driving back
     In control, it commands the velocity along its intent at the demonstration's local speed, aimed at
     the intent point :attr:`TeacherSettings.lookahead_s` of travel ahead of the nearest one (so it
@@ -297,7 +298,8 @@ def teach_episode(
         dist, j = intent.nearest(x, progress, search)
         progress = j
         distances.append(dist)
-        if current is None and decided_at is None:
+        at_goal = float(np.linalg.norm(x - spec.goal)) <= spec.goal_tolerance
+        if current is None and decided_at is None and not at_goal:  # at the goal there is nothing to correct
             stalled = False
             if k - learner_since >= window:
                 seg = np.asarray(path[k - window : k + 1])
@@ -334,7 +336,7 @@ def teach_episode(
             d_now, j_now = intent.nearest(x, progress, search)
             progress = j_now
             close = close + 1 if d_now <= delta / 2 else 0
-            at_goal = float(np.linalg.norm(x - spec.goal)) <= spec.goal_tolerance
+            at_goal = float(np.linalg.norm(x - spec.goal)) <= spec.goal_tolerance  # x after the step
             ended = "settled" if close >= settle else "goal" if at_goal else ""
             if terminated or truncated:
                 ended = ended or "episode end"
