@@ -23,7 +23,7 @@ from typing import Any
 from flask import Flask, jsonify, request, send_from_directory
 from werkzeug.exceptions import HTTPException
 
-from rds_gym.teach.web.session import StrokeRejected, WebTeacher
+from rds_gym.teach.web.session import StrokeRejected, WebTeacher, check_fields
 
 __all__ = ["STATIC", "create_app"]
 
@@ -56,6 +56,7 @@ def create_app(teacher: WebTeacher) -> Flask:
     @app.errorhandler(HTTPException)
     def _http(exc: HTTPException) -> Any:
         if exc.code == 413:
+            teacher.note_refused()
             return refuse(
                 f"the stroke is too large: requests are limited to {teacher.limits.max_body // 1024} KiB; "
                 "nothing was learned from it",
@@ -78,13 +79,19 @@ def create_app(teacher: WebTeacher) -> Flask:
     @app.post("/api/stroke")
     def _stroke() -> Any:
         teacher.check_rate()  # counted before the body is read: a flood costs nothing to refuse
-        return jsonify(teacher.submit_stroke(json_body()))
+        try:
+            body = json_body()
+        except StrokeRejected:
+            teacher.note_refused()
+            raise
+        return jsonify(teacher.submit_stroke(body))
 
     @app.post("/api/run")
     def _run() -> Any:
         body = json_body()
         if not isinstance(body, dict):
             raise StrokeRejected('send {"demo": i}')
+        check_fields(body, ("demo",))
         demo = teacher.run(body.get("demo", teacher.start))
         return jsonify({"ok": True, "start": demo})
 

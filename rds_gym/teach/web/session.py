@@ -121,6 +121,15 @@ class _Episode:
         return out
 
 
+def check_fields(payload: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    """Refuse fields other than ``allowed``: a client names no learner, file or module."""
+    unknown = sorted(str(k) for k in payload if k not in allowed)
+    if unknown:
+        raise StrokeRejected(
+            f"unknown field(s) {', '.join(repr(k[:40]) for k in unknown[:5])}: send only {', '.join(allowed)}"
+        )
+
+
 def _points(payload: Mapping[str, Any], dim: int) -> np.ndarray:
     """The stroke's ``points``: a list of ``dim`` numbers each; ``null`` (a NaN as JSON sends it) reads as
     NaN, so the correction's own check names it; anything else that is not a number is refused here."""
@@ -312,6 +321,11 @@ class WebTeacher:
                 )
             self._strokes.append(now)
 
+    def note_refused(self) -> None:
+        """Count a stroke refused before :meth:`submit_stroke` saw it (not JSON, too large)."""
+        with self._lock:
+            self.n_rejected += 1
+
     def submit_stroke(self, payload: Any) -> dict[str, Any]:
         """Learn one stroke (already counted by :meth:`check_rate`): the correction, the update, the
         save, then a new episode from the current start. Returns what the page reports."""
@@ -320,6 +334,7 @@ class WebTeacher:
         try:
             if not isinstance(payload, dict):
                 raise StrokeRejected('the stroke must be a JSON object {"points": [[x, y], ...], "dt": s}')
+            check_fields(payload, ("points", "dt"))
             pos = _points(payload, int(self.spec.dim))
             dt = _period(payload, self.limits)
             try:

@@ -23,9 +23,17 @@
   const toPx = (p) => [(p[0] + VIEW) * scale(), (VIEW - p[1]) * scale()];
   const toMm = (px, py) => [px / scale() - VIEW, VIEW - py / scale()];
 
+  const LOG_LENGTH = 6;
+  const log = document.getElementById("log");
   function show(text, kind) {
     messageBox.textContent = text;
     messageBox.className = "message " + kind;
+    if (kind === "info") return;
+    const item = document.createElement("li");
+    item.textContent = text;
+    item.className = kind;
+    log.insertBefore(item, log.firstChild);
+    while (log.children.length > LOG_LENGTH) log.removeChild(log.lastChild);
   }
 
   function polyline(points, colour, width, dash) {
