@@ -19,8 +19,13 @@ from rds_gym.agents.ds_agent import DSAgent  # noqa: E402
 from rds_gym.teach.web.app import create_app  # noqa: E402
 from rds_gym.teach.web.session import AGENT_FILE, CORRECTIONS_FILE, Limits, WebTeacher  # noqa: E402
 
-FAST = {"optimize_hyperparameters": False}
-"""The learner's hyper-parameters left at their defaults: a fit in ~1 s instead of ~10 s."""
+FAST = {
+    "optimize_hyperparameters": False,
+    "signal_variance": 1400.0,
+    "squared_length_scale": 62.0,
+    "noise_variance": 3.2,
+}
+"""The GP hyper-parameters ML-II finds on GShape (rounded), fixed: the fit takes ~1 s instead of ~10 s."""
 
 
 class Clock:

@@ -73,7 +73,7 @@ def serve(out: Path, port: int = DEFAULT_PORT, **session: Any) -> int:
     try:
         from werkzeug.serving import make_server
 
-        from rds_gym.teach.web.app import create_app
+        from rds_gym.teach.web.app import QuietHandler, create_app
     except ImportError as exc:
         raise ImportError(f"rds-gym teach --web needs Flask: pip install 'rds-gym[web]' ({exc})") from None
     from rds_gym.teach.web.session import WebTeacher
@@ -81,7 +81,7 @@ def serve(out: Path, port: int = DEFAULT_PORT, **session: Any) -> int:
     print(f"fitting {session.get('learner')} on {session.get('shape')} …", flush=True)
     teacher = WebTeacher(out, **session)
     try:
-        server = make_server(HOST, port, create_app(teacher), threaded=True)
+        server = make_server(HOST, port, create_app(teacher), threaded=True, request_handler=QuietHandler)
         print(
             f"rds-gym teach --web: open http://{HOST}:{server.server_port}/ (Ctrl-C to stop); "
             f"the agent is saved to {teacher.agent_path} after every correction",

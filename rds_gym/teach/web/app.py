@@ -22,10 +22,11 @@ from typing import Any
 
 from flask import Flask, jsonify, request, send_from_directory
 from werkzeug.exceptions import HTTPException
+from werkzeug.serving import WSGIRequestHandler
 
 from rds_gym.teach.web.session import StrokeRejected, WebTeacher, check_fields
 
-__all__ = ["STATIC", "create_app"]
+__all__ = ["STATIC", "QuietHandler", "create_app"]
 
 STATIC = Path(__file__).with_name("static")
 LOCAL_HOSTS = ["127.0.0.1", "localhost", "[::1]"]
@@ -103,3 +104,12 @@ def create_app(teacher: WebTeacher) -> Flask:
         return response
 
     return app
+
+
+class QuietHandler(WSGIRequestHandler):
+    """Werkzeug's request handler without a log line for each answered poll of ``/api/state``."""
+
+    def log_request(self, code: int | str = "-", size: int | str = "-") -> None:
+        if self.path.startswith("/api/state") and str(code) == "200":
+            return
+        super().log_request(code, size)
