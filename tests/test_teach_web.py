@@ -257,3 +257,29 @@ def test_files_are_named_by_the_server(served: Any) -> None:
     teacher, _, _ = served
     assert teacher.agent_path == teacher.out / AGENT_FILE
     assert sorted(p.name for p in teacher.out.iterdir()) == sorted([AGENT_FILE, CORRECTIONS_FILE])
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--port", "70000"], "--port must be in 0..65535"),
+        (["--pace", "-1"], "--pace must be a finite number >= 0"),
+        (["--pace", "inf"], "--pace must be a finite number >= 0"),
+    ],
+)
+def test_teach_web_refuses_bad_options_before_any_work(
+    argv: list[str], words: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rds_gym.cli import main
+
+    assert main(["teach", "--web", "--out", str(tmp_path / "web"), *argv]) == 2
+    assert words in capsys.readouterr().err
+    assert not (tmp_path / "web").exists()
+
+
+def test_teach_web_out_must_be_a_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rds_gym.cli import main
+
+    (tmp_path / "file").write_text("x")
+    assert main(["teach", "--web", "--out", str(tmp_path / "file")]) == 2
+    assert "is not a directory" in capsys.readouterr().err

@@ -4,7 +4,8 @@ episode runs; a stroke drawn with pointer events grows the learner's training se
 path; a click (one point), a stroke outside the workspace, a NaN and a flood each get a clear message on
 the page and leave the saved agent file as it was (the flood: as the accepted strokes left it).
 
-Skipped, with the reason, where Chromium, its driver or Selenium is missing (``.ci/run`` installs them).
+Skipped, with the reason, where Chromium, its driver or Selenium is missing (``.ci/run`` installs them
+and sets ``RDS_GYM_REQUIRE_BROWSER=1``, under which a missing browser fails instead).
 Set ``RDS_GYM_WEB_SCREENSHOT=docs/teach_web.png`` to save the page after the correction.
 """
 
@@ -25,10 +26,10 @@ import pytest
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMEDRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
 if not (os.access(CHROMIUM, os.X_OK) and os.access(CHROMEDRIVER, os.X_OK)):
-    pytest.skip(
-        "headless Chromium is not installed (apt-get install chromium chromium-driver; .ci/run does)",
-        allow_module_level=True,
-    )
+    WHY = "headless Chromium is not installed (apt-get install chromium chromium-driver; .ci/run does)"
+    if os.environ.get("RDS_GYM_REQUIRE_BROWSER"):  # CI installed it: a missing browser is a failure
+        pytest.fail(WHY, pytrace=False)
+    pytest.skip(WHY, allow_module_level=True)
 pytest.importorskip("flask", reason="the web teacher needs Flask: pip install -e '.[web]'")
 webdriver = pytest.importorskip(
     "selenium.webdriver", reason="the browser test needs Selenium: pip install -e '.[test]'"

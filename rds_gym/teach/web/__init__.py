@@ -17,7 +17,8 @@ from typing import Any
 __all__ = ["DEFAULT_OUT", "DEFAULT_PORT", "add_web_arguments", "run_web", "serve"]
 
 DEFAULT_PORT = 8765
-DEFAULT_OUT = Path("results/teach/web")
+DEFAULT_OUT = Path("runs/teach-web")
+"""Where a session is saved without ``--out`` (``runs/`` is not committed)."""
 HOST = "127.0.0.1"
 """The page is bound to this machine only: it has no authentication."""
 
@@ -48,6 +49,9 @@ def run_web(args: argparse.Namespace) -> int:
     port = int(args.port)
     if not 0 <= port <= 65535:
         raise UsageError(f"--port must be in 0..65535, got {port}")
+    pace = float(getattr(args, "pace", 1.0))
+    if not (pace >= 0 and pace != float("inf")):
+        raise UsageError(f"--pace must be a finite number >= 0, got {pace}")
     out = Path(getattr(args, "out", None) or DEFAULT_OUT)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
@@ -64,7 +68,7 @@ def run_web(args: argparse.Namespace) -> int:
         port=port,
         seed=int(getattr(args, "seed", 0) or 0),
         start=getattr(args, "start", None),
-        pace=float(getattr(args, "pace", 1.0)),
+        pace=pace,
     )
 
 
@@ -76,8 +80,17 @@ def serve(out: Path, port: int = DEFAULT_PORT, **session: Any) -> int:
         from rds_gym.teach.web.app import QuietHandler, create_app
     except ImportError as exc:
         raise ImportError(f"rds-gym teach --web needs Flask: pip install 'rds-gym[web]' ({exc})") from None
+    import signal
+    import threading
+
     from rds_gym.teach.web.session import WebTeacher
 
+    if threading.current_thread() is threading.main_thread():  # SIGTERM stops it as Ctrl-C does
+
+        def _stop(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, _stop)
     print(f"fitting {session.get('learner')} on {session.get('shape')} …", flush=True)
     teacher = WebTeacher(out, **session)
     try:
