@@ -21,6 +21,7 @@ nav:
   - Agents: agents.md
   - Benchmark: benchmark.md
   - Score your own agent: score-your-agent.md
+  - Teaching: teach.md
   - The paper's experiments: paper.md
   - Architecture: architecture.md
   - API reference: api.md

@@ -61,7 +61,7 @@ def page(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, WebTea
     teacher = WebTeacher(
         tmp_path_factory.mktemp("teach_web_browser"),
         shape="GShape",
-        pace=6.0,  # live, but an episode in ~1 s
+        pace=8.0,  # live, but an episode in ~1 s
         limits=Limits(max_strokes=MAX_STROKES, window=120.0),
         learner_opts=FAST,
     )
@@ -132,7 +132,7 @@ def canvas_offset(driver: Any, mm: Any) -> tuple[int, int]:
     return round(px[0] - 320), round(px[1] - 320)
 
 
-def drag(driver: Any, points_mm: list[Any], pause: float = 0.035) -> None:
+def drag(driver: Any, points_mm: list[Any], pause: float = 0.03) -> None:
     """Press at the first point, move through the others (pausing, so the page samples them), release."""
     canvas = driver.find_element(By.ID, "board")
     chain = ActionChains(driver, duration=0)
@@ -142,6 +142,18 @@ def drag(driver: Any, points_mm: list[Any], pause: float = 0.035) -> None:
         x, y = canvas_offset(driver, p)
         chain.pause(pause).move_to_element_with_offset(canvas, x, y)
     chain.pause(pause).release().perform()
+
+
+def outward_stroke(path: np.ndarray, n: int = 100, out: float = 10.0) -> list[np.ndarray]:
+    """What a person who wants the shape drawn larger draws: from the path's start, moving out to ``out``
+    mm outside it over its first 25 steps, then along it (its first ``n`` steps, every second one: a hand
+    twice as fast as the arm)."""
+    seg = np.asarray(path[:n], dtype=float)
+    tangent = np.gradient(seg, axis=0)
+    normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    ramp = np.clip(np.arange(len(seg)) / 25, 0, 1)[:, None]
+    return list((seg + out * ramp * normal)[::2])
 
 
 def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) -> None:
@@ -163,9 +175,8 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
     path_before = np.asarray(first["episodes"][-1]["path"])
     file_before = sha(teacher.agent_path)
 
-    # A correction stroke from the start, drawn with the pointer.
-    x0 = np.asarray(teacher.spec.starts[teacher.start])
-    stroke = [x0 + k * np.array([1.2, -0.8]) for k in range(0, 26, 1)]
+    # A correction drawn with the pointer: from the arm's start, out to 10 mm outside its path, along it.
+    stroke = outward_stroke(path_before)
     drag(driver, stroke)
     wait_for(lambda: "correction 1 learned" in messages(driver), what="the correction's message")
     after = wait_for(
@@ -179,6 +190,8 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
     path_after = np.asarray(after["episodes"][-1]["path"])
     n = min(len(path_before), len(path_after))
     assert np.max(np.linalg.norm(path_after[:n] - path_before[:n], axis=1)) > 5.0  # mm
+    gap = np.min(np.linalg.norm(path_after[:, None] - path_before[None], axis=2), axis=1)
+    assert gap.max() > 5.0  # mm: the new path leaves the old one (it follows the stroke outward)
     assert colour_pixels(driver, RED) > 100 and colour_pixels(driver, ORANGE) > 100  # stroke, old path
     assert sha(teacher.agent_path) != file_before and sha(teacher.agent_path) == after["saved_sha256"]
     shot = os.environ.get("RDS_GYM_WEB_SCREENSHOT")
@@ -203,7 +216,7 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
         window.floodDone = false;
         Promise.all(Array.from({length: arguments[1]}, () => window.rdsTeach.sendStroke(s, 0.025)))
           .then((rs) => { window.floodCodes = rs.map((r) => r.status); window.floodDone = true; });""",
-        [[float(v) for v in p] for p in stroke[::2]],
+        [[float(v) for v in p] for p in stroke[::3]],
         FLOOD,
     )
     wait_for(lambda: driver.execute_script("return window.floodDone"), what="the flood's answers")
