@@ -393,40 +393,6 @@ def _control_dt(env_id: str, shape: str | None) -> float:
         env.close()
 
 
-# -- teach --web ---------------------------------------------------------------------------------------
-def _teach_web(args: argparse.Namespace) -> int:
-    """``rds-gym teach --web``: a person as the teacher at a local page (:mod:`rds_gym.teach.web`)."""
-    from rds_gym.teach.web import run_web
-
-    return run_web(args)
-
-
-def _add_teach_web_parser(sub: Any) -> None:
-    """``rds-gym teach --web`` where no ``teach`` command (the simulated teacher's) is registered; that
-    command, where it is, takes the same options through :func:`rds_gym.teach.web.add_web_arguments`
-    and calls :func:`_teach_web` for ``--web``."""
-    from rds_gym.teach.learners import LEARNERS
-    from rds_gym.teach.web import DEFAULT_OUT, add_web_arguments
-
-    tw = sub.add_parser("teach", help="teach a learner yourself at a local web page (--web)")
-    tw.add_argument("--shape", default="GShape", help="LASA shape (default GShape)")
-    tw.add_argument(
-        "--learner", default="Linear+RDS", choices=LEARNERS, help="the learner (default Linear+RDS)"
-    )
-    tw.add_argument("--seed", type=int, default=0)
-    tw.add_argument(
-        "--out", help=f"directory for the saved agent and the corrections (default {DEFAULT_OUT})"
-    )
-    add_web_arguments(tw)
-
-    def run(args: argparse.Namespace) -> int:
-        if not args.web:
-            raise UsageError("this build's rds-gym teach has only the web teacher: add --web")
-        return _teach_web(args)
-
-    tw.set_defaults(func=run)
-
-
 # -- parser ------------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -562,8 +528,6 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--render", choices=("rgb_array", "human"), default="rgb_array")
     rp.add_argument("--out", help="PNG file for the last frame (rgb_array only)")
     rp.set_defaults(func=_replay)
-    if "teach" not in sub.choices:  # the simulated teacher's teach command takes --web itself
-        _add_teach_web_parser(sub)
     return parser
 
 

@@ -253,6 +253,26 @@ def test_run_takes_a_start_index_only(served: Any) -> None:
     teacher.wait_idle()
 
 
+def test_a_new_server_on_the_same_folder_replays_the_session(served: Any, tmp_path: Path) -> None:
+    import shutil
+
+    teacher, _, _ = served
+    teacher.wait_idle()
+    assert teacher.corrections, "the earlier tests taught corrections"
+    shutil.copytree(teacher.out, tmp_path / "web")
+    again = WebTeacher(tmp_path / "web", shape="GShape", pace=0, learner_opts=FAST)
+    try:
+        assert again.version == teacher.version and len(again.corrections) == len(teacher.corrections)
+        assert again.learner.dataset_size() == teacher.learner.dataset_size()
+        assert DSAgent.load(again.agent_path).learner.n_train == teacher.learner.dataset_size()
+    finally:
+        again.close()
+    before = (tmp_path / "web" / AGENT_FILE).read_bytes()
+    with pytest.raises(ValueError, match="holds another session"):
+        WebTeacher(tmp_path / "web", shape="Angle", pace=0, learner_opts=FAST)
+    assert (tmp_path / "web" / AGENT_FILE).read_bytes() == before  # another session's agent is kept
+
+
 def test_files_are_named_by_the_server(served: Any) -> None:
     teacher, _, _ = served
     assert teacher.agent_path == teacher.out / AGENT_FILE
@@ -265,6 +285,8 @@ def test_files_are_named_by_the_server(served: Any) -> None:
         (["--port", "70000"], "--port must be in 0..65535"),
         (["--pace", "-1"], "--pace must be a finite number >= 0"),
         (["--pace", "inf"], "--pace must be a finite number >= 0"),
+        (["--shape", "Nope"], "unknown LASA shape"),
+        (["--learner", "os.system"], "invalid choice"),
     ],
 )
 def test_teach_web_refuses_bad_options_before_any_work(
@@ -272,9 +294,13 @@ def test_teach_web_refuses_bad_options_before_any_work(
 ) -> None:
     from rds_gym.cli import main
 
-    assert main(["teach", "--web", "--out", str(tmp_path / "web"), *argv]) == 2
+    try:
+        code = main(["teach", "--web", "--out", str(tmp_path / "teach"), *argv])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
     assert words in capsys.readouterr().err
-    assert not (tmp_path / "web").exists()
+    assert not (tmp_path / "teach").exists()
 
 
 def test_teach_web_out_must_be_a_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -75,6 +75,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help=f"sweep the teacher's δ ({', '.join(f'{d:g}' for d in TUNE_DELTAS_MM)} mm) on the tuning shapes "
         "with Linear+RDS, seed 0: OUT/tuning.md",
     )  # fmt: skip
+    from rds_gym.teach.web import add_web_arguments
+
+    add_web_arguments(p)  # --web: a person as the teacher, at a local page (rds_gym.teach.web)
     p.set_defaults(func=run)
     return p
 
@@ -146,6 +149,10 @@ def tune(root: Path, episodes: int, eval_every: int) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "web", False):
+        from rds_gym.teach.web import run_web
+
+        return run_web(args)
     if args.tune:
         print(f"wrote {tune(Path(args.out), int(args.episodes), int(args.eval_every))}")
         return 0

@@ -4,7 +4,7 @@ The page (served by Flask on ``127.0.0.1``) draws the shape's demonstrations and
 episode runs in the server's PyBullet environment; the person draws a correction stroke where the arm
 goes wrong, the stroke becomes a correction through the simulated teacher's path
 (:func:`rds_gym.teach.correction.correction_from_path`, then ``Learner.update``), the learner's policy
-is saved (``OUT/agent.npz``, atomically), and the arm runs again. See :mod:`.session` for what a
+is saved (``OUT/web/agent.npz``, atomically), and the arm runs again. See :mod:`.session` for what a
 stroke may be and :mod:`.app` for the routes. Needs the ``web`` extra (``pip install 'rds-gym[web]'``).
 """
 
@@ -14,20 +14,39 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DEFAULT_OUT", "DEFAULT_PORT", "add_web_arguments", "run_web", "serve"]
+__all__ = [
+    "DEFAULT_LEARNER",
+    "DEFAULT_PORT",
+    "DEFAULT_SHAPE",
+    "WEB_DIR",
+    "add_web_arguments",
+    "run_web",
+    "serve",
+]
 
 DEFAULT_PORT = 8765
-DEFAULT_OUT = Path("runs/teach-web")
-"""Where a session is saved without ``--out`` (``runs/`` is not committed)."""
+DEFAULT_SHAPE = "GShape"
+DEFAULT_LEARNER = "Linear+RDS"
+WEB_DIR = "web"
+"""A web session is saved in ``OUT/web/`` (``OUT``: the teach command's ``--out``, default
+``results/teach``; ``results/teach/web/`` is not committed)."""
 HOST = "127.0.0.1"
 """The page is bound to this machine only: it has no authentication."""
 
 
 def add_web_arguments(parser: argparse.ArgumentParser) -> None:
-    """The web teacher's options on ``rds-gym teach`` (``--shape``, ``--learner``, ``--out`` and
-    ``--seed`` are the teach command's own)."""
+    """The web teacher's options on ``rds-gym teach``: one shape, one learner, one seed (the grid's
+    ``--shapes``, ``--learners``, ``--seeds`` are the simulated teacher's), the port, the pace, the start;
+    ``--out`` is the teach command's own."""
+    from rds_gym.teach.learners import LEARNERS
+
     g = parser.add_argument_group("a person as the teacher (--web)")
     g.add_argument("--web", action="store_true", help="serve a local page where you draw the corrections")
+    g.add_argument("--shape", help=f"with --web: the LASA shape (default {DEFAULT_SHAPE})")
+    g.add_argument("--learner", choices=LEARNERS, help=f"with --web: the learner (default {DEFAULT_LEARNER})")
+    g.add_argument(
+        "--seed", type=int, default=0, help="with --web: the learner's and the episodes' seed (default 0)"
+    )
     g.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port on {HOST} (default {DEFAULT_PORT})")
     g.add_argument(
         "--pace",
@@ -43,31 +62,27 @@ def add_web_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_web(args: argparse.Namespace) -> int:
-    """``rds-gym teach --web``: check the options, build the session, serve until interrupted."""
+    """``rds-gym teach --web``: check the options, build the session in ``OUT/web/``, serve until
+    interrupted."""
     from rds_gym.validation import UsageError
 
     port = int(args.port)
     if not 0 <= port <= 65535:
         raise UsageError(f"--port must be in 0..65535, got {port}")
-    pace = float(getattr(args, "pace", 1.0))
+    pace = float(args.pace)
     if not (pace >= 0 and pace != float("inf")):
         raise UsageError(f"--pace must be a finite number >= 0, got {pace}")
-    out = Path(getattr(args, "out", None) or DEFAULT_OUT)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a directory")
-    shape = getattr(args, "shape", None) or "GShape"
-    learner = getattr(args, "learner", None) or "Linear+RDS"
-    if isinstance(learner, list):  # a teach command that takes several learners: the page teaches one
-        if len(learner) != 1:
-            raise UsageError(f"--web teaches one learner at a time, got {', '.join(learner)}")
-        learner = learner[0]
+    root = Path(args.out)
+    for d in (root, root / WEB_DIR):
+        if d.exists() and not d.is_dir():
+            raise UsageError(f"--out: {d} exists and is not a directory; nothing was run")
     return serve(
-        out=out,
-        shape=shape,
-        learner=learner,
+        out=root / WEB_DIR,
+        shape=args.shape or DEFAULT_SHAPE,
+        learner=args.learner or DEFAULT_LEARNER,
         port=port,
-        seed=int(getattr(args, "seed", 0) or 0),
-        start=getattr(args, "start", None),
+        seed=int(args.seed),
+        start=args.start,
         pace=pace,
     )
 

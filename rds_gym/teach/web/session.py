@@ -253,7 +253,9 @@ class WebTeacher:
         self.saved_sha256: str | None = None
         self.save_error: str | None = None
         self.n_rejected = 0
-        self._save()  # the starting agent, so a file always holds the newest good one
+        self._learner_opts = {str(k): v for k, v in dict(learner_opts or {}).items()}
+        self._resume()  # a session saved in out/ goes on where it stopped
+        self._save()  # the starting agent, so the file always holds the newest good one
 
         self._lock = threading.Lock()  # the episodes' records and the learner's policy
         self._update_lock = threading.Lock()  # one correction at a time
@@ -365,7 +367,7 @@ class WebTeacher:
                 self.version += 1
                 after = self.learner.dataset_size()
             self.corrections.append(
-                {"points": np.asarray(segment.pos).round(4).tolist(), "dt": dt, "version": self.version}
+                {"points": np.asarray(segment.pos).tolist(), "dt": dt, "version": self.version}
             )
             self._save()
             self.last_update = {
@@ -435,13 +437,53 @@ class WebTeacher:
         head = f"correction {self.version} learned ({u.get('n_points')} points)"
         return f"{head}{size}{saved}; running the new path"
 
+    def _session_key(self) -> dict[str, Any]:
+        return {
+            "env_id": ENV_ID,
+            "shape": self.shape,
+            "learner": self.learner_name,
+            "seed": self.seed,
+            "learner_opts": self._learner_opts,
+        }
+
+    def _resume(self) -> None:
+        """Replay the corrections ``out/`` holds (same shape, learner, seed and settings), through the
+        same path as a new stroke; another session's file is refused (``ValueError``), never replaced."""
+        from rds_gym.teach.correction import correction_from_path
+
+        if not self.corrections_path.exists():
+            return
+        body = validation.read_json_file(self.corrections_path, "web teaching session", max_bytes=64 << 20)
+        key = self._session_key()
+        found = {k: body.get(k) for k in key} if isinstance(body, dict) else None
+        if found != json.loads(json.dumps(key)):
+            raise ValueError(
+                f"{self.corrections_path} holds another session ({found}), not {key}: pass another --out "
+                "to start a new one (or remove that file)"
+            )
+        corrections = body.get("corrections")
+        if not isinstance(corrections, list):
+            raise ValueError(f"{self.corrections_path}: 'corrections' must be a list")
+        for i, c in enumerate(corrections):
+            try:
+                segment = correction_from_path(c["points"], c["dt"], self.spec)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(
+                    f"{self.corrections_path}: correction {i} cannot be replayed: {exc}"
+                ) from None
+            self.learner.update([segment])
+            self.version += 1
+            self.corrections.append({"points": c["points"], "dt": float(c["dt"]), "version": self.version})
+
     def _save(self) -> None:
-        """Write the policy and the corrections, each atomically; the file stays as it was on error."""
+        """Write the corrections, then the policy, each atomically: a file that cannot be written stays
+        as it was. The corrections come first: they are what a new server replays (:meth:`_resume`), so
+        a correction whose agent could not be saved is not lost."""
         policy = self.learner.policy()
         try:
-            policy.save(self.agent_path)  # DSAgent: persistence.save; LearnedAgent: files.write_files
-            body = {"shape": self.shape, "learner": self.learner_name, "corrections": self.corrections}
+            body = {**self._session_key(), "corrections": self.corrections}
             persistence.atomic_write_bytes(self.corrections_path, json.dumps(body).encode())
+            policy.save(self.agent_path)  # DSAgent: persistence.save; LearnedAgent: files.write_files
         except (OSError, TypeError, ValueError) as exc:
             self.save_error = str(exc)
             return
