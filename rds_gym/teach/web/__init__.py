@@ -108,6 +108,8 @@ def serve(out: Path, port: int = DEFAULT_PORT, **session: Any) -> int:
         signal.signal(signal.SIGTERM, _stop)
     print(f"fitting {session.get('learner')} on {session.get('shape')} …", flush=True)
     teacher = WebTeacher(out, **session)
+    if teacher.corrections:
+        print(f"resumed the session in {out}: {len(teacher.corrections)} correction(s) replayed", flush=True)
     try:
         server = make_server(HOST, port, create_app(teacher), threaded=True, request_handler=QuietHandler)
         print(

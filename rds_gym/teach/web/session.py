@@ -257,7 +257,7 @@ class WebTeacher:
         self._resume()  # a session saved in out/ goes on where it stopped
         self._save()  # the starting agent, so the file always holds the newest good one
 
-        self._lock = threading.Lock()  # the episodes' records and the learner's policy
+        self._lock = threading.Lock()  # the episodes, the counters, the version
         self._update_lock = threading.Lock()  # one correction at a time
         self._strokes: collections.deque[float] = collections.deque()
         self._episodes: collections.deque[_Episode] = collections.deque(maxlen=HISTORY)
@@ -355,17 +355,18 @@ class WebTeacher:
             raise
         try:
             t0 = time.perf_counter()
-            with self._lock:
-                before = self.learner.dataset_size()
-                try:
-                    record = self.learner.update([segment])
-                except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            # No other lock while the learner updates (a refit can take seconds): the page keeps polling
+            # and the running episode keeps its policy, which an update replaces and never changes.
+            before = self.learner.dataset_size()
+            try:
+                record = self.learner.update([segment])
+            except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                with self._lock:
                     self.n_rejected += 1
-                    raise StrokeRejected(
-                        f"the learner refused the correction (nothing changed): {exc}"
-                    ) from None
+                raise StrokeRejected(f"the learner refused the correction (nothing changed): {exc}") from None
+            after = self.learner.dataset_size()
+            with self._lock:
                 self.version += 1
-                after = self.learner.dataset_size()
             self.corrections.append(
                 {"points": np.asarray(segment.pos).tolist(), "dt": dt, "version": self.version}
             )
@@ -519,8 +520,7 @@ class WebTeacher:
                     with self._lock:
                         ep.done, ep.status = True, "stopped"
                     return
-                with self._lock:
-                    action, state = policy.predict(np.asarray(obs)[None], state=state, episode_start=start)
+                action, state = policy.predict(np.asarray(obs)[None], state=state, episode_start=start)
                 start = np.zeros(1, dtype=bool)
                 obs, _, terminated, truncated, info = self.env.step(np.asarray(action)[0])
                 with self._lock:
