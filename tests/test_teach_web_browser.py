@@ -2,7 +2,7 @@
 by Selenium; nothing is downloaded): the path appears on the canvas over the demonstrations while the
 episode runs; a stroke drawn with pointer events grows the learner's training set and changes its next
 path; a click (one point), a stroke outside the workspace, a NaN and a flood each get a clear message on
-the page and leave the saved agent file as it was (the flood: as the accepted strokes left it).
+the page and leave the saved agent file as it was, byte for byte.
 
 Skipped, with the reason, where Chromium, its driver or Selenium is missing (``.ci/run`` installs them
 and sets ``RDS_GYM_REQUIRE_BROWSER=1``, under which a missing browser fails instead).
@@ -51,8 +51,8 @@ FAST = {
     "noise_variance": 3.2,
 }
 """The GP hyper-parameters ML-II finds on GShape (rounded), fixed: the fit takes ~1 s instead of ~10 s."""
-MAX_STROKES = 6
-"""The session's budget: the drawn stroke, the click, the stroke outside, the NaN, then the flood gets 2."""
+MAX_STROKES = 4
+"""The session's budget: the drawn stroke, the click, the stroke outside, the NaN; the flood gets none."""
 FLOOD = 24
 
 
@@ -210,7 +210,7 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
     assert teacher.agent_path.read_bytes() == saved
     assert page_state(driver)["version"] == 1
 
-    # A flood of valid strokes: past the budget each is refused, the page says so.
+    # A flood of valid strokes past the budget: each is refused, the page says so, nothing changes.
     driver.execute_script(
         """const s = arguments[0];
         window.floodDone = false;
@@ -220,12 +220,11 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
         FLOOD,
     )
     wait_for(lambda: driver.execute_script("return window.floodDone"), what="the flood's answers")
-    codes = driver.execute_script("return window.floodCodes")
-    accepted = codes.count(200)
-    assert codes.count(429) >= FLOOD - 2 and accepted <= 2
+    assert driver.execute_script("return window.floodCodes") == [429] * FLOOD
     assert "too many strokes" in messages(driver)
-    wait_for(lambda: (s := page_state(driver)) and s["n_corrections"] == 1 + accepted and s)
-    assert teacher.saved_sha256 == sha(teacher.agent_path)  # the file is what the last accepted one saved
+    state = wait_for(
+        lambda: (s := page_state(driver)) and s["n_rejected"] == 3 + FLOOD and s, what="the count"
+    )
+    assert state["n_corrections"] == 1 and state["version"] == 1
+    assert teacher.agent_path.read_bytes() == saved
     assert DSAgent.load(teacher.agent_path).learner.n_train == teacher.learner.dataset_size()
-    if accepted == 0:
-        assert teacher.agent_path.read_bytes() == saved
