@@ -1,8 +1,9 @@
 """The web teacher's page end to end in headless Chromium (Debian's chromium and chromium-driver, driven
-by Selenium; nothing is downloaded): the path appears on the canvas over the demonstrations while the
-episode runs; a stroke drawn with pointer events grows the learner's training set and changes its next
-path; a click (one point), a stroke outside the workspace, a NaN and a flood each get a clear message on
-the page and leave the saved agent file as it was, byte for byte.
+by Selenium; nothing is downloaded): the path appears on the canvas over the demonstrations; a stroke
+drawn with mouse events (dispatched through Chrome's DevTools Input domain, as a mouse makes them)
+grows the learner's training set and changes its next path, which the page draws while it runs; a
+click (one point), a stroke outside the workspace, a NaN and a flood each get a clear message on the
+page and leave the saved agent file as it was, byte for byte.
 
 Skipped, with the reason, where Chromium, its driver or Selenium is missing (``.ci/run`` installs them
 and sets ``RDS_GYM_REQUIRE_BROWSER=1``, under which a missing browser fails instead).
@@ -36,7 +37,6 @@ webdriver = pytest.importorskip(
 )
 
 from selenium.webdriver.chrome.service import Service  # noqa: E402
-from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from werkzeug.serving import make_server  # noqa: E402
 
@@ -126,22 +126,40 @@ def sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def canvas_offset(driver: Any, mm: Any) -> tuple[int, int]:
-    """The offset from the canvas's centre (what ActionChains moves relative to) of a point in mm."""
-    px = driver.execute_script("return window.rdsTeach.toPx(arguments[0])", [float(v) for v in mm])
-    return round(px[0] - 320), round(px[1] - 320)
+def viewport_px(driver: Any) -> Callable[[Any], tuple[float, float]]:
+    """Millimetres to the viewport's CSS pixels over the canvas (the page's own mapping, read once)."""
+    box = driver.execute_script(
+        """const c = document.getElementById('board'), r = c.getBoundingClientRect();
+        return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth / c.width,
+                window.rdsTeach.VIEW, c.width];"""
+    )
+    left, top, css, view, width = (float(v) for v in box)
+    scale = width / (2 * view) * css
+
+    def to_px(mm: Any) -> tuple[float, float]:
+        return left + (float(mm[0]) + view) * scale, top + (view - float(mm[1])) * scale
+
+    return to_px
+
+
+def mouse(driver: Any, kind: str, xy: tuple[float, float]) -> None:
+    """One input event as a person's mouse makes it (Chrome DevTools' Input domain: trusted events)."""
+    args: dict[str, Any] = {"type": kind, "x": xy[0], "y": xy[1], "button": "left", "pointerType": "mouse"}
+    args["buttons"] = 0 if kind == "mouseReleased" else 1
+    if kind != "mouseMoved":
+        args["clickCount"] = 1
+    driver.execute_cdp_cmd("Input.dispatchMouseEvent", args)
 
 
 def drag(driver: Any, points_mm: list[Any], pause: float = 0.03) -> None:
     """Press at the first point, move through the others (pausing, so the page samples them), release."""
-    canvas = driver.find_element(By.ID, "board")
-    chain = ActionChains(driver, duration=0)
-    x, y = canvas_offset(driver, points_mm[0])
-    chain.move_to_element_with_offset(canvas, x, y).click_and_hold()
+    to_px = viewport_px(driver)
+    mouse(driver, "mousePressed", to_px(points_mm[0]))
     for p in points_mm[1:]:
-        x, y = canvas_offset(driver, p)
-        chain.pause(pause).move_to_element_with_offset(canvas, x, y)
-    chain.pause(pause).release().perform()
+        time.sleep(pause)
+        mouse(driver, "mouseMoved", to_px(p))
+    time.sleep(pause)
+    mouse(driver, "mouseReleased", to_px(points_mm[-1]))
 
 
 def outward_stroke(path: np.ndarray, n: int = 100, out: float = 10.0) -> list[np.ndarray]:
@@ -158,16 +176,8 @@ def outward_stroke(path: np.ndarray, n: int = 100, out: float = 10.0) -> list[np
 
 def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) -> None:
     driver, teacher = page
-    # Live: the page shows the episode while it runs, then the whole path over the demonstrations.
-    wait_for(lambda: page_state(driver), what="the page's first state")
+    # The first path over the demonstrations.
     teacher.wait_idle()
-    driver.find_element(By.ID, "run").click()  # the same start again, watched from its beginning
-    running = wait_for(
-        lambda: (s := page_state(driver)) and s["episodes"] and not s["episodes"][-1]["done"]
-        and s["episodes"][-1]["n_points"] > 5 and s,
-        what="a running episode on the page",
-    )  # fmt: skip
-    assert running["episodes"][-1]["n_points"] < 150  # a partial path: drawn as it runs
     first = wait_for(lambda: (s := page_state(driver)) and s["episodes"][-1]["done"] and s, what="the path")
     assert first["episodes"][-1]["status"] == "success"
     assert colour_pixels(driver, GREY) > 500 and colour_pixels(driver, BLUE) > 300
@@ -178,6 +188,13 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
     # A correction drawn with the pointer: from the arm's start, out to 10 mm outside its path, along it.
     stroke = outward_stroke(path_before)
     drag(driver, stroke)
+    # Live: the page shows the new episode while it runs.
+    running = wait_for(
+        lambda: (s := page_state(driver)) and s["episodes"][-1]["version"] == 1
+        and not s["episodes"][-1]["done"] and s["episodes"][-1]["n_points"] > 5 and s,
+        what="the new episode running on the page",
+    )  # fmt: skip
+    assert running["episodes"][-1]["n_points"] < 200  # a partial path: drawn as it runs
     wait_for(lambda: "correction 1 learned" in messages(driver), what="the correction's message")
     after = wait_for(
         lambda: (s := page_state(driver)) and s["version"] == 1 and s["episodes"][-1]["version"] == 1
@@ -200,8 +217,7 @@ def test_the_page_teaches_and_refuses_bad_strokes(page: tuple[Any, WebTeacher]) 
 
     # Bad strokes: each gets its message on the page; the saved agent stays byte for byte.
     saved = teacher.agent_path.read_bytes()
-    canvas = driver.find_element(By.ID, "board")
-    ActionChains(driver).move_to_element_with_offset(canvas, 0, 0).click().perform()  # one point
+    drag(driver, [np.zeros(2)])  # a click: one point
     wait_for(lambda: "1 point(s)" in messages(driver), what="the one-point message")
     drag(driver, [np.array([-70.0, -50.0 + 4 * k]) for k in range(8)])  # left of the workspace box
     wait_for(lambda: "outside the task's workspace" in messages(driver), what="the outside message")

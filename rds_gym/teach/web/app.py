@@ -69,6 +69,10 @@ def create_app(teacher: WebTeacher) -> Flask:
     def _index() -> Any:
         return send_from_directory(STATIC, "index.html")
 
+    @app.get("/favicon.ico")
+    def _favicon() -> Any:
+        return "", 204
+
     @app.get("/api/demonstrations")
     def _demonstrations() -> Any:
         return jsonify(teacher.demonstrations())
