@@ -106,7 +106,9 @@ JOINT_EVAL_STARTS: tuple[Start, ...] = (Start(5), Start(6), Start(2))
 
 def starts_for(env_id: str) -> tuple[tuple[Start, ...], tuple[Start, ...]]:
     """``(teaching starts, evaluation starts)`` of ``env_id``."""
-    if "LasaDraw" in env_id:
+    from rds_gym.envs import is_lasa
+
+    if is_lasa(env_id):
         return LASA_TEACH_STARTS, LASA_EVAL_STARTS
     return JOINT_TEACH_STARTS, JOINT_EVAL_STARTS
 
@@ -145,7 +147,8 @@ def _eval_episodes(
     """The bench's episode from every evaluation start (no teacher), in the agent's own environment."""
     import gymnasium as gym
 
-    from rds_gym.bench.evaluate import env_kwargs, run_episode
+    from rds_gym.agents.episodes import run_episode
+    from rds_gym.bench.evaluate import env_kwargs, start_with_offset
     from rds_gym.envs import task_spec
 
     env = gym.make(env_id, **env_kwargs(agent, shape))
@@ -154,7 +157,8 @@ def _eval_episodes(
         spec = task_spec(env)
         for i, s in enumerate(starts):
             offset = s.offset(shape)
-            rec = run_episode(env, agent, s.demo, 1000 * i, offset=offset)
+            start = None if offset is None else start_with_offset(spec, s.demo, offset)
+            rec = run_episode(env, agent, s.demo, 1000 * i, start=start, score_stall=True)
             start = np.asarray(rec["path"][0], dtype=float)
             distance = float(np.linalg.norm(start - spec.goal))
             out.append(

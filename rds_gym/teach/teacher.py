@@ -256,7 +256,7 @@ def teach_episode(
     e.g. RDS's clock, goes on as in any episode); the teacher's action replaces it then.
     ``on_step(k, x, teacher_in_control)`` is called after every step (figures, tests).
     """
-    from rds_gym.bench.evaluate import _start_offset
+    from rds_gym.bench.evaluate import start_with_offset
     from rds_gym.envs import task_spec
 
     spec = task_spec(env)
@@ -270,8 +270,10 @@ def teach_episode(
     ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
     bounds = np.asarray(spec.position_bounds, dtype=float)
     rng = np.random.default_rng([seed, 7919])  # the hand's noise: the episode's seed only
-    with _start_offset(env, offset):
-        obs, info = env.reset(seed=seed, options={"demo": int(demo)})
+    options: dict[str, Any] = {"demo": int(demo)}
+    if offset is not None:
+        options["start"] = start_with_offset(spec, demo, offset)
+    obs, info = env.reset(seed=seed, options=options)
     x = spec.position(obs)
     intent = intent_for(spec, demo, x, offset, settings)
     min_speed = settings.min_speed_fraction * intent.mean_speed
