@@ -95,6 +95,10 @@ def _glance_tables() -> str:
             text = summary.read_text(encoding="utf-8")
             for heading in re.findall(r"^## .*(?:at a glance|normalised scores.*)$", text, re.M):
                 tables.append(_section(text, heading))
+    teach = ROOT / "results" / "teach" / "summary.md"  # the teaching sessions' tables, one per env
+    if teach.is_file():
+        text = teach.read_text(encoding="utf-8")
+        tables += [_section(text, h) for h in re.findall(r"^## rds_gym/.*$", text, re.M)]
     return "\n".join(
         line for table in tables for line in table.splitlines() if line.startswith(("|", "- ", "  - "))
     )
@@ -105,7 +109,7 @@ def _glance_tables() -> str:
 _NUMBER = re.compile(r"(?<![\w.+-])\d+(?:\.\d+)?(?:e[+-]\d+)?(?![\w.])")
 
 
-@pytest.mark.parametrize("heading", ["## Results at a glance", "## Verdict"])
+@pytest.mark.parametrize("heading", ["## Results at a glance", "## Verdict", "## Teach it"])
 def test_every_number_the_readmes_results_state_is_a_cell_of_a_committed_table(heading: str):
     prose = _prose(_section(README.read_text(encoding="utf-8"), heading))
     prose = "\n".join(line for line in prose.splitlines() if not line.startswith("|"))  # rows: test_bench

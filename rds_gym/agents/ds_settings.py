@@ -2,8 +2,9 @@
 shapes (``configs/ds.yml``), and the one function that fits the DS agent of a bench row with them.
 
 Every place that needs "the bench's Linear+RDS" (the bench's DS jobs, the RDS residual agents' base,
-the joint-space reference table, the teaching sessions) calls :func:`fit_bench_agent`, so the row, the
-residual's base and the learner a teacher corrects are one model.
+the joint-space reference table) calls :func:`fit_bench_agent`, so the row and the residual's base are
+one model. The teaching sessions (:mod:`rds_gym.teach.learners`) still fit their learners with the
+registered settings.
 """
 
 from __future__ import annotations
