@@ -180,20 +180,21 @@ def test_reset_option_start_starts_there_and_scores_against_the_demo(env_id):
 
 def test_the_offset_starts_go_through_the_reset_option():
     """The bench's offset episode is the episode from ``reset(options={"start": ...})``: the same path."""
+    from rds_gym.agents.episodes import run_episode
     from rds_gym.agents.references import base_ds_agent
-    from rds_gym.bench.evaluate import run_episode
+    from rds_gym.bench.evaluate import start_with_offset
 
     env = gym.make(LASA, shape="Angle")
     try:
         spec = env.unwrapped.task_spec
         agent = base_ds_agent(spec)
         offset = np.array([3.0, -4.0])
-        rec = run_episode(env, agent, 1, seed=5, offset=offset)
+        start = start_with_offset(spec, 1, offset)
+        np.testing.assert_allclose(start, spec.starts[1] + offset)  # well inside the bounds: no clipping
+        rec = run_episode(env, agent, 1, 5, start=start, score_stall=True)
         obs, _ = env.reset(seed=5, options={"demo": 1, "start": spec.starts[1] + offset})
         np.testing.assert_allclose(spec.position(obs), spec.starts[1] + offset, atol=1e-3)
-        from rds_gym.agents.episodes import run_episode as one_episode
-
-        same = one_episode(env, agent, 1, 5, start=spec.starts[1] + offset)
+        same = run_episode(env, agent, 1, 5, start=spec.starts[1] + offset)
         assert rec["sea"] == same["sea"] and rec["steps"] == same["steps"]
         assert rec["path"][0] == pytest.approx(list(spec.starts[1] + offset), abs=1e-3)
     finally:

@@ -790,7 +790,10 @@ ZOO_RUNS = [
 def test_the_zoo_test_covers_every_config_file_a_user_trains_from() -> None:
     from rds_gym.agents.variant import get_variant
 
-    files = {p.name for p in CONFIG_DIR.glob("*.yml")}
+    from rds_gym.agents.ds_settings import SETTINGS_FILE
+
+    # every file but the DS methods' bench settings (nothing trains from it)
+    files = {p.name for p in CONFIG_DIR.glob("*.yml")} - {SETTINGS_FILE.name}
     assert {file for file, _, _ in ZOO_RUNS} == files
     assert {get_variant(n).config_file for n in variant_names()} == files
 
