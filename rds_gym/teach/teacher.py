@@ -267,7 +267,7 @@ def teach_episode(
     settle = max(1, int(round(settings.settle_s / dt)))
     window = int(round(metrics.STALL_SECONDS / dt))
     reference = spec.references[demo]
-    ref_speed = float(np.linalg.norm(np.diff(reference.pos, axis=0), axis=1).sum() / reference.duration)
+    ref_speed = metrics.path_speed(reference.pos, reference.t)  # the bench stall's reference speed
     bounds = np.asarray(spec.position_bounds, dtype=float)
     rng = np.random.default_rng([seed, 7919])  # the hand's noise: the episode's seed only
     options: dict[str, Any] = {"demo": int(demo)}
