@@ -788,9 +788,8 @@ ZOO_RUNS = [
 
 
 def test_the_zoo_test_covers_every_config_file_a_user_trains_from() -> None:
-    from rds_gym.agents.variant import get_variant
-
     from rds_gym.agents.ds_settings import SETTINGS_FILE
+    from rds_gym.agents.variant import get_variant
 
     # every file but the DS methods' bench settings (nothing trains from it)
     files = {p.name for p in CONFIG_DIR.glob("*.yml")} - {SETTINGS_FILE.name}
