@@ -296,15 +296,10 @@ class BCLearner(Learner):
     def _observed_task(self) -> tuple[Any, Any]:
         """The spec and observation space of the environment the agent was cloned in (its observation
         arguments: the reference points it observes)."""
-        import gymnasium as gym
-
         from rds_gym.envs import task_spec
 
-        env = gym.make(self.env_id, **dict(self.agent.meta["env_kwargs"]))
-        try:
-            return task_spec(env), env.observation_space
-        finally:
-            env.close()
+        spec = task_spec(self.env_id, **dict(self.agent.meta["env_kwargs"]))  # no simulation needed
+        return spec, spec.observation_space()
 
     def policy(self) -> Any:
         return self.agent
@@ -381,7 +376,6 @@ def make_learner(name: str, env_id: str, shape: str | None, seed: int = 0, **opt
     agent is cached: loaded if it is there, trained and saved there otherwise), ``refit_epochs`` and
     ``config`` (overrides of ``configs/bc.yml``'s entry, e.g. ``{"bc": {"epochs": 2}}`` in tests).
     """
-    import gymnasium as gym
 
     import rds_gym  # noqa: F401  (registers the environments)
     from rds_gym.envs import ENV_IDS, task_spec
@@ -390,11 +384,7 @@ def make_learner(name: str, env_id: str, shape: str | None, seed: int = 0, **opt
     validation.choice("env_id", env_id, ENV_IDS)
     seed = validation.non_negative_int("seed", seed)
     kwargs: dict[str, Any] = {} if shape is None else {"shape": shape}
-    env = gym.make(env_id, **kwargs)
-    try:
-        spec = task_spec(env)
-    finally:
-        env.close()
+    spec = task_spec(env_id, **kwargs)
     if name == "bc":
         return BCLearner(env_id, shape, seed, spec, **opts)
     if name in ("Linear+LMDS", "SEDS+LMDS") and int(spec.dim) > 3:

@@ -183,18 +183,13 @@ def _eval_episodes(
 def anchor_rows(env_id: str, shape: str | None, starts: Sequence[Start]) -> list[dict[str, Any]]:
     """Episode rows of the floor (``base-ds``) and the ceiling (``tracker``) on the evaluation starts,
     in the form :func:`rds_gym.bench.aggregate.anchors` reads."""
-    import gymnasium as gym
 
     from rds_gym.agents.references import make_reference_agent
     from rds_gym.bench.aggregate import CEILING_AGENT, FLOOR_AGENT
     from rds_gym.envs import task_spec
 
     kwargs: dict[str, Any] = {} if shape is None else {"shape": shape}
-    env = gym.make(env_id, **kwargs)
-    try:
-        spec = task_spec(env)
-    finally:
-        env.close()
+    spec = task_spec(env_id, **kwargs)
     rows = []
     for name in (FLOOR_AGENT, CEILING_AGENT):
         agent = make_reference_agent(name, spec)
