@@ -3,8 +3,7 @@ shapes (``configs/ds.yml``), and the one function that fits the DS agent of a be
 
 Every place that needs "the bench's Linear+RDS" (the bench's DS jobs, the RDS residual agents' base,
 the joint-space reference table) calls :func:`fit_bench_agent`, so the row and the residual's base are
-one model. The teaching sessions (:mod:`rds_gym.teach.learners`) still fit their learners with the
-registered settings.
+one model; the teaching sessions' DS learners (:mod:`rds_gym.teach.learners`) start from it too.
 """
 
 from __future__ import annotations
@@ -67,12 +66,13 @@ def bench_overrides(env_id: str, method: str) -> dict[str, Any]:
     return out
 
 
-def fit_bench_agent(spec: Any, method: str, demos: tuple[int, ...] | None = None) -> Any:
+def fit_bench_agent(spec: Any, method: str, demos: tuple[int, ...] | None = None, **overrides: Any) -> Any:
     """The DS agent of the bench's ``method`` row: :meth:`~rds_gym.agents.ds_agent.DSAgent.from_spec` on
     the task's training demonstrations (0-2 that it has, :func:`~rds_gym.agents.episodes.train_demos`;
-    or ``demos``) with :func:`bench_overrides`."""
+    or ``demos``) with :func:`bench_overrides`, then ``overrides`` (a caller's own settings on top, such as
+    a teaching session's seed or a test's ``c_bar``)."""
     from rds_gym.agents.ds_agent import DSAgent
     from rds_gym.agents.episodes import train_demos
 
     use = train_demos(spec) if demos is None else tuple(demos)
-    return DSAgent.from_spec(spec, method, demos=use, **bench_overrides(spec.env_id, method))
+    return DSAgent.from_spec(spec, method, demos=use, **{**bench_overrides(spec.env_id, method), **overrides})

@@ -199,12 +199,15 @@ def dataset_size(learner: Any) -> int:
 
 
 class DSLearner(Learner):
-    """A registered DS method: incremental (``add_demonstration``) or refitted (``refit``)."""
+    """A registered DS method: incremental (``add_demonstration``) or refitted (``refit``), fitted as the
+    bench fits its row (:func:`rds_gym.agents.ds_settings.fit_bench_agent`: ``configs/ds.yml``'s
+    settings chosen on the tuning shapes, where it has them), so a teaching session starts from the
+    model the bench scores."""
 
     def __init__(
         self, method: str, env_id: str, shape: str | None, seed: int, spec: Any, **overrides: Any
     ) -> None:
-        from rds_gym.agents.ds_agent import DSAgent
+        from rds_gym.agents.ds_settings import fit_bench_agent
         from rds_gym.catalogue import get_method
 
         super().__init__(env_id, shape, seed, spec)
@@ -215,7 +218,7 @@ class DSLearner(Learner):
         if "random_state" in entry.defaults and "random_state" not in params:
             params["random_state"] = int(seed)
         t0 = time.perf_counter()
-        self.agent = DSAgent.from_spec(spec, method, **params)
+        self.agent = fit_bench_agent(spec, method, **params)  # the bench row's settings (configs/ds.yml)
         self.fit_seconds = time.perf_counter() - t0
         self.taught: list[Demonstration] = []
         """Every segment taught so far (a refit fits on them with the training demonstrations)."""
