@@ -403,14 +403,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     from rds_gym.bench import command as bench_command
+    from rds_gym.teach import command as teach_command
 
-    bench_command.add_parser(sub, partial_root=PARTIAL_RESULTS)
+    teach_track = bench_command.OtherTrack(
+        teach_command.bench_track,
+        teach_command.bench_selection,
+        teach_command.TEACH_OUT,
+        teach_command.QUICK_OUT,
+    )
+    bench_command.add_parser(sub, partial_root=PARTIAL_RESULTS, other_tracks={"teach": teach_track})
 
     from rds_gym.bench import reward_report
 
     reward_report.add_parser(sub)
-
-    from rds_gym.teach import command as teach_command
 
     teach_command.add_parser(sub)
 

@@ -215,7 +215,55 @@ def test_the_skill_track_is_the_default_and_quick_runs_both_tracks(tmp_path, mon
         bench_command.plans_of(
             parser.parse_args(["bench", "--quick", "--agents", "ppo", "--shapes", "Snake"])
         )
+    with pytest.raises(bench_command.EmptySelection, match="offsets track.*no teaching session on the teach"):
+        bench_command.plans_of(
+            parser.parse_args(["bench", "--quick", "--agents", "bc", "--shapes", "JointReshape"])
+        )
     assert not (tmp_path / "results").exists()  # planning writes nothing
+
+
+def test_the_teach_track_is_the_bench_s_from_the_command_line(tmp_path, monkeypatch):
+    # The teach package sits above the bench: the command line adds its track (bench imports nothing
+    # of it). --quick runs it after the two bench tracks; --track teach alone plans no bench job.
+    from rds_gym.teach import command as teach_command
+
+    monkeypatch.chdir(tmp_path)
+    parser = cli.build_parser()
+    args = parser.parse_args(["bench", "--quick"])
+    assert bench_command.tracks_of(args) == ("skill", "offsets", "teach")
+    assert bench_command.track_dir(args, "teach") == Path("results/teach-quick")
+    assert [p.track for p in bench_command.plans_of(args)] == ["skill", "offsets"]
+    teach_args = parser.parse_args(["bench", "--track", "teach"])
+    assert bench_command.plans_of(teach_args) == [] and bench_command.other_tracks_of(teach_args) == ["teach"]
+    quick_dmp = parser.parse_args(["bench", "--quick", "--agents", "DMP"])
+    assert bench_command.other_tracks_of(quick_dmp) == ["teach"]
+    assert bench_command.other_tracks_of(parser.parse_args(["bench", "--quick", "--agents", "ppo"])) == []
+    assert bench_command.full_dir(teach_args) == teach_command.TEACH_OUT
+    with pytest.raises(bench_command.EmptySelection, match="no learner of the teach track among ppo"):
+        teach_command.bench_track(parser.parse_args(["bench", "--track", "teach", "--agents", "ppo"]))
+    with pytest.raises(cli.UsageError, match="unknown agent.*Linear\\+RSD"):
+        teach_command.bench_track(parser.parse_args(["bench", "--track", "teach", "--agents", "Linear+RSD"]))
+    with pytest.raises(bench_command.EmptySelection, match="no teaching session"):
+        teach_command.bench_track(
+            parser.parse_args(["bench", "--track", "teach", "--agents", "bc", "--shapes", "JointReshape"])
+        )
+    ran = []
+    monkeypatch.setattr(teach_command, "run_grid", lambda root, todo, plan, command, summary_only: ran.append(
+        (root, todo, plan, command, summary_only)) or 0)  # fmt: skip
+    sel = ["bench", "--track", "teach", "--agents", "DMP", "bc", "--shapes", "Snake", "JointReshape"]
+    assert teach_command.bench_track(parser.parse_args([*sel, "--seeds", "1"])) == 0
+    root, todo, plan, command, summary_only = ran[-1]
+    assert root == teach_command.TEACH_OUT and plan.episodes == 4 and not summary_only
+    assert todo == [  # bc clones LasaDraw's demonstrations only; JointReshape by its name, as on the bench
+        (teach_command.LASA, "Snake", 1, "DMP"), (teach_command.LASA, "Snake", 1, "bc"),
+        (teach_command.JOINT, None, 1, "DMP"),
+    ]  # fmt: skip
+    assert command == "rds-gym bench --track teach --agents DMP bc --shapes Snake JointReshape --seeds 1"
+    assert bench_command.run(parser.parse_args(["bench", "--track", "teach", "--quick", "--part", "ds"])) == 0
+    root, todo, plan, command, _ = ran[-1]
+    assert root == teach_command.QUICK_OUT and plan.episodes == 2
+    assert {j[3] for j in todo} == {"Linear+RDS", "DMP"} and command.endswith("--quick --part ds")
+    assert not (tmp_path / "results").exists()
 
 
 def test_quick_writes_each_tracks_summary_into_its_folder(tmp_path, monkeypatch, capsys):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 
@@ -299,3 +301,19 @@ def test_quick_session_end_to_end(tmp_path):
     assert "| Linear+RDS |" in summary and "rds-gym teach --quick" in summary
     assert (tmp_path / "sessions.csv").read_text().count("\n") == 2
     assert (tmp_path / "paths_Angle.png").is_file()
+
+
+def test_a_grid_refuses_sessions_recorded_under_another_plan(tmp_path):
+    # A rerun skips recorded sessions: one of another plan (here K = 2) would be tabled as this grid's.
+    from rds_gym.teach.command import run_grid
+    from rds_gym.teach.session import SessionPlan, record_path, write_record
+    from rds_gym.validation import UsageError
+
+    quick = SessionPlan(episodes=2, eval_every=2)
+    path = record_path(tmp_path, LASA, "Angle", "DMP", 0)
+    rec = {"plan": {"episodes": 2, "eval_every": 2, "teacher": asdict(quick.teacher)}}
+    write_record(path, rec)
+    before = path.read_bytes()
+    with pytest.raises(UsageError, match="DMP__seed0.json was run with the plan.*use another --out"):
+        run_grid(tmp_path, [(LASA, "Angle", 0, "DMP")], SessionPlan(), None)
+    assert path.read_bytes() == before and not (tmp_path / "summary.md").exists()

@@ -1,11 +1,13 @@
 """The ``rds-gym bench`` command: which jobs a command line selects, where they write, running them.
 
-**Tracks.** ``--track`` names one (:data:`TRACK_NAMES`); without it the command runs the skill track
-(:data:`DEFAULT_TRACK`, the paper's setting) into ``results/skill``, and ``--quick`` the quick grids of
-both the skill and the offsets tracks (:data:`QUICK_TRACKS`), each into its own folder
-(``results/skill-quick``, ``results/bench-quick``) with its own summary. Every track's selection and
-output are checked before any job runs; one progress bar and one ETA (:mod:`rds_gym.bench.eta`) cover
-them all.
+**Tracks.** ``--track`` names one (:data:`TRACK_NAMES`, and the tracks the command line adds,
+:class:`OtherTrack`: the teach track of :mod:`rds_gym.teach`, which sits above the bench); without it
+the command runs the skill track (:data:`DEFAULT_TRACK`, the paper's setting) into ``results/skill``,
+and ``--quick`` the quick grids of the skill and the offsets tracks (:data:`QUICK_TRACKS`) and of every
+added track, each into its own folder (``results/skill-quick``, ``results/bench-quick``,
+``results/teach-quick``) with its own summary. Every bench track's selection and output are checked
+before any job runs; one progress bar and one ETA (:mod:`rds_gym.bench.eta`) cover them all; an added
+track runs after them, by its own runner.
 
 A subset of the grid (``--agents``, ``--shapes``, ``--seeds``) never writes over the committed full
 results unless it is a ``--part`` at the grid's budget: then its records add to the full directory,
@@ -29,6 +31,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,6 +57,19 @@ QUICK_TRACKS = ("skill", "offsets")
 """The tracks ``rds-gym bench --quick`` runs without ``--track``, each into its own folder."""
 
 
+@dataclass(frozen=True)
+class OtherTrack:
+    """A track the command line adds to ``rds-gym bench`` from a package above the bench (the bench
+    does not import it): its runner and its selection check (each given the bench's parsed arguments;
+    the check raises :class:`EmptySelection` for a selection that leaves the track nothing, a
+    :class:`~rds_gym.validation.UsageError` for a bad one), and its two folders."""
+
+    run: Callable[[argparse.Namespace], int]
+    select: Callable[[argparse.Namespace], object]
+    out: Path
+    quick_out: Path
+
+
 class EmptySelection(UsageError):
     """A selection (``--agents``, ``--shapes``, ``--seeds``, ``--part``) that leaves a track no job."""
 
@@ -69,7 +85,8 @@ def tracks_of(args: argparse.Namespace) -> tuple[str, ...]:
     track = getattr(args, "track", None)
     if track is not None:
         return (track,)
-    return QUICK_TRACKS if getattr(args, "quick", False) else (DEFAULT_TRACK,)
+    others = tuple(getattr(args, "other_tracks", None) or {})
+    return (*QUICK_TRACKS, *others) if getattr(args, "quick", False) else (DEFAULT_TRACK,)
 
 
 def grid_of(args: argparse.Namespace) -> Any:
@@ -87,11 +104,19 @@ def grid_of(args: argparse.Namespace) -> Any:
 def full_dir(args: argparse.Namespace) -> Path:
     """The grid's own results directory (what a run writes unless it is a subset)."""
     track = track_of(args)
+    other = (getattr(args, "other_tracks", None) or {}).get(track)
+    if other is not None:
+        return other.quick_out if args.quick else other.out
     if track == "skill":
         return QUICK_SKILL_BENCH if args.quick else SKILL_BENCH
     if track == "newdemo":
         return QUICK_NEWDEMO_BENCH if args.quick else NEWDEMO_BENCH
     return QUICK_BENCH if args.quick else FULL_BENCH
+
+
+def track_dir(args: argparse.Namespace, track: str) -> Path:
+    """:func:`full_dir` of ``args`` on ``track``."""
+    return full_dir(argparse.Namespace(**{**vars(args), "track": track}))
 
 
 PACKAGE_RESULTS: Path | None = persistence.checkout_results()
@@ -273,23 +298,42 @@ def plans_of(args: argparse.Namespace) -> list[_Plan]:
     if len(tracks) > 1 and args.out:
         raise UsageError(
             f"--quick without --track runs the {' and '.join(tracks)} tracks, each into its own folder "
-            f"({', '.join(str(full_dir(argparse.Namespace(track=t, quick=True))) for t in tracks)}); "
+            f"({', '.join(str(track_dir(args, t)) for t in tracks)}); "
             "--out names one: add --track " + " or --track ".join(tracks)
         )
     plans: list[_Plan] = []
     empty: list[EmptySelection] = []
+    others = getattr(args, "other_tracks", None) or {}
     for track in tracks:
         try:
-            plans.append(_plan(argparse.Namespace(**{**vars(args), "track": track})))
+            one = argparse.Namespace(**{**vars(args), "track": track})
+            if track in others:
+                others[track].select(one)  # it runs after the bench's tracks, by its own runner
+                continue
+            plans.append(_plan(one))
         except EmptySelection as error:
             if len(tracks) == 1:
                 raise
             empty.append(error)
-    if not plans:
+    if len(empty) == len(tracks):
         raise EmptySelection("; ".join(str(e) for e in empty))
     for skipped in empty:
         print(f"rds-gym: note: {skipped}; that track is skipped", file=sys.stderr)
     return plans
+
+
+def other_tracks_of(args: argparse.Namespace) -> list[str]:
+    """The added tracks (:class:`OtherTrack`) a command line runs: those of :func:`tracks_of` whose
+    selection leaves them something (:func:`plans_of` has said which it skips)."""
+    others = getattr(args, "other_tracks", None) or {}
+    out = []
+    for track in (t for t in tracks_of(args) if t in others):
+        try:
+            others[track].select(argparse.Namespace(**{**vars(args), "track": track}))
+        except EmptySelection:
+            continue
+        out.append(track)
+    return out
 
 
 class _Progress:
@@ -395,10 +439,16 @@ def run(args: argparse.Namespace) -> int:
     for b in bad:
         print(f"rds-gym: warning: ignored and recomputed {b['file']}: {b['error']}", file=sys.stderr)
     failed = 0
+    several = len(tracks_of(args)) > 1
     for p in plans:
-        if len(plans) > 1:
+        if several:
             print(f"\n## The {p.track} track ({p.out}/)\n")
         failed += _summarise(p, new.get(p.track, []), t0)
+    others = getattr(args, "other_tracks", None) or {}
+    for track in other_tracks_of(args):
+        if several:
+            print(f"\n## The {track} track ({track_dir(args, track)}/)\n")
+        failed += others[track].run(args)
     return 1 if failed else 0
 
 
@@ -466,9 +516,12 @@ def _summarise(plan: _Plan, new: list[dict], t0: float) -> int:
     return len(failed)
 
 
-def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
+def add_parser(
+    subparsers: Any, partial_root: Path, other_tracks: dict[str, OtherTrack] | None = None
+) -> argparse.ArgumentParser:
     """Add the ``bench`` sub-command to ``subparsers``; a subset run outside the grid writes under
-    ``partial_root``."""
+    ``partial_root``; ``other_tracks`` are the tracks the command line adds (:class:`OtherTrack`)."""
+    others = dict(other_tracks or {})
     b = subparsers.add_parser(
         "bench",
         help="DS agents against learned baselines, the skill track by default → results/skill/ (resumable)",
@@ -478,17 +531,24 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
         action="store_true",
         help="a smoke test of the wiring (one or two shapes, short learned runs; a few minutes): without "
         "--track, the quick grids of the skill and the offsets tracks → results/skill-quick/ and "
-        "results/bench-quick/; with --track, that track's alone",
+        "results/bench-quick/"
+        + "".join(f" and of the {t} track → {o.quick_out}/" for t, o in others.items())
+        + "; with --track, that track's alone",
     )
     b.add_argument(
         "--track",
-        choices=TRACK_NAMES,
+        choices=(*TRACK_NAMES, *others),
         default=None,
         help="skill (the default): the paper's setting, no agent observes the scored demonstration "
         "(reference agents as floor and ceiling; 8 test shapes) → results/skill/; offsets: the earlier "
         "protocol (learned agents observe the scored demonstration) → results/bench/; newdemo: the skill "
         "track's shapes, each start's demonstration handed to the agent before its episode (its update "
-        "time recorded) → results/newdemo/",
+        "time recorded) → results/newdemo/"
+        + (
+            "; teach: a simulated teacher corrects each learner, what the teacher pays → results/teach/"
+            if "teach" in others
+            else ""
+        ),
     )
     b.add_argument(
         "--out",
@@ -536,5 +596,5 @@ def add_parser(subparsers: Any, partial_root: Path) -> argparse.ArgumentParser:
     )
     b.add_argument("--no-figures", action="store_true")
     b.add_argument("--no-progress", action="store_true")
-    b.set_defaults(func=run, partial_root=partial_root)
+    b.set_defaults(func=run, partial_root=partial_root, other_tracks=others)
     return b

@@ -16,7 +16,7 @@ import sys
 import time
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +31,18 @@ from rds_gym.teach.session import (
     write_record,
 )
 
-__all__ = ["GRID_LEARNERS", "add_parser", "run", "write_summary", "QUICK"]
+__all__ = [
+    "GRID_LEARNERS", "QUICK", "QUICK_OUT", "TEACH_OUT", "add_parser", "bench_selection", "bench_track", "run",
+    "run_grid", "write_summary",
+]  # fmt: skip
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
+TEACH_OUT = Path("results/teach")
+"""Where the default grid writes (``--out``'s default)."""
+QUICK_OUT = Path("results/teach-quick")
+"""Where ``--quick`` writes without ``--out``: its sessions are shorter (K = 2), so they never sit
+beside the default grid's, where a rerun would take them for the grid's and skip them."""
 
 GRID_LEARNERS: dict[str, tuple[str, ...]] = {
     LASA: ("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc"),
@@ -44,8 +52,10 @@ GRID_LEARNERS: dict[str, tuple[str, ...]] = {
 ``Linear+LMDS`` has it; cut to keep the grid within its time), LMDS on JointReshape (LMDS is 2-D/3-D
 only), ``bc`` on JointReshape (the bench's behaviour cloning clones LasaDraw's demonstrations only)."""
 
-QUICK = {"envs": [LASA], "shapes": ["Angle"], "seeds": [0], "learners": ["Linear+RDS", "DMP"], "episodes": 2,
-         "eval_every": 2}  # fmt: skip
+QUICK: dict[str, Any] = {
+    "envs": [LASA], "shapes": ["Angle"], "seeds": [0], "learners": ["Linear+RDS", "DMP"], "episodes": 2,
+    "eval_every": 2,
+}  # fmt: skip
 """``--quick``: one shape, one seed, two learners, two episodes (well under two minutes)."""
 
 
@@ -58,7 +68,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--out", default="results/teach", help="output directory (default results/teach)")
+    p.add_argument("--out", help=f"output directory (default {TEACH_OUT}; {QUICK_OUT} with --quick)")
     p.add_argument("--envs", nargs="+", choices=(LASA, JOINT), default=[LASA, JOINT])
     p.add_argument("--shapes", nargs="+", metavar="SHAPE", default=list(TEST_SHAPES),
                    help=f"LASA shapes (default the test shapes {' '.join(TEST_SHAPES)})")  # fmt: skip
@@ -68,7 +78,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--eval-every", type=int, default=SessionPlan().eval_every, help="episodes between evaluations"
     )
-    p.add_argument("--quick", action="store_true", help="1 shape, 1 seed, 2 learners, 2 episodes")
+    p.add_argument(
+        "--quick", action="store_true", help=f"1 shape, 1 seed, 2 learners, 2 episodes → {QUICK_OUT}/"
+    )
     p.add_argument("--summary-only", action="store_true", help="rewrite the summary from OUT/runs")
     p.add_argument(
         "--tune", action="store_true",
@@ -154,20 +166,53 @@ def run(args: argparse.Namespace) -> int:
 
         return run_web(args)
     if args.tune:
-        print(f"wrote {tune(Path(args.out), int(args.episodes), int(args.eval_every))}")
+        print(f"wrote {tune(Path(args.out or TEACH_OUT), int(args.episodes), int(args.eval_every))}")
         return 0
     if args.quick:
         for key, value in QUICK.items():
             setattr(args, key, value)
-    root = Path(args.out)
+    root = Path(args.out) if args.out else (QUICK_OUT if args.quick else TEACH_OUT)
     command = (
         "rds-gym teach " + " ".join(shlex.quote(a) for a in sys.argv[2:])
         if sys.argv[1:2] == ["teach"]
         else None
     )
-    if not args.summary_only:
-        plan = replace(SessionPlan(), episodes=int(args.episodes), eval_every=int(args.eval_every))
-        todo = jobs(args)
+    plan = replace(SessionPlan(), episodes=int(args.episodes), eval_every=int(args.eval_every))
+    return run_grid(root, jobs(args), plan, command, summary_only=bool(args.summary_only))
+
+
+def check_plans(root: Path, todo: Sequence[tuple[str, str | None, int, str]], plan: SessionPlan) -> None:
+    """Refuse (:class:`~rds_gym.validation.UsageError`, before anything runs) a grid whose sessions are
+    recorded in ``root`` under another plan (K, evaluation interval, teacher settings): a rerun skips a
+    recorded session, so it would table the other plan's as this one's."""
+    from rds_gym import validation
+    from rds_gym.validation import UsageError
+
+    want = {"episodes": plan.episodes, "eval_every": plan.eval_every, "teacher": asdict(plan.teacher)}
+    for env_id, shape, seed, name in todo:
+        path = record_path(root, env_id, shape, name, seed)
+        if not path.is_file():
+            continue
+        rec = validation.read_json_file(path, "teaching record", max_bytes=64 * 1024 * 1024)
+        if rec.get("plan") != want:
+            raise UsageError(
+                f"{path} was run with the plan {rec.get('plan')}; this grid's is {want}. A rerun would "
+                "skip it and table it as this plan's: nothing was run; use another --out"
+            )
+
+
+def run_grid(
+    root: Path,
+    todo: Sequence[tuple[str, str | None, int, str]],
+    plan: SessionPlan,
+    command: str | None = None,
+    summary_only: bool = False,
+) -> int:
+    """Run the sessions ``todo`` (``(env_id, shape, seed, learner)``) that ``root/runs/`` does not hold
+    yet, each written as it ends, then rewrite the summary from every record there; the exit status."""
+    root = Path(root)
+    if not summary_only:
+        check_plans(root, todo, plan)
         for i, (env_id, shape, seed, name) in enumerate(todo):
             path = record_path(root, env_id, shape, name, seed)
             if path.is_file():
@@ -192,6 +237,78 @@ def run(args: argparse.Namespace) -> int:
     summary = write_summary(root, command)
     print(f"wrote {summary}")
     return 0
+
+
+def bench_selection(
+    args: argparse.Namespace,
+) -> tuple[Path, list[tuple[str, str | None, int, str]], SessionPlan, str]:
+    """``rds-gym bench --track teach`` (and the teach part of ``rds-gym bench --quick``): this command's
+    grid from the bench's selection, as ``(out, sessions, plan, command line)``. ``--agents`` names
+    learners (the bench's other agents select none here; a name neither knows is refused), ``--shapes``
+    LASA shapes (``JointReshape`` the joint-space sessions, as on the bench), ``--seeds`` seeds;
+    ``--part ds`` the DS learners, ``--part learned`` the others; ``--summary-only`` /
+    ``--figures-only`` rewrite the summary; ``--out`` (one track only) else :data:`TEACH_OUT` or, with
+    ``--quick``, :data:`QUICK_OUT`.
+    :class:`~rds_gym.bench.command.EmptySelection` when it leaves no session."""
+    from rds_gym.bench.command import EmptySelection, agent_names
+    from rds_gym.bench.protocol import TEST_SHAPES
+    from rds_gym.data import lasa
+    from rds_gym.teach.learners import INCREMENTAL_DS, LEARNERS, REFIT_DS
+    from rds_gym.validation import UsageError
+
+    quick = bool(args.quick)
+    learners = [a for a in args.agents if a in LEARNERS] if args.agents else None
+    if args.agents:
+        unknown = [a for a in args.agents if a not in LEARNERS and a not in agent_names()]
+        if unknown:
+            raise UsageError(
+                f"unknown agent(s) {', '.join(unknown)}; the teach track's learners: {', '.join(LEARNERS)}"
+            )
+        if not learners:
+            raise EmptySelection(
+                f"no learner of the teach track among {', '.join(args.agents)} ({', '.join(LEARNERS)})"
+            )
+    envs, shapes = (
+        (list(QUICK["envs"]), list(QUICK["shapes"])) if quick else ([LASA, JOINT], list(TEST_SHAPES))
+    )
+    if args.shapes:
+        unknown = [s for s in args.shapes if s != "JointReshape" and s not in lasa.SINGLE_NAMES]
+        if unknown:
+            raise UsageError(f"unknown shape(s) {', '.join(unknown)}")
+        shapes = [s for s in args.shapes if s != "JointReshape"]
+        envs = ([LASA] if shapes else []) + ([JOINT] if "JointReshape" in args.shapes else [])
+    seeds = list(args.seeds) if args.seeds else (list(QUICK["seeds"]) if quick else [0, 1, 2])
+    grid_args = argparse.Namespace(
+        envs=envs,
+        shapes=shapes,
+        seeds=seeds,
+        learners=learners or (list(QUICK["learners"]) if quick else None),
+    )
+    todo = jobs(grid_args)
+    if args.part:
+        ds = set(INCREMENTAL_DS) | set(REFIT_DS)
+        todo = [j for j in todo if (j[3] in ds) == (args.part == "ds")]
+    if not todo:
+        raise EmptySelection("the selection leaves no teaching session on the teach track")
+    plan = SessionPlan()
+    if quick:
+        plan = replace(plan, episodes=int(QUICK["episodes"]), eval_every=int(QUICK["eval_every"]))
+    root = Path(args.out) if args.out else (QUICK_OUT if quick else TEACH_OUT)
+    command = "rds-gym bench --track teach" + (" --quick" if quick else "")
+    for flag, value in (("--agents", args.agents), ("--shapes", args.shapes), ("--seeds", args.seeds)):
+        if value:
+            command += f" {flag} " + " ".join(map(str, value))
+    if args.part:
+        command += f" --part {args.part}"
+    if args.out:
+        command += f" --out {args.out}"
+    return root, todo, plan, command
+
+
+def bench_track(args: argparse.Namespace) -> int:
+    """Run :func:`bench_selection`'s grid (``--summary-only`` / ``--figures-only``: rewrite its summary)."""
+    root, todo, plan, command = bench_selection(args)
+    return run_grid(root, todo, plan, command, summary_only=bool(args.summary_only or args.figures_only))
 
 
 def load_records(root: Path) -> list[dict[str, Any]]:
