@@ -205,8 +205,8 @@ def load_records(root: Path) -> list[dict[str, Any]]:
 
 SESSION_FIELDS = (
     "env_id", "shape", "learner", "seed", "episodes", "teacher_seconds", "interventions", "update_seconds",
-    "env_samples", "fit_seconds", "initial_score", "final_score", "final_success", "final_stall_rate",
-    "unstable_evaluations", "update_errors", "seconds_to_target",
+    "env_samples", "fit_env_samples", "fit_seconds", "initial_score", "final_score", "final_success",
+    "final_stall_rate", "unstable_evaluations", "update_errors", "seconds_to_target",
 )  # fmt: skip
 EVAL_FIELDS = (
     "env_id", "shape", "learner", "seed", "after_episodes", "teacher_seconds", "interventions",
@@ -221,7 +221,8 @@ def session_row(rec: dict[str, Any]) -> dict[str, Any]:
         "env_id": rec["env_id"], "shape": rec["shape"], "learner": rec["learner"], "seed": rec["seed"],
         "episodes": rec["plan"]["episodes"], "teacher_seconds": rec["teacher_seconds"],
         "interventions": rec["interventions"], "update_seconds": rec["update_seconds"],
-        "env_samples": rec["env_samples"], "fit_seconds": rec["fit_seconds"],
+        "env_samples": rec["env_samples"], "fit_env_samples": rec.get("fit_env_samples", 0),
+        "fit_seconds": rec["fit_seconds"],
         "initial_score": evs[0]["score"], "final_score": evs[-1]["score"],
         "final_success": evs[-1]["success"],
         "final_stall_rate": evs[-1]["stall_rate"], "unstable_evaluations": rec["unstable_evaluations"],
@@ -279,6 +280,7 @@ def learner_table(records: list[dict[str, Any]], env_id: str) -> list[dict[str, 
                 "interventions": float(np.mean([r["interventions"] for r in recs])),
                 "update_s": float(np.mean([r["update_seconds"] for r in recs])),
                 "env_samples": int(sum(r["env_samples"] for r in recs)),
+                "fit_env_samples": int(sum(r.get("fit_env_samples", 0) for r in recs)),
                 "initial": float(np.mean([r["evaluations"][0]["score"] for r in recs])),
                 "final_mean": float(np.mean([r["evaluations"][-1]["score"] for r in recs])),
                 "final_iqm": final,
@@ -322,8 +324,10 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         "learner "
         "from held-out and offset starts and takes over where the arm strays or stalls; the learner updates "
         "after each episode on the teacher's segments by its own path (incremental DS: `add_demonstration` "
-        "and its c̄ rule; SEDS, DMP: refit; bc: HG-DAgger). Evaluations run without the teacher on other "
-        "starts. Score: each evaluation episode's SEA normalised between the unreshaped base DS (0) and the "
+        "and its c̄ rule; SEDS, DMP: refit; bc: HG-DAgger; sac-demo: the teacher's steps into its "
+        "demonstration buffer, its own into its replay, then more SAC steps). Evaluations run without the "
+        "teacher on other starts. Score: each evaluation episode's SEA normalised between the unreshaped "
+        "base DS (0) and the "
         f"tracker (1), as the skill track; the target ({TARGET_SCORE}) counts only at an evaluation in which "
         "no start stalls or diverges. Intervals: 95 % bootstrap over sessions (seeds × shapes, stratified by "
         "shape); a session that never reaches the target enters the median as not reached.",
@@ -344,9 +348,9 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         lines += [f"## {env_id}", ""]
         lines += [
             "| learner | sessions | teacher s to target (median [95 % CI]) | reached | teacher s (median) | "
-            "interventions / session | update s / session | env samples | score before | final score "
-            "(mean) | final score IQM [95 % CI] | success | stall rate | unstable evaluations |",
-            "|" + " --- |" * 14,
+            "interventions / session | update s / session | env samples | env samples (fit) | score before | "
+            "final score (mean) | final score IQM [95 % CI] | success | stall rate | unstable evaluations |",
+            "|" + " --- |" * 15,
         ]
         for r in rows:
             est, lo, hi = r["to_target"]
@@ -356,7 +360,8 @@ def write_summary(root: Path, command: str | None = None) -> Path:
             cells = [
                 r["learner"], f"{r['sessions']} ({r['shapes']} shape(s))", tt,
                 f"{r['reached']}/{r['sessions']}", f"{r['teacher_s']:.2f}", f"{r['interventions']:.1f}",
-                f"{r['update_s']:.2f}", str(r["env_samples"]), f"{r['initial']:.2f}",
+                f"{r['update_s']:.2f}", str(r["env_samples"]), str(r["fit_env_samples"]),
+                f"{r['initial']:.2f}",
                 f"{r['final_mean']:.2f}", iqm_s, f"{r['success']:.0%}", f"{r['stall']:.0%}",
                 f"{r['unstable']}/{r['evaluations']}",
             ]  # fmt: skip
@@ -369,7 +374,9 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         "Columns: *teacher s to target*: cumulative seconds the teacher was in control before the first "
         "stable evaluation scoring at least the target; *update s*: the learner's update wall clock summed "
         "over the session; *env samples*: environment steps the updates took (the teaching episodes "
-        "themselves are not counted: every learner runs the same K); *unstable evaluations*: evaluations "
+        "themselves are not counted: every learner runs the same K); *env samples (fit)*: environment "
+        "steps of the learners' fits (sac-demo: its demonstration rollouts and SAC learning; 0 for a fit "
+        "that steps none); *unstable evaluations*: evaluations "
         "after teaching began in which some start stalled or diverged (of all such evaluations).",
         "",
     ]

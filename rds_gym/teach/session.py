@@ -14,6 +14,9 @@ Session
     ``episodes`` teaching episodes (:func:`rds_gym.teach.teacher.teach_episode`), updating after each
     on its take-over segments (:meth:`rds_gym.teach.learners.Learner.update`; an episode without a
     take-over updates nothing), and is evaluated again every ``eval_every`` episodes and after the last.
+    An RL learner (``sac-demo``) updates on the episode's transitions instead (the teacher's steps and
+    its own: it updates after every episode), and its fit's environment steps are recorded
+    (``fit_env_samples``; 0 for the learners whose fit steps none).
     An evaluation runs the bench's episode (:func:`rds_gym.bench.evaluate.run_episode`) from every
     evaluation start without the teacher.
 Scores
@@ -272,15 +275,36 @@ def run_session(
     learner_opts: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One teaching session (module docstring); returns its record (JSON-ready)."""
-    import gymnasium as gym
-
     from rds_gym.teach.learners import make_learner
 
     t_start = time.perf_counter()
-    teach_starts, eval_starts = starts_for(env_id)
+    _, eval_starts = starts_for(env_id)
     floor, ceiling = _anchors(env_id, shape, eval_starts)
     learner = make_learner(learner_name, env_id, shape, seed, **(learner_opts or {}))
+    try:
+        record = _teach(learner, learner_name, env_id, shape, seed, plan, floor, ceiling)
+    finally:
+        learner.close()
+    record["wall_seconds"] = time.perf_counter() - t_start
+    return record
+
+
+def _teach(
+    learner: Any,
+    learner_name: str,
+    env_id: str,
+    shape: str | None,
+    seed: int,
+    plan: SessionPlan,
+    floor: float,
+    ceiling: float,
+) -> dict[str, Any]:
+    """The session of a fitted ``learner`` (:func:`run_session`), its record without the wall clock."""
+    import gymnasium as gym
+
+    teach_starts, eval_starts = starts_for(env_id)
     fit_seconds = float(getattr(learner, "fit_seconds", 0.0))
+    fit_env_samples = int(getattr(learner, "fit_env_samples", 0))
     evaluations = []
     teacher_s = 0.0
     interventions = 0
@@ -310,7 +334,7 @@ def run_session(
             teacher_s += ep.teacher_seconds
             interventions += ep.interventions
             try:
-                rec = learner.update(ep.segments(spec), ep.pairs())
+                rec = learner.update(ep.segments(spec), ep.pairs(), transitions=ep.transitions)
                 update = {**asdict(rec), "error": None}
             except Exception as exc:  # an update that fails changes nothing (all or nothing): recorded
                 update = {"error": f"{type(exc).__name__}: {exc}", "seconds": 0.0, "env_samples": 0}
@@ -333,6 +357,7 @@ def run_session(
         "target_score": TARGET_SCORE,
         "anchors": {"floor": floor, "ceiling": ceiling},
         "fit_seconds": fit_seconds,
+        "fit_env_samples": fit_env_samples,
         "teacher_seconds": teacher_s,
         "interventions": interventions,
         "update_seconds": update_s,
@@ -342,7 +367,6 @@ def run_session(
         "seconds_to_target": reached,
         "evaluations": evaluations,
         "episodes": episodes,
-        "wall_seconds": time.perf_counter() - t_start,
     }
 
 

@@ -36,6 +36,11 @@ What it teaches
     measured positions: their finite differences carry the arm's lag (near rest for the first steps of
     a take-over from a start at rest), and a point taught with velocity near 0 away from the goal is an
     equilibrium RDS learns (a stall); what a teacher means is the velocity it commands.
+What an RL learner takes
+    Every step of the episode as a transition (:class:`Transitions`, :attr:`TeachingEpisode.transitions`:
+    the observation, the executed action, the reward, the next observation, whether the episode
+    terminated or was truncated there, and who drove the step), the raw observations of the episode's
+    environment: the teacher's steps are demonstration data, the learner's own are its online data.
 """
 
 from __future__ import annotations
@@ -50,7 +55,15 @@ from rds_gym import metrics, validation
 from rds_gym.data import Demonstration
 from rds_gym.teach.correction import correction_from_path
 
-__all__ = ["Intent", "TeacherSettings", "TakeOver", "TeachingEpisode", "teach_episode", "DEFAULT_TEACHER"]
+__all__ = [
+    "DEFAULT_TEACHER",
+    "Intent",
+    "TakeOver",
+    "TeacherSettings",
+    "TeachingEpisode",
+    "Transitions",
+    "teach_episode",
+]
 
 
 @dataclass(frozen=True)
@@ -183,6 +196,65 @@ class TakeOver:
         return len(self.actions)
 
 
+@dataclass(frozen=True)
+class Transitions:
+    """An episode's steps as an RL learner stores them: row ``k`` is step ``k``.
+
+    Attributes
+    ----------
+    obs : ``(n, n_obs)`` the raw observation the step was taken from.
+    actions : ``(n, dim)`` the executed action (the teacher's while it drove, else the learner's),
+        clipped into the action space ``[-1, 1]`` as the environment applies it.
+    rewards : ``(n,)`` the environment's reward.
+    next_obs : ``(n, n_obs)`` the raw observation after the step (the final one, not a reset's).
+    terminated, truncated : ``(n,)`` booleans: the episode ended in a terminal state (no bootstrap) /
+        was cut by its time limit (bootstrap from ``next_obs``).
+    teacher : ``(n,)`` booleans: the teacher drove the step.
+    """
+
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_obs: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    teacher: np.ndarray
+
+    def __post_init__(self) -> None:
+        obs = validation.finite_array("transitions.obs", self.obs, ndim=2)
+        n = obs.shape[0]
+        nxt = validation.finite_array("transitions.next_obs", self.next_obs, ndim=2)
+        actions = validation.finite_array("transitions.actions", self.actions, ndim=2)
+        rewards = validation.finite_array("transitions.rewards", self.rewards, ndim=1)
+        if nxt.shape != obs.shape or actions.shape[0] != n or rewards.shape != (n,):
+            raise ValueError(
+                f"transitions must have one row per step: obs {obs.shape}, next_obs {nxt.shape}, actions "
+                f"{actions.shape}, rewards {rewards.shape}"
+            )
+        flags = {}
+        for name in ("terminated", "truncated", "teacher"):
+            arr = np.asarray(getattr(self, name))
+            if arr.shape != (n,) or arr.dtype.kind not in "bi":
+                raise ValueError(
+                    f"transitions.{name} must be {n} booleans, got shape {arr.shape} {arr.dtype}"
+                )
+            flags[name] = arr.astype(bool)
+        object.__setattr__(self, "obs", obs.astype(np.float32))
+        object.__setattr__(self, "next_obs", nxt.astype(np.float32))
+        object.__setattr__(self, "actions", np.clip(actions, -1.0, 1.0).astype(np.float32))
+        object.__setattr__(self, "rewards", rewards.astype(np.float32))
+        for name, arr in flags.items():
+            object.__setattr__(self, name, arr)
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+    @property
+    def n_teacher(self) -> int:
+        """Steps the teacher drove."""
+        return int(self.teacher.sum())
+
+
 @dataclass
 class TeachingEpisode:
     """One episode with the teacher watching: its record and its take-overs."""
@@ -199,6 +271,8 @@ class TeachingEpisode:
     """``(steps + 1,)``: each path point's distance to the intent, as the teacher measured it."""
     take_overs: list[TakeOver]
     control_dt: float
+    transitions: Transitions | None = None
+    """Every step of the episode (:class:`Transitions`), for a learner that learns from them."""
 
     @property
     def teacher_seconds(self) -> float:
@@ -292,6 +366,7 @@ def teach_episode(
     close = 0
     k = 0
     terminated = truncated = False
+    steps: dict[str, list[Any]] = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "term", "trunc")}
     while True:
         learner_action, state = agent.predict(
             np.asarray(obs)[None], state=state, episode_start=first, deterministic=True
@@ -325,7 +400,16 @@ def teach_episode(
             current.actions.append(np.asarray(action, dtype=float).copy())
         else:
             action = np.asarray(learner_action)[0]
-        obs, _, terminated, truncated, info = env.step(action)
+        steps["obs"].append(np.asarray(obs, dtype=np.float32).copy())
+        steps["actions"].append(np.asarray(action, dtype=np.float32).copy())
+        obs, reward, terminated, truncated, info = env.step(action)
+        for key, value in (
+            ("rewards", reward),
+            ("next_obs", obs),
+            ("term", terminated),
+            ("trunc", truncated),
+        ):
+            steps[key].append(np.asarray(value).copy())
         k += 1
         x = spec.position(obs)
         path.append(x)
@@ -361,4 +445,13 @@ def teach_episode(
         distance=np.asarray(distances),
         take_overs=take_overs,
         control_dt=dt,
+        transitions=Transitions(
+            obs=np.stack(steps["obs"]),
+            actions=np.stack(steps["actions"]),
+            rewards=np.asarray(steps["rewards"], dtype=float),
+            next_obs=np.stack(steps["next_obs"]),
+            terminated=np.asarray(steps["term"], dtype=bool),
+            truncated=np.asarray(steps["trunc"], dtype=bool),
+            teacher=np.asarray(driven[1:], dtype=bool),
+        ),
     )
