@@ -7,7 +7,7 @@ import pytest
 
 from rds_gym.data import Demonstration
 from rds_gym.teach import MAX_CORRECTION_POINTS, CorrectionError, correction_from_path
-from rds_gym.teach.learners import LEARNERS, UpdateRecord, make_learner
+from rds_gym.teach.learners import LEARNERS, RL_LEARNERS, UpdateRecord, make_learner
 
 LASA = "rds_gym/LasaDraw-v0"
 FAST_RDS = {"optimize_hyperparameters": False, "squared_length_scale": 100.0}
@@ -79,9 +79,11 @@ def test_learner_names_cover_the_registry_paths():
     from rds_gym.catalogue import get_method
 
     for name in LEARNERS:
-        if name != "bc":
+        if name not in ("bc", *RL_LEARNERS):
             get_method(name)  # every DS learner is a registry name
-    assert {"Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "SEDS", "DMP", "bc"} <= set(LEARNERS)
+    assert {"Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "SEDS", "DMP", "bc", "sac-demo"} <= set(
+        LEARNERS
+    )
     with pytest.raises(ValueError, match="learner"):
         make_learner("nope", LASA, "Angle", 0)
 
