@@ -328,7 +328,8 @@ def teach_episode(
 
     The agent is asked for its action at every step, also while the teacher drives (its own state,
     e.g. RDS's clock, goes on as in any episode); the teacher's action replaces it then.
-    ``on_step(k, x, teacher_in_control)`` is called after every step (figures, tests).
+    ``on_step(k, x, teacher_in_control)`` is called after every step (figures, tests). Every step is
+    recorded in the episode's :attr:`TeachingEpisode.transitions` (an RL learner's data).
     """
     from rds_gym.bench.evaluate import start_with_offset
     from rds_gym.envs import task_spec
