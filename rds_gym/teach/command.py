@@ -45,8 +45,18 @@ QUICK_OUT = Path("results/teach-quick")
 beside the default grid's, where a rerun would take them for the grid's and skip them."""
 
 GRID_LEARNERS: dict[str, tuple[str, ...]] = {
-    LASA: ("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc"),
-    JOINT: ("Linear+RDS", "SEDS+RDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP"),
+    LASA: (
+        "Linear+RDS",
+        "SEDS+RDS",
+        "Linear+LMDS",
+        "GP+CLFDM",
+        "GP+CLFDM+RDS",
+        "SEDS",
+        "DMP",
+        "bc",
+        "sac-demo",
+    ),
+    JOINT: ("Linear+RDS", "SEDS+RDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "sac-demo"),
 }
 """The learners of the default grid. Left out: ``SEDS+LMDS`` (LMDS's update path on another base,
 ``Linear+LMDS`` has it; cut to keep the grid within its time), LMDS on JointReshape (LMDS is 2-D/3-D

@@ -71,6 +71,7 @@ __all__ = [
     "REFIT_DS",
     "RL_FIT_TIMESTEPS",
     "RL_LEARNERS",
+    "STROKE_LEARNERS",
     "RL_UPDATE_TIMESTEPS",
     "BCLearner",
     "DSLearner",
@@ -96,6 +97,10 @@ RL_LEARNERS: tuple[str, ...] = ("sac-demo",)
 
 LEARNERS: tuple[str, ...] = (*INCREMENTAL_DS, *REFIT_DS, "bc", *RL_LEARNERS)
 """Every learner :func:`make_learner` builds, by name."""
+
+STROKE_LEARNERS: tuple[str, ...] = (*INCREMENTAL_DS, *REFIT_DS, "bc")
+"""The learners a drawn stroke can teach (the web page's): a stroke is a path, with no environment
+transitions, which is what the RL learner learns from."""
 
 RL_FIT_TIMESTEPS = 50_000
 """SAC learning steps of sac-demo's fit (after its demonstration rollouts): the SAC search's budget per

@@ -38,12 +38,14 @@ def add_web_arguments(parser: argparse.ArgumentParser) -> None:
     """The web teacher's options on ``rds-gym teach``: one shape, one learner, one seed (the grid's
     ``--shapes``, ``--learners``, ``--seeds`` are the simulated teacher's), the port, the pace, the start;
     ``--out`` is the teach command's own."""
-    from rds_gym.teach.learners import LEARNERS
+    from rds_gym.teach.learners import STROKE_LEARNERS
 
     g = parser.add_argument_group("a person as the teacher (--web)")
     g.add_argument("--web", action="store_true", help="serve a local page where you draw the corrections")
     g.add_argument("--shape", help=f"with --web: the LASA shape (default {DEFAULT_SHAPE})")
-    g.add_argument("--learner", choices=LEARNERS, help=f"with --web: the learner (default {DEFAULT_LEARNER})")
+    g.add_argument(
+        "--learner", choices=STROKE_LEARNERS, help=f"with --web: the learner (default {DEFAULT_LEARNER})"
+    )
     g.add_argument(
         "--seed", type=int, default=0, help="with --web: the learner's and the episodes' seed (default 0)"
     )

@@ -196,7 +196,7 @@ class WebTeacher:
     ----------
     out : directory for :data:`AGENT_FILE` and :data:`CORRECTIONS_FILE` (made if missing).
     shape : the LASA shape.
-    learner : a name in :data:`rds_gym.teach.learners.LEARNERS`.
+    learner : a name in :data:`rds_gym.teach.learners.STROKE_LEARNERS` (what a stroke can teach).
     seed : the learner's seed and the episodes' reset seed.
     start : the demonstration whose start the episodes use until the page picks another (default the
         first held-out one).
@@ -223,9 +223,9 @@ class WebTeacher:
 
         from rds_gym.agents.episodes import train_demos
         from rds_gym.envs import task_spec
-        from rds_gym.teach.learners import LEARNERS, make_learner
+        from rds_gym.teach.learners import STROKE_LEARNERS, make_learner
 
-        self.learner_name = validation.choice("learner", learner, tuple(LEARNERS))
+        self.learner_name = validation.choice("learner", learner, tuple(STROKE_LEARNERS))
         self.seed = validation.non_negative_int("seed", seed)
         pace = float(pace)
         if not (math.isfinite(pace) and pace >= 0):
