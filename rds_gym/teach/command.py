@@ -95,7 +95,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--tune", action="store_true",
         help=f"sweep the teacher's δ ({', '.join(f'{d:g}' for d in TUNE_DELTAS_MM)} mm) on the tuning shapes "
-        "with Linear+RDS, seed 0: OUT/tuning.md",
+        "with every learner but the RL one, seed 0: OUT/tuning.md",
     )  # fmt: skip
     from rds_gym.teach.web import add_web_arguments
 
@@ -127,10 +127,20 @@ def jobs(args: argparse.Namespace) -> list[tuple[str, str | None, int, str]]:
 TUNE_DELTAS_MM: tuple[float, ...] = (3.0, 5.0, 10.0)
 """The teacher's ``δ`` values ``--tune`` sweeps (LasaDraw, tuning shapes only)."""
 
+TUNE_LEARNERS: tuple[str, ...] = (
+    "Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc",
+)  # fmt: skip
+"""The learners ``--tune`` runs: LasaDraw's default grid but the RL learner (its sessions cost minutes
+each, the others' seconds; the sweep is about the teacher, which every learner meets the same way)."""
+
 
 def tune(root: Path, episodes: int, eval_every: int) -> Path:
-    """Sweep ``δ`` on :data:`~rds_gym.bench.protocol.TUNING_SHAPES` (Linear+RDS, seed 0); write
-    ``root/tuning.md`` (records under ``root/tuning/``, skipped if present)."""
+    """Sweep ``δ`` on :data:`~rds_gym.bench.protocol.TUNING_SHAPES` (:data:`TUNE_LEARNERS`, seed 0);
+    write ``root/tuning.md`` (records under ``root/tuning/``, skipped if present).
+
+    δ = 5 mm was stated before the sweep ran and is not chosen by it (the teacher is part of the
+    protocol, not a setting of a learner): the sweep shows how each learner's teacher time and outcome
+    move with δ, and whether the learners' order by teacher time at δ = 5 mm holds at the others."""
     from rds_gym import validation
     from rds_gym.bench.protocol import TUNING_SHAPES
     from rds_gym.teach.teacher import DEFAULT_TEACHER
@@ -138,32 +148,62 @@ def tune(root: Path, episodes: int, eval_every: int) -> Path:
     rows = []
     for delta in TUNE_DELTAS_MM:
         plan = SessionPlan(episodes, eval_every, replace(DEFAULT_TEACHER, delta_mm=delta))
-        for shape in TUNING_SHAPES:
-            path = record_path(root / "tuning" / f"delta_{delta:g}mm", LASA, shape, "Linear+RDS", 0)
-            if path.is_file():
-                rec = validation.read_json_file(path, "teaching record", max_bytes=64 * 1024 * 1024)
-            else:
-                rec = run_session("Linear+RDS", LASA, shape, 0, plan)
-                write_record(path, rec)
-                print(f"tune δ={delta:g} mm {shape}: teacher {rec['teacher_seconds']:.2f} s", flush=True)
-            rows.append((delta, shape, rec))
+        for name in TUNE_LEARNERS:
+            for shape in TUNING_SHAPES:
+                path = record_path(root / "tuning" / f"delta_{delta:g}mm", LASA, shape, name, 0)
+                if path.is_file():
+                    rec = validation.read_json_file(path, "teaching record", max_bytes=64 * 1024 * 1024)
+                else:
+                    rec = run_session(name, LASA, shape, 0, plan)
+                    write_record(path, rec)
+                    print(
+                        f"tune δ={delta:g} mm {name} {shape}: teacher {rec['teacher_seconds']:.2f} s",
+                        flush=True,
+                    )
+                rows.append((delta, name, shape, rec))
     lines = [
         "# Teacher's δ on the tuning shapes",
         "",
-        "`rds-gym teach --tune` (Linear+RDS, seed 0, the tuning shapes only; never reported as results). "
-        f"δ = {DEFAULT_TEACHER.delta_mm:g} mm was stated before this sweep ran (see "
-        "`rds_gym.teach.teacher.TeacherSettings`); the sweep shows how the teacher's effort and the "
-        "learner's outcome move with it.",
+        "`rds-gym teach --tune` (seed 0; the tuning shapes "
+        f"{', '.join(TUNING_SHAPES)} only, never reported as results; K = {episodes}, an evaluation every "
+        f"{eval_every}). δ = {DEFAULT_TEACHER.delta_mm:g} mm was stated before this sweep ran (see "
+        "`rds_gym.teach.teacher.TeacherSettings`) and is not chosen by it; the sweep shows how the "
+        "teacher's effort and each learner's outcome move with it. Per learner and δ: means over the "
+        "tuning shapes.",
         "",
-        "| δ (mm) | shape | teacher s | interventions | score before | final score | unstable evaluations |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| δ (mm) | learner | teacher s | interventions | score before | final score | reached target | "
+        "unstable evaluations |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for delta, shape, rec in rows:
-        evs = rec["evaluations"]
-        lines.append(
-            f"| {delta:g} | {shape} | {rec['teacher_seconds']:.2f} | {rec['interventions']} | "
-            f"{evs[0]['score']:.2f} | {evs[-1]['score']:.2f} | {rec['unstable_evaluations']}/{len(evs) - 1} |"
+    order: dict[float, list[str]] = {}
+    for delta in TUNE_DELTAS_MM:
+        means = []
+        for name in TUNE_LEARNERS:
+            recs = [r for d, n, _, r in rows if d == delta and n == name]
+            teacher = float(np.mean([r["teacher_seconds"] for r in recs]))
+            unstable = sum(r["unstable_evaluations"] for r in recs)
+            n_ev = sum(len(r["evaluations"]) - 1 for r in recs)
+            lines.append(
+                f"| {delta:g} | {name} | {teacher:.2f} | {np.mean([r['interventions'] for r in recs]):.1f} | "
+                f"{np.mean([r['evaluations'][0]['score'] for r in recs]):.2f} | "
+                f"{np.mean([r['evaluations'][-1]['score'] for r in recs]):.2f} | "
+                f"{sum(r['seconds_to_target'] is not None for r in recs)}/{len(recs)} | {unstable}/{n_ev} |"
+            )
+            means.append((teacher, name))
+        order[delta] = [n for _, n in sorted(means)]
+    stated = order[DEFAULT_TEACHER.delta_mm] if DEFAULT_TEACHER.delta_mm in order else None
+    lines += ["", "Learners by mean teacher seconds, least first:", ""]
+    for delta, names in order.items():
+        same = (
+            ""
+            if stated is None or delta == DEFAULT_TEACHER.delta_mm
+            else (
+                " (the same order as at the stated δ)"
+                if names == stated
+                else " (another order than at the stated δ)"
+            )
         )
+        lines.append(f"- δ = {delta:g} mm: {', '.join(names)}{same}")
     out = root / "tuning.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
