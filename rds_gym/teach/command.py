@@ -509,6 +509,7 @@ def write_summary(root: Path, command: str | None = None) -> Path:
             "",
         ]
     lines += _scope(records)
+    lines += least_teacher_time(records)
     figures = _figures(root, records)
     for env_id in sorted({r["env_id"] for r in records}):
         rows = learner_table(records, env_id)
@@ -549,6 +550,56 @@ def write_summary(root: Path, command: str | None = None) -> Path:
     ]
     out = root / "summary.md"
     out.write_text("\n".join(lines))
+    return out
+
+
+def least_teacher_time(records: list[dict[str, Any]]) -> list[str]:
+    """The summary's answer, per environment, from its own tables: which learner reaches the target
+    with the least teacher time (the least median of *teacher s to target*, then the most sessions
+    reaching it), by how much against the next, and what the RL learners spent in environment samples
+    (per session, fit and updates) for what they reached."""
+    from rds_gym.teach.learners import RL_LEARNERS
+
+    out = ["## Least teacher time to the target", ""]
+    for env_id in sorted({r["env_id"] for r in records}):
+        rows = learner_table(records, env_id)
+        reaching = [r for r in rows if r["reached"] > 0]
+        ranked = sorted(reaching, key=lambda r: (float(r["to_target"][0]), -r["reached"]))
+        if not ranked:
+            text = f"{env_id}: no learner reaches the target ({TARGET_SCORE}) in any session."
+        else:
+            best = ranked[0]
+            est, lo, hi = best["to_target"]
+            text = (
+                f"{env_id}: {best['learner']} reaches the target with the least teacher time: median "
+                f"{_seconds(est)} s [{_seconds(lo)}, {_seconds(hi)}] over its sessions, reached in "
+                f"{best['reached']}/{best['sessions']} (score before teaching {best['initial']:.2f})."
+            )
+            if len(ranked) > 1:
+                nxt = ranked[1]
+                n_est = float(nxt["to_target"][0])
+                gap = "" if n_est >= NOT_REACHED else f", {n_est - float(est):.2f} s more"
+                unit = " s" if n_est < NOT_REACHED else ""
+                text += (
+                    f" The next, {nxt['learner']}: median {_seconds(n_est)}{unit}, "
+                    f"reached in {nxt['reached']}/{nxt['sessions']}{gap}."
+                )
+            others = [r["learner"] for r in rows if r["reached"] == 0]
+            if others:
+                text += f" Never reached: {', '.join(others)}."
+        for name in RL_LEARNERS:
+            recs = [r for r in records if r["env_id"] == env_id and r["learner"] == name]
+            if not recs:
+                continue
+            fit = float(np.mean([r.get("fit_env_samples", 0) for r in recs]))
+            upd = float(np.mean([r["env_samples"] for r in recs]))
+            reached = sum(1 for r in recs if r["seconds_to_target"] is not None)
+            text += (
+                f" The RL learner {name} spent {fit:.0f} environment samples fitting and {upd:.0f} in its "
+                f"updates per session (mean over {len(recs)}), and reached the target in "
+                f"{reached}/{len(recs)}."
+            )
+        out += [text, ""]
     return out
 
 
