@@ -319,3 +319,35 @@ def test_a_grid_refuses_sessions_recorded_under_another_plan(tmp_path):
     with pytest.raises(UsageError, match="DMP__seed0.json was run with the plan.*use another --out"):
         run_grid(tmp_path, [(LASA, "Angle", 0, "DMP")], SessionPlan(), None)
     assert path.read_bytes() == before and not (tmp_path / "summary.md").exists()
+
+
+def _record(learner, shape, seed, to_target, before, after, env_samples=0, fit_env_samples=0):
+    ev = {"success": 1.0, "stall_rate": 0.0}
+    return {
+        "env_id": LASA, "learner": learner, "shape": shape, "seed": seed, "teacher_seconds": 3.0,
+        "interventions": 2, "update_seconds": 0.1, "env_samples": env_samples,
+        "fit_env_samples": fit_env_samples, "unstable_evaluations": 0, "seconds_to_target": to_target,
+        "evaluations": [{**ev, "score": before}, {**ev, "score": after}],
+    }  # fmt: skip
+
+
+def test_the_least_teacher_time_line_reads_the_table():
+    from rds_gym.teach.command import least_teacher_time
+
+    recs = [_record("A", s, k, 2.0 + k, 0.5, 0.95) for s in ("Angle", "Snake") for k in range(3)]
+    recs += [
+        _record("B", s, k, 5.0 if s == "Angle" else None, 0.3, 0.8)
+        for s in ("Angle", "Snake")
+        for k in range(3)
+    ]
+    recs += [_record("C", s, k, None, 0.1, 0.2) for s in ("Angle", "Snake") for k in range(3)]
+    recs += [
+        _record("sac-demo", s, k, None, 0.1, 0.3, 20000, 52000) for s in ("Angle", "Snake") for k in range(3)
+    ]
+    (text,) = [line for line in least_teacher_time(recs) if line.startswith(LASA)]
+    assert "A reaches the target with the least teacher time: median 3.00 s" in text
+    assert "reached in 6/6 (score before teaching 0.50)" in text
+    assert "The next, B: median not reached, reached in 3/6." in text  # 3 of 6: the median is not reached
+    assert "Never reached: sac-demo, C." in text  # in the table's order (the higher final score first)
+    assert "sac-demo spent 52000 environment samples fitting and 20000 in its updates" in text
+    assert "reached the target in 0/6" in text

@@ -417,6 +417,13 @@ def _seconds(v: float) -> str:
     return "not reached" if v >= NOT_REACHED else f"{v:.2f}"
 
 
+def upper_median(values: Any) -> float:
+    """The upper median: one of the sessions' own values (of an even number, the higher middle one), so
+    that a median over sessions half of which never reach the target is "not reached", not a mean of
+    a time and :data:`NOT_REACHED`."""
+    return float(np.quantile(np.asarray(values, dtype=float), 0.5, method="higher"))
+
+
 def learner_table(records: list[dict[str, Any]], env_id: str) -> list[dict[str, Any]]:
     """Per learner on ``env_id``: the summary's row (medians, rates, intervals over seeds × shapes)."""
     from rds_gym.bench.aggregate import interval_estimates
@@ -437,7 +444,7 @@ def learner_table(records: list[dict[str, Any]], env_id: str) -> list[dict[str, 
         to_target = [
             NOT_REACHED if r["seconds_to_target"] is None else float(r["seconds_to_target"]) for r in recs
         ]
-        est, lo, hi = bootstrap_ci([[v] for v in to_target], np.median, strata=[r["shape"] for r in recs])
+        est, lo, hi = bootstrap_ci([[v] for v in to_target], upper_median, strata=[r["shape"] for r in recs])
         rows.append(
             {
                 "learner": name,
@@ -540,7 +547,9 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         lines.append("")
     lines += [
         "Columns: *teacher s to target*: cumulative seconds the teacher was in control before the first "
-        "stable evaluation scoring at least the target; *update s*: the learner's update wall clock summed "
+        "stable evaluation scoring at least the target (the upper median over sessions, so it is a time "
+        "only if more than half of them reach the target); *update s*: the learner's update wall clock "
+        "summed "
         "over the session; *env samples*: environment steps the updates took (the teaching episodes "
         "themselves are not counted: every learner runs the same K); *env samples (fit)*: environment "
         "steps of the learners' fits (sac-demo: its demonstration rollouts and SAC learning; 0 for a fit "
