@@ -46,21 +46,16 @@ beside the default grid's, where a rerun would take them for the grid's and skip
 
 GRID_LEARNERS: dict[str, tuple[str, ...]] = {
     LASA: (
-        "Linear+RDS",
-        "SEDS+RDS",
-        "Linear+LMDS",
-        "GP+CLFDM",
-        "GP+CLFDM+RDS",
-        "SEDS",
-        "DMP",
-        "bc",
-        "sac-demo",
+        "Linear+RDS", "SEDS+RDS", "Linear+RDS-switch", "SEDS+RDS-switch", "Linear+LMDS", "SEDS+LMDS",
+        "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc", "sac-demo",
     ),
-    JOINT: ("Linear+RDS", "SEDS+RDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "sac-demo"),
-}
-"""The learners of the default grid. Left out: ``SEDS+LMDS`` (LMDS's update path on another base,
-``Linear+LMDS`` has it; cut to keep the grid within its time), LMDS on JointReshape (LMDS is 2-D/3-D
-only), ``bc`` on JointReshape (the bench's behaviour cloning clones LasaDraw's demonstrations only)."""
+    JOINT: (
+        "Linear+RDS", "SEDS+RDS", "Linear+RDS-switch", "SEDS+RDS-switch", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS",
+        "DMP", "sac-demo",
+    ),
+}  # fmt: skip
+"""The learners of the default grid: every learner of :data:`~rds_gym.teach.learners.LEARNERS` where
+it is defined (LMDS is 2-D/3-D only, so not on JointReshape)."""
 
 QUICK: dict[str, Any] = {
     "envs": [LASA], "shapes": ["Angle"], "seeds": [0], "learners": ["Linear+RDS", "DMP"], "episodes": 2,

@@ -84,10 +84,14 @@ __all__ = [
 
 INCREMENTAL_DS: tuple[str, ...] = (
     "Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "GP+CLFDM", "GP+CLFDM+RDS",
+    "Linear+RDS-switch", "SEDS+RDS-switch",
 )  # fmt: skip
-"""The registry's incremental DS methods of the paper's tables (``Method.incremental``; rds-gym's own
-variants ``-gated`` / ``-switch`` are left out: they are the bench's answers to stalls, not methods a
-person teaches). LMDS is defined in 2-D and 3-D only, so it is not a JointReshape (7-D) learner."""
+"""The registry's incremental DS methods (``Method.incremental``): the paper's tables', and the two
+``-switch`` variants of RDS (:mod:`rds_gym.generators.stall_switch`: the clock runs out early once the
+motion stands still away from the goal, the paper's Discussion's remedy for a spurious attractor,
+which a correction can create where the learned ``u`` cancels ``f``). ``Linear+RDS-gated`` is left
+out: it changes ``u`` only near the goal, where the teacher's stalls are not. LMDS is defined in 2-D
+and 3-D only, so it is not a JointReshape (7-D) learner."""
 
 REFIT_DS: tuple[str, ...] = ("SEDS", "DMP")
 """The registry's DS methods without ``partial_fit``: refitted on training + taught demonstrations."""
