@@ -181,8 +181,7 @@ def test_bad_configs_are_refused(variant: str, cfg: dict, match: str) -> None:
 def test_configs_have_defaults_and_resolve(variant: str) -> None:
     v = get_variant(variant)
     v.plan(v.load_config(LASA))
-    if variant != "bc":
-        v.plan(v.load_config("rds_gym/JointReshape-v0"))
+    v.plan(v.load_config("rds_gym/JointReshape-v0"))
 
 
 def test_search_refuses_test_shapes_and_samples_resolvable_configs() -> None:

@@ -7,19 +7,34 @@ arguments, :func:`rds_gym.envs.task_spec`, holds the observation layout and its 
 training demonstration and control time ``t_k = k * control_dt`` up to its end plus ``tail_s``, the
 observation is the one the environment would show an arm on the demonstration
 (:func:`demo_observation`: position, velocity, phase and, with the env's ``reference_offsets``, the
-reference points ahead relative to the position, built by the task's layout), labelled with the
-teacher's action there (:func:`rds_gym.agents.bc.teacher_action`). ``noisy_copies`` more copies
-perturb position and velocity with Gaussian noise, labelled by the teacher at the perturbed position
-(DART's idea without the rollouts): ``position_noise`` = 1 mm is the deviation DART's action noise
-0.2 (20 mm/s) causes under the teacher's tracking gain 5 /s, ``20 sqrt(0.025 / (2 * 5))`` = 1 mm, and
-``velocity_noise`` that 20 mm/s.
+reference points ahead relative to the position, built by the task's layout from the episode's
+guide, ``references[i]`` for a start on training demonstration ``i``), labelled with the teacher's
+action there (:func:`rds_gym.agents.bc.teacher_action`). ``noisy_copies`` more copies perturb
+position and velocity with Gaussian noise, labelled by the teacher at the perturbed position (DART's
+idea without the rollouts).
+
+Noise units. The section's ``position_noise`` and ``velocity_noise`` are given in LasaDraw's units,
+mm and mm/s at its top speed ``max_speed`` = 100 mm/s (:data:`NOISE_MAX_SPEED`), where they were
+derived and searched: DART's action noise 0.2 is ``velocity_noise`` = 0.2 x 100 = 20 mm/s, and the
+deviation it causes under the teacher's tracking gain 5 /s is ``position_noise`` =
+``20 sqrt(0.025 / (2 * 5))`` = 1 mm. Both are proportional to the top speed (the noise is in action
+units; the deviation is the velocity noise times ``sqrt(control_dt / (2 K))``), so a task applies
+them scaled by ``spec.max_speed / NOISE_MAX_SPEED`` (:func:`task_noise`): exactly the given values on
+LasaDraw (factor 1.0), and on JointReshape (``max_speed`` 2 rad/s, the same control step) 0.02 times
+them, the base's 0.02 rad and 0.4 rad/s (DART's 0.2 of 2 rad/s), the configured search best's
+0.035 rad and 0.53 rad/s. (The goal tolerance is no such scale: LasaDraw's 1 mm is LASA's precision,
+JointReshape's 0.27 rad what the arm holds under PPO's initial exploration noise; 1.77 tolerances
+there would be 0.48 rad per joint, more than half the demonstrated 0.92 rad line.) ``tracking_gain``
+(/s) and ``tail_s`` (s) have the same meaning in every task.
 
 The policy is SB3 PPO's ``MlpPolicy`` (so the agent saves, loads and evaluates like every learned
 agent), its Gaussian mean fitted by :func:`rds_gym.agents.bc.behaviour_clone` on observations
 normalised by statistics of the BC data, frozen. No PPO step is taken: the budget passed to
 ``train`` is unused and the agent records ``env_steps = 0``. Config ``configs/bc.yml`` (zoo format;
-its ``bc`` section in the file's top-level ``rds_gym_bc`` table, which the zoo never reads). LasaDraw
-only: its demonstrations are its references.
+its ``bc`` section in the file's top-level ``rds_gym_bc`` table, which the zoo never reads). Both
+environments: LasaDraw's references are its demonstrations; JointReshape's (the whole motions from
+the seven starts) are the training demonstrations sampled more finely, so the pairs follow the
+100-point demonstrations and observe the reference the environment observes.
 """
 
 from __future__ import annotations
@@ -35,14 +50,17 @@ from rds_gym.agents.episodes import train_demos
 from rds_gym.agents.variant import TrainContext, Variant, get_variant
 from rds_gym.data import Demonstration
 from rds_gym.envs import task_spec
+from rds_gym.envs.tasks.lasa_draw import DEFAULT_MAX_SPEED as LASA_MAX_SPEED
 from rds_gym.envs.tasks.scoring import aligned_reference
 
 __all__ = [
     "BC_DEMO_DEFAULTS",
+    "NOISE_MAX_SPEED",
     "BCVariant",
     "demo_observation",
     "demonstration_pairs",
     "refit_with_demonstration",
+    "task_noise",
 ]
 
 BC_DEMO_DEFAULTS: dict[str, Any] = {
@@ -57,6 +75,22 @@ BC_DEMO_DEFAULTS: dict[str, Any] = {
 }
 """The ``bc`` section's defaults: the base the search started from (``configs/bc.yml`` holds its best trial,
 :data:`rds_gym.agents.search.ADOPTED`), filling what a config does not give."""
+
+
+NOISE_MAX_SPEED = LASA_MAX_SPEED
+"""The top speed (task units/s) the section's ``position_noise`` and ``velocity_noise`` are given at:
+LasaDraw's default ``max_speed``, 100 mm/s (module notes, *Noise units*)."""
+
+
+def task_noise(spec: Any, section: dict[str, Any]) -> tuple[float, float]:
+    """The position and velocity noise (standard deviations, the task's units and units/s) of the
+    section's ``position_noise`` and ``velocity_noise``: scaled by ``spec.max_speed / NOISE_MAX_SPEED``
+    (module notes, *Noise units*; exactly the given values on LasaDraw at its default top speed).
+    ``ValueError`` naming the key if one is negative or not finite."""
+    scale = float(spec.max_speed) / NOISE_MAX_SPEED
+    position = validation.non_negative("position_noise", section["position_noise"])
+    velocity = validation.non_negative("velocity_noise", section["velocity_noise"])
+    return position * scale, velocity * scale
 
 
 def demo_observation(spec: Any, index: int, k: int, x: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -92,10 +126,7 @@ def demonstration_pairs(
     """
     spec = task_spec(env_id, **env_kwargs)  # no simulation: the spec holds the layout and its bounds
     space = spec.observation_space()
-    if spec.task != "lasa_draw":
-        raise ValueError(
-            f"bc from demonstrations needs rds_gym/LasaDraw-v0 (its demos are its references), got {env_id}"
-        )
+    position_noise, velocity_noise = task_noise(spec, section)
     rng = np.random.default_rng(seed)
     obs_list: list[np.ndarray] = []
     act_list: list[np.ndarray] = []
@@ -117,8 +148,8 @@ def demonstration_pairs(
                 else:
                     v = np.zeros(spec.dim)  # at rest at the demonstration's end
                 if copy_index > 0:
-                    x = x + float(section["position_noise"]) * rng.standard_normal(spec.dim)
-                    v = v + float(section["velocity_noise"]) * rng.standard_normal(spec.dim)
+                    x = x + position_noise * rng.standard_normal(spec.dim)
+                    v = v + velocity_noise * rng.standard_normal(spec.dim)
                 o = np.clip(_observation(spec, ref, k, x, v), space.low, space.high)
                 obs_list.append(o.astype(np.float32))
                 act_list.append(

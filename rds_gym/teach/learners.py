@@ -25,7 +25,7 @@ The update paths (:data:`LEARNERS`):
 ``refit`` (``SEDS``, ``DMP``: not incremental)
     fitted anew on the training demonstrations (Table I's preprocessing, as the bench fits them) plus
     every segment taught so far (raw, for the reason above), timed.
-``hg-dagger`` (``bc``, LasaDraw only: the bench's behaviour cloning from demonstrations,
+``hg-dagger`` (``bc``, both environments: the bench's behaviour cloning from demonstrations,
     :mod:`rds_gym.agents.bc_demos`)
     HG-DAgger (Kelly et al. 2019): the pairs (observation the arm saw, the teacher's action) of every
     take-over are aggregated with the agent's own training pairs and the policy is fitted again on the
@@ -316,8 +316,6 @@ class BCLearner(Learner):
         from rds_gym.agents.variant import get_variant
 
         super().__init__(env_id, shape, seed, spec)
-        if spec.task != "lasa_draw":
-            raise ValueError(f"the bc learner clones LasaDraw's demonstrations; {env_id} has none to clone")
         self.refit_epochs = validation.positive_int("refit_epochs", refit_epochs)
         t0 = time.perf_counter()
         if agent_dir is not None and (Path(agent_dir) / "agent.json").is_file():

@@ -25,8 +25,16 @@ rds_gym/LasaDraw-v0:
     # evaluation environment is made with it too).
     reference_offsets: [0, 5, 10, 20]
 
+# JointReshape observes what its registered environment observes ([q, qdot, phase]; no reference points),
+# as every other learned agent's JointReshape entry.
+rds_gym/JointReshape-v0:
+  <<: *bc
+
 # rds-gym's behaviour cloning (rds_gym.agents.bc_demos.BC_DEMO_DEFAULTS, the search's base, fills what
-# is not given): search study bc-lasa-v4's best trial.
+# is not given): search study bc-lasa-v4's best trial. Units: position_noise and velocity_noise are in
+# LasaDraw's mm and mm/s at its top speed max_speed = 100 mm/s; every task applies them scaled by its
+# max_speed / (100 mm/s) (rds_gym.agents.bc_demos.task_noise: x 1 on LasaDraw, x 0.02 on JointReshape,
+# 2 rad/s: 0.035 rad and 0.53 rad/s). tracking_gain (/s) and tail_s (s) mean the same in every task.
 rds_gym_bc:
   default:
     noisy_copies: 8
