@@ -217,7 +217,7 @@ def test_the_skill_track_is_the_default_and_quick_runs_both_tracks(tmp_path, mon
         )
     with pytest.raises(bench_command.EmptySelection, match="offsets track.*no teaching session on the teach"):
         bench_command.plans_of(
-            parser.parse_args(["bench", "--quick", "--agents", "bc", "--shapes", "JointReshape"])
+            parser.parse_args(["bench", "--quick", "--agents", "Linear+LMDS", "--shapes", "JointReshape"])
         )
     assert not (tmp_path / "results").exists()  # planning writes nothing
 
@@ -245,7 +245,9 @@ def test_the_teach_track_is_the_bench_s_from_the_command_line(tmp_path, monkeypa
         teach_command.bench_track(parser.parse_args(["bench", "--track", "teach", "--agents", "Linear+RSD"]))
     with pytest.raises(bench_command.EmptySelection, match="no teaching session"):
         teach_command.bench_track(
-            parser.parse_args(["bench", "--track", "teach", "--agents", "bc", "--shapes", "JointReshape"])
+            parser.parse_args(
+                ["bench", "--track", "teach", "--agents", "Linear+LMDS", "--shapes", "JointReshape"]
+            )
         )
     ran = []
     monkeypatch.setattr(teach_command, "run_grid", lambda root, todo, plan, command, summary_only: ran.append(
@@ -254,9 +256,9 @@ def test_the_teach_track_is_the_bench_s_from_the_command_line(tmp_path, monkeypa
     assert teach_command.bench_track(parser.parse_args([*sel, "--seeds", "1"])) == 0
     root, todo, plan, command, summary_only = ran[-1]
     assert root == teach_command.TEACH_OUT and plan.episodes == 4 and not summary_only
-    assert todo == [  # bc clones LasaDraw's demonstrations only; JointReshape by its name, as on the bench
+    assert todo == [  # JointReshape by its name, as on the bench
         (teach_command.LASA, "Snake", 1, "DMP"), (teach_command.LASA, "Snake", 1, "bc"),
-        (teach_command.JOINT, None, 1, "DMP"),
+        (teach_command.JOINT, None, 1, "DMP"), (teach_command.JOINT, None, 1, "bc"),
     ]  # fmt: skip
     assert command == "rds-gym bench --track teach --agents DMP bc --shapes Snake JointReshape --seeds 1"
     assert bench_command.run(parser.parse_args(["bench", "--track", "teach", "--quick", "--part", "ds"])) == 0

@@ -51,7 +51,7 @@ GRID_LEARNERS: dict[str, tuple[str, ...]] = {
     ),
     JOINT: (
         "Linear+RDS", "SEDS+RDS", "Linear+RDS-switch", "SEDS+RDS-switch", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS",
-        "DMP", "sac-demo",
+        "DMP", "bc", "sac-demo",
     ),
 }  # fmt: skip
 """The learners of the default grid: every learner of :data:`~rds_gym.teach.learners.LEARNERS` where
@@ -112,7 +112,7 @@ def jobs(args: argparse.Namespace) -> list[tuple[str, str | None, int, str]]:
             for name in names:
                 if name not in LEARNERS:
                     raise ValueError(f"unknown learner {name!r}; the learners: {', '.join(LEARNERS)}")
-                if env_id == JOINT and name in ("bc", "Linear+LMDS", "SEDS+LMDS"):
+                if env_id == JOINT and name in ("Linear+LMDS", "SEDS+LMDS"):
                     continue  # not defined there (GRID_LEARNERS)
                 for shape in shapes:
                     out.append((env_id, shape, int(seed), name))
