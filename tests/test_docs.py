@@ -98,7 +98,9 @@ def _glance_tables() -> str:
     teach = ROOT / "results" / "teach" / "summary.md"  # the teaching sessions' tables, one per env
     if teach.is_file():
         text = teach.read_text(encoding="utf-8")
-        tables += [_section(text, h) for h in re.findall(r"^## rds_gym/.*$", text, re.M)]
+        tables += [
+            _section(text, h) for h in re.findall(r"^## (?:rds_gym/|Least teacher time).*$", text, re.M)
+        ]
     return "\n".join(
         line for table in tables for line in table.splitlines() if line.startswith(("|", "- ", "  - "))
     )

@@ -344,7 +344,7 @@ def test_the_least_teacher_time_line_reads_the_table():
     recs += [
         _record("sac-demo", s, k, None, 0.1, 0.3, 20000, 52000) for s in ("Angle", "Snake") for k in range(3)
     ]
-    (text,) = [line for line in least_teacher_time(recs) if line.startswith(LASA)]
+    (text,) = [line for line in least_teacher_time(recs) if line.startswith(f"- {LASA}")]
     assert "A reaches the target with the least teacher time: median 3.00 s" in text
     assert "reached in 6/6 (score before teaching 0.50)" in text
     assert "The next, B: median not reached, reached in 3/6." in text  # 3 of 6: the median is not reached

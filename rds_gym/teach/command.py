@@ -603,7 +603,7 @@ def least_teacher_time(records: list[dict[str, Any]]) -> list[str]:
                 f"updates per session (mean over {len(recs)}), and reached the target in "
                 f"{reached}/{len(recs)}."
             )
-        out += [text, ""]
+        out += [f"- {text}", ""]
     return out
 
 
