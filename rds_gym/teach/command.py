@@ -448,8 +448,8 @@ def learner_table(records: list[dict[str, Any]], env_id: str) -> list[dict[str, 
                 "teacher_s": float(np.median([r["teacher_seconds"] for r in recs])),
                 "interventions": float(np.mean([r["interventions"] for r in recs])),
                 "update_s": float(np.mean([r["update_seconds"] for r in recs])),
-                "env_samples": int(sum(r["env_samples"] for r in recs)),
-                "fit_env_samples": int(sum(r.get("fit_env_samples", 0) for r in recs)),
+                "env_samples": float(np.mean([r["env_samples"] for r in recs])),
+                "fit_env_samples": float(np.mean([r.get("fit_env_samples", 0) for r in recs])),
                 "initial": float(np.mean([r["evaluations"][0]["score"] for r in recs])),
                 "final_mean": float(np.mean([r["evaluations"][-1]["score"] for r in recs])),
                 "final_iqm": final,
@@ -518,7 +518,8 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         lines += [f"## {env_id}", ""]
         lines += [
             "| learner | sessions | teacher s to target (median [95 % CI]) | reached | teacher s (median) | "
-            "interventions / session | update s / session | env samples | env samples (fit) | score before | "
+            "interventions / session | update s / session | env samples / session (updates) | "
+            "env samples / session (fit) | score before | "
             "final score (mean) | final score IQM [95 % CI] | success | stall rate | unstable evaluations |",
             "|" + " --- |" * 15,
         ]
@@ -530,7 +531,7 @@ def write_summary(root: Path, command: str | None = None) -> Path:
             cells = [
                 r["learner"], f"{r['sessions']} ({r['shapes']} shape(s))", tt,
                 f"{r['reached']}/{r['sessions']}", f"{r['teacher_s']:.2f}", f"{r['interventions']:.1f}",
-                f"{r['update_s']:.2f}", str(r["env_samples"]), str(r["fit_env_samples"]),
+                f"{r['update_s']:.2f}", f"{r['env_samples']:.0f}", f"{r['fit_env_samples']:.0f}",
                 f"{r['initial']:.2f}",
                 f"{r['final_mean']:.2f}", iqm_s, f"{r['success']:.0%}", f"{r['stall']:.0%}",
                 f"{r['unstable']}/{r['evaluations']}",
@@ -544,11 +545,11 @@ def write_summary(root: Path, command: str | None = None) -> Path:
         "Columns: *teacher s to target*: cumulative seconds the teacher was in control before the first "
         "stable evaluation scoring at least the target (the upper median over sessions, so it is a time "
         "only if more than half of them reach the target); *update s*: the learner's update wall clock "
-        "summed "
-        "over the session; *env samples*: environment steps the updates took (the teaching episodes "
-        "themselves are not counted: every learner runs the same K); *env samples (fit)*: environment "
-        "steps of the learners' fits (sac-demo: its demonstration rollouts and SAC learning; 0 for a fit "
-        "that steps none); *unstable evaluations*: evaluations "
+        "summed over the session; *env samples / session (updates)*: environment steps the updates took, "
+        "mean over sessions (the teaching episodes themselves are not counted: every learner runs the same "
+        "K); *env samples / session (fit)*: environment steps of the learner's fit before teaching "
+        "(sac-demo: its demonstration rollouts and SAC learning; 0 for a fit that steps none); *unstable "
+        "evaluations*: evaluations "
         "after teaching began in which some start stalled or diverged (of all such evaluations).",
         "",
     ]
