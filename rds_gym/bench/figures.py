@@ -149,7 +149,7 @@ def _log_axis(ax: Any, which: str = "y", wide: bool | None = None) -> None:
     axis.set_minor_formatter(NullFormatter())
 
 
-def _outside_legend(fig: Any, handles: list[Any], labels: list[str], title: str | None = None) -> None:
+def outside_legend(fig: Any, handles: list[Any], labels: list[str], title: str | None = None) -> None:
     """The figure's one legend, below every panel in as many columns as the width holds (constrained
     layout makes room for it: it covers neither a panel nor the title)."""
     if handles:
@@ -221,7 +221,7 @@ def paths_figure(records: list[dict[str, Any]], shape: str, path: Path, seed: in
         Line2D([], [], color="0.7", lw=1.0, ls=":", label="demonstrations"),
         Line2D([], [], color="k", marker="*", ls="", ms=8, label="goal"),
     ]
-    _outside_legend(fig, key, [str(h.get_label()) for h in key])
+    outside_legend(fig, key, [str(h.get_label()) for h in key])
     _suptitle(fig, f"{shape}: each agent's paths from the clean starts (seed {seed})")
     return save(fig, path)
 
@@ -267,7 +267,7 @@ def learning_curves(
         for ax in (a1, a2):
             ax.set_xlabel("environment samples")
         _steps_axis(a1, a2)
-    _outside_legend(fig, list(shown.values()), list(shown))
+    outside_legend(fig, list(shown.values()), list(shown))
     _suptitle(
         fig, "Learning curves of every learned run (one line per run; evaluated on the training starts)"
     )
@@ -388,7 +388,7 @@ def headline(
     _log_axis(axes[0][0])
     axes[0][0].set_ylabel(f"SEA [{unit}], seen starts (median)")
     axes[1][0].set_ylabel("success rate, seen starts [fraction]")
-    _outside_legend(fig, list(handles.values()), [h.get_label() for h in handles.values()])
+    outside_legend(fig, list(handles.values()), [h.get_label() for h in handles.values()])
     parts = []
     if none:
         parts.append(f"{_count(len(none), 'agent')} trained on no environment sample (median, 95 % interval)")
@@ -494,7 +494,7 @@ def offsets_figure(
     for ax in (a1, a2):
         ax.set_xlabel("start offset from a seen demonstration's start [mm]")
         ax.grid(alpha=0.3)
-    _outside_legend(
+    outside_legend(
         fig, list(handles.values()), list(handles), title=_kinds_words(kinds.get(a, "") for a in agents)
     )
     offsets = [r for r in env_rows if r["condition"] == "offset"]
@@ -545,7 +545,7 @@ def profiles_figure(
         ax.set_xlabel("normalised score τ [dimensionless]")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("fraction of episodes with score > τ")
-    _outside_legend(
+    outside_legend(
         fig, list(handles.values()), list(handles), title=_kinds_words(kinds.get(a, "") for a in handles)
     )
     _suptitle(

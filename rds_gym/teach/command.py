@@ -631,26 +631,36 @@ def _scope(records: list[dict[str, Any]]) -> list[str]:
 
 
 def _figures(root: Path, records: list[dict[str, Any]]) -> dict[str, list[Path]]:
+    from rds_gym.bench.figures import agent_styles, outside_legend
     from rds_gym.plotting import plt, save
+    from rds_gym.teach.learners import INCREMENTAL_DS, REFIT_DS
 
     out: dict[str, list[Path]] = defaultdict(list)
+    names = sorted({r["learner"] for r in records})
+    # One colour and marker per learner across both environments; the line style of its kind (DS dashed).
+    styles = agent_styles({n: "ds" if n in (*INCREMENTAL_DS, *REFIT_DS) else "learned" for n in names})
     for env_id in sorted({r["env_id"] for r in records}):
         recs = [r for r in records if r["env_id"] == env_id]
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.8), layout="constrained")
+        handles, labels = [], []
         for name in sorted({r["learner"] for r in recs}):
             mine = [r for r in recs if r["learner"] == name]
             n_eval = min(len(r["evaluations"]) for r in mine)
             x = [np.mean([r["evaluations"][i]["teacher_seconds"] for r in mine]) for i in range(n_eval)]
             y = [np.mean([r["evaluations"][i]["score"] for r in mine]) for i in range(n_eval)]
             s = [np.mean([r["evaluations"][i]["stall_rate"] for r in mine]) for i in range(n_eval)]
-            a1.plot(x, y, marker="o", label=name)
-            a2.plot(x, s, marker="o", label=name)
+            (line,) = a1.plot(x, y, **styles[name], ms=5, label=name)
+            a2.plot(x, s, **styles[name], ms=5)
+            handles.append(line)
+            labels.append(name)
         a1.axhline(TARGET_SCORE, color="k", ls=":", lw=1)
         a1.set_xlabel("cumulative teacher seconds (mean over sessions)")
         a1.set_ylabel("evaluation SEA, normalised (0 base DS, 1 tracker)")
         a2.set_xlabel("cumulative teacher seconds (mean over sessions)")
         a2.set_ylabel("evaluation stall rate")
-        a1.legend(fontsize=7)
+        outside_legend(
+            fig, handles, labels, title="learner (mean over its sessions; dashed: the DS learners)"
+        )
         fig.suptitle(f"{env_id}: evaluation without the teacher against the teacher's time", fontsize=10)
         short = env_id.split("/")[-1]
         out[env_id].append(save(fig, root / f"score_vs_teacher_{short}.png"))
