@@ -277,8 +277,8 @@ def test_offset_intent_joins_the_demonstration():
 
 # -- a session end to end -----------------------------------------------------------------------------
 def test_quick_session_end_to_end(tmp_path):
-    from rds_gym.teach.command import load_records, write_summary
     from rds_gym.teach.session import TARGET_SCORE, SessionPlan, record_path, run_session, write_record
+    from rds_gym.teach.summary import load_records, write_summary
     from rds_gym.teach.teacher import TeacherSettings
 
     plan = SessionPlan(episodes=2, eval_every=2, teacher=TeacherSettings(delta_mm=2.0))  # a strict teacher
@@ -332,7 +332,7 @@ def _record(learner, shape, seed, to_target, before, after, env_samples=0, fit_e
 
 
 def test_the_least_teacher_time_line_reads_the_table():
-    from rds_gym.teach.command import least_teacher_time
+    from rds_gym.teach.summary import least_teacher_time
 
     recs = [_record("A", s, k, 2.0 + k, 0.5, 0.95) for s in ("Angle", "Snake") for k in range(3)]
     recs += [

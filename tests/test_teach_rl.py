@@ -201,8 +201,8 @@ def test_ds_learners_ignore_the_transitions() -> None:
 
 
 def test_a_session_on_joint_reshape_counts_fit_and_update_samples() -> None:
-    from rds_gym.teach.command import session_row
     from rds_gym.teach.session import SessionPlan, run_session
+    from rds_gym.teach.summary import session_row
 
     opts = {"fit_timesteps": FIT, "update_timesteps": UPDATE, "config": TINY}
     rec = run_session("sac-demo", JOINT, None, 0, SessionPlan(episodes=1, eval_every=1), opts)
