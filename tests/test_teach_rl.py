@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rds_gym.teach.learners import RLLearner, make_learner
+from rds_gym.teach.learners import make_learner
+from rds_gym.teach.rl_learner import RLLearner
 
 LASA = "rds_gym/LasaDraw-v0"
 JOINT = "rds_gym/JointReshape-v0"
