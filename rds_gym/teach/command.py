@@ -113,9 +113,7 @@ def jobs(args: argparse.Namespace) -> list[tuple[str, str | None, int, str]]:
 TUNE_DELTAS_MM: tuple[float, ...] = (3.0, 5.0, 10.0)
 """The teacher's ``δ`` values ``--tune`` sweeps (LasaDraw, tuning shapes only)."""
 
-TUNE_LEARNERS: tuple[str, ...] = (
-    "Linear+RDS", "SEDS+RDS", "Linear+LMDS", "GP+CLFDM", "GP+CLFDM+RDS", "SEDS", "DMP", "bc",
-)  # fmt: skip
+TUNE_LEARNERS: tuple[str, ...] = tuple(n for n in GRID_LEARNERS[LASA] if n != "sac-demo")
 """The learners ``--tune`` runs: LasaDraw's default grid but the RL learner (its sessions cost minutes
 each, the others' seconds; the sweep is about the teacher, which every learner meets the same way)."""
 
