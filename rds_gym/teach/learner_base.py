@@ -86,17 +86,25 @@ class Learner:
         segs = checked_segments(segments, int(self.spec.dim))
         if pairs is not None and len(pairs) != len(segs):
             raise ValueError(f"pairs must be given per segment: {len(pairs)} for {len(segs)} segments")
-        offered = sum(s.n_samples for s in segs)
-        if not segs:
+        offered = self._offered(segs, transitions)
+        if offered == 0:
             return UpdateRecord(0.0, 0, 0, self.dataset_size(), 0, "none")
         t0 = time.perf_counter()
-        kept, samples = self._update(segs, None if pairs is None else list(pairs))
+        kept, samples = self._update(segs, None if pairs is None else list(pairs), transitions)
         seconds = time.perf_counter() - t0
         self.n_updates += 1
         return UpdateRecord(seconds, offered, kept, self.dataset_size(), samples, self.means)
 
+    def _offered(self, segments: list[Demonstration], transitions: Any) -> int:
+        """What an update is handed, checked (``ValueError`` / ``TypeError`` naming the problem): the
+        segments' points here; 0 makes the update change nothing."""
+        return sum(s.n_samples for s in segments)
+
     def _update(
-        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+        self,
+        segments: list[Demonstration],
+        pairs: list[tuple[np.ndarray, np.ndarray]] | None,
+        transitions: Any = None,
     ) -> tuple[int, int]:
         """Update (swap in only on success); returns (points kept, environment samples)."""
         raise NotImplementedError

@@ -163,7 +163,10 @@ class DSLearner(Learner):
         return int(sum(d.n_samples for d in self.agent.train_demos_))
 
     def _update(
-        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+        self,
+        segments: list[Demonstration],
+        pairs: list[tuple[np.ndarray, np.ndarray]] | None,
+        transitions: Any = None,
     ) -> tuple[int, int]:
         from rds_gym.agents.ds_agent import _refit
 
@@ -260,7 +263,10 @@ class BCLearner(Learner):
         return np.stack(obs), np.stack(acts).astype(np.float32)
 
     def _update(
-        self, segments: list[Demonstration], pairs: list[tuple[np.ndarray, np.ndarray]] | None
+        self,
+        segments: list[Demonstration],
+        pairs: list[tuple[np.ndarray, np.ndarray]] | None,
+        transitions: Any = None,
     ) -> tuple[int, int]:
         from rds_gym.agents.bc import behaviour_clone
 

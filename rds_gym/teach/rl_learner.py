@@ -6,7 +6,6 @@ from __future__ import annotations
 import copy
 import tempfile
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +13,7 @@ import numpy as np
 
 from rds_gym import validation
 from rds_gym.data import Demonstration
-from rds_gym.teach.learner_base import Learner, UpdateRecord, checked_segments
+from rds_gym.teach.learner_base import Learner
 
 __all__ = ["RL_FIT_TIMESTEPS", "RL_UPDATE_TIMESTEPS", "RLLearner"]
 
@@ -187,25 +186,19 @@ class RLLearner(Learner):
     def close(self) -> None:
         self.venv.close()
 
-    def update(
-        self,
-        segments: Sequence[Demonstration],
-        pairs: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
-        transitions: Any = None,
-    ) -> UpdateRecord:
-        """Learn from the episode's ``transitions`` (class docstring). The ``segments`` (checked as every
+    def _offered(self, segments: list[Demonstration], transitions: Any) -> int:
+        """The episode's transitions (class docstring), checked. The ``segments`` (checked as every
         learner checks them) and ``pairs`` are the teacher's steps again, which the transitions carry:
         they are not learned from twice."""
         from rds_gym.teach.teacher import Transitions
 
-        segs = checked_segments(segments, int(self.spec.dim))
         if transitions is None:
-            if segs:
+            if segments:
                 raise ValueError(
                     "the sac-demo learner learns from a teaching episode's transitions (transitions=: "
                     "observations, executed actions, rewards); segments alone (a drawn stroke) have none"
                 )
-            return UpdateRecord(0.0, 0, 0, self.dataset_size(), 0, "none")
+            return 0
         if not isinstance(transitions, Transitions):
             raise TypeError(f"transitions must be a Transitions, got {type(transitions).__name__}")
         n_obs = int(np.prod(self.model.observation_space.shape))
@@ -215,13 +208,15 @@ class RLLearner(Learner):
                 f"(this learner's environment), got {transitions.obs.shape[1]} and "
                 f"{transitions.actions.shape[1]}"
             )
-        if len(transitions) == 0:
-            return UpdateRecord(0.0, 0, 0, self.dataset_size(), 0, "none")
-        t0 = time.perf_counter()
-        kept, samples = self._learn(transitions)
-        seconds = time.perf_counter() - t0
-        self.n_updates += 1
-        return UpdateRecord(seconds, len(transitions), kept, self.dataset_size(), samples, self.means)
+        return len(transitions)
+
+    def _update(
+        self,
+        segments: list[Demonstration],
+        pairs: list[tuple[np.ndarray, np.ndarray]] | None,
+        transitions: Any = None,
+    ) -> tuple[int, int]:
+        return self._learn(transitions)
 
     def _learn(self, tr: Any) -> tuple[int, int]:
         """Add ``tr`` to the buffers of a copy of the model and learn there; swap it in on success."""
