@@ -300,13 +300,15 @@ def test_every_trial_trains_the_same_seeds_on_every_shape(
     pytest.importorskip("optuna")
     calls: list[tuple[str, int]] = []
 
-    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict) -> int:
+    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict, env_id: str) -> int:
         calls.append((shape, seed))
         return seed  # the "model" the fake validation below scores
 
     # validation SEA 10 ** (1 + seed), all successes: run costs 1, 2, 3 by seed, objective their mean 2
     monkeypatch.setattr(search, "_train", fake_train)
-    monkeypatch.setattr(search, "validation_episodes", lambda model, shape: [(10.0 ** (1 + model), True)] * 4)
+    monkeypatch.setattr(
+        search, "validation_episodes", lambda model, shape, task: [(10.0 ** (1 + model), True)] * 4
+    )
     study = search.run("ppo", 2, None, results=tmp_path, workdir=tmp_path / "work")
     runs = [(seed, shape) for seed in search.TRIAL_SEEDS for shape in search.TUNING_SHAPES]
     assert calls == [(shape, seed) for seed, shape in runs] * 2

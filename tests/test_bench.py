@@ -66,7 +66,7 @@ def test_grids():
     budget = {j.agent: j.timesteps for j in ppo}
     assert {budget[a] for a in ("ppo", "bc-ppo", "residual-ppo", "bc-ppo-kl")} == {1_000_000}
     assert budget["sac"] == budget["sac-demo"] == budget["residual-sac"] == 200_000
-    assert {j.timesteps for j in full if j.env_id == bench.grid.JOINT and j.kind == "learned"} == {200_000}
+    assert not [j for j in full if j.env_id == bench.grid.JOINT and j.kind == "learned"]  # the skill track's
     assert {j.timesteps for j in bench.grid_jobs(bench.FULL, timesteps=7) if j.kind == "learned"} == {7}
     assert {j.agent for j in ppo} == set(offsets_variants)  # the variants this track ran
     assert "GP+CLFDM+RDS" not in {j.agent for j in ds}  # left out, with its reason
@@ -298,9 +298,15 @@ def test_shapes_select_exactly_the_named_shapes():
     )
     assert [j.job_id for j in jobs] == ["ppo_LasaDraw-v0_Angle_s0_1000000"]  # not also ppo on JointReshape
     jobs, _, _ = bench_command.select_jobs(
-        parser.parse_args(["bench", "--track", "offsets", "--agents", "ppo", "--shapes", "JointReshape"])
+        parser.parse_args(
+            ["bench", "--track", "offsets", "--agents", "Linear+RDS", "--shapes", "JointReshape"]
+        )
     )
-    assert len(jobs) == 5 and {j.env_id for j in jobs} == {bench.grid.JOINT}
+    assert len(jobs) == 1 and {j.env_id for j in jobs} == {bench.grid.JOINT}
+    with pytest.raises(bench_command.EmptySelection, match="no bench job on the offsets track"):
+        bench_command.select_jobs(  # no learned agent on JointReshape on this track
+            parser.parse_args(["bench", "--track", "offsets", "--agents", "ppo", "--shapes", "JointReshape"])
+        )
     with pytest.raises(cli.UsageError, match="unknown shape.*Angel"):
         bench_command.select_jobs(
             parser.parse_args(["bench", "--track", "offsets", "--shapes", "Angle", "Angel"])

@@ -93,12 +93,14 @@ def test_version_4_seeds_are_common_and_at_least_two() -> None:
 
 
 def _fake(monkeypatch: pytest.MonkeyPatch, calls: list[tuple[int, str, int, str]]) -> None:
-    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict) -> int:
+    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict, env_id: str) -> int:
         calls.append((int(out.parent.name.removeprefix("trial")), shape, seed, repr(cfg)))
         return seed
 
     monkeypatch.setattr(search, "_train", fake_train)
-    monkeypatch.setattr(search, "validation_episodes", lambda model, shape: [(10.0 ** (1 + model), True)] * 6)
+    monkeypatch.setattr(
+        search, "validation_episodes", lambda model, shape, task: [(10.0 ** (1 + model), True)] * 6
+    )
 
 
 def test_the_study_stops_at_its_trial_budget(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -134,7 +136,7 @@ def test_the_study_stops_at_its_trial_budget(tmp_path: Path, monkeypatch: pytest
 def test_a_bad_deadline_is_refused() -> None:
     with pytest.raises(ValueError, match="HH:MM"):
         search.main(["run", "--agent", "bc", "--deadline", "25:00"])
-    assert search._deadline("10:05") is not None
+    assert search.parse_deadline("10:05") is not None
 
 
 @pytest.mark.parametrize("agent", sorted(search.ADOPTED))
@@ -156,3 +158,71 @@ def test_adopted_configs_are_their_studys_best_trial(agent: str, tmp_path: Path)
         assert [t.number for t in base] == [0] and base[0].value > value  # the search improved on the base
         assert configured["bc"] != bc_demos.BC_DEMO_DEFAULTS  # the defaults stay the base
         assert search.base_params("bc", {**configured, "bc": bc_demos.BC_DEMO_DEFAULTS}) == base[0].params
+
+
+def test_the_joint_study_trains_its_seeds_on_the_task(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--env joint``: its own study and files, each trial its seeds on JointReshape (no shapes), the base
+    from the JointReshape entry of the config, the summary's column the task's."""
+    calls: list[tuple[int, str, int, str]] = []
+    envs: list[str] = []
+
+    def fake_train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict, env_id: str) -> int:
+        calls.append((int(out.parent.name.removeprefix("trial")), shape, seed, repr(cfg)))
+        envs.append(env_id)
+        return seed
+
+    tasks: list[str] = []
+
+    def fake_validation(model: int, shape: None, task: search.SearchTask) -> list[tuple[float, bool]]:
+        tasks.append(task.key)
+        return [(10.0 ** (-2 + model), True)] * 6  # rad²: 0.01 and 0.1 by seed, both above the floor
+
+    monkeypatch.setattr(search, "_train", fake_train)
+    monkeypatch.setattr(search, "validation_episodes", fake_validation)
+    study = search.run("ppo", 2, None, results=tmp_path, workdir=tmp_path / "w", task="joint")
+    assert study.study_name == f"ppo-joint-v{search.SEARCH_VERSION}"
+    assert (tmp_path / "ppo_joint_search.db").is_file() and not (tmp_path / "ppo_search.db").exists()
+    assert set(envs) == {"rds_gym/JointReshape-v0"} and set(tasks) == {"joint"}
+    assert [(n, shape, seed) for n, shape, seed, _ in calls] == [
+        (n, None, seed) for n in (0, 1) for seed in search.TRIAL_SEEDS
+    ]
+    joint_base = search.base_config("ppo", "rds_gym/JointReshape-v0")
+    assert study.trials[0].params == search.base_params("ppo", joint_base) != search.base_params("ppo")
+    assert study.trials[0].value == pytest.approx(np.mean([-2.0 + s for s in search.TRIAL_SEEDS]))
+    md = (tmp_path / f"ppo_joint_search_v{search.SEARCH_VERSION}.md").read_text()
+    assert "JointReshape SEA (median) / success" in md and "--env joint" in md and "Trapezoid" not in md
+    number, _, overrides = search.best_config("ppo", tmp_path, task="joint")
+    assert number in (0, 1) and "env_kwargs" not in overrides  # train() keeps the entry's observation
+    with pytest.raises(ValueError, match="has none"):
+        search.run("ppo", 1, None, results=tmp_path, shapes=("Sine",), task="joint")
+    with pytest.raises(ValueError, match="search task"):
+        search.get_task("lasa2")
+
+
+def test_the_joint_validation_starts_are_perturbed_training_starts() -> None:
+    """JointReshape's validation episodes: the 3 training demonstrations' starts under the task's start
+    noise and the validation seeds (no two alike, none a clean start); the SEA floor is rad²'s."""
+    from rds_gym.agents.references import make_reference_agent
+    from rds_gym.envs import task_spec
+
+    agent = make_reference_agent("base-ds", task_spec("rds_gym/JointReshape-v0"))
+    episodes = search.validation_episodes(agent, None, "joint")
+    assert len(episodes) == len(search.VALIDATION_DEMOS) * len(search.VALIDATION_SEEDS)
+    seas = [sea for sea, _ in episodes]
+    assert len(set(np.round(seas, 9))) == len(seas) and all(0.05 < s < 1.0 for s in seas)  # rad², base DS
+    assert search.episode_cost(1e-5, True, search.TASKS["joint"].sea_floor) == pytest.approx(-3.0)
+    assert search.episode_cost(0.5, False, search.TASKS["joint"].sea_floor) == pytest.approx(
+        np.log10(0.5) + 1
+    )
+
+
+def test_the_joint_bases_observe_the_skill_tracks_information() -> None:
+    """The JointReshape entries the joint studies start from observe a training reference, never the
+    scored one (the skill track's rule)."""
+    from rds_gym.envs import observed_information
+
+    for agent in ("ppo", "sac"):
+        kw = search.base_config(agent, "rds_gym/JointReshape-v0").get("env_kwargs")
+        assert observed_information(kw, (0, 1, 2)) == ("state", "goal", "time", "training reference")

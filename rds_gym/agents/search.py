@@ -1,9 +1,10 @@
 """Hyper-parameter searches for the learned baselines (Optuna, resumable), on tuning shapes only.
 
-``python -m rds_gym.agents.search run --agent ppo|sac|bc [--trials N] [--deadline HH:MM]`` runs (or
-resumes, up to the trial budget :data:`N_TRIALS`) the study ``<agent>-lasa-v<SEARCH_VERSION>`` in the
-sqlite file ``results/bench/tuning/<agent>_search.db`` and rewrites ``<agent>_search_v<N>.csv`` and
-``.md`` beside it after every trial; ``summary [--version N]`` rewrites them without running;
+``python -m rds_gym.agents.search run --agent ppo|sac|bc [--env lasa|joint] [--trials N] [--deadline HH:MM]``
+runs (or resumes, up to the trial budget :data:`N_TRIALS`) the study ``<agent>-<env>-v<SEARCH_VERSION>``
+in the sqlite file ``results/bench/tuning/<agent>_search.db`` (``<agent>_joint_search.db`` for
+JointReshape) and rewrites ``<agent>_search_v<N>.csv`` and ``.md`` (``<agent>_joint_search_v<N>``) beside
+it after every trial; ``summary [--version N]`` rewrites them without running;
 ``best [--version N]`` prints a study's best complete trial's config overrides, which replace the entries of
 ``configs/<agent>.yml`` (adopted by hand; :data:`ADOPTED` names the study, and the tests check the two
 agree). Studies of earlier versions stay in the same file, read-only to these commands. A trial that is
@@ -61,6 +62,17 @@ Protocol, fixed before any trial ran:
   ``env_wrapper``); a :class:`~rds_gym.agents.wrappers.PotentialShaping` follows the sampled gamma.
 - **First trial**: the configured base itself (:func:`base_params`), so the best trial is never worse
   on the objective than running the agent untuned.
+- **JointReshape** (``--env joint``, :data:`TASKS`; written down before any of its trials ran): the
+  same version-4 protocol (space, trial budget, seeds, per-run budgets, objective) on the one joint-space
+  task, whose test starts are its 7 demonstrations' (seen 0-2, held-out 3-6) and which has no tuning
+  shapes. A trial trains its seeds on the task (2 runs); its validation starts are the training
+  demonstrations' starts perturbed by the task's own start noise (uniform 0.05 rad per joint, its
+  ``"noise"`` condition) under the validation reset seeds, never reported. The SEA is floored at
+  :attr:`SearchTask.sea_floor` = 1e-3 rad² (the role of LASA's 1 mm²: below what the scripted tracker of
+  the scored demonstration scores, 0.0054 rad² on this task, so the floor never hides a difference
+  between agents that do not trace perfectly). The base is each agent's ``configs/<agent>.yml``
+  JointReshape entry, which observes the skill track's information (the time-aligned training
+  demonstration nearest the start as its reference).
 """
 
 from __future__ import annotations
@@ -73,6 +85,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -95,9 +108,10 @@ from rds_gym.agents.search_space import (  # noqa: F401  (the spaces, part of th
     trial_config,
     with_shaping_gamma,
 )
-from rds_gym.agents.training import LASA_ENV_ID, train
+from rds_gym.agents.training import LASA_ENV_ID, env_kwargs_for, train
 from rds_gym.data import lasa
 from rds_gym.envs import agent_observation_kwargs
+from rds_gym.envs.tasks.joint_reshape import START_NOISE as JOINT_START_NOISE
 from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES, TRAIN_DEMOS, TUNING_SHAPES
 
 SEARCH_VERSION = 4
@@ -126,6 +140,46 @@ FINISHED_STATES = ("COMPLETE", "PRUNED")
 """The trial states the budget counts."""
 
 
+JOINT_ENV_ID = "rds_gym/JointReshape-v0"
+
+
+@dataclass(frozen=True)
+class SearchTask:
+    """Where a study tunes: an environment, its tuning units (LASA shapes; ``None`` for a task without
+    shapes), its validation starts' offset and the floor under its SEA."""
+
+    key: str
+    """In the study's name (``<agent>-<key>-v<N>``) and its files."""
+    env_id: str
+    units: tuple[str | None, ...]
+    start_noise: float
+    """The validation starts' offset: half-width of the uniform noise per axis (the task's units)."""
+    sea_floor: float
+    """The SEA below which :func:`episode_cost` tells no agents apart (the task's units squared)."""
+
+    def label(self, unit: str | None) -> str:
+        """A unit's name in summaries: the shape, or the environment's name for a task without shapes."""
+        return unit if unit is not None else self.env_id.split("/")[-1].removesuffix("-v0")
+
+    def file_stem(self, agent: str) -> str:
+        """``<agent>_search`` (LASA, the studies' first home) or ``<agent>_<key>_search``."""
+        return f"{agent}_search" if self.key == "lasa" else f"{agent}_{self.key}_search"
+
+
+TASKS: dict[str, SearchTask] = {
+    "lasa": SearchTask("lasa", LASA_ENV_ID, TUNING_SHAPES, VALIDATION_OFFSET_MM, 1.0),
+    "joint": SearchTask("joint", JOINT_ENV_ID, (None,), JOINT_START_NOISE, 1e-3),
+}
+"""The searches' tasks: LasaDraw's tuning shapes, and JointReshape (module docstring)."""
+
+
+def get_task(task: str | SearchTask) -> SearchTask:
+    """A :data:`TASKS` entry by key (``ValueError`` naming the keys otherwise)."""
+    if isinstance(task, SearchTask):
+        return task
+    return TASKS[validation.choice("search task", task, tuple(TASKS))]
+
+
 class SearchStopped(Exception):
     """Raised inside a trial when the deadline passed or a stop signal arrived."""
 
@@ -142,14 +196,18 @@ def check_tuning_shapes(shapes: tuple[str, ...]) -> tuple[str, ...]:
 
 
 # -- the objective ---------------------------------------------------------------------------------
-def validation_episodes(agent: Any, shape: str) -> list[tuple[float, bool]]:
+def validation_episodes(
+    agent: Any, shape: str | None, task: str | SearchTask = "lasa"
+) -> list[tuple[float, bool]]:
     """``(SEA, success)`` of deterministic episodes of the plain env from the validation starts.
 
-    The plain environment with only the start offset set; episodes by
-    :func:`rds_gym.agents.episodes.run_episode` (the paper's path SEA against that start's demonstration).
+    The plain environment of ``task`` (``shape`` chosen on LasaDraw) with only the start offset set;
+    episodes by :func:`rds_gym.agents.episodes.run_episode` (the paper's path SEA against that start's
+    demonstration).
     """
+    t = get_task(task)
     observe = agent_observation_kwargs(agent)
-    env = gym.make(LASA_ENV_ID, shape=shape, start_noise=VALIDATION_OFFSET_MM, **observe)
+    env = gym.make(t.env_id, **env_kwargs_for(t.env_id, shape), start_noise=t.start_noise, **observe)
     out = []
     try:
         for demo in VALIDATION_DEMOS:
@@ -161,9 +219,10 @@ def validation_episodes(agent: Any, shape: str) -> list[tuple[float, bool]]:
     return out
 
 
-def episode_cost(sea: float, success: bool) -> float:
-    """``log10(SEA) + (0 if success else FAIL_COST)`` (SEA floored at 1 mm²)."""
-    return math.log10(max(sea, 1.0)) + (0.0 if success else FAIL_COST)
+def episode_cost(sea: float, success: bool, floor: float = 1.0) -> float:
+    """``log10(SEA) + (0 if success else FAIL_COST)``, the SEA floored at ``floor`` (LASA's 1 mm²;
+    :attr:`SearchTask.sea_floor`)."""
+    return math.log10(max(sea, floor)) + (0.0 if success else FAIL_COST)
 
 
 def trial_seeds(version: int, number: int) -> tuple[int, ...]:
@@ -172,44 +231,62 @@ def trial_seeds(version: int, number: int) -> tuple[int, ...]:
     return (number,) if version <= 2 else SEEDS_BY_VERSION[version]
 
 
-def _train(agent: str, shape: str, steps: int, seed: int, out: Path, cfg: dict[str, Any]) -> Any:
+def _train(
+    agent: str,
+    shape: str | None,
+    steps: int,
+    seed: int,
+    out: Path,
+    cfg: dict[str, Any],
+    env_id: str = LASA_ENV_ID,
+) -> Any:
     # eval_freq = steps: the training curve gets only its first and last rows; the objective is ours.
     # BC takes no env step: train() still wants a positive budget, which it does not use.
     steps = max(steps, 1)
-    train(agent, LASA_ENV_ID, shape, steps, seed, out, config=cfg, eval_freq=steps)
+    train(agent, env_id, shape, steps, seed, out, config=cfg, eval_freq=steps)
     return LearnedAgent.load(out)
 
 
 def make_objective(
-    agent: str, shapes: tuple[str, ...], steps: int, workdir: Path, should_stop: Callable[[], bool]
+    agent: str,
+    shapes: tuple[str | None, ...],
+    steps: int,
+    workdir: Path,
+    should_stop: Callable[[], bool],
+    task: str | SearchTask = "lasa",
 ) -> Callable[[Any], float]:
-    """The Optuna objective: train each seed on each tuning shape in turn (seed by seed), report the
-    running mean cost after every run; the objective is the mean over every validation episode."""
+    """The Optuna objective: train each seed on each tuning shape (unit of ``task``) in turn, seed by
+    seed, and report the running mean cost after every run; the objective is the mean over every
+    validation episode."""
     import optuna
 
-    base = base_config(agent)
+    t = get_task(task)
+    base = base_config(agent, t.env_id)
 
     def objective(trial: Any) -> float:
         cfg = trial_config(base, SAMPLERS[agent](trial))
         costs: list[float] = []
-        by_shape: dict[str, list[tuple[float, bool]]] = {s: [] for s in shapes}
+        by_shape: dict[str, list[tuple[float, bool]]] = {t.label(s): [] for s in shapes}
         run_costs: list[float] = []
         t0 = time.perf_counter()
         runs = [(seed, shape) for seed in trial_seeds(SEARCH_VERSION, trial.number) for shape in shapes]
         for i, (seed, shape) in enumerate(runs):
+            name = t.label(shape)
             if should_stop():
-                raise SearchStopped(f"stopped before shape {shape}, seed {seed}")
-            out = workdir / f"trial{trial.number}" / f"{shape}_s{seed}"
-            model = _train(agent, shape, steps, seed, out, cfg)
-            episodes = validation_episodes(model, shape)
-            run_cost = [episode_cost(s, ok) for s, ok in episodes]
+                raise SearchStopped(f"stopped before {name}, seed {seed}")
+            out = workdir / f"trial{trial.number}" / f"{name}_s{seed}"
+            model = _train(agent, shape, steps, seed, out, cfg, t.env_id)
+            episodes = validation_episodes(model, shape, t)
+            run_cost = [episode_cost(s, ok, t.sea_floor) for s, ok in episodes]
             costs += run_cost
             run_costs.append(float(np.mean(run_cost)))
-            by_shape[shape] += episodes
-            done = by_shape[shape]
-            trial.set_user_attr(f"{shape}_sea_median", float(np.median([s for s, _ in done])))
-            trial.set_user_attr(f"{shape}_success", float(np.mean([ok for _, ok in done])))
-            trial.set_user_attr(f"{shape}_cost", float(np.mean([episode_cost(s, ok) for s, ok in done])))
+            by_shape[name] += episodes
+            done = by_shape[name]
+            trial.set_user_attr(f"{name}_sea_median", float(np.median([s for s, _ in done])))
+            trial.set_user_attr(f"{name}_success", float(np.mean([ok for _, ok in done])))
+            trial.set_user_attr(
+                f"{name}_cost", float(np.mean([episode_cost(s, ok, t.sea_floor) for s, ok in done]))
+            )
             trial.set_user_attr("run_costs", run_costs)  # per (seed, shape) run, in order: the spread
             trial.set_user_attr("env_steps", steps * (i + 1))
             trial.set_user_attr("wall_clock_s", time.perf_counter() - t0)  # so far: a stopped trial's too
@@ -222,63 +299,80 @@ def make_objective(
 
 
 # -- storage and summaries -------------------------------------------------------------------------
-def study_name(agent: str, version: int = SEARCH_VERSION) -> str:
-    return f"{agent}-lasa-v{version}"
+def study_name(agent: str, version: int = SEARCH_VERSION, task: str | SearchTask = "lasa") -> str:
+    return f"{agent}-{get_task(task).key}-v{version}"
 
 
-def storage_url(agent: str, results: Path) -> str:
-    return f"sqlite:///{db_path(agent, results).resolve()}"
+def storage_url(agent: str, results: Path, task: str | SearchTask = "lasa") -> str:
+    return f"sqlite:///{db_path(agent, results, task).resolve()}"
 
 
-def db_path(agent: str, results: Path) -> Path:
-    """The sqlite file holding the agent's study."""
-    return results / f"{agent}_search.db"
+def db_path(agent: str, results: Path, task: str | SearchTask = "lasa") -> Path:
+    """The sqlite file holding the agent's studies on ``task``."""
+    return results / f"{get_task(task).file_stem(agent)}.db"
 
 
-def open_study(agent: str, results: Path) -> Any:
+def open_study(agent: str, results: Path, task: str | SearchTask = "lasa") -> Any:
     """Create or resume the agent's study of this version (TPE seeded; median pruner after 3 complete
     trials, judging a trial from its first pass over the shapes on)."""
     import optuna
 
+    t = get_task(task)
+    name = study_name(agent, SEARCH_VERSION, t)
     results.mkdir(parents=True, exist_ok=True)
     # A trial whose process died (no heartbeat for grace_period s) is marked failed on the next run.
-    storage = optuna.storages.RDBStorage(storage_url(agent, results), heartbeat_interval=60, grace_period=180)
+    storage = optuna.storages.RDBStorage(
+        storage_url(agent, results, t), heartbeat_interval=60, grace_period=180
+    )
     # The sampler's seed includes the number of trials already stored: a resumed study must not draw
     # the same random start-up points again (a fixed seed made a resumed run repeat trial 0 exactly).
     n_stored = 0
-    if study_name(agent) in {s.study_name for s in optuna.get_all_study_summaries(storage)}:
-        n_stored = len(optuna.load_study(study_name=study_name(agent), storage=storage).trials)
+    if name in {s.study_name for s in optuna.get_all_study_summaries(storage)}:
+        n_stored = len(optuna.load_study(study_name=name, storage=storage).trials)
     return optuna.create_study(
-        study_name=study_name(agent), storage=storage, direction="minimize", load_if_exists=True,
+        study_name=name, storage=storage, direction="minimize", load_if_exists=True,
         sampler=optuna.samplers.TPESampler(seed=1000 * SEARCH_VERSION + n_stored, n_startup_trials=5),
-        pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=len(TUNING_SHAPES) - 1),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=len(t.units) - 1),
     )  # fmt: skip
 
 
-def load_study(agent: str, results: Path, version: int) -> Any:
+def load_study(agent: str, results: Path, version: int, task: str | SearchTask = "lasa") -> Any:
     """An existing study, read as it is: ``FileNotFoundError`` / ``KeyError`` naming what is missing
     (optuna would create an empty database or study instead)."""
     import optuna
 
     validation.choice("agent", agent, AGENTS)
-    db = db_path(agent, results)
+    db, url, name = (
+        db_path(agent, results, task),
+        storage_url(agent, results, task),
+        study_name(agent, version, task),
+    )
     if not db.is_file():
         raise FileNotFoundError(f"no {agent} study: {db} does not exist")
-    names = [s.study_name for s in optuna.get_all_study_summaries(storage_url(agent, results))]
-    if study_name(agent, version) not in names:
+    names = [s.study_name for s in optuna.get_all_study_summaries(url)]
+    if name not in names:
         held = ", ".join(names) or "none"
-        raise KeyError(f"no study {study_name(agent, version)} in {db} (it holds: {held})")
-    return optuna.load_study(study_name=study_name(agent, version), storage=storage_url(agent, results))
+        raise KeyError(f"no study {name} in {db} (it holds: {held})")
+    return optuna.load_study(study_name=name, storage=url)
 
 
 def study_version(study: Any) -> int:
-    """The protocol version in a study's name (``<agent>-lasa-v<N>``)."""
+    """The protocol version in a study's name (``<agent>-<task>-v<N>``)."""
     return int(study.study_name.rsplit("-v", 1)[1])
 
 
+def study_task(study: Any) -> SearchTask:
+    """The task in a study's name (``<agent>-<task>-v<N>``)."""
+    return get_task(study.study_name.rsplit("-v", 1)[0].split("-")[-1])
+
+
 def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
-    """``<agent>_search_v<N>.csv`` (every trial) and ``.md`` (the protocol and the trials ranked)."""
+    """``<stem>_v<N>.csv`` (every trial) and ``.md`` (the protocol and the trials ranked), the stem
+    :meth:`SearchTask.file_stem` of the study's task."""
     version = study_version(study)
+    task = study_task(study)
+    units = [task.label(u) for u in task.units]
+    stem = task.file_stem(agent)
     trials = list(study.get_trials(deepcopy=False))
     param_keys = sorted({k for t in trials for k in t.params})
     attr_keys = sorted({k for t in trials for k in t.user_attrs})
@@ -288,7 +382,7 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         row.update({f"param_{k}": t.params.get(k) for k in param_keys})
         row.update({k: t.user_attrs.get(k) for k in attr_keys})
         rows.append(row)
-    csv_path = results / f"{agent}_search_v{version}.csv"
+    csv_path = results / f"{stem}_v{version}.csv"
     with open(csv_path, "w", newline="") as fh:
         writer = csv.DictWriter(
             fh, fieldnames=["number", "state", "value", *[f"param_{k}" for k in param_keys], *attr_keys]
@@ -303,27 +397,33 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         else ""
     )
     per_run = "0 env steps (the demonstrations only)" if agent == "bc" else f"{TRIAL_STEPS[agent]} env steps"
+    env_flag = "" if task.key == "lasa" else f" --env {task.key}"
+    where = (
+        f"Tuning shapes {', '.join(units)}; {per_run} per shape per seed; seeds per shape"
+        if task.key == "lasa"
+        else f"Task {units[0]} (its validation starts, module docstring); {per_run} per seed; seeds"
+    )
+    sea_format = ".0f" if task.key == "lasa" else ".3g"
     lines = [
         f"# {agent.upper()} hyper-parameter search ({study.study_name})",
         "",
-        f"Written by `python -m rds_gym.agents.search summary --agent {agent} --version {version}` from the "
-        f"study in `{agent}_search.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. Tuning "
-        f"shapes {', '.join(TUNING_SHAPES)}; {per_run} per shape per seed; seeds per "
-        f"shape: {seeds}; objective: mean over validation episodes of log10(SEA) + {FAIL_COST} per failure "
+        f"Written by `python -m rds_gym.agents.search summary --agent {agent}{env_flag} --version {version}` "
+        f"from the study in `{stem}.db`; the protocol is in `rds_gym/agents/search.py`'s docstring. "
+        f"{where}: {seeds}; objective: mean over validation episodes of log10(SEA) + {FAIL_COST} per failure "
         "(lower is better); per run: each (seed, shape) run's mean cost, lowest to highest.",
         "",
         f"Trials: {len(trials)} ({', '.join(f'{s}: {n}' for s, n in _states(trials).items())}).{budget}",
         "",
         "| trial | state | objective | env steps | wall-clock (s) | "
-        + " | ".join(f"{s} SEA (median) / success" for s in TUNING_SHAPES)
+        + " | ".join(f"{s} SEA (median) / success" for s in units)
         + " | per run | parameters |",
-        "|---|---|---|---|---|" + "---|" * len(TUNING_SHAPES) + "---|---|",
+        "|---|---|---|---|---|" + "---|" * len(units) + "---|---|",
     ]
     for t in done + [t for t in trials if t.value is None]:
         cells = []
-        for s in TUNING_SHAPES:
+        for s in units:
             sea, ok = t.user_attrs.get(f"{s}_sea_median"), t.user_attrs.get(f"{s}_success")
-            cells.append("" if sea is None else f"{sea:.0f} / {ok:.2f}")
+            cells.append("" if sea is None else f"{sea:{sea_format}} / {ok:.2f}")
         params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted(t.params.items()))
         value = "" if t.value is None else f"{t.value:.3f}"
         steps, wall = t.user_attrs.get("env_steps", ""), t.user_attrs.get("wall_clock_s")
@@ -334,7 +434,7 @@ def write_summary(study: Any, agent: str, results: Path) -> tuple[Path, Path]:
         runs = t.user_attrs.get("run_costs") or [t.user_attrs[k] for k in t.user_attrs if k.endswith("_cost")]
         per_run = " ".join(f"{c:.2f}" for c in sorted(runs))
         lines.append(head + " | ".join(cells) + f" | {per_run} | {params} |")
-    md_path = results / f"{agent}_search_v{version}.md"
+    md_path = results / f"{stem}_v{version}.md"
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
 
@@ -367,30 +467,39 @@ def run(
     deadline: dt.datetime | None,
     results: Path = RESULTS_DIR,
     workdir: Path = Path("/tmp/rds_gym_search"),
-    shapes: tuple[str, ...] = TUNING_SHAPES,
+    shapes: tuple[str, ...] | None = None,
     steps: int | None = None,
+    task: str | SearchTask = "lasa",
 ) -> Any:
-    """Run the agent's study (resuming it) until it has :data:`N_TRIALS` finished trials, ``n_trials``
-    more trials ran (``None``: no such limit) or ``deadline`` passed, whichever comes first.
+    """Run the agent's study on ``task`` (resuming it) until it has :data:`N_TRIALS` finished trials,
+    ``n_trials`` more trials ran (``None``: no such limit) or ``deadline`` passed, whichever comes first.
 
     The base is enqueued until a base trial finishes (a base trial stopped by a deadline runs again
     first). No trial starts once the budget is spent; the summary is rewritten after every trial.
+    ``shapes`` (LASA only) replaces the tuning shapes, never by a test shape.
     """
     import optuna
 
     validation.choice("agent", agent, AGENTS)
-    shapes = check_tuning_shapes(tuple(shapes))
+    t = get_task(task)
+    if t.key == "lasa":
+        chosen = TUNING_SHAPES if shapes is None else tuple(shapes)
+        units: tuple[str | None, ...] = check_tuning_shapes(chosen)
+    elif shapes is not None:
+        raise ValueError(f"shapes are LasaDraw's; the {t.key} search has none, got {shapes!r}")
+    else:
+        units = t.units
     if n_trials is not None:
         n_trials = validation.positive_int("n_trials", n_trials)
     steps = TRIAL_STEPS[agent] if steps is None else validation.non_negative_int("steps", steps)
-    study = open_study(agent, results)
+    study = open_study(agent, results, t)
     left = N_TRIALS - finished_trials(study)
     if left <= 0:
         write_summary(study, agent, results)
         optuna.logging.get_logger("optuna").info("search %s: its %d trials are spent", agent, N_TRIALS)
         return study
-    if _base_pending(study):
-        study.enqueue_trial(base_params(agent), user_attrs={"base": True})  # the untuned config first
+    if _base_pending(study):  # the untuned config first
+        study.enqueue_trial(base_params(agent, base_config(agent, t.env_id)), user_attrs={"base": True})
     stop = {"flag": False}
 
     def should_stop() -> bool:
@@ -409,7 +518,7 @@ def run(
 
     try:
         study.optimize(
-            make_objective(agent, shapes, steps, workdir, should_stop),
+            make_objective(agent, units, steps, workdir / t.key, should_stop, t),
             n_trials=left if n_trials is None else min(left, n_trials),
             callbacks=[after_trial], catch=(SearchStopped,), gc_after_trial=True,
         )  # fmt: skip
@@ -423,9 +532,10 @@ def run(
 
 
 def best_config(
-    agent: str, results: Path = RESULTS_DIR, version: int = SEARCH_VERSION
+    agent: str, results: Path = RESULTS_DIR, version: int = SEARCH_VERSION, task: str | SearchTask = "lasa"
 ) -> tuple[int, float, dict[str, Any]]:
-    """The best complete trial of the agent's study of ``version``: ``(number, objective, overrides)``.
+    """The best complete trial of the agent's study of ``version`` on ``task``: ``(number, objective,
+    overrides)``.
 
     The overrides are exactly what the trial trained with (its parameters through the agent's
     sampler, the shaping gamma following its gamma), the entries ``configs/<agent>.yml`` takes when the
@@ -434,7 +544,7 @@ def best_config(
     """
     import optuna
 
-    study = load_study(agent, results, version)
+    study = load_study(agent, results, version, task)
     done = [
         (float(t.value), t)
         for t in study.get_trials(deepcopy=False)
@@ -443,11 +553,12 @@ def best_config(
     if not done:
         raise ValueError(f"the study {study.study_name} in {results} has no complete trial")
     value, best = min(done, key=lambda vt: vt[0])
-    cfg = trial_config(base_config(agent), SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
+    base = base_config(agent, get_task(task).env_id)
+    cfg = trial_config(base, SAMPLERS[agent](optuna.trial.FixedTrial(best.params)))
     return best.number, value, cfg
 
 
-def _deadline(text: str | None) -> dt.datetime | None:
+def parse_deadline(text: str | None) -> dt.datetime | None:
     if text is None:
         return None
     try:
@@ -468,6 +579,9 @@ def main(argv: list[str] | None = None) -> int:
     p_run = sub.add_parser("run", help="run or resume a search")
     p_run.add_argument("--agent", choices=AGENTS, required=True)
     p_run.add_argument(
+        "--env", choices=tuple(TASKS), default="lasa", help="LasaDraw's tuning shapes or JointReshape"
+    )
+    p_run.add_argument(
         "--trials", type=int, default=None, help=f"at most this many trials in this run (budget: {N_TRIALS})"
     )
     p_run.add_argument("--deadline", help="UTC HH:MM after which no new shape or trial starts")
@@ -475,24 +589,26 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--workdir", type=Path, default=Path("/tmp/rds_gym_search"))
     p_sum = sub.add_parser("summary", help="rewrite the CSV / Markdown summary of a study")
     p_sum.add_argument("--agent", choices=AGENTS, required=True)
+    p_sum.add_argument("--env", choices=tuple(TASKS), default="lasa")
     p_sum.add_argument("--results", type=Path, default=RESULTS_DIR)
     p_best = sub.add_parser("best", help="print the best complete trial's config overrides (YAML)")
     p_best.add_argument("--agent", choices=AGENTS, required=True)
+    p_best.add_argument("--env", choices=tuple(TASKS), default="lasa")
     p_best.add_argument("--results", type=Path, default=RESULTS_DIR)
     for p in (p_sum, p_best):
         p.add_argument("--version", type=int, default=SEARCH_VERSION, help="the study's protocol version")
     args = parser.parse_args(argv)
     if args.command == "run":
-        run(args.agent, args.trials, _deadline(args.deadline), args.results, args.workdir)
+        run(args.agent, args.trials, parse_deadline(args.deadline), args.results, args.workdir, task=args.env)
     elif args.command == "best":
         import yaml
 
-        number, value, cfg = best_config(args.agent, args.results, args.version)
-        name = study_name(args.agent, args.version)
+        number, value, cfg = best_config(args.agent, args.results, args.version, args.env)
+        name = study_name(args.agent, args.version, args.env)
         print(f"# {name}: best complete trial {number}, objective {value:.4f}")
         print(yaml.safe_dump(cfg, sort_keys=False, width=1000), end="")
     else:
-        write_summary(load_study(args.agent, args.results, args.version), args.agent, args.results)
+        write_summary(load_study(args.agent, args.results, args.version, args.env), args.agent, args.results)
     return 0
 
 

@@ -20,9 +20,9 @@ BC_POLICY_KWARGS = "dict(log_std_init=-2.0, net_arch=dict(pi={pi}, vf=[64, 64]))
 """``configs/bc.yml``'s policy, the actor's layers ``pi`` searched (value net and log std never train)."""
 
 
-def base_config(agent: str) -> dict[str, Any]:
-    """``configs/<agent>.yml``'s LasaDraw entry: what a search starts from."""
-    return get_variant(agent).load_config(LASA_ENV_ID)
+def base_config(agent: str, env_id: str = LASA_ENV_ID) -> dict[str, Any]:
+    """``configs/<agent>.yml``'s entry for ``env_id`` (LasaDraw's by default): what a search starts from."""
+    return get_variant(agent).load_config(env_id)
 
 
 # -- search spaces (rl-baselines3-zoo's rl_zoo3/hyperparams_opt.py) --------------------------------

@@ -124,8 +124,10 @@ FULL = Grid(
     learned_shapes=TEST_SHAPES,
     learned_seeds=(0, 1, 2, 3, 4),
     learned_timesteps=200_000,
-    joint_learned_variants=("ppo",),
-    joint_learned_timesteps=200_000,
+    # No learned agent on JointReshape here: the learned agents there are the skill track's (their
+    # observation the training reference, their settings searched on the task's validation starts).
+    # This track's PPO there saw no reference and ran the former LASA base untuned; its 2 of 5 runs
+    # were withdrawn with that.
     protocol=FULL_PROTOCOL,
     # PPO from scratch was still falling at 200 k (19 of 20 runs) and flattens at 400-600 k on the
     # test shapes; bc-ppo and residual-ppo flatten at 700-800 k, bc-ppo-kl's Sshape curve still
@@ -139,8 +141,8 @@ FULL = Grid(
 )
 """Every DS agent on all 26 shapes (offset starts on the 4 test shapes); the learned agents on the 4
 test shapes (easy to hard, :mod:`rds_gym.bench.protocol`) × 5 seeds, 200 k environment steps each
-except PPO from scratch, bc-ppo, residual-ppo and bc-ppo-kl (1 M, :attr:`Grid.budgets`); PPO from scratch on
-JointReshape × 5 seeds (200 k)."""
+except PPO from scratch, bc-ppo, residual-ppo and bc-ppo-kl (1 M, :attr:`Grid.budgets`); Linear+RDS alone
+on JointReshape."""
 
 
 SKILL = Grid(

@@ -52,6 +52,11 @@ rds_gym/JointReshape-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  env_kwargs:
+    start_noise: 0.0
+    # The skill track's information, as on LasaDraw: the time-aligned training reference (the training
+    # demonstration nearest the start, never the scored one) now and 5, 10, 20 control steps ahead.
+    reference_offsets: [0, 5, 10, 20]
   # The former LASA base (before its search) carried over, its distance scale as 10 of the task's former
   # goal tolerance (10 x 0.01 rad; the tolerance is 0.27 rad since the task's redesign, where
   # log_std_init = -1 here sets it); not tuned here.

@@ -34,3 +34,7 @@ rds_gym/LasaDraw-v0:
 
 rds_gym/JointReshape-v0:
   <<: *sac
+  env_kwargs:
+    start_noise: 0.0
+    # The skill track's information, as on LasaDraw (the training reference nearest the start).
+    reference_offsets: [0, 5, 10, 20]
