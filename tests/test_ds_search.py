@@ -60,6 +60,22 @@ def test_the_adopted_settings_are_the_rules_choice_on_the_committed_search():
         assert ds_settings.adopted()["rds_gym/LasaDraw-v0"][method] == ds_search.adopted(win), method
 
 
+def test_the_joint_setting_is_the_rules_choice_on_the_committed_joint_search():
+    """JointReshape's Linear+RDS: the rule on ``ds_joint_search.csv`` (the relative GP regimes, c̄ as the
+    same fractions of the task's top speed) is ``ds.yml``'s entry."""
+    plan = ds_search.plan_for("joint")
+    assert plan.methods == ds_search.JOINT_METHODS and plan.speed_scale == pytest.approx(0.02)
+    rows = ds_search.read_rows(ds_search.RESULTS_DIR / "ds_joint_search.csv")
+    assert {r["shape"] for r in rows} == {"JointReshape"}
+    win = choose(rows, ds_search.fit_candidates(plan.methods, plan.regimes))
+    cands = ds_search.c_bar_candidates(win, plan.speed_scale)
+    assert [c.c_bar for c in cands] == pytest.approx([0.0, 0.1, 0.2, 0.4])
+    win = choose(rows, cands)
+    assert ds_settings.adopted()["rds_gym/JointReshape-v0"]["Linear+RDS"] == ds_search.adopted(win)
+    with pytest.raises(ValueError, match="covers"):
+        ds_search.plan_for("joint", ["SEDS+RDS"])
+
+
 def test_no_tuning_shape_is_a_test_shape():
     from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES
 
@@ -82,7 +98,9 @@ def test_the_bench_fits_its_rows_with_the_adopted_settings():
     assert agent.learner.clock.t_f == pytest.approx(1.2 * max(float(d.t[-1]) for d in demos))
     assert agent.learner.c_bar == 20.0
     assert ds_settings.bench_overrides(spec.env_id, "DMP") == {}  # not searched: its registered settings
-    assert ds_settings.bench_overrides("rds_gym/JointReshape-v0", "Linear+RDS") == {}  # searched on LASA only
+    joint = ds_settings.bench_overrides("rds_gym/JointReshape-v0", "Linear+RDS")  # its own search's
+    assert joint["c_bar"] == 0.4 and "relative_length_bounds" not in joint  # the bounded regime
+    assert ds_settings.bench_overrides("rds_gym/JointReshape-v0", "SEDS+RDS") == {}  # not searched there
 
 
 def test_a_bad_settings_file_is_refused(tmp_path, monkeypatch):

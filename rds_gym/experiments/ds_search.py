@@ -32,6 +32,14 @@ Protocol, fixed before any candidate ran:
   whose difference to the least-cost one is not clear of 0 the largest wins: ``c_bar`` exists to keep
   the GP's training set small (paper Sec. III-B), at no cost in accuracy.
 - Equal means (to the last bit) are broken by the candidates' keys, so a run is deterministic.
+- **JointReshape** (``run --env joint``; the learned agents' JointReshape studies' twin, written down
+  before it ran): the DS agent the bench runs there (:data:`JOINT_METHODS`, Linear+RDS) on that
+  task's validation starts (:data:`rds_gym.agents.search.TASKS`: the training starts under the task's
+  start noise, never reported) and objective (the SEA floored at 1e-3 rad²), the same stages and rule.
+  Two candidates follow the task's units: ``c_bar`` takes :data:`C_BARS` as the same fractions of the
+  top speed (5, 10, 20 % of LasaDraw's 100 mm/s; 0.1, 0.2, 0.4 rad/s at JointReshape's 2 rad/s), and
+  the GP regimes are the two relative to the data (``bounded``, ``ml``): the authors' fixed GP is a
+  length of 1.41 mm, a setting in LasaDraw's units. Written to ``ds_joint_search.csv`` / ``.md``.
 """
 
 from __future__ import annotations
@@ -48,7 +56,7 @@ import numpy as np
 
 from rds_gym import catalogue, persistence
 from rds_gym.agents.ds_agent import DSAgent, training_demonstrations
-from rds_gym.agents.search import episode_cost, validation_episodes
+from rds_gym.agents.search import SearchTask, episode_cost, get_task, validation_episodes
 from rds_gym.experiments import table_i
 from rds_gym.experiments.io import markdown_table, write_csv, write_markdown
 from rds_gym.protocol import TUNING_SHAPES, bootstrap_ci
@@ -60,6 +68,11 @@ C_BARS: tuple[float, ...] = (0.0, 5.0, 10.0, 20.0)
 CLOCK_METHODS: tuple[str, ...] = ("Linear+RDS", "SEDS+RDS")
 GP_METHODS: tuple[str, ...] = ("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS")
 INCREMENTAL_METHODS: tuple[str, ...] = GP_METHODS
+JOINT_METHODS: tuple[str, ...] = ("Linear+RDS",)
+"""The DS agents the bench runs on JointReshape (:attr:`rds_gym.bench.Grid.joint_ds_agents`)."""
+JOINT_GP_REGIMES: tuple[str, ...] = ("bounded", "ml")
+LASA_MAX_SPEED = 100.0
+"""LasaDraw's top speed (mm/s): :data:`C_BARS` are in its units."""
 DEFAULT: dict[str, Any] = {"t_f_factor": catalogue.T_F_FACTOR, "gp": "bounded", "c_bar": 0.0}
 """The registered settings (:mod:`rds_gym.catalogue`): what runs unless the rule finds better."""
 RESULTS_DIR = (persistence.checkout_results() or Path("results")) / "bench" / "tuning"
@@ -96,27 +109,58 @@ class Candidate:
         return tf_ok and self.gp == DEFAULT["gp"] and self.c_bar == DEFAULT["c_bar"]
 
 
-def fit_candidates(methods: Sequence[str] = GP_METHODS) -> list[Candidate]:
+def fit_candidates(
+    methods: Sequence[str] = GP_METHODS, regimes: Sequence[str] = GP_REGIMES
+) -> list[Candidate]:
     """The first stage: ``t_f`` factor × GP regime (``t_f`` only for the clock methods)."""
     out = []
     for m in methods:
         factors: Sequence[float | None] = T_F_FACTORS if m in CLOCK_METHODS else (None,)
-        for f, gp in itertools.product(factors, GP_REGIMES):
+        for f, gp in itertools.product(factors, regimes):
             out.append(Candidate(m, "fit", f, gp, float(DEFAULT["c_bar"])))
     return out
 
 
-def c_bar_candidates(chosen: Candidate) -> list[Candidate]:
-    """The second stage for ``chosen`` (the first stage's winner of an incremental method)."""
-    return [Candidate(chosen.method, "c_bar", chosen.t_f_factor, chosen.gp, c) for c in C_BARS]
+def c_bar_candidates(chosen: Candidate, speed_scale: float = 1.0) -> list[Candidate]:
+    """The second stage for ``chosen`` (the first stage's winner of an incremental method): :data:`C_BARS`
+    times ``speed_scale`` (the task's top speed over LasaDraw's)."""
+    return [Candidate(chosen.method, "c_bar", chosen.t_f_factor, chosen.gp, c * speed_scale) for c in C_BARS]
 
 
-def evaluate(candidate: Candidate, shape: str) -> dict[str, Any]:
-    """The candidate's validation episodes on ``shape``: SEA, success and cost per episode, and the
-    GP training set's size (its points, for ``c_bar``)."""
+@dataclass(frozen=True)
+class Plan:
+    """What a run searches on one task: its methods, units, GP regimes, c̄ scale and file stem."""
+
+    task: SearchTask
+    methods: tuple[str, ...]
+    regimes: tuple[str, ...]
+    speed_scale: float
+    stem: str
+
+
+def plan_for(task: str | SearchTask, methods: Sequence[str] | None = None) -> Plan:
+    """LasaDraw's plan (the GP methods, Table I's regimes) or JointReshape's (module docstring)."""
     from rds_gym.envs import task_spec
 
-    spec = task_spec("rds_gym/LasaDraw-v0", shape=shape)
+    t = get_task(task)
+    if t.key == "lasa":
+        return Plan(t, tuple(methods or GP_METHODS), GP_REGIMES, 1.0, "ds_search")
+    if methods is not None and set(methods) - set(JOINT_METHODS):
+        raise ValueError(
+            f"the {t.key} search covers {JOINT_METHODS} (the bench's DS agents there), got {methods}"
+        )
+    scale = float(task_spec(t.env_id).max_speed) / LASA_MAX_SPEED
+    return Plan(t, tuple(methods or JOINT_METHODS), JOINT_GP_REGIMES, scale, f"ds_{t.key}_search")
+
+
+def evaluate(candidate: Candidate, shape: str | None, task: str | SearchTask = "lasa") -> dict[str, Any]:
+    """The candidate's validation episodes on ``shape`` (a unit of ``task``): SEA, success and cost per
+    episode, and the GP training set's size (its points, for ``c_bar``)."""
+    from rds_gym.agents.training import env_kwargs_for
+    from rds_gym.envs import task_spec
+
+    t = get_task(task)
+    spec = task_spec(t.env_id, **env_kwargs_for(t.env_id, shape))
     train = training_demonstrations(spec, (0, 1, 2))
     settings = candidate.overrides(train)
     if candidate.stage == "c_bar":
@@ -124,13 +168,13 @@ def evaluate(candidate: Candidate, shape: str) -> dict[str, Any]:
         agent.add_demonstration(train[2])
     else:
         agent = DSAgent.from_spec(spec, candidate.method, **settings)
-    episodes = validation_episodes(agent, shape)
+    episodes = validation_episodes(agent, shape, t)
     return {
         "key": candidate.key,
-        "shape": shape,
+        "shape": t.label(shape),
         "sea": [s for s, _ in episodes],
         "success": [ok for _, ok in episodes],
-        "cost": [episode_cost(s, ok) for s, ok in episodes],
+        "cost": [episode_cost(s, ok, t.sea_floor) for s, ok in episodes],
         "n_points": _n_points(agent),
     }
 
@@ -147,16 +191,17 @@ def _cache_file(cache: Path, candidate: Candidate, shape: str) -> Path:
     return cache / f"{safe}_{shape}.json"
 
 
-def _cached(cache: Path, candidate: Candidate, shape: str) -> dict[str, Any]:
-    path = _cache_file(cache, candidate, shape)
+def _cached(cache: Path, candidate: Candidate, shape: str | None, task: SearchTask) -> dict[str, Any]:
+    label = task.label(shape)
+    path = _cache_file(cache, candidate, label)
     if path.is_file():
         try:
             row = json.loads(path.read_text())
         except (OSError, ValueError):  # a half-written or foreign file: evaluate again
             row = None
-        if isinstance(row, dict) and row.get("key") == candidate.key and row.get("shape") == shape:
+        if isinstance(row, dict) and row.get("key") == candidate.key and row.get("shape") == label:
             return row
-    row = evaluate(candidate, shape)
+    row = evaluate(candidate, shape, task)
     persistence.atomic_write_bytes(path, json.dumps(row).encode())
     return row
 
@@ -189,25 +234,31 @@ def choose(rows: Sequence[dict[str, Any]], candidates: Sequence[Candidate]) -> C
 
 
 def run(
-    out: Path = RESULTS_DIR, methods: Sequence[str] = GP_METHODS, shapes: Sequence[str] = TUNING_SHAPES
+    out: Path = RESULTS_DIR,
+    methods: Sequence[str] | None = None,
+    shapes: Sequence[str] = TUNING_SHAPES,
+    task: str | SearchTask = "lasa",
 ) -> dict[str, Candidate]:
-    """Both stages for ``methods`` on ``shapes``; writes the CSV and the report; returns the choices."""
-    cache = out / "ds_search"
+    """Both stages for ``methods`` (the task's plan's by default) on ``shapes`` (LasaDraw; JointReshape's
+    one task otherwise); writes the CSV and the report; returns the choices."""
+    plan = plan_for(task, methods)
+    units: Sequence[str | None] = shapes if plan.task.key == "lasa" else plan.task.units
+    cache = out / plan.stem
     cache.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     chosen: dict[str, Candidate] = {}
     stages: dict[str, list[list[Candidate]]] = {}
-    for m in methods:
-        fit = fit_candidates((m,))
-        rows += [_cached(cache, c, s) for c in fit for s in shapes]
+    for m in plan.methods:
+        fit = fit_candidates((m,), plan.regimes)
+        rows += [_cached(cache, c, s, plan.task) for c in fit for s in units]
         chosen[m] = choose(rows, fit)
         stages[m] = [fit]
         if m in INCREMENTAL_METHODS:
-            inc = c_bar_candidates(chosen[m])
-            rows += [_cached(cache, c, s) for c in inc for s in shapes]
+            inc = c_bar_candidates(chosen[m], plan.speed_scale)
+            rows += [_cached(cache, c, s, plan.task) for c in inc for s in units]
             chosen[m] = choose(rows, inc)
             stages[m].append(inc)
-    write_report(out, rows, stages, chosen)
+    write_report(out, rows, stages, chosen, plan)
     return chosen
 
 
@@ -216,8 +267,13 @@ def write_report(
     rows: Sequence[dict[str, Any]],
     stages: dict[str, list[list[Candidate]]],
     chosen: dict[str, Candidate],
+    plan: Plan | None = None,
 ) -> None:
-    """``ds_search.csv`` (every episode) and ``ds_search.md`` (per candidate, the choices)."""
+    """``<stem>.csv`` (every episode) and ``<stem>.md`` (per candidate, the choices); the stem
+    ``ds_search`` (LasaDraw) or ``ds_joint_search``."""
+    plan = plan or plan_for("lasa")
+    units = "mm/s" if plan.task.key == "lasa" else "rad/s"
+    area = "mm²" if plan.task.key == "lasa" else "rad², floored at 1e-3"
     by_key = {c.key: c for st in stages.values() for cs in st for c in cs}
     flat = []
     for r in rows:
@@ -238,12 +294,18 @@ def write_report(
                     "n_points": r["n_points"],
                 }
             )
-    write_csv(flat, out / "ds_search.csv")
+    write_csv(flat, out / f"{plan.stem}.csv")
+    where = (
+        f"Shapes {', '.join(TUNING_SHAPES)}"
+        if plan.task.key == "lasa"
+        else f"{plan.task.label(None)}'s validation starts (GP regimes {', '.join(plan.regimes)}; c̄ in rad/s)"
+    )
     lines = [
-        "# The DS methods' free settings, chosen on the tuning shapes",
+        "# The DS methods' free settings, chosen on the tuning shapes"
+        + ("" if plan.task.key == "lasa" else f" ({plan.task.label(None)})"),
         "",
-        f"Shapes {', '.join(TUNING_SHAPES)}; the learned baselines' validation episodes and objective "
-        "(mean of log10(SEA / mm²) + 1 per failed episode; lower is better). Rule (module docstring of "
+        f"{where}; the learned baselines' validation episodes and objective "
+        f"(mean of log10(SEA / {area}) + 1 per failed episode; lower is better). Rule (module docstring of "
         "`rds_gym.experiments.ds_search`): the least mean cost wins; the registered default "
         f"(t_f factor {DEFAULT['t_f_factor']}, GP regime {DEFAULT['gp']}, c̄ {DEFAULT['c_bar']:g}) stays "
         "unless the paired bootstrap interval of (default − winner) is clear of 0; for c̄ the largest "
@@ -277,7 +339,7 @@ def write_report(
                     "stage",
                     "t_f factor",
                     "GP regime",
-                    "c̄ (mm/s)",
+                    f"c̄ ({units})",
                     "mean cost",
                     "− least-cost [95 %]",
                     "GP points (median)",
@@ -290,14 +352,15 @@ def write_report(
     lines.append("## Chosen\n")
     lines.append(
         markdown_table(
-            ["method", "t_f factor", "GP regime", "c̄ (mm/s)"],
+            ["method", "t_f factor", "GP regime", f"c̄ ({units})"],
             [
                 [m, "-" if c.t_f_factor is None else f"{c.t_f_factor:g}", c.gp, f"{c.c_bar:g}"]
                 for m, c in chosen.items()
             ],
         )
     )
-    write_markdown("\n".join(lines) + "\n", out / "ds_search.md", COMMAND)
+    command = COMMAND if plan.task.key == "lasa" else f"{COMMAND} --env {plan.task.key}"
+    write_markdown("\n".join(lines) + "\n", out / f"{plan.stem}.md", command)
 
 
 def _stage_winner(stages: list[list[Candidate]], c: Candidate) -> bool:
@@ -336,15 +399,17 @@ def adopted(chosen: Candidate) -> dict[str, Any]:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m rds_gym.experiments.ds_search", description=__doc__)
     p.add_argument("command", choices=("run",))
-    p.add_argument("--methods", nargs="+", default=list(GP_METHODS), choices=GP_METHODS)
+    p.add_argument("--methods", nargs="+", default=None, choices=GP_METHODS)
+    p.add_argument("--env", choices=("lasa", "joint"), default="lasa")
     args = p.parse_args(argv)
     from threadpoolctl import threadpool_limits
 
+    plan = plan_for(args.env, args.methods)
     with threadpool_limits(limits=1, user_api="blas"):
-        chosen = run(methods=tuple(args.methods))
+        chosen = run(methods=plan.methods, task=plan.task)
     for m, c in chosen.items():
         print(m, json.dumps(adopted(c)))
-    print(f"written to {RESULTS_DIR}/ds_search.md")
+    print(f"written to {RESULTS_DIR}/{plan.stem}.md")
     return 0
 
 
