@@ -64,6 +64,27 @@ def test_iqm_is_the_interquartile_mean_of_all_scores(scores: list[float]) -> Non
     assert est["iqm_low"] <= est["iqm"] + 1e-12 <= est["iqm_high"] + 2e-12
 
 
+def test_an_agents_interval_does_not_depend_on_the_other_agents() -> None:
+    """Each agent bootstraps from its own stream: its interval with others in the table (in any order) is
+    its interval alone."""
+    rng = np.random.default_rng(3)
+    a, b, c = (rng.normal(size=(6, 4)) for _ in range(3))
+    alone = aggregate.interval_estimates({"a": a}, reps=300)["a"]
+    assert aggregate.interval_estimates({"a": a}, reps=300)["a"] == alone  # the same run after run
+    assert aggregate.interval_estimates({"b": b, "c": c, "a": a}, reps=300)["a"] == alone
+    assert aggregate.interval_estimates({"a": a, "b": b}, reps=300)["a"] == alone
+    other_seed = aggregate.interval_estimates({"a": a}, reps=300, seed=1)["a"]
+    assert other_seed["iqm"] == alone["iqm"] and other_seed["iqm_low"] != alone["iqm_low"]
+    p = aggregate.probability_of_improvement({"a": a, "b": b}, "a", "b", reps=300)
+    assert aggregate.probability_of_improvement({"b": b, "a": a, "c": c}, "a", "b", reps=300) == p
+    taus = np.array([-0.5, 0.0, 0.5])
+    prof = aggregate.performance_profiles({"a": a, "b": b}, taus, reps=100)[1]["a"]
+    assert np.array_equal(aggregate.performance_profiles({"c": c, "a": a}, taus, reps=100)[1]["a"], prof)
+    state = np.random.get_state()  # noqa: NPY002  (what rliable reads)
+    aggregate.interval_estimates({"a": a}, reps=50)
+    assert np.array_equal(np.random.get_state()[1], state[1])  # noqa: NPY002  (left as it was)
+
+
 def test_probability_of_improvement_of_a_dominant_agent() -> None:
     m = aggregate.score_matrices(_grid(), ENV, "seen")
     p, lo, hi = aggregate.probability_of_improvement(m, "tracker", "base-ds", reps=200)

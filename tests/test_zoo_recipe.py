@@ -45,8 +45,11 @@ def test_the_recipe_merges_the_command_line_over_the_config_env_kwargs() -> None
     # the command line overrides what it names, and only that
     _, merged = zoo.zoo_argv(["--env-kwargs", "shape:'Angle'", "start_noise:0.5", "demos:[0, 1]"])
     assert merged == {**config, "shape": "Angle", "start_noise": 0.5, "demos": [0, 1]}
-    # an entry without env_kwargs (JointReshape's) gets the command line's alone
+    # JointReshape's entry has its own env_kwargs (its training reference)
     _, merged = zoo.zoo_argv(["--env", "rds_gym/JointReshape-v0"])
+    assert merged == load_entry(CONFIG_DIR / "ppo.yml", "rds_gym/JointReshape-v0")["env_kwargs"]
+    # an entry without env_kwargs (TQC's JointReshape one) gets the command line's alone
+    _, merged = zoo.zoo_argv(["--algo", "tqc", "--env", "rds_gym/JointReshape-v0"])
     assert merged == {}
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import datetime as dt
 import io
 import json
 import sys
@@ -103,12 +104,10 @@ def run(
     task: str | search.SearchTask = "lasa",
     results: Path = RESULTS_DIR,
     workdir: Path = Path("/tmp/rds_gym_budget"),
-    deadline: Any = None,
+    deadline: dt.datetime | None = None,
 ) -> Path:
     """Train the runs not yet kept (unit by unit, seed by seed; none starts after ``deadline``, a UTC
     datetime), keep each run's curve, and write the summary; returns the Markdown file."""
-    import datetime as dt
-
     validation.choice("agent", agent, AGENTS)
     t = search.get_task(task)
     kept = run_dir(agent, t, results)

@@ -132,22 +132,21 @@ def interval_estimates(
     intervals (rliable's ``get_interval_estimates``), and the number of runs per shape.
 
     The three are rliable's: the IQM and the mean pool runs x shapes; the median is the median over
-    shapes of each shape's mean over runs (so with one shape it is that shape's mean)."""
+    shapes of each shape's mean over runs (so with one shape it is that shape's mean). Each agent's
+    bootstrap starts from ``seed`` (:func:`_rliable`): its interval is the same in every run, whatever
+    other agents a table holds, and the same as :func:`rds_gym.bench.score_agent` gives it alone."""
     from rliable import library as rly
     from rliable import metrics
-
-    if not matrices:
-        return {}
 
     def aggregates(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_median(x), metrics.aggregate_mean(x)])
 
-    with _quiet():
-        point, ci = rly.get_interval_estimates(
-            matrices, aggregates, reps=reps, random_state=np.random.RandomState(seed)
-        )
     out = {}
     for agent, m in matrices.items():
+        with _rliable(seed):
+            point, ci = rly.get_interval_estimates(
+                {agent: m}, aggregates, reps=reps, random_state=np.random.RandomState(seed)
+            )
         p, c = point[agent], ci[agent]
         out[agent] = {
             "iqm": float(p[0]), "iqm_low": float(c[0, 0]), "iqm_high": float(c[1, 0]),
@@ -167,7 +166,7 @@ def probability_of_improvement(
     from rliable import metrics
 
     pair = {f"{x},{y}": (matrices[x], matrices[y])}
-    with _quiet():
+    with _rliable(seed):
         point, ci = rly.get_interval_estimates(
             pair, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(seed)
         )
@@ -177,22 +176,34 @@ def probability_of_improvement(
 
 
 def performance_profiles(
-    matrices: dict[str, np.ndarray], taus: np.ndarray, reps: int = N_REPS
+    matrices: dict[str, np.ndarray], taus: np.ndarray, reps: int = N_REPS, seed: int = 0
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Per agent, the fraction of episodes whose normalised score exceeds each ``tau`` and its 95 %
-    interval (rliable's ``create_performance_profile``)."""
+    interval (rliable's ``create_performance_profile``), each agent's bootstrap from ``seed``."""
     from rliable import library as rly
 
-    if not matrices:
-        return {}, {}
-    with _quiet():
-        return rly.create_performance_profile(matrices, taus, reps=reps)
+    profiles: dict[str, np.ndarray] = {}
+    cis: dict[str, np.ndarray] = {}
+    for agent, m in matrices.items():
+        with _rliable(seed):
+            p, c = rly.create_performance_profile({agent: m}, taus, reps=reps)
+        profiles[agent], cis[agent] = p[agent], c[agent]
+    return profiles, cis
 
 
 @contextlib.contextmanager
-def _quiet() -> Iterator[None]:
-    """rliable 1.2 passes ``random_state`` to arch, which warns that the keyword will change; with the
-    pinned versions it behaves as documented, so the warning tells a user of this module nothing."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-        yield
+def _rliable(seed: int) -> Iterator[None]:
+    """Around one rliable call: numpy's global generator seeded with ``seed``, the caller's state put
+    back after. rliable 1.2's stratified bootstraps draw their indices from ``np.random``'s global state
+    (``np.random.choice`` in ``StratifiedBootstrap.update_indices``), not from the ``random_state``
+    they are given, so without this an interval changes from run to run and with every call before it.
+    Its ``random_state`` keyword also makes arch warn that the keyword will change: silenced, since it
+    tells a user of this module nothing."""
+    state = np.random.get_state()  # noqa: NPY002  (the legacy global state is what rliable reads)
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
+            yield
+    finally:
+        np.random.set_state(state)  # noqa: NPY002

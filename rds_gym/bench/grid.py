@@ -148,21 +148,27 @@ on JointReshape."""
 SKILL = Grid(
     ds_agents=("Linear+RDS", "SEDS+RDS", "Linear+LMDS", "SEDS+LMDS", "SEDS", "DMP", "GP+CLFDM"),
     ds_shapes=SKILL_TEST_SHAPES,
-    learned_variants=("bc", "sac", "ppo", "rds-residual-ppo", "rds-residual-sac"),
+    # The headline learned families, 5 seeds each (bc-ppo-kl, the offsets track's best row, too).
+    learned_variants=("bc", "sac", "ppo", "bc-ppo-kl", "rds-residual-ppo", "rds-residual-sac"),
     learned_shapes=SKILL_TEST_SHAPES,
-    learned_seeds=(0, 1, 2),
+    learned_seeds=(0, 1, 2, 3, 4),
     learned_timesteps=200_000,
     joint_ds_agents=("Linear+RDS",),
+    # JointReshape's learned agents observe the training reference (their configs' entries); their
+    # settings come from the task's own search (python -m rds_gym.agents.search run --env joint).
+    joint_learned_variants=("ppo", "sac"),
+    joint_learned_timesteps=200_000,
     protocol=SKILL_PROTOCOL,
     reference_agents=("zero", "base-ds", "tracker"),
-    budgets=(("ppo", 1_000_000), ("rds-residual-ppo", 1_000_000)),
+    budgets=(("ppo", 1_000_000), ("bc-ppo-kl", 1_000_000), ("rds-residual-ppo", 1_000_000)),
 )
 """The skill track: no agent observes the scored demonstration (:data:`SKILL_PROTOCOL`). The DS
 methods of Table I and GP+CLF-DM, the reference agents, and behaviour cloning, SAC and PPO from
-scratch and residual PPO / SAC on the fitted Linear+RDS agent (:mod:`rds_gym.agents.rds_residual`;
-their registered configurations, budgets as their base learners') on the 8
-:data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 3 seeds. Records are matched by job id, so an
-agent added here adds jobs and leaves every stored record of the others in the grid."""
+scratch, bc-ppo-kl and residual PPO / SAC on the fitted Linear+RDS agent
+(:mod:`rds_gym.agents.rds_residual`; their registered configurations, budgets as their base
+learners') on the 8 :data:`~rds_gym.bench.protocol.SKILL_TEST_SHAPES` × 5 seeds; on JointReshape
+Linear+RDS, the reference agents, and PPO and SAC × 5 seeds. Records are matched by job id, so an
+agent or seed added here adds jobs and leaves every stored record of the others in the grid."""
 
 QUICK_SKILL = Grid(
     ds_agents=("Linear+RDS",),

@@ -46,6 +46,9 @@ rds_gym/JointReshape-v0:
   ent_coef: 0.0
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  env_kwargs:
+    start_noise: 0.0
+    reference_offsets: [0, 5, 10, 20]  # the training reference, as ppo.yml's JointReshape entry
   env_wrapper:
     - rds_gym.agents.wrappers.PotentialShaping: {gamma: 0.99, weight: 1.0, distance_scale: 0.1}
     - rds_gym.agents.wrappers.RDSResidualAction: {method: "Linear+RDS", authority: 0.25}

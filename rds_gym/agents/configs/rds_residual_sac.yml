@@ -35,3 +35,6 @@ rds_gym/LasaDraw-v0:
 
 rds_gym/JointReshape-v0:
   <<: *rdsressac
+  env_kwargs:
+    start_noise: 0.0
+    reference_offsets: [0, 5, 10, 20]  # the training reference, as sac.yml's JointReshape entry
