@@ -9,7 +9,7 @@ run and its evaluations are done, and a second ``run`` trains only the missing r
 
 Protocol, fixed before any run:
 
-- **Data**: the search's task (:data:`rds_gym.agents.search.TASKS`): LasaDraw's tuning shapes, or
+- **Data**: the search's task (:data:`rds_gym.agents.search_task.TASKS`): LasaDraw's tuning shapes, or
   JointReshape, with the search's seeds (:data:`~rds_gym.agents.search.TRIAL_SEEDS`) on each. No test
   shape and no reported start decides a budget (the bench's curves on the test shapes are reported and
   decide nothing).

@@ -85,7 +85,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -108,10 +107,16 @@ from rds_gym.agents.search_space import (  # noqa: F401  (the spaces, part of th
     trial_config,
     with_shaping_gamma,
 )
+from rds_gym.agents.search_task import (  # noqa: F401  (the tasks, part of this module's face)
+    JOINT_ENV_ID,
+    TASKS,
+    VALIDATION_OFFSET_MM,
+    SearchTask,
+    get_task,
+)
 from rds_gym.agents.training import LASA_ENV_ID, env_kwargs_for, train
 from rds_gym.data import lasa
 from rds_gym.envs import agent_observation_kwargs
-from rds_gym.envs.tasks.joint_reshape import START_NOISE as JOINT_START_NOISE
 from rds_gym.protocol import SKILL_TEST_SHAPES, TEST_SHAPES, TRAIN_DEMOS, TUNING_SHAPES
 
 SEARCH_VERSION = 4
@@ -130,7 +135,6 @@ TRIAL_STEPS: dict[str, int] = {"ppo": 150_000, "sac": 50_000, "bc": 0}
 """Env steps per (seed, shape) run; BC's 0: it learns from the demonstrations alone."""
 VALIDATION_DEMOS: tuple[int, ...] = TRAIN_DEMOS
 VALIDATION_SEEDS: tuple[int, ...] = (90_001, 90_002)
-VALIDATION_OFFSET_MM = 2.0
 FAIL_COST = 1.0
 """What a failed validation episode adds to its ``log10(SEA)``."""
 RESULTS_DIR = (persistence.checkout_results() or Path("results")) / "bench" / "tuning"
@@ -138,46 +142,6 @@ RESULTS_DIR = (persistence.checkout_results() or Path("results")) / "bench" / "t
 
 FINISHED_STATES = ("COMPLETE", "PRUNED")
 """The trial states the budget counts."""
-
-
-JOINT_ENV_ID = "rds_gym/JointReshape-v0"
-
-
-@dataclass(frozen=True)
-class SearchTask:
-    """Where a study tunes: an environment, its tuning units (LASA shapes; ``None`` for a task without
-    shapes), its validation starts' offset and the floor under its SEA."""
-
-    key: str
-    """In the study's name (``<agent>-<key>-v<N>``) and its files."""
-    env_id: str
-    units: tuple[str | None, ...]
-    start_noise: float
-    """The validation starts' offset: half-width of the uniform noise per axis (the task's units)."""
-    sea_floor: float
-    """The SEA below which :func:`episode_cost` tells no agents apart (the task's units squared)."""
-
-    def label(self, unit: str | None) -> str:
-        """A unit's name in summaries: the shape, or the environment's name for a task without shapes."""
-        return unit if unit is not None else self.env_id.split("/")[-1].removesuffix("-v0")
-
-    def file_stem(self, agent: str) -> str:
-        """``<agent>_search`` (LASA, the studies' first home) or ``<agent>_<key>_search``."""
-        return f"{agent}_search" if self.key == "lasa" else f"{agent}_{self.key}_search"
-
-
-TASKS: dict[str, SearchTask] = {
-    "lasa": SearchTask("lasa", LASA_ENV_ID, TUNING_SHAPES, VALIDATION_OFFSET_MM, 1.0),
-    "joint": SearchTask("joint", JOINT_ENV_ID, (None,), JOINT_START_NOISE, 1e-3),
-}
-"""The searches' tasks: LasaDraw's tuning shapes, and JointReshape (module docstring)."""
-
-
-def get_task(task: str | SearchTask) -> SearchTask:
-    """A :data:`TASKS` entry by key (``ValueError`` naming the keys otherwise)."""
-    if isinstance(task, SearchTask):
-        return task
-    return TASKS[validation.choice("search task", task, tuple(TASKS))]
 
 
 class SearchStopped(Exception):

@@ -34,7 +34,7 @@ Protocol, fixed before any candidate ran:
 - Equal means (to the last bit) are broken by the candidates' keys, so a run is deterministic.
 - **JointReshape** (``run --env joint``; the learned agents' JointReshape studies' twin, written down
   before it ran): the DS agent the bench runs there (:data:`JOINT_METHODS`, Linear+RDS) on that
-  task's validation starts (:data:`rds_gym.agents.search.TASKS`: the training starts under the task's
+  task's validation starts (:data:`rds_gym.agents.search_task.TASKS`: the training starts under the task's
   start noise, never reported) and objective (the SEA floored at 1e-3 rad²), the same stages and rule.
   Two candidates follow the task's units: ``c_bar`` takes :data:`C_BARS` as the same fractions of the
   top speed (5, 10, 20 % of LasaDraw's 100 mm/s; 0.1, 0.2, 0.4 rad/s at JointReshape's 2 rad/s), and
